@@ -1,0 +1,419 @@
+"""Scenario files: TOML read with tomllib into frozen, validated dataclasses.
+
+A scenario names the floor (layout generator and its parameters), the fleet, the task stream, the
+planner's coefficients, the uncertainty level and the simulation timing. Every key has a named
+default here, in one place; unknown keys, wrong types and out-of-range values raise `InputError`
+naming the file, the dotted key and the reason. Loaded configs are never mutated: overrides (from
+the CLI or a sweep) build a new one with `with_overrides`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from whsumo.errors import InputError
+
+# The paper's uncertainty levels (f_m, f_c). The paper prints level 2's f_m as 0.05, which breaks
+# its own sequence 0.01, ?, 0.02, 0.025, 0.03; we ship 0.015 (DESIGN.md).
+UNCERTAINTY_LEVELS: dict[int, tuple[float, float]] = {
+    0: (0.0, 1.0),
+    1: (0.01, 0.3),
+    2: (0.015, 0.25),
+    3: (0.02, 0.2),
+    4: (0.025, 0.15),
+    5: (0.03, 0.1),
+}
+
+STATION_KINDS = ("robot", "task", "working")
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """Station blocks of one kind: how many blocks, stations per block, optional area names."""
+
+    blocks: int
+    block_size: int
+    areas: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    """Parameters of the grid floor generator (see whsumo.layout.grid)."""
+
+    floor_m: tuple[float, float] = (160.0, 100.0)
+    cell_m: float = 1.0
+    face_cells: int = 12
+    split_blocks: bool = False
+    robot: BlockSpec = BlockSpec(84, 12)
+    task: BlockSpec = BlockSpec(294, 12)
+    working: BlockSpec = BlockSpec(54, 8)
+    generator: str = "grid"
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """How many robots, and where they start: "spread" over all robot stations or named ones."""
+
+    robots: int = 1008
+    start: tuple[str, ...] | str = "spread"
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One fixed task: publish time in control steps, pickup station name, working station/area."""
+
+    publish: int
+    pickup: str
+    working: str
+
+
+@dataclass(frozen=True)
+class TasksConfig:
+    """The online task stream: `count` random tasks at `frequency` per step, or a fixed list."""
+
+    count: int = 3000
+    frequency: float = 5.0
+    fixed: tuple[TaskSpec, ...] = ()
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Coefficients of the method: K-step redundancy, heat and abnormality weights, horizon."""
+
+    k: int = 3
+    kh: float = 10.0
+    kl: float = 50.0
+    horizon: int = 16
+    rolling: bool = True
+    reroute_threshold: float = 0.25
+    deadlock_steps: int = 300
+
+
+@dataclass(frozen=True)
+class UncertaintyConfig:
+    """Fault injection: a paper level (0 = none) or explicit f_m / f_c that override it."""
+
+    level: int = 1
+    fm: float | None = None
+    fc: float | None = None
+
+    @property
+    def rates(self) -> tuple[float, float]:
+        """The effective (f_m, f_c)."""
+        base_fm, base_fc = UNCERTAINTY_LEVELS[self.level]
+        return (base_fm if self.fm is None else self.fm, base_fc if self.fc is None else self.fc)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The robot's body and drive, used for the SUMO vType (sizes in metres, speeds in m/s)."""
+
+    length_m: float = 0.8
+    width_m: float = 0.6
+    max_speed: float = 1.0
+    accel: float = 1.0
+    decel: float = 1.5
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Timing: control step (one cell at nominal speed), SUMO step length, station service time."""
+
+    control_step_s: float = 1.0
+    step_length_s: float = 0.25
+    service_s: float = 2.0
+    max_steps: int = 20000
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole, validated scenario. `source` is the file it came from (for error messages)."""
+
+    name: str
+    seed: int = 1
+    description: str = ""
+    layout: LayoutConfig = LayoutConfig()
+    fleet: FleetConfig = FleetConfig()
+    tasks: TasksConfig = TasksConfig()
+    planner: PlannerConfig = PlannerConfig()
+    uncertainty: UncertaintyConfig = UncertaintyConfig()
+    robot: RobotConfig = RobotConfig()
+    sim: SimConfig = SimConfig()
+    source: str = field(default="<memory>", compare=False)
+
+    def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
+        """A new scenario with some keys replaced, e.g. `with_overrides(fleet={"robots": 250})`.
+
+        Values are validated like file values; the source of an error is "--override".
+        """
+        raw = to_dict(self)
+        for section, values in sections.items():
+            if section in ("seed", "name", "description"):
+                raw[section] = values
+                continue
+            raw.setdefault(section, {})
+            raw[section].update(values)
+        return parse_scenario(raw, source=self.source)
+
+
+def to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The scenario as plain TOML-shaped data (the "full effective configuration" of a run)."""
+
+    def plain(value: Any) -> Any:
+        if dataclasses.is_dataclass(value):
+            return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                    if f.name != "source"}
+        if isinstance(value, tuple):
+            return [plain(v) for v in value]
+        return value
+
+    raw = plain(scenario)
+    raw["tasks"]["fixed"] = [dict(t) for t in raw["tasks"]["fixed"]]
+    # None means "from the level": leave it out so the dict round-trips through TOML/JSON.
+    raw["uncertainty"] = {k: v for k, v in raw["uncertainty"].items() if v is not None}
+    return raw
+
+
+def shipped_scenario(name: str) -> Path:
+    """The path of a scenario shipped with whsumo (`paper`, `lab`), from the installed package."""
+    from whsumo.assets import asset_dir
+
+    path = asset_dir("scenarios") / f"{name}.toml"
+    if not path.is_file():
+        raise InputError(name, "", "no such file (and no shipped scenario of that name)")
+    return path
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; every problem is an `InputError` naming file and key."""
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise InputError(source, "", "no such file")
+    try:
+        with path.open("rb") as handle:
+            raw = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, "", f"malformed TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, "", f"cannot read file: {exc}") from None
+    raw.setdefault("name", path.stem)
+    return parse_scenario(raw, source=source)
+
+
+class _Table:
+    """Reads one TOML table, checking keys and types; `done()` rejects any key left unread."""
+
+    def __init__(self, raw: Any, source: str, prefix: str) -> None:
+        if not isinstance(raw, dict):
+            raise InputError(source, prefix, f"must be a table, got {type(raw).__name__}")
+        self.raw = raw
+        self.source = source
+        self.prefix = prefix
+        self.seen: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}.{name}" if self.prefix else name
+
+    def error(self, name: str, reason: str) -> InputError:
+        return InputError(self.source, self.key(name), reason)
+
+    def get(self, name: str, kind: type | tuple[type, ...], default: Any) -> Any:
+        self.seen.add(name)
+        if name not in self.raw:
+            return default
+        value = self.raw[name]
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        # bool is an int in Python; never accept it where a number is meant.
+        if isinstance(value, bool) and bool not in kinds:
+            raise self.error(name, f"must be {_kind_name(kinds)}, got a boolean")
+        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, kinds):
+            raise self.error(name, f"must be {_kind_name(kinds)}, got {type(value).__name__}")
+        return value
+
+    def number(self, name: str, default: float, low: float, high: float = float("inf"),
+               low_open: bool = False) -> float:
+        value = self.get(name, float, default)
+        if value != value or (value <= low if low_open else value < low) or value > high:
+            bound = f"> {low}" if low_open else f">= {low}"
+            upper = "" if high == float("inf") else f" and <= {high}"
+            raise self.error(name, f"must be {bound}{upper}, got {value}")
+        return value
+
+    def integer(self, name: str, default: int, low: int, high: int | None = None) -> int:
+        value = self.get(name, int, default)
+        if value < low or (high is not None and value > high):
+            upper = "" if high is None else f" and <= {high}"
+            raise self.error(name, f"must be an integer >= {low}{upper}, got {value}")
+        return value
+
+    def table(self, name: str) -> _Table:
+        self.seen.add(name)
+        return _Table(self.raw.get(name, {}), self.source, self.key(name))
+
+    def done(self) -> None:
+        unknown = sorted(set(self.raw) - self.seen)
+        if unknown:
+            raise self.error(unknown[0], "unknown key")
+
+
+def _kind_name(kinds: tuple[type, ...]) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "a boolean",
+             list: "a list", dict: "a table"}
+    return " or ".join(names.get(k, k.__name__) for k in kinds)
+
+
+def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
+    """Validate TOML-shaped data into a `Scenario` (the file loader and overrides both use this)."""
+    top = _Table(raw, source, "")
+    name = top.get("name", str, "scenario")
+    seed = top.integer("seed", 1, 0, 2**63 - 1)
+    description = top.get("description", str, "")
+    layout = _parse_layout(top.table("layout"))
+    fleet = _parse_fleet(top.table("fleet"))
+    tasks = _parse_tasks(top.table("tasks"))
+    planner = _parse_planner(top.table("planner"))
+    uncertainty = _parse_uncertainty(top.table("uncertainty"))
+    robot = _parse_robot(top.table("robot"))
+    sim = _parse_sim(top.table("sim"))
+    top.done()
+    return Scenario(name=name, seed=seed, description=description, layout=layout, fleet=fleet,
+                    tasks=tasks, planner=planner, uncertainty=uncertainty, robot=robot, sim=sim,
+                    source=source)
+
+
+def _parse_layout(t: _Table) -> LayoutConfig:
+    d = LayoutConfig()
+    generator = t.get("generator", str, d.generator)
+    if generator != "grid":
+        raise t.error("generator", f"unknown generator {generator!r} (known: grid)")
+    floor = t.get("floor_m", list, list(d.floor_m))
+    if len(floor) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                                  for v in floor):
+        raise t.error("floor_m", "must be [width, height] in metres")
+    if not all(v > 0 for v in floor):
+        raise t.error("floor_m", f"width and height must be > 0, got {floor}")
+    cell = t.number("cell_m", d.cell_m, 0.0, low_open=True)
+    face = t.integer("face_cells", d.face_cells, 2, 1000)
+    split = t.get("split_blocks", bool, d.split_blocks)
+    specs = {}
+    for kind in STATION_KINDS:
+        sub = t.table(kind)
+        default = getattr(d, kind)
+        blocks = sub.integer("blocks", default.blocks, 1 if kind != "working" else 1)
+        size = sub.integer("block_size", default.block_size, 1)
+        areas = sub.get("areas", list, [])
+        if areas and (len(areas) != blocks or not all(isinstance(a, str) and a for a in areas)):
+            raise sub.error("areas", f"must list {blocks} non-empty names, one per block")
+        if len(set(areas)) != len(areas):
+            raise sub.error("areas", "names must be unique")
+        if size > face and not split:
+            raise sub.error("block_size", f"{size} stations do not fit a street face of "
+                            f"{face} cells (layout.face_cells); set layout.split_blocks = true")
+        sub.done()
+        specs[kind] = BlockSpec(blocks, size, tuple(areas))
+    all_areas = [a for s in specs.values() for a in s.areas]
+    if len(set(all_areas)) != len(all_areas):
+        raise t.error("areas", "area names must be unique across station kinds")
+    t.done()
+    return LayoutConfig(floor_m=(float(floor[0]), float(floor[1])), cell_m=cell, face_cells=face,
+                        split_blocks=split, generator=generator, **specs)
+
+
+def _parse_fleet(t: _Table) -> FleetConfig:
+    d = FleetConfig()
+    robots = t.integer("robots", d.robots, 1)
+    start = t.get("start", (str, list), d.start)
+    if isinstance(start, str):
+        if start != "spread":
+            raise t.error("start", f"must be \"spread\" or a list of robot station names, "
+                          f"got {start!r}")
+    else:
+        if len(start) != robots:
+            raise t.error("start", f"lists {len(start)} stations for {robots} robots")
+        if not all(isinstance(s, str) for s in start) or len(set(start)) != len(start):
+            raise t.error("start", "must be distinct station names")
+        start = tuple(start)
+    t.done()
+    return FleetConfig(robots=robots, start=start)
+
+
+def _parse_tasks(t: _Table) -> TasksConfig:
+    d = TasksConfig()
+    count = t.integer("count", d.count, 0)
+    frequency = t.number("frequency", d.frequency, 0.0, low_open=True)
+    fixed_raw = t.get("fixed", list, [])
+    fixed = []
+    for i, item in enumerate(fixed_raw):
+        sub = _Table(item, t.source, f"{t.key('fixed')}[{i}]")
+        publish = sub.integer("publish", 0, 0)
+        pickup = sub.get("pickup", str, "")
+        working = sub.get("working", str, "")
+        if not pickup or not working:
+            raise sub.error("pickup" if not pickup else "working", "is required")
+        sub.done()
+        fixed.append(TaskSpec(publish, pickup, working))
+    if fixed:
+        count = len(fixed)
+    t.done()
+    return TasksConfig(count=count, frequency=frequency, fixed=tuple(fixed))
+
+
+def _parse_planner(t: _Table) -> PlannerConfig:
+    d = PlannerConfig()
+    out = PlannerConfig(
+        k=t.integer("k", d.k, 1, 100),
+        kh=t.number("kh", d.kh, 0.0),
+        kl=t.number("kl", d.kl, 0.0),
+        horizon=t.integer("horizon", d.horizon, 2, 1000),
+        rolling=t.get("rolling", bool, d.rolling),
+        reroute_threshold=t.number("reroute_threshold", d.reroute_threshold, 0.0),
+        deadlock_steps=t.integer("deadlock_steps", d.deadlock_steps, 10),
+    )
+    t.done()
+    return out
+
+
+def _parse_uncertainty(t: _Table) -> UncertaintyConfig:
+    level = t.integer("level", 1, 0, 5)
+    fm = t.get("fm", float, None)
+    fc = t.get("fc", float, None)
+    if fm is not None and not 0.0 <= fm <= 1.0:
+        raise t.error("fm", f"must be a fraction in [0, 1], got {fm}")
+    if fc is not None and not 0.0 < fc <= 1.0:
+        raise t.error("fc", f"must be a probability in (0, 1], got {fc}")
+    t.done()
+    return UncertaintyConfig(level=level, fm=fm, fc=fc)
+
+
+def _parse_robot(t: _Table) -> RobotConfig:
+    d = RobotConfig()
+    out = RobotConfig(
+        length_m=t.number("length_m", d.length_m, 0.0, low_open=True),
+        width_m=t.number("width_m", d.width_m, 0.0, low_open=True),
+        max_speed=t.number("max_speed", d.max_speed, 0.0, low_open=True),
+        accel=t.number("accel", d.accel, 0.0, low_open=True),
+        decel=t.number("decel", d.decel, 0.0, low_open=True),
+    )
+    t.done()
+    return out
+
+
+def _parse_sim(t: _Table) -> SimConfig:
+    d = SimConfig()
+    control = t.number("control_step_s", d.control_step_s, 0.0, low_open=True)
+    step = t.number("step_length_s", d.step_length_s, 0.0, high=control, low_open=True)
+    out = SimConfig(
+        control_step_s=control,
+        step_length_s=step,
+        service_s=t.number("service_s", d.service_s, 0.0),
+        max_steps=t.integer("max_steps", d.max_steps, 1),
+    )
+    t.done()
+    return out

@@ -1,0 +1,29 @@
+"""The one error type users see: bad input, reported as a single line naming file, key and reason.
+
+Everything that rejects user input (scenario files, CLI overrides, layouts that break a criterion)
+raises `InputError`; the CLI turns it into one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+
+class InputError(Exception):
+    """Bad user input: `source` is the file (or "--option"), `key` the dotted key, `reason` why."""
+
+    def __init__(self, source: str, key: str, reason: str) -> None:
+        self.source = source
+        self.key = key
+        self.reason = reason
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        where = f"{self.source}: {self.key}" if self.key else self.source
+        return f"{where}: {self.reason}"
+
+
+class CriterionError(InputError):
+    """A layout that breaks one of the well-formedness or sector criteria (C1, C2, sector_*)."""
+
+    def __init__(self, source: str, criterion: str, reason: str) -> None:
+        self.criterion = criterion
+        super().__init__(source, criterion, reason)

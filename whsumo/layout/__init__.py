@@ -1,0 +1,53 @@
+"""Layer 1, the floor: cells, lanes, stations, sectors, generators and the criteria checks.
+
+`build_layout(scenario)` turns a validated scenario into a `Layout`; `validate_layout` runs every
+criterion and raises a `CriterionError` naming the first that fails. Pure Python, no SUMO.
+"""
+
+from __future__ import annotations
+
+from whsumo.config import Scenario
+from whsumo.errors import CriterionError
+from whsumo.layout.criteria import CRITERIA, Check, check_all
+from whsumo.layout.grid import build_grid
+from whsumo.layout.model import CellKind, Junction, Layout, Link, Sector, Station
+
+__all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "Sector", "Station",
+           "build_layout", "validate_layout"]
+
+
+def build_layout(scenario: Scenario) -> Layout:
+    """The floor of `scenario`, with station names checked against the fleet and task list."""
+    layout = build_grid(scenario.layout, source=scenario.source, name=scenario.name)
+    _check_names(layout, scenario)
+    return layout
+
+
+def validate_layout(layout: Layout, scenario: Scenario) -> list[Check]:
+    """All criteria; raises `CriterionError` for the first one that fails."""
+    checks = check_all(layout, scenario.fleet.robots)
+    for check in checks:
+        if not check.ok:
+            raise CriterionError(scenario.source, check.name, check.reason)
+    return checks
+
+
+def _check_names(layout: Layout, scenario: Scenario) -> None:
+    from whsumo.errors import InputError
+
+    if not isinstance(scenario.fleet.start, str):
+        for name in scenario.fleet.start:
+            station = layout.station_by_name.get(name)
+            if station is None or station.kind != "robot":
+                raise InputError(scenario.source, "fleet.start",
+                                 f"{name!r} is not a robot station of this floor")
+    areas = {s.area for s in layout.stations_of_kind("working")}
+    for i, task in enumerate(scenario.tasks.fixed):
+        pickup = layout.station_by_name.get(task.pickup)
+        if pickup is None or pickup.kind != "task":
+            raise InputError(scenario.source, f"tasks.fixed[{i}].pickup",
+                             f"{task.pickup!r} is not a task station of this floor")
+        working = layout.station_by_name.get(task.working)
+        if task.working not in areas and (working is None or working.kind != "working"):
+            raise InputError(scenario.source, f"tasks.fixed[{i}].working",
+                             f"{task.working!r} is neither a working station nor a working area")

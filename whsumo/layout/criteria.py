@@ -1,0 +1,126 @@
+"""Well-formedness checks: the paper's C1, C2 and its three sector criteria, on any layout.
+
+Each check returns a `Check` (name, ok, reason) so `whsumo validate` can report all of them; the
+first failed one becomes a `CriterionError`. The checks work on the move graph and the sector
+assignment only, so they judge hand-made layouts as strictly as generated ones.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from whsumo.layout.model import CellKind, Layout
+
+CRITERIA = ("C1", "C2", "sector_one_intersection", "sector_single_entryway",
+            "sector_entry_to_exit")
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    reason: str = ""
+
+
+def check_c1(layout: Layout, robots: int) -> Check:
+    """C1: no fewer robot stations than robots."""
+    n = len(layout.stations_of_kind("robot"))
+    if n < robots:
+        return Check("C1", False, f"{robots} robots but only {n} robot stations")
+    return Check("C1", True)
+
+
+def check_c2(layout: Layout) -> Check:
+    """C2: between any two stations a path exists that passes through no other station."""
+    stations = layout.stations
+    if len(stations) < 2:
+        return Check("C2", True)
+    bays = {s.cell for s in stations}
+    road = layout.graph.subgraph([c for c in layout.graph.nodes if c not in bays])
+    scc = list(nx.strongly_connected_components(road))
+    component = {c: i for i, comp in enumerate(scc) for c in comp}
+    condensed = nx.condensation(road, scc)
+    leaves = {}
+    for s in stations:
+        outs = {component[v] for v in layout.graph.successors(s.cell) if v not in bays}
+        ins = {component[u] for u in layout.graph.predecessors(s.cell) if u not in bays}
+        if not outs or not ins:
+            verb = "left" if not outs else "reached"
+            return Check("C2", False, f"station {s.name} cannot be {verb} without passing "
+                         "another station")
+        leaves[s.name] = (outs, ins)
+    if len(scc) == 1:
+        return Check("C2", True)
+    # Several road components: every station's exits must reach every station's entries.
+    reach = {c: nx.descendants(condensed, c) | {c} for c in condensed.nodes}
+    for s in stations:
+        outs, _ = leaves[s.name]
+        reachable = set().union(*(reach[c] for c in outs))
+        for t in stations:
+            if t is not s and not (leaves[t.name][1] & reachable):
+                return Check("C2", False, f"no path from station {s.name} to {t.name} that "
+                             "passes no other station")
+    return Check("C2", True)
+
+
+def check_one_intersection(layout: Layout) -> Check:
+    """Sector criterion 1: each sector holds exactly one intersection."""
+    junction_cells = np.flatnonzero(layout.kind == CellKind.JUNCTION)
+    undirected = layout.graph.subgraph(junction_cells.tolist()).to_undirected()
+    count = Counter()
+    for component in nx.connected_components(undirected):
+        sectors = {int(layout.sector_of[c]) for c in component}
+        if len(sectors) > 1:
+            return Check("sector_one_intersection", False,
+                         f"an intersection is split across sectors {sorted(sectors)}")
+        count[sectors.pop()] += 1
+    for sector in layout.sectors:
+        if count[sector.id] != 1:
+            return Check("sector_one_intersection", False,
+                         f"sector {sector.id} holds {count[sector.id]} intersections")
+    return Check("sector_one_intersection", True)
+
+
+def check_single_entryway(layout: Layout) -> Check:
+    """Sector criterion 2: between neighbouring sectors exactly one entryway each way."""
+    crossings = Counter()
+    for u, v in layout.graph.edges:
+        a, b = int(layout.sector_of[u]), int(layout.sector_of[v])
+        if a != b:
+            crossings[(a, b)] += 1
+    for (a, b), n in sorted(crossings.items()):
+        if n != 1:
+            return Check("sector_single_entryway", False,
+                         f"{n} entryways from sector {a} into sector {b}")
+        if (b, a) not in crossings:
+            return Check("sector_single_entryway", False,
+                         f"sector {a} leads into sector {b} but no entryway leads back")
+    return Check("sector_single_entryway", True)
+
+
+def check_entry_to_exit(layout: Layout) -> Check:
+    """Sector criterion 3: in each sector every entryway reaches every exit-way, passing no bay."""
+    for sector in layout.sectors:
+        inside = [c for c in sector.cells if layout.kind[c] != CellKind.BAY]
+        local = layout.graph.subgraph(inside)
+        for entry in sector.entryways:
+            if layout.kind[entry] == CellKind.BAY:
+                return Check("sector_entry_to_exit", False,
+                             f"sector {sector.id}: entryway cell {entry} is a station")
+            reached = nx.descendants(local, entry) | {entry}
+            missing = [x for x in sector.exitways if x not in reached]
+            if missing:
+                return Check("sector_entry_to_exit", False,
+                             f"sector {sector.id}: entryway cell {entry} cannot reach exit-way "
+                             f"cell {missing[0]} without passing a station")
+    return Check("sector_entry_to_exit", True)
+
+
+def check_all(layout: Layout, robots: int) -> list[Check]:
+    """Every criterion, in the order of CRITERIA."""
+    return [check_c1(layout, robots), check_c2(layout), check_one_intersection(layout),
+            check_single_entryway(layout), check_entry_to_exit(layout)]
