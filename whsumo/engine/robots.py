@@ -1,0 +1,66 @@
+"""The robot life cycle as an explicit state machine, and the fleet's per-robot state arrays.
+
+IDLE (parked at a robot station) -> TO_PICKUP -> PICKING -> TO_WORKING -> DROPPING -> RETURNING
+-> IDLE; a robot that delivered is free at once (C5): from DROPPING it either takes its next task
+(TO_PICKUP) or heads to a free robot station it reserves (RETURNING), and a RETURNING robot may
+be given a task on the way. `advance` refuses any other transition, so a bookkeeping error shows
+up where it happens instead of as a robot in an impossible state.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class RobotState(Enum):
+    IDLE = "idle"
+    TO_PICKUP = "to_pickup"
+    PICKING = "picking"
+    TO_WORKING = "to_working"
+    DROPPING = "dropping"
+    RETURNING = "returning"
+
+
+TRANSITIONS: dict[RobotState, frozenset[RobotState]] = {
+    RobotState.IDLE: frozenset({RobotState.TO_PICKUP}),
+    RobotState.TO_PICKUP: frozenset({RobotState.PICKING}),
+    RobotState.PICKING: frozenset({RobotState.TO_WORKING}),
+    RobotState.TO_WORKING: frozenset({RobotState.DROPPING}),
+    RobotState.DROPPING: frozenset({RobotState.TO_PICKUP, RobotState.RETURNING}),
+    RobotState.RETURNING: frozenset({RobotState.IDLE, RobotState.TO_PICKUP}),
+}
+
+FREE_STATES = frozenset({RobotState.IDLE, RobotState.RETURNING})
+MOVING_STATES = frozenset({RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING})
+SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
+
+
+class Fleet:
+    """Per-robot state in plain lists indexed by robot id (cheap to read in the step loop)."""
+
+    def __init__(self, start_cells: list[int]) -> None:
+        n = len(start_cells)
+        self.n = n
+        self.pos = list(start_cells)
+        self.state = [RobotState.IDLE] * n
+        self.task = [None] * n
+        self.goal: list[int | None] = [None] * n
+        self.home: list[int | None] = list(start_cells)  # robot station held (parked/reserved)
+        self.service_left = [0] * n
+        self.route: list[list[int]] = [[] for _ in range(n)]
+        self.route_cost: list[list[float]] = [[] for _ in range(n)]
+        self.connected = [True] * n
+        self.last_plan: list[list[int]] = [[c] for c in start_cells]
+        self.moves_offline = [0] * n
+        self.last_progress = [0] * n
+
+    def advance(self, robot: int, new: RobotState, step: int) -> None:
+        old = self.state[robot]
+        if new not in TRANSITIONS[old]:
+            raise RuntimeError(f"robot {robot}: illegal transition {old.value} -> {new.value}")
+        self.state[robot] = new
+        self.last_progress[robot] = step
+
+    def is_free(self, robot: int) -> bool:
+        """Free for a new task: idle or on its way back, and reachable by radio."""
+        return self.state[robot] in FREE_STATES and self.connected[robot]

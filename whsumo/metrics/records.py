@@ -1,0 +1,143 @@
+"""Per-step and per-task records, the paper's indices, and the run folder's files.
+
+`RunRecorder` collects one `StepRecord` per control step; `summarise` computes the indices the
+paper defines (Makespan, AveCalTime, AveDelay, AveLost, AveTaskWaitingTime, AveTaskFinishTime,
+MaxMaxHeatValue, AveMaxHeatValue, AveAveHeatValue) plus throughput and safety counts.
+`write_run` writes summary.json, tasks.csv and steps.csv atomically: each file is written to a
+temporary name and renamed, so a half-written file never looks whole.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup",
+                "working")
+TIMING_COLUMNS = ("cal_time",)
+
+
+@dataclass
+class StepRecord:
+    step: int
+    cal_time: float
+    delayed: int
+    lost: int
+    max_heat: float
+    mean_heat: float
+    tasks_waiting: int
+    tasks_in_progress: int
+    tasks_finished: int
+    moving: int
+    safety_stops: int
+
+
+@dataclass
+class RunRecorder:
+    steps: list[StepRecord]
+
+    def __init__(self) -> None:
+        self.steps = []
+
+    def add(self, record: StepRecord) -> None:
+        self.steps.append(record)
+
+
+def summarise(steps: list[StepRecord], tasks: list, published: int,
+              extra: dict[str, Any]) -> dict[str, Any]:
+    """The run's indices as one flat dict (the core of summary.json)."""
+    finished = [t for t in tasks if t.finished is not None]
+    picked = [t for t in tasks if t.picked is not None]
+    makespan = max((t.finished for t in finished), default=0) if finished else 0
+    if steps:
+        cal = np.array([s.cal_time for s in steps])
+        max_heat = np.array([s.max_heat for s in steps])
+        mean_heat = np.array([s.mean_heat for s in steps])
+    else:
+        cal = max_heat = mean_heat = np.zeros(1)
+
+    def mean(values: list[float]) -> float:
+        return float(np.mean(values)) if values else 0.0
+
+    summary = {
+        "makespan": int(makespan),
+        "steps": len(steps),
+        "ave_cal_time": float(cal.mean()),
+        "p95_cal_time": float(np.percentile(cal, 95)),
+        "ave_delay": mean([s.delayed for s in steps]),
+        "ave_lost": mean([s.lost for s in steps]),
+        "ave_task_waiting_time": mean([t.picked - t.published for t in picked]),
+        "ave_task_finish_time": mean([t.finished - t.published for t in finished]),
+        "max_max_heat": float(max_heat.max()),
+        "ave_max_heat": float(max_heat.mean()),
+        "ave_ave_heat": float(mean_heat.mean()),
+        "tasks_published": int(published),
+        "tasks_finished": len(finished),
+        "throughput": len(finished) / makespan if makespan else 0.0,
+        "safety_stops": int(sum(s.safety_stops for s in steps)),
+    }
+    summary.update(extra)
+    return summary
+
+
+def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
+    """One row per task, columns TASK_COLUMNS (empty where an instant has not happened)."""
+    rows = []
+    for t in sorted(tasks, key=lambda t: t.id):
+        rows.append({
+            "task": t.id, "published": t.published,
+            "assigned": "" if t.assigned is None else t.assigned,
+            "picked": "" if t.picked is None else t.picked,
+            "finished": "" if t.finished is None else t.finished,
+            "robot": "" if t.robot is None else t.robot,
+            "pickup": station_names[t.pickup],
+            "working": "" if t.working is None else station_names[t.working],
+        })
+    return rows
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as handle:
+            write(handle)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]],
+              steps: list[StepRecord]) -> None:
+    """Write summary.json, tasks.csv and steps.csv into `out_dir`; summary.json goes last, so a
+    folder with a summary.json holds a complete run."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "summary.json").unlink(missing_ok=True)
+
+    def write_tasks(handle) -> None:
+        writer = csv.DictWriter(handle, fieldnames=TASK_COLUMNS)
+        writer.writeheader()
+        writer.writerows(tasks)
+
+    def write_steps(handle) -> None:
+        names = [f.name for f in fields(StepRecord)]
+        writer = csv.DictWriter(handle, fieldnames=names)
+        writer.writeheader()
+        for record in steps:
+            row = asdict(record)
+            row["cal_time"] = f"{record.cal_time:.6f}"
+            row["max_heat"] = f"{record.max_heat:.6f}"
+            row["mean_heat"] = f"{record.mean_heat:.6f}"
+            writer.writerow(row)
+
+    _atomic_write(out_dir / "tasks.csv", write_tasks)
+    _atomic_write(out_dir / "steps.csv", write_steps)
+    _atomic_write(out_dir / "summary.json",
+                  lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"))

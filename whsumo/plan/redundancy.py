@@ -1,0 +1,50 @@
+"""K-step redundancy for robots that lost their radio link (paper, IV.B.3).
+
+A disconnected robot keeps following the road-level path it was last given for at most K moves,
+and stops early at its sector's exit-way. The coordinator cannot see it, so it estimates the
+robot's reach from the same last path: the robot's cell plus the next cells of that path, up to
+K moves, cut at the first exit-way. Those cells are closed to other robots, and robots already
+inside them are halted, until the link is back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Container, Sequence
+
+
+def spatial_route(plan: Sequence[int]) -> list[int]:
+    """The cells of a space-time plan in order, waits removed."""
+    route: list[int] = []
+    for cell in plan:
+        if not route or route[-1] != cell:
+            route.append(cell)
+    return route
+
+
+def k_step_reach(plan: Sequence[int], position: int, k: int,
+                 exitways: Container[int]) -> list[int]:
+    """Cells a disconnected robot at `position` may still reach following `plan` (K moves)."""
+    route = spatial_route(plan)
+    if position not in route:
+        return [position]
+    i = route.index(position)
+    reach = [position]
+    if position in exitways:
+        return reach
+    for cell in route[i + 1: i + 1 + k]:
+        reach.append(cell)
+        if cell in exitways:
+            break
+    return reach
+
+
+def next_move_disconnected(plan: Sequence[int], position: int, moves_done: int, k: int,
+                           exitways: Container[int]) -> int:
+    """Where a disconnected robot goes next on its own: one cell along its last plan, or stay."""
+    if moves_done >= k or position in exitways:
+        return position
+    route = spatial_route(plan)
+    if position not in route:
+        return position
+    i = route.index(position)
+    return route[i + 1] if i + 1 < len(route) else position
