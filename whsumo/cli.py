@@ -19,7 +19,8 @@ DEFAULT_SCENARIO = "paper"
 def _scenario_path(value: str) -> Path:
     """A scenario argument: a file path, or the name of a shipped scenario (paper, lab)."""
     path = Path(value)
-    if path.exists() or path.suffix == ".toml" or "/" in value:
+    # is_file, not exists: a folder named like a shipped scenario (e.g. paper/) must not shadow it.
+    if path.is_file() or path.suffix == ".toml" or "/" in value:
         return path
     from whsumo.config import shipped_scenario
 

@@ -10,6 +10,7 @@ the CLI or a sweep) build a new one with `with_overrides`.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -150,14 +151,20 @@ class Scenario:
 
         Values are validated like file values; the source of an error is "--override".
         """
-        raw = to_dict(self)
-        for section, values in sections.items():
-            if section in ("seed", "name", "description"):
-                raw[section] = values
-                continue
-            raw.setdefault(section, {})
-            raw[section].update(values)
-        return parse_scenario(raw, source=self.source)
+        raw = _merged(to_dict(self), sections)
+        # The file was valid before, so a problem now is the override's; the result keeps the file.
+        return dataclasses.replace(parse_scenario(raw, source="--override"), source=self.source)
+
+
+def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """`base` with `changes` merged in, nested tables (layout.robot) key by key; a new dict."""
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def to_dict(scenario: Scenario) -> dict[str, Any]:
@@ -240,7 +247,8 @@ class _Table:
     def number(self, name: str, default: float, low: float, high: float = float("inf"),
                low_open: bool = False) -> float:
         value = self.get(name, float, default)
-        if value != value or (value <= low if low_open else value < low) or value > high:
+        # TOML allows nan and inf; neither is a usable size, rate or weight.
+        if not math.isfinite(value) or (value <= low if low_open else value < low) or value > high:
             bound = f"> {low}" if low_open else f">= {low}"
             upper = "" if high == float("inf") else f" and <= {high}"
             raise self.error(name, f"must be {bound}{upper}, got {value}")
@@ -297,8 +305,8 @@ def _parse_layout(t: _Table) -> LayoutConfig:
     if len(floor) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool)
                                   for v in floor):
         raise t.error("floor_m", "must be [width, height] in metres")
-    if not all(v > 0 for v in floor):
-        raise t.error("floor_m", f"width and height must be > 0, got {floor}")
+    if not all(v > 0 and math.isfinite(v) for v in floor):
+        raise t.error("floor_m", f"width and height must be finite and > 0, got {floor}")
     cell = t.number("cell_m", d.cell_m, 0.0, low_open=True)
     face = t.integer("face_cells", d.face_cells, 2, 1000)
     split = t.get("split_blocks", bool, d.split_blocks)

@@ -25,7 +25,7 @@ from whsumo.metrics.records import StepRecord
 from whsumo.plan.allocation import nearest_cell, nearest_free_robot
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
-from whsumo.plan.redundancy import k_step_reach, next_move_disconnected, spatial_route
+from whsumo.plan.redundancy import k_step_reach, next_move_disconnected
 from whsumo.plan.routing import SectorRouter
 from whsumo.plan.tasks import TaskBoard, TaskState, TaskStream
 
@@ -87,7 +87,8 @@ class DiscreteEngine:
         self.sector_of = layout.sector_of.tolist()
         self.sector_of_np = layout.sector_of.astype(np.int64)
         graph = layout.sector_graph()
-        self.crossing = {(a, b): (d["exitway"], d["entryway"]) for a, b, d in graph.edges(data=True)}
+        self.crossing = {(a, b): (d["exitway"], d["entryway"])
+                         for a, b, d in graph.edges(data=True)}
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
         self.exit_of_entry = {e: x for x, e in self.crossing.values()}
         self.neighbours = [sorted(graph.successors(s)) for s in range(len(layout.sectors))]

@@ -30,7 +30,7 @@ def check_c1(layout: Layout, robots: int) -> Check:
     """C1: no fewer robot stations than robots."""
     n = len(layout.stations_of_kind("robot"))
     if n < robots:
-        return Check("C1", False, f"{robots} robots but only {n} robot stations")
+        return Check("C1", False, f"{robots} robots (fleet.robots) but only {n} robot stations")
     return Check("C1", True)
 
 

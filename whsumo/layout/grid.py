@@ -68,7 +68,8 @@ def build_grid(config: LayoutConfig, source: str = "<memory>", name: str = "floo
     junction_id: dict[tuple[int, int], int] = {}
     for j, y in enumerate(jy):
         for i, x in enumerate(jx):
-            sw, se = builder.cell(x, y, CellKind.JUNCTION), builder.cell(x + 1, y, CellKind.JUNCTION)
+            sw = builder.cell(x, y, CellKind.JUNCTION)
+            se = builder.cell(x + 1, y, CellKind.JUNCTION)
             ne = builder.cell(x + 1, y + 1, CellKind.JUNCTION)
             nw = builder.cell(x, y + 1, CellKind.JUNCTION)
             for a, b in ((sw, se), (se, ne), (ne, nw), (nw, sw)):
@@ -161,6 +162,7 @@ def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], 
     taken.update(robot)
     task = [f for f in rest if f not in taken][: need["task"]]
     chosen = {"robot": robot, "task": task, "working": working}
+    names: set[str] = set()
     for kind in STATION_KINDS:
         spec = getattr(config, kind)
         kind_faces = sorted(chosen[kind], key=lambda f: (f.row, f.column, f.upper))
@@ -184,6 +186,11 @@ def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], 
                 bay = builder.cell(x, face.y, CellKind.BAY)
                 access = builder.cell_at[(x, face.access_y)]
                 builder.moves.extend([(access, bay), (bay, access)])
-                builder.stations.append(Station(f"{area}{sep}{k + 1}", kind, index, area, bay,
-                                                access))
+                name = f"{area}{sep}{k + 1}"
+                # A chosen area name can equal a default one (R1, T2, W3): names must stay unique.
+                if name in names:
+                    raise InputError(source, f"layout.{kind}.areas", f"station name {name!r} "
+                                     "is already used by another block; choose other area names")
+                names.add(name)
+                builder.stations.append(Station(name, kind, index, area, bay, access))
                 index += 1

@@ -53,7 +53,7 @@ class SectorRouter:
         `first_hops` restricts the first step to those neighbours (a robot on a lane that
         leaves its sector can only go where that lane goes); `last_hops` restricts the sector
         the target is entered from (a station is reached only from its own lane). The path may
-        come back through `source`, or end there when the target is there.
+        pass through `source` or `target` on the way, and may end where it started.
         """
         if first_hops is None:
             if source == target:
@@ -62,52 +62,52 @@ class SectorRouter:
         cx, cy = self.centre[:, 0].tolist(), self.centre[:, 1].tolist()
         tx, ty = cx[target], cy[target]
         w = self._weights_list
-        again = self.n  # `source` entered a second time, searched as its own node
+        arrived = self.n  # virtual node: `target` entered through an allowed last hop
+        again = self.n + 1  # virtual node: `source` entered a second time
 
         def real(node: int) -> int:
             return source if node == again else node
 
-        goal = again if target == source else target
+        entry_ok = None if last_hops is None else set(last_hops)
         best: dict[int, float] = {}
         parent: dict[int, int] = {}
-        heap = []
+        heap: list[tuple[float, int, float, int]] = []
         counter = 0
-        entry_ok = None if last_hops is None else set(last_hops)
+
+        def relax(node: int, nxt: int, g: float) -> None:
+            nonlocal counter
+            candidates = [again if nxt == source else nxt]
+            if nxt == target and (entry_ok is None or (source if node == -1 else real(node))
+                                  in entry_ok):
+                candidates.append(arrived)
+            for cand in candidates:
+                if g < best.get(cand, math.inf):
+                    best[cand] = g
+                    parent[cand] = node
+                    counter += 1
+                    at = real(nxt)
+                    h = 0.0 if cand == arrived else math.hypot(cx[at] - tx, cy[at] - ty)
+                    heapq.heappush(heap, (g + h, counter, g, cand))
+
         for nxt in first_hops:
-            node = again if nxt == source else nxt
-            if node == goal and entry_ok is not None and source not in entry_ok:
-                continue
-            g = w[self.edge_index[(source, nxt)]]
-            if g < best.get(node, math.inf):
-                best[node] = g
-                parent[node] = -1
-                counter += 1
-                heap.append((g + math.hypot(cx[nxt] - tx, cy[nxt] - ty), counter, g, node))
-        heapq.heapify(heap)
+            relax(-1, nxt, w[self.edge_index[(source, nxt)]])
         closed = set()
         while heap:
             _, _, g, node = heapq.heappop(heap)
-            if node == goal:
+            if node == arrived:
                 break
             if node in closed:
                 continue
             closed.add(node)
             for nxt, e in self.out[real(node)]:
-                ng = g + w[e]
-                nxt_node = again if nxt == source else nxt
-                if nxt_node == goal and entry_ok is not None and real(node) not in entry_ok:
-                    continue
-                if ng < best.get(nxt_node, math.inf):
-                    best[nxt_node] = ng
-                    parent[nxt_node] = node
-                    counter += 1
-                    h = math.hypot(cx[nxt] - tx, cy[nxt] - ty)
-                    heapq.heappush(heap, (ng + h, counter, ng, nxt_node))
-        if goal not in parent:
+                relax(node, nxt, g + w[e])
+        if arrived not in parent:
             raise ValueError(f"no sector path from {source} to {target}")
-        path = [goal]
-        while parent[path[-1]] != -1:
-            path.append(parent[path[-1]])
+        path = [target]
+        node = parent[arrived]
+        while node != -1:
+            path.append(real(node))
+            node = parent[node]
         path.append(source)
         path.reverse()
-        return [real(node) for node in path]
+        return path

@@ -1,0 +1,84 @@
+"""The robots: their vType (from the sumo_net/ template and scenario.robot), where each starts,
+and the route file that parks every robot at its start station at t = 0.
+
+`start_stations` is the one place that decides where robot i starts; the engines reuse it.
+A robot departs at its station's stop position (`departPos="stop"`) and parks in the off-road
+parkingArea until the end of the run, so an idle fleet blocks no lane; a controller moves it on by
+replacing that stop.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from whsumo.config import Scenario
+from whsumo.errors import InputError
+from whsumo.layout.model import Layout, Station
+from whsumo.net.ids import edge_id, vehicle_id
+from whsumo.net.xmlio import num, template, write_xml
+
+VTYPE_ID = "robot"
+VTYPE_TEMPLATE = "robot.vtype.xml"
+MIN_GAP_CELLS = 0.05  # standstill gap between robots, as a fraction of a cell
+
+
+def start_stations(layout: Layout, scenario: Scenario) -> list[Station]:
+    """The robot station each robot starts at, robot 0 first.
+
+    "spread": robot i parks at robot station floor(i * n_robot_stations / robots), so the fleet
+    is spread evenly over all robot stations; a list of names: those stations in order.
+    """
+    robots = scenario.fleet.robots
+    start = scenario.fleet.start
+    if not isinstance(start, str):
+        try:
+            return [layout.station_by_name[name] for name in start]
+        except KeyError as exc:
+            raise InputError(scenario.source, "fleet.start",
+                             f"{exc.args[0]!r} is not a station of this floor") from None
+    pool = sorted(layout.stations_of_kind("robot"), key=lambda s: s.index)
+    if robots > len(pool):
+        raise InputError(scenario.source, "fleet.robots", f"{robots} robots but only "
+                         f"{len(pool)} robot stations (criterion C1)")
+    return [pool[(i * len(pool)) // robots] for i in range(robots)]
+
+
+def robot_vtype(scenario: Scenario, cell_m: float) -> ET.Element:
+    """The robots' <vType>: the shipped template with the scenario's body, drive and step."""
+    root = template(VTYPE_TEMPLATE)
+    vtype = root.find("vType")
+    robot = scenario.robot
+    vtype.set("id", VTYPE_ID)
+    vtype.set("length", num(robot.length_m))
+    vtype.set("width", num(robot.width_m))
+    vtype.set("maxSpeed", num(robot.max_speed))
+    vtype.set("accel", num(robot.accel))
+    vtype.set("decel", num(robot.decel))
+    vtype.set("apparentDecel", num(robot.decel))
+    vtype.set("emergencyDecel", num(2.0 * robot.decel))
+    # SUMO warns (and may collide) when the headway tau is shorter than a step.
+    vtype.set("tau", num(scenario.sim.step_length_s))
+    vtype.set("minGap", num(MIN_GAP_CELLS * cell_m))
+    return vtype
+
+
+def write_vtype(scenario: Scenario, cell_m: float, path: Path) -> None:
+    """The vType file (an additional file holding the one robot vType)."""
+    root = ET.Element("additional")
+    root.append(robot_vtype(scenario, cell_m))
+    write_xml(root, path, f"whsumo {scenario.name}: robot vType")
+
+
+def write_routes(layout: Layout, scenario: Scenario, until_s: float, path: Path) -> None:
+    """One vehicle per robot, departing at t = 0 parked at its start station until `until_s`."""
+    root = ET.Element("routes")
+    until = num(until_s)
+    for i, station in enumerate(start_stations(layout, scenario)):
+        vehicle = ET.SubElement(root, "vehicle", id=vehicle_id(i), type=VTYPE_ID, depart="0",
+                                departPos="stop")
+        link = int(layout.link_of[station.access])
+        ET.SubElement(vehicle, "route", edges=edge_id(link))
+        ET.SubElement(vehicle, "stop", parkingArea=station.sumo_id, until=until)
+    write_xml(root, path, f"whsumo {scenario.name}: {scenario.fleet.robots} robots parked at "
+              "their start stations")

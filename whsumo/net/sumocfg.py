@@ -1,0 +1,61 @@
+"""The .sumocfg that ties an export together, and the sumo-gui settings file.
+
+The configuration keeps the method's rules: teleporting off, collisions checked at junctions too
+and only reported (a collision is a result, never hidden by removing vehicles), only physical
+contact counts as a collision, the scenario's step length and seed, and a finite end.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from whsumo.config import Scenario
+from whsumo.layout.model import Layout
+from whsumo.net.xmlio import num, template, write_xml
+
+GUI_TEMPLATE = "gui-settings.xml"
+
+
+def end_time_s(scenario: Scenario) -> float:
+    """The end of a run: the scenario's step budget in seconds."""
+    return scenario.sim.max_steps * scenario.sim.control_step_s
+
+
+def write_sumocfg(scenario: Scenario, path: Path, *, net: str, additionals: list[str],
+                  routes: str, gui: str) -> None:
+    """`<name>.sumocfg` naming the other files (relative, so the folder can move)."""
+    root = ET.Element("configuration")
+    sections = {
+        "input": [("net-file", net), ("additional-files", ",".join(additionals)),
+                  ("route-files", routes)],
+        "time": [("begin", "0"), ("end", num(end_time_s(scenario))),
+                 ("step-length", num(scenario.sim.step_length_s))],
+        "processing": [("time-to-teleport", "-1"), ("collision.check-junctions", "true"),
+                       ("collision.action", "warn"), ("collision.mingap-factor", "0")],
+        "random_number": [("seed", str(scenario.seed))],
+        "report": [("no-step-log", "true")],
+        "gui_only": [("gui-settings-file", gui)],
+    }
+    for name, options in sections.items():
+        section = ET.SubElement(root, name)
+        for option, value in options:
+            ET.SubElement(section, option, value=value)
+    write_xml(root, path, f"whsumo {scenario.name}: sumo -c {path.name} (or sumo-gui)")
+
+
+def write_gui_settings(layout: Layout, path: Path,
+                       snapshot: tuple[float, str] | None = None) -> None:
+    """sumo-gui settings: the template with the viewport centred on the floor; `snapshot`
+    (time, png file) makes sumo-gui save a picture, for tests and figures."""
+    root = template(GUI_TEMPLATE)
+    width, height = layout.floor_m
+    viewport = root.find("viewport")
+    if viewport is None:
+        viewport = ET.SubElement(root, "viewport")
+    viewport.set("x", num(width / 2))
+    viewport.set("y", num(height / 2))
+    viewport.set("zoom", "100")
+    if snapshot is not None:
+        ET.SubElement(root, "snapshot", time=num(snapshot[0]), file=snapshot[1])
+    write_xml(root, path, f"whsumo {layout.name}: sumo-gui view settings")
