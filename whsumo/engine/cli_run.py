@@ -1,16 +1,145 @@
-"""The `whsumo run` subcommand: options shared by every engine, and the call into the engine."""
+"""The `whsumo run` subcommand: options shared by every engine, progress, and the end summary.
+
+Options override the scenario file by building a new scenario (`Scenario.with_overrides`); the
+run folder gets summary.json, tasks.csv and steps.csv. Exit code 0 when every task finished with
+no conflict and no deadlock, 1 when the run ended otherwise, 2 for bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+ENGINES = ("discrete",)
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """The scenario overrides every engine accepts (also used by `whsumo sweep`)."""
+    group = parser.add_argument_group("scenario overrides")
+    group.add_argument("--robots", type=int, help="fleet size (robots start spread over the "
+                       "robot stations)")
+    group.add_argument("--tasks", type=int, help="number of online tasks")
+    group.add_argument("--frequency", type=float, help="tasks published per control step")
+    group.add_argument("--level", type=int, choices=range(0, 6), metavar="L",
+                       help="uncertainty level 1-5 of the paper (0 = no faults)")
+    group.add_argument("--fm", type=float, help="fraction of robots delayed each step "
+                       "(overrides the level)")
+    group.add_argument("--fc", type=float, help="probability a disconnected robot reconnects "
+                       "each step (overrides the level)")
+    group.add_argument("--k", type=int, help="K-step redundancy")
+    group.add_argument("--kh", type=float, help="heat weight k_h (0 with --kl 0: shortest-path "
+                       "baseline)")
+    group.add_argument("--kl", type=float, help="abnormal-robot weight k_l")
+    group.add_argument("--horizon", type=int, help="space-time planning window (steps)")
+    group.add_argument("--no-rolling", action="store_true",
+                       help="baseline: plan each leg once and wait on conflict, no rolling "
+                       "replanning")
+    group.add_argument("--max-steps", type=int, help="stop a run that has not finished by then")
+    group.add_argument("--seed", type=int, help="root seed of every random draw")
 
 
 def add_run_parser(sub, add_scenario) -> None:
-    """Register `whsumo run` (filled in by the engine issues)."""
-    run = sub.add_parser("run", help="run a scenario (engine: discrete)")
+    """Register `whsumo run`."""
+    run = sub.add_parser("run", help="run a scenario: tasks, planner, robots; writes "
+                         "summary.json, tasks.csv, steps.csv",
+                         description="Run the lifelong warehouse on a scenario.")
     add_scenario(run, optional=True)
+    run.add_argument("--engine", choices=ENGINES, default="discrete",
+                     help="discrete: the paper's lock-step model (default)")
+    run.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(run)
     run.set_defaults(handler=_cmd_run)
 
 
+def scenario_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario sections the CLI options replace."""
+    sections: dict[str, dict[str, Any]] = {"fleet": {}, "tasks": {}, "uncertainty": {},
+                                           "planner": {}, "sim": {}}
+    pairs = [("robots", "fleet", "robots"), ("tasks", "tasks", "count"),
+             ("frequency", "tasks", "frequency"), ("level", "uncertainty", "level"),
+             ("fm", "uncertainty", "fm"), ("fc", "uncertainty", "fc"), ("k", "planner", "k"),
+             ("kh", "planner", "kh"), ("kl", "planner", "kl"),
+             ("horizon", "planner", "horizon"), ("max_steps", "sim", "max_steps")]
+    for option, section, key in pairs:
+        value = getattr(args, option, None)
+        if value is not None:
+            sections[section][key] = value
+    if getattr(args, "robots", None) is not None:
+        sections["fleet"]["start"] = "spread"
+    if getattr(args, "no_rolling", False):
+        sections["planner"]["rolling"] = False
+    out: dict[str, Any] = {k: v for k, v in sections.items() if v}
+    if getattr(args, "seed", None) is not None:
+        out["seed"] = args.seed
+    return out
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("whsumo run is not built yet")
+    from whsumo.api import load_scenario
+    from whsumo.cli import _scenario_path
+    from whsumo.engine.run import run
+
+    scenario = load_scenario(_scenario_path(args.scenario))
+    scenario = scenario.with_overrides(**scenario_overrides(args))
+    out = Path(args.out or f"runs/{scenario.name}-{args.engine}-s{scenario.seed}")
+    progress, close = _progress_bar(scenario, args.quiet)
+    try:
+        result = run(scenario, engine=args.engine, progress=progress, out_dir=out)
+    finally:
+        close()
+    print_summary(result.summary, out)
+    ok = (result.summary["outcome"] == "finished" and result.summary["conflicts"] == 0
+          and result.summary["deadlocks"] == 0)
+    return 0 if ok else 1
+
+
+def _progress_bar(scenario, quiet: bool):
+    """A rich progress bar over finished tasks on a terminal; nothing elsewhere."""
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("step {task.fields[step]} waiting {task.fields[waiting]} "
+                              "lost {task.fields[lost]}"), TimeElapsedColumn(),
+                   transient=True)
+    bar.start()
+    task = bar.add_task(scenario.name, total=scenario.tasks.count, step=0, waiting=0, lost=0)
+
+    def update(step: int, counts: dict[str, Any]) -> None:
+        if step % 5 == 0:
+            bar.update(task, completed=counts["finished"], total=counts["total"], step=step,
+                       waiting=counts["waiting"], lost=counts["lost"])
+
+    return update, bar.stop
+
+
+def print_summary(summary: dict[str, Any], out: Path | None) -> None:
+    """The one-screen end-of-run summary."""
+    lines = [
+        f"{summary['config']['name']} on {summary['engine']}: {summary['outcome']} "
+        f"(seed {summary['seed']}, {summary['robots']} robots, frequency "
+        f"{summary['frequency']:g}, f_m {summary['fm']:g}, f_c {summary['fc']:g})",
+        f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']}",
+        f"  makespan           {summary['makespan']} steps "
+        f"(throughput {summary['throughput']:.2f} tasks/step)",
+        f"  task waiting time  {summary['ave_task_waiting_time']:.1f} steps (publish -> pickup)",
+        f"  task finish time   {summary['ave_task_finish_time']:.1f} steps "
+        "(publish -> delivered)",
+        f"  heat max/ave-max/ave {summary['max_max_heat']:.3f} / {summary['ave_max_heat']:.3f} "
+        f"/ {summary['ave_ave_heat']:.3f}",
+        f"  delayed / lost     {summary['ave_delay']:.1f} / {summary['ave_lost']:.1f} "
+        "robots per step",
+        f"  controller time    {1000 * summary['ave_cal_time']:.1f} ms/step mean, "
+        f"{1000 * summary['p95_cal_time']:.1f} ms p95",
+        f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
+        f"deadlocked robots, {summary['safety_stops']} onboard stops",
+    ]
+    if summary["deadlocks"]:
+        lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
+    if out is not None:
+        lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
+    print("\n".join(lines))

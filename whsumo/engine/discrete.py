@@ -84,6 +84,9 @@ class DiscreteEngine:
         self.pred = [sorted(layout.graph.predecessors(c)) for c in range(n_cells)]
         self.is_bay = (layout.kind == CellKind.BAY).tolist()
         self.junction_cells = frozenset(np.flatnonzero(layout.kind == CellKind.JUNCTION).tolist())
+        self.junction_of_cell = {c: j.id for j in layout.junctions for c in j.cells}
+        self.approach_of_cell = {p: self.junction_of_cell[c] for c in self.junction_of_cell
+                                 for p in self.pred[c] if p not in self.junction_of_cell}
         self.sector_of = layout.sector_of.tolist()
         self.sector_of_np = layout.sector_of.astype(np.int64)
         graph = layout.sector_graph()
@@ -323,6 +326,7 @@ class DiscreteEngine:
         fleet = self.fleet
         by_sector: dict[int, list[Agent]] = defaultdict(list)
         leaving: dict[int, list[int]] = defaultdict(list)
+        barred = self._junction_admission()
         for robot in range(fleet.n):
             if not fleet.connected[robot] or fleet.state[robot] not in MOVING_STATES:
                 continue
@@ -337,7 +341,8 @@ class DiscreteEngine:
             halted = cell in closed
             priority = (0 if halted else 1, 0 if cell in self.junction_cells else 1,
                         dist if dist is not None else 1 << 20, robot)
-            by_sector[sector].append(Agent(robot, cell, goal, priority, halted))
+            no_enter = barred.get(robot, frozenset())
+            by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
         intents: dict[int, int] = {}
         sector_of = self.sector_of
         is_bay = self.is_bay
@@ -352,8 +357,9 @@ class DiscreteEngine:
                 world = SectorWorld(self.succ,
                                     lambda c, s=sector: sector_of[c] == s and not is_bay[c],
                                     self.junction_cells, closed)
+                previous = {a.id: fleet.last_plan[a.id] for a in agents}
                 plans = plan_sector(world, agents, self._dist, reservations,
-                                    self.options.horizon)
+                                    self.options.horizon, previous=previous)
             else:
                 plans = self._plan_fixed(agents, reservations, closed)
             for agent in agents:
@@ -361,6 +367,39 @@ class DiscreteEngine:
                 fleet.last_plan[agent.id] = path
                 intents[agent.id] = path[1] if len(path) > 1 else path[0]
         return intents
+
+    def _junction_admission(self) -> dict[int, frozenset[int]]:
+        """Robots that may not enter a junction this step, with that junction's cells.
+
+        A roundabout is never filled: with one cell free it can always turn, so it cannot lock.
+        Each step a junction admits at most as many robots as it has room for, those waiting
+        longest first.
+        """
+        fleet = self.fleet
+        inside = defaultdict(int)
+        waiting = defaultdict(list)
+        for robot, cell in enumerate(fleet.pos):
+            junction = self.junction_of_cell.get(cell)
+            if junction is not None:
+                inside[junction] += 1
+                continue
+            junction = self.approach_of_cell.get(cell)
+            if junction is not None and fleet.state[robot] in MOVING_STATES:
+                waiting[junction].append(robot)
+        for robot, cells in self.closures.items():
+            # A disconnected robot may still drive into a junction on its last plan.
+            if self.junction_of_cell.get(fleet.pos[robot]) is None:
+                heading = {self.junction_of_cell.get(c) for c in cells} - {None}
+                for junction in heading:
+                    inside[junction] += 1
+        barred = {}
+        for junction, robots in waiting.items():
+            cells = self.layout.junctions[junction].cells
+            room = max(0, len(cells) - 1 - inside[junction])
+            robots.sort(key=lambda r: (fleet.last_progress[r], r))
+            for robot in robots[room:]:
+                barred[robot] = frozenset(cells)
+        return barred
 
     def _plan_fixed(self, agents: list[Agent], reservations: Reservations,
                     closed: frozenset[int]) -> dict[int, list[int]]:

@@ -19,7 +19,7 @@ import heapq
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-WAIT_FOREVER = 1 << 30
+CBS_WINDOW = 4  # steps over which CBS makes a group conflict-free
 
 
 @dataclass
@@ -31,6 +31,7 @@ class Agent:
     goal: int
     priority: tuple = ()
     halted: bool = False  # inside a closed K-step area: must stay where it is
+    no_enter: frozenset[int] = frozenset()  # cells it may not enter on its next move
 
 
 @dataclass
@@ -104,13 +105,13 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
     big = len(dist) + horizon + 1
     h0 = dist.get(start, big)
     counter = 0
-    open_heap = [(h0, -0, counter, start, 0)]
+    open_heap = [(h0, 0, 0, counter, start, 0)]
     parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, 0): None}
     best_state, best_key = (start, 0), (0, h0)
     expansions = 0
     goal_reached = None
     while open_heap:
-        _, neg_t, _, cell, t = heapq.heappop(open_heap)
+        _, _, _, _, cell, t = heapq.heappop(open_heap)
         expansions += 1
         if cell == goal and _can_stay(reservations, constraints, goal, t, horizon, aid):
             goal_reached = (cell, t)
@@ -134,6 +135,8 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
                 continue
             if constraints and ((nxt, nt) in constraints or (cell, nxt, t) in constraints):
                 continue
+            if t == 0 and nxt in agent.no_enter:
+                continue
             if not reservations.move_ok(cell, nxt, t, aid):
                 continue
             hn = dist.get(nxt)
@@ -143,7 +146,9 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
                 hn = 0
             parent[(nxt, nt)] = (cell, t)
             counter += 1
-            heapq.heappush(open_heap, (nt + hn, -nt, counter, nxt, nt))
+            # Equal cost: prefer the later time, then moving now over waiting now (a robot that
+            # could dodge at once does, instead of planning the same dodge one step later).
+            heapq.heappush(open_heap, (nt + hn, -nt, nxt == cell, counter, nxt, nt))
     end = goal_reached or best_state
     path = _unwind(parent, end)
     return path, goal_reached is not None
@@ -170,11 +175,15 @@ def _unwind(parent: dict, state: tuple[int, int]) -> list[int]:
 
 def plan_sector(world: SectorWorld, agents: Sequence[Agent],
                 dist_for: Callable[[int], dict[int, int]], reservations: Reservations,
-                horizon: int, cbs_budget: int = 64) -> dict[int, list[int]]:
+                horizon: int, cbs_budget: int = 64,
+                previous: dict[int, list[int]] | None = None) -> dict[int, list[int]]:
     """Plan every agent of one sector; returns agent id -> path (path[1] is its next cell).
 
     `reservations` may already hold other robots' cells (closed areas, incoming robots); it is
-    filled with the plans made here.
+    filled with the plans made here. `previous` holds last step's plans: an agent that made
+    its first move keeps the rest of its plan when that is still conflict-free and no slower
+    than a fresh one, so equally good plans do not flip from step to step (a rolling planner
+    that re-chooses among ties every step can wait for ever).
     """
     ordered = sorted(agents, key=lambda a: a.priority)
     for agent in ordered:
@@ -187,7 +196,16 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
         if reservations.vertex.get((agent.start, 1)) == agent.id:
             del reservations.vertex[(agent.start, 1)]
         dist = dist_for(agent.goal)
-        path, complete = space_time_astar(world, agent, dist, reservations, horizon)
+        path, complete = _quick_plan(world, agent, dist, reservations, horizon,
+                                     previous.get(agent.id) if previous else None)
+        if path is None:
+            path, complete = space_time_astar(world, agent, dist, reservations, horizon)
+            if complete and len(path) > 2 and path[1] == path[0]:
+                path = _move_early(world, agent, path, reservations, horizon)
+            kept = _kept_plan(world, agent, reservations, horizon,
+                              previous.get(agent.id) if previous else None)
+            if kept is not None and (not complete or len(kept) <= len(path)):
+                path, complete = kept, True
         if len(path) < 2:
             path = path + [path[-1]]
         plans[agent.id] = path
@@ -196,11 +214,18 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
             failed.append(agent)
     if failed and cbs_budget > 0:
         by_id = {a.id: a for a in ordered}
+        solved_groups: list[set[int]] = []
         for agent in failed:
-            group = _blockers(agent, plans, reservations, horizon, by_id)
+            if agent.halted:
+                continue
+            if any(agent.id in g for g in solved_groups):
+                continue
+            group = _blockers(agent, plans, by_id, dist_for, world.succ)
+            # Only first moves are committed: a short conflict-free window is enough for CBS.
             solved = cbs(world, [by_id[i] for i in group], dist_for, reservations, plans,
-                         horizon, cbs_budget)
+                         min(horizon, CBS_WINDOW), cbs_budget)
             if solved is not None:
+                solved_groups.append(set(group))
                 for aid in group:
                     old = plans[aid]
                     reservations.remove_path(aid, old, hold_end=old[-1] == by_id[aid].goal)
@@ -210,16 +235,117 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
     return plans
 
 
-def _blockers(agent: Agent, plans: dict[int, list[int]], reservations: Reservations,
-              horizon: int, by_id: dict[int, Agent]) -> list[int]:
-    """The agent plus the planned agents whose reservations lie on its cheapest route."""
+def _valid(world: SectorWorld, agent: Agent, path: Sequence[int],
+           reservations: Reservations, horizon: int) -> bool:
+    """Is `path` (from the agent's start) conflict-free, allowed, and ending where it may?"""
+    aid = agent.id
+    if len(path) < 2 or path[0] != agent.start or path[1] in agent.no_enter:
+        return False
+    for t in range(len(path) - 1):
+        u, v = path[t], path[t + 1]
+        if v in world.blocked or (u == v and u in world.no_wait):
+            return False
+        if u != v and v not in world.succ[u]:
+            return False
+        if not reservations.move_ok(u, v, t, aid):
+            return False
+    end = path[-1]
+    if end == agent.goal:
+        return _can_stay(reservations, frozenset(), end, len(path) - 1, horizon, aid)
+    return len(path) - 1 >= horizon and end not in world.no_wait
+
+
+def _move_early(world: SectorWorld, agent: Agent, path: list[int],
+                reservations: Reservations, horizon: int) -> list[int]:
+    """Among plans as fast as `path` (which starts with a wait), one that moves at once.
+
+    A* breaks ties arbitrarily; a rolling planner that commits "wait now, dodge later" every
+    step never dodges. Moving the first wait to the latest place it still fits keeps the
+    arrival time and makes the first move a real one when that is possible.
+    """
+    ahead = path[1:]
+    for k in range(1, len(ahead)):
+        candidate = ahead[: k + 1] + [ahead[k]] + ahead[k + 1:]
+        if _valid(world, agent, candidate, reservations, horizon):
+            return candidate
+    return path
+
+
+def _kept_plan(world: SectorWorld, agent: Agent, reservations: Reservations, horizon: int,
+               previous: list[int] | None) -> list[int] | None:
+    """Last step's plan without its executed first move, if it still holds."""
+    if agent.halted or not previous or len(previous) < 3 or previous[1] != agent.start:
+        return None
+    kept = list(previous[1: horizon + 2])
+    if kept[-1] != agent.goal and len(kept) - 1 < horizon:
+        return None
+    return kept if _valid(world, agent, kept, reservations, horizon) else None
+
+
+def _quick_plan(world: SectorWorld, agent: Agent, dist: dict[int, int],
+                reservations: Reservations, horizon: int,
+                previous: list[int] | None) -> tuple[list[int] | None, bool]:
+    """The plans A* would accept without searching: the shortest route without a single wait,
+    or last step's plan when it is just as fast. (None, False) when neither holds."""
+    if agent.halted:
+        return None, False
+    best = dist.get(agent.start)
+    kept = _kept_plan(world, agent, reservations, horizon, previous)
+    if kept is not None and best is not None and len(kept) - 1 <= best:
+        return kept, True
+    if best is None:
+        return None, False
+    path = [agent.start]
+    cell = agent.start
+    while cell != agent.goal and len(path) <= horizon:
+        options = [c for c in world.succ[cell] if dist.get(c) == dist[cell] - 1
+                   and c not in world.blocked and (world.allowed(c) or c == agent.goal)]
+        if not options:
+            return None, False
+        cell = min(options)
+        path.append(cell)
+    if len(path) < 2:
+        path.append(cell)
+    if _valid(world, agent, path, reservations, horizon):
+        return path, True
+    return None, False
+
+
+def _blockers(agent: Agent, plans: dict[int, list[int]], by_id: dict[int, Agent],
+              dist_for: Callable[[int], dict[int, int]], succ: Sequence[Sequence[int]],
+              limit: int = 5) -> list[int]:
+    """The agent plus the agents standing in its way, transitively: whoever occupies one of
+    the next cells of a member's shortest route (a full roundabout is such a chain). Agents
+    whose plans merely cross those cells later stay fixed, as background."""
+    at_cell = {a.start: a.id for a in by_id.values()}
     group = [agent.id]
-    path = plans[agent.id]
-    cells = set(path)
-    for other, other_path in plans.items():
-        if other != agent.id and other in by_id and cells & set(other_path):
-            group.append(other)
-    return sorted(group, key=lambda a: by_id[a].priority)[:4]
+    queue = [agent.id]
+    while queue and len(group) < limit:
+        member = by_id[queue.pop(0)]
+        for cell in _greedy_route(member, dist_for, succ, 4)[1:]:
+            other = at_cell.get(cell)
+            if other is not None and other not in group and other in plans:
+                group.append(other)
+                queue.append(other)
+                if len(group) >= limit:
+                    break
+    return sorted(group, key=lambda a: by_id[a].priority)
+
+
+def _greedy_route(agent: Agent, dist_for, succ, length: int) -> list[int]:
+    """The first cells of the agent's shortest route to its goal, ignoring everyone else."""
+    dist = dist_for(agent.goal)
+    route = [agent.start]
+    cell = agent.start
+    for _ in range(length):
+        if cell == agent.goal:
+            break
+        options = [c for c in succ[cell] if c in dist]
+        if not options:
+            break
+        cell = min(options, key=lambda c: (dist[c], c))
+        route.append(cell)
+    return route
 
 
 def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], dict[int, int]],
@@ -228,7 +354,9 @@ def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], di
     """Conflict-based search for `group` against the fixed `background` reservations.
 
     The group's own current reservations are lifted from the background for the search. Returns
-    conflict-free, complete paths for every member, or None within `budget` high-level nodes.
+    paths for every member that are conflict-free over the `horizon` window (a member's path
+    may be a prefix that stops short of its goal, but it always holds a first move), or None
+    when `budget` high-level nodes find none.
     """
     members = {a.id for a in group}
     lifted = Reservations(
@@ -238,40 +366,47 @@ def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], di
     for a in group:  # the group's own t=0 cells stay theirs
         lifted.vertex[(a.start, 0)] = a.id
 
-    def solve(agent: Agent, constraints: frozenset) -> list[int] | None:
-        path, complete = space_time_astar(world, agent, dist_for(agent.goal), lifted, horizon,
-                                          constraints)
-        return path if complete else None
-
-    root_paths = {}
-    for a in group:
-        path = solve(a, frozenset())
-        if path is None:
+    def solve(agent: Agent, constraints: frozenset) -> tuple[list[int], float] | None:
+        """A path and its cost; a prefix that stops short of the window costs more than any
+        complete path. Only first moves are committed, so a prefix is still usable, but it
+        must contain that first move: [start] alone has no safe next cell."""
+        dist = dist_for(agent.goal)
+        path, complete = space_time_astar(world, agent, dist, lifted, horizon, constraints)
+        if len(path) < 2:
             return None
-        root_paths[a.id] = path
+        cost = len(path) - 1 if complete else 10 * (horizon + 1) + dist.get(path[-1], horizon)
+        return path, cost
+
+    paths: dict[int, list[int]] = {}
+    costs: dict[int, float] = {}
+    for a in group:
+        solved = solve(a, frozenset())
+        if solved is None:
+            return None
+        paths[a.id], costs[a.id] = solved
     counter = 0
-    heap = [(sum(len(p) for p in root_paths.values()), counter,
-             {a.id: frozenset() for a in group}, root_paths)]
+    heap = [(sum(costs.values()), counter, {a.id: frozenset() for a in group}, paths, costs)]
     by_id = {a.id: a for a in group}
     while heap and budget > 0:
         budget -= 1
-        cost, _, constraints, paths = heapq.heappop(heap)
+        _, _, constraints, paths, costs = heapq.heappop(heap)
         conflict = first_conflict(paths, horizon)
         if conflict is None:
             return paths
         a, b, kind, t, cells = conflict
         for agent_id, constraint in ((a, _constraint(kind, t, cells, first=True)),
                                      (b, _constraint(kind, t, cells, first=False))):
-            new_constraints = dict(constraints)
-            new_constraints[agent_id] = constraints[agent_id] | {constraint}
-            path = solve(by_id[agent_id], new_constraints[agent_id])
-            if path is None:
-                continue
-            new_paths = dict(paths)
-            new_paths[agent_id] = path
+            child_constraints = dict(constraints)
+            child_constraints[agent_id] = constraints[agent_id] | {constraint}
+            solved = solve(by_id[agent_id], child_constraints[agent_id])
+            if solved is None or solved[0] == paths[agent_id]:
+                continue  # no path, or the constraint changed nothing: a dead branch
+            child_paths = dict(paths)
+            child_costs = dict(costs)
+            child_paths[agent_id], child_costs[agent_id] = solved
             counter += 1
-            heapq.heappush(heap, (sum(len(p) for p in new_paths.values()), counter,
-                                  new_constraints, new_paths))
+            heapq.heappush(heap, (sum(child_costs.values()), counter, child_constraints,
+                                  child_paths, child_costs))
     return None
 
 

@@ -44,7 +44,9 @@ def next_move_disconnected(plan: Sequence[int], position: int, moves_done: int, 
     if moves_done >= k or position in exitways:
         return position
     route = spatial_route(plan)
-    if position not in route:
+    # It lost the link at route[0] or route[1] and has made `moves_done` moves since: look for
+    # its cell from there on, so a route that comes back to a cell is still followed forwards.
+    i = next((j for j in range(moves_done, len(route)) if route[j] == position), None)
+    if i is None:
         return position
-    i = route.index(position)
     return route[i + 1] if i + 1 < len(route) else position
