@@ -92,6 +92,7 @@ class PlannerConfig:
     rolling: bool = True
     reroute_threshold: float = 0.25
     deadlock_steps: int = 300
+    unjam_steps: int = 20
 
 
 @dataclass(frozen=True)
@@ -383,6 +384,7 @@ def _parse_planner(t: _Table) -> PlannerConfig:
         rolling=t.get("rolling", bool, d.rolling),
         reroute_threshold=t.number("reroute_threshold", d.reroute_threshold, 0.0),
         deadlock_steps=t.integer("deadlock_steps", d.deadlock_steps, 10),
+        unjam_steps=t.integer("unjam_steps", d.unjam_steps, 1),
     )
     t.done()
     return out

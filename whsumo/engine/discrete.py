@@ -49,6 +49,7 @@ class RunOptions:
     deadlock_steps: int
     service_steps: int
     reroute_threshold: float
+    unjam_steps: int
 
 
 def run_options(scenario: Scenario) -> RunOptions:
@@ -61,7 +62,8 @@ def run_options(scenario: Scenario) -> RunOptions:
         kh=scenario.planner.kh, kl=scenario.planner.kl, horizon=scenario.planner.horizon,
         rolling=scenario.planner.rolling, seed=scenario.seed, max_steps=scenario.sim.max_steps,
         deadlock_steps=scenario.planner.deadlock_steps, service_steps=service,
-        reroute_threshold=scenario.planner.reroute_threshold)
+        reroute_threshold=scenario.planner.reroute_threshold,
+        unjam_steps=scenario.planner.unjam_steps)
 
 
 def start_cells(layout: Layout, scenario: Scenario) -> list[int]:
@@ -117,6 +119,7 @@ class DiscreteEngine:
         self.conflicts = 0
         self.deadlocked: list[int] = []
         self.fixed_path: list[list[int]] = [[] for _ in range(self.fleet.n)]
+        self.last_unjam = [0] * self.fleet.n
 
     # -- observe -----------------------------------------------------------------------------
 
@@ -170,8 +173,9 @@ class DiscreteEngine:
             return held
         return self.succ[cell][0] if self.is_bay[cell] else cell
 
-    def _reroute(self, robot: int, sector: int) -> None:
-        """Sector path from `sector` to the goal, leaving by an exit the robot can reach."""
+    def _reroute(self, robot: int, sector: int, avoid: int | None = None) -> None:
+        """Sector path from `sector` to the goal, leaving by an exit the robot can reach
+        (and not towards `avoid`, when another exit is possible)."""
         fleet = self.fleet
         goal = fleet.goal[robot]
         probe = self._probe(robot)
@@ -180,6 +184,8 @@ class DiscreteEngine:
         else:
             hops = [n for n in self.neighbours[sector]
                     if probe in self._dist(self.crossing[(sector, n)][0])]
+            if avoid is not None and len(hops) > 1:
+                hops = [n for n in hops if n != avoid]
             target = self.sector_of[goal]
             reach_goal = self._dist(goal)
             entries = [p for p in self.predecessors[target]
@@ -188,6 +194,26 @@ class DiscreteEngine:
         fleet.route[robot] = route
         fleet.route_cost[robot] = [self.router.cost([a, b])
                                    for a, b in zip(route, route[1:], strict=False)]
+
+    def _unjam(self, t: int) -> None:
+        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
+
+        Rolling planning keeps every single move safe, but robots that U-turn between two
+        close junctions can wait on each other in a cycle; the paper's remedy for jams is to
+        route around them, which also breaks such cycles. Deterministic: no random kicks.
+        """
+        fleet = self.fleet
+        limit = self.options.unjam_steps
+        for robot in range(fleet.n):
+            if (fleet.state[robot] not in MOVING_STATES or not fleet.connected[robot]
+                    or t - fleet.last_progress[robot] < limit
+                    or t - self.last_unjam[robot] < limit):
+                continue
+            route = fleet.route[robot]
+            if len(route) < 2:
+                continue
+            self.last_unjam[robot] = t
+            self._reroute(robot, route[0], avoid=route[1])
 
     def _local_goal(self, robot: int, sector: int) -> int:
         """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
@@ -267,6 +293,7 @@ class DiscreteEngine:
             for robot, ok in zip(offline, back, strict=True):
                 if ok:
                     fleet.connected[robot] = True
+                    fleet.last_progress[robot] = t  # time offline is not time stuck
                     del self.closures[robot]
                     if not self.options.rolling:
                         self._replan_sector_fixed(self.sector_of[fleet.pos[robot]])
@@ -292,10 +319,7 @@ class DiscreteEngine:
     def _grants(self) -> None:
         """Release entryways robots have passed; grant free ones to robots at exit-ways."""
         fleet = self.fleet
-        for entry, robot in list(self.entry_holder.items()):
-            if fleet.pos[robot] not in (entry, self.exit_of_entry[entry]):
-                del self.entry_holder[entry]
-                del self.holding[robot]
+        self._release_entryways()
         closed = self._closed_cells()
         for robot in range(fleet.n):
             if (robot in self.holding or not fleet.connected[robot]
@@ -318,6 +342,14 @@ class DiscreteEngine:
             self.entry_holder[entry] = robot
             self.holding[robot] = entry
 
+    def _release_entryways(self) -> None:
+        """An entryway is held until its robot has passed it (or gone another way)."""
+        pos = self.fleet.pos
+        for entry, robot in list(self.entry_holder.items()):
+            if pos[robot] not in (entry, self.exit_of_entry[entry]):
+                del self.entry_holder[entry]
+                del self.holding[robot]
+
     def _closed_cells(self) -> frozenset[int]:
         return frozenset(c for cells in self.closures.values() for c in cells)
 
@@ -339,9 +371,12 @@ class DiscreteEngine:
             goal = self._local_goal(robot, sector) if self.options.rolling else -1
             dist = self._dist(goal).get(cell) if goal >= 0 else None
             halted = cell in closed
-            priority = (0 if halted else 1, 0 if cell in self.junction_cells else 1,
-                        dist if dist is not None else 1 << 20, robot)
             no_enter = barred.get(robot, frozenset())
+            # Halted robots first (they stay), then robots inside junctions (they must move),
+            # then the rest nearest-to-goal first; robots kept out of a junction this step go
+            # last, so their later plans never hold up the robots that were let in.
+            tier = 0 if halted else 1 if cell in self.junction_cells else 3 if no_enter else 2
+            priority = (tier, dist if dist is not None else 1 << 20, robot)
             by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
         intents: dict[int, int] = {}
         sector_of = self.sector_of
@@ -549,6 +584,8 @@ class DiscreteEngine:
         heat, lost = self._heat()
         self.router.update(heat, lost)
         self._allocate(t)
+        if self.options.rolling:
+            self._unjam(t)
         self._grants()
         closed = self._closed_cells()
         intents = self._plan(closed)
@@ -557,6 +594,7 @@ class DiscreteEngine:
         before = list(fleet.pos)
         stops, movers = self._execute(intents, delayed)
         self.conflicts += self._check_conflicts(before)
+        self._release_entryways()
         self._arrivals_and_service(t, movers)
         active = np.array([s is not RobotState.IDLE for s in fleet.state])
         self.delayed_prev = delayed & active
