@@ -22,7 +22,7 @@ from whsumo.config import Scenario
 from whsumo.engine.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.layout.model import CellKind, Layout
 from whsumo.metrics.records import StepRecord
-from whsumo.plan.allocation import nearest_cell, nearest_free_robot
+from whsumo.plan.allocation import nearest_free_robot
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
 from whsumo.plan.redundancy import k_step_reach, next_move_disconnected
@@ -120,6 +120,7 @@ class DiscreteEngine:
         self.deadlocked: list[int] = []
         self.fixed_path: list[list[int]] = [[] for _ in range(self.fleet.n)]
         self.last_unjam = [0] * self.fleet.n
+        self._home_order: dict[int, list[int]] = {}
 
     # -- observe -----------------------------------------------------------------------------
 
@@ -551,12 +552,36 @@ class DiscreteEngine:
         self.board.finish(task, t)
         fleet.task[robot] = None
         taken = {h for h in fleet.home if h is not None}
-        home = nearest_cell(self.succ, fleet.pos[robot],
-                            lambda c: c in self.robot_station_cells and c not in taken,
-                            self.is_bay.__getitem__)
+        home = next(c for c in self._stations_by_distance(fleet.pos[robot]) if c not in taken)
         fleet.home[robot] = home
         fleet.advance(robot, RobotState.RETURNING, t)
         self._set_goal(robot, home)
+
+    def _stations_by_distance(self, cell: int) -> list[int]:
+        """Robot stations in order of road distance from `cell` (a working station; cached).
+
+        C5: a robot that delivered heads to the nearest free robot station. One search per
+        working station for the whole run instead of one per delivery.
+        """
+        order = self._home_order.get(cell)
+        if order is None:
+            order = []
+            seen = {cell}
+            frontier = [cell]
+            while frontier:
+                nxt = []
+                for c in frontier:
+                    for s in self.succ[c]:
+                        if s in seen:
+                            continue
+                        seen.add(s)
+                        if s in self.robot_station_cells:
+                            order.append(s)
+                        elif not self.is_bay[s]:
+                            nxt.append(s)
+                frontier = sorted(nxt)
+            self._home_order[cell] = order
+        return order
 
     def _deadlocks(self, t: int) -> list[int]:
         fleet = self.fleet
@@ -590,12 +615,15 @@ class DiscreteEngine:
         closed = self._closed_cells()
         intents = self._plan(closed)
         cal_time = time.perf_counter() - started
+        # The world moves (not controller time): delays, onboard avoidance, the safety check.
         delayed = self.delay_rng.random(fleet.n) < self.options.fm
         before = list(fleet.pos)
         stops, movers = self._execute(intents, delayed)
         self.conflicts += self._check_conflicts(before)
+        started = time.perf_counter()
         self._release_entryways()
         self._arrivals_and_service(t, movers)
+        cal_time += time.perf_counter() - started
         active = np.array([s is not RobotState.IDLE for s in fleet.state])
         self.delayed_prev = delayed & active
         if t % 10 == 0:

@@ -36,19 +36,23 @@ class Agent:
 
 @dataclass
 class Reservations:
-    """Who is where when: vertex reservations (cell, t) -> agent and cells held from t onwards."""
+    """Who is where when: vertex reservations (cell, t) -> agent and cells held from t onwards.
+
+    A held cell (a robot that reached its goal and stays) is also written into `vertex` up to
+    `horizon`, so within the planning window one dictionary lookup answers "who is there".
+    """
 
     vertex: dict[tuple[int, int], int] = field(default_factory=dict)
     hold: dict[int, tuple[int, int]] = field(default_factory=dict)  # cell -> (from_t, agent)
+    horizon: int = 0
 
     def owner(self, cell: int, t: int) -> int | None:
         agent = self.vertex.get((cell, t))
-        if agent is not None:
-            return agent
-        held = self.hold.get(cell)
-        if held is not None and held[0] <= t:
-            return held[1]
-        return None
+        if agent is None and t > self.horizon:
+            held = self.hold.get(cell)
+            if held is not None and held[0] <= t:
+                return held[1]
+        return agent
 
     def free(self, cell: int, t: int, agent: int) -> bool:
         owner = self.owner(cell, t)
@@ -63,14 +67,30 @@ class Reservations:
         other = self.owner(v, t)
         return other is None or other == agent or self.owner(u, t + 1) != other
 
+    def cover(self, horizon: int) -> None:
+        """Make the table answer from `vertex` alone for every t <= horizon."""
+        if self.horizon >= horizon:
+            return
+        self.horizon = horizon
+        for cell, (since, owner) in self.hold.items():
+            for t in range(since, horizon + 1):
+                self.vertex.setdefault((cell, t), owner)
+
     def add_path(self, agent: int, path: Sequence[int], hold_end: bool) -> None:
+        vertex = self.vertex
         for t, cell in enumerate(path):
-            self.vertex[(cell, t)] = agent
+            vertex[(cell, t)] = agent
         if hold_end:
-            self.hold[path[-1]] = (len(path) - 1, agent)
+            end = path[-1]
+            self.hold[end] = (len(path) - 1, agent)
+            for t in range(len(path), self.horizon + 1):
+                vertex[(end, t)] = agent
 
     def remove_path(self, agent: int, path: Sequence[int], hold_end: bool) -> None:
-        for t, cell in enumerate(path):
+        cells = list(enumerate(path))
+        if hold_end:
+            cells += [(t, path[-1]) for t in range(len(path), self.horizon + 1)]
+        for t, cell in cells:
             if self.vertex.get((cell, t)) == agent:
                 del self.vertex[(cell, t)]
         if hold_end and self.hold.get(path[-1], (0, -1))[1] == agent:
@@ -102,6 +122,9 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
     if agent.halted:
         path = [start] * (horizon + 1)
         return path, all(reservations.free(start, t, aid) for t in range(1, horizon + 1))
+    succ, allowed, blocked, no_wait = world.succ, world.allowed, world.blocked, world.no_wait
+    reservations.cover(horizon)
+    vertex, no_enter = reservations.vertex, agent.no_enter
     big = len(dist) + horizon + 1
     h0 = dist.get(start, big)
     counter = 0
@@ -117,7 +140,7 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
             goal_reached = (cell, t)
             break
         if t >= horizon:
-            if cell not in world.no_wait:
+            if cell not in no_wait:
                 goal_reached = (cell, t)
                 break
             continue
@@ -125,25 +148,28 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
             best_state, best_key = (cell, t), (t, -dist.get(cell, big))
         if expansions > max_expansions:
             break
-        moves = [c for c in world.succ[cell]
-                 if (world.allowed(c) or c == goal) and c not in world.blocked]
-        if cell not in world.no_wait or t == 0 and not moves:
+        moves = [c for c in succ[cell]
+                 if (c in dist and allowed(c) or c == goal) and c not in blocked]
+        if cell not in no_wait or t == 0 and not moves:
             moves.append(cell)
+        nt = t + 1
         for nxt in moves:
-            nt = t + 1
             if (nxt, nt) in parent:
                 continue
             if constraints and ((nxt, nt) in constraints or (cell, nxt, t) in constraints):
                 continue
-            if t == 0 and nxt in agent.no_enter:
+            if t == 0 and nxt in no_enter:
                 continue
-            if not reservations.move_ok(cell, nxt, t, aid):
+            # Reservations.move_ok, inlined: this loop is the planner's hot spot.
+            # (the window never passes reservations.horizon, so holds are in `vertex` too)
+            other = vertex.get((nxt, nt))
+            if other is not None and other != aid:
                 continue
-            hn = dist.get(nxt)
-            if hn is None:
-                if nxt != goal:
+            if nxt != cell:
+                other = vertex.get((nxt, t))
+                if other is not None and other != aid and vertex.get((cell, nt)) == other:
                     continue
-                hn = 0
+            hn = dist.get(nxt, 0)
             parent[(nxt, nt)] = (cell, t)
             counter += 1
             # Equal cost: prefer the later time, then moving now over waiting now (a robot that
@@ -185,6 +211,7 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
     than a fresh one, so equally good plans do not flip from step to step (a rolling planner
     that re-chooses among ties every step can wait for ever).
     """
+    reservations.cover(horizon)
     ordered = sorted(agents, key=lambda a: a.priority)
     for agent in ordered:
         # Everyone may wait: their cell at t=0 and t=1 is theirs until they are planned.
@@ -289,26 +316,83 @@ def _quick_plan(world: SectorWorld, agent: Agent, dist: dict[int, int],
     or last step's plan when it is just as fast. (None, False) when neither holds."""
     if agent.halted:
         return None, False
-    best = dist.get(agent.start)
+    best = _moves_to_goal(world, agent.start, dist)
     kept = _kept_plan(world, agent, reservations, horizon, previous)
     if kept is not None and best is not None and len(kept) - 1 <= best:
         return kept, True
     if best is None:
         return None, False
-    path = [agent.start]
+    path = _follow_route(world, agent, dist, reservations, horizon)
+    if path is None:
+        return None, False
+    if kept is not None and len(kept) <= len(path) and path[-1] == agent.goal:
+        return kept, True
+    return path, True
+
+
+def _moves_to_goal(world: SectorWorld, cell: int, dist: dict[int, int]) -> int | None:
+    """Moves from `cell` to the goal: from the table, or one more than the best next cell for
+    a robot that starts outside it (in a bay, or waiting at the sector's entryway)."""
+    known = dist.get(cell)
+    if known is not None:
+        return known
+    options = [dist[c] for c in world.succ[cell] if c in dist and c not in world.blocked]
+    return 1 + min(options) if options else None
+
+
+def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
+                  reservations: Reservations, horizon: int) -> list[int] | None:
+    """Space-time plan along the agent's shortest spatial route: move whenever the next cell
+    is free, wait (where waiting is allowed) whenever it is not.
+
+    On one-way lanes and one-way roundabouts the shortest route is the only route, and moving
+    at the first chance gives the earliest arrival, so this is the plan A* would find, at a
+    fraction of its cost. None when the route needs a wait where none is allowed or ends
+    where the robot may not stay; A* handles those.
+    """
+    aid, goal = agent.id, agent.goal
+    route = [agent.start]
     cell = agent.start
-    while cell != agent.goal and len(path) <= horizon:
-        options = [c for c in world.succ[cell] if dist.get(c) == dist[cell] - 1
-                   and c not in world.blocked and (world.allowed(c) or c == agent.goal)]
+    here_to_goal = _moves_to_goal(world, cell, dist)
+    while cell != goal and len(route) <= horizon:
+        options = [c for c in world.succ[cell] if dist.get(c) == here_to_goal - 1
+                   and c not in world.blocked and (c == goal or world.allowed(c))]
+        here_to_goal -= 1
         if not options:
-            return None, False
+            return None
         cell = min(options)
-        path.append(cell)
+        route.append(cell)
+    no_wait = world.no_wait
+    path = [agent.start]
+    i = 0
+    t = 0
+    while t < horizon:
+        here = route[i]
+        if here == goal and _can_stay(reservations, frozenset(), goal, t, horizon, aid):
+            break
+        # Cells where waiting is not allowed (a junction) are entered only when the robot can
+        # drive through them without stopping: don't block the box.
+        run = 0
+        while (i + run + 1 < len(route)
+               and (run == 0 or route[i + run] in no_wait)
+               and not (t == 0 and run == 0 and route[i + 1] in agent.no_enter)
+               and reservations.move_ok(route[i + run], route[i + run + 1], t + run, aid)):
+            run += 1
+            if route[i + run] not in no_wait:
+                break
+        if run and (route[i + run] not in no_wait or t + run >= horizon):
+            path.extend(route[i + 1: i + run + 1])
+            i += run
+            t += run
+        elif here not in no_wait and reservations.free(here, t + 1, aid):
+            path.append(here)
+            t += 1
+        else:
+            return None
+    path = path[: horizon + 1]
     if len(path) < 2:
-        path.append(cell)
-    if _valid(world, agent, path, reservations, horizon):
-        return path, True
-    return None, False
+        path.append(path[-1])
+    return path if _valid(world, agent, path, reservations, horizon) else None
 
 
 def _blockers(agent: Agent, plans: dict[int, list[int]], by_id: dict[int, Agent],
@@ -362,6 +446,7 @@ def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], di
     lifted = Reservations(
         vertex={k: v for k, v in background.vertex.items() if v not in members},
         hold={k: v for k, v in background.hold.items() if v[1] not in members},
+        horizon=background.horizon,
     )
     for a in group:  # the group's own t=0 cells stay theirs
         lifted.vertex[(a.start, 0)] = a.id
