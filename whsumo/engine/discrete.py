@@ -20,6 +20,7 @@ import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.engine.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
+from whsumo.layout import start_stations
 from whsumo.layout.model import CellKind, Layout
 from whsumo.metrics.records import StepRecord
 from whsumo.plan.allocation import nearest_free_robot
@@ -66,15 +67,6 @@ def run_options(scenario: Scenario) -> RunOptions:
         unjam_steps=scenario.planner.unjam_steps)
 
 
-def start_cells(layout: Layout, scenario: Scenario) -> list[int]:
-    """The bay each robot starts in: named stations, or spread evenly over robot stations."""
-    stations = layout.stations_of_kind("robot")
-    if not isinstance(scenario.fleet.start, str):
-        return [layout.station_by_name[name].cell for name in scenario.fleet.start]
-    n = scenario.fleet.robots
-    return [stations[(i * len(stations)) // n].cell for i in range(n)]
-
-
 class DiscreteEngine:
     """The lifelong loop on the discrete floor; `step()` advances one control step."""
 
@@ -106,7 +98,7 @@ class DiscreteEngine:
                                  frequency=options.frequency)
         self.board = TaskBoard(layout)
         self.tasks = []
-        cells = start_cells(layout, scenario)[: options.robots]
+        cells = [s.cell for s in start_stations(layout, scenario)][: options.robots]
         self.fleet = Fleet(cells)
         self.robot_station_cells = frozenset(s.cell for s in layout.stations_of_kind("robot"))
         self.station_cells = [s.cell for s in layout.stations]

@@ -7,13 +7,13 @@ criterion and raises a `CriterionError` naming the first that fails. Pure Python
 from __future__ import annotations
 
 from whsumo.config import Scenario
-from whsumo.errors import CriterionError
+from whsumo.errors import CriterionError, InputError
 from whsumo.layout.criteria import CRITERIA, Check, check_all
 from whsumo.layout.grid import build_grid
 from whsumo.layout.model import CellKind, Junction, Layout, Link, Sector, Station
 
 __all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "Sector", "Station",
-           "build_layout", "validate_layout"]
+           "build_layout", "start_stations", "validate_layout"]
 
 
 def build_layout(scenario: Scenario) -> Layout:
@@ -33,8 +33,6 @@ def validate_layout(layout: Layout, scenario: Scenario) -> list[Check]:
 
 
 def _check_names(layout: Layout, scenario: Scenario) -> None:
-    from whsumo.errors import InputError
-
     if not isinstance(scenario.fleet.start, str):
         for name in scenario.fleet.start:
             station = layout.station_by_name.get(name)
@@ -51,3 +49,24 @@ def _check_names(layout: Layout, scenario: Scenario) -> None:
         if task.working not in areas and (working is None or working.kind != "working"):
             raise InputError(scenario.source, f"tasks.fixed[{i}].working",
                              f"{task.working!r} is neither a working station nor a working area")
+
+
+def start_stations(layout: Layout, scenario: Scenario) -> list[Station]:
+    """The robot station each robot starts at, robot 0 first.
+
+    "spread": robot i parks at robot station floor(i * n_robot_stations / robots), so the fleet
+    is spread evenly over all robot stations; a list of names: those stations in order.
+    """
+    robots = scenario.fleet.robots
+    start = scenario.fleet.start
+    if not isinstance(start, str):
+        try:
+            return [layout.station_by_name[name] for name in start]
+        except KeyError as exc:
+            raise InputError(scenario.source, "fleet.start",
+                             f"{exc.args[0]!r} is not a station of this floor") from None
+    pool = sorted(layout.stations_of_kind("robot"), key=lambda s: s.index)
+    if robots > len(pool):
+        raise InputError(scenario.source, "fleet.robots", f"{robots} robots but only "
+                         f"{len(pool)} robot stations (criterion C1)")
+    return [pool[(i * len(pool)) // robots] for i in range(robots)]

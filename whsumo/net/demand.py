@@ -1,7 +1,7 @@
 """The robots: their vType (from the sumo_net/ template and scenario.robot), where each starts,
 and the route file that parks every robot at its start station at t = 0.
 
-`start_stations` is the one place that decides where robot i starts; the engines reuse it.
+Where robot i starts is decided in one place, `whsumo.layout.start_stations`.
 A robot departs at its station's stop position (`departPos="stop"`) and parks in the off-road
 parkingArea until the end of the run, so an idle fleet blocks no lane; a controller moves it on by
 replacing that stop.
@@ -13,35 +13,14 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from whsumo.config import Scenario
-from whsumo.errors import InputError
-from whsumo.layout.model import Layout, Station
+from whsumo.layout import start_stations
+from whsumo.layout.model import Layout
 from whsumo.net.ids import edge_id, vehicle_id
 from whsumo.net.xmlio import num, template, write_xml
 
 VTYPE_ID = "robot"
 VTYPE_TEMPLATE = "robot.vtype.xml"
 MIN_GAP_CELLS = 0.05  # standstill gap between robots, as a fraction of a cell
-
-
-def start_stations(layout: Layout, scenario: Scenario) -> list[Station]:
-    """The robot station each robot starts at, robot 0 first.
-
-    "spread": robot i parks at robot station floor(i * n_robot_stations / robots), so the fleet
-    is spread evenly over all robot stations; a list of names: those stations in order.
-    """
-    robots = scenario.fleet.robots
-    start = scenario.fleet.start
-    if not isinstance(start, str):
-        try:
-            return [layout.station_by_name[name] for name in start]
-        except KeyError as exc:
-            raise InputError(scenario.source, "fleet.start",
-                             f"{exc.args[0]!r} is not a station of this floor") from None
-    pool = sorted(layout.stations_of_kind("robot"), key=lambda s: s.index)
-    if robots > len(pool):
-        raise InputError(scenario.source, "fleet.robots", f"{robots} robots but only "
-                         f"{len(pool)} robot stations (criterion C1)")
-    return [pool[(i * len(pool)) // robots] for i in range(robots)]
 
 
 def robot_vtype(scenario: Scenario, cell_m: float) -> ET.Element:
