@@ -30,6 +30,8 @@ from whsumo.plan.redundancy import k_step_reach, next_move_disconnected
 from whsumo.plan.routing import SectorRouter
 from whsumo.plan.tasks import TaskBoard, TaskState, TaskStream
 
+HOME_CANDIDATES = 64  # nearest robot stations remembered per working station
+
 
 @dataclass(frozen=True)
 class RunOptions:
@@ -113,6 +115,7 @@ class DiscreteEngine:
         self.fixed_path: list[list[int]] = [[] for _ in range(self.fleet.n)]
         self.last_unjam = [0] * self.fleet.n
         self._home_order: dict[int, list[int]] = {}
+        self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
 
     # -- observe -----------------------------------------------------------------------------
 
@@ -150,10 +153,7 @@ class DiscreteEngine:
     def _set_goal(self, robot: int, goal: int) -> None:
         fleet = self.fleet
         fleet.goal[robot] = goal
-        sector = self.sector_of[fleet.pos[robot]]
-        if robot in self.holding and fleet.pos[robot] != self.holding[robot]:
-            sector = self.sector_of[self.holding[robot]]
-        self._reroute(robot, sector)
+        self._reroute(robot)
         if not self.options.rolling:
             self.fixed_path[robot] = self._full_path(robot)
 
@@ -166,19 +166,20 @@ class DiscreteEngine:
             return held
         return self.succ[cell][0] if self.is_bay[cell] else cell
 
-    def _reroute(self, robot: int, sector: int, avoid: int | None = None) -> None:
-        """Sector path from `sector` to the goal, leaving by an exit the robot can reach
-        (and not towards `avoid`, when another exit is possible)."""
+    def _reroute(self, robot: int, only: list[int] | None = None) -> None:
+        """Sector path from where the robot plans from to its goal, leaving by an exit it can
+        reach (one towards a sector in `only`, when that is possible)."""
         fleet = self.fleet
         goal = fleet.goal[robot]
         probe = self._probe(robot)
+        sector = self.sector_of[probe]
         if self.sector_of[goal] == sector and probe in self._dist(goal):
             route = [sector]
         else:
             hops = [n for n in self.neighbours[sector]
                     if probe in self._dist(self.crossing[(sector, n)][0])]
-            if avoid is not None and len(hops) > 1:
-                hops = [n for n in hops if n != avoid]
+            if only is not None and any(n in only for n in hops):
+                hops = [n for n in hops if n in only]
             target = self.sector_of[goal]
             reach_goal = self._dist(goal)
             entries = [p for p in self.predecessors[target]
@@ -197,6 +198,7 @@ class DiscreteEngine:
         """
         fleet = self.fleet
         limit = self.options.unjam_steps
+        occupied = None
         for robot in range(fleet.n):
             if (fleet.state[robot] not in MOVING_STATES or not fleet.connected[robot]
                     or t - fleet.last_progress[robot] < limit
@@ -206,7 +208,15 @@ class DiscreteEngine:
             if len(route) < 2:
                 continue
             self.last_unjam[robot] = t
-            self._reroute(robot, route[0], avoid=route[1])
+            if occupied is None:
+                occupied = set(fleet.pos)
+            # Another exit, and one that is open now: flipping between two blocked exits
+            # would keep the robot where it is.
+            sector = route[0]
+            open_hops = [n for n in self.neighbours[sector] if n != route[1]
+                         and not occupied & set(self.crossing[(sector, n)])]
+            if open_hops:
+                self._reroute(robot, only=open_hops)
 
     def _local_goal(self, robot: int, sector: int) -> int:
         """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
@@ -223,14 +233,14 @@ class DiscreteEngine:
                 if len(route) > 1:
                     planned = sum(fleet.route_cost[robot])
                     if self.router.cost(route) > (1.0 + self.options.reroute_threshold) * planned:
-                        self._reroute(robot, sector)
+                        self._reroute(robot)
             else:
-                self._reroute(robot, sector)
+                self._reroute(robot)
             route = fleet.route[robot]
         if len(route) == 1:
             if self._probe(robot) in self._dist(fleet.goal[robot]):
                 return fleet.goal[robot]
-            self._reroute(robot, sector)
+            self._reroute(robot)
             route = fleet.route[robot]
             if len(route) == 1:
                 return fleet.goal[robot]
@@ -304,7 +314,7 @@ class DiscreteEngine:
         for r in range(fleet.n):
             if (fleet.connected[r] and fleet.state[r] in MOVING_STATES
                     and self.sector_of[fleet.pos[r]] == sector):
-                self._reroute(r, sector)
+                self._reroute(r)
                 self.fixed_path[r] = self._full_path(r)
 
     # -- motion level ------------------------------------------------------------------------
@@ -514,6 +524,9 @@ class DiscreteEngine:
             fleet.last_progress[robot] = t
             if not fleet.connected[robot]:
                 fleet.moves_offline[robot] += 1
+            station = self.vacating.pop(robot, None)
+            if station is not None:
+                self.board.release(station)
         for robot in range(fleet.n):
             state = fleet.state[robot]
             if state in MOVING_STATES and fleet.pos[robot] == fleet.goal[robot]:
@@ -541,38 +554,49 @@ class DiscreteEngine:
             fleet.advance(robot, RobotState.TO_WORKING, t)
             self._set_goal(robot, self.station_cells[task.working])
             return
-        self.board.finish(task, t)
+        # The next task for this working station may not be sent here before this robot has
+        # left the bay: a robot waiting at the bay's lane cell would lock it in.
+        self.board.finish(task, t, keep_working=True)
+        self.vacating[robot] = task.working
         fleet.task[robot] = None
+        # A station is taken when reserved or when a robot still stands in it.
         taken = {h for h in fleet.home if h is not None}
-        home = next(c for c in self._stations_by_distance(fleet.pos[robot]) if c not in taken)
+        taken.update(p for p in fleet.pos if p in self.robot_station_cells)
+        home = self._stations_by_distance(fleet.pos[robot], taken)
         fleet.home[robot] = home
         fleet.advance(robot, RobotState.RETURNING, t)
         self._set_goal(robot, home)
 
-    def _stations_by_distance(self, cell: int) -> list[int]:
-        """Robot stations in order of road distance from `cell` (a working station; cached).
-
-        C5: a robot that delivered heads to the nearest free robot station. One search per
-        working station for the whole run instead of one per delivery.
-        """
+    def _stations_by_distance(self, cell: int, taken: set[int]) -> int:
+        """The free robot station nearest to `cell` by road (C5: where a robot that delivered
+        goes). The nearest stations of each working station are searched once and cached;
+        only when all of those are taken does a full search run."""
         order = self._home_order.get(cell)
         if order is None:
-            order = []
-            seen = {cell}
-            frontier = [cell]
-            while frontier:
-                nxt = []
-                for c in frontier:
-                    for s in self.succ[c]:
-                        if s in seen:
-                            continue
-                        seen.add(s)
-                        if s in self.robot_station_cells:
-                            order.append(s)
-                        elif not self.is_bay[s]:
-                            nxt.append(s)
-                frontier = sorted(nxt)
+            order = self._robot_stations_from(cell, limit=HOME_CANDIDATES)
             self._home_order[cell] = order
+        for station in order:
+            if station not in taken:
+                return station
+        return next(s for s in self._robot_stations_from(cell, limit=None) if s not in taken)
+
+    def _robot_stations_from(self, cell: int, limit: int | None) -> list[int]:
+        """Robot stations in order of road distance from `cell`, the first `limit` of them."""
+        order: list[int] = []
+        seen = {cell}
+        frontier = [cell]
+        while frontier and (limit is None or len(order) < limit):
+            nxt = []
+            for c in frontier:
+                for s in self.succ[c]:
+                    if s in seen:
+                        continue
+                    seen.add(s)
+                    if s in self.robot_station_cells:
+                        order.append(s)
+                    elif not self.is_bay[s]:
+                        nxt.append(s)
+            frontier = sorted(nxt)
         return order
 
     def _deadlocks(self, t: int) -> list[int]:

@@ -26,7 +26,7 @@ class TaskState(Enum):
     FINISHED = "finished"
 
 
-@dataclass
+@dataclass(eq=False)  # a task is itself: identity, not field-by-field equality
 class Task:
     """One transport task; `working_area` is set when the task names an area, not a station."""
 
@@ -139,8 +139,15 @@ class TaskBoard:
         self.busy_stations.update((task.pickup, working))
         self.waiting.remove(task)
 
-    def finish(self, task: Task, step: int) -> None:
+    def finish(self, task: Task, step: int, keep_working: bool = False) -> None:
+        """The task is delivered. With `keep_working` its working station stays held until
+        `release` (the robot that delivered is still standing in it)."""
         task.state = TaskState.FINISHED
         task.finished = step
         self.busy_stations.discard(task.pickup)
-        self.busy_stations.discard(task.working)
+        if not keep_working:
+            self.busy_stations.discard(task.working)
+
+    def release(self, station: int) -> None:
+        """A station held after its task finished is free again."""
+        self.busy_stations.discard(station)
