@@ -94,6 +94,8 @@ class DiscreteEngine:
         self.predecessors = [sorted(graph.predecessors(s)) for s in range(len(layout.sectors))]
         self.router = SectorRouter(graph, options.kh, options.kl)
         self.capacity = np.array([s.capacity for s in layout.sectors], dtype=float)
+        self.heat_sum = np.zeros(len(layout.sectors))  # per-sector heat, summed over steps
+        self.heat_peak = np.zeros(len(layout.sectors))
         task_rng, self.delay_rng, self.link_rng = (
             np.random.default_rng(s) for s in np.random.SeedSequence(options.seed).spawn(3))
         self.stream = TaskStream(scenario.tasks, layout, task_rng, count=options.tasks,
@@ -624,6 +626,8 @@ class DiscreteEngine:
         self._link_faults(t)
         heat, lost = self._heat()
         self.router.update(heat, lost)
+        self.heat_sum += heat
+        np.maximum(self.heat_peak, heat, out=self.heat_peak)
         self._allocate(t)
         if self.options.rolling:
             self._unjam(t)

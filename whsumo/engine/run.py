@@ -75,7 +75,8 @@ def run(scenario: Scenario, engine: str = "discrete",
     tasks = task_rows(sim.tasks, [s.name for s in layout.stations])
     result = RunResult(summary, tasks, steps)
     if out_dir is not None:
-        write_run(Path(out_dir), summary, tasks, steps)
+        mean_heat = sim.heat_sum / max(1, len(steps))
+        write_run(Path(out_dir), summary, tasks, steps, (mean_heat, sim.heat_peak))
     return result
 
 

@@ -115,9 +115,11 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]],
-              steps: list[StepRecord]) -> None:
-    """Write summary.json, tasks.csv and steps.csv into `out_dir`; summary.json goes last, so a
-    folder with a summary.json holds a complete run."""
+              steps: list[StepRecord], sector_heat: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> None:
+    """Write summary.json, tasks.csv, steps.csv (and sector_heat.csv: per-sector mean and peak
+    heat over the run) into `out_dir`; summary.json goes last, so a folder with a
+    summary.json holds a complete run."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
 
@@ -137,7 +139,16 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
             row["mean_heat"] = f"{record.mean_heat:.6f}"
             writer.writerow(row)
 
+    def write_heat(handle) -> None:
+        writer = csv.writer(handle)
+        writer.writerow(["sector", "mean_heat", "peak_heat"])
+        mean, peak = sector_heat
+        for sector, (m, p) in enumerate(zip(mean, peak, strict=True)):
+            writer.writerow([sector, f"{m:.6f}", f"{p:.6f}"])
+
     _atomic_write(out_dir / "tasks.csv", write_tasks)
     _atomic_write(out_dir / "steps.csv", write_steps)
+    if sector_heat is not None:
+        _atomic_write(out_dir / "sector_heat.csv", write_heat)
     _atomic_write(out_dir / "summary.json",
                   lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"))
