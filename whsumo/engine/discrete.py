@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from whsumo.config import Scenario
+from whsumo.engine.lockstep import count_conflicts, resolve_moves
 from whsumo.engine.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.layout import start_stations
 from whsumo.layout.model import CellKind, Layout
@@ -483,40 +484,7 @@ class DiscreteEngine:
                 nxt = pos[robot]
             if nxt != pos[robot]:
                 target[robot] = nxt
-        occupant = {pos[r]: r for r in range(fleet.n)}
-        stops = 0
-        claimed: dict[int, int] = {}
-        for robot in sorted(target):
-            cell = target[robot]
-            if cell in claimed:  # two robots heading for one cell: the later one stops
-                del target[robot]
-                stops += 1
-            else:
-                claimed[cell] = robot
-        changed = True
-        while changed:
-            changed = False
-            for robot in sorted(target):
-                cell = target[robot]
-                other = occupant.get(cell)
-                if other is None or other == robot:
-                    continue
-                if other not in target or target[other] == pos[robot]:
-                    del target[robot]  # the cell ahead is not being vacated (or a swap)
-                    stops += 1
-                    changed = True
-        for robot, cell in target.items():
-            pos[robot] = cell
-        return stops, sorted(target)
-
-    def _check_conflicts(self, before: list[int]) -> int:
-        pos = self.fleet.pos
-        vertex = len(pos) - len(set(pos))
-        where = {c: r for r, c in enumerate(before)}
-        swaps = sum(1 for r, c in enumerate(pos)
-                    if c != before[r] and where.get(c) is not None
-                    and pos[where[c]] == before[r] and where[c] > r)
-        return vertex + swaps
+        return resolve_moves(pos, target)
 
     # -- after the move ----------------------------------------------------------------------
 
@@ -639,7 +607,7 @@ class DiscreteEngine:
         delayed = self.delay_rng.random(fleet.n) < self.options.fm
         before = list(fleet.pos)
         stops, movers = self._execute(intents, delayed)
-        self.conflicts += self._check_conflicts(before)
+        self.conflicts += count_conflicts(before, fleet.pos)
         started = time.perf_counter()
         self._release_entryways()
         self._arrivals_and_service(t, movers)
