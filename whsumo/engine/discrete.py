@@ -31,8 +31,6 @@ from whsumo.plan.redundancy import k_step_reach, next_move_disconnected
 from whsumo.plan.routing import SectorRouter
 from whsumo.plan.tasks import TaskBoard, TaskState, TaskStream
 
-HOME_CANDIDATES = 64  # nearest robot stations remembered per working station
-
 
 @dataclass(frozen=True)
 class RunOptions:
@@ -106,6 +104,7 @@ class DiscreteEngine:
         cells = [s.cell for s in start_stations(layout, scenario)][: options.robots]
         self.fleet = Fleet(cells)
         self.robot_station_cells = frozenset(s.cell for s in layout.stations_of_kind("robot"))
+        self._robot_station_array = np.array(sorted(self.robot_station_cells), dtype=np.int64)
         self.station_cells = [s.cell for s in layout.stations]
         self.entry_holder: dict[int, int] = {}  # entryway cell -> robot holding it
         self.holding: dict[int, int] = {}  # robot -> entryway cell it holds
@@ -532,42 +531,26 @@ class DiscreteEngine:
         # A station is taken when reserved or when a robot still stands in it.
         taken = {h for h in fleet.home if h is not None}
         taken.update(p for p in fleet.pos if p in self.robot_station_cells)
-        home = self._stations_by_distance(fleet.pos[robot], taken)
+        home = self._free_robot_station(fleet.pos[robot], taken)
         fleet.home[robot] = home
         fleet.advance(robot, RobotState.RETURNING, t)
         self._set_goal(robot, home)
 
-    def _stations_by_distance(self, cell: int, taken: set[int]) -> int:
-        """The free robot station nearest to `cell` by road (C5: where a robot that delivered
-        goes). The nearest stations of each working station are searched once and cached;
-        only when all of those are taken does a full search run."""
+    def _free_robot_station(self, cell: int, taken: set[int]) -> int:
+        """The free robot station nearest to `cell` (C5: where a robot that delivered goes).
+
+        Nearest by floor distance (|dx| + |dy|), ordered once per working station with numpy;
+        a road search per delivery cost more than the rest of the step at 1000 robots, and a
+        returning robot is free for the next task anyway, so the choice is not critical.
+        """
         order = self._home_order.get(cell)
         if order is None:
-            order = self._robot_stations_from(cell, limit=HOME_CANDIDATES)
+            x, y = self.layout.x, self.layout.y
+            stations = self._robot_station_array
+            distance = np.abs(x[stations] - x[cell]) + np.abs(y[stations] - y[cell])
+            order = stations[np.argsort(distance, kind="stable")].tolist()
             self._home_order[cell] = order
-        for station in order:
-            if station not in taken:
-                return station
-        return next(s for s in self._robot_stations_from(cell, limit=None) if s not in taken)
-
-    def _robot_stations_from(self, cell: int, limit: int | None) -> list[int]:
-        """Robot stations in order of road distance from `cell`, the first `limit` of them."""
-        order: list[int] = []
-        seen = {cell}
-        frontier = [cell]
-        while frontier and (limit is None or len(order) < limit):
-            nxt = []
-            for c in frontier:
-                for s in self.succ[c]:
-                    if s in seen:
-                        continue
-                    seen.add(s)
-                    if s in self.robot_station_cells:
-                        order.append(s)
-                    elif not self.is_bay[s]:
-                        nxt.append(s)
-            frontier = sorted(nxt)
-        return order
+        return next(station for station in order if station not in taken)
 
     def _deadlocks(self, t: int) -> list[int]:
         fleet = self.fleet

@@ -392,7 +392,12 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
     path = path[: horizon + 1]
     if len(path) < 2:
         path.append(path[-1])
-    return path if _valid(world, agent, path, reservations, horizon) else None
+    # Every move and wait was checked on the way; only where the plan ends remains to check.
+    end = path[-1]
+    if end == goal:
+        return path if _can_stay(reservations, frozenset(), end, len(path) - 1, horizon,
+                                 aid) else None
+    return path if len(path) - 1 >= horizon and end not in no_wait else None
 
 
 def _blockers(agent: Agent, plans: dict[int, list[int]], by_id: dict[int, Agent],

@@ -1,0 +1,208 @@
+"""What a sweep runs: its experiments, their points, and each run's seed, key and command line.
+
+A `SweepSpec` names the scenario, the `whsumo run` options every run shares, and the experiments:
+A (indices vs task frequency at one uncertainty level), B (indices vs uncertainty level at one
+frequency) and grid (every frequency x every level). `plan_runs` expands it into `RunPoint`s, one
+per (experiment, frequency, level, trial, variant). A run's seed comes from the root seed and the
+point's coordinates through `numpy.random.SeedSequence`, keyed by a stable hash (never Python's
+`hash()`), so a point can be rerun alone with its recorded `whsumo run` command. The heat-aware run
+and its shortest-path baseline share a seed on purpose: same task stream, same fault draws, a
+paired comparison. A run's key is a hash of its engine and effective configuration, which names
+its folder `runs/<key>/` and makes a sweep resumable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shlex
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from whsumo.config import Scenario, load_scenario, to_dict
+from whsumo.errors import InputError
+
+EXPERIMENTS = ("A", "B", "grid")
+DEFAULT_FREQUENCIES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+DEFAULT_LEVELS = (1, 2, 3, 4, 5)
+DEFAULT_TRIALS = 5
+# The paper's fixed coordinate of each experiment: A at level 1, B at frequency 5.
+PAPER_LEVEL = 1
+PAPER_FREQUENCY = 5.0
+VARIANTS = ("heat", "shortest")
+
+# `whsumo run` options in the order the recorded command line lists them (argparse dest, flag).
+RUN_FLAGS = (("robots", "--robots"), ("tasks", "--tasks"), ("frequency", "--frequency"),
+             ("level", "--level"), ("fm", "--fm"), ("fc", "--fc"), ("k", "--k"), ("kh", "--kh"),
+             ("kl", "--kl"), ("horizon", "--horizon"), ("no_rolling", "--no-rolling"),
+             ("max_steps", "--max-steps"), ("seed", "--seed"))
+RUN_OPTIONS = tuple(dest for dest, _ in RUN_FLAGS)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: scenario (file or shipped name, as typed), shared run options, experiments.
+
+    `options` holds `whsumo run` options by argparse name (robots, kh, no_rolling, ...);
+    `options["frequency"]` is experiment B's frequency and `options["level"]` experiment A's
+    level (the paper's 5 and 1 when absent). `seed` is the root seed (the scenario's if None).
+    """
+
+    scenario: str = "paper"
+    engine: str = "discrete"
+    experiments: tuple[str, ...] = ("A", "B")
+    frequencies: tuple[float, ...] = DEFAULT_FREQUENCIES
+    levels: tuple[int, ...] = DEFAULT_LEVELS
+    trials: int = DEFAULT_TRIALS
+    seed: int | None = None
+    baseline: bool = False
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RunPoint:
+    """One run of a sweep: its coordinates, seed, key, effective config and command line."""
+
+    experiment: str
+    frequency: float
+    level: int
+    trial: int
+    variant: str
+    seed: int
+    key: str
+    engine: str
+    config: dict[str, Any]
+    command: str
+
+    @property
+    def label(self) -> str:
+        """A short human name, e.g. A-f5-l1-t2-heat (also what WHSUMO_SWEEP_FAIL matches)."""
+        return (f"{self.experiment}-f{self.frequency:g}-l{self.level}-t{self.trial}-"
+                f"{self.variant}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for point.json and sweep.json."""
+        return {"experiment": self.experiment, "frequency": self.frequency, "level": self.level,
+                "trial": self.trial, "variant": self.variant, "seed": self.seed, "key": self.key,
+                "label": self.label, "engine": self.engine, "command": self.command}
+
+
+def run_seed(root: int, experiment: str, frequency: float, level: int, trial: int) -> int:
+    """The seed of one point: SeedSequence(root) keyed by a stable hash of its coordinates."""
+    text = f"{experiment}|{float(frequency)!r}|{int(level)}|{int(trial)}".encode()
+    digest = hashlib.blake2b(text, digest_size=16).digest()
+    spawn_key = tuple(int.from_bytes(digest[i:i + 4], "big") for i in range(0, 16, 4))
+    state = np.random.SeedSequence(root, spawn_key=spawn_key).generate_state(1, np.uint32)
+    return int(state[0])
+
+
+def config_key(engine: str, config: dict[str, Any]) -> str:
+    """A run's key: a hash of its engine and full effective configuration."""
+    text = json.dumps({"engine": engine, "config": config}, sort_keys=True,
+                      separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir: Path) -> str:
+    """The `whsumo run` command line that reproduces one run of the sweep."""
+    words = ["whsumo", "run", scenario_arg, "--engine", engine]
+    for dest, flag in RUN_FLAGS:
+        value = options.get(dest)
+        if value is None or value is False:
+            continue
+        if value is True:
+            words.append(flag)
+        else:
+            words += [flag, repr(float(value)) if isinstance(value, float) else str(value)]
+    words += ["--out", str(out_dir), "--quiet"]
+    return shlex.join(words)
+
+
+def scenario_argument(scenario: str) -> tuple[str, Path]:
+    """(what the recorded commands say, the file to load): a shipped name stays a name, a file
+    path becomes absolute so the command works from any folder."""
+    from whsumo.cli import _scenario_path
+
+    path = _scenario_path(scenario)
+    if path != Path(scenario):
+        return scenario, path
+    return str(path.resolve()), path
+
+
+def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
+    """Every run of `spec`, in report order (experiment, variant, frequency, level, trial).
+
+    Raises `InputError` for a bad list, experiment or override before anything runs.
+    """
+    from whsumo.engine.cli_run import scenario_overrides
+
+    _check_spec(spec)
+    scenario_arg, path = scenario_argument(spec.scenario)
+    base = load_scenario(path)
+    root = base.seed if spec.seed is None else spec.seed
+    runs_dir = Path(out_dir).resolve() / "runs"
+    shared = {k: v for k, v in spec.options.items() if k in RUN_OPTIONS and v is not None}
+    fixed_level = shared.pop("level", PAPER_LEVEL)
+    fixed_frequency = float(shared.pop("frequency", PAPER_FREQUENCY))
+    shared.pop("seed", None)
+    variants = VARIANTS if spec.baseline else VARIANTS[:1]
+    points: list[RunPoint] = []
+    for experiment in spec.experiments:
+        coordinates = _coordinates(experiment, spec, fixed_level, fixed_frequency)
+        for variant in variants:
+            for frequency, level in coordinates:
+                for trial in range(1, spec.trials + 1):
+                    seed = run_seed(root, experiment, frequency, level, trial)
+                    options = dict(shared, frequency=float(frequency), level=int(level),
+                                   seed=seed)
+                    if variant == "shortest":
+                        options.update(kh=0.0, kl=0.0)
+                    scenario = base.with_overrides(
+                        **scenario_overrides(argparse.Namespace(**options)))
+                    config = to_dict(scenario)
+                    key = config_key(spec.engine, config)
+                    command = run_command(scenario_arg, spec.engine, options, runs_dir / key)
+                    points.append(RunPoint(experiment, float(frequency), int(level), trial,
+                                           variant, seed, key, spec.engine, config, command))
+    return points
+
+
+def first_scenario(points: list[RunPoint]) -> Scenario:
+    """The scenario of the first point (its floor is every point's floor)."""
+    from whsumo.config import parse_scenario
+
+    return parse_scenario(points[0].config, source="--override")
+
+
+def _coordinates(experiment: str, spec: SweepSpec, level: int,
+                 frequency: float) -> list[tuple[float, int]]:
+    if experiment == "A":
+        return [(f, level) for f in spec.frequencies]
+    if experiment == "B":
+        return [(frequency, lv) for lv in spec.levels]
+    return [(f, lv) for f in spec.frequencies for lv in spec.levels]
+
+
+def _check_spec(spec: SweepSpec) -> None:
+    for name in spec.experiments:
+        if name not in EXPERIMENTS:
+            raise InputError("--experiments", "", f"unknown experiment {name!r} "
+                             f"(known: {', '.join(EXPERIMENTS)})")
+    if not spec.experiments:
+        raise InputError("--experiments", "", "names no experiment")
+    if len(set(spec.experiments)) != len(spec.experiments):
+        raise InputError("--experiments", "", "lists an experiment twice")
+    if not spec.frequencies or any(not f > 0 for f in spec.frequencies):
+        raise InputError("--frequencies", "", f"must be numbers > 0, got {list(spec.frequencies)}")
+    if len(set(spec.frequencies)) != len(spec.frequencies):
+        raise InputError("--frequencies", "", "lists a frequency twice")
+    if not spec.levels or any(lv not in range(0, 6) for lv in spec.levels):
+        raise InputError("--levels", "", f"must be levels 0-5, got {list(spec.levels)}")
+    if len(set(spec.levels)) != len(spec.levels):
+        raise InputError("--levels", "", "lists a level twice")
+    if spec.trials < 1:
+        raise InputError("--trials", "", f"must be >= 1, got {spec.trials}")

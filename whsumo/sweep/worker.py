@@ -1,0 +1,70 @@
+"""One sweep run in a worker: rebuild the scenario, run it, hand back the run folder's files.
+
+`execute_run(job)` runs wherever the executor puts it (this process, a spawned process, a Dask
+worker on another machine). It writes the run folder into a private temporary folder and returns
+its files as bytes, so the sweep process stores them under DIR/runs/<key>/ itself: a cluster needs
+no shared filesystem, and a run folder only ever appears complete. It never raises for a failed
+run: the error comes back as data (one line plus the traceback), which every transport can carry.
+
+Failure injection for tests: the environment variable WHSUMO_SWEEP_FAIL holds comma-separated run
+labels (e.g. `A-f5-l1-t1-heat`) or keys; a matching run raises RuntimeError, and with a `kill:`
+prefix (`kill:A-f5-l1-t1-heat`) its process exits at once, as a killed worker would. Use `kill:`
+only with worker processes; in-process (`--workers 1`) it ends the sweep itself.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+FAIL_ENV = "WHSUMO_SWEEP_FAIL"
+
+
+def execute_run(job: dict[str, Any]) -> dict[str, Any]:
+    """Run one job {key, label, engine, config}; returns {"files": {name: bytes}, ...} or
+    {"error": one line, "traceback": text}."""
+    started = time.perf_counter()
+    try:
+        _injected_failure(job["label"], job["key"])
+        from whsumo.config import parse_scenario
+        from whsumo.engine.run import run
+
+        scenario = parse_scenario(job["config"], source=f"sweep run {job['label']}")
+        with tempfile.TemporaryDirectory(prefix="whsumo-run-") as tmp:
+            run(scenario, engine=job["engine"], out_dir=tmp)
+            files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+    except Exception as exc:  # the sweep records it and goes on with the other runs
+        return {"key": job["key"], "error": error_line(exc),
+                "traceback": "".join(traceback.format_exception(exc)),
+                "host": socket.gethostname()}
+    return {"key": job["key"], "files": files, "host": socket.gethostname(),
+            "seconds": time.perf_counter() - started}
+
+
+def error_line(exc: BaseException) -> str:
+    """`Type: message` on one line."""
+    message = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+
+
+def ignore_sigint() -> None:
+    """Worker-process initializer: Ctrl-C is the sweep process's to handle (it stops the
+    workers), so a worker never dies half-way through writing its answer."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _injected_failure(label: str, key: str) -> None:
+    for item in os.environ.get(FAIL_ENV, "").split(","):
+        item = item.strip()
+        kill = item.startswith("kill:")
+        target = item.removeprefix("kill:")
+        if target and target in (label, key):
+            if kill:
+                os._exit(70)
+            raise RuntimeError(f"injected failure ({FAIL_ENV}={item})")
