@@ -1,1 +1,17 @@
-"""Layer: sim."""
+"""Layer 4, the libsumo adapter: the only code that imports libsumo.
+
+`SumoSim(export_dir)` runs an exported scenario in-process, one control step at a time
+(`step` -> `StepEvents`); `read_states` -> `RobotStates` reads the whole fleet; `drive`,
+`park_at` and `hold` command robots through SUMO stops used as movement authorities;
+`junction_conflicts` reads from the net which junction connections are foes.
+"""
+
+from __future__ import annotations
+
+from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflicts
+from whsumo.sim.places import ExportPlaces
+from whsumo.sim.session import SimError, StepEvents, SumoSim
+from whsumo.sim.state import RobotStates
+
+__all__ = ["Connection", "ExportPlaces", "JunctionConflicts", "RobotStates", "SimError",
+           "StepEvents", "SumoSim", "junction_conflicts"]

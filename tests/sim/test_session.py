@@ -1,0 +1,75 @@
+"""The SUMO session: start, close on every exit path, one session at a time, event counts."""
+
+from __future__ import annotations
+
+import pytest
+from simhelp import RouteLine
+
+from whsumo.layout import start_stations
+from whsumo.sim import SimError, SumoSim, junction_conflicts
+
+pytestmark = pytest.mark.sumo
+
+
+def test_start_parks_the_fleet_at_its_start_stations(tiny):
+    scenario, layout, export = tiny
+    with SumoSim(export) as sim:
+        states = sim.read_states()
+    stations = start_stations(layout, scenario)
+    assert states.parked.all()
+    assert states.cell.tolist() == [s.cell for s in stations]
+    assert list(states.junction) == [""] * len(stations)
+
+
+def test_exception_inside_with_closes_and_a_new_session_starts(tiny):
+    export = tiny[2]
+    with pytest.raises(RuntimeError, match="boom"):
+        with SumoSim(export) as sim:
+            sim.step()
+            raise RuntimeError("boom")
+    assert not sim.is_open
+    with pytest.raises(SimError):
+        sim.step()
+    with SumoSim(export) as again:
+        events = again.step()
+        assert again.read_states().parked.all()
+    assert events.collisions == 0
+
+
+def test_second_session_is_refused_while_one_runs(tiny):
+    export = tiny[2]
+    with SumoSim(export) as sim:
+        with pytest.raises(SimError, match="already running"):
+            SumoSim(export).start()
+        sim.step()  # the first one is unharmed
+    with SumoSim(export):
+        pass
+
+
+def test_opposing_left_turns_collide_once_in_sumo(tiny, tiny_net):
+    """SUMO's own right of way does not keep two robots turning left from opposite arms apart
+    (SUMO 1.28): the collision is counted once although the contact lasts several substeps."""
+    export = tiny[2]
+    conflicts = junction_conflicts(export / "tiny.net.xml")["j5"]
+    a = conflicts.index("e33", "e8")
+    b = conflicts.index("e30", "e7")
+    assert conflicts.foes[a, b]
+
+    def route(start, via, to):
+        return [e.getID() for e in tiny_net.getShortestPath(tiny_net.getEdge(start),
+                                                            tiny_net.getEdge(via))[0]] + [to]
+
+    robots = {0: route("e5", "e33", "e8"), 3: route("e15", "e30", "e7")}
+    lines = {r: RouteLine(tiny_net, edges) for r, edges in robots.items()}
+    arms = {0: "e33", 3: "e30"}
+    with SumoSim(export) as sim:
+        for r, line in lines.items():  # both wait at the junction ...
+            sim.drive(r, robots[r], *line.authority(
+                line.distance(arms[r] + "_0", tiny_net.getEdge(arms[r]).getLength())))
+        for _ in range(40):
+            sim.step()
+        for r, line in lines.items():  # ... and are let go at once
+            sim.drive(r, robots[r], *line.authority(line.length - 1))
+        events = [sim.step() for _ in range(12)]
+    assert sum(e.collisions for e in events) == 1
+    assert [p for e in events for p in e.collision_pairs] == [("robot0", "robot3")]

@@ -1,0 +1,122 @@
+"""Commands to robots in SUMO: route + movement authority, parking at a station, holding.
+
+A robot always has exactly one pending SUMO stop, with a duration longer than any run, so it can
+never reach the end of its route (SUMO would remove it): either its movement authority (a plain
+stop at a lane position it may not pass) or the parkingArea of a station. Moving the authority
+forward removes that stop (`replaceStop(i, "")`, which keeps the route) and sets the new one with
+`setStop`, which must lie downstream on the current route: the route is replaced first when it
+changed (`setRoute`, starting at the robot's current edge). Removing a parked robot's stop lets
+it leave its bay. `replaceStop` with a new place is not used because it reroutes by itself.
+A held robot gets speed 0 for one control step and is released (speed -1) after it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import libsumo
+
+from whsumo.sim.places import edge_of_lane
+
+if TYPE_CHECKING:
+    from whsumo.sim.session import SumoSim
+
+LONG_STOP_S = 1.0e7  # outlasts any run: a robot waits at its authority or bay until told
+PARKING_FLAGS = libsumo.constants.STOP_PARKING_AREA | libsumo.constants.STOP_PARKING
+
+
+def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float) -> None:
+    """Route `robot` along `edges` and move its authority to (`lane`, `pos`); see module doc."""
+    from whsumo.sim.session import SimError
+
+    vid = sim.robot_ids[robot]
+    command = sim._commands[robot]
+    _set_route(sim, robot, edges)
+    authority = (lane, float(pos))
+    if command.authority == authority and not command.station:
+        return
+    edge = edge_of_lane(lane)
+    if edge not in command.route:
+        raise SimError(f"{vid}: authority lane {lane} is not on its route {command.route}")
+    previous = command.authority
+    _remove_next_stop(vid)
+    try:
+        libsumo.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]),
+                                LONG_STOP_S)
+    except libsumo.TraCIException as exc:
+        _restore(sim, robot, previous)
+        raise SimError(f"{vid}: cannot set authority {lane}@{pos:g}: {exc}") from None
+    command.authority = authority
+    command.station = ""
+    command.parked_since = None
+
+
+def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
+            service_s: float) -> None:
+    """Send `robot` into parkingArea `station`, where it stays (service, then waiting)."""
+    from whsumo.sim.session import SimError
+
+    vid = sim.robot_ids[robot]
+    command = sim._commands[robot]
+    if edges is not None:
+        _set_route(sim, robot, edges)
+    if command.station == station:
+        command.service_s = service_s
+        return
+    edge = edge_of_lane(libsumo.parkingarea.getLaneID(station))
+    if edge not in command.route:
+        raise SimError(f"{vid}: station {station} (on {edge}) is not on its route "
+                       f"{command.route}")
+    previous = command.authority
+    _remove_next_stop(vid)
+    try:
+        libsumo.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
+    except libsumo.TraCIException as exc:
+        _restore(sim, robot, previous)
+        raise SimError(f"{vid}: cannot park at {station}: {exc}") from None
+    command.station = command.bay = station
+    command.authority = None
+    command.service_s = service_s
+    command.parked_since = None
+
+
+def hold(sim: SumoSim, robot: int) -> None:
+    """Speed 0 for `robot` until the end of the next control step."""
+    libsumo.vehicle.setSpeed(sim.robot_ids[robot], 0.0)
+    sim._held.add(robot)
+
+
+def release_held(sim: SumoSim) -> None:
+    """Hand every held robot back to SUMO's driving model (after its control step)."""
+    for robot in sorted(sim._held):
+        libsumo.vehicle.setSpeed(sim.robot_ids[robot], -1.0)
+    sim._held.clear()
+
+
+def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> None:
+    from whsumo.sim.session import SimError
+
+    edges = tuple(edges)
+    command = sim._commands[robot]
+    if not edges or command.route[-len(edges):] == edges:
+        return  # the remaining route is unchanged
+    vid = sim.robot_ids[robot]
+    try:
+        libsumo.vehicle.setRoute(vid, list(edges))
+    except libsumo.TraCIException as exc:
+        raise SimError(f"{vid}: cannot take route {edges}: {exc}") from None
+    command.route = edges
+
+
+def _remove_next_stop(vid: str) -> None:
+    if libsumo.vehicle.getStops(vid, 1):
+        libsumo.vehicle.replaceStop(vid, 0, "")
+
+
+def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None) -> None:
+    """Put back the authority a failed command removed (it was valid: the robot is before it)."""
+    if authority is not None:
+        lane, pos = authority
+        libsumo.vehicle.setStop(sim.robot_ids[robot], edge_of_lane(lane), pos,
+                                int(lane.rsplit("_", 1)[1]), LONG_STOP_S)

@@ -1,0 +1,113 @@
+"""What the sim layer knows of an export without SUMO running: its files, cells and stations.
+
+`ExportPlaces` reads an export folder once (the manifest, `cellmap.csv`) and answers the
+questions a per-step state read asks: which cell covers a lane position, which junction an
+internal lane belongs to and which of its cells is nearest a point, which bay a parkingArea is,
+and where an authority for a cell lies (the end of the cell: the robot's front may reach it, so
+its 0.8-cell body stands inside the cell). Pure Python: no libsumo here.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from whsumo.errors import InputError
+from whsumo.net.cellmap import CELLMAP_FILE, CellMap, read_cell_map
+from whsumo.net.export import MANIFEST_FILE
+
+# A front exactly on a cell boundary belongs to the cell behind it: a robot stopped at the end of
+# cell c (its authority) stands in c, not in the next cell.
+BOUNDARY_EPS_M = 1e-3
+
+
+@dataclass(frozen=True)
+class JunctionCells:
+    """The cells of one SUMO junction and their centres (metres), for nearest-cell lookups."""
+
+    cells: tuple[int, ...]
+    centres: np.ndarray  # shape (len(cells), 2)
+
+    def nearest(self, x: float, y: float) -> int:
+        """The junction cell whose centre is nearest (x, y)."""
+        d2 = (self.centres[:, 0] - x) ** 2 + (self.centres[:, 1] - y) ** 2
+        return self.cells[int(np.argmin(d2))]
+
+
+class ExportPlaces:
+    """An export folder's manifest, cell map, junction cells and bay cells (see module doc)."""
+
+    def __init__(self, export_dir: str | Path) -> None:
+        self.directory = Path(export_dir).absolute()
+        manifest_path = self.directory / MANIFEST_FILE
+        try:
+            self.manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InputError(str(manifest_path), "", f"not a whsumo export: {exc}") from None
+        config = self.manifest["config"]
+        self.name: str = self.manifest["scenario"]
+        self.sumocfg = self.directory / self.manifest["sumocfg"]
+        self.net_file = self.directory / self.manifest["net"]
+        self.cell_m = float(config["layout"]["cell_m"])
+        self.seed = int(config["seed"])
+        self.robots = int(config["fleet"]["robots"])
+        self.step_length_s = float(config["sim"]["step_length_s"])
+        self.control_step_s = float(config["sim"]["control_step_s"])
+        self.service_s = float(config["sim"]["service_s"])
+        self.cells: CellMap = read_cell_map(self.directory / CELLMAP_FILE)
+        self.bay_of_station = {p.parking_area: p.cell for p in self.cells.places
+                               if p.kind == "bay"}
+        self.junctions = self._junction_cells()
+        by_lane: dict[str, list[tuple[float, int]]] = {}
+        for place in self.cells.places:
+            if place.kind == "lane":
+                by_lane.setdefault(place.lane, []).append((place.start, place.cell))
+        self._lane_starts = {lane: ([s for s, _ in sorted(items)], [c for _, c in sorted(items)])
+                             for lane, items in by_lane.items()}
+
+    def _junction_cells(self) -> dict[str, JunctionCells]:
+        grouped: dict[str, list[tuple[int, float, float]]] = {}
+        with (self.directory / CELLMAP_FILE).open(newline="", encoding="utf-8") as handle:
+            for row in csv.DictReader(handle):
+                if row["kind"] == "junction":
+                    grouped.setdefault(row["junction"], []).append(
+                        (int(row["cell"]), (int(row["x"]) + 0.5) * self.cell_m,
+                         (int(row["y"]) + 0.5) * self.cell_m))
+        return {junction: JunctionCells(tuple(c for c, _, _ in items),
+                                        np.array([(x, y) for _, x, y in items], dtype=float))
+                for junction, items in grouped.items()}
+
+    def lane_cell(self, lane: str, front_pos: float) -> int:
+        """The LANE cell holding a robot whose front is at `front_pos` on `lane`, or -1."""
+        entry = self._lane_starts.get(lane)
+        if entry is None:
+            return -1
+        starts, cells = entry
+        k = bisect.bisect_left(starts, front_pos - BOUNDARY_EPS_M) - 1
+        return cells[max(k, 0)]
+
+    def authority_of(self, cell: int) -> tuple[str, float]:
+        """The (lane, position) of an authority that lets a robot fill `cell` and no more: the
+        cell's end. LANE cells only (a stop cannot lie inside a junction); a BAY gives its access
+        cell's end, where its parkingArea ends."""
+        place = self.cells[cell]
+        if place.kind == "junction":
+            raise ValueError(f"cell {cell} is a junction cell: an authority must lie on a lane")
+        return place.lane, place.end
+
+
+def junction_of_internal_lane(lane: str) -> str:
+    """The junction id of an internal lane (":j5_12_0" -> "j5"); "" for a normal lane."""
+    if not lane.startswith(":"):
+        return ""
+    return lane[1:].rsplit("_", 2)[0]
+
+
+def edge_of_lane(lane: str) -> str:
+    """The edge id of a lane id ("e12_0" -> "e12")."""
+    return lane.rsplit("_", 1)[0]

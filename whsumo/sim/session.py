@@ -1,0 +1,231 @@
+"""`SumoSim`: one libsumo run of an exported scenario, stepped one control step at a time.
+
+This is the only module that starts, steps and stops libsumo, and with `commands` and `state`
+the only one that imports it. libsumo is a process-wide singleton, so at most one `SumoSim` is
+open at a time (a second start is refused, not silently merged) and every exit path of the
+`with` block, KeyboardInterrupt included, closes it. Starting steps SUMO until every robot of
+the export is inserted and parked, so the first `read_states` sees the whole fleet at its
+stations. `step` runs the substeps of one control step and returns what went wrong in it, each
+event counted once: a collision is one (pair of robots, contact) however many substeps the
+contact lasts, likewise an emergency stop per robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import libsumo
+
+from whsumo.net.binaries import sumo_binary
+from whsumo.net.ids import vehicle_id
+from whsumo.sim import commands
+from whsumo.sim.places import ExportPlaces
+from whsumo.sim.state import RobotStates, read_states
+
+# Steps allowed for the fleet to be inserted and to park at start (it takes two).
+_STARTUP_STEPS = 20
+
+_active: SumoSim | None = None
+
+
+class SimError(RuntimeError):
+    """Misuse of the SUMO session (a second start, a command to a robot SUMO no longer has)."""
+
+
+@dataclass(frozen=True)
+class StepEvents:
+    """What happened during one control step: events counted once each, plus who was involved."""
+
+    time: float
+    collisions: int = 0
+    teleports: int = 0
+    emergency_stops: int = 0
+    collision_pairs: tuple[tuple[str, str], ...] = ()
+    emergency_robots: tuple[str, ...] = ()
+
+
+@dataclass
+class _RobotCommand:
+    """The sim's memory of what it last told one robot (so unchanged commands cost nothing)."""
+
+    route: tuple[str, ...] = ()
+    authority: tuple[str, float] | None = None
+    station: str = ""  # the parkingArea it is parked at or heading for
+    bay: str = ""  # the parkingArea it is in or last was in (off-road robots are on no lane)
+    service_s: float = 0.0  # service time of its park command
+    parked_since: float | None = None  # SUMO time it parked (learnt by the state read)
+
+
+@dataclass
+class _Counters:
+    colliding: set[tuple[str, str]] = field(default_factory=set)
+    emergency: set[str] = field(default_factory=set)
+
+
+class SumoSim:
+    """A libsumo session over the export in `export_dir` (a context manager).
+
+    `seed`, `step_length_s` and `control_step_s` default to the exported scenario's; `extra_args`
+    go to sumo as they are (e.g. ["--log", "sumo.log"]). Robots are numbered as in the export
+    (robot i is vehicle `robot<i>`).
+    """
+
+    def __init__(self, export_dir: str | Path, *, seed: int | None = None,
+                 step_length_s: float | None = None, control_step_s: float | None = None,
+                 extra_args: Sequence[str] = ()) -> None:
+        self.places = ExportPlaces(export_dir)
+        self.seed = self.places.seed if seed is None else int(seed)
+        self.step_length_s = step_length_s or self.places.step_length_s
+        self.control_step_s = control_step_s or self.places.control_step_s
+        self.extra_args = tuple(extra_args)
+        self.robot_ids: tuple[str, ...] = tuple(vehicle_id(i) for i in range(self.places.robots))
+        self.lanes: tuple[str, ...] = ()
+        self.lane_index: dict[str, int] = {}
+        self._commands = [_RobotCommand() for _ in self.robot_ids]
+        self._counters = _Counters()
+        self._held: set[int] = set()
+        self._open = False
+
+    # -- life cycle -------------------------------------------------------------------------
+
+    def __enter__(self) -> SumoSim:
+        self.start()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close()
+
+    def command_line(self) -> list[str]:
+        """The sumo command line this session starts libsumo with."""
+        return [str(sumo_binary("sumo")), "-c", str(self.places.sumocfg),
+                "--seed", str(self.seed), "--time-to-teleport", "-1",
+                "--collision.check-junctions", "true", "--collision.action", "warn",
+                "--step-length", f"{self.step_length_s:g}", "--no-step-log", "true",
+                *self.extra_args]
+
+    def start(self) -> None:
+        """Start libsumo and step until the whole fleet is parked at its start stations."""
+        global _active
+        if _active is not None or libsumo.isLoaded():
+            raise SimError("a SUMO session is already running in this process (libsumo is a "
+                           "singleton): close it first")
+        _active = self
+        try:
+            libsumo.start(self.command_line())
+            self._open = True
+            self.lanes = tuple(sorted(libsumo.lane.getIDList()))
+            self.lane_index = {lane: i for i, lane in enumerate(self.lanes)}
+            self._wait_for_fleet()
+        except BaseException:
+            self.close()
+            raise
+
+    def _wait_for_fleet(self) -> None:
+        for _ in range(_STARTUP_STEPS):
+            libsumo.simulationStep()
+            present = set(libsumo.vehicle.getIDList())
+            if (present.issuperset(self.robot_ids)
+                    and all(libsumo.vehicle.isStoppedParking(v) for v in self.robot_ids)):
+                break
+        else:
+            missing = [v for v in self.robot_ids if v not in set(libsumo.vehicle.getIDList())]
+            raise SimError(f"{len(missing)} robots (first {missing[:1]}) were not inserted and "
+                           f"parked within {_STARTUP_STEPS} SUMO steps")
+        for command, vid in zip(self._commands, self.robot_ids, strict=True):
+            stop = libsumo.vehicle.getStops(vid, 1)[0]
+            command.station = command.bay = stop.stoppingPlaceID
+            command.route = tuple(libsumo.vehicle.getRoute(vid))
+
+    def close(self) -> None:
+        """Close libsumo (idempotent; safe after a failed start)."""
+        global _active
+        try:
+            if self._open or (_active is self and libsumo.isLoaded()):
+                libsumo.close()
+        finally:
+            self._open = False
+            if _active is self:
+                _active = None
+
+    @property
+    def is_open(self) -> bool:
+        return self._open
+
+    @property
+    def time(self) -> float:
+        """SUMO's clock, in seconds."""
+        return libsumo.simulation.getTime()
+
+    # -- stepping ---------------------------------------------------------------------------
+
+    def step(self, control_step_s: float | None = None) -> StepEvents:
+        """Advance SUMO by one control step (several substeps); release robots held for it;
+        return the collisions, teleports and emergency stops that began during it."""
+        self._require_open()
+        duration = control_step_s or self.control_step_s
+        substeps = max(1, round(duration / self.step_length_s))
+        collisions: list[tuple[str, str]] = []
+        emergencies: list[str] = []
+        teleports = 0
+        counters = self._counters
+        for _ in range(substeps):
+            libsumo.simulationStep()
+            now = set()
+            for collision in libsumo.simulation.getCollisions():
+                pair = tuple(sorted((collision.collider, collision.victim)))
+                now.add(pair)
+                if pair not in counters.colliding:
+                    collisions.append(pair)
+            counters.colliding = now
+            stopping = set(libsumo.simulation.getEmergencyStoppingVehiclesIDList())
+            emergencies.extend(sorted(stopping - counters.emergency))
+            counters.emergency = stopping
+            teleports += libsumo.simulation.getStartingTeleportNumber()
+        commands.release_held(self)
+        return StepEvents(time=self.time, collisions=len(collisions), teleports=teleports,
+                          emergency_stops=len(emergencies), collision_pairs=tuple(collisions),
+                          emergency_robots=tuple(emergencies))
+
+    def read_states(self) -> RobotStates:
+        """Every robot's lane, position, speed, parked flag and cell (see `state`)."""
+        self._require_open()
+        return read_states(self)
+
+    # -- commands (see `commands`) ----------------------------------------------------------
+
+    def drive(self, robot: int, edges: Sequence[str], authority_lane: str,
+              authority_pos: float) -> None:
+        """Give `robot` the route `edges` (from its current edge on) and a movement authority at
+        (`authority_lane`, `authority_pos`) it may not pass; a parked robot leaves its bay.
+
+        `SimError` when SUMO refuses the authority (behind the robot, or nearer than its braking
+        distance: an authority cannot be taken back); the previous authority then stays."""
+        self._require_open()
+        commands.drive(self, robot, edges, authority_lane, authority_pos)
+
+    def park_at(self, robot: int, station: str, edges: Sequence[str] | None = None,
+                service_s: float = 0.0) -> None:
+        """Send `robot` into parkingArea `station` (on its route, or on `edges`) for a service
+        of `service_s` (see `RobotStates.service_done`); it then waits there until `drive`."""
+        self._require_open()
+        commands.park_at(self, robot, station, edges, service_s)
+
+    def hold(self, robot: int) -> None:
+        """Keep `robot` where it is for the next control step (a motion delay)."""
+        self._require_open()
+        commands.hold(self, robot)
+
+    def route(self, robot: int) -> tuple[str, ...]:
+        """The edges `robot` still has to drive, its current edge first."""
+        vid = self.robot_ids[robot]
+        return tuple(libsumo.vehicle.getRoute(vid)[libsumo.vehicle.getRouteIndex(vid):])
+
+    def station_of(self, robot: int) -> str:
+        """The parkingArea `robot` is parked at or heading for ("" when driving elsewhere)."""
+        return self._commands[robot].station
+
+    def _require_open(self) -> None:
+        if not self._open:
+            raise SimError("the SUMO session is not running (use `with SumoSim(...)`)")

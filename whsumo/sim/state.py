@@ -1,0 +1,100 @@
+"""The bulk state read: every robot's place and motion, in numpy arrays, once per control step.
+
+Four libsumo getters per robot (lane, lane position, speed, stop state; ~0.7 us each in-process,
+cheaper than subscriptions here), a fifth (x, y) only for robots inside a junction. Each robot
+also gets a planner cell: a parked robot its bay, a robot on a lane the cell under its front
+(a front exactly on a cell boundary counts to the cell behind), a robot inside a junction the
+junction cell nearest its front.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import libsumo
+import numpy as np
+
+from whsumo.sim.places import junction_of_internal_lane
+
+if TYPE_CHECKING:
+    from whsumo.sim.session import SumoSim
+
+_STOPPED = 1
+_PARKING = 2
+
+
+@dataclass(frozen=True)
+class RobotStates:
+    """One snapshot of the fleet, arrays indexed by robot number.
+
+    `lane` indexes `lanes` (internal junction lanes included); `pos` is the front's lane
+    position (m), `speed` m/s; `parked` is true inside a station's parkingArea, `stopped` for any
+    SUMO stop (authority reached, or parked); `cell` the planner cell (see module doc);
+    `junction` names the junction a robot is inside ("" elsewhere); `parked_s` how long it has
+    been parked (-1 when not), `service_done` whether that reached its park command's service.
+    """
+
+    time: float
+    lanes: tuple[str, ...]
+    lane: np.ndarray
+    pos: np.ndarray
+    speed: np.ndarray
+    parked: np.ndarray
+    stopped: np.ndarray
+    cell: np.ndarray
+    junction: tuple[str, ...]
+    parked_s: np.ndarray
+    service_done: np.ndarray
+
+    def lane_id(self, robot: int) -> str:
+        """The SUMO lane id `robot` is on."""
+        return self.lanes[int(self.lane[robot])]
+
+
+def read_states(sim: SumoSim) -> RobotStates:
+    """Read every robot's state from the running SUMO session `sim`."""
+    vehicle = libsumo.vehicle
+    get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
+    get_speed, get_stop = vehicle.getSpeed, vehicle.getStopState
+    places, lane_index = sim.places, sim.lane_index
+    now = libsumo.simulation.getTime()
+    n = len(sim.robot_ids)
+    lanes = np.empty(n, dtype=np.int32)
+    pos = np.empty(n)
+    speed = np.empty(n)
+    stop_state = np.empty(n, dtype=np.int32)
+    cell = np.empty(n, dtype=np.int32)
+    parked_s = np.full(n, -1.0)
+    junction = [""] * n
+    for i, vid in enumerate(sim.robot_ids):
+        lane = get_lane(vid)
+        front = get_pos(vid)
+        state = get_stop(vid)
+        pos[i] = front
+        speed[i] = get_speed(vid)
+        stop_state[i] = state
+        if not lane:
+            # Off-road: parked, or told to leave and waiting for a gap to re-enter its lane.
+            command = sim._commands[i]
+            cell[i] = bay = places.bay_of_station[command.bay]
+            lanes[i] = lane_index[places.cells[bay].lane]
+            pos[i] = places.cells[bay].end  # SUMO's position of a leaving robot is invalid
+            if state & _PARKING:
+                if command.parked_since is None:
+                    command.parked_since = vehicle.getStops(vid, 1)[0].arrival
+                parked_s[i] = now - command.parked_since
+            continue
+        lanes[i] = lane_index[lane]
+        if lane[0] == ":":
+            junction[i] = junction_of_internal_lane(lane)
+            x, y = vehicle.getPosition(vid)
+            cell[i] = places.junctions[junction[i]].nearest(x, y)
+        else:
+            cell[i] = places.lane_cell(lane, front)
+    service = np.array([c.service_s for c in sim._commands])
+    parked = (stop_state & _PARKING) != 0
+    return RobotStates(
+        time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
+        stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
+        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9))
