@@ -88,6 +88,8 @@ class DiscreteEngine:
         self.crossing = {(a, b): (d["exitway"], d["entryway"])
                          for a, b, d in graph.edges(data=True)}
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
+        self.road_cells = [frozenset(c for c in s.cells if not self.is_bay[c])
+                           for s in layout.sectors]
         self.exit_of_entry = {e: x for x, e in self.crossing.values()}
         self.neighbours = [sorted(graph.successors(s)) for s in range(len(layout.sectors))]
         self.predecessors = [sorted(graph.predecessors(s)) for s in range(len(layout.sectors))]
@@ -384,8 +386,6 @@ class DiscreteEngine:
             priority = (tier, dist if dist is not None else 1 << 20, robot)
             by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
         intents: dict[int, int] = {}
-        sector_of = self.sector_of
-        is_bay = self.is_bay
         for sector in sorted(by_sector):
             agents = by_sector[sector]
             reservations = Reservations()
@@ -394,8 +394,7 @@ class DiscreteEngine:
                 reservations.vertex[(fleet.pos[robot], 0)] = robot
                 reservations.vertex[(fleet.pos[robot], 1)] = robot
             if self.options.rolling:
-                world = SectorWorld(self.succ,
-                                    lambda c, s=sector: sector_of[c] == s and not is_bay[c],
+                world = SectorWorld(self.succ, self.road_cells[sector].__contains__,
                                     self.junction_cells, closed)
                 previous = {a.id: fleet.last_plan[a.id] for a in agents}
                 plans = plan_sector(world, agents, self._dist, reservations,
