@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -58,6 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     from whsumo.engine.cli_run import add_run_parser
 
     add_run_parser(sub, _add_scenario)
+    from whsumo.cli_sweep import add_sweep_parsers
+    add_sweep_parsers(sub, _add_scenario)
     return parser
 
 
@@ -73,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("whsumo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `whsumo run | head`: the reader left, nothing is wrong
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:

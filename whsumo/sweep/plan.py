@@ -171,6 +171,13 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
     return points
 
 
+def root_seed(spec: SweepSpec) -> int:
+    """The root seed: the spec's, else the scenario file's."""
+    if spec.seed is not None:
+        return spec.seed
+    return load_scenario(scenario_argument(spec.scenario)[1]).seed
+
+
 def first_scenario(points: list[RunPoint]) -> Scenario:
     """The scenario of the first point (its floor is every point's floor)."""
     from whsumo.config import parse_scenario

@@ -1,0 +1,101 @@
+"""`whsumo report`: a sweep's and a single run's report.md, report.html and PNG figures."""
+
+from __future__ import annotations
+
+import re
+import shutil
+
+import numpy as np
+
+from whsumo.cli import main
+from whsumo.config import load_scenario
+from whsumo.layout import build_layout
+from whsumo.metrics import plots
+from whsumo.metrics.report import write_report
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _images(page: str) -> list[str]:
+    return re.findall(r'<img src="([^"]+)"', page)
+
+
+def _assert_figures(directory, report) -> list[str]:
+    page = report.html.read_text()
+    images = _images(page)
+    assert images and sorted(images) == sorted(p.name for p in report.figures)
+    for name in images:
+        assert "/" not in name  # relative, beside report.html
+        assert (directory / name).read_bytes()[:8] == PNG_SIGNATURE
+        assert f"]({name})" in report.markdown.read_text()
+    assert "<script" not in page and "http" not in page  # nothing to fetch but the PNGs
+    return images
+
+
+def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, capsys):
+    assert main(["report", str(sweep_dir)]) == 0
+    assert "report.html" in capsys.readouterr().out
+    report = write_report(sweep_dir)
+    images = _assert_figures(sweep_dir, report)
+    assert set(images) == {"fig_A_vs_frequency.png", "fig_A_floor_heat.png",
+                           "fig_B_vs_level.png", "fig_B_floor_heat.png"}
+    text = report.markdown.read_text()
+    assert "heat-aware vs shortest-path baseline" in text
+    assert text.count("Experiment A") >= 2 and "Safety per run" in text
+    safety = text[text.index("## Safety per run"):]
+    rows = [line for line in safety.splitlines() if line.startswith("| A-") or
+            line.startswith("| B-")]
+    assert len(rows) == 16  # 2 points x 2 trials x 2 variants x 2 experiments
+    assert all("| finished | n.a. | n.a. | 0 | 0 | 0 |" in row for row in rows)
+    assert not report.notes  # every run has its sector_heat.csv
+
+
+def test_sweep_report_names_failed_runs(sweep_dir, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(sweep_dir, copy)
+    lines = (copy / "results.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[1].split(",")
+    cells[header.index("outcome")] = "error"
+    cells[header.index("makespan")] = ""
+    cells[header.index("error")] = "RuntimeError: boom"
+    (copy / "results.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    report = write_report(copy)
+    text = report.markdown.read_text()
+    assert "15 complete, 1 not" in text and "RuntimeError: boom" in text
+
+
+def test_single_run_report_has_time_series_and_heat_map(run_dir):
+    assert main(["report", str(run_dir)]) == 0
+    report = write_report(run_dir)
+    images = _assert_figures(run_dir, report)
+    assert set(images) == {"fig_time_series.png", "fig_floor_heat.png"}
+    text = report.markdown.read_text()
+    assert "makespan" in text and "| n.a. | n.a. | 0 | 0 |" in text
+    assert not report.notes
+
+
+def test_run_without_sector_heat_draws_the_floor_and_says_so(run_dir, tmp_path):
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    (copy / "sector_heat.csv").unlink()
+    report = write_report(copy)
+    assert any("sector_heat.csv" in note for note in report.notes)
+    assert "no sector_heat.csv" in report.html.read_text()
+    assert (copy / "fig_floor_heat.png").read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_report_of_a_folder_that_is_neither_exits_2(tmp_path, capsys):
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "summary.json" in err[0]
+
+
+def test_floor_heat_takes_per_sector_arrays(tiny_file, tmp_path):
+    layout = build_layout(load_scenario(tiny_file))
+    n = len(layout.sectors)
+    mean = np.linspace(0.0, 0.5, n)
+    path = plots.floor_heat(tmp_path / "floor.png", layout,
+                            [("mean", mean), ("peak", 2 * mean), ("stations only", None)])
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind

@@ -1,0 +1,192 @@
+"""The `whsumo sweep` and `whsumo report` subcommands: thin shells over whsumo.sweep and
+whsumo.metrics.report.
+
+`sweep` takes every `whsumo run` option (shared by all runs), the lists to sweep and where to run;
+it prints a progress bar on a terminal and a short end summary, and exits 0 when every run
+finished its tasks safely, 1 when a run failed or ended otherwise (naming it), 130 on Ctrl-C and
+2 for bad input. `report` writes report.md and report.html beside a sweep's or a run's files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from whsumo.errors import InputError
+
+SWEEP_HELP = """\
+Experiments (--experiments, default A,B: the paper's two):
+  A     indices vs task frequency (--frequencies) at one uncertainty level (--level, default 1)
+  B     indices vs uncertainty level (--levels) at one task frequency (--frequency, default 5)
+  grid  every frequency x every level
+Each point runs --trials times; --baseline adds the shortest-path baseline (--kh 0 --kl 0)
+beside every run, with the same seed. Every run's seed derives from the root seed (--seed) and
+the point, and results.csv records the `whsumo run` command that reproduces it alone.
+Results: DIR/results.csv, DIR/runs/<key>/ per run; rerunning the same command resumes.
+"""
+
+
+def add_sweep_parsers(sub, add_scenario) -> None:
+    """Register `whsumo sweep` and `whsumo report`."""
+    from whsumo.engine.cli_run import ENGINES, add_run_options
+    from whsumo.sweep.plan import DEFAULT_TRIALS
+
+    sweep = sub.add_parser(
+        "sweep", help="run the paper's experiments (indices vs task frequency and vs "
+        "uncertainty level), in parallel and resumable",
+        description="Sweep task frequency and uncertainty level over a scenario: every run's\n"
+        "files go to DIR/runs/<key>/, one row per run to DIR/results.csv.",
+        epilog=SWEEP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_scenario(sweep, optional=True)
+    sweep.add_argument("--engine", choices=ENGINES, default="discrete",
+                       help="engine of every run (default: discrete)")
+    sweep.add_argument("--out", metavar="DIR",
+                       help="sweep folder (default: sweeps/<scenario>-<engine>-s<seed>)")
+    sweep.add_argument("--experiments", default="A,B", metavar="LIST",
+                       help="comma list of A, B, grid (default: A,B)")
+    sweep.add_argument("--frequencies", default="1,2,3,4,5,6,7,8", metavar="LIST",
+                       help="task frequencies of experiments A and grid (default: "
+                       "1,2,3,4,5,6,7,8)")
+    sweep.add_argument("--levels", default="1,2,3,4,5", metavar="LIST",
+                       help="uncertainty levels of experiments B and grid (default: 1,2,3,4,5)")
+    sweep.add_argument("--trials", type=int, default=DEFAULT_TRIALS, metavar="N",
+                       help=f"runs per point, each with its own seed (default: {DEFAULT_TRIALS})")
+    sweep.add_argument("--baseline", action="store_true", help="add the shortest-path "
+                       "baseline (--kh 0 --kl 0) beside every run")
+    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+                       help="local worker processes (default: every core; 1 = in this process)")
+    sweep.add_argument("--executor", choices=("local", "dask"), default="local",
+                       help="local processes (default) or a Dask cluster (--scheduler)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="Dask scheduler address, e.g. tcp://HOST:8786 (needs the extra: "
+                       "pip install 'whsumo[cluster]')")
+    sweep.add_argument("--dry-run", action="store_true", help="list the runs and their "
+                       "commands; run nothing")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(sweep)
+    sweep.set_defaults(handler=_cmd_sweep)
+
+    report = sub.add_parser(
+        "report", help="write report.md and report.html (with PNG figures) for a sweep or "
+        "a run folder",
+        description="Figures and tables of a sweep (indices vs frequency and level, baseline "
+        "comparison, floor heat maps, safety) or of one run (time series, heat map).")
+    report.add_argument("directory", help="a sweep folder (results.csv) or a `whsumo run` "
+                        "folder (summary.json)")
+    report.set_defaults(handler=_cmd_report)
+
+
+def sweep_spec(args: argparse.Namespace):
+    """The `SweepSpec` the parsed options describe."""
+    from whsumo.sweep.plan import RUN_OPTIONS, SweepSpec
+
+    options = {dest: getattr(args, dest) for dest in RUN_OPTIONS
+               if getattr(args, dest, None) not in (None, False) and dest != "seed"}
+    return SweepSpec(scenario=args.scenario, engine=args.engine,
+                     experiments=tuple(_words(args.experiments)),
+                     frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
+                     levels=tuple(_numbers("--levels", args.levels, int)), trials=args.trials,
+                     seed=args.seed, baseline=args.baseline, options=options)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from whsumo.sweep import plan_runs, run_sweep
+    from whsumo.sweep.plan import root_seed
+
+    spec = sweep_spec(args)
+    out = Path(args.out or f"sweeps/{Path(spec.scenario).stem}-{spec.engine}-s{root_seed(spec)}")
+    if args.dry_run:
+        points = plan_runs(spec, out)
+        for point in points:
+            print(f"{point.label:<24} seed {point.seed:<10} {point.command}")
+        print(f"{len(points)} runs ({len({p.key for p in points})} distinct) into {out}/")
+        return 0
+    progress, close = _progress_bar(args.quiet)
+    try:
+        outcome = run_sweep(spec, out, executor=args.executor, workers=args.workers,
+                            scheduler=args.scheduler, progress=progress)
+    finally:
+        close()
+    _print_summary(outcome, args)
+    return outcome.exit_code
+
+
+def _print_summary(outcome, args: argparse.Namespace) -> None:
+    labels = {p.key: p.label for p in outcome.points}
+    where = (f"on {args.scheduler}" if args.executor == "dask"
+             else f"on {args.workers} worker{'s' * (args.workers != 1)}")
+    total = len(labels)
+    print(f"sweep {outcome.directory}: {total} runs: {len(outcome.ran)} ran, "
+          f"{len(outcome.skipped)} skipped (complete), {len(outcome.failed)} failed, "
+          f"{len(outcome.interrupted)} interrupted; {outcome.seconds:.1f} s {where}")
+    finished = [r for r in outcome.rows if r["outcome"] == "finished"]
+    if finished:
+        makespans = [r["makespan"] for r in finished]
+        print(f"  finished runs      {len(finished)}; makespan {min(makespans)}-"
+              f"{max(makespans)} steps")
+    print(f"  results            {outcome.directory / 'results.csv'} (one row per run); "
+          f"figures: whsumo report {outcome.directory}")
+    for key, error in outcome.failed.items():
+        print(f"  FAILED {labels[key]} ({outcome.directory / 'runs' / key / 'error.txt'}): "
+              f"{error}", file=sys.stderr)
+    for row in outcome.unsafe:
+        label = labels[row["key"]]
+        print(f"  UNSAFE {label}: {row['outcome']}, {row['conflicts']} conflicts, "
+              f"{row['deadlocks']} deadlocks, {row['tasks_unfinished']} tasks unfinished",
+              file=sys.stderr)
+    if outcome.cancelled:
+        names = ", ".join(labels[k] for k in outcome.interrupted) or "none"
+        print(f"whsumo: sweep interrupted; finished runs are kept; cut short: {names}. "
+              "Run the same command again to resume.", file=sys.stderr)
+
+
+def _progress_bar(quiet: bool):
+    """A rich progress bar over runs on a terminal; nothing elsewhere."""
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+                   transient=True)
+    bar.start()
+    task = bar.add_task("runs", total=None, last="")
+
+    def update(done: int, total: int, label: str) -> None:
+        bar.update(task, completed=done, total=total, last=label)
+
+    return update, bar.stop
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from whsumo.metrics.report import write_report
+
+    result = write_report(args.directory)
+    print(f"report: {result.markdown} and {result.html} ({len(result.figures)} figures)")
+    for note in result.notes:
+        print(f"  note: {note}")
+    return 0
+
+
+def _words(text: str) -> list[str]:
+    return [w.strip() for w in text.split(",") if w.strip()]
+
+
+def _numbers(option: str, text: str, kind: type) -> list:
+    values = []
+    for word in _words(text):
+        try:
+            values.append(kind(word))
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise InputError(option, "", f"{word!r} is not {what}") from None
+    return values

@@ -1,0 +1,469 @@
+"""Reports of a sweep folder or a single run folder: report.md, report.html and PNG figures.
+
+`write_report(directory)` looks at what the folder holds. A sweep (results.csv, from `whsumo
+sweep`) gets, per experiment, every index against task frequency and against uncertainty level
+(mean and a +/- one standard deviation band over trials: the paper's Fig. 5 and 6), the
+heat-aware method beside the shortest-path baseline when the sweep has both, the floor with its
+sectors coloured by mean and peak heat (Fig. 7 in spirit) and a safety table per run. A run
+folder (summary.json, from `whsumo run`) gets its indices, its time series from steps.csv and its
+heat map. Heat maps need the run's sector_heat.csv; without one the floor is drawn with its
+stations only and the report says so. The HTML needs nothing but the PNGs beside it, which it
+references by relative path.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import json
+import math
+import os
+import tempfile
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from whsumo.errors import InputError
+
+# The paper's indices plus throughput, in the order the report shows them.
+INDEX_COLUMNS = ("makespan", "ave_cal_time", "ave_delay", "ave_lost", "ave_task_waiting_time",
+                 "ave_task_finish_time", "max_max_heat", "ave_max_heat", "ave_ave_heat",
+                 "throughput")
+TEXT_COLUMNS = ("experiment", "variant", "key", "label", "outcome", "error", "engine", "command")
+NOT_COMPLETE = ("error", "interrupted", "pending")
+VARIANT_NAMES = {"heat": "heat-aware", "shortest": "shortest-path baseline"}
+AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
+COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
+           "#17becf", "#7f7f7f", "#bcbd22")
+
+
+@dataclass
+class Report:
+    """The files written: report.md, report.html, the figures, and notes for the reader."""
+
+    markdown: Path
+    html: Path
+    figures: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+class _Doc:
+    """The report as a list of blocks, rendered to both Markdown and HTML."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        self.blocks: list[tuple] = []
+        self.figures: list[Path] = []
+        self.notes: list[str] = []
+
+    def heading(self, text: str, level: int = 2) -> None:
+        self.blocks.append(("h", level, text))
+
+    def para(self, text: str) -> None:
+        self.blocks.append(("p", text))
+
+    def note(self, text: str) -> None:
+        self.notes.append(text)
+        self.blocks.append(("p", f"Note: {text}"))
+
+    def table(self, headers: list[str], rows: list[list[Any]]) -> None:
+        self.blocks.append(("table", headers, [[_cell(v) for v in row] for row in rows]))
+
+    def figure(self, path: Path, caption: str) -> None:
+        self.figures.append(path)
+        self.blocks.append(("fig", path.name, caption))
+
+    def markdown(self) -> str:
+        out = []
+        for block in self.blocks:
+            if block[0] == "h":
+                out.append(f"{'#' * block[1]} {block[2]}")
+            elif block[0] == "p":
+                out.append(block[1])
+            elif block[0] == "table":
+                headers, rows = block[1], block[2]
+                out.append("| " + " | ".join(headers) + " |")
+                out.append("|" + "|".join(" --- " for _ in headers) + "|")
+                out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
+                        for row in rows]
+            else:
+                out.append(f"![{block[2]}]({block[1]})\n\n*{block[2]}*")
+            out.append("")
+        return "\n".join(out)
+
+    def html(self, title: str) -> str:
+        body = []
+        for block in self.blocks:
+            if block[0] == "h":
+                body.append(f"<h{block[1]}>{html.escape(block[2])}</h{block[1]}>")
+            elif block[0] == "p":
+                body.append(f"<p>{_inline_html(block[1])}</p>")
+            elif block[0] == "table":
+                head = "".join(f"<th>{html.escape(h)}</th>" for h in block[1])
+                rows = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row)
+                               + "</tr>" for row in block[2])
+                body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody>"
+                            "</table>")
+            else:
+                src = html.escape(block[1], quote=True)
+                body.append(f'<figure><img src="{src}" alt="{html.escape(block[2])}">'
+                            f"<figcaption>{html.escape(block[2])}</figcaption></figure>")
+        return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
+                + "\n".join(body) + "\n</body>\n</html>\n")
+
+
+_CSS = ("body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;"
+        "color:#222}table{border-collapse:collapse;margin:1em 0;font-size:13px}"
+        "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f0f0f0}"
+        "td:first-child,th:first-child{text-align:left}img{max-width:100%}"
+        "figure{margin:1.5em 0}figcaption{color:#555;font-size:13px}"
+        "code{background:#f4f4f4;padding:1px 4px}")
+
+
+def write_report(directory: str | Path) -> Report:
+    """Write report.md and report.html (and fig_*.png) into a sweep or run folder."""
+    directory = Path(directory)
+    doc = _Doc(directory)
+    if (directory / "summary.json").is_file():
+        title = _run_report(doc, directory)
+    elif (directory / "results.csv").is_file():
+        title = _sweep_report(doc, directory)
+    else:
+        raise InputError(str(directory), "", "neither a run folder (summary.json) nor a sweep "
+                         "folder (results.csv)")
+    markdown = _write_text(directory / "report.md", doc.markdown())
+    page = _write_text(directory / "report.html", doc.html(title))
+    return Report(markdown, page, doc.figures, doc.notes)
+
+
+def read_results_csv(path: Path) -> list[dict[str, Any]]:
+    """A sweep's results.csv as dicts, numbers parsed, empty cells None."""
+    with path.open(newline="") as handle:
+        return [{k: v if k in TEXT_COLUMNS else _number(v) for k, v in row.items()}
+                for row in csv.DictReader(handle)]
+
+
+# --- a sweep ------------------------------------------------------------------------------
+
+
+def _sweep_report(doc: _Doc, directory: Path) -> str:
+    from whsumo.metrics import plots
+
+    rows = read_results_csv(directory / "results.csv")
+    complete = [r for r in rows if r["outcome"] not in NOT_COMPLETE and r["makespan"] is not None]
+    spec = _read_json(directory / "sweep.json").get("spec", {})
+    name = Path(str(spec.get("scenario", directory.name))).stem
+    title = f"whsumo sweep: {name}"
+    doc.heading(title, 1)
+    failed = [r for r in rows if r["outcome"] in NOT_COMPLETE]
+    engines = sorted({r["engine"] for r in rows if r["engine"]})
+    doc.para(f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
+             f"root seed {spec.get('root_seed', '?')}, {spec.get('trials', '?')} trials per "
+             f"point. {len(rows)} runs: {len(complete)} complete, {len(failed)} not "
+             "(see the safety table). Means and bands are over the complete trials of a "
+             "point; bands are +/- one standard deviation.")
+    layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
+    experiments = list(dict.fromkeys(r["experiment"] for r in rows))
+    for experiment in experiments:
+        runs = [r for r in complete if r["experiment"] == experiment]
+        if not runs:
+            doc.heading(f"Experiment {experiment}")
+            doc.para("No complete run.")
+            continue
+        _experiment_section(doc, directory, experiment, runs, layout, plots)
+    _safety_section(doc, rows)
+    if rows:
+        doc.heading("Reproducing a run")
+        doc.para("Every row of `results.csv` has the run's seed and the `whsumo run` command "
+                 f"that reproduces it alone, e.g. `{rows[0]['command']}`.")
+    return title
+
+
+def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
+                        layout, plots) -> None:
+    frequencies = sorted({r["frequency"] for r in runs})
+    levels = sorted({r["level"] for r in runs})
+    variants = [v for v in VARIANT_NAMES if any(r["variant"] == v for r in runs)]
+    what = {"A": f"indices vs task frequency at uncertainty level {_join(levels)}",
+            "B": f"indices vs uncertainty level at task frequency {_join(frequencies)}"}.get(
+                experiment, "every task frequency x every uncertainty level")
+    doc.heading(f"Experiment {experiment}: {what}")
+    groups = _group(runs, ("variant", "frequency", "level"))
+    for axis, other in (("frequency", "level"), ("level", "frequency")):
+        xs = frequencies if axis == "frequency" else levels
+        others = levels if axis == "frequency" else frequencies
+        if len(xs) < 2:
+            continue
+        series: dict[str, list] = {index: [] for index in INDEX_COLUMNS}
+        for i, value in enumerate(others):
+            for variant in variants:
+                points = [(x, groups.get((variant, x, value) if axis == "frequency"
+                                         else (variant, value, x))) for x in xs]
+                points = [(x, g) for x, g in points if g]
+                if not points:
+                    continue
+                label = VARIANT_NAMES[variant] if len(variants) > 1 else ""
+                if len(others) > 1:
+                    label = f"{other} {value:g}" + (f", {label}" if label else "")
+                for index in INDEX_COLUMNS:
+                    mean, std = zip(*(_mean_std([r[index] for r in g]) for _, g in points),
+                                    strict=True)
+                    series[index].append(plots.Series(
+                        label or VARIANT_NAMES[variant], np.array([x for x, _ in points]),
+                        np.array(mean), np.array(std), COLOURS[i % len(COLOURS)],
+                        dashed=variant == "shortest"))
+        path = plots.index_panels(directory / f"fig_{experiment}_vs_{axis}.png", INDEX_COLUMNS,
+                                  series, AXIS_NAMES[axis],
+                                  f"Experiment {experiment}: indices vs {AXIS_NAMES[axis]}")
+        doc.figure(path, f"Experiment {experiment}: every index against {AXIS_NAMES[axis]}; "
+                   "mean over trials with a +/- one standard deviation band"
+                   + ("; dashed: shortest-path baseline" if len(variants) > 1 else "") + ".")
+    doc.para("Mean +/- standard deviation over trials (n = complete trials):")
+    headers = ["variant", "frequency", "level", "n", *INDEX_COLUMNS]
+    table = []
+    for (variant, frequency, level), g in groups.items():
+        table.append([VARIANT_NAMES.get(variant, variant), frequency, level, len(g)]
+                     + [_pm(*_mean_std([r[i] for r in g])) for i in INDEX_COLUMNS])
+    doc.table(headers, table)
+    if len(variants) > 1:
+        _baseline_table(doc, experiment, groups)
+    _heat_section(doc, directory, experiment, runs, variants, layout)
+
+
+def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
+    doc.heading(f"Experiment {experiment}: heat-aware vs shortest-path baseline", 3)
+    doc.para("Each cell: heat-aware mean / shortest-path mean (change of heat-aware relative "
+             "to the baseline). The baseline routes on the shortest sector path (k_h = k_l = 0) "
+             "with the same seeds.")
+    table = []
+    points = sorted({(f, lv) for (_, f, lv) in groups})
+    for frequency, level in points:
+        heat, short = groups.get(("heat", frequency, level)), groups.get(
+            ("shortest", frequency, level))
+        if not heat or not short:
+            continue
+        cells = []
+        for index in INDEX_COLUMNS:
+            h = _mean_std([r[index] for r in heat])[0]
+            s = _mean_std([r[index] for r in short])[0]
+            change = f" ({100 * (h - s) / s:+.0f}%)" if s else ""
+            cells.append(f"{_num(h)} / {_num(s)}{change}")
+        table.append([frequency, level, *cells])
+    doc.table(["frequency", "level", *INDEX_COLUMNS], table)
+
+
+def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
+                  variants: list[str], layout) -> None:
+    from whsumo.metrics import plots
+
+    if layout is None:
+        return
+    # The most loaded point shows the most: highest frequency, then highest level.
+    frequency, level = max((r["frequency"], r["level"]) for r in runs)
+    panels = []
+    missing = 0
+    for variant in variants:
+        chosen = [r for r in runs if (r["variant"], r["frequency"], r["level"])
+                  == (variant, frequency, level)]
+        heats = [_sector_heat(directory / "runs" / r["key"]) for r in chosen]
+        missing += sum(h is None for h in heats)
+        heats = [h for h in heats if h is not None]
+        name = VARIANT_NAMES[variant]
+        if heats:
+            mean = np.mean([h[0] for h in heats], axis=0)
+            peak = np.max([h[1] for h in heats], axis=0)
+            panels += [(f"{name}: mean heat per sector", mean),
+                       (f"{name}: peak heat per sector", peak)]
+        else:
+            panels.append((f"{name}: floor and stations (no sector heat)", None))
+    where = f"task frequency {frequency:g}, uncertainty level {level}"
+    path = plots.floor_heat(directory / f"fig_{experiment}_floor_heat.png", layout, panels,
+                            columns=2, title=f"Experiment {experiment}: {where}")
+    doc.figure(path, f"Experiment {experiment}, the floor to scale at {where}: sectors "
+               "coloured by heat (mean over the run, then over trials; peak: the highest over "
+               "the run and trials), stations marked by kind.")
+    if missing:
+        doc.note(f"{missing} run(s) of experiment {experiment} have no sector_heat.csv; "
+                 "their floor is drawn without heat.")
+
+
+def _safety_section(doc: _Doc, rows: list[dict]) -> None:
+    doc.heading("Safety per run")
+    doc.para("Collisions and teleports are SUMO's counts; the discrete engine has neither "
+             "(n.a.): it moves robots cell by cell and counts conflicts instead.")
+    table = []
+    for r in rows:
+        table.append([r["label"], r["outcome"], _na(r["collisions"]), _na(r["teleports"]),
+                      _na(r["deadlocks"]), _na(r["conflicts"]), _na(r["tasks_unfinished"]),
+                      r["error"] or ""])
+    doc.table(["run", "outcome", "collisions", "teleports", "deadlocks", "conflicts",
+               "tasks unfinished", "error"], table)
+
+
+# --- a single run -------------------------------------------------------------------------
+
+
+def _run_report(doc: _Doc, directory: Path) -> str:
+    from whsumo.metrics import plots
+
+    summary = _read_json(directory / "summary.json")
+    name = summary.get("config", {}).get("name", directory.name)
+    title = f"whsumo run: {name} on {summary.get('engine', '?')}, seed {summary.get('seed')}"
+    doc.heading(title, 1)
+    doc.para(f"Outcome **{summary.get('outcome')}**: {summary.get('tasks_finished')} of "
+             f"{summary.get('tasks_published')} published tasks finished; "
+             f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
+             f"f_m {summary.get('fm')}, f_c {summary.get('fc')}.")
+    doc.heading("Indices")
+    doc.table(["index", "value"], [[i, summary.get(i)] for i in INDEX_COLUMNS])
+    doc.heading("Safety")
+    total = summary.get("options", {}).get("tasks", summary.get("tasks_published", 0))
+    doc.table(["collisions", "teleports", "deadlocks", "conflicts", "onboard safety stops",
+               "tasks unfinished"],
+              [[_na(summary.get("collisions")), _na(summary.get("teleports")),
+                summary.get("deadlocks"), summary.get("conflicts"), summary.get("safety_stops"),
+                total - summary.get("tasks_finished", 0)]])
+    steps = _read_steps(directory / "steps.csv")
+    doc.heading("Time series")
+    if steps:
+        path = plots.time_series(directory / "fig_time_series.png", steps["step"], steps,
+                                 f"{name}: per control step")
+        doc.figure(path, "Tasks waiting, in progress and finished; max and mean sector heat; "
+                   "robots delayed and lost (disconnected), per control step.")
+    else:
+        doc.note("steps.csv is missing or empty: no time series.")
+    layout = _layout_of(directory)
+    heat = _sector_heat(directory)
+    doc.heading("Heat map")
+    if heat is None:
+        panels = [("floor and stations", None)]
+        doc.note("this run folder has no sector_heat.csv: the floor is drawn with its stations "
+                 "only, without heat.")
+    else:
+        panels = [("mean heat per sector", heat[0]), ("peak heat per sector", heat[1])]
+    path = plots.floor_heat(directory / "fig_floor_heat.png", layout, panels, columns=2,
+                            title=f"{name}: the floor to scale")
+    doc.figure(path, "The floor to scale: sectors coloured by their mean and peak heat over the "
+               "run (robots in the sector over its capacity), stations marked by kind.")
+    return title
+
+
+# --- helpers ------------------------------------------------------------------------------
+
+
+def _layout_of(run_dir: Path):
+    """The floor of a run, rebuilt from the effective config in its summary.json."""
+    from whsumo.config import parse_scenario
+    from whsumo.layout import build_layout
+
+    summary = _read_json(run_dir / "summary.json")
+    return build_layout(parse_scenario(summary["config"], source=str(run_dir / "summary.json")))
+
+
+def _sector_heat(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """(mean, peak) per sector from sector_heat.csv, or None when the run has none."""
+    path = run_dir / "sector_heat.csv"
+    if not path.is_file():
+        return None
+    with path.open(newline="") as handle:
+        rows = sorted(csv.DictReader(handle), key=lambda r: int(r["sector"]))
+    return (np.array([float(r["mean_heat"]) for r in rows]),
+            np.array([float(r["peak_heat"]) for r in rows]))
+
+
+def _read_steps(path: Path) -> dict[str, np.ndarray]:
+    if not path.is_file():
+        return {}
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        return {}
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def _group(rows: list[dict], keys: tuple[str, ...]) -> dict[tuple, list[dict]]:
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    order = {v: i for i, v in enumerate(VARIANT_NAMES)}
+    for row in sorted(rows, key=lambda r: (order.get(r["variant"], 9), r["frequency"],
+                                           r["level"], r["trial"])):
+        groups[tuple(row[k] for k in keys)].append(row)
+    return dict(groups)
+
+
+def _mean_std(values: list[Any]) -> tuple[float, float]:
+    data = np.array([v for v in values if v is not None], dtype=float)
+    if not len(data):
+        return math.nan, math.nan
+    return float(data.mean()), float(data.std(ddof=1)) if len(data) > 1 else 0.0
+
+
+def _pm(mean: float, std: float) -> str:
+    return f"{_num(mean)} ± {_num(std, 2)}"
+
+
+def _num(value: float, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n.a."
+    return f"{value:.{digits}g}"
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return _num(value)
+    return str(value)
+
+
+def _na(value: Any) -> str:
+    return "n.a." if value is None or value == "" else str(value)
+
+
+def _join(values: list) -> str:
+    return ", ".join(f"{v:g}" for v in values)
+
+
+def _inline_html(text: str) -> str:
+    """`code` and **bold** in a paragraph, everything else escaped."""
+    out = []
+    for i, part in enumerate(text.split("`")):
+        if i % 2:
+            out.append(f"<code>{html.escape(part)}</code>")
+        else:
+            bits = html.escape(part).split("**")
+            out.append("".join(f"<b>{b}</b>" if j % 2 else b for j, b in enumerate(bits)))
+    return "".join(out)
+
+
+def _number(text: str | None) -> Any:
+    if text is None or text == "":
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _write_text(path: Path, text: str) -> Path:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

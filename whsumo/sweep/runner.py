@@ -1,0 +1,178 @@
+"""Running a sweep: plan, skip what is done, dispatch the rest, store every answer, keep going.
+
+`run_sweep(spec, out_dir, ...)` is the API behind `whsumo sweep`. The sweep folder holds
+sweep.json (the spec and every planned run), runs/<key>/ per run (point.json, then the run's files
+with summary.json last, or error.txt) and results.csv, rewritten after every run. A run whose
+summary.json exists is complete and skipped on restart; a failed run is recorded and the others go
+on; on Ctrl-C the workers are stopped, everything finished is kept, and the runs cut short are
+recorded as interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from whsumo.sweep.executors import make_backend
+from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
+from whsumo.sweep.results import read_summary, result_row, write_results
+
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass
+class SweepOutcome:
+    """What happened: the planned points, results rows, and which runs ran, were skipped,
+    failed or were cut short."""
+
+    directory: Path
+    points: list[RunPoint]
+    rows: list[dict[str, Any]]
+    ran: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    interrupted: list[str] = field(default_factory=list)
+    cancelled: bool = False
+    seconds: float = 0.0
+
+    @property
+    def unsafe(self) -> list[dict[str, Any]]:
+        """Complete runs that did not finish every task safely."""
+        return [r for r in self.rows if r["outcome"] not in ("error", "interrupted", "pending")
+                and (r["outcome"] != "finished" or r["conflicts"] or r["deadlocks"])]
+
+    @property
+    def exit_code(self) -> int:
+        """130 interrupted, 1 a run failed or ended unsafely, 0 otherwise (as `whsumo run`)."""
+        if self.cancelled:
+            return 130
+        return 1 if self.failed or self.unsafe else 0
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
+              workers: int | None = None, scheduler: str | None = None,
+              progress: Progress | None = None) -> SweepOutcome:
+    """Run every point of `spec` not yet complete in `out_dir`; see the module docstring.
+
+    `executor` is "local" (`workers` processes; 1 = in this process; default: every core) or
+    "dask" (`scheduler` address). A KeyboardInterrupt is caught: the outcome says what was cut.
+    """
+    from whsumo.layout import build_layout, validate_layout
+
+    directory = Path(out_dir)
+    points = plan_runs(spec, directory)
+    # The floor is the same at every point: a broken one is bad input, not 130 failed runs.
+    scenario = first_scenario(points)
+    validate_layout(build_layout(scenario), scenario)
+    runs_dir = directory / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    _write_json(directory / "sweep.json", {
+        "spec": {"scenario": spec.scenario, "engine": spec.engine,
+                 "experiments": list(spec.experiments), "frequencies": list(spec.frequencies),
+                 "levels": list(spec.levels), "trials": spec.trials, "seed": spec.seed,
+                 "root_seed": root_seed(spec), "baseline": spec.baseline,
+                 "options": spec.options},
+        "runs": [p.as_dict() for p in points]})
+    jobs: dict[str, dict[str, Any]] = {}
+    for point in points:
+        jobs.setdefault(point.key, {"key": point.key, "label": point.label,
+                                    "engine": point.engine, "config": point.config})
+    outcome = SweepOutcome(directory, points, [])
+    status: dict[str, str] = {}
+    todo = []
+    for key, job in jobs.items():
+        run_dir = runs_dir / key
+        if read_summary(run_dir) is not None:
+            outcome.skipped.append(key)
+            continue
+        run_dir.mkdir(exist_ok=True)
+        (run_dir / "error.txt").unlink(missing_ok=True)  # a failure of an earlier attempt
+        _write_json(run_dir / "point.json", {"runs": [p.as_dict() for p in points
+                                                      if p.key == key], "config": job["config"]})
+        todo.append(job)
+    labels = {key: job["label"] for key, job in jobs.items()}
+
+    def refresh() -> None:
+        outcome.rows = [result_row(p, runs_dir / p.key, status.get(p.key)) for p in points]
+        write_results(directory / "results.csv", outcome.rows)
+
+    started = time.perf_counter()
+    done = len(outcome.skipped)
+    if progress is not None:
+        progress(done, len(jobs), "")
+    workers = min(workers or os.cpu_count() or 1, len(todo))
+    backend = make_backend(executor, workers, scheduler) if todo else None
+    try:
+        if backend is not None:
+            for job, answer in backend.results(todo):
+                run_dir = runs_dir / job["key"]
+                if "error" in answer:
+                    _record_error(run_dir, answer)
+                    outcome.failed[job["key"]] = answer["error"]
+                else:
+                    _store_run(run_dir, answer["files"])
+                outcome.ran.append(job["key"])
+                done += 1
+                refresh()
+                if progress is not None:
+                    progress(done, len(jobs), labels[job["key"]])
+    except KeyboardInterrupt:
+        outcome.cancelled = True
+        cut = [job["key"] for job in backend.in_flight] if backend is not None else []
+        if backend is not None:
+            backend.close()
+        backend = None
+        for key in cut:
+            if read_summary(runs_dir / key) is None:
+                _record_error(runs_dir / key, {"error": "interrupted (Ctrl-C) before this run "
+                                               "finished; rerun the sweep to resume",
+                                               "traceback": ""})
+                status[key] = "interrupted"
+                outcome.interrupted.append(key)
+        started_keys = set(outcome.ran) | set(cut)
+        for job in todo:
+            if job["key"] not in started_keys:
+                status[job["key"]] = "pending"
+    finally:
+        if backend is not None:
+            backend.close()
+        outcome.seconds = time.perf_counter() - started
+        refresh()
+    return outcome
+
+
+def _store_run(run_dir: Path, files: dict[str, bytes]) -> None:
+    """Write a run's files atomically, summary.json last (its presence marks the run done)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "summary.json").unlink(missing_ok=True)
+    for name in sorted(files, key=lambda n: n == "summary.json"):
+        _atomic_bytes(run_dir / name, files[name])
+    (run_dir / "error.txt").unlink(missing_ok=True)
+
+
+def _record_error(run_dir: Path, answer: dict[str, Any]) -> None:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    text = answer["error"] + "\n" + (("\n" + answer["traceback"]) if answer.get("traceback")
+                                     else "")
+    _atomic_bytes(run_dir / "error.txt", text.encode())
+
+
+def _write_json(path: Path, data: Any) -> None:
+    _atomic_bytes(path, (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())
+
+
+def _atomic_bytes(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
