@@ -6,9 +6,13 @@ window and commits each robot to its first move only. Robots are planned one aft
 priority order against a shared `Reservations` table (vertex reservations per (cell, t) and swap
 checks across edges). Before anyone is planned, every robot's current cell is reserved for it at
 t = 1, so a robot planned later can always wait where it is: the committed first moves are
-conflict-free whatever happens further ahead. A robot for which CA* finds no conflict-free
-window is re-solved together with the robots that block it by CBS (bounded); if that fails too,
-it keeps the longest conflict-free prefix A* found, which still starts with a safe first move.
+conflict-free whatever happens further ahead. Each robot's plan is, in this order of cost:
+last step's plan, kept while still valid and as fast (so equal-cost plans do not flip from step
+to step); a walk along its shortest route that waits where the next cell is taken (the plan A*
+would find when that route is the only one, as on one-way lanes); space-time A*. A robot for
+which A* finds no conflict-free window is re-solved together with the robots standing in its way
+by CBS (bounded); if that fails too, it keeps the longest conflict-free prefix A* found, which
+still starts with a safe first move.
 
 Pure code over integer cell ids: `succ[c]` lists the cells reachable from c in one move.
 """
@@ -312,8 +316,9 @@ def _kept_plan(world: SectorWorld, agent: Agent, reservations: Reservations, hor
 def _quick_plan(world: SectorWorld, agent: Agent, dist: dict[int, int],
                 reservations: Reservations, horizon: int,
                 previous: list[int] | None) -> tuple[list[int] | None, bool]:
-    """The plans A* would accept without searching: the shortest route without a single wait,
-    or last step's plan when it is just as fast. (None, False) when neither holds."""
+    """A plan found without searching: last step's plan when it is optimal, else the walk along
+    the shortest route (or last step's plan when that walk is no faster). (None, False) when
+    neither works and A* has to search."""
     if agent.halted:
         return None, False
     best = _moves_to_goal(world, agent.start, dist)
