@@ -13,6 +13,7 @@ def test_run_lab_writes_the_run_folder(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0
     assert summary["config"]["name"] == "lab" and summary["seed"] == 1
+    assert {"whsumo", "python", "eclipse-sumo"} <= set(summary["versions"])
     header = (out / "tasks.csv").read_text().splitlines()[0]
     assert header == "task,published,assigned,picked,finished,robot,pickup,working"
     steps = (out / "steps.csv").read_text().splitlines()

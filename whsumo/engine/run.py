@@ -67,7 +67,7 @@ def run(scenario: Scenario, engine: str = "discrete",
         "fm": options.fm,
         "fc": options.fc,
         "wall_time_s": wall,
-        "versions": {"whsumo": _version(), "python": platform.python_version()},
+        "versions": _versions(),
         "options": asdict(options),
         "config": to_dict(scenario),
     }
@@ -80,7 +80,16 @@ def run(scenario: Scenario, engine: str = "discrete",
     return result
 
 
-def _version() -> str:
+def _versions() -> dict[str, str]:
+    """whsumo, Python and SUMO versions: what a result needs to be reproduced."""
+    from importlib import metadata
+
     from whsumo import __version__
 
-    return __version__
+    versions = {"whsumo": __version__, "python": platform.python_version()}
+    for package in ("eclipse-sumo", "numpy", "networkx"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions
