@@ -1,4 +1,5 @@
-"""A small sweep with its baseline and a single run on a tiny floor, each made once per module."""
+"""A small sweep with its baseline and a single run on the tiny floor (tests/conftest.py), each
+made once per module."""
 
 from __future__ import annotations
 
@@ -7,35 +8,6 @@ from pathlib import Path
 import pytest
 
 from whsumo.cli import main
-
-TINY_TOML = """\
-name = "tiny"
-seed = 3
-[layout]
-floor_m = [30.0, 18.0]
-face_cells = 6
-[layout.robot]
-blocks = 2
-block_size = 6
-[layout.task]
-blocks = 6
-block_size = 6
-[layout.working]
-blocks = 2
-block_size = 4
-[fleet]
-robots = 8
-start = "spread"
-[tasks]
-count = 15
-"""
-
-
-@pytest.fixture(scope="module")
-def tiny_file(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    path.write_text(TINY_TOML)
-    return path
 
 
 @pytest.fixture(scope="module")

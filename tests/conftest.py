@@ -1,4 +1,4 @@
-"""A tiny floor (30 m x 18 m, 8 robots, 15 tasks) as a scenario file under tmp_path."""
+"""Shared test fixtures: a tiny warehouse (30 m x 18 m, 8 robots, 15 tasks) as a scenario file."""
 
 from __future__ import annotations
 
@@ -29,8 +29,18 @@ count = 15
 """
 
 
+
 @pytest.fixture
 def tiny(tmp_path: Path) -> Path:
+    """The tiny scenario written under this test's tmp_path."""
     path = tmp_path / "tiny.toml"
+    path.write_text(TINY_TOML)
+    return path
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tmp_path_factory) -> Path:
+    """The tiny scenario written once per test module."""
+    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
     path.write_text(TINY_TOML)
     return path
