@@ -59,10 +59,15 @@ def test_sweep_report_names_failed_runs(sweep_dir, tmp_path):
     cells[header.index("outcome")] = "error"
     cells[header.index("makespan")] = ""
     cells[header.index("error")] = "RuntimeError: boom"
-    (copy / "results.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    # a run that deadlocked is complete on disk but its indices are not comparable
+    stuck = lines[2].split(",")
+    stuck[header.index("outcome")] = "deadlock"
+    (copy / "results.csv").write_text(
+        "\n".join([lines[0], ",".join(cells), ",".join(stuck), *lines[3:]]) + "\n")
     report = write_report(copy)
     text = report.markdown.read_text()
-    assert "15 complete, 1 not" in text and "RuntimeError: boom" in text
+    assert "14 finished every task, 2 did not" in text and "RuntimeError: boom" in text
+    assert "| deadlock |" in text  # still listed in the safety table
 
 
 def test_single_run_report_has_time_series_and_heat_map(run_dir):

@@ -9,8 +9,6 @@ objects, so nothing touches global backend state of the process (notebooks, othe
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +17,8 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+
+from whsumo.atomic import atomic_open
 
 INDEX_TITLES = {
     "makespan": "Makespan (steps)",
@@ -193,12 +193,6 @@ def _mark_stations(ax, layout, panel_w: float) -> None:
 def _save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
     """Write the PNG under a temporary name, then rename: a half-drawn file never looks done."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format="png", dpi=dpi)
     return path

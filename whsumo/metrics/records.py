@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from whsumo.atomic import atomic_open
 
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup",
                 "working")
@@ -104,14 +104,8 @@ def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
 
 
 def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            write(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w") as handle:
+        write(handle)
 
 
 def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]],

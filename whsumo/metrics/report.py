@@ -17,8 +17,6 @@ import csv
 import html
 import json
 import math
-import os
-import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from whsumo.atomic import write_atomic
 from whsumo.errors import InputError
 
 # The paper's indices plus throughput, in the order the report shows them.
@@ -154,18 +153,20 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
     from whsumo.metrics import plots
 
     rows = read_results_csv(directory / "results.csv")
-    complete = [r for r in rows if r["outcome"] not in NOT_COMPLETE and r["makespan"] is not None]
+    # Indices of a run that did not finish its tasks (deadlock, max_steps, error) are not
+    # comparable with finished ones: such runs appear in the safety table, not in the means.
+    complete = [r for r in rows if r["outcome"] == "finished" and r["makespan"] is not None]
     spec = _read_json(directory / "sweep.json").get("spec", {})
     name = Path(str(spec.get("scenario", directory.name))).stem
     title = f"whsumo sweep: {name}"
     doc.heading(title, 1)
-    failed = [r for r in rows if r["outcome"] in NOT_COMPLETE]
+    failed = [r for r in rows if r not in complete]
     engines = sorted({r["engine"] for r in rows if r["engine"]})
     doc.para(f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
              f"root seed {spec.get('root_seed', '?')}, {spec.get('trials', '?')} trials per "
-             f"point. {len(rows)} runs: {len(complete)} complete, {len(failed)} not "
-             "(see the safety table). Means and bands are over the complete trials of a "
-             "point; bands are +/- one standard deviation.")
+             f"point. {len(rows)} runs: {len(complete)} finished every task, {len(failed)} did "
+             "not (see the safety table). Means and bands are over the trials of a point that "
+             "finished every task; bands are +/- one standard deviation.")
     layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
     experiments = list(dict.fromkeys(r["experiment"] for r in rows))
     for experiment in experiments:
@@ -222,7 +223,7 @@ def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[
         doc.figure(path, f"Experiment {experiment}: every index against {AXIS_NAMES[axis]}; "
                    "mean over trials with a +/- one standard deviation band"
                    + ("; dashed: shortest-path baseline" if len(variants) > 1 else "") + ".")
-    doc.para("Mean +/- standard deviation over trials (n = complete trials):")
+    doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")
     headers = ["variant", "frequency", "level", "n", *INDEX_COLUMNS]
     table = []
     for (variant, frequency, level), g in groups.items():
@@ -458,12 +459,4 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 
 def _write_text(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, text)

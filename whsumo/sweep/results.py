@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from whsumo.atomic import atomic_open
 from whsumo.metrics.report import INDEX_COLUMNS, NOT_COMPLETE, read_results_csv
 from whsumo.sweep.plan import RunPoint
 
@@ -68,16 +67,10 @@ def read_summary(run_dir: Path) -> dict[str, Any] | None:
 
 def write_results(path: Path, rows: list[dict[str, Any]]) -> None:
     """Write results.csv atomically (temporary name, then rename)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=RESULT_COLUMNS)
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w") as handle:
+        writer = csv.DictWriter(handle, fieldnames=RESULT_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def read_results(path: Path) -> list[dict[str, Any]]:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from whsumo.atomic import write_atomic
 from whsumo.sweep.executors import make_backend
 from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
 from whsumo.sweep.results import read_summary, result_row, write_results
@@ -168,11 +168,4 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def _atomic_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, data)
