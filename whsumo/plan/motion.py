@@ -186,8 +186,12 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
 
 def _can_stay(reservations: Reservations, constraints: frozenset, cell: int, t: int,
               horizon: int, agent: int) -> bool:
+    if reservations.horizon < horizon:
+        reservations.cover(horizon)
+    vertex = reservations.vertex  # covered up to the horizon: one lookup per time
     for later in range(t + 1, horizon + 1):
-        if not reservations.free(cell, later, agent) or (cell, later) in constraints:
+        owner = vertex.get((cell, later))
+        if owner is not None and owner != agent or constraints and (cell, later) in constraints:
             return False
     held = reservations.hold.get(cell)
     return held is None or held[1] == agent
@@ -272,14 +276,22 @@ def _valid(world: SectorWorld, agent: Agent, path: Sequence[int],
     aid = agent.id
     if len(path) < 2 or path[0] != agent.start or path[1] in agent.no_enter:
         return False
+    reservations.cover(horizon)
+    vertex, blocked, no_wait, succ = reservations.vertex, world.blocked, world.no_wait, world.succ
     for t in range(len(path) - 1):
         u, v = path[t], path[t + 1]
-        if v in world.blocked or (u == v and u in world.no_wait):
+        if v in blocked or (u == v and u in no_wait):
             return False
-        if u != v and v not in world.succ[u]:
+        if u != v and v not in succ[u]:
             return False
-        if not reservations.move_ok(u, v, t, aid):
+        # Reservations.move_ok, inlined (the table is covered up to the horizon)
+        owner = vertex.get((v, t + 1))
+        if owner is not None and owner != aid:
             return False
+        if u != v:
+            other = vertex.get((v, t))
+            if other is not None and other != aid and vertex.get((u, t + 1)) == other:
+                return False
     end = path[-1]
     if end == agent.goal:
         return _can_stay(reservations, frozenset(), end, len(path) - 1, horizon, aid)
@@ -368,6 +380,16 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
         cell = min(options)
         route.append(cell)
     no_wait = world.no_wait
+    reservations.cover(horizon)
+    vertex = reservations.vertex
+
+    def move_ok(u: int, v: int, at: int) -> bool:  # Reservations.move_ok on the covered table
+        owner = vertex.get((v, at + 1))
+        if owner is not None and owner != aid:
+            return False
+        other = vertex.get((v, at))
+        return other is None or other == aid or vertex.get((u, at + 1)) != other
+
     path = [agent.start]
     i = 0
     t = 0
@@ -381,7 +403,7 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
         while (i + run + 1 < len(route)
                and (run == 0 or route[i + run] in no_wait)
                and not (t == 0 and run == 0 and route[i + 1] in agent.no_enter)
-               and reservations.move_ok(route[i + run], route[i + run + 1], t + run, aid)):
+               and move_ok(route[i + run], route[i + run + 1], t + run)):
             run += 1
             if route[i + run] not in no_wait:
                 break
@@ -389,7 +411,7 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
             path.extend(route[i + 1: i + run + 1])
             i += run
             t += run
-        elif here not in no_wait and reservations.free(here, t + 1, aid):
+        elif here not in no_wait and vertex.get((here, t + 1)) in (None, aid):
             path.append(here)
             t += 1
         else:
