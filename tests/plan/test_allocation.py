@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from planhelp import grid_cells, grid_pairs, oriented, succ_from_edges, two_way
 
-from whsumo.plan.allocation import nearest_cell, nearest_free_robot
+from whsumo.plan.allocation import nearest_free_robot
 
 
 def pred_of(succ: list[list[int]]) -> list[list[int]]:
@@ -70,32 +70,6 @@ def test_robot_parked_in_a_bay_is_found():
 def test_no_free_robot_reachable():
     succ = succ_from_edges(3, [(0, 1)])
     assert nearest_free_robot(pred_of(succ), 1, {2: 0}.get, no_bays) is None
-
-
-def test_nearest_cell_goes_forward_and_into_bays_only_at_the_end():
-    """Lane 0 -> 1 -> 2 -> 3 -> 4; bay 5 off 1 (1 <-> 5) with a shortcut 5 -> 4, bay 6 off 3."""
-    succ = succ_from_edges(7, [(0, 1), (1, 5), (1, 2), (2, 3), (3, 4), (5, 1), (5, 4), (3, 6)])
-    is_bay = {5, 6}.__contains__
-    assert nearest_cell(succ, 0, lambda c: c in (5, 6), is_bay) == 5
-    assert nearest_cell(succ, 0, lambda c: c == 6, is_bay) == 6
-    visited: list[int] = []
-
-    def accept(c: int) -> bool:
-        visited.append(c)
-        return c == 4
-
-    assert nearest_cell(succ, 0, accept, is_bay) == 4
-    assert visited == [1, 5, 2, 3, 4, 6]  # 4 is reached along the lane, not from bay 5
-    visited.clear()
-    nearest_cell(succ, 0, accept, lambda c: False)
-    assert visited == [1, 5, 2, 4, 3]  # the control: without bays the shortcut is used
-    assert nearest_cell(one_way_loop(), 3, lambda c: c == 2, no_bays) == 2
-    assert nearest_cell(succ, 4, lambda c: True, is_bay) is None
-
-
-def test_nearest_cell_ties_go_to_the_lowest_cell():
-    succ = succ_from_edges(3, [(0, 2), (0, 1)])
-    assert nearest_cell(succ, 0, lambda c: True, no_bays) == 1
 
 
 @settings(max_examples=25, deadline=None)

@@ -562,7 +562,7 @@ class DiscreteEngine:
 
     @property
     def done(self) -> bool:
-        return self.stream.exhausted and all(t.finished is not None for t in self.tasks)
+        return self.stream.exhausted and self.board.finished == len(self.tasks)
 
     def step(self) -> StepRecord:
         """One control step of the lifelong loop."""
@@ -598,9 +598,8 @@ class DiscreteEngine:
         self.delayed_prev = delayed & active
         if t % 10 == 0:
             self.deadlocked = self._deadlocks(t)
-        in_progress = sum(1 for task in self.tasks
-                          if task.assigned is not None and task.finished is None)
-        finished = sum(1 for task in self.tasks if task.finished is not None)
+        finished = self.board.finished
+        in_progress = self.board.assigned - finished
         return StepRecord(
             step=t, cal_time=cal_time, delayed=int(self.delayed_prev.sum()),
             lost=sum(1 for c in fleet.connected if not c), max_heat=float(heat.max()),

@@ -1,6 +1,6 @@
 """Per-step and per-task records, the paper's indices, and the run folder's files.
 
-`RunRecorder` collects one `StepRecord` per control step; `summarise` computes the indices the
+An engine returns one `StepRecord` per control step; `summarise` computes the indices the
 paper defines (Makespan, AveCalTime, AveDelay, AveLost, AveTaskWaitingTime, AveTaskFinishTime,
 MaxMaxHeatValue, AveMaxHeatValue, AveAveHeatValue) plus throughput and safety counts.
 `write_run` writes summary.json, tasks.csv and steps.csv atomically: each file is written to a
@@ -37,17 +37,6 @@ class StepRecord:
     tasks_finished: int
     moving: int
     safety_stops: int
-
-
-@dataclass
-class RunRecorder:
-    steps: list[StepRecord]
-
-    def __init__(self) -> None:
-        self.steps = []
-
-    def add(self, record: StepRecord) -> None:
-        self.steps.append(record)
 
 
 def summarise(steps: list[StepRecord], tasks: list, published: int,

@@ -44,28 +44,3 @@ def nearest_free_robot(pred: Sequence[Sequence[int]], target: int,
         frontier = nxt
     return None
 
-
-def nearest_cell(succ: Sequence[Sequence[int]], source: int,
-                 accept: Callable[[int], bool], is_bay: Callable[[int], bool]) -> int | None:
-    """The first cell reachable from `source` (forward, by road distance) that `accept`s.
-
-    Used for C5: a robot that delivered heads to the nearest free robot station.
-    """
-    seen = {source}
-    frontier = [source]
-    while frontier:
-        nxt = []
-        hits = []
-        for cell in frontier:
-            for s in succ[cell]:
-                if s in seen:
-                    continue
-                seen.add(s)
-                if accept(s):
-                    hits.append(s)
-                if not is_bay(s):
-                    nxt.append(s)
-        if hits:
-            return min(hits)
-        frontier = nxt
-    return None

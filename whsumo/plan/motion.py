@@ -257,7 +257,7 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
                 continue
             group = _blockers(agent, plans, by_id, dist_for, world.succ)
             # Only first moves are committed: a short conflict-free window is enough for CBS.
-            solved = cbs(world, [by_id[i] for i in group], dist_for, reservations, plans,
+            solved = cbs(world, [by_id[i] for i in group], dist_for, reservations,
                          min(horizon, CBS_WINDOW), cbs_budget)
             if solved is not None:
                 solved_groups.append(set(group))
@@ -465,7 +465,7 @@ def _greedy_route(agent: Agent, dist_for, succ, length: int) -> list[int]:
 
 
 def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], dict[int, int]],
-        background: Reservations, plans: dict[int, list[int]], horizon: int,
+        background: Reservations, horizon: int,
         budget: int) -> dict[int, list[int]] | None:
     """Conflict-based search for `group` against the fixed `background` reservations.
 

@@ -101,6 +101,8 @@ class TaskBoard:
         self.layout = layout
         self.waiting: list[Task] = []
         self.busy_stations: set[int] = set()
+        self.assigned = 0  # tasks ever assigned, and ever finished: in progress = the difference
+        self.finished = 0
         self.area_stations = {}
         for i, s in enumerate(layout.stations):
             if s.kind == "working":
@@ -136,6 +138,7 @@ class TaskBoard:
         task.state = TaskState.ASSIGNED
         task.assigned = step
         task.robot = robot
+        self.assigned += 1
         self.busy_stations.update((task.pickup, working))
         self.waiting.remove(task)
 
@@ -144,6 +147,7 @@ class TaskBoard:
         `release` (the robot that delivered is still standing in it)."""
         task.state = TaskState.FINISHED
         task.finished = step
+        self.finished += 1
         self.busy_stations.discard(task.pickup)
         if not keep_working:
             self.busy_stations.discard(task.working)
