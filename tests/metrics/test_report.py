@@ -76,7 +76,8 @@ def test_single_run_report_has_time_series_and_heat_map(run_dir):
     images = _assert_figures(run_dir, report)
     assert set(images) == {"fig_time_series.png", "fig_floor_heat.png"}
     text = report.markdown.read_text()
-    assert "makespan" in text and "| n.a. | n.a. | 0 | 0 |" in text
+    # a SUMO run (the default engine): collisions, teleports, emergency brakes, deadlocks
+    assert "makespan" in text and "| 0 | 0 | 0 | 0 |" in text
     assert not report.notes
 
 

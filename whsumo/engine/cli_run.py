@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-ENGINES = ("discrete",)
+from whsumo.engine.run import CONTROLLERS, ENGINES
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
@@ -46,8 +46,21 @@ def add_run_parser(sub, add_scenario) -> None:
                          "summary.json, tasks.csv, steps.csv",
                          description="Run the lifelong warehouse on a scenario.")
     add_scenario(run, optional=True)
-    run.add_argument("--engine", choices=ENGINES, default="discrete",
-                     help="discrete: the paper's lock-step model (default)")
+    run.add_argument("--engine", choices=ENGINES, default="sumo",
+                     help="sumo: SUMO moves the robots, whsumo commands them (default); "
+                     "discrete: the paper's lock-step model, no SUMO")
+    sumo = run.add_argument_group("SUMO engine")
+    sumo.add_argument("--step-length", type=float, metavar="S",
+                      help="SUMO step length in seconds (default: the scenario's sim."
+                      "step_length_s); several SUMO steps make one control step")
+    sumo.add_argument("--gui", action="store_true",
+                      help="watch the run in sumo-gui (through traci; needs a display)")
+    sumo.add_argument("--sumo-output", action="store_true",
+                      help="keep SUMO's statistics, summary and tripinfo files in the run "
+                      "folder's sumo/")
+    sumo.add_argument("--controller", choices=CONTROLLERS, default="whsumo",
+                      help="whsumo: the hierarchical planner (default); sumo: baseline, SUMO "
+                      "routes and resolves conflicts on its own (may collide or lock up)")
     run.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     add_run_options(run)
@@ -80,19 +93,31 @@ def scenario_overrides(args: argparse.Namespace) -> dict[str, Any]:
 def _cmd_run(args: argparse.Namespace) -> int:
     from whsumo.api import load_scenario
     from whsumo.cli import _scenario_path
-    from whsumo.engine.run import run
+    from whsumo.engine.run import SumoOptions, run
+    from whsumo.errors import InputError
 
+    if args.step_length is not None and not args.step_length > 0:
+        raise InputError("--step-length", "step_length", f"must be > 0, got {args.step_length}")
+    if args.engine == "discrete" and (args.gui or args.sumo_output
+                                      or args.step_length is not None):
+        raise InputError("--engine", "engine", "--gui, --sumo-output and --step-length need "
+                         "--engine sumo")
     scenario = load_scenario(_scenario_path(args.scenario))
     scenario = scenario.with_overrides(**scenario_overrides(args))
-    out = Path(args.out or f"runs/{scenario.name}-{args.engine}-s{scenario.seed}")
+    label = args.engine if args.controller == "whsumo" else f"{args.engine}-{args.controller}"
+    out = Path(args.out or f"runs/{scenario.name}-{label}-s{scenario.seed}")
+    sumo = SumoOptions(step_length_s=args.step_length, gui=args.gui,
+                       sumo_output=args.sumo_output, controller=args.controller)
     progress, close = _progress_bar(scenario, args.quiet)
     try:
-        result = run(scenario, engine=args.engine, progress=progress, out_dir=out)
+        result = run(scenario, engine=args.engine, progress=progress, out_dir=out, sumo=sumo)
     finally:
         close()
     print_summary(result.summary, out)
-    ok = (result.summary["outcome"] == "finished" and result.summary["conflicts"] == 0
-          and result.summary["deadlocks"] == 0)
+    summary = result.summary
+    ok = (summary["outcome"] == "finished" and summary["conflicts"] == 0
+          and summary["deadlocks"] == 0 and summary.get("collisions", 0) == 0
+          and summary.get("teleports", 0) == 0)
     return 0 if ok else 1
 
 
@@ -104,15 +129,18 @@ def _progress_bar(scenario, quiet: bool):
 
     bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TextColumn("step {task.fields[step]} waiting {task.fields[waiting]} "
-                              "lost {task.fields[lost]}"), TimeElapsedColumn(),
-                   transient=True)
+                              "lost {task.fields[lost]}{task.fields[safety]}"),
+                   TimeElapsedColumn(), transient=True)
     bar.start()
-    task = bar.add_task(scenario.name, total=scenario.tasks.count, step=0, waiting=0, lost=0)
+    task = bar.add_task(scenario.name, total=scenario.tasks.count, step=0, waiting=0, lost=0,
+                        safety="")
 
     def update(step: int, counts: dict[str, Any]) -> None:
         if step % 5 == 0:
+            safety = (f" collisions {counts['collisions']} e-brakes "
+                      f"{counts['emergency_brakes']}" if "collisions" in counts else "")
             bar.update(task, completed=counts["finished"], total=counts["total"], step=step,
-                       waiting=counts["waiting"], lost=counts["lost"])
+                       waiting=counts["waiting"], lost=counts["lost"], safety=safety)
 
     return update, bar.stop
 
@@ -138,6 +166,10 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
         f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
         f"deadlocked robots, {summary['safety_stops']} onboard stops",
     ]
+    if "collisions" in summary:
+        lines.append(f"  in SUMO            {summary['collisions']} collisions, "
+                     f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
+                     f"emergency brakes ({summary.get('controller', 'whsumo')} controller)")
     if summary["deadlocks"]:
         lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
     if out is not None:

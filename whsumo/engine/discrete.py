@@ -299,19 +299,32 @@ class DiscreteEngine:
             back = rng.random(len(offline)) < self.options.fc
             for robot, ok in zip(offline, back, strict=True):
                 if ok:
-                    fleet.connected[robot] = True
-                    fleet.last_progress[robot] = t  # time offline is not time stuck
-                    del self.closures[robot]
-                    if not self.options.rolling:
-                        self._replan_sector_fixed(self.sector_of[fleet.pos[robot]])
+                    self.reconnect(robot, t)
         online = [r for r in range(fleet.n) if fleet.connected[r]]
         if online and (self.options.fm > 0 or self.options.fc < 1.0):
-            robot = online[int(rng.integers(len(online)))]
-            fleet.connected[robot] = False
-            fleet.moves_offline[robot] = 0
-            sector = self.sector_of[fleet.pos[robot]]
-            self.closures[robot] = k_step_reach(fleet.last_plan[robot], fleet.pos[robot],
-                                                self.options.k, self.exitways[sector])
+            self.disconnect(online[int(rng.integers(len(online)))])
+
+    def disconnect(self, robot: int) -> None:
+        """`robot` loses its radio link: no more commands; its K-step reach is closed."""
+        self.fleet.connected[robot] = False
+        self.fleet.moves_offline[robot] = 0
+        self.closures[robot] = self._closure(robot)
+
+    def reconnect(self, robot: int, t: int) -> None:
+        """`robot`'s link is back at step `t`: its cells reopen and it is planned again."""
+        fleet = self.fleet
+        fleet.connected[robot] = True
+        fleet.last_progress[robot] = t  # time offline is not time stuck
+        del self.closures[robot]
+        if not self.options.rolling:
+            self._replan_sector_fixed(self.sector_of[fleet.pos[robot]])
+
+    def _closure(self, robot: int) -> list[int]:
+        """The cells a robot that has just lost its link may still reach (K-step closure)."""
+        fleet = self.fleet
+        sector = self.sector_of[fleet.pos[robot]]
+        return k_step_reach(fleet.last_plan[robot], fleet.pos[robot], self.options.k,
+                            self.exitways[sector])
 
     def _replan_sector_fixed(self, sector: int) -> None:
         fleet = self.fleet
@@ -320,6 +333,10 @@ class DiscreteEngine:
                     and self.sector_of[fleet.pos[r]] == sector):
                 self._reroute(r)
                 self.fixed_path[r] = self._full_path(r)
+
+    def _delays(self) -> np.ndarray:
+        """Which robots ignore their command this step (motion delay, rate f_m)."""
+        return self.delay_rng.random(self.fleet.n) < self.options.fm
 
     # -- motion level ------------------------------------------------------------------------
 
@@ -464,6 +481,15 @@ class DiscreteEngine:
 
     # -- execution ---------------------------------------------------------------------------
 
+    def _world_step(self, intents: dict[int, int], delayed: np.ndarray) -> tuple[int, list[int]]:
+        """Carry out one control step in the world; returns (safety stops, robots that moved).
+
+        Here the world is the lock-step floor; the SUMO engine overrides this with SUMO."""
+        before = list(self.fleet.pos)
+        stops, movers = self._execute(intents, delayed)
+        self.conflicts += count_conflicts(before, self.fleet.pos)
+        return stops, movers
+
     def _execute(self, intents: dict[int, int], delayed: np.ndarray) -> tuple[int, list[int]]:
         """Move robots with onboard collision avoidance; returns (safety stops, movers)."""
         fleet = self.fleet
@@ -586,10 +612,8 @@ class DiscreteEngine:
         intents = self._plan(closed)
         cal_time = time.perf_counter() - started
         # The world moves (not controller time): delays, onboard avoidance, the safety check.
-        delayed = self.delay_rng.random(fleet.n) < self.options.fm
-        before = list(fleet.pos)
-        stops, movers = self._execute(intents, delayed)
-        self.conflicts += count_conflicts(before, fleet.pos)
+        delayed = self._delays()
+        stops, movers = self._world_step(intents, delayed)
         started = time.perf_counter()
         self._release_entryways()
         self._arrivals_and_service(t, movers)

@@ -8,14 +8,17 @@ steps.csv hold. A run stops when every task is finished, on a deadlock, or at ma
 from __future__ import annotations
 
 import platform
+import tempfile
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from whsumo.config import Scenario, to_dict
 from whsumo.engine.discrete import DiscreteEngine, run_options
+from whsumo.errors import InputError
 from whsumo.layout import build_layout, validate_layout
 from whsumo.metrics.records import StepRecord, summarise, task_rows, write_run
 
@@ -27,38 +30,52 @@ class RunResult:
     steps: list[StepRecord]
 
 
-def run(scenario: Scenario, engine: str = "discrete",
-        progress: Callable[[int, dict[str, Any]], None] | None = None,
-        out_dir: str | Path | None = None) -> RunResult:
-    """Run `scenario` on `engine` ("discrete"); write the run folder if `out_dir` is given."""
-    if engine != "discrete":
-        from whsumo.errors import InputError
+ENGINES = ("sumo", "discrete")
+CONTROLLERS = ("whsumo", "sumo")
+SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 
-        raise InputError("--engine", "engine", f"unknown engine {engine!r} (available: discrete)")
+
+@dataclass(frozen=True)
+class SumoOptions:
+    """How the SUMO engine runs: SUMO's step, watching in sumo-gui, keeping SUMO's outputs,
+    and which controller is in command ("whsumo", or "sumo": SUMO routes on its own)."""
+
+    step_length_s: float | None = None
+    gui: bool = False
+    sumo_output: bool = False
+    controller: str = "whsumo"
+
+
+def run(scenario: Scenario, engine: str = "sumo",
+        progress: Callable[[int, dict[str, Any]], None] | None = None,
+        out_dir: str | Path | None = None, sumo: SumoOptions = SumoOptions()) -> RunResult:
+    """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`."""
+    if engine not in ENGINES:
+        raise InputError("--engine", "engine", f"unknown engine {engine!r} "
+                         f"(available: {', '.join(ENGINES)})")
+    if sumo.controller not in CONTROLLERS:
+        raise InputError("--controller", "controller", f"unknown controller "
+                         f"{sumo.controller!r} (available: {', '.join(CONTROLLERS)})")
+    if engine == "discrete" and sumo.controller != "whsumo":
+        raise InputError("--controller", "controller", "the discrete engine has only whsumo's "
+                         "controller; --controller sumo needs --engine sumo")
+    if sumo.step_length_s is not None:
+        scenario = scenario.with_overrides(sim={"step_length_s": sumo.step_length_s})
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     options = run_options(scenario)
-    sim = DiscreteEngine(scenario, layout, options)
-    steps: list[StepRecord] = []
-    started = time.perf_counter()
-    outcome = "finished"
-    while not sim.done:
-        if sim.step_index >= options.max_steps:
-            outcome = "max_steps"
-            break
-        record = sim.step()
-        steps.append(record)
-        if progress is not None:
-            progress(record.step, {"finished": record.tasks_finished, "total": options.tasks,
-                                   "waiting": record.tasks_waiting, "lost": record.lost})
-        if sim.deadlocked:
-            outcome = "deadlock"
-            break
-    wall = time.perf_counter() - started
+    with ExitStack() as stack:
+        if engine == "discrete":
+            sim = DiscreteEngine(scenario, layout, options)
+        else:
+            sim = _sumo_engine(scenario, layout, options, sumo, out_dir, stack)
+        steps, outcome, wall = _loop(sim, options, progress)
     extra = {
         "engine": engine,
+        "controller": sumo.controller,
         "outcome": outcome,
         "conflicts": sim.conflicts,
+        **(sim.safety() if engine == "sumo" else {}),
         "deadlocks": len(sim.deadlocked),
         "deadlocked_robots": sim.deadlocked[:50],
         "seed": scenario.seed,
@@ -78,6 +95,55 @@ def run(scenario: Scenario, engine: str = "discrete",
         mean_heat = sim.heat_sum / max(1, len(steps))
         write_run(Path(out_dir), summary, tasks, steps, (mean_heat, sim.heat_peak))
     return result
+
+
+def _sumo_engine(scenario: Scenario, layout, options, sumo: SumoOptions,
+                 out_dir: str | Path | None, stack: ExitStack):
+    """Export the scenario (into the run folder, or a temporary one), open SUMO on it and
+    build the engine; `stack` closes SUMO and removes temporary files on every exit path."""
+    from whsumo.engine.cosim import SumoEngine
+    from whsumo.engine.sumo_baseline import SumoBaselineEngine
+    from whsumo.net import export_scenario
+    from whsumo.sim import SumoSim
+
+    if out_dir is None:
+        export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
+    else:
+        export_dir = Path(out_dir) / SUMO_DIR
+    export_scenario(scenario, export_dir, layout=layout)
+    extra_args = []
+    if sumo.sumo_output:
+        extra_args += ["--statistic-output", str(export_dir / "statistics.xml"),
+                       "--summary-output", str(export_dir / "summary.xml"),
+                       "--tripinfo-output", str(export_dir / "tripinfo.xml"),
+                       "--tripinfo-output.write-unfinished", "true"]
+    sim = stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=sumo.gui))
+    if sumo.controller == "sumo":
+        return SumoBaselineEngine(scenario, layout, options, sim)
+    return SumoEngine(scenario, layout, options, sim)
+
+
+def _loop(sim, options, progress) -> tuple[list[StepRecord], str, float]:
+    """Step `sim` until every task is finished, a deadlock, or max_steps."""
+    steps: list[StepRecord] = []
+    started = time.perf_counter()
+    outcome = "finished"
+    while not sim.done:
+        if sim.step_index >= options.max_steps:
+            outcome = "max_steps"
+            break
+        record = sim.step()
+        steps.append(record)
+        if progress is not None:
+            live = {"finished": record.tasks_finished, "total": options.tasks,
+                    "waiting": record.tasks_waiting, "lost": record.lost}
+            if hasattr(sim, "safety"):
+                live.update(sim.safety())
+            progress(record.step, live)
+        if sim.deadlocked:
+            outcome = "deadlock"
+            break
+    return steps, outcome, time.perf_counter() - started
 
 
 def _versions() -> dict[str, str]:

@@ -322,11 +322,16 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.heading("Indices")
     doc.table(["index", "value"], [[i, summary.get(i)] for i in INDEX_COLUMNS])
     doc.heading("Safety")
+    if summary.get("controller") == "sumo":
+        doc.para("Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
+                 "conflicts on its own, without whsumo's sectors, reservations or junction "
+                 "guard; its collisions and deadlocks are the baseline's result.")
     total = summary.get("options", {}).get("tasks", summary.get("tasks_published", 0))
-    doc.table(["collisions", "teleports", "deadlocks", "conflicts", "onboard safety stops",
-               "tasks unfinished"],
+    doc.table(["collisions", "teleports", "emergency brakes", "deadlocks", "conflicts",
+               "onboard safety stops", "tasks unfinished"],
               [[_na(summary.get("collisions")), _na(summary.get("teleports")),
-                summary.get("deadlocks"), summary.get("conflicts"), summary.get("safety_stops"),
+                _na(summary.get("emergency_brakes")), summary.get("deadlocks"),
+                summary.get("conflicts"), summary.get("safety_stops"),
                 total - summary.get("tasks_finished", 0)]])
     steps = _read_steps(directory / "steps.csv")
     doc.heading("Time series")

@@ -15,15 +15,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-import libsumo
-
+from whsumo.sim.backend import api
 from whsumo.sim.places import edge_of_lane
 
 if TYPE_CHECKING:
     from whsumo.sim.session import SumoSim
 
 LONG_STOP_S = 1.0e7  # outlasts any run: a robot waits at its authority or bay until told
-PARKING_FLAGS = libsumo.constants.STOP_PARKING_AREA | libsumo.constants.STOP_PARKING
+PARKING_FLAGS = api.constants.STOP_PARKING_AREA | api.constants.STOP_PARKING
 
 
 def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float) -> None:
@@ -42,9 +41,9 @@ def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float)
     previous = command.authority
     _remove_next_stop(vid)
     try:
-        libsumo.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]),
+        api.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]),
                                 LONG_STOP_S)
-    except libsumo.TraCIException as exc:
+    except api.TraCIException as exc:
         _restore(sim, robot, previous)
         raise SimError(f"{vid}: cannot set authority {lane}@{pos:g}: {exc}") from None
     command.authority = authority
@@ -64,15 +63,15 @@ def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
     if command.station == station:
         command.service_s = service_s
         return
-    edge = edge_of_lane(libsumo.parkingarea.getLaneID(station))
+    edge = edge_of_lane(api.parkingarea.getLaneID(station))
     if edge not in command.route:
         raise SimError(f"{vid}: station {station} (on {edge}) is not on its route "
                        f"{command.route}")
     previous = command.authority
     _remove_next_stop(vid)
     try:
-        libsumo.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
-    except libsumo.TraCIException as exc:
+        api.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
+    except api.TraCIException as exc:
         _restore(sim, robot, previous)
         raise SimError(f"{vid}: cannot park at {station}: {exc}") from None
     command.station = command.bay = station
@@ -81,16 +80,47 @@ def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
     command.parked_since = None
 
 
+def route_to(sim: SumoSim, robot: int, station: str) -> list[str]:
+    """SUMO's routing from the robot's current edge to `station` (see `SumoSim.route_to`)."""
+    from whsumo.sim.session import SimError
+
+    vid = sim.robot_ids[robot]
+    command = sim._commands[robot]
+    lane = api.vehicle.getLaneID(vid)
+    if lane and lane[0] == ":":
+        here = api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid)]
+    elif lane:
+        here = edge_of_lane(lane)
+    else:  # off-road, in (or leaving) its bay
+        bay = sim.places.cells[sim.places.bay_of_station[command.bay]]
+        here = edge_of_lane(bay.lane)
+    target_lane = api.parkingarea.getLaneID(station)
+    target = edge_of_lane(target_lane)
+    pos = api.vehicle.getLanePosition(vid) if lane else bay.end
+    if here == target and pos <= api.parkingarea.getEndPos(station) - 1e-3:
+        return [here]
+    best: list[str] = []
+    starts = [here] if here != target else [
+        edge_of_lane(link[0]) for link in api.lane.getLinks(target_lane)]
+    for start in starts:
+        edges = list(api.simulation.findRoute(start, target).edges)
+        if edges and (not best or len(edges) < len(best)):
+            best = edges
+    if not best:
+        raise SimError(f"{vid}: SUMO finds no route from {here} to station {station}")
+    return best if here != target else [here, *best]
+
+
 def hold(sim: SumoSim, robot: int) -> None:
     """Speed 0 for `robot` until the end of the next control step."""
-    libsumo.vehicle.setSpeed(sim.robot_ids[robot], 0.0)
+    api.vehicle.setSpeed(sim.robot_ids[robot], 0.0)
     sim._held.add(robot)
 
 
 def release_held(sim: SumoSim) -> None:
     """Hand every held robot back to SUMO's driving model (after its control step)."""
     for robot in sorted(sim._held):
-        libsumo.vehicle.setSpeed(sim.robot_ids[robot], -1.0)
+        api.vehicle.setSpeed(sim.robot_ids[robot], -1.0)
     sim._held.clear()
 
 
@@ -103,20 +133,20 @@ def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> None:
         return  # the remaining route is unchanged
     vid = sim.robot_ids[robot]
     try:
-        libsumo.vehicle.setRoute(vid, list(edges))
-    except libsumo.TraCIException as exc:
+        api.vehicle.setRoute(vid, list(edges))
+    except api.TraCIException as exc:
         raise SimError(f"{vid}: cannot take route {edges}: {exc}") from None
     command.route = edges
 
 
 def _remove_next_stop(vid: str) -> None:
-    if libsumo.vehicle.getStops(vid, 1):
-        libsumo.vehicle.replaceStop(vid, 0, "")
+    if api.vehicle.getStops(vid, 1):
+        api.vehicle.replaceStop(vid, 0, "")
 
 
 def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None) -> None:
     """Put back the authority a failed command removed (it was valid: the robot is before it)."""
     if authority is not None:
         lane, pos = authority
-        libsumo.vehicle.setStop(sim.robot_ids[robot], edge_of_lane(lane), pos,
+        api.vehicle.setStop(sim.robot_ids[robot], edge_of_lane(lane), pos,
                                 int(lane.rsplit("_", 1)[1]), LONG_STOP_S)

@@ -12,15 +12,16 @@ contact lasts, likewise an emergency stop per robot.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import libsumo
-
+from whsumo.errors import InputError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
-from whsumo.sim import commands
+from whsumo.sim import backend, commands
+from whsumo.sim.backend import api
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.state import RobotStates, read_states
 
@@ -74,7 +75,8 @@ class SumoSim:
 
     def __init__(self, export_dir: str | Path, *, seed: int | None = None,
                  step_length_s: float | None = None, control_step_s: float | None = None,
-                 extra_args: Sequence[str] = ()) -> None:
+                 extra_args: Sequence[str] = (), gui: bool = False) -> None:
+        self.gui = gui
         self.places = ExportPlaces(export_dir)
         self.seed = self.places.seed if seed is None else int(seed)
         self.step_length_s = step_length_s or self.places.step_length_s
@@ -99,7 +101,9 @@ class SumoSim:
 
     def command_line(self) -> list[str]:
         """The sumo command line this session starts libsumo with."""
-        return [str(sumo_binary("sumo")), "-c", str(self.places.sumocfg),
+        binary = sumo_binary("sumo-gui" if self.gui else "sumo")
+        gui_args = ["--start", "--quit-on-end"] if self.gui else []
+        return [str(binary), *gui_args, "-c", str(self.places.sumocfg),
                 "--seed", str(self.seed), "--time-to-teleport", "-1",
                 "--collision.check-junctions", "true", "--collision.action", "warn",
                 "--step-length", f"{self.step_length_s:g}", "--no-step-log", "true",
@@ -108,14 +112,19 @@ class SumoSim:
     def start(self) -> None:
         """Start libsumo and step until the whole fleet is parked at its start stations."""
         global _active
-        if _active is not None or libsumo.isLoaded():
+        if _active is not None or api.isLoaded():
             raise SimError("a SUMO session is already running in this process (libsumo is a "
                            "singleton): close it first")
+        if self.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise InputError("--gui", "gui", "no display here (DISPLAY is not set): run "
+                             "without --gui, or open the run folder's sumo/*.sumocfg in "
+                             "sumo-gui on a desktop")
+        backend.select(self.gui)
         _active = self
         try:
-            libsumo.start(self.command_line())
+            api.start(self.command_line())
             self._open = True
-            self.lanes = tuple(sorted(libsumo.lane.getIDList()))
+            self.lanes = tuple(sorted(api.lane.getIDList()))
             self.lane_index = {lane: i for i, lane in enumerate(self.lanes)}
             self._wait_for_fleet()
         except BaseException:
@@ -124,30 +133,31 @@ class SumoSim:
 
     def _wait_for_fleet(self) -> None:
         for _ in range(_STARTUP_STEPS):
-            libsumo.simulationStep()
-            present = set(libsumo.vehicle.getIDList())
+            api.simulationStep()
+            present = set(api.vehicle.getIDList())
             if (present.issuperset(self.robot_ids)
-                    and all(libsumo.vehicle.isStoppedParking(v) for v in self.robot_ids)):
+                    and all(api.vehicle.isStoppedParking(v) for v in self.robot_ids)):
                 break
         else:
-            missing = [v for v in self.robot_ids if v not in set(libsumo.vehicle.getIDList())]
+            missing = [v for v in self.robot_ids if v not in set(api.vehicle.getIDList())]
             raise SimError(f"{len(missing)} robots (first {missing[:1]}) were not inserted and "
                            f"parked within {_STARTUP_STEPS} SUMO steps")
         for command, vid in zip(self._commands, self.robot_ids, strict=True):
-            stop = libsumo.vehicle.getStops(vid, 1)[0]
+            stop = api.vehicle.getStops(vid, 1)[0]
             command.station = command.bay = stop.stoppingPlaceID
-            command.route = tuple(libsumo.vehicle.getRoute(vid))
+            command.route = tuple(api.vehicle.getRoute(vid))
 
     def close(self) -> None:
         """Close libsumo (idempotent; safe after a failed start)."""
         global _active
         try:
-            if self._open or (_active is self and libsumo.isLoaded()):
-                libsumo.close()
+            if self._open or (_active is self and api.isLoaded()):
+                api.close()
         finally:
             self._open = False
             if _active is self:
                 _active = None
+                backend.select(False)
 
     @property
     def is_open(self) -> bool:
@@ -156,7 +166,7 @@ class SumoSim:
     @property
     def time(self) -> float:
         """SUMO's clock, in seconds."""
-        return libsumo.simulation.getTime()
+        return api.simulation.getTime()
 
     # -- stepping ---------------------------------------------------------------------------
 
@@ -171,18 +181,18 @@ class SumoSim:
         teleports = 0
         counters = self._counters
         for _ in range(substeps):
-            libsumo.simulationStep()
+            api.simulationStep()
             now = set()
-            for collision in libsumo.simulation.getCollisions():
+            for collision in api.simulation.getCollisions():
                 pair = tuple(sorted((collision.collider, collision.victim)))
                 now.add(pair)
                 if pair not in counters.colliding:
                     collisions.append(pair)
             counters.colliding = now
-            stopping = set(libsumo.simulation.getEmergencyStoppingVehiclesIDList())
+            stopping = set(api.simulation.getEmergencyStoppingVehiclesIDList())
             emergencies.extend(sorted(stopping - counters.emergency))
             counters.emergency = stopping
-            teleports += libsumo.simulation.getStartingTeleportNumber()
+            teleports += api.simulation.getStartingTeleportNumber()
         commands.release_held(self)
         return StepEvents(time=self.time, collisions=len(collisions), teleports=teleports,
                           emergency_stops=len(emergencies), collision_pairs=tuple(collisions),
@@ -220,7 +230,13 @@ class SumoSim:
     def route(self, robot: int) -> tuple[str, ...]:
         """The edges `robot` still has to drive, its current edge first."""
         vid = self.robot_ids[robot]
-        return tuple(libsumo.vehicle.getRoute(vid)[libsumo.vehicle.getRouteIndex(vid):])
+        return tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid):])
+
+    def route_to(self, robot: int, station: str) -> list[str]:
+        """SUMO's own fastest route from `robot`'s edge to parkingArea `station` (for the
+        `--controller sumo` baseline); it loops round when the station lies behind the robot."""
+        self._require_open()
+        return commands.route_to(self, robot, station)
 
     def station_of(self, robot: int) -> str:
         """The parkingArea `robot` is parked at or heading for ("" when driving elsewhere)."""

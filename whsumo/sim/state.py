@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import libsumo
 import numpy as np
 
+from whsumo.sim.backend import api
 from whsumo.sim.places import junction_of_internal_lane
 
 if TYPE_CHECKING:
@@ -32,7 +32,9 @@ class RobotStates:
     position (m), `speed` m/s; `parked` is true inside a station's parkingArea, `stopped` for any
     SUMO stop (authority reached, or parked); `cell` the planner cell (see module doc);
     `junction` names the junction a robot is inside ("" elsewhere); `parked_s` how long it has
-    been parked (-1 when not), `service_done` whether that reached its park command's service.
+    been parked (-1 when not), `service_done` whether that reached its park command's service;
+    `on_road` is false for a robot off the lane (parked, or leaving its bay and waiting for a
+    gap: its `lane` and `pos` are then its bay's access lane and end).
     """
 
     time: float
@@ -46,6 +48,7 @@ class RobotStates:
     junction: tuple[str, ...]
     parked_s: np.ndarray
     service_done: np.ndarray
+    on_road: np.ndarray
 
     def lane_id(self, robot: int) -> str:
         """The SUMO lane id `robot` is on."""
@@ -54,11 +57,11 @@ class RobotStates:
 
 def read_states(sim: SumoSim) -> RobotStates:
     """Read every robot's state from the running SUMO session `sim`."""
-    vehicle = libsumo.vehicle
+    vehicle = api.vehicle
     get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
     get_speed, get_stop = vehicle.getSpeed, vehicle.getStopState
     places, lane_index = sim.places, sim.lane_index
-    now = libsumo.simulation.getTime()
+    now = api.simulation.getTime()
     n = len(sim.robot_ids)
     lanes = np.empty(n, dtype=np.int32)
     pos = np.empty(n)
@@ -67,6 +70,7 @@ def read_states(sim: SumoSim) -> RobotStates:
     cell = np.empty(n, dtype=np.int32)
     parked_s = np.full(n, -1.0)
     junction = [""] * n
+    on_road = np.ones(n, dtype=bool)
     for i, vid in enumerate(sim.robot_ids):
         lane = get_lane(vid)
         front = get_pos(vid)
@@ -80,6 +84,8 @@ def read_states(sim: SumoSim) -> RobotStates:
             cell[i] = bay = places.bay_of_station[command.bay]
             lanes[i] = lane_index[places.cells[bay].lane]
             pos[i] = places.cells[bay].end  # SUMO's position of a leaving robot is invalid
+            speed[i] = 0.0
+            on_road[i] = False
             if state & _PARKING:
                 if command.parked_since is None:
                     command.parked_since = vehicle.getStops(vid, 1)[0].arrival
@@ -97,4 +103,4 @@ def read_states(sim: SumoSim) -> RobotStates:
     return RobotStates(
         time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
         stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
-        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9))
+        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9), on_road=on_road)

@@ -1,0 +1,390 @@
+"""The SUMO co-simulation engine: the discrete engine's controller, with SUMO as the world.
+
+Every control step the controller (publish, faults, heat, allocation, routing, entryways,
+rolling per-sector planning: `DiscreteEngine`, unchanged) plans from where the robots really
+are; this module turns each connected robot's plan into SUMO commands, lets SUMO move the fleet
+for one control step with its own kinematics, and reads back where every robot got to.
+
+Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
+- a movement authority at the end of the farthest cell the plan reaches without waiting in the
+  next `LOOKAHEAD_STEPS` steps (two cells keep a robot cruising; one would make it brake at every
+  cell), with the route up to it;
+- a stop cannot lie inside a junction, so crossing one is a single commitment: a robot is given
+  an authority past the stop line only when its plan crosses the junction without waiting and
+  reaches the first cell beyond it, and `JunctionGuard` grants its SUMO connection (no robot
+  holds a foe connection there); otherwise its authority is the end of its lane. The grant is
+  kept until the robot's rear has left the junction;
+- a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
+  is driven out (SUMO lets it in when the lane has a gap);
+- a delayed robot is held for the step; a disconnected robot gets nothing and stops at its last
+  authority by itself. The coordinator closes, besides the K-step closure, every cell up to that
+  authority (a junction crossing cannot be stopped halfway).
+
+Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
+robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
+giving the rear one the cell behind, where most of its body is (at the start of a lane: the
+junction cell it is still coming out of). Collisions, teleports and
+emergency brakes are SUMO's own counts, each event once.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+from whsumo.config import Scenario
+from whsumo.engine.discrete import DiscreteEngine, RunOptions
+from whsumo.layout.model import CellKind, Layout
+from whsumo.plan.junction_guard import JunctionGuard
+from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
+from whsumo.sim.places import edge_of_lane
+
+LOOKAHEAD_STEPS = 2  # plan steps an authority may cover on a lane
+BRAKE_MARGIN_M = 0.02  # slack on top of v^2 / 2 decel when shrinking an authority
+
+
+class SumoEngine(DiscreteEngine):
+    """The lifelong loop with SUMO moving the robots (`sim` must be open)."""
+
+    def __init__(self, scenario: Scenario, layout: Layout, options: RunOptions,
+                 sim: SumoSim) -> None:
+        super().__init__(scenario, layout, options)
+        self.sim = sim
+        self.cells = sim.places.cells
+        self.decel = scenario.robot.decel
+        self.robot_length = scenario.robot.length_m
+        tables = junction_conflicts(sim.places.net_file)
+        self.guard = JunctionGuard({j: _guard_foes(t) for j, t in tables.items()})
+        self.link_index = {(t.junction, c.from_edge, c.to_edge): c.index
+                           for t in tables.values() for c in t.connections}
+        self.kind = layout.kind.tolist()
+        self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
+        self.first_cell = {}  # lane -> its first LANE cell (where a junction crossing ends)
+        for place in self.cells.places:
+            if place.kind == "lane":
+                first = self.first_cell.get(place.lane)
+                if first is None or place.start < self.cells[first].start:
+                    self.first_cell[place.lane] = place.cell
+        # robot -> (junction, lane before it, lane after it, first cell after it)
+        self.passage: dict[int, tuple[str, str, str, int]] = {}
+        self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
+        self.collisions = 0
+        self.teleports = 0
+        self.emergency_brakes = 0
+        self.collision_pairs: list[tuple[int, str, str]] = []
+        self._claims: dict[int, list[tuple[int, int, bool]]] = {}
+        self._occupant_of: dict[int, int] = {}
+        self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
+        self.shared_cells = 0  # observations where two fronts shared a cell and nothing helped
+        self.states = sim.read_states()
+        observed = self._observe(self.states)
+        mismatched = [r for r in range(self.fleet.n) if observed[r] != self.fleet.pos[r]]
+        if mismatched:
+            raise SimError(f"robots {mismatched[:5]} do not start where the floor puts them: "
+                           "the export does not belong to this scenario")
+
+    # -- closure of a disconnected robot -----------------------------------------------------
+
+    def _closure(self, robot: int) -> list[int]:
+        cells = super()._closure(robot)
+        extra = [c for c in self.committed.get(robot, ()) if c not in cells]
+        return cells + extra
+
+    # -- the world step ----------------------------------------------------------------------
+
+    def _world_step(self, intents: dict[int, int], delayed: np.ndarray) -> tuple[int, list[int]]:
+        fleet = self.fleet
+        self._issue_commands([r for r in sorted(intents) if fleet.connected[r]], delayed)
+        for robot in np.flatnonzero(delayed).tolist():
+            self.sim.hold(robot)
+        events = self.sim.step()
+        self.collisions += events.collisions
+        self.teleports += events.teleports
+        self.emergency_brakes += events.emergency_stops
+        self.conflicts = self.collisions  # in SUMO a conflict is a real collision
+        self.collision_pairs.extend((self.step_index, a, b) for a, b in events.collision_pairs)
+        self.states = states = self.sim.read_states()
+        self._release_passages(states)
+        observed = self._observe(states)
+        movers = [r for r in range(fleet.n) if observed[r] != fleet.pos[r]]
+        fleet.pos[:] = observed
+        return events.emergency_stops, movers
+
+    # -- plan -> commands --------------------------------------------------------------------
+
+    def _issue_commands(self, robots: list[int], delayed: np.ndarray) -> None:
+        """Command `robots`, each after the robot whose cell it wants next (see `_reach`).
+
+        A robot's reach is checked against the cells the robots around it really hold and
+        have been given this step (`claims`: cell -> [(robot, step index, ends there)]), so a
+        robot that lags its plan, or that the junction guard keeps waiting, is never driven
+        into from behind: the planner's table says the cell is free, SUMO says it is not.
+        """
+        fleet = self.fleet
+        states = self.states
+        claims: dict[int, list[tuple[int, int, bool]]] = defaultdict(list)
+        commanded = set(robots)
+        for robot, cell in enumerate(fleet.pos):
+            if self.kind[cell] == CellKind.LANE and robot not in commanded:
+                claims[cell].append((robot, 0, True))  # not moved by us this step: it stays
+        self._claims = claims
+        self._occupant_of = {cell: robot for robot, cell in enumerate(fleet.pos)}
+        leader: dict[str, float] = {}
+        for robot in np.flatnonzero(states.on_road).tolist():
+            lane = states.lane_id(robot)
+            leader[lane] = max(leader.get(lane, 0.0), float(states.pos[robot]))
+        self._lane_leader = leader
+        wants = {}
+        for robot in robots:
+            wants[robot] = self._want(robot, fleet.last_plan[robot], states)
+        pending = sorted(robots, key=lambda r: (int(states.lane[r]), -float(states.pos[r])))
+        pending.sort(key=lambda r: r not in self.passage)  # committed crossings first
+        resolved: set[int] = set()
+        while pending:
+            waiting = []
+            for robot in pending:
+                blocker = self._unresolved_blocker(robot, wants[robot], resolved, commanded)
+                if blocker is None:
+                    self._issue(robot, wants[robot], states, bool(delayed[robot]))
+                    resolved.add(robot)
+                else:
+                    waiting.append(robot)
+            if len(waiting) == len(pending):  # robots waiting on each other: the first stays
+                robot = waiting.pop(0)
+                self._issue(robot, [], states, bool(delayed[robot]))
+                resolved.add(robot)
+            pending = waiting
+
+    def _want(self, robot: int, path: list[int], states: RobotStates) -> list[int]:
+        """The cells `robot`'s plan drives it through next: up to `LOOKAHEAD_STEPS` moves
+        without a wait; through a junction only when the plan crosses it without waiting, up
+        to the first cell beyond; a robot already crossing, at least that far."""
+        kind = self.kind
+        if robot in self.passage:
+            _, _, exit_lane, exit_cell = self.passage[robot]
+            if exit_cell not in path:  # the plan went another way: the crossing cannot
+                return [] if path[0] == exit_cell else [exit_cell]
+            cut = path.index(exit_cell)
+            cells = path[1: cut + 1]
+            for c in path[cut + 1: cut + LOOKAHEAD_STEPS]:
+                if c == path[cut] or kind[c] != CellKind.LANE or self.cells[c].lane != exit_lane:
+                    break
+                cells.append(c)
+            return cells
+        ahead: list[int] = []
+        for i in range(1, len(path)):
+            c = path[i]
+            if c == path[i - 1]:
+                break  # the plan waits here
+            if len(ahead) >= LOOKAHEAD_STEPS and not (ahead and kind[ahead[-1]]
+                                                       == CellKind.JUNCTION):
+                break  # (a crossing begun inside the window goes on to its exit cell)
+            ahead.append(c)
+            if kind[c] == CellKind.BAY:
+                break
+        # a crossing that does not reach a lane cell beyond the junction is not started
+        while ahead and kind[ahead[-1]] == CellKind.JUNCTION:
+            ahead.pop()
+        return ahead
+
+    def _unresolved_blocker(self, robot: int, want: list[int], resolved: set[int],
+                            commanded: set[int]) -> int | None:
+        """A robot not yet commanded that holds a lane cell `robot` wants."""
+        occupant = self._occupant_of
+        for cell in want:
+            other = occupant.get(cell)
+            if other is not None and other != robot and other in commanded \
+                    and other not in resolved:
+                return other
+        return None
+
+    def _issue(self, robot: int, want: list[int], states: RobotStates, delayed: bool) -> None:
+        """Cut `want` at the first cell another robot holds or has been given, get the
+        junction crossing from the guard, and command the rest."""
+        kind, claims = self.kind, self._claims
+        path = [self.fleet.pos[robot]]
+        crossing = robot in self.passage
+        reach: list[int] = []
+        if want and kind[path[0]] == CellKind.BAY and any(
+                other != robot for other, _, _ in claims.get(want[0], ())):
+            want = []  # leave a bay only onto a lane cell nobody else is in or heading for
+        for index, cell in enumerate(want, start=1):
+            if kind[cell] == CellKind.JUNCTION:
+                reach.append(cell)
+                continue
+            if not crossing and not delayed and not self._free(cell, index, robot):
+                break
+            if reach and kind[reach[-1]] == CellKind.JUNCTION and not crossing:
+                if not self._grant(robot, path[0], reach, cell, states):
+                    break
+                crossing = True
+            reach.append(cell)
+        while reach and kind[reach[-1]] == CellKind.JUNCTION:
+            reach.pop()  # a crossing cut before its exit is not started
+        if delayed and not crossing:
+            reach = []
+        target = self._command(robot, path[0], reach, states)
+        cells = [path[0]] + reach
+        last = cells.index(target) if target in cells else 0
+        for index, cell in enumerate(cells[: last + 1]):
+            if kind[cell] == CellKind.LANE:
+                claims[cell].append((robot, index, index == last))
+
+    def _free(self, cell: int, index: int, robot: int) -> bool:
+        """`robot` may be in `cell` `index` steps from now: nobody stops there, and whoever
+        passes through it gets there earlier."""
+        for other, when, ends in self._claims.get(cell, ()):
+            if other != robot and (ends or when >= index):
+                return False
+        return True
+
+    def _grant(self, robot: int, start: int, reach: list[int], exit_cell: int,
+               states: RobotStates) -> bool:
+        """Ask the guard for the connection from the lane before `reach`'s junction cells to
+        `exit_cell`'s lane; on a grant the robot is crossing until its rear is out."""
+        lane_now = states.lane_id(robot)
+        if not states.on_road[robot] or lane_now[0] == ":":
+            return False  # still in its bay, or already inside a junction
+        if states.pos[robot] < self._lane_leader.get(lane_now, 0.0):
+            return False  # another robot is ahead of it on its lane
+        first = next(i for i, c in enumerate(reach) if self.kind[c] == CellKind.JUNCTION)
+        before = reach[first - 1] if first > 0 else start
+        if self.kind[before] != CellKind.LANE:
+            return False
+        junction = self.cells[reach[first]].junction
+        from_lane = self.cells[before].lane
+        exit_lane = self.cells[exit_cell].lane
+        link = self.link_index.get((junction, edge_of_lane(from_lane), edge_of_lane(exit_lane)))
+        if link is None or not self.guard.request(robot, junction, link):
+            return False
+        self.passage[robot] = (junction, from_lane, exit_lane, exit_cell)
+        return True
+
+    def _command(self, robot: int, start: int, reach: list[int], states: RobotStates) -> int:
+        """Park, drive or hold `robot` as far as the last cell of `reach`; the cell its
+        authority really ends in (an authority it can no longer brake for stays)."""
+        lane_now = states.lane_id(robot)
+        if reach and self.kind[reach[-1]] == CellKind.BAY:
+            station = self.station_of_cell[reach[-1]]
+            if self.sim.station_of(robot) != station:
+                try:
+                    self.sim.park_at(robot, station, self._edges(lane_now, [start] + reach),
+                                     self.sim.places.service_s)
+                except SimError:
+                    return self._current_target(robot, start)
+            self.committed[robot] = reach
+            return reach[-1]
+        if not reach:
+            if self.kind[start] != CellKind.LANE:
+                return start  # parked and staying (or inside a junction: nothing to say)
+            reach_cells, target = [start], start
+        else:
+            reach_cells, target = reach, reach[-1]
+        if lane_now and lane_now[0] == ":":
+            edges = list(self.sim.route(robot))  # inside a junction the route cannot change
+        else:
+            edges = self._edges(lane_now, [start] + reach_cells)
+        if not self._drive(robot, edges, target, states):
+            return self._current_target(robot, start)
+        self.committed[robot] = reach
+        return target
+
+    def _current_target(self, robot: int, start: int) -> int:
+        committed = self.committed.get(robot)
+        return committed[-1] if committed else start
+
+    def _edges(self, lane_now: str, cells: list[int]) -> list[str]:
+        """The route from the robot's edge now through the lanes of `cells`."""
+        edges: list[str] = []
+        if lane_now and lane_now[0] != ":":
+            edges.append(edge_of_lane(lane_now))
+        for cell in cells:
+            place = self.cells[cell]
+            if place.kind == "junction" or not place.lane:
+                continue
+            edge = edge_of_lane(place.lane)
+            if not edges or edges[-1] != edge:
+                edges.append(edge)
+        return edges
+
+    def _drive(self, robot: int, edges: list[str], target: int, states: RobotStates) -> bool:
+        """Authority at the end of `target`, unless the robot can no longer brake for it."""
+        place = self.cells[target]
+        lane, pos = place.lane, place.end
+        if states.lane_id(robot) == lane and not states.parked[robot]:
+            speed = float(states.speed[robot])
+            room = pos - float(states.pos[robot])
+            if room < speed * speed / (2.0 * self.decel) + BRAKE_MARGIN_M and room < 0.999:
+                return False
+        try:
+            self.sim.drive(robot, edges, lane, pos)
+        except SimError:
+            return False
+        return True
+
+    def _release_passages(self, states: RobotStates) -> None:
+        """A crossing ends when the robot's rear has left the junction (or it parked)."""
+        for robot, (_, from_lane, exit_lane, _) in list(self.passage.items()):
+            lane = states.lane_id(robot)
+            if lane[0] == ":" or (lane == from_lane and not states.parked[robot]):
+                continue  # inside, or not there yet
+            if (lane == exit_lane and not states.parked[robot]
+                    and states.pos[robot] < self.robot_length + BRAKE_MARGIN_M):
+                continue  # its rear is still in the junction
+            del self.passage[robot]
+            self.guard.release(robot)
+
+    # -- observation -------------------------------------------------------------------------
+
+    def _observe(self, states: RobotStates) -> list[int]:
+        """Each robot's planner cell (see module doc)."""
+        cells = states.cell.tolist()
+        by_cell: dict[int, list[int]] = defaultdict(list)
+        for robot, cell in enumerate(cells):
+            by_cell[cell].append(robot)
+        for cell, robots in list(by_cell.items()):
+            if len(robots) < 2:
+                continue
+            place = self.cells[cell]
+            robots.sort(key=lambda r: -float(states.pos[r]))
+            for rear in robots[1:]:
+                behind = self._cell_behind(cell, place, by_cell)
+                if behind is not None and behind not in by_cell:
+                    cells[rear] = behind
+                    by_cell[behind] = [rear]
+                else:
+                    self.shared_cells += 1
+        return cells
+
+    def _cell_behind(self, cell: int, place, taken) -> int | None:
+        """Where a robot is whose front shares `cell` with a robot ahead: the lane cell behind,
+        or at the start of a lane the free junction cell it is coming out of."""
+        if place.kind != "lane":
+            return None
+        lane_cells = self.cells.lane_cells(place.lane)
+        i = lane_cells.index(cell)
+        if i > 0:
+            return lane_cells[i - 1]
+        ring = [c for c in self.pred[cell] if self.kind[c] == CellKind.JUNCTION and c not in taken]
+        return ring[0] if ring else None
+
+    # -- results -----------------------------------------------------------------------------
+
+    def safety(self) -> dict[str, int]:
+        return {"collisions": self.collisions, "teleports": self.teleports,
+                "emergency_brakes": self.emergency_brakes}
+
+
+def _guard_foes(table) -> np.ndarray:
+    """SUMO's foe matrix, plus: connections that leave one lane or enter one lane are foes.
+
+    Connections from the same lane share their first metres, and SUMO's car-following does
+    not see a leader on a sibling internal lane (robots following each other into different
+    turns collided in the junction); the same connection twice is fine (plain following)."""
+    foes = table.foes.copy()
+    for a in table.connections:
+        for b in table.connections:
+            if a.index != b.index and (a.from_edge == b.from_edge or a.to_edge == b.to_edge):
+                foes[a.index, b.index] = True
+    return foes
