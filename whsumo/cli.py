@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from whsumo.errors import InputError
+from whsumo.errors import InputError, SimError
 
 DEFAULT_SCENARIO = "paper"
 
@@ -76,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("whsumo: interrupted", file=sys.stderr)
         return 130
+    except SimError as exc:  # SUMO refused or lost something: a bug report, not bad input
+        print(f"whsumo: SUMO error: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `whsumo run | head`: the reader left, nothing is wrong
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0

@@ -1,7 +1,8 @@
 """The one error type users see: bad input, reported as a single line naming file, key and reason.
 
 Everything that rejects user input (scenario files, CLI overrides, layouts that break a criterion)
-raises `InputError`; the CLI turns it into one line on stderr and exit code 2.
+raises `InputError`; the CLI turns it into one line on stderr and exit code 2. `SimError` is the
+sim layer's (SUMO's) refusal; one line, exit 1.
 """
 
 from __future__ import annotations
@@ -27,3 +28,8 @@ class CriterionError(InputError):
     def __init__(self, source: str, criterion: str, reason: str) -> None:
         self.criterion = criterion
         super().__init__(source, criterion, reason)
+
+
+class SimError(RuntimeError):
+    """SUMO refused a command or lost a robot, or the SUMO session was misused (a second start,
+    a command to a closed session). Not bad input: the CLI reports it in one line, exit 1."""

@@ -91,6 +91,16 @@ class SumoEngine(DiscreteEngine):
         extra = [c for c in self.committed.get(robot, ()) if c not in cells]
         return cells + extra
 
+    def _previous_plan(self, robot: int, start: int) -> list[int]:
+        """Last step's plan re-anchored where the robot really is: SUMO robots lag their plans
+        (following gaps, braking, leaving bays) or, now and then, get a cell further; the rest
+        of the plan from their real cell is kept when it is still valid and as fast."""
+        plan = self.fleet.last_plan[robot]
+        if start not in plan:
+            return plan
+        k = plan.index(start)
+        return plan[k - 1:] if k > 0 else [start, *plan]
+
     # -- the world step ----------------------------------------------------------------------
 
     def _world_step(self, intents: dict[int, int], delayed: np.ndarray) -> tuple[int, list[int]]:

@@ -413,7 +413,7 @@ class DiscreteEngine:
             if self.options.rolling:
                 world = SectorWorld(self.succ, self.road_cells[sector].__contains__,
                                     self.junction_cells, closed)
-                previous = {a.id: fleet.last_plan[a.id] for a in agents}
+                previous = {a.id: self._previous_plan(a.id, a.start) for a in agents}
                 plans = plan_sector(world, agents, self._dist, reservations,
                                     self.options.horizon, previous=previous)
             else:
@@ -423,6 +423,11 @@ class DiscreteEngine:
                 fleet.last_plan[agent.id] = path
                 intents[agent.id] = path[1] if len(path) > 1 else path[0]
         return intents
+
+    def _previous_plan(self, robot: int, start: int) -> list[int]:
+        """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot
+        is now when it made its first move)."""
+        return self.fleet.last_plan[robot]
 
     def _junction_admission(self) -> dict[int, frozenset[int]]:
         """Robots that may not enter a junction this step, with that junction's cells.

@@ -8,9 +8,10 @@
 
 from __future__ import annotations
 
+from whsumo.errors import SimError
 from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflicts
 from whsumo.sim.places import ExportPlaces
-from whsumo.sim.session import SimError, StepEvents, SumoSim
+from whsumo.sim.session import StepEvents, SumoSim
 from whsumo.sim.state import RobotStates
 
 __all__ = ["Connection", "ExportPlaces", "JunctionConflicts", "RobotStates", "SimError",

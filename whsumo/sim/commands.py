@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from whsumo.errors import SimError
 from whsumo.sim.backend import api
 from whsumo.sim.places import edge_of_lane
 
@@ -27,24 +28,22 @@ PARKING_FLAGS = api.constants.STOP_PARKING_AREA | api.constants.STOP_PARKING
 
 def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float) -> None:
     """Route `robot` along `edges` and move its authority to (`lane`, `pos`); see module doc."""
-    from whsumo.sim.session import SimError
-
     vid = sim.robot_ids[robot]
     command = sim._commands[robot]
-    _set_route(sim, robot, edges)
+    old_route = _set_route(sim, robot, edges)
     authority = (lane, float(pos))
     if command.authority == authority and not command.station:
         return
     edge = edge_of_lane(lane)
     if edge not in command.route:
+        _restore(sim, robot, None, "", old_route)
         raise SimError(f"{vid}: authority lane {lane} is not on its route {command.route}")
-    previous = command.authority
+    previous = (command.authority, command.station)
     _remove_next_stop(vid)
     try:
-        api.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]),
-                                LONG_STOP_S)
+        api.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]), LONG_STOP_S)
     except api.TraCIException as exc:
-        _restore(sim, robot, previous)
+        _restore(sim, robot, *previous, old_route)
         raise SimError(f"{vid}: cannot set authority {lane}@{pos:g}: {exc}") from None
     command.authority = authority
     command.station = ""
@@ -54,27 +53,25 @@ def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float)
 def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
             service_s: float) -> None:
     """Send `robot` into parkingArea `station`, where it stays (service, then waiting)."""
-    from whsumo.sim.session import SimError
-
     vid = sim.robot_ids[robot]
     command = sim._commands[robot]
-    if edges is not None:
-        _set_route(sim, robot, edges)
+    old_route = _set_route(sim, robot, edges) if edges is not None else None
     if command.station == station:
         command.service_s = service_s
         return
     edge = edge_of_lane(api.parkingarea.getLaneID(station))
     if edge not in command.route:
+        _restore(sim, robot, None, "", old_route)
         raise SimError(f"{vid}: station {station} (on {edge}) is not on its route "
                        f"{command.route}")
-    previous = command.authority
+    previous = (command.authority, command.station)
     _remove_next_stop(vid)
     try:
         api.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
     except api.TraCIException as exc:
-        _restore(sim, robot, previous)
+        _restore(sim, robot, *previous, old_route)
         raise SimError(f"{vid}: cannot park at {station}: {exc}") from None
-    command.station = command.bay = station
+    command.station = station  # `bay` follows when it has parked there (state read)
     command.authority = None
     command.service_s = service_s
     command.parked_since = None
@@ -82,8 +79,6 @@ def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
 
 def route_to(sim: SumoSim, robot: int, station: str) -> list[str]:
     """SUMO's routing from the robot's current edge to `station` (see `SumoSim.route_to`)."""
-    from whsumo.sim.session import SimError
-
     vid = sim.robot_ids[robot]
     command = sim._commands[robot]
     lane = api.vehicle.getLaneID(vid)
@@ -124,29 +119,43 @@ def release_held(sim: SumoSim) -> None:
     sim._held.clear()
 
 
-def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> None:
-    from whsumo.sim.session import SimError
-
+def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> tuple[str, ...] | None:
+    """Replace the robot's route by `edges` if it differs; the remaining route it had."""
     edges = tuple(edges)
     command = sim._commands[robot]
     if not edges or command.route[-len(edges):] == edges:
-        return  # the remaining route is unchanged
+        return None  # the remaining route is unchanged
     vid = sim.robot_ids[robot]
+    before = tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid):])
     try:
         api.vehicle.setRoute(vid, list(edges))
     except api.TraCIException as exc:
         raise SimError(f"{vid}: cannot take route {edges}: {exc}") from None
     command.route = edges
+    return before
 
 
 def _remove_next_stop(vid: str) -> None:
-    if api.vehicle.getStops(vid, 1):
+    # every robot has exactly one pending stop (module doc): no need to ask SUMO first
+    try:
         api.vehicle.replaceStop(vid, 0, "")
+    except api.TraCIException:
+        pass  # it had none (it was lost earlier): the new stop is all it gets
 
 
-def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None) -> None:
-    """Put back the authority a failed command removed (it was valid: the robot is before it)."""
-    if authority is not None:
+def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None, station: str,
+             old_route: tuple[str, ...] | None) -> None:
+    """Put back the route and the stop a failed command replaced: they were valid (the robot
+    was before that stop), and a robot must never run off the end of its route (SUMO would
+    remove it)."""
+    vid = sim.robot_ids[robot]
+    command = sim._commands[robot]
+    if old_route:
+        api.vehicle.setRoute(vid, list(old_route))
+        command.route = old_route
+    if station:
+        api.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
+    elif authority is not None:
         lane, pos = authority
-        api.vehicle.setStop(sim.robot_ids[robot], edge_of_lane(lane), pos,
-                                int(lane.rsplit("_", 1)[1]), LONG_STOP_S)
+        api.vehicle.setStop(vid, edge_of_lane(lane), pos, int(lane.rsplit("_", 1)[1]),
+                            LONG_STOP_S)

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from whsumo.errors import InputError
+from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
 from whsumo.sim import backend, commands
@@ -30,9 +30,7 @@ _STARTUP_STEPS = 20
 
 _active: SumoSim | None = None
 
-
-class SimError(RuntimeError):
-    """Misuse of the SUMO session (a second start, a command to a robot SUMO no longer has)."""
+SUMO_LOG = "sumo-messages.log"  # SUMO's warnings and errors, in the export folder
 
 
 @dataclass(frozen=True)
@@ -89,6 +87,13 @@ class SumoSim:
         self._counters = _Counters()
         self._held: set[int] = set()
         self._open = False
+        # When a list, every command is appended to it as (control step, name, args): the
+        # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
+        self.recording: list[tuple[int, str, tuple]] | None = None
+        self._settled: set[int] = set()  # parked, not commanded since (see `state`)
+        self._last_states: RobotStates | None = None
+        self._last_stop = None
+        self.control_steps = 0
 
     # -- life cycle -------------------------------------------------------------------------
 
@@ -107,6 +112,8 @@ class SumoSim:
                 "--seed", str(self.seed), "--time-to-teleport", "-1",
                 "--collision.check-junctions", "true", "--collision.action", "warn",
                 "--step-length", f"{self.step_length_s:g}", "--no-step-log", "true",
+                # SUMO's warnings go to a file in the export, not over the progress bar
+                "--no-warnings", "true", "--error-log", str(self.places.directory / SUMO_LOG),
                 *self.extra_args]
 
     def start(self) -> None:
@@ -194,6 +201,7 @@ class SumoSim:
             counters.emergency = stopping
             teleports += api.simulation.getStartingTeleportNumber()
         commands.release_held(self)
+        self.control_steps += 1
         return StepEvents(time=self.time, collisions=len(collisions), teleports=teleports,
                           emergency_stops=len(emergencies), collision_pairs=tuple(collisions),
                           emergency_robots=tuple(emergencies))
@@ -213,6 +221,8 @@ class SumoSim:
         `SimError` when SUMO refuses the authority (behind the robot, or nearer than its braking
         distance: an authority cannot be taken back); the previous authority then stays."""
         self._require_open()
+        self._settled.discard(robot)
+        self._record("drive", robot, tuple(edges), authority_lane, authority_pos)
         commands.drive(self, robot, edges, authority_lane, authority_pos)
 
     def park_at(self, robot: int, station: str, edges: Sequence[str] | None = None,
@@ -220,11 +230,16 @@ class SumoSim:
         """Send `robot` into parkingArea `station` (on its route, or on `edges`) for a service
         of `service_s` (see `RobotStates.service_done`); it then waits there until `drive`."""
         self._require_open()
+        self._settled.discard(robot)
+        self._record("park_at", robot, station, None if edges is None else tuple(edges),
+                     service_s)
         commands.park_at(self, robot, station, edges, service_s)
 
     def hold(self, robot: int) -> None:
         """Keep `robot` where it is for the next control step (a motion delay)."""
         self._require_open()
+        self._settled.discard(robot)
+        self._record("hold", robot)
         commands.hold(self, robot)
 
     def route(self, robot: int) -> tuple[str, ...]:
@@ -241,6 +256,25 @@ class SumoSim:
     def station_of(self, robot: int) -> str:
         """The parkingArea `robot` is parked at or heading for ("" when driving elsewhere)."""
         return self._commands[robot].station
+
+    def _record(self, name: str, *args) -> None:
+        if self.recording is not None:
+            self.recording.append((self.control_steps, name, args))
+
+    def replay(self, recording: list[tuple[int, str, tuple]], steps: int) -> None:
+        """Run `steps` control steps issuing `recording`'s commands at the steps they were
+        first given (commands SUMO refused then are refused again, silently)."""
+        self._require_open()
+        k = 0
+        for step in range(steps):
+            while k < len(recording) and recording[k][0] == step:
+                _, name, args = recording[k]
+                k += 1
+                try:
+                    getattr(commands, name)(self, *args)
+                except SimError:
+                    pass
+            self.step()
 
     def _require_open(self) -> None:
         if not self._open:

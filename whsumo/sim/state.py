@@ -1,7 +1,9 @@
 """The bulk state read: every robot's place and motion, in numpy arrays, once per control step.
 
 Four libsumo getters per robot (lane, lane position, speed, stop state; ~0.7 us each in-process,
-cheaper than subscriptions here), a fifth (x, y) only for robots inside a junction. Each robot
+cheaper than subscriptions here), a fifth (x, y) only for robots inside a junction; none for a
+robot that has parked and has not been commanded since (`SumoSim._settled`: at saturation about
+half the fleet waits in its stations), whose last reading still holds. Each robot
 also gets a planner cell: a parked robot its bay, a robot on a lane the cell under its front
 (a front exactly on a cell boundary counts to the cell behind), a robot inside a junction the
 junction cell nearest its front.
@@ -14,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from whsumo.errors import SimError
 from whsumo.sim.backend import api
 from whsumo.sim.places import junction_of_internal_lane
 
@@ -57,10 +60,6 @@ class RobotStates:
 
 def read_states(sim: SumoSim) -> RobotStates:
     """Read every robot's state from the running SUMO session `sim`."""
-    vehicle = api.vehicle
-    get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
-    get_speed, get_stop = vehicle.getSpeed, vehicle.getStopState
-    places, lane_index = sim.places, sim.lane_index
     now = api.simulation.getTime()
     n = len(sim.robot_ids)
     lanes = np.empty(n, dtype=np.int32)
@@ -71,7 +70,35 @@ def read_states(sim: SumoSim) -> RobotStates:
     parked_s = np.full(n, -1.0)
     junction = [""] * n
     on_road = np.ones(n, dtype=bool)
+    try:
+        _read_all(sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road)
+    except api.TraCIException as exc:
+        raise SimError(f"reading the fleet failed: {exc} (a robot that reaches the end of its "
+                       "route without a stop leaves SUMO)") from None
+    service = np.array([c.service_s for c in sim._commands])
+    parked = (stop_state & _PARKING) != 0
+    states = RobotStates(
+        time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
+        stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
+        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9),
+        on_road=on_road)
+    sim._last_states, sim._last_stop = states, stop_state
+    return states
+
+def _read_all(sim: SumoSim, now: float, lanes, pos, speed, stop_state, cell, parked_s,
+              junction, on_road) -> None:
+    """The per-robot loop of `read_states`, filling its arrays in place."""
+    vehicle = api.vehicle
+    get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
+    get_speed, get_stop = vehicle.getSpeed, vehicle.getStopState
+    places, lane_index = sim.places, sim.lane_index
+    last, last_stop, settled = sim._last_states, sim._last_stop, sim._settled
     for i, vid in enumerate(sim.robot_ids):
+        if i in settled:  # parked and not commanded since: nothing about it has changed
+            lanes[i], pos[i], speed[i] = last.lane[i], last.pos[i], 0.0
+            stop_state[i], cell[i], on_road[i] = last_stop[i], last.cell[i], False
+            parked_s[i] = now - sim._commands[i].parked_since
+            continue
         lane = get_lane(vid)
         front = get_pos(vid)
         state = get_stop(vid)
@@ -81,6 +108,8 @@ def read_states(sim: SumoSim) -> RobotStates:
         if not lane:
             # Off-road: parked, or told to leave and waiting for a gap to re-enter its lane.
             command = sim._commands[i]
+            if state & _PARKING and command.station:
+                command.bay = command.station  # parked where it was sent
             cell[i] = bay = places.bay_of_station[command.bay]
             lanes[i] = lane_index[places.cells[bay].lane]
             pos[i] = places.cells[bay].end  # SUMO's position of a leaving robot is invalid
@@ -90,6 +119,7 @@ def read_states(sim: SumoSim) -> RobotStates:
                 if command.parked_since is None:
                     command.parked_since = vehicle.getStops(vid, 1)[0].arrival
                 parked_s[i] = now - command.parked_since
+                settled.add(i)
             continue
         lanes[i] = lane_index[lane]
         if lane[0] == ":":
@@ -98,9 +128,3 @@ def read_states(sim: SumoSim) -> RobotStates:
             cell[i] = places.junctions[junction[i]].nearest(x, y)
         else:
             cell[i] = places.lane_cell(lane, front)
-    service = np.array([c.service_s for c in sim._commands])
-    parked = (stop_state & _PARKING) != 0
-    return RobotStates(
-        time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
-        stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
-        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9), on_road=on_road)

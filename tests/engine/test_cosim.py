@@ -1,0 +1,221 @@
+"""The SUMO engine in real SUMO on small floors: whole tasks, junctions, entryways, faults."""
+
+from __future__ import annotations
+
+import pytest
+from cosimhelp import (
+    ScriptedFaults,
+    cosim,
+    crossing_pair,
+    entryway_trio,
+    station_name,
+    strip_scenario,
+)
+
+from whsumo.config import load_scenario, shipped_scenario
+from whsumo.engine.robots import RobotState
+from whsumo.engine.run import SumoOptions, run
+from whsumo.layout import build_layout
+
+pytestmark = pytest.mark.sumo
+
+
+def _run_to_end(engine, watch=None, limit=400):
+    """Step until every task is done; `watch(engine)` after every step."""
+    while not engine.done:
+        assert engine.step_index < limit, "the run did not finish"
+        engine.step()
+        assert not engine.deadlocked
+        if watch is not None:
+            watch(engine)
+    assert engine.safety() == {"collisions": 0, "teleports": 0, "emergency_brakes": 0}
+
+
+def test_one_robot_does_one_task_end_to_end(tmp_path):
+    layout = build_layout(strip_scenario(robots=1))
+    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
+    scenario = strip_scenario(robots=1, start=["R1.1"],
+                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    seen = []  # (state, parked, station)
+
+    def watch(engine):
+        seen.append((engine.fleet.state[0], bool(engine.states.parked[0]),
+                     engine.sim.station_of(0)))
+
+    with cosim(scenario, tmp_path / "sumo") as engine:
+        stations = {s.name: s.sumo_id for s in engine.layout.stations}
+        _run_to_end(engine, watch)
+        while engine.fleet.state[0] is RobotState.RETURNING and engine.step_index < 400:
+            engine.step()  # the task is done; the robot still drives home
+            watch(engine)
+        task = engine.tasks[0]
+        assert engine.fleet.state[0] is RobotState.IDLE
+        home = engine.fleet.pos[0]
+    phases = [(state, station) for state, parked, station in seen if parked]
+    assert (RobotState.PICKING, stations[pickup]) in phases
+    assert (RobotState.DROPPING, stations["W2.1"]) in phases
+    assert phases[-1] == (RobotState.IDLE, engine.station_of_cell[home])
+    # service (2 s = 2 steps) is spent parked at each station
+    assert sum(1 for s, _ in phases if s is RobotState.PICKING) >= 2
+    assert sum(1 for s, _ in phases if s is RobotState.DROPPING) >= 2
+    assert task.picked is not None and task.finished > task.picked
+
+
+def test_robots_crossing_one_junction_never_share_it_on_foe_connections(tmp_path):
+    layout = build_layout(strip_scenario(robots=2))
+    junction, (start_a, pickup_a), (start_b, pickup_b) = crossing_pair(layout)
+    scenario = strip_scenario(
+        robots=2, start=[station_name(layout, start_a), station_name(layout, start_b)],
+        fixed=[{"publish": 1, "pickup": station_name(layout, pickup_a), "working": "W1.1"},
+               {"publish": 1, "pickup": station_name(layout, pickup_b), "working": "W2.2"}])
+    inside = []  # per step: the robots in the junction
+    contended = []  # per step: one robot inside while the other waits at its stop line
+
+    def watch(engine):
+        robots = [r for r in range(2) if engine.states.junction[r] == f"j{junction}"]
+        for r in robots:  # nobody is inside without its connection
+            assert engine.guard.where.get(r, ("",))[0] == f"j{junction}"
+        held = [engine.guard.where[r][1] for r in robots]
+        foes = engine.guard.foes[f"j{junction}"]
+        assert not any(foes[a, b] for a in held for b in held)
+        waiting = [r for r in range(2) if engine.approach_of_cell.get(engine.fleet.pos[r])
+                   == junction]
+        inside.append(robots)
+        contended.append(bool(robots) and any(r not in robots for r in waiting))
+
+    with cosim(scenario, tmp_path / "sumo") as engine:
+        _run_to_end(engine, watch)
+        assert engine.board.finished == 2
+    entered = {r for robots in inside for r in robots}
+    assert entered == {0, 1}  # both crossed it, one after the other or on compatible ways
+    assert any(contended)  # and they did meet there
+
+
+def test_three_robots_through_one_entryway_pass_one_at_a_time(tmp_path):
+    layout = build_layout(strip_scenario(robots=3))
+    entry, trips = entryway_trio(layout)
+    working = ["W1.1", "W1.2", "W2.1"]
+    scenario = strip_scenario(
+        robots=3, start=[station_name(layout, s) for s, _ in trips],
+        fixed=[{"publish": 1, "pickup": station_name(layout, t), "working": w}
+               for (_, t), w in zip(trips, working, strict=True)])
+    holders, occupants = [], []
+
+    def watch(engine):
+        holders.append(engine.entry_holder.get(entry))
+        occupants.append([r for r in range(3) if engine.fleet.pos[r] == entry])
+
+    with cosim(scenario, tmp_path / "sumo") as engine:
+        _run_to_end(engine, watch)
+    passed = []
+    for step, robots in enumerate(occupants):
+        assert len(robots) <= 1
+        for robot in robots:
+            assert holders[step] == robot  # in the entryway only with its reservation
+            if not passed or passed[-1] != robot:
+                passed.append(robot)
+    assert sorted(set(passed)) == [0, 1, 2]
+    assert len(passed) == 3  # each went through once: one at a time, no interleaving
+
+
+def _moving_on_a_lane(engine, robot, steps=40):
+    """Step until `robot` cruises with at least 4 lane cells of its lane ahead."""
+    for _ in range(steps):
+        engine.step()
+        states = engine.states
+        lane = states.lane_id(robot)
+        if states.speed[robot] > 0.9 and lane[0] != ":" and states.on_road[robot]:
+            cells = engine.cells.lane_cells(lane)
+            if engine.fleet.pos[robot] in cells and (
+                    len(cells) - cells.index(engine.fleet.pos[robot]) > 4):
+                return
+    raise AssertionError("the robot never cruised along a lane")
+
+
+def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
+    layout = build_layout(strip_scenario(robots=1))
+    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
+    scenario = strip_scenario(robots=1, start=["R1.1"],
+                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
+        _moving_on_a_lane(engine, 0)
+        lane = engine.states.lane_id(0)
+        cells = engine.cells.lane_cells(lane)
+        start = cells.index(engine.fleet.pos[0])
+        t = engine.step_index + 1
+        engine.downs, engine.ups = {t: [0]}, {t + 8: [0]}
+        for _ in range(7):
+            engine.step()
+        assert engine.states.speed[0] == 0.0
+        assert engine.states.lane_id(0) == lane
+        advanced = cells.index(engine.fleet.pos[0]) - start
+        assert 1 <= advanced <= engine.options.k
+        assert set(engine.closures[0]) >= set(cells[start: start + advanced + 1])
+        _run_to_end(engine)
+        assert engine.board.finished == 1
+
+
+def test_delayed_robot_is_held_for_its_step(tmp_path):
+    layout = build_layout(strip_scenario(robots=1))
+    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
+    scenario = strip_scenario(robots=1, start=["R1.1"],
+                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
+        _moving_on_a_lane(engine, 0)
+        t = engine.step_index + 1
+        engine.delays = {t: [0], t + 1: [0], t + 2: [0]}
+        engine.step()  # braking from cruise: it stops within its braking distance
+        assert engine.states.speed[0] == 0.0
+        pos = float(engine.states.pos[0])
+        engine.step()  # from standstill a delay keeps it exactly where it is
+        engine.step()
+        assert float(engine.states.pos[0]) == pos and engine.states.speed[0] == 0.0
+        engine.step()  # released
+        assert engine.states.speed[0] > 0.0
+        _run_to_end(engine)
+
+
+def test_lab_finishes_all_twelve_tasks_without_collisions(tmp_path):
+    result = run(load_scenario(shipped_scenario("lab")), engine="sumo", out_dir=tmp_path)
+    summary = result.summary
+    assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12
+    assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
+    assert (tmp_path / "sumo" / "lab.sumocfg").is_file()  # the SUMO files of the run
+
+
+def test_same_seed_same_tasks_csv(tmp_path):
+    scenario = strip_scenario(robots=6, tasks=12, level=1, seed=11)
+    for name in ("a", "b"):
+        run(scenario, engine="sumo", out_dir=tmp_path / name)
+    first = (tmp_path / "a" / "tasks.csv").read_text()
+    assert first == (tmp_path / "b" / "tasks.csv").read_text()
+    assert len(first.splitlines()) == 13
+
+
+def test_sumo_controller_baseline_dispatches_the_same_tasks(tmp_path):
+    scenario = strip_scenario(robots=6, tasks=8, seed=5)
+    ours = run(scenario, engine="sumo")
+    theirs = run(scenario, engine="sumo", sumo=SumoOptions(controller="sumo"))
+    assert theirs.summary["controller"] == "sumo"
+    assert [t["pickup"] for t in theirs.tasks] == [t["pickup"] for t in ours.tasks]
+    # on an empty floor SUMO alone gets there too; its safety counts are reported either way
+    assert theirs.summary["outcome"] in ("finished", "deadlock")
+    assert {"collisions", "teleports", "emergency_brakes"} <= set(theirs.summary)
+
+
+def test_guard_invariant_on_a_busy_floor(tmp_path):
+    scenario = strip_scenario(robots=10, tasks=16, level=1, seed=7)
+
+    def watch(engine):
+        states = engine.states
+        for r in range(engine.fleet.n):
+            junction = states.junction[r]
+            if junction:
+                assert engine.guard.where.get(r, ("",))[0] == junction
+        for junction, held in engine.guard.held.items():
+            links = list(held.values())
+            assert not engine.guard.foes[junction][links][:, links].any()
+
+    with cosim(scenario, tmp_path / "sumo") as engine:
+        _run_to_end(engine, watch, limit=600)
+        assert engine.board.finished == 16
