@@ -46,3 +46,48 @@ def test_too_many_robots_fails_c1(tmp_path, capsys):
     assert main(["run", "lab", "--robots", "13", "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "C1" in err or "fleet.robots" in err
+
+
+# -- the SUMO engine's own options -----------------------------------------------------------
+
+
+def test_sumo_output_keeps_sumo_files_in_the_run_folder(tmp_path, capsys):
+    out = tmp_path / "lab"
+    assert main(["run", "lab", "--sumo-output", "--step-length", "0.2", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["engine"] == "sumo" and summary["controller"] == "whsumo"
+    assert (summary["collisions"], summary["teleports"], summary["emergency_brakes"]) == (0, 0, 0)
+    assert summary["config"]["sim"]["step_length_s"] == 0.2
+    for name in ("statistics.xml", "summary.xml", "tripinfo.xml", "lab.sumocfg"):
+        assert (out / "sumo" / name).stat().st_size > 0, name
+    assert "0 collisions, 0 teleports, 0 emergency brakes" in capsys.readouterr().out
+
+
+def test_gui_without_a_display_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", "lab", "--gui", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--gui" in err[0] and "display" in err[0]
+
+
+def test_sumo_options_need_the_sumo_engine(tmp_path, capsys):
+    for extra in (["--gui"], ["--sumo-output"], ["--step-length", "0.1"],
+                  ["--controller", "sumo"]):
+        assert main(["run", "lab", "--engine", "discrete", *extra, "--quiet",
+                     "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and ("--engine" in err[0] or "--controller" in err[0])
+    assert main(["run", "lab", "--step-length", "0", "--quiet"]) == 2
+    assert "step_length" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_controller_sumo_runs_the_baseline(tmp_path, capsys):
+    out = tmp_path / "base"
+    code = main(["run", "lab", "--controller", "sumo", "--out", str(out), "--quiet"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"] == "sumo"
+    assert code == (0 if summary["outcome"] == "finished" and not summary["collisions"] else 1)
+    assert "(sumo controller)" in capsys.readouterr().out

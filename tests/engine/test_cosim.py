@@ -28,7 +28,8 @@ def _run_to_end(engine, watch=None, limit=400):
         assert not engine.deadlocked
         if watch is not None:
             watch(engine)
-    assert engine.safety() == {"collisions": 0, "teleports": 0, "emergency_brakes": 0}
+    safety = engine.safety()
+    assert (safety["collisions"], safety["teleports"], safety["emergency_brakes"]) == (0, 0, 0)
 
 
 def test_one_robot_does_one_task_end_to_end(tmp_path):

@@ -73,3 +73,25 @@ def test_opposing_left_turns_collide_once_in_sumo(tiny, tiny_net):
         events = [sim.step() for _ in range(12)]
     assert sum(e.collisions for e in events) == 1
     assert [p for e in events for p in e.collision_pairs] == [("robot0", "robot3")]
+
+
+def test_emergency_braking_is_read_from_sumos_log_once_per_episode(strip, tmp_path):
+    log = tmp_path / "messages.log"
+    lines = [  # robot1 brakes over two consecutive steps (one event), then again later
+        "Warning: Vehicle 'robot1' performs emergency braking on lane 'e3_0' with decel=3.00, "
+        "wished=1.50, severity=1.00, time=10.25.",
+        "Warning: Vehicle 'robot1' performs emergency braking on lane 'e3_0' with decel=3.00, "
+        "wished=1.50, severity=1.00, time=10.50.",
+        "Warning: Vehicle 'robot2' junction collision with vehicle 'robot3', time=11.00.",
+        "Warning: Vehicle 'robot1' performs emergency braking on lane 'e1_0' with decel=3.00, "
+        "wished=1.50, severity=1.00, time=14.00.",
+    ]
+    log.write_text("\n".join(lines[:2]) + "\n")
+    sim = SumoSim(strip[2])  # not started: only its log reader is exercised
+    sim._log = log.open()
+    assert sim._scan_log() == 1
+    with log.open("a") as handle:
+        handle.write("\n".join(lines[2:]) + "\n")
+    assert sim._scan_log() == 1
+    assert sim.totals["emergency_brakes"] == 2
+    sim._log.close()

@@ -69,9 +69,6 @@ class SumoEngine(DiscreteEngine):
         # robot -> (junction, lane before it, lane after it, first cell after it)
         self.passage: dict[int, tuple[str, str, str, int]] = {}
         self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
-        self.collisions = 0
-        self.teleports = 0
-        self.emergency_brakes = 0
         self.collision_pairs: list[tuple[int, str, str]] = []
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
@@ -99,7 +96,9 @@ class SumoEngine(DiscreteEngine):
         if start not in plan:
             return plan
         k = plan.index(start)
-        return plan[k - 1:] if k > 0 else [start, *plan]
+        # not moved: the same plan one step late, no longer than it was (an all-wait plan must
+        # still run out before the horizon, or it would be kept for ever)
+        return plan[k - 1:] if k > 0 else [start, *plan[:-1]]
 
     # -- the world step ----------------------------------------------------------------------
 
@@ -109,17 +108,14 @@ class SumoEngine(DiscreteEngine):
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         events = self.sim.step()
-        self.collisions += events.collisions
-        self.teleports += events.teleports
-        self.emergency_brakes += events.emergency_stops
-        self.conflicts = self.collisions  # in SUMO a conflict is a real collision
+        self.conflicts = self.sim.totals["collisions"]  # in SUMO a conflict is a collision
         self.collision_pairs.extend((self.step_index, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
         self._release_passages(states)
         observed = self._observe(states)
         movers = [r for r in range(fleet.n) if observed[r] != fleet.pos[r]]
         fleet.pos[:] = observed
-        return events.emergency_stops, movers
+        return events.emergency_stops + events.emergency_brakes, movers
 
     # -- plan -> commands --------------------------------------------------------------------
 
@@ -382,8 +378,12 @@ class SumoEngine(DiscreteEngine):
     # -- results -----------------------------------------------------------------------------
 
     def safety(self) -> dict[str, int]:
-        return {"collisions": self.collisions, "teleports": self.teleports,
-                "emergency_brakes": self.emergency_brakes}
+        """SUMO's event counts so far (final once the SUMO session is closed)."""
+        totals = self.sim.totals
+        self.conflicts = totals["collisions"]
+        return {"collisions": totals["collisions"], "teleports": totals["teleports"],
+                "emergency_brakes": totals["emergency_brakes"],
+                "emergency_stops": totals["emergency_stops"]}
 
 
 def _guard_foes(table) -> np.ndarray:

@@ -64,18 +64,22 @@ def run(scenario: Scenario, engine: str = "sumo",
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     options = run_options(scenario)
+    if out_dir is not None:
+        # a rerun that fails must not leave the last run's results beside its new SUMO files
+        (Path(out_dir) / "summary.json").unlink(missing_ok=True)
     with ExitStack() as stack:
         if engine == "discrete":
             sim = DiscreteEngine(scenario, layout, options)
         else:
             sim = _sumo_engine(scenario, layout, options, sumo, out_dir, stack)
         steps, outcome, wall = _loop(sim, options, progress)
+    safety = sim.safety() if engine == "sumo" else {}  # after SUMO has closed: final counts
     extra = {
         "engine": engine,
         "controller": sumo.controller,
         "outcome": outcome,
         "conflicts": sim.conflicts,
-        **(sim.safety() if engine == "sumo" else {}),
+        **safety,
         "deadlocks": len(sim.deadlocked),
         "deadlocked_robots": sim.deadlocked[:50],
         "seed": scenario.seed,

@@ -13,6 +13,7 @@ contact lasts, likewise an emergency stop per robot.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +42,7 @@ class StepEvents:
     collisions: int = 0
     teleports: int = 0
     emergency_stops: int = 0
+    emergency_brakes: int = 0
     collision_pairs: tuple[tuple[str, str], ...] = ()
     emergency_robots: tuple[str, ...] = ()
 
@@ -61,6 +63,13 @@ class _RobotCommand:
 class _Counters:
     colliding: set[tuple[str, str]] = field(default_factory=set)
     emergency: set[str] = field(default_factory=set)
+    braking_until: dict[str, float] = field(default_factory=dict)  # robot -> last braking time
+    totals: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
+        ("collisions", "teleports", "emergency_stops", "emergency_brakes"), 0))
+
+
+# SUMO reports emergency braking (harder than the robot's decel) only as a warning.
+_BRAKING = re.compile(r"Vehicle '([^']+)' performs emergency braking .*time=([0-9]+(?:\.[0-9]+)?)")
 
 
 class SumoSim:
@@ -91,6 +100,7 @@ class SumoSim:
         # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
         self.recording: list[tuple[int, str, tuple]] | None = None
         self._settled: set[int] = set()  # parked, not commanded since (see `state`)
+        self._log = None  # SUMO's message log, read as it grows
         self._last_states: RobotStates | None = None
         self._last_stop = None
         self.control_steps = 0
@@ -129,8 +139,11 @@ class SumoSim:
         backend.select(self.gui)
         _active = self
         try:
+            log = self.places.directory / SUMO_LOG
+            log.unlink(missing_ok=True)
             api.start(self.command_line())
             self._open = True
+            self._log = log.open(encoding="utf-8", errors="replace") if log.exists() else None
             self.lanes = tuple(sorted(api.lane.getIDList()))
             self.lane_index = {lane: i for i, lane in enumerate(self.lanes)}
             self._wait_for_fleet()
@@ -160,7 +173,11 @@ class SumoSim:
         try:
             if self._open or (_active is self and api.isLoaded()):
                 api.close()
+            self._scan_log()
         finally:
+            if self._log is not None:
+                self._log.close()
+                self._log = None
             self._open = False
             if _active is self:
                 _active = None
@@ -202,9 +219,35 @@ class SumoSim:
             teleports += api.simulation.getStartingTeleportNumber()
         commands.release_held(self)
         self.control_steps += 1
+        braking = self._scan_log()
+        totals = counters.totals
+        totals["collisions"] += len(collisions)
+        totals["teleports"] += teleports
+        totals["emergency_stops"] += len(emergencies)
         return StepEvents(time=self.time, collisions=len(collisions), teleports=teleports,
-                          emergency_stops=len(emergencies), collision_pairs=tuple(collisions),
-                          emergency_robots=tuple(emergencies))
+                          emergency_stops=len(emergencies), emergency_brakes=braking,
+                          collision_pairs=tuple(collisions), emergency_robots=tuple(emergencies))
+
+    def _scan_log(self) -> int:
+        """New emergency braking events in SUMO's message log (one per robot per episode of
+        consecutive braking steps); added to the totals."""
+        if self._log is None:
+            return 0
+        found = 0
+        last = self._counters.braking_until
+        for vid, when in _BRAKING.findall(self._log.read()):
+            when = float(when)
+            if when - last.get(vid, -1e9) > self.step_length_s + 1e-6:
+                found += 1
+            last[vid] = when
+        self._counters.totals["emergency_brakes"] += found
+        return found
+
+    @property
+    def totals(self) -> dict[str, int]:
+        """Events counted so far: collisions, teleports, emergency stops and brakes (the
+        last complete once the session is closed: SUMO writes its log with a delay)."""
+        return dict(self._counters.totals)
 
     def read_states(self) -> RobotStates:
         """Every robot's lane, position, speed, parked flag and cell (see `state`)."""
