@@ -21,6 +21,23 @@ from whsumo.net import export_scenario
 from whsumo.sim import SumoSim
 
 
+def small(robots: int = 6, tasks: int = 20, level: int = 1, seed: int = 3, **layout):
+    """A 30 m x 18 m grid floor with the default 1 m cells and 6-bay faces (engine tests)."""
+    raw = {
+        "name": "small", "seed": seed,
+        "layout": {"floor_m": [30.0, 18.0], "face_cells": 6,
+                   "robot": {"blocks": 2, "block_size": 6},
+                   "task": {"blocks": 6, "block_size": 6},
+                   "working": {"blocks": 2, "block_size": 4}, **layout},
+        "fleet": {"robots": robots},
+        "tasks": {"count": tasks, "frequency": 0.5},
+        "uncertainty": {"level": level},
+        "planner": {"deadlock_steps": 150},
+        "sim": {"max_steps": 3000},
+    }
+    return parse_scenario(raw, source="small.toml")
+
+
 def strip_scenario(*, robots: int = 6, start: list[str] | None = None,
                    fixed: list[dict] | None = None, tasks: int = 3, level: int = 0,
                    seed: int = 3, **planner) -> Scenario:

@@ -8,9 +8,12 @@ from cosimhelp import (
     cosim,
     crossing_pair,
     entryway_trio,
+    small,
     station_name,
     strip_scenario,
 )
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from whsumo.config import load_scenario, shipped_scenario
 from whsumo.engine.robots import RobotState
@@ -220,3 +223,16 @@ def test_guard_invariant_on_a_busy_floor(tmp_path):
     with cosim(scenario, tmp_path / "sumo") as engine:
         _run_to_end(engine, watch, limit=600)
         assert engine.board.finished == 16
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          database=None)
+@given(seed=st.integers(0, 10_000), robots=st.integers(6, 12), level=st.integers(0, 2),
+       face=st.integers(6, 9), frequency=st.sampled_from([0.25, 0.5, 1.0, 2.0]))
+def test_random_small_warehouses_finish_in_sumo_without_collisions(seed, robots, level, face,
+                                                                   frequency):
+    scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
+    summary = run(scenario.with_overrides(tasks={"frequency": frequency}), engine="sumo").summary
+    assert summary["outcome"] == "finished" and summary["tasks_finished"] == 15
+    assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
+    assert summary["emergency_brakes"] == 0

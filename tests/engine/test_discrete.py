@@ -7,10 +7,11 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from cosimhelp import small
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from whsumo.config import load_scenario, parse_scenario
+from whsumo.config import load_scenario
 from whsumo.engine.discrete import DiscreteEngine, run_options
 from whsumo.engine.robots import RobotState
 from whsumo.engine.run import run
@@ -26,24 +27,8 @@ def lab():
     return load_scenario(ROOT / "scenarios" / "lab.toml")
 
 
-def small(robots: int = 6, tasks: int = 20, level: int = 1, seed: int = 3, **layout):
-    raw = {
-        "name": "small", "seed": seed,
-        "layout": {"floor_m": [30.0, 18.0], "face_cells": 6,
-                   "robot": {"blocks": 2, "block_size": 6},
-                   "task": {"blocks": 6, "block_size": 6},
-                   "working": {"blocks": 2, "block_size": 4}, **layout},
-        "fleet": {"robots": robots},
-        "tasks": {"count": tasks, "frequency": 0.5},
-        "uncertainty": {"level": level},
-        "planner": {"deadlock_steps": 150},
-        "sim": {"max_steps": 3000},
-    }
-    return parse_scenario(raw, source="small.toml")
-
-
 def test_lab_finishes_all_twelve_tasks_safely():
-    result = run(lab())
+    result = run(lab(), engine="discrete")
     summary = result.summary
     assert summary["outcome"] == "finished"
     assert summary["tasks_finished"] == summary["tasks_published"] == 12
@@ -64,7 +49,7 @@ def test_lab_finishes_all_twelve_tasks_safely():
 
 
 def test_lab_publishes_table_one_times():
-    result = run(lab())
+    result = run(lab(), engine="discrete")
     assert [row["published"] for row in result.tasks] == [2, 2, 2, 2, 2, 8, 8, 14, 14, 20, 20, 26]
     assert result.tasks[0]["pickup"] == "d8" and result.tasks[0]["working"].startswith("w4.")
 
@@ -76,14 +61,14 @@ def _read(path: Path, drop: tuple[str, ...] = ()) -> list[dict[str, str]]:
 
 def test_same_seed_same_results(tmp_path):
     scenario = small(robots=8, tasks=30, level=3)
-    run(scenario, out_dir=tmp_path / "a")
-    run(scenario, out_dir=tmp_path / "b")
+    run(scenario, out_dir=tmp_path / "a", engine="discrete")
+    run(scenario, out_dir=tmp_path / "b", engine="discrete")
     tasks_a, tasks_b = _read(tmp_path / "a" / "tasks.csv"), _read(tmp_path / "b" / "tasks.csv")
     steps_a = _read(tmp_path / "a" / "steps.csv", drop=("cal_time",))
     steps_b = _read(tmp_path / "b" / "steps.csv", drop=("cal_time",))
     assert len(tasks_a) == 30 and tasks_a == tasks_b
     assert len(steps_a) == len(steps_b) > 10 and steps_a == steps_b
-    other = run(small(robots=8, tasks=30, level=3, seed=4))
+    other = run(small(robots=8, tasks=30, level=3, seed=4), engine="discrete")
     assert other.tasks != [dict(r, robot=int(r["robot"])) for r in tasks_a]
 
 
@@ -203,7 +188,7 @@ def test_random_small_warehouses_finish_every_task_without_conflict(seed, robots
                                                                   frequency):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
     scenario = scenario.with_overrides(tasks={"frequency": frequency})
-    result = run(scenario)
+    result = run(scenario, engine="discrete")
     summary = result.summary
     assert summary["conflicts"] == 0
     assert summary["deadlocks"] == 0

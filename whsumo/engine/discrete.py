@@ -111,6 +111,7 @@ class DiscreteEngine:
         self.entry_holder: dict[int, int] = {}  # entryway cell -> robot holding it
         self.holding: dict[int, int] = {}  # robot -> entryway cell it holds
         self.closures: dict[int, list[int]] = {}  # disconnected robot -> closed cells
+        self.offline_since: dict[int, int] = {}  # disconnected robot -> step it went offline
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
         self._dist_cache: dict[int, dict[int, int]] = {}
         self.step_index = 0
@@ -248,7 +249,17 @@ class DiscreteEngine:
             route = fleet.route[robot]
             if len(route) == 1:
                 return fleet.goal[robot]
-        return self.crossing[(sector, route[1])][0]
+        exit_cell = self.crossing[(sector, route[1])][0]
+        if self._probe(robot) not in self._dist(exit_cell):
+            # It cannot get there from where it is (in SUMO a robot committed to a junction
+            # crossing may end up past the branch its new route takes): route it again.
+            self._reroute(robot)
+            route = fleet.route[robot]
+            if len(route) == 1 or route[0] != sector:
+                return fleet.goal[robot] if len(route) == 1 else self.crossing[
+                    (route[0], route[1])][0]
+            exit_cell = self.crossing[(sector, route[1])][0]
+        return exit_cell
 
     def _dist(self, goal: int) -> dict[int, int]:
         """Moves to `goal` from every road cell of its sector (reverse BFS, cached)."""
@@ -308,13 +319,17 @@ class DiscreteEngine:
         """`robot` loses its radio link: no more commands; its K-step reach is closed."""
         self.fleet.connected[robot] = False
         self.fleet.moves_offline[robot] = 0
+        self.offline_since[robot] = self.step_index
         self.closures[robot] = self._closure(robot)
 
     def reconnect(self, robot: int, t: int) -> None:
         """`robot`'s link is back at step `t`: its cells reopen and it is planned again."""
         fleet = self.fleet
         fleet.connected[robot] = True
-        fleet.last_progress[robot] = t  # time offline is not time stuck
+        # time offline is not time stuck: the clock of its progress stood still meanwhile
+        since = self.offline_since.pop(robot, t)
+        if fleet.last_progress[robot] < since:
+            fleet.last_progress[robot] += t - since
         del self.closures[robot]
         if not self.options.rolling:
             self._replan_sector_fixed(self.sector_of[fleet.pos[robot]])
