@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
+import sys
+
+import pytest
 
 from whsumo.cli import main
 
@@ -91,3 +96,16 @@ def test_controller_sumo_runs_the_baseline(tmp_path, capsys):
     assert summary["controller"] == "sumo"
     assert code == (0 if summary["outcome"] == "finished" and not summary["collisions"] else 1)
     assert "(sumo controller)" in capsys.readouterr().out
+
+
+@pytest.mark.sumo
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
+def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
+    """--gui drives sumo-gui over traci: the same robots, the same tasks as through libsumo."""
+    gui, headless = tmp_path / "gui", tmp_path / "headless"
+    done = subprocess.run(
+        ["xvfb-run", "-a", sys.executable, "-m", "whsumo.cli", "run", "lab", "--gui", "--quiet",
+         "--out", str(gui)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert main(["run", "lab", "--quiet", "--out", str(headless)]) == 0
+    assert (gui / "tasks.csv").read_text() == (headless / "tasks.csv").read_text()

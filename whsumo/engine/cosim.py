@@ -7,15 +7,18 @@ for one control step with its own kinematics, and reads back where every robot g
 
 Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 - a movement authority at the end of the farthest cell the plan reaches without waiting in the
-  next `LOOKAHEAD_STEPS` steps (two cells keep a robot cruising; one would make it brake at every
-  cell), with the route up to it;
+  next `LOOKAHEAD_STEPS` steps (at most K; two cells keep a robot cruising, one would make it
+  brake at every cell), with the route up to it;
 - a stop cannot lie inside a junction, so crossing one is a single commitment: a robot is given
   an authority past the stop line only when its plan crosses the junction without waiting and
-  reaches the first cell beyond it, and `JunctionGuard` grants its SUMO connection (no robot
-  holds a foe connection there); otherwise its authority is the end of its lane. The grant is
-  kept until the robot's rear has left the junction;
+  reaches the first cell beyond it, it is first at its stop line, and `JunctionGuard` grants its
+  SUMO connection (no robot holds a foe connection there); otherwise its authority is the end
+  of its lane. The grant is kept until the robot's rear has left the junction;
+- each reach is checked against the cells other robots really hold and have been given this
+  step (`_issue_commands`), so a lagging robot, or one the guard keeps waiting, is never driven
+  into from behind;
 - a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
-  is driven out (SUMO lets it in when the lane has a gap);
+  is driven out when nobody is in or heading for its access cell (SUMO then lets it in at a gap);
 - a delayed robot is held for the step; a disconnected robot gets nothing and stops at its last
   authority by itself. The coordinator closes, besides the K-step closure, every cell up to that
   authority (a junction crossing cannot be stopped halfway).
@@ -23,8 +26,8 @@ Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
 robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
 giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of). Collisions, teleports and
-emergency brakes are SUMO's own counts, each event once.
+junction cell it is still coming out of). Collisions, teleports and emergency brakes are SUMO's
+own counts, each event once.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
 from whsumo.sim.places import edge_of_lane
 
-LOOKAHEAD_STEPS = 2  # plan steps an authority may cover on a lane
+LOOKAHEAD_STEPS = 2  # plan steps an authority may cover on a lane (at most K)
 BRAKE_MARGIN_M = 0.02  # slack on top of v^2 / 2 decel when shrinking an authority
 
 
@@ -53,6 +56,8 @@ class SumoEngine(DiscreteEngine):
         self.sim = sim
         self.cells = sim.places.cells
         self.decel = scenario.robot.decel
+        # a disconnected robot must stop within K cells on its last authority
+        self.lookahead = max(1, min(LOOKAHEAD_STEPS, options.k))
         self.robot_length = scenario.robot.length_m
         tables = junction_conflicts(sim.places.net_file)
         self.guard = JunctionGuard({j: _guard_foes(t) for j, t in tables.items()})
@@ -163,7 +168,7 @@ class SumoEngine(DiscreteEngine):
             pending = waiting
 
     def _want(self, robot: int, path: list[int], states: RobotStates) -> list[int]:
-        """The cells `robot`'s plan drives it through next: up to `LOOKAHEAD_STEPS` moves
+        """The cells `robot`'s plan drives it through next: up to `lookahead` moves
         without a wait; through a junction only when the plan crosses it without waiting, up
         to the first cell beyond; a robot already crossing, at least that far."""
         kind = self.kind
@@ -173,7 +178,7 @@ class SumoEngine(DiscreteEngine):
                 return [] if path[0] == exit_cell else [exit_cell]
             cut = path.index(exit_cell)
             cells = path[1: cut + 1]
-            for c in path[cut + 1: cut + LOOKAHEAD_STEPS]:
+            for c in path[cut + 1: cut + self.lookahead]:
                 if c == path[cut] or kind[c] != CellKind.LANE or self.cells[c].lane != exit_lane:
                     break
                 cells.append(c)
@@ -183,7 +188,7 @@ class SumoEngine(DiscreteEngine):
             c = path[i]
             if c == path[i - 1]:
                 break  # the plan waits here
-            if len(ahead) >= LOOKAHEAD_STEPS and not (ahead and kind[ahead[-1]]
+            if len(ahead) >= self.lookahead and not (ahead and kind[ahead[-1]]
                                                        == CellKind.JUNCTION):
                 break  # (a crossing begun inside the window goes on to its exit cell)
             ahead.append(c)

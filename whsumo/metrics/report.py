@@ -294,15 +294,17 @@ def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
 
 def _safety_section(doc: _Doc, rows: list[dict]) -> None:
     doc.heading("Safety per run")
-    doc.para("Collisions and teleports are SUMO's counts; the discrete engine has neither "
-             "(n.a.): it moves robots cell by cell and counts conflicts instead.")
+    doc.para("Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
+             "engine has none of them (n.a.): it moves robots cell by cell and counts "
+             "conflicts instead.")
     table = []
     for r in rows:
         table.append([r["label"], r["outcome"], _na(r["collisions"]), _na(r["teleports"]),
+                      _na(r.get("emergency_brakes")),
                       _na(r["deadlocks"]), _na(r["conflicts"]), _na(r["tasks_unfinished"]),
                       r["error"] or ""])
-    doc.table(["run", "outcome", "collisions", "teleports", "deadlocks", "conflicts",
-               "tasks unfinished", "error"], table)
+    doc.table(["run", "outcome", "collisions", "teleports", "emergency brakes", "deadlocks",
+               "conflicts", "tasks unfinished", "error"], table)
 
 
 # --- a single run -------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from whsumo.atomic import atomic_open
 from whsumo.metrics.report import INDEX_COLUMNS, NOT_COMPLETE, read_results_csv
 from whsumo.sweep.plan import RunPoint
 
-SAFETY_COLUMNS = ("collisions", "teleports", "deadlocks", "conflicts", "safety_stops",
+SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes", "deadlocks", "conflicts", "safety_stops",
                   "tasks_unfinished")
 RESULT_COLUMNS = ("experiment", "variant", "frequency", "level", "trial", "seed", "key", "label",
                   *INDEX_COLUMNS, "p95_cal_time", "tasks_published", "tasks_finished",
@@ -54,6 +54,7 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dic
     # The discrete engine has neither (its moves are checked cell by cell): empty = n.a.
     row["collisions"] = summary.get("collisions", "")
     row["teleports"] = summary.get("teleports", "")
+    row["emergency_brakes"] = summary.get("emergency_brakes", "")
     return {c: row.get(c, "") for c in RESULT_COLUMNS}
 
 
