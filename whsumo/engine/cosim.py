@@ -65,12 +65,6 @@ class SumoEngine(DiscreteEngine):
                            for t in tables.values() for c in t.connections}
         self.kind = layout.kind.tolist()
         self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
-        self.first_cell = {}  # lane -> its first LANE cell (where a junction crossing ends)
-        for place in self.cells.places:
-            if place.kind == "lane":
-                first = self.first_cell.get(place.lane)
-                if first is None or place.start < self.cells[first].start:
-                    self.first_cell[place.lane] = place.cell
         # robot -> (junction, lane before it, lane after it, first cell after it)
         self.passage: dict[int, tuple[str, str, str, int]] = {}
         self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
@@ -78,7 +72,7 @@ class SumoEngine(DiscreteEngine):
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
-        self.shared_cells = 0  # observations where two fronts shared a cell and nothing helped
+        self.shared_cells = 0  # observations of two fronts in one cell that could not be split
         self.states = sim.read_states()
         observed = self._observe(self.states)
         mismatched = [r for r in range(self.fleet.n) if observed[r] != self.fleet.pos[r]]
@@ -125,7 +119,7 @@ class SumoEngine(DiscreteEngine):
     # -- plan -> commands --------------------------------------------------------------------
 
     def _issue_commands(self, robots: list[int], delayed: np.ndarray) -> None:
-        """Command `robots`, each after the robot whose cell it wants next (see `_reach`).
+        """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
 
         A robot's reach is checked against the cells the robots around it really hold and
         have been given this step (`claims`: cell -> [(robot, step index, ends there)]), so a
@@ -149,23 +143,28 @@ class SumoEngine(DiscreteEngine):
         wants = {}
         for robot in robots:
             wants[robot] = self._want(robot, fleet.last_plan[robot], states)
-        pending = sorted(robots, key=lambda r: (int(states.lane[r]), -float(states.pos[r])))
-        pending.sort(key=lambda r: r not in self.passage)  # committed crossings first
-        resolved: set[int] = set()
-        while pending:
-            waiting = []
-            for robot in pending:
-                blocker = self._unresolved_blocker(robot, wants[robot], resolved, commanded)
-                if blocker is None:
-                    self._issue(robot, wants[robot], states, bool(delayed[robot]))
-                    resolved.add(robot)
-                else:
-                    waiting.append(robot)
-            if len(waiting) == len(pending):  # robots waiting on each other: the first stays
-                robot = waiting.pop(0)
-                self._issue(robot, [], states, bool(delayed[robot]))
-                resolved.add(robot)
-            pending = waiting
+        # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
+        # (robots wanting each other's cells) is broken by keeping one of them where it is.
+        order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
+        done: set[int] = set()
+        visiting: set[int] = set()
+        for root in order:
+            stack = [root]
+            while stack:
+                robot = stack[-1]
+                if robot in done:
+                    stack.pop()
+                    continue
+                visiting.add(robot)
+                blocker = self._unresolved_blocker(robot, wants[robot], done, commanded)
+                if blocker is not None and blocker not in visiting:
+                    stack.append(blocker)
+                    continue
+                self._issue(robot, wants[robot] if blocker is None else [], states,
+                            bool(delayed[robot]))
+                visiting.discard(robot)
+                done.add(robot)
+                stack.pop()
 
     def _want(self, robot: int, path: list[int], states: RobotStates) -> list[int]:
         """The cells `robot`'s plan drives it through next: up to `lookahead` moves
@@ -351,19 +350,20 @@ class SumoEngine(DiscreteEngine):
     def _observe(self, states: RobotStates) -> list[int]:
         """Each robot's planner cell (see module doc)."""
         cells = states.cell.tolist()
-        by_cell: dict[int, list[int]] = defaultdict(list)
-        for robot, cell in enumerate(cells):
-            by_cell[cell].append(robot)
-        for cell, robots in list(by_cell.items()):
-            if len(robots) < 2:
-                continue
+        values, counts = np.unique(states.cell, return_counts=True)
+        shared = values[counts > 1].tolist()
+        if not shared:
+            return cells
+        taken = set(cells)
+        for cell in shared:
+            robots = sorted(np.flatnonzero(states.cell == cell).tolist(),
+                            key=lambda r: -float(states.pos[r]))
             place = self.cells[cell]
-            robots.sort(key=lambda r: -float(states.pos[r]))
             for rear in robots[1:]:
-                behind = self._cell_behind(cell, place, by_cell)
-                if behind is not None and behind not in by_cell:
+                behind = self._cell_behind(cell, place, taken)
+                if behind is not None and behind not in taken:
                     cells[rear] = behind
-                    by_cell[behind] = [rear]
+                    taken.add(behind)
                 else:
                     self.shared_cells += 1
         return cells
@@ -381,6 +381,11 @@ class SumoEngine(DiscreteEngine):
         return ring[0] if ring else None
 
     # -- results -----------------------------------------------------------------------------
+
+    def diagnostics(self) -> dict:
+        """What a reader of a run needs to look into a collision or an odd observation."""
+        return {"collision_pairs": self.collision_pairs[:50],
+                "shared_cell_observations": self.shared_cells}
 
     def safety(self) -> dict[str, int]:
         """SUMO's event counts so far (final once the SUMO session is closed)."""
