@@ -11,6 +11,7 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
+from hypothesis import strategies as st
 
 from whsumo.config import Scenario, parse_scenario
 from whsumo.engine.cosim import SumoEngine
@@ -19,6 +20,14 @@ from whsumo.layout import build_layout
 from whsumo.layout.model import CellKind, Layout
 from whsumo.net import export_scenario
 from whsumo.sim import SumoSim
+
+# Random small warehouses for property tests (`@given(**SMALL_WAREHOUSES)`). One robot loses its
+# link every step (the paper's model, made for 1008 robots): a fleet of a handful is then mostly
+# offline, so small fleets are tried at the lower levels.
+SMALL_WAREHOUSES = {
+    "seed": st.integers(0, 10_000), "robots": st.integers(6, 12), "level": st.integers(0, 2),
+    "face": st.integers(6, 9), "frequency": st.sampled_from([0.25, 0.5, 1.0, 2.0]),
+}
 
 
 def small(robots: int = 6, tasks: int = 20, level: int = 1, seed: int = 3, **layout):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from cosimhelp import (
+    SMALL_WAREHOUSES,
     ScriptedFaults,
     cosim,
     crossing_pair,
@@ -13,7 +14,6 @@ from cosimhelp import (
     strip_scenario,
 )
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from whsumo.config import load_scenario, shipped_scenario
 from whsumo.engine.robots import RobotState
@@ -21,6 +21,14 @@ from whsumo.engine.run import SumoOptions, run
 from whsumo.layout import build_layout
 
 pytestmark = pytest.mark.sumo
+
+
+def _one_task():
+    """One robot at R1.1 and one task from the last task station to W2.1: (scenario, pickup)."""
+    layout = build_layout(strip_scenario(robots=1))
+    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
+    return strip_scenario(robots=1, start=["R1.1"], fixed=[
+        {"publish": 1, "pickup": pickup, "working": "W2.1"}]), pickup
 
 
 def _run_to_end(engine, watch=None, limit=400):
@@ -36,10 +44,7 @@ def _run_to_end(engine, watch=None, limit=400):
 
 
 def test_one_robot_does_one_task_end_to_end(tmp_path):
-    layout = build_layout(strip_scenario(robots=1))
-    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
-    scenario = strip_scenario(robots=1, start=["R1.1"],
-                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    scenario, pickup = _one_task()
     seen = []  # (state, parked, station)
 
     def watch(engine):
@@ -137,10 +142,7 @@ def _moving_on_a_lane(engine, robot, steps=40):
 
 
 def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
-    layout = build_layout(strip_scenario(robots=1))
-    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
-    scenario = strip_scenario(robots=1, start=["R1.1"],
-                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    scenario, pickup = _one_task()
     with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
         _moving_on_a_lane(engine, 0)
         lane = engine.states.lane_id(0)
@@ -160,10 +162,7 @@ def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
 
 
 def test_delayed_robot_is_held_for_its_step(tmp_path):
-    layout = build_layout(strip_scenario(robots=1))
-    pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
-    scenario = strip_scenario(robots=1, start=["R1.1"],
-                              fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}])
+    scenario, pickup = _one_task()
     with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
         _moving_on_a_lane(engine, 0)
         t = engine.step_index + 1
@@ -227,8 +226,7 @@ def test_guard_invariant_on_a_busy_floor(tmp_path):
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           database=None)
-@given(seed=st.integers(0, 10_000), robots=st.integers(6, 12), level=st.integers(0, 2),
-       face=st.integers(6, 9), frequency=st.sampled_from([0.25, 0.5, 1.0, 2.0]))
+@given(**SMALL_WAREHOUSES)
 def test_random_small_warehouses_finish_in_sumo_without_collisions(seed, robots, level, face,
                                                                    frequency):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)

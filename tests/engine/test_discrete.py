@@ -7,9 +7,8 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-from cosimhelp import small
+from cosimhelp import SMALL_WAREHOUSES, small
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from whsumo.config import load_scenario
 from whsumo.engine.discrete import DiscreteEngine, run_options
@@ -180,10 +179,7 @@ def test_unknown_engine_is_bad_input():
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           database=None)
-# One robot loses its link every step (the paper's model, made for 1008 robots): a fleet of a
-# handful is then mostly offline, so small fleets are tried at the lower levels.
-@given(seed=st.integers(0, 10_000), robots=st.integers(6, 12), level=st.integers(0, 2),
-       face=st.integers(6, 9), frequency=st.sampled_from([0.25, 0.5, 1.0, 2.0]))
+@given(**SMALL_WAREHOUSES)
 def test_random_small_warehouses_finish_every_task_without_conflict(seed, robots, level, face,
                                                                   frequency):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
