@@ -109,3 +109,18 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
     assert done.returncode == 0, done.stderr
     assert main(["run", "lab", "--quiet", "--out", str(headless)]) == 0
     assert (gui / "tasks.csv").read_text() == (headless / "tasks.csv").read_text()
+
+
+def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, capsys):
+    from whsumo.config import load_scenario, shipped_scenario
+    from whsumo.engine.cli_run import print_summary
+    from whsumo.engine.run import run
+
+    summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
+    summary.update(outcome="deadlock", deadlocks=1, deadlocked_robots=[4], deadlock_detail=[
+        {"robot": 4, "state": "to_pickup", "cell": 17, "x": 3, "y": 5, "goal": 40,
+         "waiting_steps": 301, "lane": "e7_0", "pos": 1.5}])
+    print_summary(summary, tmp_path)
+    text = capsys.readouterr().out
+    assert "lab on discrete: deadlock" in text and "deadlocked robots: [4]" in text
+    assert "robot 4 (to_pickup) at cell 17 (x 3, y 5) on e7_0 at 1.5 m, no progress for 301" in text

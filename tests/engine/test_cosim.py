@@ -60,6 +60,9 @@ def test_one_robot_does_one_task_end_to_end(tmp_path):
         task = engine.tasks[0]
         assert engine.fleet.state[0] is RobotState.IDLE
         home = engine.fleet.pos[0]
+        detail = engine.describe(0)  # what a deadlock report would say of it
+        assert (detail["state"], detail["cell"]) == ("idle", home)
+        assert detail["lane"] == engine.cells[home].lane
     phases = [(state, station) for state, parked, station in seen if parked]
     assert (RobotState.PICKING, stations[pickup]) in phases
     assert (RobotState.DROPPING, stations["W2.1"]) in phases

@@ -172,6 +172,11 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
                      f"emergency brakes ({summary.get('controller', 'whsumo')} controller)")
     if summary["deadlocks"]:
         lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
+        for d in summary.get("deadlock_detail", [])[:5]:
+            where = f" on {d['lane']} at {d['pos']} m" if "lane" in d else ""
+            lines.append(f"    robot {d['robot']} ({d['state']}) at cell {d['cell']} "
+                         f"(x {d['x']}, y {d['y']}){where}, no progress for "
+                         f"{d['waiting_steps']} steps")
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
     print("\n".join(lines))

@@ -382,6 +382,11 @@ class SumoEngine(DiscreteEngine):
 
     # -- results -----------------------------------------------------------------------------
 
+    def describe(self, robot: int) -> dict:
+        out = super().describe(robot)
+        out.update(lane=self.states.lane_id(robot), pos=round(float(self.states.pos[robot]), 2))
+        return out
+
     def diagnostics(self) -> dict:
         """What a reader of a run needs to look into a collision or an odd observation."""
         return {"collision_pairs": self.collision_pairs[:50],

@@ -604,6 +604,15 @@ class DiscreteEngine:
                 if fleet.state[r] is not RobotState.IDLE and fleet.connected[r]
                 and t - fleet.last_progress[r] > limit]
 
+    def describe(self, robot: int) -> dict:
+        """Where a robot is and what it is doing (for deadlock reports)."""
+        fleet = self.fleet
+        cell = fleet.pos[robot]
+        return {"robot": robot, "state": fleet.state[robot].value, "cell": cell,
+                "x": int(self.layout.x[cell]), "y": int(self.layout.y[cell]),
+                "goal": fleet.goal[robot], "waiting_steps": self.step_index
+                - fleet.last_progress[robot]}
+
     # -- the loop ----------------------------------------------------------------------------
 
     @property
