@@ -419,6 +419,10 @@ def _parse_sim(t: _Table) -> SimConfig:
     d = SimConfig()
     control = t.number("control_step_s", d.control_step_s, 0.0, low_open=True)
     step = t.number("step_length_s", d.step_length_s, 0.0, high=control, low_open=True)
+    substeps = control / step
+    if abs(substeps - round(substeps)) > 1e-6:
+        raise t.error("step_length_s", f"must divide control_step_s ({control:g} s) into "
+                      f"whole SUMO steps, got {step:g} s")
     out = SimConfig(
         control_step_s=control,
         step_length_s=step,

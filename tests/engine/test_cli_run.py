@@ -86,6 +86,8 @@ def test_sumo_options_need_the_sumo_engine(tmp_path, capsys):
         assert len(err) == 1 and ("--engine" in err[0] or "--controller" in err[0])
     assert main(["run", "lab", "--step-length", "0", "--quiet"]) == 2
     assert "step_length" in capsys.readouterr().err
+    assert main(["run", "lab", "--step-length", "0.3", "--quiet"]) == 2  # 1 s is not 3 x 0.3 s
+    assert "sim.step_length_s: must divide control_step_s" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 

@@ -45,6 +45,7 @@ from whsumo.sim.places import edge_of_lane
 
 LOOKAHEAD_STEPS = 2  # plan steps an authority may cover on a lane (at most K)
 BRAKE_MARGIN_M = 0.02  # slack on top of v^2 / 2 decel when shrinking an authority
+CLEAR_M = 0.02  # a rear this far into the exit lane has left the junction
 
 
 class SumoEngine(DiscreteEngine):
@@ -325,7 +326,7 @@ class SumoEngine(DiscreteEngine):
         if states.lane_id(robot) == lane and not states.parked[robot]:
             speed = float(states.speed[robot])
             room = pos - float(states.pos[robot])
-            if room < speed * speed / (2.0 * self.decel) + BRAKE_MARGIN_M and room < 0.999:
+            if room < speed * speed / (2.0 * self.decel) + BRAKE_MARGIN_M:
                 return False
         try:
             self.sim.drive(robot, edges, lane, pos)
@@ -340,7 +341,7 @@ class SumoEngine(DiscreteEngine):
             if lane[0] == ":" or (lane == from_lane and not states.parked[robot]):
                 continue  # inside, or not there yet
             if (lane == exit_lane and not states.parked[robot]
-                    and states.pos[robot] < self.robot_length + BRAKE_MARGIN_M):
+                    and states.pos[robot] < self.robot_length + CLEAR_M):
                 continue  # its rear is still in the junction
             del self.passage[robot]
             self.guard.release(robot)

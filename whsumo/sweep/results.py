@@ -18,8 +18,8 @@ from whsumo.atomic import atomic_open
 from whsumo.metrics.report import INDEX_COLUMNS, NOT_COMPLETE, read_results_csv
 from whsumo.sweep.plan import RunPoint
 
-SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes", "deadlocks", "conflicts", "safety_stops",
-                  "tasks_unfinished")
+SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes", "deadlocks", "conflicts",
+                  "safety_stops", "tasks_unfinished")
 RESULT_COLUMNS = ("experiment", "variant", "frequency", "level", "trial", "seed", "key", "label",
                   *INDEX_COLUMNS, "p95_cal_time", "tasks_published", "tasks_finished",
                   "tasks_total", *SAFETY_COLUMNS, "steps", "outcome", "error", "engine",
