@@ -160,3 +160,18 @@ def test_sweep_json_records_the_spec_and_every_run(tiny, tmp_path):
     point = json.loads((out / "runs" / sweep["runs"][0]["key"] / "point.json").read_text())
     assert point["runs"][0]["seed"] == sweep["runs"][0]["seed"]
     assert point["config"]["seed"] == sweep["runs"][0]["seed"]
+
+
+@pytest.mark.sumo
+def test_a_sweep_in_sumo_records_sumos_safety_counts(tiny, tmp_path):
+    # sweep seeds go up to 2**32: SUMO gets its own 31-bit seed derived from each
+    out = tmp_path / "s"
+    assert main(["sweep", str(tiny), "--engine", "sumo", "--out", str(out), "--experiments",
+                 "A", "--frequencies", "1", "--trials", "2", "--workers", "2", "--quiet"]) == 0
+    rows = read_results(out / "results.csv")
+    assert len(rows) == 2 and {r["engine"] for r in rows} == {"sumo"}
+    for row in rows:
+        assert row["outcome"] == "finished" and row["tasks_unfinished"] == 0
+        assert (row["collisions"], row["teleports"], row["emergency_brakes"]) == (0, 0, 0)
+        # a sweep keeps each run's results, not its SUMO files (its command remakes them)
+        assert not (out / "runs" / row["key"] / "sumo").exists()

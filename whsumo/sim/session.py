@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
@@ -72,6 +74,12 @@ class _Counters:
 _BRAKING = re.compile(r"Vehicle '([^']+)' performs emergency braking .*time=([0-9]+(?:\.[0-9]+)?)")
 
 
+def sumo_seed(seed: int) -> int:
+    """SUMO's --seed for a scenario seed: derived, not copied (SUMO takes a 32-bit signed int;
+    sweep seeds go up to 2**32), the same for the same seed."""
+    return int(np.random.SeedSequence(seed).generate_state(1)[0]) & 0x7FFFFFFF
+
+
 class SumoSim:
     """A libsumo session over the export in `export_dir` (a context manager).
 
@@ -85,7 +93,7 @@ class SumoSim:
                  extra_args: Sequence[str] = (), gui: bool = False) -> None:
         self.gui = gui
         self.places = ExportPlaces(export_dir)
-        self.seed = self.places.seed if seed is None else int(seed)
+        self.seed = sumo_seed(self.places.seed if seed is None else int(seed))
         self.step_length_s = step_length_s or self.places.step_length_s
         self.control_step_s = control_step_s or self.places.control_step_s
         self.extra_args = tuple(extra_args)
