@@ -237,3 +237,11 @@ def test_random_small_warehouses_finish_in_sumo_without_collisions(seed, robots,
     assert summary["outcome"] == "finished" and summary["tasks_finished"] == 15
     assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
     assert summary["emergency_brakes"] == 0
+
+
+def test_discrete_baselines_run_in_sumo_too(tmp_path):
+    lab = load_scenario(shipped_scenario("lab"))
+    for planner in ({"rolling": False}, {"kh": 0.0, "kl": 0.0}):
+        summary = run(lab.with_overrides(planner=planner), engine="sumo").summary
+        assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12, planner
+        assert (summary["collisions"], summary["teleports"]) == (0, 0)

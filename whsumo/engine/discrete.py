@@ -495,7 +495,9 @@ class DiscreteEngine:
                                                                           agent.id)
                     or (crossing and self.holding.get(agent.id) != nxt)):
                 nxt = agent.start
-            plans[agent.id] = [agent.start, nxt] + path[i + 2: i + 2 + self.options.k]
+            # The rest of the fixed path as the plan (the K-step closure reads only its first K
+            # moves; the SUMO engine needs to see a junction crossing through to its exit).
+            plans[agent.id] = [agent.start, nxt] + path[i + 2: i + 1 + self.options.horizon]
             reservations.vertex[(nxt, 1)] = agent.id
         return plans
 
