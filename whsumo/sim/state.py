@@ -85,6 +85,7 @@ def read_states(sim: SumoSim) -> RobotStates:
     sim._last_states, sim._last_stop = states, stop_state
     return states
 
+
 def _read_all(sim: SumoSim, now: float, lanes, pos, speed, stop_state, cell, parked_s,
               junction, on_road) -> None:
     """The per-robot loop of `read_states`, filling its arrays in place."""
