@@ -79,6 +79,12 @@ def main(argv: list[str] | None = None) -> int:
     except SimError as exc:  # SUMO refused or lost something: a bug report, not bad input
         print(f"whsumo: SUMO error: {exc}", file=sys.stderr)
         return 1
+    except Exception as exc:
+        if not _from_sumo_client(exc):
+            raise
+        # e.g. sumo-gui closed during a --gui run: traci's connection is gone
+        print(f"whsumo: SUMO error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `whsumo run | head`: the reader left, nothing is wrong
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0
@@ -138,6 +144,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
           f"{result.sectors} sector polygons")
     print(f"  sumo -c {result.sumocfg}")
     return 0
+
+
+def _from_sumo_client(exc: BaseException) -> bool:
+    """Raised by libsumo or traci themselves (not wrapped by the sim layer)."""
+    return type(exc).__module__.split(".")[0] in ("libsumo", "traci")
 
 
 if __name__ == "__main__":

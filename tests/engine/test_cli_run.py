@@ -126,3 +126,18 @@ def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, c
     text = capsys.readouterr().out
     assert "lab on discrete: deadlock" in text and "deadlocked robots: [4]" in text
     assert "robot 4 (to_pickup) at cell 17 (x 3, y 5) on e7_0 at 1.5 m, no progress for 301" in text
+
+
+def test_sumo_gui_closed_mid_run_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
+    """What traci raises when the user closes sumo-gui during a --gui run."""
+    import traci
+
+    import whsumo.engine.run
+
+    def closed(*args, **kwargs):
+        raise traci.exceptions.FatalTraCIError("Connection closed by SUMO.")
+
+    monkeypatch.setattr(whsumo.engine.run, "run", closed)
+    assert main(["run", "lab", "--quiet", "--out", str(tmp_path / "x")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["whsumo: SUMO error: FatalTraCIError: Connection closed by SUMO."]

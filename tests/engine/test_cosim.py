@@ -204,8 +204,12 @@ def test_sumo_controller_baseline_dispatches_the_same_tasks(tmp_path):
     theirs = run(scenario, engine="sumo", sumo=SumoOptions(controller="sumo"))
     assert theirs.summary["controller"] == "sumo"
     assert [t["pickup"] for t in theirs.tasks] == [t["pickup"] for t in ours.tasks]
-    # on an empty floor SUMO alone gets there too; its safety counts are reported either way
-    assert theirs.summary["outcome"] in ("finished", "deadlock")
+    # the first tasks go out while both fleets still stand where they started: the same
+    # nearest robots get them (later ones depend on where each controller drove them)
+    first = [(t["assigned"], t["robot"]) for t in ours.tasks[:3]]
+    assert [(t["assigned"], t["robot"]) for t in theirs.tasks[:3]] == first
+    # six robots on an empty floor: SUMO alone gets every task done, and its counts are there
+    assert theirs.summary["outcome"] == "finished" and theirs.summary["tasks_finished"] == 8
     assert {"collisions", "teleports", "emergency_brakes"} <= set(theirs.summary)
 
 
@@ -245,3 +249,24 @@ def test_discrete_baselines_run_in_sumo_too(tmp_path):
         summary = run(lab.with_overrides(planner=planner), engine="sumo").summary
         assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12, planner
         assert (summary["collisions"], summary["teleports"]) == (0, 0)
+
+
+def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
+    scenario, _ = _one_task()
+    checked = 0
+    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
+        delayed_at = -1
+        while not engine.done and engine.step_index < 400:
+            t = engine.step_index + 1
+            at_stop_line = (engine.approach_of_cell.get(engine.fleet.pos[0]) is not None
+                            and 0 not in engine.passage)
+            if at_stop_line and delayed_at != t - 1:
+                engine.delays = {t: [0]}
+                delayed_at = t
+                engine.step()
+                assert 0 not in engine.passage  # held: it asked for nothing
+                checked += 1
+            else:
+                engine.step()
+        assert engine.done and engine.board.finished == 1
+    assert checked >= 2  # it met junctions on the way, was held at them, and still got there

@@ -85,6 +85,8 @@ class SumoEngine(DiscreteEngine):
 
     def _closure(self, robot: int) -> list[int]:
         cells = super()._closure(robot)
+        if self.states.parked[robot]:
+            return cells  # parked: its last authority led into the bay, it goes nowhere
         extra = [c for c in self.committed.get(robot, ()) if c not in cells]
         return cells + extra
 
@@ -217,6 +219,8 @@ class SumoEngine(DiscreteEngine):
         path = [self.fleet.pos[robot]]
         crossing = robot in self.passage
         reach: list[int] = []
+        if delayed and not crossing:
+            want = []  # held this step: it asks for nothing (a crossing begun goes on)
         if want and kind[path[0]] == CellKind.BAY and any(
                 other != robot for other, _, _ in claims.get(want[0], ())):
             want = []  # leave a bay only onto a lane cell nobody else is in or heading for
@@ -224,7 +228,7 @@ class SumoEngine(DiscreteEngine):
             if kind[cell] == CellKind.JUNCTION:
                 reach.append(cell)
                 continue
-            if not crossing and not delayed and not self._free(cell, index, robot):
+            if not crossing and not self._free(cell, index, robot):
                 break
             if reach and kind[reach[-1]] == CellKind.JUNCTION and not crossing:
                 if not self._grant(robot, path[0], reach, cell, states):
@@ -233,10 +237,15 @@ class SumoEngine(DiscreteEngine):
             reach.append(cell)
         while reach and kind[reach[-1]] == CellKind.JUNCTION:
             reach.pop()  # a crossing cut before its exit is not started
-        if delayed and not crossing:
-            reach = []
+        old_reach = self.committed.get(robot, [])
         target = self._command(robot, path[0], reach, states)
         cells = [path[0]] + reach
+        if target not in cells:
+            # It keeps its last authority (it could not brake for the new one, or SUMO
+            # refused it): claim what it will really drive through.
+            ahead = old_reach[old_reach.index(path[0]) + 1:] if path[0] in old_reach \
+                else old_reach
+            cells = [path[0]] + ahead
         last = cells.index(target) if target in cells else 0
         for index, cell in enumerate(cells[: last + 1]):
             if kind[cell] == CellKind.LANE:
