@@ -270,3 +270,27 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
                 engine.step()
         assert engine.done and engine.board.finished == 1
     assert checked >= 2  # it met junctions on the way, was held at them, and still got there
+
+
+def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):
+    import dataclasses
+
+    import numpy as np
+
+    with cosim(strip_scenario(robots=3), tmp_path / "sumo") as engine:
+        lane = next(p.lane for p in engine.cells.places if p.kind == "lane"
+                    and len(engine.cells.lane_cells(p.lane)) >= 4)
+        c0, c1, c2 = engine.cells.lane_cells(lane)[1:4]
+        index = engine.states.lanes.index(lane)
+
+        def observed(cells, fronts):
+            states = dataclasses.replace(
+                engine.states, cell=np.array(cells), pos=np.array(fronts, dtype=float),
+                lane=np.full(3, index, dtype=np.int32))
+            return engine._observe(states)
+
+        e0, e1 = engine.cells[c0].end, engine.cells[c1].end
+        # room behind: the rear robot is given the cell behind, where most of its body is
+        assert observed([c1, c1, c2], [e1, e1 - 0.85, e1 + 0.9]) == [c1, c0, c2]
+        # no room behind (a queue packed at 0.85 m): the front one counts as in the next cell
+        assert observed([c1, c1, c0], [e1, e1 - 0.85, e0 - 0.85]) == [c2, c1, c0]

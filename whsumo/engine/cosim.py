@@ -26,7 +26,7 @@ Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
 robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
 giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of). Collisions, teleports and emergency brakes are SUMO's
+junction cell it is still coming out of), or, when that is taken, the front one the next cell. Collisions, teleports and emergency brakes are SUMO's
 own counts, each event once.
 """
 
@@ -369,6 +369,18 @@ class SumoEngine(DiscreteEngine):
             robots = sorted(np.flatnonzero(states.cell == cell).tolist(),
                             key=lambda r: -float(states.pos[r]))
             place = self.cells[cell]
+            if len(robots) == 2 and place.kind == "lane":
+                behind = self._cell_behind(cell, place, taken)
+                if behind is None or behind in taken:
+                    # No room behind (a queue packed at SUMO's 0.85 m standstill gap): the one
+                    # in front, close to the next cell, counts as in it. The two must not look
+                    # like one cell: the planner would let the rear one go first, which SUMO
+                    # cannot do, and the front one would wait for it for ever.
+                    ahead = self._cell_ahead(cell, place)
+                    if ahead is not None and ahead not in taken:
+                        cells[robots[0]] = ahead
+                        taken.add(ahead)
+                        continue
             for rear in robots[1:]:
                 behind = self._cell_behind(cell, place, taken)
                 if behind is not None and behind not in taken:
@@ -377,6 +389,12 @@ class SumoEngine(DiscreteEngine):
                 else:
                     self.shared_cells += 1
         return cells
+
+    def _cell_ahead(self, cell: int, place) -> int | None:
+        """The next cell of the same lane, if there is one."""
+        lane_cells = self.cells.lane_cells(place.lane)
+        i = lane_cells.index(cell)
+        return lane_cells[i + 1] if i + 1 < len(lane_cells) else None
 
     def _cell_behind(self, cell: int, place, taken) -> int | None:
         """Where a robot is whose front shares `cell` with a robot ahead: the lane cell behind,
