@@ -26,8 +26,8 @@ Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
 robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
 giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of), or, when that is taken, the front one the next cell. Collisions, teleports and emergency brakes are SUMO's
-own counts, each event once.
+junction cell it is still coming out of), or, when that is taken, the front one the next cell.
+Collisions, teleports and emergency brakes are SUMO's own counts, each event once.
 """
 
 from __future__ import annotations
