@@ -277,20 +277,25 @@ def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):
 
     import numpy as np
 
-    with cosim(strip_scenario(robots=3), tmp_path / "sumo") as engine:
+    with cosim(strip_scenario(robots=4), tmp_path / "sumo") as engine:
         lane = next(p.lane for p in engine.cells.places if p.kind == "lane"
                     and len(engine.cells.lane_cells(p.lane)) >= 4)
         c0, c1, c2 = engine.cells.lane_cells(lane)[1:4]
         index = engine.states.lanes.index(lane)
+        bay = engine.fleet.pos[3]  # robot 3 stays parked unless a case puts it on the lane
 
         def observed(cells, fronts):
             states = dataclasses.replace(
                 engine.states, cell=np.array(cells), pos=np.array(fronts, dtype=float),
-                lane=np.full(3, index, dtype=np.int32))
+                lane=np.full(4, index, dtype=np.int32))
             return engine._observe(states)
 
-        e0, e1 = engine.cells[c0].end, engine.cells[c1].end
+        e0, e1, e2 = (engine.cells[c].end for c in (c0, c1, c2))
         # room behind: the rear robot is given the cell behind, where most of its body is
-        assert observed([c1, c1, c2], [e1, e1 - 0.85, e1 + 0.9]) == [c1, c0, c2]
+        assert observed([c1, c1, c2, bay], [e1, e1 - 0.85, e2, 0]) == [c1, c0, c2, bay]
+        assert not engine._held_back(1)
         # no room behind (a queue packed at 0.85 m): the front one counts as in the next cell
-        assert observed([c1, c1, c0], [e1, e1 - 0.85, e0 - 0.85]) == [c2, c1, c0]
+        assert observed([c1, c1, c0, bay], [e1, e1 - 0.85, e0 - 0.85, 0]) == [c2, c1, c0, bay]
+        # no room either way: they share it, and the rear one is planned as staying
+        assert observed([c1, c1, c0, c2], [e1, e1 - 0.85, e0 - 0.85, e2]) == [c1, c1, c0, c2]
+        assert engine._held_back(1) and not engine._held_back(0)

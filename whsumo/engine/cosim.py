@@ -74,6 +74,7 @@ class SumoEngine(DiscreteEngine):
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
         self.shared_cells = 0  # observations of two fronts in one cell that could not be split
+        self._behind: set[int] = set()  # rear robots of such pairs on a lane (see _held_back)
         self.states = sim.read_states()
         observed = self._observe(self.states)
         mismatched = [r for r in range(self.fleet.n) if observed[r] != self.fleet.pos[r]]
@@ -360,6 +361,7 @@ class SumoEngine(DiscreteEngine):
     def _observe(self, states: RobotStates) -> list[int]:
         """Each robot's planner cell (see module doc)."""
         cells = states.cell.tolist()
+        self._behind = set()
         values, counts = np.unique(states.cell, return_counts=True)
         shared = values[counts > 1].tolist()
         if not shared:
@@ -388,7 +390,15 @@ class SumoEngine(DiscreteEngine):
                     taken.add(behind)
                 else:
                     self.shared_cells += 1
+                    if place.kind == "lane":
+                        self._behind.add(rear)  # it cannot move before the one ahead does
         return cells
+
+    def _held_back(self, robot: int) -> bool:
+        """A robot whose front shares its cell with a robot just ahead of it on its lane (no
+        way to tell them apart) is planned as staying: the planner then gives the moves to the
+        one in front, which is the only one SUMO can move."""
+        return robot in self._behind
 
     def _cell_ahead(self, cell: int, place) -> int | None:
         """The next cell of the same lane, if there is one."""

@@ -409,7 +409,7 @@ class DiscreteEngine:
                 sector = target_sector
             goal = self._local_goal(robot, sector) if self.options.rolling else -1
             dist = self._dist(goal).get(cell) if goal >= 0 else None
-            halted = cell in closed
+            halted = cell in closed or self._held_back(robot)
             no_enter = barred.get(robot, frozenset())
             # Halted robots first (they stay), then robots inside junctions (they must move),
             # then the rest nearest-to-goal first; robots kept out of a junction this step go
@@ -438,6 +438,11 @@ class DiscreteEngine:
                 fleet.last_plan[agent.id] = path
                 intents[agent.id] = path[1] if len(path) > 1 else path[0]
         return intents
+
+    def _held_back(self, robot: int) -> bool:
+        """Whether the world keeps `robot` where it is this step whatever it is told (never, on
+        the lock-step floor)."""
+        return False
 
     def _previous_plan(self, robot: int, start: int) -> list[int]:
         """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot
