@@ -96,8 +96,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from whsumo.engine.run import SumoOptions, run
     from whsumo.errors import InputError
 
-    if args.step_length is not None and not args.step_length > 0:
-        raise InputError("--step-length", "step_length", f"must be > 0, got {args.step_length}")
     if args.engine == "discrete" and (args.gui or args.sumo_output
                                       or args.step_length is not None):
         raise InputError("--engine", "engine", "--gui, --sumo-output and --step-length need "

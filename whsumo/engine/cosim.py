@@ -146,7 +146,7 @@ class SumoEngine(DiscreteEngine):
         self._lane_leader = leader
         wants = {}
         for robot in robots:
-            wants[robot] = self._want(robot, fleet.last_plan[robot], states)
+            wants[robot] = self._want(robot, fleet.last_plan[robot])
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -170,7 +170,7 @@ class SumoEngine(DiscreteEngine):
                 done.add(robot)
                 stack.pop()
 
-    def _want(self, robot: int, path: list[int], states: RobotStates) -> list[int]:
+    def _want(self, robot: int, path: list[int]) -> list[int]:
         """The cells `robot`'s plan drives it through next: up to `lookahead` moves
         without a wait; through a junction only when the plan crosses it without waiting, up
         to the first cell beyond; a robot already crossing, at least that far."""
@@ -217,12 +217,12 @@ class SumoEngine(DiscreteEngine):
         """Cut `want` at the first cell another robot holds or has been given, get the
         junction crossing from the guard, and command the rest."""
         kind, claims = self.kind, self._claims
-        path = [self.fleet.pos[robot]]
+        start = self.fleet.pos[robot]
         crossing = robot in self.passage
         reach: list[int] = []
         if delayed and not crossing:
             want = []  # held this step: it asks for nothing (a crossing begun goes on)
-        if want and kind[path[0]] == CellKind.BAY and any(
+        if want and kind[start] == CellKind.BAY and any(
                 other != robot for other, _, _ in claims.get(want[0], ())):
             want = []  # leave a bay only onto a lane cell nobody else is in or heading for
         for index, cell in enumerate(want, start=1):
@@ -232,21 +232,21 @@ class SumoEngine(DiscreteEngine):
             if not crossing and not self._free(cell, index, robot):
                 break
             if reach and kind[reach[-1]] == CellKind.JUNCTION and not crossing:
-                if not self._grant(robot, path[0], reach, cell, states):
+                if not self._grant(robot, start, reach, cell, states):
                     break
                 crossing = True
             reach.append(cell)
         while reach and kind[reach[-1]] == CellKind.JUNCTION:
             reach.pop()  # a crossing cut before its exit is not started
         old_reach = self.committed.get(robot, [])
-        target = self._command(robot, path[0], reach, states)
-        cells = [path[0]] + reach
+        target = self._command(robot, start, reach, states)
+        cells = [start] + reach
         if target not in cells:
             # It keeps its last authority (it could not brake for the new one, or SUMO
             # refused it): claim what it will really drive through.
-            ahead = old_reach[old_reach.index(path[0]) + 1:] if path[0] in old_reach \
+            ahead = old_reach[old_reach.index(start) + 1:] if start in old_reach \
                 else old_reach
-            cells = [path[0]] + ahead
+            cells = [start] + ahead
         last = cells.index(target) if target in cells else 0
         for index, cell in enumerate(cells[: last + 1]):
             if kind[cell] == CellKind.LANE:
@@ -402,21 +402,24 @@ class SumoEngine(DiscreteEngine):
 
     def _cell_ahead(self, cell: int, place) -> int | None:
         """The next cell of the same lane, if there is one."""
-        lane_cells = self.cells.lane_cells(place.lane)
-        i = lane_cells.index(cell)
-        return lane_cells[i + 1] if i + 1 < len(lane_cells) else None
+        return self._along_lane(cell, place.lane, 1)
 
     def _cell_behind(self, cell: int, place, taken) -> int | None:
         """Where a robot is whose front shares `cell` with a robot ahead: the lane cell behind,
         or at the start of a lane the free junction cell it is coming out of."""
         if place.kind != "lane":
             return None
-        lane_cells = self.cells.lane_cells(place.lane)
-        i = lane_cells.index(cell)
-        if i > 0:
-            return lane_cells[i - 1]
+        behind = self._along_lane(cell, place.lane, -1)
+        if behind is not None:
+            return behind
         ring = [c for c in self.pred[cell] if self.kind[c] == CellKind.JUNCTION and c not in taken]
         return ring[0] if ring else None
+
+    def _along_lane(self, cell: int, lane: str, step: int) -> int | None:
+        """The cell `step` cells from `cell` along `lane`, None past either end."""
+        lane_cells = self.cells.lane_cells(lane)
+        i = lane_cells.index(cell) + step
+        return lane_cells[i] if 0 <= i < len(lane_cells) else None
 
     # -- results -----------------------------------------------------------------------------
 

@@ -35,6 +35,8 @@ class CellPlace:
     end: float = 0.0
     junction: str = ""
     parking_area: str = ""
+    x: int = 0  # the cell's grid column and row on the floor
+    y: int = 0
 
     @property
     def centre(self) -> float:
@@ -78,6 +80,17 @@ class CellMap:
         k = bisect.bisect_right(starts, pos) - 1
         return cells[max(k, 0)]
 
+    def front_cell(self, lane: str, front: float, eps: float) -> int:
+        """Like `cell_at` for a robot's front, except that a front within `eps` past a cell
+        boundary still belongs to the cell behind (a robot stopped at the end of cell c, its
+        authority, stands in c); -1 off the lane cells."""
+        entry = self._by_lane.get(lane)
+        if entry is None:
+            return -1
+        starts, cells = entry
+        k = bisect.bisect_left(starts, front - eps) - 1
+        return cells[max(k, 0)]
+
 
 def cell_map(layout: Layout, net) -> CellMap:
     """The cell map of `layout` on `net`, a `sumolib.net.Net` read from its exported .net.xml."""
@@ -96,14 +109,16 @@ def cell_map(layout: Layout, net) -> CellMap:
                                  f"{distance:.3f} m off its lane {lane.getID()}: the net's "
                                  "geometry does not match the floor")
             places[cell] = CellPlace(cell, "lane", lane.getID(), round(max(pos - half, 0.0), 4),
-                                     round(min(pos + half, length), 4))
+                                     round(min(pos + half, length), 4), **_xy(layout, cell))
     for junction in layout.junctions:
         for cell in junction.cells:
-            places[cell] = CellPlace(cell, "junction", junction=node_id(junction.id))
+            places[cell] = CellPlace(cell, "junction", junction=node_id(junction.id),
+                                     **_xy(layout, cell))
     for station in layout.stations:
         access = places[station.access]
         places[station.cell] = CellPlace(station.cell, "bay", access.lane, access.start,
-                                         access.end, parking_area=station.sumo_id)
+                                         access.end, parking_area=station.sumo_id,
+                                         **_xy(layout, station.cell))
     missing = [i for i, p in enumerate(places) if p is None]
     if missing:
         raise InputError(layout.name, "layout", f"{len(missing)} cells (first {missing[0]}) are "
@@ -111,15 +126,15 @@ def cell_map(layout: Layout, net) -> CellMap:
     return CellMap(tuple(places))
 
 
-def write_cell_map(layout: Layout, cells: CellMap, path: Path) -> None:
+def write_cell_map(cells: CellMap, path: Path) -> None:
     """cellmap.csv: one row per cell with its grid x, y, kind and SUMO place."""
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(_COLUMNS)
         for place in cells.places:
-            writer.writerow([place.cell, int(layout.x[place.cell]), int(layout.y[place.cell]),
-                             place.kind, place.lane, _fmt(place.start), _fmt(place.end),
-                             place.junction, place.parking_area])
+            writer.writerow([place.cell, place.x, place.y, place.kind, place.lane,
+                             _fmt(place.start), _fmt(place.end), place.junction,
+                             place.parking_area])
 
 
 def read_cell_map(path: str | Path) -> CellMap:
@@ -129,9 +144,14 @@ def read_cell_map(path: str | Path) -> CellMap:
         for row in csv.DictReader(handle):
             places.append(CellPlace(int(row["cell"]), row["kind"], row["lane"],
                                     float(row["start"] or 0), float(row["end"] or 0),
-                                    row["junction"], row["parking_area"]))
+                                    row["junction"], row["parking_area"], int(row["x"]),
+                                    int(row["y"])))
     places.sort(key=lambda p: p.cell)
     return CellMap(tuple(places))
+
+
+def _xy(layout: Layout, cell: int) -> dict[str, int]:
+    return {"x": int(layout.x[cell]), "y": int(layout.y[cell])}
 
 
 def _fmt(value: float) -> str:

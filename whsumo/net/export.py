@@ -145,7 +145,7 @@ def _write_all(scenario: Scenario, layout: Layout, work: Path, files: ExportFile
     net = sumolib.net.readNet(str(work / files.net))
     counts = {"edges": len(net.getEdges()), "junctions": len(net.getNodes())}
     cells = cell_map(layout, net)
-    write_cell_map(layout, cells, work / CELLMAP_FILE)
+    write_cell_map(cells, work / CELLMAP_FILE)
     write_additional(layout, cells, work / files.additional)
     write_vtype(scenario, layout.cell_m, work / files.vtype)
     end = end_time_s(scenario)

@@ -9,8 +9,6 @@ its 0.8-cell body stands inside the cell). Pure Python: no libsumo here.
 
 from __future__ import annotations
 
-import bisect
-import csv
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -63,33 +61,20 @@ class ExportPlaces:
         self.bay_of_station = {p.parking_area: p.cell for p in self.cells.places
                                if p.kind == "bay"}
         self.junctions = self._junction_cells()
-        by_lane: dict[str, list[tuple[float, int]]] = {}
-        for place in self.cells.places:
-            if place.kind == "lane":
-                by_lane.setdefault(place.lane, []).append((place.start, place.cell))
-        self._lane_starts = {lane: ([s for s, _ in sorted(items)], [c for _, c in sorted(items)])
-                             for lane, items in by_lane.items()}
 
     def _junction_cells(self) -> dict[str, JunctionCells]:
         grouped: dict[str, list[tuple[int, float, float]]] = {}
-        with (self.directory / CELLMAP_FILE).open(newline="", encoding="utf-8") as handle:
-            for row in csv.DictReader(handle):
-                if row["kind"] == "junction":
-                    grouped.setdefault(row["junction"], []).append(
-                        (int(row["cell"]), (int(row["x"]) + 0.5) * self.cell_m,
-                         (int(row["y"]) + 0.5) * self.cell_m))
+        for place in self.cells.places:
+            if place.kind == "junction":
+                grouped.setdefault(place.junction, []).append(
+                    (place.cell, (place.x + 0.5) * self.cell_m, (place.y + 0.5) * self.cell_m))
         return {junction: JunctionCells(tuple(c for c, _, _ in items),
                                         np.array([(x, y) for _, x, y in items], dtype=float))
                 for junction, items in grouped.items()}
 
     def lane_cell(self, lane: str, front_pos: float) -> int:
         """The LANE cell holding a robot whose front is at `front_pos` on `lane`, or -1."""
-        entry = self._lane_starts.get(lane)
-        if entry is None:
-            return -1
-        starts, cells = entry
-        k = bisect.bisect_left(starts, front_pos - BOUNDARY_EPS_M) - 1
-        return cells[max(k, 0)]
+        return self.cells.front_cell(lane, front_pos, BOUNDARY_EPS_M)
 
     def authority_of(self, cell: int) -> tuple[str, float]:
         """The (lane, position) of an authority that lets a robot fill `cell` and no more: the
