@@ -17,7 +17,8 @@ from whsumo.config import Scenario, parse_scenario
 from whsumo.engine.cosim import SumoEngine
 from whsumo.engine.discrete import run_options
 from whsumo.layout import build_layout
-from whsumo.layout.model import CellKind, Layout
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind
 from whsumo.net import export_scenario
 from whsumo.sim import SumoSim
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from whsumo.config import Scenario, parse_scenario
 from whsumo.layout import build_layout
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net import export_scenario
 
 

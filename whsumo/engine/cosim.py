@@ -38,7 +38,8 @@ import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.engine.discrete import DiscreteEngine, RunOptions
-from whsumo.layout.model import CellKind, Layout
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind
 from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
 from whsumo.sim.places import edge_of_lane

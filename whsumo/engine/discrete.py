@@ -22,7 +22,8 @@ from whsumo.config import Scenario
 from whsumo.engine.lockstep import count_conflicts, resolve_moves
 from whsumo.engine.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.layout import start_stations
-from whsumo.layout.model import CellKind, Layout
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind
 from whsumo.metrics.records import StepRecord
 from whsumo.plan.allocation import nearest_free_robot
 from whsumo.plan.heat import abnormal_map, heat_map

@@ -9,8 +9,9 @@ from __future__ import annotations
 from whsumo.config import Scenario
 from whsumo.errors import CriterionError, InputError
 from whsumo.layout.criteria import CRITERIA, Check, check_all
+from whsumo.layout.floor import Layout
 from whsumo.layout.grid import build_grid
-from whsumo.layout.model import CellKind, Junction, Layout, Link, Sector, Station
+from whsumo.layout.model import CellKind, Junction, Link, Sector, Station
 
 __all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "Sector", "Station",
            "build_layout", "start_stations", "validate_layout"]

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from whsumo.layout.model import CellKind, Layout
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind
 
 CRITERIA = ("C1", "C2", "sector_one_intersection", "sector_single_entryway",
             "sector_entry_to_exit")

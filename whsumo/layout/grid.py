@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 from whsumo.config import STATION_KINDS, LayoutConfig
 from whsumo.errors import InputError
-from whsumo.layout.model import CellKind, Junction, Layout, Link, Station
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind, Junction, Link, Station
 
 POD_PITCH = 4  # horizontal street (2 lanes) + pod row (2 bay rows)
 STREET_WIDTH = 2

@@ -13,8 +13,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from whsumo.layout.model import Layout, Sector
+from whsumo.layout.model import Sector
+
+if TYPE_CHECKING:  # the floor model calls this module while it is being built
+    from whsumo.layout.floor import Layout
 
 
 def partition_sectors(
@@ -67,7 +69,5 @@ def partition_sectors(
 
 def _sector(sid: int, junction: int, cells: list[int], centre: tuple[float, float],
             entry: set[int], exit_: set[int]) -> Sector:
-    from whsumo.layout.model import Sector
-
     return Sector(id=sid, junction=junction, cells=tuple(cells), centre=centre,
                   entryways=tuple(sorted(entry)), exitways=tuple(sorted(exit_)))

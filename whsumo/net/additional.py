@@ -12,7 +12,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.cellmap import CellMap
 from whsumo.net.ids import sector_poly_id
 from whsumo.net.xmlio import num, write_xml

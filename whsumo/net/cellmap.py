@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from whsumo.errors import InputError
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.ids import lane_id, node_id
 
 CELLMAP_FILE = "cellmap.csv"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from whsumo.config import Scenario
 from whsumo.layout import start_stations
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.ids import edge_id, vehicle_id
 from whsumo.net.xmlio import num, template, write_xml
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from whsumo.config import Scenario
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.additional import write_additional
 from whsumo.net.binaries import sumo_version
 from whsumo.net.cellmap import CELLMAP_FILE, CellMap, cell_map, write_cell_map

@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from whsumo.config import Scenario
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.ids import edge_id, node_id
 from whsumo.net.xmlio import num, write_xml
 

@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from whsumo.config import Scenario
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 from whsumo.net.xmlio import num, template, write_xml
 
 GUI_TEMPLATE = "gui-settings.xml"

@@ -16,7 +16,7 @@ from enum import Enum
 import numpy as np
 
 from whsumo.config import TasksConfig
-from whsumo.layout.model import Layout
+from whsumo.layout.floor import Layout
 
 
 class TaskState(Enum):
