@@ -282,7 +282,8 @@ def test_round_trip_through_toml(tmp_path: Path) -> None:
 def test_round_trip_keeps_explicit_rates() -> None:
     scenario = parse_scenario({"name": "r", "uncertainty": {"level": 3, "fc": 0.5}})
     raw = to_dict(scenario)
-    assert raw["uncertainty"] == {"level": 3, "fc": 0.5}
+    assert (raw["uncertainty"]["level"], raw["uncertainty"]["fc"]) == (3, 0.5)
+    assert "fm" not in raw["uncertainty"]  # from the level: left out, not written as None
     assert parse_scenario(raw) == scenario
     assert scenario.uncertainty.rates == (0.02, 0.5)
 

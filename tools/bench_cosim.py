@@ -32,21 +32,15 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 from bench_planner import scaled  # noqa: E402
 
-from whsumo.engine.cosim import SumoEngine  # noqa: E402
-from whsumo.engine.discrete import run_options  # noqa: E402
-from whsumo.layout import build_layout  # noqa: E402
-from whsumo.net import export_scenario  # noqa: E402
+from whsumo.api import simulation  # noqa: E402
 from whsumo.sim import SumoSim  # noqa: E402
 
 
-class _TimedEngine(SumoEngine):
-    """SumoEngine that also times its SUMO stepping and state reads."""
+class _Timed:
+    """Wraps a SumoSim's stepping and bulk reads with a stopwatch each."""
 
-    sumo_s = 0.0
-    read_s = 0.0
-
-    def _world_step(self, intents, delayed):
-        sim = self.sim
+    def __init__(self, sim: SumoSim) -> None:
+        self.sumo_s = self.read_s = 0.0
         step, read = sim.step, sim.read_states
 
         def timed_step(*a, **k):
@@ -62,32 +56,27 @@ class _TimedEngine(SumoEngine):
             return out
 
         sim.step, sim.read_states = timed_step, timed_read
-        try:
-            return super()._world_step(intents, delayed)
-        finally:
-            sim.step, sim.read_states = step, read
 
 
 def measure(robots: int, steps: int, step_length: float, workdir: Path) -> dict:
     scenario = scaled(robots)
     scenario = scenario.with_overrides(sim={"step_length_s": step_length})
-    layout = build_layout(scenario)
-    export = workdir / f"paper{robots}"
-    export_scenario(scenario, export, layout=layout)
-    with SumoSim(export) as sim:
-        engine = _TimedEngine(scenario, layout, run_options(scenario), sim)
-        sim.recording = []
+    out = workdir / f"paper{robots}"
+    with simulation(scenario, "sumo", out_dir=out) as run:
+        sumo = run.world.sim
+        timed = _Timed(sumo)
+        sumo.recording = []
         started = time.perf_counter()
         cal = 0.0
         for _ in range(steps):
-            cal += engine.step().cal_time
+            cal += run.step().cal_time
         cosim_wall = time.perf_counter() - started
-        recording = sim.recording
-        final = sim.read_states()
-        safety = engine.safety()
-        finished = engine.board.finished
-        moving = int(sum(1 for s in engine.fleet.state if s.value != "idle"))
-    with SumoSim(export) as sim:
+        recording = sumo.recording
+        final = sumo.read_states()
+        safety = run.world.safety()
+        finished = run.controller.board.finished
+        moving = int(sum(1 for s in run.controller.fleet.state if s.value != "idle"))
+    with SumoSim(out / "sumo") as sim:
         started = time.perf_counter()
         sim.replay(recording, steps)
         replay_wall = time.perf_counter() - started
@@ -96,7 +85,7 @@ def measure(robots: int, steps: int, step_length: float, workdir: Path) -> dict:
     simulated = steps * scenario.sim.control_step_s
     return {"robots": robots, "steps": steps, "cosim": cosim_wall, "replay": replay_wall,
             "ratio": cosim_wall / replay_wall, "rtf": simulated / cosim_wall,
-            "controller": cal, "sumo": engine.sumo_s, "reads": engine.read_s,
+            "controller": cal, "sumo": timed.sumo_s, "reads": timed.read_s,
             "commands": len(recording), "same": same, "finished": finished,
             "busy": moving, **safety}
 

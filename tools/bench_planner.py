@@ -23,9 +23,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from whsumo.api import simulation  # noqa: E402
 from whsumo.config import load_scenario  # noqa: E402
-from whsumo.engine.discrete import DiscreteEngine, run_options  # noqa: E402
-from whsumo.layout import build_layout  # noqa: E402
 
 PAPER_ROBOTS = 1008
 
@@ -48,23 +47,24 @@ def scaled(robots: int):
 
 def measure(robots: int, steps: int, warmup: int) -> dict[str, float]:
     scenario = scaled(robots)
-    layout = build_layout(scenario)
-    engine = DiscreteEngine(scenario, layout, run_options(scenario))
     times = []
-    started = time.perf_counter()
     moving = []
-    for i in range(steps):
-        record = engine.step()
-        if i >= warmup:
-            times.append(record.cal_time)
-            moving.append(record.moving)
-    wall = time.perf_counter() - started
+    with simulation(scenario, "discrete") as sim:
+        started = time.perf_counter()
+        for i in range(steps):
+            info = sim.step()
+            if i >= warmup:
+                times.append(info.cal_time)
+                moving.append(info.status.moving)
+        wall = time.perf_counter() - started
+        finished = sim.controller.board.finished
+        conflicts = sim.world.safety()["conflicts"]
+        sectors = len(sim.layout.sectors)
     ms = np.array(times) * 1000
-    return {"robots": robots, "sectors": len(layout.sectors), "median": float(np.median(ms)),
+    return {"robots": robots, "sectors": sectors, "median": float(np.median(ms)),
             "p95": float(np.percentile(ms, 95)), "max": float(ms.max()),
-            "moving": float(np.mean(moving)), "finished": engine.tasks and sum(
-                1 for t in engine.tasks if t.finished is not None),
-            "conflicts": engine.conflicts, "wall": wall}
+            "moving": float(np.mean(moving)), "finished": finished, "conflicts": conflicts,
+            "wall": wall}
 
 
 def main(argv: list[str] | None = None) -> int:

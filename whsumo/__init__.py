@@ -1,12 +1,14 @@
 """whsumo: robotic warehouses of a thousand robots and more, simulated on SUMO.
 
-The layers (DESIGN.md) are the subpackages: layout, net, plan, sim, engine, metrics; the CLI is
-`whsumo.cli`. Scripts and notebooks use the API re-exported here.
+The layers are the subpackages, each importing only the ones before it: layout, net, plan,
+sim, engine, metrics, sweep, cli. Scripts and notebooks use the API re-exported here:
+`load_scenario`, `run` (-> `RunResult`), `export`; the policy protocols a controller can be
+given are in `whsumo.plan.policies`.
 """
 
 from __future__ import annotations
 
-from whsumo.api import export, load_scenario
+from whsumo._version import __version__
+from whsumo.api import RunResult, export, load_scenario, run
 
-__version__ = "0.1.0"
-__all__ = ["__version__", "export", "load_scenario"]
+__all__ = ["RunResult", "__version__", "export", "load_scenario", "run"]

@@ -1,16 +1,239 @@
-"""The Python API the CLI wraps: load a scenario, export it to SUMO, run it."""
+"""The Python API the CLI wraps: load a scenario, export it to SUMO, run it.
+
+`run(scenario, engine=..., ...)` composes a run: the floor, one world (`LockstepWorld`, or
+`SumoWorld` over a fresh SUMO export), one controller (the paper's `HierarchicalController`
+with the default or the caller's policies, or the SUMO-routing baseline), the fault models on
+their own seeded streams, and the loop's observers (the metrics recorder, a progress callback).
+It returns a `RunResult` whose `summary`, `tasks` and `steps` are what the run folder's
+summary.json, tasks.csv and steps.csv hold.
+"""
 
 from __future__ import annotations
 
+import platform
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
+from typing import Any
 
-from whsumo.config import Scenario, load_scenario
+from whsumo._version import __version__
+from whsumo.config import Scenario, load_scenario, random_streams, to_dict
+from whsumo.engine.faults import FaultInjector, fault_injector
+from whsumo.engine.lockstep import LockstepWorld
+from whsumo.engine.loop import Loop, StepInfo
+from whsumo.engine.sumo_world import SumoWorld
+from whsumo.errors import InputError
+from whsumo.layout import build_layout, start_stations, validate_layout
+from whsumo.layout.floor import Layout
+from whsumo.metrics.collector import RunRecorder
+from whsumo.metrics.records import StepRecord, summarise, task_rows, write_run
+from whsumo.net import export_scenario
+from whsumo.plan.allocation import Allocator
+from whsumo.plan.baseline import SumoRoutingController
+from whsumo.plan.controller import HierarchicalController
+from whsumo.plan.coordination import Coordinator
+from whsumo.plan.routing import Router
+from whsumo.sim import SumoSim
 
-__all__ = ["Scenario", "export", "load_scenario"]
+__all__ = ["CONTROLLERS", "ENGINES", "RunResult", "Scenario", "export", "load_scenario", "run",
+           "simulation"]
+
+ENGINES = ("sumo", "discrete")
+CONTROLLERS = ("whsumo", "sumo")
+SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
+
+Progress = Callable[[int, dict[str, Any]], None]
+
+
+@dataclass
+class RunResult:
+    """A finished run: summary.json's content, tasks.csv's rows and steps.csv's records."""
+
+    summary: dict[str, Any]
+    tasks: list[dict[str, Any]]
+    steps: list[StepRecord]
 
 
 def export(scenario: Scenario, out_dir: str | Path):
     """Write the self-contained SUMO scenario of `scenario` into `out_dir` (see whsumo.net)."""
-    from whsumo.net import export_scenario
-
     return export_scenario(scenario, Path(out_dir))
+
+
+@dataclass
+class Simulation:
+    """A run being stepped: its loop (controller, world, observers), floor and recorder."""
+
+    loop: Loop
+    layout: Layout
+    recorder: RunRecorder
+
+    @property
+    def controller(self):
+        return self.loop.controller
+
+    @property
+    def world(self):
+        return self.loop.world
+
+    def step(self):
+        """One control step (see `whsumo.engine.loop.Loop.step`)."""
+        return self.loop.step()
+
+
+@contextmanager
+def simulation(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
+               allocator: Allocator | None = None, router: Router | None = None,
+               coordinator: Coordinator | None = None, gui: bool = False,
+               sumo_output: bool = False, observers: tuple = (),
+               faults: FaultInjector | None = None,
+               out_dir: str | Path | None = None) -> Iterator[Simulation]:
+    """A run ready to step: the loop over one controller and one world (see `run`), with a
+    `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
+    closed on every way out of it. `faults` replaces the fault models the scenario's
+    `[uncertainty]` selects (e.g. a scripted one, in tests)."""
+    _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    layout = build_layout(scenario)
+    validate_layout(layout, scenario)
+    streams = random_streams(scenario.seed)
+    robots = scenario.fleet.robots
+    start_cells = [s.cell for s in start_stations(layout, scenario)][:robots]
+    with ExitStack() as stack:
+        if faults is None:
+            faults = fault_injector(scenario.uncertainty, robots, streams.delays, streams.links)
+        if engine == "discrete":
+            world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
+        else:
+            sim = _open_sumo(scenario, layout, out_dir, sumo_output, gui, stack)
+            world = SumoWorld(scenario, layout, start_cells, sim, faults)
+        if controller == "sumo":
+            brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
+        else:
+            brain = HierarchicalController(scenario, layout, streams.tasks, allocator=allocator,
+                                           router=router, coordinator=coordinator,
+                                           reanchor_plans=engine == "sumo")
+        recorder = RunRecorder(len(layout.sectors))
+        loop = Loop(brain, world, [recorder, *observers], max_steps=scenario.sim.max_steps)
+        yield Simulation(loop, layout, recorder)
+
+
+def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
+        allocator: Allocator | None = None, router: Router | None = None,
+        coordinator: Coordinator | None = None, seed: int | None = None, gui: bool = False,
+        sumo_output: bool = False, progress: Progress | None = None,
+        out_dir: str | Path | None = None) -> RunResult:
+    """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
+
+    `controller` is "whsumo" (the paper's, whose `allocator`, `router` and `coordinator`
+    policies may be replaced by any object implementing the protocols of
+    `whsumo.plan.policies`) or "sumo" (the SUMO-routing baseline, SUMO engine only). `seed`
+    replaces the scenario's root seed. `gui` watches the run in sumo-gui (needs a display),
+    `sumo_output` keeps SUMO's statistics, summary and tripinfo files in the run folder.
+    `progress(step, counts)` is called after every step.
+    """
+    if seed is not None:
+        scenario = scenario.with_overrides(seed=seed)
+    observers = () if progress is None else (_ProgressObserver(progress, scenario.tasks.count),)
+    if out_dir is not None:
+        # a rerun that fails must not leave the last run's results beside its new SUMO files
+        (Path(out_dir) / "summary.json").unlink(missing_ok=True)
+    with simulation(scenario, engine, controller=controller, allocator=allocator,
+                    router=router, coordinator=coordinator, gui=gui, sumo_output=sumo_output,
+                    observers=observers, out_dir=out_dir) as sim:
+        started = time.perf_counter()
+        outcome = sim.loop.run()
+        wall = time.perf_counter() - started
+        brain, world = sim.controller, sim.world
+        deadlock_detail = [{**brain.describe(r, sim.loop.step_index), **world.describe(r)}
+                           for r in brain.deadlocked[:10]]
+    recorder, layout = sim.recorder, sim.layout
+    safety = world.safety()  # after SUMO has closed: final counts
+    extra = {
+        "engine": engine,
+        "controller": controller,
+        "outcome": outcome,
+        **safety,
+        "deadlocks": len(brain.deadlocked),
+        "deadlocked_robots": brain.deadlocked[:50],
+        "deadlock_detail": deadlock_detail,
+        "seed": scenario.seed,
+        "robots": scenario.fleet.robots,
+        "frequency": scenario.tasks.frequency,
+        "fm": scenario.uncertainty.rates[0],
+        "fc": scenario.uncertainty.rates[1],
+        "tasks_total": brain.task_level.stream.count,
+        "wall_time_s": wall,
+        **({"sumo": world.diagnostics()} if engine == "sumo" else {}),
+        "versions": _versions(),
+        "config": to_dict(scenario),
+    }
+    summary = summarise(recorder.steps, brain.tasks, brain.published, extra)
+    tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
+    if out_dir is not None:
+        write_run(Path(out_dir), summary, tasks, recorder.steps, recorder.sector_heat(),
+                  recorder.faults)
+    return RunResult(summary, tasks, recorder.steps)
+
+
+def _check_choices(engine: str, controller: str, allocator, router, coordinator, gui: bool,
+                   sumo_output: bool) -> None:
+    if engine not in ENGINES:
+        raise InputError("--engine", "engine", f"unknown engine {engine!r} "
+                         f"(available: {', '.join(ENGINES)})")
+    if controller not in CONTROLLERS:
+        raise InputError("--controller", "controller", f"unknown controller "
+                         f"{controller!r} (available: {', '.join(CONTROLLERS)})")
+    if engine == "discrete" and controller != "whsumo":
+        raise InputError("--controller", "controller", "the discrete engine has only whsumo's "
+                         "controller; --controller sumo needs --engine sumo")
+    if engine == "discrete" and (gui or sumo_output):
+        raise InputError("--engine", "engine", "--gui and --sumo-output need --engine sumo")
+    if controller == "sumo" and (router is not None or coordinator is not None):
+        raise InputError("--controller", "controller", "the SUMO-routing baseline has no "
+                         "router or coordinator to replace (SUMO routes its robots)")
+
+
+def _open_sumo(scenario: Scenario, layout, out_dir: str | Path | None, sumo_output: bool,
+               gui: bool, stack: ExitStack) -> SumoSim:
+    """Export the scenario (into the run folder, or a temporary one) and open SUMO on it;
+    `stack` closes SUMO and removes temporary files on every exit path."""
+    if out_dir is None:
+        export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
+    else:
+        export_dir = Path(out_dir) / SUMO_DIR
+    export_scenario(scenario, export_dir, layout=layout)
+    extra_args = []
+    if sumo_output:
+        extra_args += ["--statistic-output", str(export_dir / "statistics.xml"),
+                       "--summary-output", str(export_dir / "summary.xml"),
+                       "--tripinfo-output", str(export_dir / "tripinfo.xml"),
+                       "--tripinfo-output.write-unfinished", "true"]
+    return stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=gui))
+
+
+class _ProgressObserver:
+    """Calls `progress(step, counts)` after every step (the CLI's progress bar)."""
+
+    def __init__(self, progress: Progress, total: int) -> None:
+        self.progress = progress
+        self.total = total
+
+    def on_step(self, info: StepInfo) -> None:
+        status = info.status
+        live = {"finished": status.tasks_finished, "total": self.total,
+                "waiting": status.tasks_waiting, "lost": status.lost, **info.safety}
+        self.progress(status.step, live)
+
+
+def _versions() -> dict[str, str]:
+    """whsumo, Python and SUMO versions: what a result needs to be reproduced."""
+    versions = {"whsumo": __version__, "python": platform.python_version()}
+    for package in ("eclipse-sumo", "numpy", "networkx"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions

@@ -16,6 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from whsumo.assets import asset_dir
 from whsumo.errors import InputError
 
 # The paper's uncertainty levels (f_m, f_c). The paper prints level 2's f_m as 0.05, which breaks
@@ -95,13 +98,28 @@ class PlannerConfig:
     unjam_steps: int = 20
 
 
+DELAY_MODELS = ("paper", "bernoulli", "poisson")
+DELAY_DURATIONS = ("uniform", "gaussian")
+LINK_MODELS = ("paper", "per_robot")
+
+
 @dataclass(frozen=True)
 class UncertaintyConfig:
-    """Fault injection: a paper level (0 = none) or explicit f_m / f_c that override it."""
+    """Fault injection: a paper level (0 = none) or explicit f_m / f_c that override it; the
+    delay and link-loss models (see whsumo.engine.faults) and their parameters."""
 
     level: int = 1
     fm: float | None = None
     fc: float | None = None
+    model: str = "paper"
+    delay_p: float = 0.01
+    delay_duration: str = "uniform"
+    delay_min: int = 1
+    delay_max: int = 5
+    delay_mean: float = 3.0
+    delay_sd: float = 1.0
+    link_model: str = "paper"
+    link_p: float = 0.001
 
     @property
     def rates(self) -> tuple[float, float]:
@@ -157,6 +175,63 @@ class Scenario:
         return dataclasses.replace(parse_scenario(raw, source="--override"), source=self.source)
 
 
+@dataclass(frozen=True)
+class RandomStreams:
+    """One seeded generator per subsystem, all from the scenario's root seed: the task stream,
+    the motion delays and the link losses (the order of `spawn` fixes which child is which)."""
+
+    tasks: np.random.Generator
+    delays: np.random.Generator
+    links: np.random.Generator
+
+
+def random_streams(seed: int) -> RandomStreams:
+    """The run's generators: `SeedSequence(seed).spawn(...)`, one child per subsystem."""
+    tasks, delays, links = (np.random.default_rng(s)
+                            for s in np.random.SeedSequence(seed).spawn(3))
+    return RandomStreams(tasks=tasks, delays=delays, links=links)
+
+
+# Flat run options (what `whsumo run` and sweeps take) -> the scenario key each one replaces.
+RUN_OVERRIDES: dict[str, tuple[str, str]] = {
+    "robots": ("fleet", "robots"), "tasks": ("tasks", "count"),
+    "frequency": ("tasks", "frequency"), "level": ("uncertainty", "level"),
+    "fm": ("uncertainty", "fm"), "fc": ("uncertainty", "fc"), "k": ("planner", "k"),
+    "kh": ("planner", "kh"), "kl": ("planner", "kl"), "horizon": ("planner", "horizon"),
+    "max_steps": ("sim", "max_steps"), "step_length": ("sim", "step_length_s"),
+}
+RUN_OPTION_NAMES = (*RUN_OVERRIDES, "no_rolling", "seed")
+
+
+def override_sections(options: dict[str, Any]) -> dict[str, Any]:
+    """The scenario sections a dict of flat run options replaces (None and False: unset).
+
+    `robots` also spreads the fleet over the robot stations; `no_rolling` turns rolling
+    planning off; `seed` replaces the root seed.
+    """
+    unknown = sorted(set(options) - set(RUN_OPTION_NAMES))
+    if unknown:
+        raise InputError("--override", unknown[0], "unknown run option")
+    sections: dict[str, Any] = {}
+    for option, (section, key) in RUN_OVERRIDES.items():
+        value = options.get(option)
+        if value is not None:
+            sections.setdefault(section, {})[key] = value
+    if options.get("robots") is not None:
+        sections["fleet"]["start"] = "spread"
+    if options.get("no_rolling"):
+        sections.setdefault("planner", {})["rolling"] = False
+    if options.get("seed") is not None:
+        sections["seed"] = options["seed"]
+    return sections
+
+
+def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
+    """`scenario` with the flat run `options` applied (see `override_sections`); a new one."""
+    sections = override_sections(options)
+    return scenario.with_overrides(**sections) if sections else scenario
+
+
 def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     """`base` with `changes` merged in, nested tables (layout.robot) key by key; a new dict."""
     out = dict(base)
@@ -186,10 +261,17 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
     return raw
 
 
+def resolve_scenario(value: str) -> Path:
+    """A scenario argument: a file path, or the name of a shipped scenario (paper, lab)."""
+    path = Path(value)
+    # is_file, not exists: a folder named like a shipped scenario (e.g. paper/) must not shadow it.
+    if path.is_file() or path.suffix == ".toml" or "/" in value:
+        return path
+    return shipped_scenario(value)
+
+
 def shipped_scenario(name: str) -> Path:
     """The path of a scenario shipped with whsumo (`paper`, `lab`), from the installed package."""
-    from whsumo.assets import asset_dir
-
     path = asset_dir("scenarios") / f"{name}.toml"
     if not path.is_file():
         raise InputError(name, "", "no such file (and no shipped scenario of that name)")
@@ -391,6 +473,7 @@ def _parse_planner(t: _Table) -> PlannerConfig:
 
 
 def _parse_uncertainty(t: _Table) -> UncertaintyConfig:
+    d = UncertaintyConfig()
     level = t.integer("level", 1, 0, 5)
     fm = t.get("fm", float, None)
     fc = t.get("fc", float, None)
@@ -398,8 +481,29 @@ def _parse_uncertainty(t: _Table) -> UncertaintyConfig:
         raise t.error("fm", f"must be a fraction in [0, 1], got {fm}")
     if fc is not None and not 0.0 < fc <= 1.0:
         raise t.error("fc", f"must be a probability in (0, 1], got {fc}")
+    model = _choice(t, "model", DELAY_MODELS, d.model)
+    duration = _choice(t, "delay_duration", DELAY_DURATIONS, d.delay_duration)
+    link_model = _choice(t, "link_model", LINK_MODELS, d.link_model)
+    delay_min = t.integer("delay_min", d.delay_min, 1)
+    delay_max = t.integer("delay_max", d.delay_max, 1)
+    if delay_max < delay_min:
+        raise t.error("delay_max", f"must be >= delay_min ({delay_min}), got {delay_max}")
+    out = UncertaintyConfig(
+        level=level, fm=fm, fc=fc, model=model,
+        delay_p=t.number("delay_p", d.delay_p, 0.0, high=1.0 if model == "bernoulli" else 50.0),
+        delay_duration=duration, delay_min=delay_min, delay_max=delay_max,
+        delay_mean=t.number("delay_mean", d.delay_mean, 0.0),
+        delay_sd=t.number("delay_sd", d.delay_sd, 0.0),
+        link_model=link_model, link_p=t.number("link_p", d.link_p, 0.0, high=1.0))
     t.done()
-    return UncertaintyConfig(level=level, fm=fm, fc=fc)
+    return out
+
+
+def _choice(t: _Table, name: str, choices: tuple[str, ...], default: str) -> str:
+    value = t.get(name, str, default)
+    if value not in choices:
+        raise t.error(name, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
 
 
 def _parse_robot(t: _Table) -> RobotConfig:

@@ -13,14 +13,12 @@ import networkx as nx
 import numpy as np
 from hypothesis import strategies as st
 
+from whsumo.api import Simulation, simulation
 from whsumo.config import Scenario, parse_scenario
-from whsumo.engine.cosim import SumoEngine
-from whsumo.engine.discrete import run_options
-from whsumo.layout import build_layout
+from whsumo.engine.faults import FaultInjector
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
-from whsumo.net import export_scenario
-from whsumo.sim import SumoSim
+from whsumo.plan.contract import DELAY, LINK_BACK, LINK_LOST, FaultEvent
 
 # Random small warehouses for property tests (`@given(**SMALL_WAREHOUSES)`). One robot loses its
 # link every step (the paper's model, made for 1008 robots): a fleet of a handful is then mostly
@@ -69,33 +67,48 @@ def strip_scenario(*, robots: int = 6, start: list[str] | None = None,
 
 
 @contextmanager
-def cosim(scenario: Scenario, out: Path, engine=SumoEngine) -> Iterator[SumoEngine]:
-    """An engine of class `engine` over a fresh export of `scenario` in `out`."""
-    layout = build_layout(scenario)
-    export_scenario(scenario, out, layout=layout)
-    with SumoSim(out) as sim:
-        yield engine(scenario, layout, run_options(scenario), sim)
+def cosim(scenario: Scenario, out: Path, faults: FaultInjector | None = None,
+          engine: str = "sumo") -> Iterator[Simulation]:
+    """A run of `scenario` to step by hand, its SUMO export in `out`/sumo."""
+    with simulation(scenario, engine, out_dir=out, faults=faults) as sim:
+        yield sim
 
 
-class ScriptedFaults(SumoEngine):
-    """A SumoEngine whose faults follow a script instead of the random rates: `downs` /
-    `ups` map a step to the robots that lose / regain their link then, `delays` a step to the
-    robots delayed in it."""
+class ScriptedLinks:
+    """A link-loss model that follows a script: `downs` / `ups` map a step to the robots that
+    lose / regain their link before it."""
 
-    downs: dict[int, list[int]] = {}
-    ups: dict[int, list[int]] = {}
-    delays: dict[int, list[int]] = {}
+    def __init__(self) -> None:
+        self.downs: dict[int, list[int]] = {}
+        self.ups: dict[int, list[int]] = {}
 
-    def _link_faults(self, t: int) -> None:
-        for robot in self.ups.get(t, ()):
-            self.reconnect(robot, t)
-        for robot in self.downs.get(t, ()):
-            self.disconnect(robot)
+    def draw(self, step: int, connected: list[bool]) -> list[FaultEvent]:
+        events = []
+        for robot in self.ups.get(step, ()):
+            connected[robot] = True
+            events.append(FaultEvent(step, robot, LINK_BACK))
+        for robot in self.downs.get(step, ()):
+            connected[robot] = False
+            events.append(FaultEvent(step, robot, LINK_LOST))
+        return events
 
-    def _delays(self) -> np.ndarray:
-        mask = np.zeros(self.fleet.n, dtype=bool)
-        mask[self.delays.get(self.step_index, [])] = True
-        return mask
+
+class ScriptedDelays:
+    """A delay model that follows a script: `delays` maps a step to the robots held in it."""
+
+    def __init__(self) -> None:
+        self.delays: dict[int, list[int]] = {}
+
+    def draw(self, step: int, n: int) -> tuple[np.ndarray, list[FaultEvent]]:
+        mask = np.zeros(n, dtype=bool)
+        mask[self.delays.get(step, [])] = True
+        return mask, [FaultEvent(step, r, DELAY, 1) for r in self.delays.get(step, [])]
+
+
+def scripted_faults(robots: int) -> tuple[FaultInjector, ScriptedLinks, ScriptedDelays]:
+    """Faults that strike only where a test says: (injector, its links, its delays)."""
+    links, delays = ScriptedLinks(), ScriptedDelays()
+    return FaultInjector(robots, delays, links), links, delays
 
 
 def first_junction_entries(layout: Layout, path: list[int]) -> list[tuple[int, int, tuple]]:

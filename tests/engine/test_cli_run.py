@@ -8,8 +8,13 @@ import subprocess
 import sys
 
 import pytest
+import traci
 
+import whsumo.cli.run
+from whsumo.api import run
 from whsumo.cli import main
+from whsumo.cli.run import print_summary
+from whsumo.config import load_scenario, shipped_scenario
 
 
 def test_run_lab_writes_the_run_folder(tmp_path, capsys):
@@ -36,8 +41,8 @@ def test_options_override_the_scenario(tmp_path):
     assert code == 0
     assert summary["robots"] == 40 and summary["tasks_published"] == 10
     assert summary["fm"] == 0.05 and summary["fc"] == 0.25  # f_c from level 2, f_m overridden
-    options = summary["options"]
-    assert (options["k"], options["kh"], options["kl"], options["seed"]) == (2, 0.0, 0.0, 7)
+    planner = summary["config"]["planner"]
+    assert (planner["k"], planner["kh"], planner["kl"], summary["seed"]) == (2, 0.0, 0.0, 7)
 
 
 def test_bad_option_value_is_one_line_and_exit_2(tmp_path, capsys):
@@ -114,10 +119,6 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
 
 
 def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, capsys):
-    from whsumo.config import load_scenario, shipped_scenario
-    from whsumo.engine.cli_run import print_summary
-    from whsumo.engine.run import run
-
     summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
     summary.update(outcome="deadlock", deadlocks=1, deadlocked_robots=[4], deadlock_detail=[
         {"robot": 4, "state": "to_pickup", "cell": 17, "x": 3, "y": 5, "goal": 40,
@@ -130,14 +131,10 @@ def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, c
 
 def test_sumo_gui_closed_mid_run_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
     """What traci raises when the user closes sumo-gui during a --gui run."""
-    import traci
-
-    import whsumo.engine.run
-
     def closed(*args, **kwargs):
         raise traci.exceptions.FatalTraCIError("Connection closed by SUMO.")
 
-    monkeypatch.setattr(whsumo.engine.run, "run", closed)
+    monkeypatch.setattr(whsumo.cli.run, "run", closed)
     assert main(["run", "lab", "--quiet", "--out", str(tmp_path / "x")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["whsumo: SUMO error: FatalTraCIError: Connection closed by SUMO."]

@@ -5,20 +5,20 @@ from __future__ import annotations
 import pytest
 from cosimhelp import (
     SMALL_WAREHOUSES,
-    ScriptedFaults,
     cosim,
     crossing_pair,
     entryway_trio,
+    scripted_faults,
     small,
     station_name,
     strip_scenario,
 )
 from hypothesis import HealthCheck, given, settings
 
+from whsumo.api import run
 from whsumo.config import load_scenario, shipped_scenario
-from whsumo.engine.robots import RobotState
-from whsumo.engine.run import SumoOptions, run
 from whsumo.layout import build_layout
+from whsumo.plan.robots import RobotState
 
 pytestmark = pytest.mark.sumo
 
@@ -31,15 +31,15 @@ def _one_task():
         {"publish": 1, "pickup": pickup, "working": "W2.1"}]), pickup
 
 
-def _run_to_end(engine, watch=None, limit=400):
-    """Step until every task is done; `watch(engine)` after every step."""
-    while not engine.done:
-        assert engine.step_index < limit, "the run did not finish"
-        engine.step()
-        assert not engine.deadlocked
+def _run_to_end(sim, watch=None, limit=400):
+    """Step until every task is done; `watch(sim)` after every step."""
+    while not sim.controller.done:
+        assert sim.loop.step_index < limit, "the run did not finish"
+        sim.step()
+        assert not sim.controller.deadlocked
         if watch is not None:
-            watch(engine)
-    safety = engine.safety()
+            watch(sim)
+    safety = sim.world.safety()
     assert (safety["collisions"], safety["teleports"], safety["emergency_brakes"]) == (0, 0, 0)
 
 
@@ -47,26 +47,27 @@ def test_one_robot_does_one_task_end_to_end(tmp_path):
     scenario, pickup = _one_task()
     seen = []  # (state, parked, station)
 
-    def watch(engine):
-        seen.append((engine.fleet.state[0], bool(engine.states.parked[0]),
-                     engine.sim.station_of(0)))
+    def watch(sim):
+        seen.append((sim.controller.fleet.state[0], bool(sim.world.states.parked[0]),
+                     sim.world.sim.station_of(0)))
 
-    with cosim(scenario, tmp_path / "sumo") as engine:
-        stations = {s.name: s.sumo_id for s in engine.layout.stations}
-        _run_to_end(engine, watch)
-        while engine.fleet.state[0] is RobotState.RETURNING and engine.step_index < 400:
-            engine.step()  # the task is done; the robot still drives home
-            watch(engine)
-        task = engine.tasks[0]
-        assert engine.fleet.state[0] is RobotState.IDLE
-        home = engine.fleet.pos[0]
-        detail = engine.describe(0)  # what a deadlock report would say of it
+    with cosim(scenario, tmp_path) as sim:
+        stations = {s.name: s.sumo_id for s in sim.layout.stations}
+        _run_to_end(sim, watch)
+        while sim.controller.fleet.state[0] is RobotState.RETURNING and sim.loop.step_index < 400:
+            sim.step()  # the task is done; the robot still drives home
+            watch(sim)
+        task = sim.controller.tasks[0]
+        assert sim.controller.fleet.state[0] is RobotState.IDLE
+        home = sim.controller.fleet.pos[0]
+        # what a deadlock report would say of it
+        detail = {**sim.controller.describe(0, sim.loop.step_index), **sim.world.describe(0)}
         assert (detail["state"], detail["cell"]) == ("idle", home)
-        assert detail["lane"] == engine.cells[home].lane
+        assert detail["lane"] == sim.world.cells[home].lane
     phases = [(state, station) for state, parked, station in seen if parked]
     assert (RobotState.PICKING, stations[pickup]) in phases
     assert (RobotState.DROPPING, stations["W2.1"]) in phases
-    assert phases[-1] == (RobotState.IDLE, engine.station_of_cell[home])
+    assert phases[-1] == (RobotState.IDLE, sim.world.station_of_cell[home])
     # service (2 s = 2 steps) is spent parked at each station
     assert sum(1 for s, _ in phases if s is RobotState.PICKING) >= 2
     assert sum(1 for s, _ in phases if s is RobotState.DROPPING) >= 2
@@ -83,21 +84,21 @@ def test_robots_crossing_one_junction_never_share_it_on_foe_connections(tmp_path
     inside = []  # per step: the robots in the junction
     contended = []  # per step: one robot inside while the other waits at its stop line
 
-    def watch(engine):
-        robots = [r for r in range(2) if engine.states.junction[r] == f"j{junction}"]
+    def watch(sim):
+        robots = [r for r in range(2) if sim.world.states.junction[r] == f"j{junction}"]
         for r in robots:  # nobody is inside without its connection
-            assert engine.guard.where.get(r, ("",))[0] == f"j{junction}"
-        held = [engine.guard.where[r][1] for r in robots]
-        foes = engine.guard.foes[f"j{junction}"]
+            assert sim.world.guard.where.get(r, ("",))[0] == f"j{junction}"
+        held = [sim.world.guard.where[r][1] for r in robots]
+        foes = sim.world.guard.foes[f"j{junction}"]
         assert not any(foes[a, b] for a in held for b in held)
-        waiting = [r for r in range(2) if engine.approach_of_cell.get(engine.fleet.pos[r])
-                   == junction]
+        approach, pos = sim.controller.floor.approach_of_cell, sim.controller.fleet.pos
+        waiting = [r for r in range(2) if approach.get(pos[r]) == junction]
         inside.append(robots)
         contended.append(bool(robots) and any(r not in robots for r in waiting))
 
-    with cosim(scenario, tmp_path / "sumo") as engine:
-        _run_to_end(engine, watch)
-        assert engine.board.finished == 2
+    with cosim(scenario, tmp_path) as sim:
+        _run_to_end(sim, watch)
+        assert sim.controller.board.finished == 2
     entered = {r for robots in inside for r in robots}
     assert entered == {0, 1}  # both crossed it, one after the other or on compatible ways
     assert any(contended)  # and they did meet there
@@ -113,12 +114,12 @@ def test_three_robots_through_one_entryway_pass_one_at_a_time(tmp_path):
                for (_, t), w in zip(trips, working, strict=True)])
     holders, occupants = [], []
 
-    def watch(engine):
-        holders.append(engine.entry_holder.get(entry))
-        occupants.append([r for r in range(3) if engine.fleet.pos[r] == entry])
+    def watch(sim):
+        holders.append(sim.controller.entryways.entry_holder.get(entry))
+        occupants.append([r for r in range(3) if sim.controller.fleet.pos[r] == entry])
 
-    with cosim(scenario, tmp_path / "sumo") as engine:
-        _run_to_end(engine, watch)
+    with cosim(scenario, tmp_path) as sim:
+        _run_to_end(sim, watch)
     passed = []
     for step, robots in enumerate(occupants):
         assert len(robots) <= 1
@@ -130,55 +131,58 @@ def test_three_robots_through_one_entryway_pass_one_at_a_time(tmp_path):
     assert len(passed) == 3  # each went through once: one at a time, no interleaving
 
 
-def _moving_on_a_lane(engine, robot, steps=40):
+def _moving_on_a_lane(sim, robot, steps=40):
     """Step until `robot` cruises with at least 4 lane cells of its lane ahead."""
     for _ in range(steps):
-        engine.step()
-        states = engine.states
+        sim.step()
+        states = sim.world.states
         lane = states.lane_id(robot)
         if states.speed[robot] > 0.9 and lane[0] != ":" and states.on_road[robot]:
-            cells = engine.cells.lane_cells(lane)
-            if engine.fleet.pos[robot] in cells and (
-                    len(cells) - cells.index(engine.fleet.pos[robot]) > 4):
+            cells = sim.world.cells.lane_cells(lane)
+            if sim.controller.fleet.pos[robot] in cells and (
+                    len(cells) - cells.index(sim.controller.fleet.pos[robot]) > 4):
                 return
     raise AssertionError("the robot never cruised along a lane")
 
 
 def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
     scenario, pickup = _one_task()
-    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
-        _moving_on_a_lane(engine, 0)
-        lane = engine.states.lane_id(0)
-        cells = engine.cells.lane_cells(lane)
-        start = cells.index(engine.fleet.pos[0])
-        t = engine.step_index + 1
-        engine.downs, engine.ups = {t: [0]}, {t + 8: [0]}
+    faults, links, _ = scripted_faults(1)
+    with cosim(scenario, tmp_path, faults) as sim:
+        _moving_on_a_lane(sim, 0)
+        lane = sim.world.states.lane_id(0)
+        cells = sim.world.cells.lane_cells(lane)
+        start = cells.index(sim.controller.fleet.pos[0])
+        t = sim.loop.step_index + 1
+        links.downs, links.ups = {t: [0]}, {t + 8: [0]}
         for _ in range(7):
-            engine.step()
-        assert engine.states.speed[0] == 0.0
-        assert engine.states.lane_id(0) == lane
-        advanced = cells.index(engine.fleet.pos[0]) - start
-        assert 1 <= advanced <= engine.options.k
-        assert set(engine.closures[0]) >= set(cells[start: start + advanced + 1])
-        _run_to_end(engine)
-        assert engine.board.finished == 1
+            sim.step()
+        assert sim.world.states.speed[0] == 0.0
+        assert sim.world.states.lane_id(0) == lane
+        advanced = cells.index(sim.controller.fleet.pos[0]) - start
+        assert 1 <= advanced <= scenario.planner.k
+        closure = sim.controller.task_level.redundancy.closures[0]
+        assert set(closure) >= set(cells[start: start + advanced + 1])
+        _run_to_end(sim)
+        assert sim.controller.board.finished == 1
 
 
 def test_delayed_robot_is_held_for_its_step(tmp_path):
     scenario, pickup = _one_task()
-    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
-        _moving_on_a_lane(engine, 0)
-        t = engine.step_index + 1
-        engine.delays = {t: [0], t + 1: [0], t + 2: [0]}
-        engine.step()  # braking from cruise: it stops within its braking distance
-        assert engine.states.speed[0] == 0.0
-        pos = float(engine.states.pos[0])
-        engine.step()  # from standstill a delay keeps it exactly where it is
-        engine.step()
-        assert float(engine.states.pos[0]) == pos and engine.states.speed[0] == 0.0
-        engine.step()  # released
-        assert engine.states.speed[0] > 0.0
-        _run_to_end(engine)
+    faults, _, delays = scripted_faults(1)
+    with cosim(scenario, tmp_path, faults) as sim:
+        _moving_on_a_lane(sim, 0)
+        t = sim.loop.step_index + 1
+        delays.delays = {t: [0], t + 1: [0], t + 2: [0]}
+        sim.step()  # braking from cruise: it stops within its braking distance
+        assert sim.world.states.speed[0] == 0.0
+        pos = float(sim.world.states.pos[0])
+        sim.step()  # from standstill a delay keeps it exactly where it is
+        sim.step()
+        assert float(sim.world.states.pos[0]) == pos and sim.world.states.speed[0] == 0.0
+        sim.step()  # released
+        assert sim.world.states.speed[0] > 0.0
+        _run_to_end(sim)
 
 
 def test_lab_finishes_all_twelve_tasks_without_collisions(tmp_path):
@@ -201,7 +205,7 @@ def test_same_seed_same_tasks_csv(tmp_path):
 def test_sumo_controller_baseline_dispatches_the_same_tasks(tmp_path):
     scenario = strip_scenario(robots=6, tasks=8, seed=5)
     ours = run(scenario, engine="sumo")
-    theirs = run(scenario, engine="sumo", sumo=SumoOptions(controller="sumo"))
+    theirs = run(scenario, engine="sumo", controller="sumo")
     assert theirs.summary["controller"] == "sumo"
     assert [t["pickup"] for t in theirs.tasks] == [t["pickup"] for t in ours.tasks]
     # the first tasks go out while both fleets still stand where they started: the same
@@ -216,19 +220,19 @@ def test_sumo_controller_baseline_dispatches_the_same_tasks(tmp_path):
 def test_guard_invariant_on_a_busy_floor(tmp_path):
     scenario = strip_scenario(robots=10, tasks=16, level=1, seed=7)
 
-    def watch(engine):
-        states = engine.states
-        for r in range(engine.fleet.n):
+    def watch(sim):
+        states = sim.world.states
+        for r in range(sim.controller.fleet.n):
             junction = states.junction[r]
             if junction:
-                assert engine.guard.where.get(r, ("",))[0] == junction
-        for junction, held in engine.guard.held.items():
+                assert sim.world.guard.where.get(r, ("",))[0] == junction
+        for junction, held in sim.world.guard.held.items():
             links = list(held.values())
-            assert not engine.guard.foes[junction][links][:, links].any()
+            assert not sim.world.guard.foes[junction][links][:, links].any()
 
-    with cosim(scenario, tmp_path / "sumo") as engine:
-        _run_to_end(engine, watch, limit=600)
-        assert engine.board.finished == 16
+    with cosim(scenario, tmp_path) as sim:
+        _run_to_end(sim, watch, limit=600)
+        assert sim.controller.board.finished == 16
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow],
@@ -254,21 +258,23 @@ def test_discrete_baselines_run_in_sumo_too(tmp_path):
 def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
     scenario, _ = _one_task()
     checked = 0
-    with cosim(scenario, tmp_path / "sumo", engine=ScriptedFaults) as engine:
+    faults, _, delays = scripted_faults(1)
+    with cosim(scenario, tmp_path, faults) as sim:
         delayed_at = -1
-        while not engine.done and engine.step_index < 400:
-            t = engine.step_index + 1
-            at_stop_line = (engine.approach_of_cell.get(engine.fleet.pos[0]) is not None
-                            and 0 not in engine.passage)
+        while not sim.controller.done and sim.loop.step_index < 400:
+            t = sim.loop.step_index + 1
+            approach = sim.controller.floor.approach_of_cell
+            at_stop_line = (approach.get(sim.controller.fleet.pos[0]) is not None
+                            and 0 not in sim.world.passage)
             if at_stop_line and delayed_at != t - 1:
-                engine.delays = {t: [0]}
+                delays.delays = {t: [0]}
                 delayed_at = t
-                engine.step()
-                assert 0 not in engine.passage  # held: it asked for nothing
+                sim.step()
+                assert 0 not in sim.world.passage  # held: it asked for nothing
                 checked += 1
             else:
-                engine.step()
-        assert engine.done and engine.board.finished == 1
+                sim.step()
+        assert sim.controller.done and sim.controller.board.finished == 1
     assert checked >= 2  # it met junctions on the way, was held at them, and still got there
 
 
@@ -277,25 +283,25 @@ def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):
 
     import numpy as np
 
-    with cosim(strip_scenario(robots=4), tmp_path / "sumo") as engine:
-        lane = next(p.lane for p in engine.cells.places if p.kind == "lane"
-                    and len(engine.cells.lane_cells(p.lane)) >= 4)
-        c0, c1, c2 = engine.cells.lane_cells(lane)[1:4]
-        index = engine.states.lanes.index(lane)
-        bay = engine.fleet.pos[3]  # robot 3 stays parked unless a case puts it on the lane
+    with cosim(strip_scenario(robots=4), tmp_path) as sim:
+        lane = next(p.lane for p in sim.world.cells.places if p.kind == "lane"
+                    and len(sim.world.cells.lane_cells(p.lane)) >= 4)
+        c0, c1, c2 = sim.world.cells.lane_cells(lane)[1:4]
+        index = sim.world.states.lanes.index(lane)
+        bay = sim.controller.fleet.pos[3]  # robot 3 stays parked unless a case puts it on the lane
 
         def observed(cells, fronts):
             states = dataclasses.replace(
-                engine.states, cell=np.array(cells), pos=np.array(fronts, dtype=float),
+                sim.world.states, cell=np.array(cells), pos=np.array(fronts, dtype=float),
                 lane=np.full(4, index, dtype=np.int32))
-            return engine._observe(states)
+            return sim.world._observe(states)
 
-        e0, e1, e2 = (engine.cells[c].end for c in (c0, c1, c2))
+        e0, e1, e2 = (sim.world.cells[c].end for c in (c0, c1, c2))
         # room behind: the rear robot is given the cell behind, where most of its body is
         assert observed([c1, c1, c2, bay], [e1, e1 - 0.85, e2, 0]) == [c1, c0, c2, bay]
-        assert not engine._held_back(1)
+        assert 1 not in sim.world._behind
         # no room behind (a queue packed at 0.85 m): the front one counts as in the next cell
         assert observed([c1, c1, c0, bay], [e1, e1 - 0.85, e0 - 0.85, 0]) == [c2, c1, c0, bay]
         # no room either way: they share it, and the rear one is planned as staying
         assert observed([c1, c1, c0, c2], [e1, e1 - 0.85, e0 - 0.85, e2]) == [c1, c1, c0, c2]
-        assert engine._held_back(1) and not engine._held_back(0)
+        assert sim.world._behind == {1}  # planned as staying: the observation says so

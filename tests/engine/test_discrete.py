@@ -3,21 +3,18 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 from pathlib import Path
 
 import pytest
-from cosimhelp import SMALL_WAREHOUSES, small
+from cosimhelp import SMALL_WAREHOUSES, scripted_faults, small
 from hypothesis import HealthCheck, given, settings
 
+from whsumo.api import run, simulation
 from whsumo.config import load_scenario
-from whsumo.engine.discrete import DiscreteEngine, run_options
-from whsumo.engine.robots import RobotState
-from whsumo.engine.run import run
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.plan.redundancy import k_step_reach
-from whsumo.plan.tasks import Task
+from whsumo.plan.robots import RobotState
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -71,105 +68,98 @@ def test_same_seed_same_results(tmp_path):
     assert other.tasks != [dict(r, robot=int(r["robot"])) for r in tasks_a]
 
 
-def _engine(scenario):
-    layout = build_layout(scenario)
-    return DiscreteEngine(scenario, layout, run_options(scenario)), layout
-
-
 def test_disconnected_robot_moves_at_most_k_cells_then_resumes():
     scenario = small(robots=1, tasks=1, level=0).with_overrides(planner={"k": 3})
-    engine, layout = _engine(scenario)
-    fleet = engine.fleet
-    while not (fleet.state[0] is RobotState.TO_WORKING and len(set(fleet.last_plan[0])) > 4
-               and not layout.kind[fleet.pos[0]] == 2):
-        engine.step()
-        assert engine.step_index < 500
-    # the link drops now and does not come back by chance (f_c ~ 0; with one robot no other
-    # link can fail): the robot keeps its last plan, the coordinator closes its reach
-    engine.options = dataclasses.replace(engine.options, fc=1e-12)
-    start = fleet.pos[0]
-    sector = engine.sector_of[start]
-    fleet.connected[0] = False
-    fleet.moves_offline[0] = 0
-    reach = k_step_reach(fleet.last_plan[0], start, 3, engine.exitways[sector])
-    engine.closures[0] = reach
-    seen = [start]
-    for _ in range(8):
-        engine.step()
-        seen.append(fleet.pos[0])
-    moves = sum(1 for a, b in zip(seen, seen[1:], strict=False) if a != b)
-    assert 1 <= moves <= 3
-    assert set(seen) <= set(reach)
-    assert seen[-1] == seen[-2] == seen[-3]  # it stopped by itself
-    fleet.connected[0] = True
-    del engine.closures[0]
-    engine.options = dataclasses.replace(engine.options, fc=1.0)
-    while not engine.done:
-        engine.step()
-        assert engine.step_index < 800
-    assert engine.tasks[0].finished is not None and engine.conflicts == 0
+    faults, links, _ = scripted_faults(1)
+    with simulation(scenario, "discrete", faults=faults) as sim:
+        fleet, floor = sim.controller.fleet, sim.controller.floor
+        while not (fleet.state[0] is RobotState.TO_WORKING and len(set(fleet.last_plan[0])) > 4
+                   and not sim.layout.kind[fleet.pos[0]] == 2):
+            sim.step()
+            assert sim.loop.step_index < 500
+        # the link drops before the next step: the robot keeps its last plan, the coordinator
+        # closes its K-step reach along that plan
+        start, plan = fleet.pos[0], list(fleet.last_plan[0])
+        reach = k_step_reach(plan, start, 3, floor.exitways[floor.sector_of[start]])
+        links.downs = {sim.loop.step_index + 1: [0]}
+        seen = [start]
+        for _ in range(8):
+            sim.step()
+            seen.append(fleet.pos[0])
+            assert sim.controller.task_level.redundancy.closures[0] == reach
+            assert not fleet.connected[0] and not sim.world.faults.connected[0]
+        moves = sum(1 for a, b in zip(seen, seen[1:], strict=False) if a != b)
+        assert 1 <= moves <= 3
+        assert set(seen) <= set(reach)
+        assert seen[-1] == seen[-2] == seen[-3]  # it stopped by itself
+        links.ups = {sim.loop.step_index + 1: [0]}
+        while not sim.controller.done:
+            sim.step()
+            assert sim.loop.step_index < 800
+        assert 0 not in sim.controller.task_level.redundancy.closures
+        assert sim.controller.tasks[0].finished is not None
+        assert sim.world.safety() == {"conflicts": 0}
 
 
 def _contended_entryway():
-    """An engine with three robots parked in one sector, each sent to a task station of the
-    same neighbouring sector by the direct sector route: they contend for one entryway."""
-    scenario = small(robots=3, tasks=0, level=0)
-    layout = build_layout(scenario)
+    """(scenario, a, b): three robots parked in sector a, each sent at step 1 to a task
+    station of the neighbouring sector b by the direct sector route: they contend for one
+    entryway."""
+    base = small(robots=3, tasks=0, level=0)
+    layout = build_layout(base)
+    working = [s.name for s in layout.stations_of_kind("working")[:3]]
     for a in range(len(layout.sectors)):
         robots = [s for s in layout.stations_of_kind("robot") if layout.sector_of[s.cell] == a]
         for b in sorted(layout.sector_graph().successors(a)):
             tasks = [s for s in layout.stations_of_kind("task") if layout.sector_of[s.cell] == b]
             if len(robots) < 3 or len(tasks) < 3:
                 continue
-            engine = DiscreteEngine(scenario, layout, run_options(scenario))
-            fleet = engine.fleet
-            for robot in range(3):
-                fleet.pos[robot] = fleet.home[robot] = robots[robot].cell
-            index = {st.cell: i for i, st in enumerate(layout.stations)}
-            working = index[layout.stations_of_kind("working")[0].cell]
-            for robot in range(3):
-                fleet.advance(robot, RobotState.TO_PICKUP, 0)
-                fleet.home[robot] = None
-                fleet.task[robot] = Task(robot, 0, index[tasks[robot].cell], working)
-                engine._set_goal(robot, tasks[robot].cell)
-            if all(fleet.route[r] == [a, b] for r in range(3)):
-                return engine, a, b, [t.cell for t in tasks[:3]]
+            scenario = base.with_overrides(
+                fleet={"start": [s.name for s in robots[:3]]},
+                tasks={"fixed": [{"publish": 1, "pickup": t.name, "working": w}
+                                 for t, w in zip(tasks[:3], working, strict=True)]})
+            with simulation(scenario, "discrete") as sim:
+                sim.step()
+                if all(sim.controller.fleet.route[r] == [a, b] for r in range(3)):
+                    return scenario, a, b
     raise AssertionError("no sector pair with three robots and three task stations")
 
 
 def test_entryway_is_held_by_one_robot_at_a_time_and_all_pass():
-    engine, a, b, targets = _contended_entryway()
-    fleet = engine.fleet
-    exitway, entryway = engine.crossing[(a, b)]
-    holders, queued, arrived = [], 0, set()
-    for _ in range(80):
-        engine.step()
-        holder = engine.entry_holder.get(entryway)
-        holders.append(holder)
-        if holder is not None:
-            assert fleet.pos[holder] in (exitway, entryway)
-            # whoever is not the holder never stands in the entryway
-            assert all(fleet.pos[r] != entryway for r in range(3) if r != holder)
-            queued = max(queued, sum(1 for r in range(3) if r != holder
-                                     and engine.sector_of[fleet.pos[r]] == a))
-        arrived |= {r for r in range(3) if fleet.pos[r] == targets[r]}
-        if len(arrived) == 3:
-            break
+    scenario, a, b = _contended_entryway()
+    with simulation(scenario, "discrete") as sim:
+        controller = sim.controller
+        fleet = controller.fleet
+        exitway, entryway = controller.floor.crossing[(a, b)]
+        holders, queued, arrived = [], 0, set()
+        for _ in range(80):
+            sim.step()
+            holder = controller.entryways.entry_holder.get(entryway)
+            holders.append(holder)
+            if holder is not None:
+                assert fleet.pos[holder] in (exitway, entryway)
+                # whoever is not the holder never stands in the entryway
+                assert all(fleet.pos[r] != entryway for r in range(3) if r != holder)
+                queued = max(queued, sum(1 for r in range(3) if r != holder
+                                         and controller.floor.sector_of[fleet.pos[r]] == a))
+            arrived |= {r for r in range(3) if fleet.state[r] is RobotState.PICKING}
+            if len(arrived) == 3:
+                break
+        assert sim.world.safety() == {"conflicts": 0}
     assert arrived == {0, 1, 2}
     grants = [h for i, h in enumerate(holders) if h is not None and (i == 0 or holders[i - 1] != h)]
     assert sorted(grants) == [0, 1, 2]  # each robot was granted the entryway exactly once
     assert queued >= 1  # while one held it, another was still waiting on this side
-    assert engine.conflicts == 0
 
 
-def test_motion_delay_keeps_a_robot_in_place(monkeypatch):
+def test_motion_delay_keeps_a_robot_in_place():
     scenario = small(robots=2, tasks=4, level=0).with_overrides(uncertainty={"fm": 1.0})
-    engine, _ = _engine(scenario)
-    for _ in range(20):
-        before = list(engine.fleet.pos)
-        engine.step()
-        assert engine.fleet.pos == before  # f_m = 1: every robot ignores every command
-    assert any(t.assigned is not None for t in engine.tasks)
+    with simulation(scenario, "discrete") as sim:
+        for _ in range(20):
+            before = list(sim.controller.fleet.pos)
+            sim.step()
+            assert sim.controller.fleet.pos == before  # f_m = 1: every robot ignores every command
+        assert any(t.assigned is not None for t in sim.controller.tasks)
 
 
 def test_unknown_engine_is_bad_input():

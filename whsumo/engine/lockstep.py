@@ -1,12 +1,23 @@
-"""The discrete world's physics: robots move cell to cell, all at once, with onboard avoidance.
+"""The lock-step world: the paper's own model, robots move cell to cell, all at once.
 
-`resolve_moves` is what each robot's own sensors do in the paper's model: a robot moves into a
-cell only if the cell is free or its occupant leaves it in the same step (chains and full
-rotations move together); two robots heading for one cell, or a swap, stop. `count_conflicts`
-checks the result: vertex conflicts (two robots in one cell) and swaps, which must never happen.
+Each control step every robot either follows its command (the next cell of its plan), or,
+with its radio link down, the last plan it received for at most K moves, stopping early at
+its sector's exit-way (K-step redundancy on the robot's side), or, held by a motion delay,
+stays. The robots' onboard collision avoidance is `resolve_moves`: a robot moves into a cell
+only if the cell is free or its occupant leaves it in the same step (chains and full rotations
+move together); two robots heading for one cell, or a swap, stop. `count_conflicts` checks
+the result after every step: vertex conflicts (two robots in one cell) and swaps, which must
+never happen. This module never imports SUMO.
 """
 
 from __future__ import annotations
+
+import numpy as np
+
+from whsumo.engine.faults import FaultInjector
+from whsumo.layout.floor import Layout
+from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.redundancy import next_move_disconnected
 
 
 def resolve_moves(pos: list[int], target: dict[int, int]) -> tuple[int, list[int]]:
@@ -48,3 +59,80 @@ def count_conflicts(before: list[int], after: list[int]) -> int:
                 if cell != before[robot] and where.get(cell) is not None
                 and after[where[cell]] == before[robot] and where[cell] > robot)
     return vertex + swaps
+
+
+class LockstepWorld:
+    """The paper's discrete floor (see module doc), starting with robots in `start_cells`."""
+
+    name = "discrete"
+
+    def __init__(self, layout: Layout, start_cells: list[int], k: int,
+                 faults: FaultInjector) -> None:
+        self.layout = layout
+        self.k = k
+        self.faults = faults
+        self.pos = list(start_cells)
+        n = len(self.pos)
+        self.last_plan: list[list[int]] = [[c] for c in self.pos]
+        self.moves_offline = [0] * n
+        self.exitways = [frozenset(s.exitways) for s in layout.sectors]
+        self.sector_of = layout.sector_of.tolist()
+        self.conflicts = 0
+        self.steps_done = 0
+        self._delayed = np.zeros(n, dtype=bool)
+        self._link_step = 0  # the step whose link faults have been drawn
+        self._link_events: list[FaultEvent] = []
+
+    def observe(self) -> Observation:
+        step = self.steps_done + 1
+        if self._link_step < step:
+            self._link_events = self.faults.links(step)
+            self._link_step = step
+            for event in self._link_events:
+                if event.kind == LINK_LOST:
+                    self.moves_offline[event.robot] = 0
+        return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
+                           delayed=self._delayed, events=tuple(self._link_events))
+
+    def apply(self, commands: Commands) -> Observation:
+        if commands.park_at:
+            raise ValueError("the lock-step world has no routing of its own: the SUMO-routing "
+                             "baseline needs the SUMO world")
+        self.observe()  # the step's link faults come first, observed or not
+        step = self.steps_done + 1
+        connected = self.faults.connected
+        delayed, delay_events = self.faults.delays(step)
+        pos = self.pos
+        target = {}
+        for robot in range(len(pos)):
+            if connected[robot]:
+                plan = commands.plans.get(robot)
+                if plan is None:
+                    nxt = pos[robot]
+                else:
+                    self.last_plan[robot] = plan
+                    nxt = plan[1] if len(plan) > 1 else plan[0]
+            else:
+                nxt = next_move_disconnected(self.last_plan[robot], pos[robot],
+                                             self.moves_offline[robot], self.k,
+                                             self.exitways[self.sector_of[pos[robot]]])
+            if delayed[robot]:
+                nxt = pos[robot]
+            if nxt != pos[robot]:
+                target[robot] = nxt
+        before = list(pos)
+        stops, movers = resolve_moves(pos, target)
+        self.conflicts += count_conflicts(before, pos)
+        for robot in movers:
+            if not connected[robot]:
+                self.moves_offline[robot] += 1
+        self.steps_done = step
+        self._delayed = delayed
+        return Observation(step=step, cells=list(pos), connected=list(connected),
+                           delayed=delayed, events=tuple(delay_events), safety_stops=stops)
+
+    def safety(self) -> dict[str, int]:
+        return {"conflicts": self.conflicts}
+
+    def describe(self, robot: int) -> dict:
+        return {}

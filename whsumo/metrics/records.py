@@ -18,10 +18,12 @@ from typing import Any
 import numpy as np
 
 from whsumo.atomic import atomic_open
+from whsumo.plan.contract import FaultEvent
 
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup",
                 "working")
 TIMING_COLUMNS = ("cal_time",)
+FAULT_COLUMNS = ("step", "robot", "event", "duration")
 
 
 @dataclass
@@ -98,11 +100,11 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]],
-              steps: list[StepRecord], sector_heat: tuple[np.ndarray, np.ndarray] | None = None
-              ) -> None:
+              steps: list[StepRecord], sector_heat: tuple[np.ndarray, np.ndarray] | None = None,
+              faults: list[FaultEvent] | None = None) -> None:
     """Write summary.json, tasks.csv, steps.csv (and sector_heat.csv: per-sector mean and peak
-    heat over the run) into `out_dir`; summary.json goes last, so a folder with a
-    summary.json holds a complete run."""
+    heat over the run; faults.csv: step, robot, event, duration of every fault) into
+    `out_dir`; summary.json goes last, so a folder with a summary.json holds a complete run."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
 
@@ -129,9 +131,16 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
         for sector, (m, p) in enumerate(zip(mean, peak, strict=True)):
             writer.writerow([sector, f"{m:.6f}", f"{p:.6f}"])
 
+    def write_faults(handle) -> None:
+        writer = csv.writer(handle)
+        writer.writerow(FAULT_COLUMNS)
+        writer.writerows((e.step, e.robot, e.kind, e.duration) for e in faults)
+
     _atomic_write(out_dir / "tasks.csv", write_tasks)
     _atomic_write(out_dir / "steps.csv", write_steps)
     if sector_heat is not None:
         _atomic_write(out_dir / "sector_heat.csv", write_heat)
+    if faults is not None:
+        _atomic_write(out_dir / "faults.csv", write_faults)
     _atomic_write(out_dir / "summary.json",
                   lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"))

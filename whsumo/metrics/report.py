@@ -328,7 +328,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         doc.para("Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
                  "conflicts on its own, without whsumo's sectors, reservations or junction "
                  "guard; its collisions and deadlocks are the baseline's result.")
-    total = summary.get("options", {}).get("tasks", summary.get("tasks_published", 0))
+    total = summary.get("tasks_total", summary.get("tasks_published", 0))
     doc.table(["collisions", "teleports", "emergency brakes", "deadlocks", "conflicts",
                "onboard safety stops", "tasks unfinished"],
               [[_na(summary.get("collisions")), _na(summary.get("teleports")),

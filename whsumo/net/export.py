@@ -16,7 +16,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from whsumo.config import Scenario
+from whsumo._version import __version__
+from whsumo.config import Scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.layout.floor import Layout
@@ -159,9 +160,6 @@ def _write_all(scenario: Scenario, layout: Layout, work: Path, files: ExportFile
 
 def _write_manifest(scenario: Scenario, files: ExportFiles, counts: dict[str, int],
                     path: Path) -> None:
-    from whsumo import __version__
-    from whsumo.config import to_dict
-
     manifest = {
         "whsumo_export": 1, "whsumo": __version__, "sumo": sumo_version(),
         "scenario": scenario.name, "source": scenario.source, "sumocfg": files.sumocfg,

@@ -4,17 +4,43 @@
 edges are refreshed with one numpy expression per step; `route` is A* with the straight-line
 distance between sector centres as heuristic, which never overestimates because every weight is
 at least the edge's centre distance. Heap entries carry a counter so nodes are never compared.
+`SectorRouter` is the `Router` policy whsumo ships; `SectorRouting` is the controller part that
+keeps every robot's route on it.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
+from typing import Protocol
 
 import networkx as nx
 import numpy as np
 
+from whsumo.plan.entryways import EntrywayReservations
+from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import edge_weights
+from whsumo.plan.robots import MOVING_STATES, Fleet
+
+
+class Router(Protocol):
+    """The sector-level routing policy: paths over the sector graph G under the current traffic.
+
+    It sees the heat map h and the abnormal-robot map l once per step (`update`: numpy arrays
+    indexed by sector id) and answers `route` (a list of sector ids from `source` to `target`,
+    both included; a path may pass `source` or `target` on the way) and `cost` (the current
+    cost of a sector path, to decide when a route has become too dear and is planned again).
+    `route` must honour `first_hops` (the neighbours the robot can leave its sector towards)
+    and `last_hops` (the sectors `target` may be entered from, where its station is reachable)
+    and raise ValueError when no path exists.
+    """
+
+    def update(self, heat: np.ndarray, lost: np.ndarray) -> None: ...
+
+    def route(self, source: int, target: int, first_hops: list[int] | None = None,
+              last_hops: list[int] | None = None) -> list[int]: ...
+
+    def cost(self, path: list[int]) -> float: ...
 
 
 class SectorRouter:
@@ -111,3 +137,125 @@ class SectorRouter:
         path.append(source)
         path.reverse()
         return path
+
+
+class SectorRouting:
+    """Each robot's sector path to its goal, kept on the heat-map (the controller's routing part).
+
+    A robot's route is its list of sectors, current first, with the cost of each hop when it
+    was planned. It is planned when the robot gets a goal, advanced when the robot enters the
+    next sector and planned again there when the rest has become dearer than
+    `reroute_threshold` allows; a robot that cannot reach its exit-way from where it is gets a
+    new one. `unjam` sends robots stuck for `unjam_steps` out of another open exit. The sector
+    graph search itself is the `router` policy (`Router`: `SectorRouter` by default).
+    """
+
+    def __init__(self, floor: FloorIndex, fleet: Fleet, router: Router,
+                 entryways: EntrywayReservations, reroute_threshold: float,
+                 unjam_steps: int) -> None:
+        self.floor = floor
+        self.fleet = fleet
+        self.router = router
+        self.entryways = entryways
+        self.reroute_threshold = reroute_threshold
+        self.unjam_steps = unjam_steps
+        self.last_unjam = [0] * fleet.n
+
+    def probe(self, robot: int) -> int:
+        """The road cell a robot plans from: its cell, its bay's lane cell, or the entryway it
+        holds while still waiting outside."""
+        cell = self.fleet.pos[robot]
+        held = self.entryways.holding.get(robot)
+        if held is not None and cell != held:
+            return held
+        return self.floor.succ[cell][0] if self.floor.is_bay[cell] else cell
+
+    def reroute(self, robot: int, only: list[int] | None = None) -> None:
+        """Sector path from where the robot plans from to its goal, leaving by an exit it can
+        reach (one towards a sector in `only`, when that is possible)."""
+        fleet, floor = self.fleet, self.floor
+        goal = fleet.goal[robot]
+        probe = self.probe(robot)
+        sector = floor.sector_of[probe]
+        if floor.sector_of[goal] == sector and probe in floor.dist(goal):
+            route = [sector]
+        else:
+            hops = [n for n in floor.neighbours[sector]
+                    if probe in floor.dist(floor.crossing[(sector, n)][0])]
+            if only is not None and any(n in only for n in hops):
+                hops = [n for n in hops if n in only]
+            target = floor.sector_of[goal]
+            reach_goal = floor.dist(goal)
+            entries = [p for p in floor.predecessors[target]
+                       if floor.crossing[(p, target)][1] in reach_goal]
+            route = self.router.route(sector, target, hops, entries)
+        fleet.route[robot] = route
+        fleet.route_cost[robot] = [self.router.cost([a, b])
+                                   for a, b in zip(route, route[1:], strict=False)]
+
+    def unjam(self, t: int) -> None:
+        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
+
+        Rolling planning keeps every single move safe, but robots that U-turn between two
+        close junctions can wait on each other in a cycle; the paper's remedy for jams is to
+        route around them, which also breaks such cycles. Deterministic: no random kicks.
+        """
+        fleet, floor = self.fleet, self.floor
+        limit = self.unjam_steps
+        occupied = None
+        for robot in range(fleet.n):
+            if (fleet.state[robot] not in MOVING_STATES or not fleet.connected[robot]
+                    or t - fleet.last_progress[robot] < limit
+                    or t - self.last_unjam[robot] < limit):
+                continue
+            route = fleet.route[robot]
+            if len(route) < 2:
+                continue
+            self.last_unjam[robot] = t
+            if occupied is None:
+                occupied = set(fleet.pos)
+            # Another exit, and one that is open now: flipping between two blocked exits
+            # would keep the robot where it is.
+            sector = route[0]
+            open_hops = [n for n in floor.neighbours[sector] if n != route[1]
+                         and not occupied & set(floor.crossing[(sector, n)])]
+            if open_hops:
+                self.reroute(robot, only=open_hops)
+
+    def local_goal(self, robot: int, sector: int) -> int:
+        """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
+
+        Entering a new sector advances the route; if the rest of the route has become too
+        expensive (heat, abnormal robots) by more than the threshold, it is planned again.
+        """
+        fleet, floor = self.fleet, self.floor
+        route = fleet.route[robot]
+        if not route or route[0] != sector:
+            if len(route) > 1 and route[1] == sector:
+                route.pop(0)
+                fleet.route_cost[robot].pop(0)
+                if len(route) > 1:
+                    planned = sum(fleet.route_cost[robot])
+                    if self.router.cost(route) > (1.0 + self.reroute_threshold) * planned:
+                        self.reroute(robot)
+            else:
+                self.reroute(robot)
+            route = fleet.route[robot]
+        if len(route) == 1:
+            if self.probe(robot) in floor.dist(fleet.goal[robot]):
+                return fleet.goal[robot]
+            self.reroute(robot)
+            route = fleet.route[robot]
+            if len(route) == 1:
+                return fleet.goal[robot]
+        exit_cell = floor.crossing[(sector, route[1])][0]
+        if self.probe(robot) not in floor.dist(exit_cell):
+            # It cannot get there from where it is (in SUMO a robot committed to a junction
+            # crossing may end up past the branch its new route takes): route it again.
+            self.reroute(robot)
+            route = fleet.route[robot]
+            if len(route) == 1 or route[0] != sector:
+                return fleet.goal[robot] if len(route) == 1 else floor.crossing[
+                    (route[0], route[1])][0]
+            exit_cell = floor.crossing[(sector, route[1])][0]
+        return exit_cell

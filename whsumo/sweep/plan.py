@@ -13,7 +13,6 @@ its folder `runs/<key>/` and makes a sweep resumable.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import shlex
@@ -23,7 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from whsumo.config import Scenario, load_scenario, to_dict
+from whsumo.config import (
+    Scenario,
+    apply_overrides,
+    load_scenario,
+    parse_scenario,
+    resolve_scenario,
+    to_dict,
+)
 from whsumo.errors import InputError
 
 EXPERIMENTS = ("A", "B", "grid")
@@ -39,7 +45,7 @@ VARIANTS = ("heat", "shortest")
 RUN_FLAGS = (("robots", "--robots"), ("tasks", "--tasks"), ("frequency", "--frequency"),
              ("level", "--level"), ("fm", "--fm"), ("fc", "--fc"), ("k", "--k"), ("kh", "--kh"),
              ("kl", "--kl"), ("horizon", "--horizon"), ("no_rolling", "--no-rolling"),
-             ("max_steps", "--max-steps"), ("seed", "--seed"))
+             ("max_steps", "--max-steps"), ("step_length", "--step-length"), ("seed", "--seed"))
 RUN_OPTIONS = tuple(dest for dest, _ in RUN_FLAGS)
 
 
@@ -125,9 +131,7 @@ def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir
 def scenario_argument(scenario: str) -> tuple[str, Path]:
     """(what the recorded commands say, the file to load): a shipped name stays a name, a file
     path becomes absolute so the command works from any folder."""
-    from whsumo.cli import _scenario_path
-
-    path = _scenario_path(scenario)
+    path = resolve_scenario(scenario)
     if path != Path(scenario):
         return scenario, path
     return str(path.resolve()), path
@@ -138,8 +142,6 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
 
     Raises `InputError` for a bad list, experiment or override before anything runs.
     """
-    from whsumo.engine.cli_run import scenario_overrides
-
     _check_spec(spec)
     scenario_arg, path = scenario_argument(spec.scenario)
     base = load_scenario(path)
@@ -161,8 +163,7 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
                                    seed=seed)
                     if variant == "shortest":
                         options.update(kh=0.0, kl=0.0)
-                    scenario = base.with_overrides(
-                        **scenario_overrides(argparse.Namespace(**options)))
+                    scenario = apply_overrides(base, options)
                     config = to_dict(scenario)
                     key = config_key(spec.engine, config)
                     command = run_command(scenario_arg, spec.engine, options, runs_dir / key)
@@ -180,8 +181,6 @@ def root_seed(spec: SweepSpec) -> int:
 
 def first_scenario(points: list[RunPoint]) -> Scenario:
     """The scenario of the first point (its floor is every point's floor)."""
-    from whsumo.config import parse_scenario
-
     return parse_scenario(points[0].config, source="--override")
 
 

@@ -48,7 +48,7 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dic
     for column in (*INDEX_COLUMNS, "p95_cal_time", "tasks_published", "tasks_finished",
                    "conflicts", "deadlocks", "safety_stops", "steps", "outcome", "wall_time_s"):
         row[column] = summary.get(column, "")
-    total = summary.get("options", {}).get("tasks", summary.get("tasks_published", 0))
+    total = summary.get("tasks_total", summary.get("tasks_published", 0))
     row["tasks_total"] = total
     row["tasks_unfinished"] = total - summary.get("tasks_finished", 0)
     # The discrete engine has neither (its moves are checked cell by cell): empty = n.a.

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo.atomic import write_atomic
+from whsumo.layout import build_layout, validate_layout
 from whsumo.sweep.executors import make_backend
 from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
 from whsumo.sweep.results import read_summary, result_row, write_results
@@ -63,8 +64,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
     `executor` is "local" (`workers` processes; 1 = in this process; default: every core) or
     "dask" (`scheduler` address). A KeyboardInterrupt is caught: the outcome says what was cut.
     """
-    from whsumo.layout import build_layout, validate_layout
-
     directory = Path(out_dir)
     points = plan_runs(spec, directory)
     # The floor is the same at every point: a broken one is bad input, not 130 failed runs.

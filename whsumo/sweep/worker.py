@@ -23,6 +23,9 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from whsumo.api import run
+from whsumo.config import parse_scenario
+
 FAIL_ENV = "WHSUMO_SWEEP_FAIL"
 
 
@@ -32,9 +35,6 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
     started = time.perf_counter()
     try:
         _injected_failure(job["label"], job["key"])
-        from whsumo.config import parse_scenario
-        from whsumo.engine.run import run
-
         scenario = parse_scenario(job["config"], source=f"sweep run {job['label']}")
         with tempfile.TemporaryDirectory(prefix="whsumo-run-") as tmp:
             run(scenario, engine=job["engine"], out_dir=tmp)

@@ -1,5 +1,4 @@
-"""The `whsumo sweep` and `whsumo report` subcommands: thin shells over whsumo.sweep and
-whsumo.metrics.report.
+"""`whsumo sweep` and `whsumo report`: thin shells over whsumo.sweep and whsumo.metrics.report.
 
 `sweep` takes every `whsumo run` option (shared by all runs), the lists to sweep and where to run;
 it prints a progress bar on a terminal and a short end summary, and exits 0 when every run
@@ -14,7 +13,21 @@ import os
 import sys
 from pathlib import Path
 
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from whsumo.api import ENGINES
+from whsumo.cli.common import add_run_options, add_scenario, run_options
 from whsumo.errors import InputError
+from whsumo.metrics.report import write_report
+from whsumo.sweep import plan_runs, run_sweep
+from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, root_seed
 
 SWEEP_HELP = """\
 Experiments (--experiments, default A,B: the paper's two):
@@ -28,11 +41,8 @@ Results: DIR/results.csv, DIR/runs/<key>/ per run; rerunning the same command re
 """
 
 
-def add_sweep_parsers(sub, add_scenario) -> None:
+def add_parsers(sub) -> None:
     """Register `whsumo sweep` and `whsumo report`."""
-    from whsumo.engine.cli_run import ENGINES, add_run_options
-    from whsumo.sweep.plan import DEFAULT_TRIALS
-
     sweep = sub.add_parser(
         "sweep", help="run the paper's experiments (indices vs task frequency and vs "
         "uncertainty level), in parallel and resumable",
@@ -78,12 +88,9 @@ def add_sweep_parsers(sub, add_scenario) -> None:
     report.set_defaults(handler=_cmd_report)
 
 
-def sweep_spec(args: argparse.Namespace):
+def sweep_spec(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the parsed options describe."""
-    from whsumo.sweep.plan import RUN_OPTIONS, SweepSpec
-
-    options = {dest: getattr(args, dest) for dest in RUN_OPTIONS
-               if getattr(args, dest, None) not in (None, False) and dest != "seed"}
+    options = {k: v for k, v in run_options(args).items() if k != "seed"}
     return SweepSpec(scenario=args.scenario, engine=args.engine,
                      experiments=tuple(_words(args.experiments)),
                      frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
@@ -92,9 +99,6 @@ def sweep_spec(args: argparse.Namespace):
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from whsumo.sweep import plan_runs, run_sweep
-    from whsumo.sweep.plan import root_seed
-
     spec = sweep_spec(args)
     out = Path(args.out or f"sweeps/{Path(spec.scenario).stem}-{spec.engine}-s{root_seed(spec)}")
     if args.dry_run:
@@ -146,15 +150,6 @@ def _progress_bar(quiet: bool):
     """A rich progress bar over runs on a terminal; nothing elsewhere."""
     if quiet or not sys.stderr.isatty():
         return None, lambda: None
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
                    TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
                    transient=True)
@@ -168,8 +163,6 @@ def _progress_bar(quiet: bool):
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from whsumo.metrics.report import write_report
-
     result = write_report(args.directory)
     print(f"report: {result.markdown} and {result.html} ({len(result.figures)} figures)")
     for note in result.notes:

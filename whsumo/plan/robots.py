@@ -1,4 +1,4 @@
-"""The robot life cycle as an explicit state machine, and the fleet's per-robot state arrays.
+"""The robot life cycle as an explicit state machine, and the controller's per-robot state.
 
 IDLE (parked at a robot station) -> TO_PICKUP -> PICKING -> TO_WORKING -> DROPPING -> RETURNING
 -> IDLE; a robot that delivered is free at once (C5): from DROPPING it either takes its next task
@@ -36,7 +36,10 @@ SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
 
 
 class Fleet:
-    """Per-robot state in plain lists indexed by robot id (cheap to read in the step loop)."""
+    """What the controller knows and has decided of every robot, in plain lists indexed by robot
+    id (cheap to read in the step loop): the cell the world last reported, the life-cycle state,
+    task, goal, reserved robot station, remaining service, sector route and its costs, the radio
+    link as the controller sees it, the last plan it sent and the step of its last progress."""
 
     def __init__(self, start_cells: list[int]) -> None:
         n = len(start_cells)
@@ -51,7 +54,6 @@ class Fleet:
         self.route_cost: list[list[float]] = [[] for _ in range(n)]
         self.connected = [True] * n
         self.last_plan: list[list[int]] = [[c] for c in start_cells]
-        self.moves_offline = [0] * n
         self.last_progress = [0] * n
 
     def advance(self, robot: int, new: RobotState, step: int) -> None:

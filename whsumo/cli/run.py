@@ -1,8 +1,9 @@
-"""The `whsumo run` subcommand: options shared by every engine, progress, and the end summary.
+"""The `whsumo run` subcommand: options, progress, and the end summary.
 
-Options override the scenario file by building a new scenario (`Scenario.with_overrides`); the
-run folder gets summary.json, tasks.csv and steps.csv. Exit code 0 when every task finished with
-no conflict and no deadlock, 1 when the run ended otherwise, 2 for bad input.
+Options override the scenario file by building a new scenario (`whsumo.config.apply_overrides`
+from a plain dict); the run folder gets summary.json, tasks.csv, steps.csv and the rest (see
+`whsumo.api.run`). Exit code 0 when every task finished with no conflict and no deadlock, 1
+when the run ended otherwise, 2 for bad input.
 """
 
 from __future__ import annotations
@@ -12,47 +13,24 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from whsumo.engine.run import CONTROLLERS, ENGINES
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from whsumo.api import CONTROLLERS, ENGINES, run
+from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.config import apply_overrides, load_scenario, resolve_scenario
+from whsumo.errors import InputError
 
 
-def add_run_options(parser: argparse.ArgumentParser) -> None:
-    """The scenario overrides every engine accepts (also used by `whsumo sweep`)."""
-    group = parser.add_argument_group("scenario overrides")
-    group.add_argument("--robots", type=int, help="fleet size (robots start spread over the "
-                       "robot stations)")
-    group.add_argument("--tasks", type=int, help="number of online tasks")
-    group.add_argument("--frequency", type=float, help="tasks published per control step")
-    group.add_argument("--level", type=int, choices=range(0, 6), metavar="L",
-                       help="uncertainty level 1-5 of the paper (0 = no faults)")
-    group.add_argument("--fm", type=float, help="fraction of robots delayed each step "
-                       "(overrides the level)")
-    group.add_argument("--fc", type=float, help="probability a disconnected robot reconnects "
-                       "each step (overrides the level)")
-    group.add_argument("--k", type=int, help="K-step redundancy")
-    group.add_argument("--kh", type=float, help="heat weight k_h (0 with --kl 0: shortest-path "
-                       "baseline)")
-    group.add_argument("--kl", type=float, help="abnormal-robot weight k_l")
-    group.add_argument("--horizon", type=int, help="space-time planning window (steps)")
-    group.add_argument("--no-rolling", action="store_true",
-                       help="baseline: plan each leg once and wait on conflict, no rolling "
-                       "replanning")
-    group.add_argument("--max-steps", type=int, help="stop a run that has not finished by then")
-    group.add_argument("--seed", type=int, help="root seed of every random draw")
-
-
-def add_run_parser(sub, add_scenario) -> None:
+def add_parser(sub) -> None:
     """Register `whsumo run`."""
-    run = sub.add_parser("run", help="run a scenario: tasks, planner, robots; writes "
-                         "summary.json, tasks.csv, steps.csv",
-                         description="Run the lifelong warehouse on a scenario.")
-    add_scenario(run, optional=True)
-    run.add_argument("--engine", choices=ENGINES, default="sumo",
-                     help="sumo: SUMO moves the robots, whsumo commands them (default); "
-                     "discrete: the paper's lock-step model, no SUMO")
-    sumo = run.add_argument_group("SUMO engine")
-    sumo.add_argument("--step-length", type=float, metavar="S",
-                      help="SUMO step length in seconds (default: the scenario's sim."
-                      "step_length_s); several SUMO steps make one control step")
+    parser = sub.add_parser("run", help="run a scenario: tasks, planner, robots; writes "
+                            "summary.json, tasks.csv, steps.csv",
+                            description="Run the lifelong warehouse on a scenario.")
+    add_scenario(parser, optional=True)
+    parser.add_argument("--engine", choices=ENGINES, default="sumo",
+                        help="sumo: SUMO moves the robots, whsumo commands them (default); "
+                        "discrete: the paper's lock-step model, no SUMO")
+    sumo = parser.add_argument_group("SUMO engine")
     sumo.add_argument("--gui", action="store_true",
                       help="watch the run in sumo-gui (through traci; needs a display)")
     sumo.add_argument("--sumo-output", action="store_true",
@@ -61,54 +39,25 @@ def add_run_parser(sub, add_scenario) -> None:
     sumo.add_argument("--controller", choices=CONTROLLERS, default="whsumo",
                       help="whsumo: the hierarchical planner (default); sumo: baseline, SUMO "
                       "routes and resolves conflicts on its own (may collide or lock up)")
-    run.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>)")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_run_options(run)
-    run.set_defaults(handler=_cmd_run)
-
-
-def scenario_overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """The scenario sections the CLI options replace."""
-    sections: dict[str, dict[str, Any]] = {"fleet": {}, "tasks": {}, "uncertainty": {},
-                                           "planner": {}, "sim": {}}
-    pairs = [("robots", "fleet", "robots"), ("tasks", "tasks", "count"),
-             ("frequency", "tasks", "frequency"), ("level", "uncertainty", "level"),
-             ("fm", "uncertainty", "fm"), ("fc", "uncertainty", "fc"), ("k", "planner", "k"),
-             ("kh", "planner", "kh"), ("kl", "planner", "kl"),
-             ("horizon", "planner", "horizon"), ("max_steps", "sim", "max_steps")]
-    for option, section, key in pairs:
-        value = getattr(args, option, None)
-        if value is not None:
-            sections[section][key] = value
-    if getattr(args, "robots", None) is not None:
-        sections["fleet"]["start"] = "spread"
-    if getattr(args, "no_rolling", False):
-        sections["planner"]["rolling"] = False
-    out: dict[str, Any] = {k: v for k, v in sections.items() if v}
-    if getattr(args, "seed", None) is not None:
-        out["seed"] = args.seed
-    return out
+    parser.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(parser)
+    parser.set_defaults(handler=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from whsumo.api import load_scenario
-    from whsumo.cli import _scenario_path
-    from whsumo.engine.run import SumoOptions, run
-    from whsumo.errors import InputError
-
     if args.engine == "discrete" and (args.gui or args.sumo_output
                                       or args.step_length is not None):
         raise InputError("--engine", "engine", "--gui, --sumo-output and --step-length need "
                          "--engine sumo")
-    scenario = load_scenario(_scenario_path(args.scenario))
-    scenario = scenario.with_overrides(**scenario_overrides(args))
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = apply_overrides(scenario, run_options(args))
     label = args.engine if args.controller == "whsumo" else f"{args.engine}-{args.controller}"
     out = Path(args.out or f"runs/{scenario.name}-{label}-s{scenario.seed}")
-    sumo = SumoOptions(step_length_s=args.step_length, gui=args.gui,
-                       sumo_output=args.sumo_output, controller=args.controller)
     progress, close = _progress_bar(scenario, args.quiet)
     try:
-        result = run(scenario, engine=args.engine, progress=progress, out_dir=out, sumo=sumo)
+        result = run(scenario, engine=args.engine, controller=args.controller, gui=args.gui,
+                     sumo_output=args.sumo_output, progress=progress, out_dir=out)
     finally:
         close()
     print_summary(result.summary, out)
@@ -123,8 +72,6 @@ def _progress_bar(scenario, quiet: bool):
     """A rich progress bar over finished tasks on a terminal; nothing elsewhere."""
     if quiet or not sys.stderr.isatty():
         return None, lambda: None
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TextColumn("step {task.fields[step]} waiting {task.fields[waiting]} "
                               "lost {task.fields[lost]}{task.fields[safety]}"),

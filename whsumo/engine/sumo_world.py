@@ -1,9 +1,9 @@
-"""The SUMO co-simulation engine: the discrete engine's controller, with SUMO as the world.
+"""The SUMO world: SUMO moves the robots, with its own kinematics, through the sim layer.
 
-Every control step the controller (publish, faults, heat, allocation, routing, entryways,
-rolling per-sector planning: `DiscreteEngine`, unchanged) plans from where the robots really
-are; this module turns each connected robot's plan into SUMO commands, lets SUMO move the fleet
-for one control step with its own kinematics, and reads back where every robot got to.
+Every control step the controller plans from where the robots really are (this world's
+observation); `apply` turns each connected robot's plan into SUMO commands, lets SUMO move the
+fleet for one control step, and reads back where every robot got to. The faults of the step
+(`FaultInjector`) hold delayed robots; robots whose link is down get no commands.
 
 Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 - a movement authority at the end of the farthest cell the plan reaches without waiting in the
@@ -20,26 +20,32 @@ Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
 - a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
   is driven out when nobody is in or heading for its access cell (SUMO then lets it in at a gap);
 - a delayed robot is held for the step; a disconnected robot gets nothing and stops at its last
-  authority by itself. The coordinator closes, besides the K-step closure, every cell up to that
-  authority (a junction crossing cannot be stopped halfway).
+  authority by itself. The observation reports those cells with the link loss, so the
+  coordinator closes, besides the K-step closure, every cell up to that authority (a junction
+  crossing cannot be stopped halfway);
+- the SUMO-routing baseline's commands (`Commands.park_at`) send a robot to its station on
+  SUMO's own fastest route, once per goal.
 
 Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
 robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
 giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of), or, when that is taken, the front one the next cell.
+junction cell it is still coming out of), or, when that is taken, the front one the next cell;
+a rear robot that cannot be told apart from the one ahead is reported as blocked behind it.
 Collisions, teleports and emergency brakes are SUMO's own counts, each event once.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from whsumo.config import Scenario
-from whsumo.engine.discrete import DiscreteEngine, RunOptions
+from whsumo.engine.faults import FaultInjector
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
+from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
 from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
 from whsumo.sim.places import edge_of_lane
@@ -49,23 +55,26 @@ BRAKE_MARGIN_M = 0.02  # slack on top of v^2 / 2 decel when shrinking an authori
 CLEAR_M = 0.02  # a rear this far into the exit lane has left the junction
 
 
-class SumoEngine(DiscreteEngine):
-    """The lifelong loop with SUMO moving the robots (`sim` must be open)."""
+class SumoWorld:
+    """SUMO moving the robots (`sim` must be open), robots starting at `start_cells`."""
 
-    def __init__(self, scenario: Scenario, layout: Layout, options: RunOptions,
-                 sim: SumoSim) -> None:
-        super().__init__(scenario, layout, options)
+    name = "sumo"
+
+    def __init__(self, scenario: Scenario, layout: Layout, start_cells: list[int],
+                 sim: SumoSim, faults: FaultInjector) -> None:
         self.sim = sim
+        self.faults = faults
         self.cells = sim.places.cells
         self.decel = scenario.robot.decel
         # a disconnected robot must stop within K cells on its last authority
-        self.lookahead = max(1, min(LOOKAHEAD_STEPS, options.k))
+        self.lookahead = max(1, min(LOOKAHEAD_STEPS, scenario.planner.k))
         self.robot_length = scenario.robot.length_m
         tables = junction_conflicts(sim.places.net_file)
         self.guard = JunctionGuard({j: _guard_foes(t) for j, t in tables.items()})
         self.link_index = {(t.junction, c.from_edge, c.to_edge): c.index
                            for t in tables.values() for c in t.connections}
         self.kind = layout.kind.tolist()
+        self.pred = [sorted(layout.graph.predecessors(c)) for c in range(layout.n_cells)]
         self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
         # robot -> (junction, lane before it, lane after it, first cell after it)
         self.passage: dict[int, tuple[str, str, str, int]] = {}
@@ -75,55 +84,75 @@ class SumoEngine(DiscreteEngine):
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
         self.shared_cells = 0  # observations of two fronts in one cell that could not be split
-        self._behind: set[int] = set()  # rear robots of such pairs on a lane (see _held_back)
+        self._behind: set[int] = set()  # rear robots of such pairs on a lane
+        self.steps_done = 0
+        self._delayed = np.zeros(len(start_cells), dtype=bool)
+        self._link_step = 0  # the step whose link faults have been drawn
+        self._link_events: list[FaultEvent] = []
+        self._authority: dict[int, list[int]] = {}
         self.states = sim.read_states()
-        observed = self._observe(self.states)
-        mismatched = [r for r in range(self.fleet.n) if observed[r] != self.fleet.pos[r]]
+        self.pos = self._observe(self.states)
+        mismatched = [r for r in range(len(start_cells)) if self.pos[r] != start_cells[r]]
         if mismatched:
             raise SimError(f"robots {mismatched[:5]} do not start where the floor puts them: "
                            "the export does not belong to this scenario")
 
-    # -- closure of a disconnected robot -----------------------------------------------------
-
-    def _closure(self, robot: int) -> list[int]:
-        cells = super()._closure(robot)
-        if self.states.parked[robot]:
-            return cells  # parked: its last authority led into the bay, it goes nowhere
-        extra = [c for c in self.committed.get(robot, ()) if c not in cells]
-        return cells + extra
-
-    def _previous_plan(self, robot: int, start: int) -> list[int]:
-        """Last step's plan re-anchored where the robot really is: SUMO robots lag their plans
-        (following gaps, braking, leaving bays) or, now and then, get a cell further; the rest
-        of the plan from their real cell is kept when it is still valid and as fast."""
-        plan = self.fleet.last_plan[robot]
-        if start not in plan:
-            return plan
-        k = plan.index(start)
-        # not moved: the same plan one step late, no longer than it was (an all-wait plan must
-        # still run out before the horizon, or it would be kept for ever)
-        return plan[k - 1:] if k > 0 else [start, *plan[:-1]]
-
     # -- the world step ----------------------------------------------------------------------
 
-    def _world_step(self, intents: dict[int, int], delayed: np.ndarray) -> tuple[int, list[int]]:
-        fleet = self.fleet
-        self._issue_commands([r for r in sorted(intents) if fleet.connected[r]], delayed)
+    def observe(self) -> Observation:
+        step = self.steps_done + 1
+        if self._link_step < step:
+            self._link_events = self.faults.links(step)
+            self._link_step = step
+            # A robot that has just lost its link may still drive to the end of its last
+            # authority (unless parked: then that authority led into its bay).
+            self._authority = {e.robot: self.committed.get(e.robot, [])
+                               for e in self._link_events if e.kind == LINK_LOST
+                               and not self.states.parked[e.robot]}
+        return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
+                           delayed=self._delayed, blocked_behind=frozenset(self._behind),
+                           authority=self._authority, events=tuple(self._link_events))
+
+    def apply(self, commands: Commands) -> Observation:
+        self.observe()  # the step's link faults come first, observed or not
+        step = self.steps_done + 1
+        connected = self.faults.connected
+        delayed, delay_events = self.faults.delays(step)
+        if commands.park_at:
+            self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
+        if commands.plans:
+            self._issue_commands([r for r in sorted(commands.plans) if connected[r]], delayed,
+                                 commands.plans)
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         events = self.sim.step()
-        self.conflicts = self.sim.totals["collisions"]  # in SUMO a conflict is a collision
-        self.collision_pairs.extend((self.step_index, a, b) for a, b in events.collision_pairs)
+        self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
         self._release_passages(states)
-        observed = self._observe(states)
-        movers = [r for r in range(fleet.n) if observed[r] != fleet.pos[r]]
-        fleet.pos[:] = observed
-        return events.emergency_stops + events.emergency_brakes, movers
+        self.pos = self._observe(states)
+        self.steps_done = step
+        self._delayed = delayed
+        return Observation(step=step, cells=list(self.pos), connected=list(connected),
+                           delayed=delayed, blocked_behind=frozenset(self._behind),
+                           events=tuple(delay_events),
+                           safety_stops=events.emergency_stops + events.emergency_brakes)
+
+    def _route_to_stations(self, goals: dict[int, int]) -> None:
+        """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""
+        for robot in sorted(goals):
+            station = self.station_of_cell[goals[robot]]
+            if self.sim.station_of(robot) == station or self.states.junction[robot]:
+                continue  # already heading there, or inside a junction (routed once out)
+            try:
+                edges = self.sim.route_to(robot, station)
+                self.sim.park_at(robot, station, edges, self.sim.places.service_s)
+            except SimError:
+                continue  # e.g. too close to brake for it now: tried again next step
 
     # -- plan -> commands --------------------------------------------------------------------
 
-    def _issue_commands(self, robots: list[int], delayed: np.ndarray) -> None:
+    def _issue_commands(self, robots: list[int], delayed: np.ndarray,
+                        plans: Mapping[int, Sequence[int]]) -> None:
         """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
 
         A robot's reach is checked against the cells the robots around it really hold and
@@ -131,15 +160,14 @@ class SumoEngine(DiscreteEngine):
         robot that lags its plan, or that the junction guard keeps waiting, is never driven
         into from behind: the planner's table says the cell is free, SUMO says it is not.
         """
-        fleet = self.fleet
         states = self.states
         claims: dict[int, list[tuple[int, int, bool]]] = defaultdict(list)
         commanded = set(robots)
-        for robot, cell in enumerate(fleet.pos):
+        for robot, cell in enumerate(self.pos):
             if self.kind[cell] == CellKind.LANE and robot not in commanded:
                 claims[cell].append((robot, 0, True))  # not moved by us this step: it stays
         self._claims = claims
-        self._occupant_of = {cell: robot for robot, cell in enumerate(fleet.pos)}
+        self._occupant_of = {cell: robot for robot, cell in enumerate(self.pos)}
         leader: dict[str, float] = {}
         for robot in np.flatnonzero(states.on_road).tolist():
             lane = states.lane_id(robot)
@@ -147,7 +175,7 @@ class SumoEngine(DiscreteEngine):
         self._lane_leader = leader
         wants = {}
         for robot in robots:
-            wants[robot] = self._want(robot, fleet.last_plan[robot])
+            wants[robot] = self._want(robot, plans[robot])
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -171,7 +199,7 @@ class SumoEngine(DiscreteEngine):
                 done.add(robot)
                 stack.pop()
 
-    def _want(self, robot: int, path: list[int]) -> list[int]:
+    def _want(self, robot: int, path: Sequence[int]) -> list[int]:
         """The cells `robot`'s plan drives it through next: up to `lookahead` moves
         without a wait; through a junction only when the plan crosses it without waiting, up
         to the first cell beyond; a robot already crossing, at least that far."""
@@ -218,7 +246,7 @@ class SumoEngine(DiscreteEngine):
         """Cut `want` at the first cell another robot holds or has been given, get the
         junction crossing from the guard, and command the rest."""
         kind, claims = self.kind, self._claims
-        start = self.fleet.pos[robot]
+        start = self.pos[robot]
         crossing = robot in self.passage
         reach: list[int] = []
         if delayed and not crossing:
@@ -395,12 +423,6 @@ class SumoEngine(DiscreteEngine):
                         self._behind.add(rear)  # it cannot move before the one ahead does
         return cells
 
-    def _held_back(self, robot: int) -> bool:
-        """A robot whose front shares its cell with a robot just ahead of it on its lane (no
-        way to tell them apart) is planned as staying: the planner then gives the moves to the
-        one in front, which is the only one SUMO can move."""
-        return robot in self._behind
-
     def _cell_ahead(self, cell: int, place) -> int | None:
         """The next cell of the same lane, if there is one."""
         return self._along_lane(cell, place.lane, 1)
@@ -425,9 +447,9 @@ class SumoEngine(DiscreteEngine):
     # -- results -----------------------------------------------------------------------------
 
     def describe(self, robot: int) -> dict:
-        out = super().describe(robot)
-        out.update(lane=self.states.lane_id(robot), pos=round(float(self.states.pos[robot]), 2))
-        return out
+        """Where SUMO has the robot: its lane and its front's position on it."""
+        return {"lane": self.states.lane_id(robot),
+                "pos": round(float(self.states.pos[robot]), 2)}
 
     def diagnostics(self) -> dict:
         """What a reader of a run needs to look into a collision or an odd observation."""
@@ -435,11 +457,11 @@ class SumoEngine(DiscreteEngine):
                 "shared_cell_observations": self.shared_cells}
 
     def safety(self) -> dict[str, int]:
-        """SUMO's event counts so far (final once the SUMO session is closed)."""
+        """SUMO's event counts so far (final once the SUMO session is closed); in SUMO a
+        conflict is a collision."""
         totals = self.sim.totals
-        self.conflicts = totals["collisions"]
-        return {"collisions": totals["collisions"], "teleports": totals["teleports"],
-                "emergency_brakes": totals["emergency_brakes"],
+        return {"conflicts": totals["collisions"], "collisions": totals["collisions"],
+                "teleports": totals["teleports"], "emergency_brakes": totals["emergency_brakes"],
                 "emergency_stops": totals["emergency_stops"]}
 
 

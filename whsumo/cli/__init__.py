@@ -1,0 +1,60 @@
+"""Layer 7, the command line: `whsumo validate | export | run | sweep | report`, a thin shell
+over the Python API.
+
+Every subcommand returns an exit code: 0 on success, 2 for bad input (one line on stderr naming
+file, key and reason, never a traceback), 1 when a run ends without finishing its tasks, 130 on
+Ctrl-C. CLI code lives only in this package: `floor` (validate, export), `run`, `sweep` (sweep,
+report); `common` holds what they share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from whsumo.cli import floor, run, sweep
+from whsumo.errors import InputError, SimError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="whsumo",
+        description="Simulate a robotic warehouse in SUMO, coordinated by the hierarchical "
+        "planner of Liu et al. 2018.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    floor.add_parsers(sub)
+    run.add_parser(sub)
+    sweep.add_parsers(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `whsumo` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except InputError as exc:
+        print(f"whsumo: error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("whsumo: interrupted", file=sys.stderr)
+        return 130
+    except SimError as exc:  # SUMO refused or lost something: a bug report, not bad input
+        print(f"whsumo: SUMO error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # e.g. `whsumo run | head`: the reader left, nothing is wrong
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
+    except Exception as exc:
+        if not _from_sumo_client(exc):
+            raise
+        # e.g. sumo-gui closed during a --gui run: traci's connection is gone
+        print(f"whsumo: SUMO error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+def _from_sumo_client(exc: BaseException) -> bool:
+    """Raised by libsumo or traci themselves (not wrapped by the sim layer)."""
+    return type(exc).__module__.split(".")[0] in ("libsumo", "traci")

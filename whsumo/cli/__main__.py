@@ -1,0 +1,7 @@
+"""`python -m whsumo.cli`: the `whsumo` command."""
+
+import sys
+
+from whsumo.cli import main
+
+sys.exit(main())

@@ -1,0 +1,31 @@
+"""The `World` protocol: what moves the robots, seen from the loop.
+
+A world turns commands into motion and reports what can be seen. `observe()` is the fleet at
+the start of the next control step: the faults that strike between steps (radio links lost and
+regained) have happened, and asking twice changes nothing. `apply(commands)` carries out that
+step (motion delays hold some robots; the rest follow their commands, or their last ones when
+their link is down) and returns the fleet after it. `safety()` is the world's own count of what
+must never happen (conflicts on the lock-step floor; collisions, teleports and emergency
+braking in SUMO), `describe(robot)` what it can say of one robot for a report. Worlds:
+`LockstepWorld` (the paper's model) and `SumoWorld` (SUMO through the sim layer).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from whsumo.plan.contract import Commands, Observation
+
+
+class World(Protocol):
+    """See the module doc."""
+
+    name: str
+
+    def observe(self) -> Observation: ...
+
+    def apply(self, commands: Commands) -> Observation: ...
+
+    def safety(self) -> dict[str, int]: ...
+
+    def describe(self, robot: int) -> dict: ...

@@ -1,0 +1,67 @@
+"""The data that passes between a world and a controller, and nothing else does.
+
+A world (the lock-step floor, or SUMO) tells the controller what it can see in an
+`Observation`; the controller answers with `Commands`. Neither reads the other's state: the
+controller never looks into SUMO, the world never looks at tasks, routes or reservations.
+
+- `Observation`: per robot the cell it is in (its front's cell on a lane, its bay when parked),
+  its radio link, whether a motion delay held it during the last step, whether it could not be
+  told apart from the robot just ahead of it (so it cannot move before that one does), and, for
+  robots whose link has just broken, the cells they may still drive through on what they were
+  last told (their movement authority); plus the fault events since the last observation and
+  the moves the robots' own collision avoidance refused in the last step.
+- `Commands`: per robot the cells planned for it over the horizon (`plans[r][0]` is the cell
+  the controller saw it in, `plans[r][1]` where it is to be after this step), the entryway it
+  holds into the next sector, and, for the SUMO-routing baseline only, a station to drive to
+  by the world's own routing. A robot without a command keeps doing what it was last told; a
+  robot whose link is down receives nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+LINK_LOST = "link_lost"
+LINK_BACK = "link_back"
+DELAY = "delay"
+
+
+@dataclass(frozen=True)
+class FaultEvent:
+    """A fault that struck one robot: `kind` is `link_lost`, `link_back` or `delay` (a motion
+    delay of `duration` control steps starting at `step`)."""
+
+    step: int
+    robot: int
+    kind: str
+    duration: int = 0
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller sees of the fleet (see module doc); arrays indexed by robot id.
+
+    `step` is the control step about to be planned (from `World.observe`) or just carried out
+    (from `World.apply`).
+    """
+
+    step: int
+    cells: Sequence[int]
+    connected: Sequence[bool]
+    delayed: np.ndarray
+    blocked_behind: frozenset[int] = frozenset()
+    authority: Mapping[int, Sequence[int]] = field(default_factory=dict)
+    events: tuple[FaultEvent, ...] = ()
+    safety_stops: int = 0
+
+
+@dataclass(frozen=True)
+class Commands:
+    """What the controller tells the robots this step (see module doc)."""
+
+    plans: Mapping[int, Sequence[int]] = field(default_factory=dict)
+    entryways: Mapping[int, int] = field(default_factory=dict)
+    park_at: Mapping[int, int] = field(default_factory=dict)

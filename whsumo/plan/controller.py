@@ -1,0 +1,89 @@
+"""The paper's controller, assembled from its parts (Liu et al. 2018, sections IV.A and IV.B).
+
+Every control step, `plan(observation) -> Commands` reads like the method:
+
+1. task level (`TaskLevel`): publish new tasks; take in link losses and reconnections (K-step
+   closures, `KStepRedundancy`); the heat map and the abnormal-robot map weight the sector
+   graph (`Router`); allocate tasks, greedily, to the nearest free robot (`Allocator`), each
+   with a sector route (`SectorRouting`);
+2. motion level: the coordinator prepares (jammed robots are routed around the jam); robots at
+   an exit-way are granted the next sector's entryway (`EntrywayReservations`); every sector
+   plans its robots (`Coordinator`: rolling CA*/CBS, or the plan-once baseline);
+3. the plans go out as commands: each robot's planned cells and the entryway it holds.
+
+After the world has carried out the step, `update(outcome)` takes in where the robots got to
+(arrivals, services, releases, deadlocks) and returns the step's `StepStatus`. The controller
+never reads a world's state: the observation is all it knows of the robots.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from whsumo.config import Scenario
+from whsumo.layout.floor import Layout
+from whsumo.plan.allocation import Allocator
+from whsumo.plan.contract import Commands, Observation
+from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
+from whsumo.plan.entryways import EntrywayReservations
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.plan_once import PlanOnceCoordinator
+from whsumo.plan.routing import Router, SectorRouter, SectorRouting
+from whsumo.plan.task_level import StepStatus, TaskLevel, TaskLevelReadout
+
+
+class HierarchicalController(TaskLevelReadout):
+    """Task level + motion level of the paper, with swappable allocation, sector routing and
+    motion coordination policies (the paper's by default, from the scenario's planner keys)."""
+
+    name = "whsumo"
+
+    def __init__(self, scenario: Scenario, layout: Layout, task_rng: np.random.Generator, *,
+                 allocator: Allocator | None = None, router: Router | None = None,
+                 coordinator: Coordinator | None = None, reanchor_plans: bool = False) -> None:
+        planner = scenario.planner
+        self.floor = floor = FloorIndex(layout)
+        self.task_level = TaskLevel(scenario, layout, floor, task_rng, allocator)
+        self.fleet = fleet = self.task_level.fleet
+        self.router = router if router is not None else SectorRouter(
+            floor.sector_graph, planner.kh, planner.kl)
+        self.entryways = EntrywayReservations(floor)
+        self.routing = SectorRouting(floor, fleet, self.router, self.entryways,
+                                     planner.reroute_threshold, planner.unjam_steps)
+        if coordinator is None:
+            coordinator = (RollingCoordinator(planner.horizon, reanchor_plans) if planner.rolling
+                           else PlanOnceCoordinator(planner.horizon))
+        self.coordinator = coordinator
+        coordinator.attach(ControllerParts(floor, fleet, self.routing, self.entryways,
+                                           self.task_level.redundancy))
+        self.task_level.set_goal = self._set_goal
+        self.task_level.link_back = coordinator.link_back
+
+    # -- one control step --------------------------------------------------------------------
+
+    def plan(self, observation: Observation) -> Commands:
+        """Task level, then motion level, for the step `observation.step` (module doc)."""
+        step = observation.step
+        task_level = self.task_level
+        task_level.publish(step)
+        task_level.take_link_events(observation)
+        self.router.update(*task_level.heat_maps())
+        task_level.allocate(step)
+        self.coordinator.prepare(step)
+        closed = task_level.redundancy.closed_cells()
+        self.entryways.release(self.fleet.pos)
+        self.entryways.grant(self.fleet, closed, self.coordinator.wanted_entryway)
+        plans = self.coordinator.plan(step, closed, observation.blocked_behind)
+        last_plan = self.fleet.last_plan
+        for robot, path in plans.items():
+            last_plan[robot] = path
+        return Commands(plans=plans, entryways=dict(self.entryways.holding))
+
+    def update(self, outcome: Observation) -> StepStatus:
+        """Take in the world after the step: entryways passed, arrivals, services."""
+        return self.task_level.update(outcome, release=self.entryways.release)
+
+    def _set_goal(self, robot: int, goal: int) -> None:
+        self.fleet.goal[robot] = goal
+        self.routing.reroute(robot)
+        self.coordinator.goal_set(robot)

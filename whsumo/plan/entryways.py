@@ -1,0 +1,49 @@
+"""Entryway reservation (paper, IV.B): a robot crosses into the next sector only with its grant.
+
+A robot at the exit-way of its sector asks the next sector for the entryway its route crosses
+into; the entryway is granted to one robot at a time, and never while it lies in a cell closed
+for a disconnected robot. The grant is held until the robot has passed the entryway (it is no
+longer in the exit-way or the entryway) or has gone another way. While it waits outside, the
+robot is planned by the sector it enters (it plans from the entryway it holds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Container, Sequence
+
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.robots import MOVING_STATES, Fleet
+
+
+class EntrywayReservations:
+    """Who holds which entryway: `entry_holder` (entryway cell -> robot) and its inverse
+    `holding` (robot -> entryway cell)."""
+
+    def __init__(self, floor: FloorIndex) -> None:
+        self.floor = floor
+        self.entry_holder: dict[int, int] = {}
+        self.holding: dict[int, int] = {}
+
+    def release(self, pos: Sequence[int]) -> None:
+        """An entryway is held until its robot has passed it (or gone another way)."""
+        exit_of_entry = self.floor.exit_of_entry
+        for entry, robot in list(self.entry_holder.items()):
+            if pos[robot] not in (entry, exit_of_entry[entry]):
+                del self.entry_holder[entry]
+                del self.holding[robot]
+
+    def grant(self, fleet: Fleet, closed: Container[int],
+              wanted: Callable[[int, int, int], int | None]) -> None:
+        """Grant free entryways to the robots that want one: `wanted(robot, cell, sector)` is
+        the entryway a connected, moving robot without a grant asks for now (None: none)."""
+        sector_of = self.floor.sector_of
+        for robot in range(fleet.n):
+            if (robot in self.holding or not fleet.connected[robot]
+                    or fleet.state[robot] not in MOVING_STATES):
+                continue
+            cell = fleet.pos[robot]
+            entry = wanted(robot, cell, sector_of[cell])
+            if entry is None or entry in self.entry_holder or entry in closed:
+                continue
+            self.entry_holder[entry] = robot
+            self.holding[robot] = entry

@@ -1,0 +1,111 @@
+"""The plan-once baseline coordinator: each leg is planned once, robots wait on conflict.
+
+When a robot gets a goal its whole cell path is fixed along its sector route (shortest inside
+each sector); every step it moves to the next cell of that path when the cell is free, and waits
+otherwise. It crosses into the next sector only with the entryway granted. When a disconnected
+robot's link is back, every robot of its sector is routed and planned again. No rolling
+replanning: this is what the paper's rolling planning is compared with (`--no-rolling`).
+"""
+
+from __future__ import annotations
+
+from whsumo.plan.coordination import (
+    ControllerParts,
+    sector_agents,
+    sector_reservations,
+)
+from whsumo.plan.motion import Agent, Reservations
+from whsumo.plan.robots import MOVING_STATES
+
+
+class PlanOnceCoordinator:
+    """Fixed paths per leg (`fixed_path`: robot -> cells), followed with waits."""
+
+    def __init__(self, horizon: int) -> None:
+        self.horizon = horizon
+        self.parts: ControllerParts | None = None
+        self.fixed_path: list[list[int]] = []
+
+    def attach(self, parts: ControllerParts) -> None:
+        self.parts = parts
+        self.fixed_path = [[] for _ in range(parts.fleet.n)]
+
+    def prepare(self, step: int) -> None:
+        return None
+
+    def goal_set(self, robot: int) -> None:
+        self.fixed_path[robot] = self._full_path(robot)
+
+    def link_back(self, robot: int) -> None:
+        """Its sector is routed and planned again, every connected robot on its way in it."""
+        parts = self.parts
+        fleet, sector_of = parts.fleet, parts.floor.sector_of
+        sector = sector_of[fleet.pos[robot]]
+        for r in range(fleet.n):
+            if (fleet.connected[r] and fleet.state[r] in MOVING_STATES
+                    and sector_of[fleet.pos[r]] == sector):
+                parts.routing.reroute(r)
+                self.fixed_path[r] = self._full_path(r)
+
+    def wanted_entryway(self, robot: int, cell: int, sector: int) -> int | None:
+        """The next cell of its fixed path, when that cell lies in the next sector."""
+        path = self.fixed_path[robot]
+        i = path.index(cell)
+        if i + 1 >= len(path) or self.parts.floor.sector_of[path[i + 1]] == sector:
+            return None
+        return path[i + 1]
+
+    def plan(self, step: int, closed: frozenset[int],
+             blocked_behind: frozenset[int]) -> dict[int, list[int]]:
+        parts = self.parts
+        by_sector, leaving = sector_agents(parts, closed, blocked_behind,
+                                           with_local_goals=False)
+        plans: dict[int, list[int]] = {}
+        for sector in sorted(by_sector):
+            reservations = sector_reservations(parts.fleet, leaving.get(sector, ()))
+            plans.update(self._plan_fixed(by_sector[sector], reservations, closed))
+        return plans
+
+    def _full_path(self, robot: int) -> list[int]:
+        """The whole cell path to the goal along the robot's current sector route."""
+        parts = self.parts
+        fleet, floor = parts.fleet, parts.floor
+        path = [fleet.pos[robot]]
+        route = fleet.route[robot]
+        for i, sector in enumerate(route):
+            goal = fleet.goal[robot] if i + 1 == len(route) else floor.crossing[
+                (sector, route[i + 1])][0]
+            dist = floor.dist(goal)
+            cell = path[-1]
+            while cell != goal:
+                options = [c for c in floor.succ[cell] if c in dist]
+                cell = min(options, key=lambda c: (dist[c], c))
+                path.append(cell)
+            if i + 1 < len(route):
+                path.append(floor.crossing[(sector, route[i + 1])][1])
+        return path
+
+    def _plan_fixed(self, agents: list[Agent], reservations: Reservations,
+                    closed: frozenset[int]) -> dict[int, list[int]]:
+        """Follow the fixed path, wait whenever the next cell is taken."""
+        sector_of, holding = self.parts.floor.sector_of, self.parts.entryways.holding
+        for agent in agents:
+            reservations.vertex[(agent.start, 0)] = agent.id
+            reservations.vertex.setdefault((agent.start, 1), agent.id)
+        plans = {}
+        for agent in sorted(agents, key=lambda a: a.priority):
+            if reservations.vertex.get((agent.start, 1)) == agent.id:
+                del reservations.vertex[(agent.start, 1)]
+            path = self.fixed_path[agent.id]
+            i = path.index(agent.start) if agent.start in path else len(path) - 1
+            nxt = path[i + 1] if i + 1 < len(path) else agent.start
+            crossing = sector_of[nxt] != sector_of[agent.start]
+            if (agent.halted or nxt in closed
+                    or not reservations.move_ok(agent.start, nxt, 0, agent.id)
+                    or (crossing and holding.get(agent.id) != nxt)):
+                nxt = agent.start
+            # The rest of the fixed path as the plan (the K-step closure reads only its first K
+            # moves; the SUMO world needs to see a junction crossing through to its exit).
+            plans[agent.id] = [agent.start, nxt] + path[i + 2: i + 1 + self.horizon]
+            reservations.vertex[(nxt, 1)] = agent.id
+        return plans

@@ -1,0 +1,23 @@
+"""The controller's swappable policies, one `typing.Protocol` each (the public extension API).
+
+- `Allocator` (`whsumo.plan.allocation`): which free robot takes which task; whsumo's is
+  `NearestFreeRobot`, the paper's greedy nearest-free-robot rule.
+- `Router` (`whsumo.plan.routing`): sector paths on the heat map; whsumo's is `SectorRouter`
+  (A* on w_ij = d_ij (1 + k_h h_j + k_l l_j)).
+- `Coordinator` (`whsumo.plan.coordination`): motion coordination per sector; whsumo's is
+  `RollingCoordinator` (rolling CA*/CBS), the plan-once baseline `PlanOnceCoordinator`.
+
+Pass your own to `whsumo.run(scenario, allocator=..., router=..., coordinator=...)`; each
+protocol's docstring says what the policy sees and what it must return. docs/policies.md has
+a worked example.
+"""
+
+from __future__ import annotations
+
+from whsumo.plan.allocation import Allocator, NearestFreeRobot
+from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
+from whsumo.plan.plan_once import PlanOnceCoordinator
+from whsumo.plan.routing import Router, SectorRouter
+
+__all__ = ["Allocator", "ControllerParts", "Coordinator", "NearestFreeRobot",
+           "PlanOnceCoordinator", "RollingCoordinator", "Router", "SectorRouter"]

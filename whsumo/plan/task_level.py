@@ -1,0 +1,270 @@
+"""The task level (paper, IV.A): tasks, the fleet's life cycle, allocation, the heat map.
+
+Once per control step, centrally: new tasks are published onto the task board (C3/C4 decide
+which may be assigned), the radio link events the world reported are taken in (K-step
+closures), the heat map h and the abnormal-robot map l are computed from where the robots are,
+and every task the allocation policy assigns goes to its robot. After the world has moved, the
+robots that reached their goals start their service (pick, drop), robots done with a service
+go on (C5: a robot that delivered takes its next task or returns to a free robot station), and
+robots that made no progress for `deadlock_steps` while connected are reported as deadlocked.
+
+Both controllers (the paper's `HierarchicalController` and the SUMO-routing baseline) share
+this part; they differ in how robots are brought to their goals (`set_goal`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from whsumo.config import Scenario
+from whsumo.layout import start_stations
+from whsumo.layout.floor import Layout
+from whsumo.plan.allocation import Allocator, NearestFreeRobot
+from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.heat import abnormal_map, heat_map
+from whsumo.plan.redundancy import KStepRedundancy
+from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
+from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
+
+DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
+
+
+@dataclass(frozen=True)
+class StepStatus:
+    """What the controller reports of one control step (the loop's observers record it)."""
+
+    step: int
+    heat: np.ndarray
+    delayed: int
+    lost: int
+    tasks_waiting: int
+    tasks_in_progress: int
+    tasks_finished: int
+    moving: int
+    safety_stops: int
+
+
+class TaskLevel:
+    """Task stream and board, the fleet's state, allocation, services and the heat map."""
+
+    def __init__(self, scenario: Scenario, layout: Layout, floor: FloorIndex,
+                 task_rng: np.random.Generator, allocator: Allocator | None = None) -> None:
+        self.floor = floor
+        self.layout = layout
+        self.stream = TaskStream(scenario.tasks, layout, task_rng)
+        self.board = TaskBoard(layout)
+        self.tasks: list[Task] = []
+        cells = [s.cell for s in start_stations(layout, scenario)][: scenario.fleet.robots]
+        self.fleet = Fleet(cells)
+        self.allocator = allocator if allocator is not None else NearestFreeRobot()
+        self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
+        self.service_steps = int(np.ceil(scenario.sim.service_s / scenario.sim.control_step_s
+                                         - 1e-9))
+        self.deadlock_steps = scenario.planner.deadlock_steps
+        self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
+        self.deadlocked: list[int] = []
+        self.heat = np.zeros(floor.n_sectors)
+        self.lost_map = np.zeros(floor.n_sectors)
+        self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
+        self._home_order: dict[int, list[int]] = {}
+        self.set_goal: Callable[[int, int], None] = self._goal_only
+        self.link_back: Callable[[int], None] = lambda robot: None
+
+    @property
+    def done(self) -> bool:
+        """Every task published and finished."""
+        return self.stream.exhausted and self.board.finished == len(self.tasks)
+
+    # -- before the move ---------------------------------------------------------------------
+
+    def publish(self, step: int) -> None:
+        published = self.stream.publish(step)
+        self.tasks.extend(published)
+        self.board.add(published)
+
+    def take_link_events(self, observation: Observation) -> None:
+        """Reconnections and link losses the world reported, in the order they happened."""
+        step = observation.step
+        fleet = self.fleet
+        for event in observation.events:
+            robot = event.robot
+            if event.kind == LINK_BACK:
+                fleet.connected[robot] = True
+                # time offline is not time stuck: the clock of its progress stood still meanwhile
+                since = self.redundancy.back(robot, step)
+                if fleet.last_progress[robot] < since:
+                    fleet.last_progress[robot] += step - since
+                self.link_back(robot)
+            elif event.kind == LINK_LOST:
+                fleet.connected[robot] = False
+                self.redundancy.lost(robot, step, fleet.last_plan[robot], fleet.pos[robot],
+                                     observation.authority.get(robot, ()))
+
+    def heat_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """(h, l): robots per sector (idle ones excluded) and abnormal robots per sector, each
+        over the sector's capacity."""
+        fleet = self.fleet
+        sectors = self.floor.sector_of_np[np.array(fleet.pos)]
+        counted = np.array([s is not RobotState.IDLE for s in fleet.state])
+        abnormal = self.delayed_prev | ~np.array(fleet.connected)
+        capacity = self.floor.capacity
+        self.heat = heat_map(sectors, counted, capacity)
+        self.lost_map = abnormal_map(sectors, abnormal, capacity)
+        return self.heat, self.lost_map
+
+    def allocate(self, step: int) -> None:
+        """Give the tasks C3 allows to free robots, as the allocation policy decides."""
+        fleet = self.fleet
+        free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
+        for task, working, robot in self.allocator.allocate(self.board.eligible(), free_at,
+                                                            self.floor):
+            if not fleet.is_free(robot):
+                raise RuntimeError(f"the allocator gave task {task.id} to robot {robot}, "
+                                   "which is not free")
+            self.board.assign(task, working, robot, step)
+            fleet.home[robot] = None  # leaves (or gives up) its robot station
+            fleet.task[robot] = task
+            fleet.advance(robot, RobotState.TO_PICKUP, step)
+            self.set_goal(robot, self.floor.station_cells[task.pickup])
+
+    def _goal_only(self, robot: int, goal: int) -> None:
+        self.fleet.goal[robot] = goal
+
+    # -- after the move ----------------------------------------------------------------------
+
+    def update(self, outcome: Observation, release: Callable[[list[int]], None] | None = None
+               ) -> StepStatus:
+        """Take in where the world moved the robots in step `outcome.step`: releases (through
+        `release`, with the new cells), arrivals, services, deadlocks."""
+        step = outcome.step
+        fleet = self.fleet
+        cells = outcome.cells
+        pos = fleet.pos
+        movers = [r for r in range(fleet.n) if cells[r] != pos[r]]
+        pos[:] = cells
+        if release is not None:
+            release(pos)
+        self._arrivals_and_service(step, movers)
+        active = np.array([s is not RobotState.IDLE for s in fleet.state])
+        self.delayed_prev = outcome.delayed & active
+        if step % DEADLOCK_CHECK_EVERY == 0:
+            self.deadlocked = self._deadlocks(step)
+        board = self.board
+        return StepStatus(
+            step=step, heat=self.heat, delayed=int(self.delayed_prev.sum()),
+            lost=sum(1 for c in fleet.connected if not c), tasks_waiting=len(board.waiting),
+            tasks_in_progress=board.assigned - board.finished, tasks_finished=board.finished,
+            moving=len(movers), safety_stops=outcome.safety_stops)
+
+    def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
+        fleet = self.fleet
+        for robot in movers:
+            fleet.last_progress[robot] = t
+            station = self.vacating.pop(robot, None)
+            if station is not None:
+                self.board.release(station)
+        for robot in range(fleet.n):
+            state = fleet.state[robot]
+            if state in MOVING_STATES and fleet.pos[robot] == fleet.goal[robot]:
+                if state is RobotState.TO_PICKUP:
+                    fleet.advance(robot, RobotState.PICKING, t)
+                    fleet.service_left[robot] = self.service_steps
+                elif state is RobotState.TO_WORKING:
+                    fleet.advance(robot, RobotState.DROPPING, t)
+                    fleet.service_left[robot] = self.service_steps
+                else:
+                    fleet.advance(robot, RobotState.IDLE, t)
+                    fleet.goal[robot] = None
+            elif state in SERVICE_STATES:
+                if fleet.service_left[robot] > 0:
+                    fleet.service_left[robot] -= 1
+                if fleet.service_left[robot] == 0 and fleet.connected[robot]:
+                    self._service_done(robot, t)
+
+    def _service_done(self, robot: int, t: int) -> None:
+        fleet = self.fleet
+        task = fleet.task[robot]
+        if fleet.state[robot] is RobotState.PICKING:
+            task.picked = t
+            task.state = TaskState.PICKED
+            fleet.advance(robot, RobotState.TO_WORKING, t)
+            self.set_goal(robot, self.floor.station_cells[task.working])
+            return
+        # The next task for this working station may not be sent here before this robot has
+        # left the bay: a robot waiting at the bay's lane cell would lock it in.
+        self.board.finish(task, t, keep_working=True)
+        self.vacating[robot] = task.working
+        fleet.task[robot] = None
+        # A station is taken when reserved or when a robot still stands in it.
+        taken = {h for h in fleet.home if h is not None}
+        robot_stations = self.floor.robot_station_cells
+        taken.update(p for p in fleet.pos if p in robot_stations)
+        home = self._free_robot_station(fleet.pos[robot], taken)
+        fleet.home[robot] = home
+        fleet.advance(robot, RobotState.RETURNING, t)
+        self.set_goal(robot, home)
+
+    def _free_robot_station(self, cell: int, taken: set[int]) -> int:
+        """The free robot station nearest to `cell` (C5: where a robot that delivered goes).
+
+        Nearest by floor distance (|dx| + |dy|), ordered once per working station with numpy;
+        a road search per delivery cost more than the rest of the step at 1000 robots, and a
+        returning robot is free for the next task anyway, so the choice is not critical.
+        """
+        order = self._home_order.get(cell)
+        if order is None:
+            x, y = self.layout.x, self.layout.y
+            stations = self.floor.robot_station_array
+            distance = np.abs(x[stations] - x[cell]) + np.abs(y[stations] - y[cell])
+            order = stations[np.argsort(distance, kind="stable")].tolist()
+            self._home_order[cell] = order
+        return next(station for station in order if station not in taken)
+
+    def _deadlocks(self, t: int) -> list[int]:
+        fleet = self.fleet
+        limit = self.deadlock_steps
+        return [r for r in range(fleet.n)
+                if fleet.state[r] is not RobotState.IDLE and fleet.connected[r]
+                and t - fleet.last_progress[r] > limit]
+
+    def describe(self, robot: int, step: int) -> dict:
+        """Where a robot is and what it is doing (for deadlock reports)."""
+        fleet = self.fleet
+        cell = fleet.pos[robot]
+        return {"robot": robot, "state": fleet.state[robot].value, "cell": cell,
+                "x": int(self.layout.x[cell]), "y": int(self.layout.y[cell]),
+                "goal": fleet.goal[robot], "waiting_steps": step - fleet.last_progress[robot]}
+
+
+class TaskLevelReadout:
+    """What the loop and a run's report read of a controller that has a `task_level`: whether
+    every task is done, who is deadlocked, the tasks, and a robot's description."""
+
+    task_level: TaskLevel
+
+    @property
+    def done(self) -> bool:
+        return self.task_level.done
+
+    @property
+    def tasks(self) -> list[Task]:
+        return self.task_level.tasks
+
+    @property
+    def board(self) -> TaskBoard:
+        return self.task_level.board
+
+    @property
+    def deadlocked(self) -> list[int]:
+        return self.task_level.deadlocked
+
+    @property
+    def published(self) -> int:
+        return self.task_level.stream.published
+
+    def describe(self, robot: int, step: int) -> dict:
+        return self.task_level.describe(robot, step)
