@@ -279,8 +279,9 @@ def shipped_scenario(name: str) -> Path:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; every problem is an `InputError` naming file and key."""
-    path = Path(path)
+    """Read and validate a scenario file (or a shipped scenario by name: "paper", "lab");
+    every problem is an `InputError` naming file and key."""
+    path = resolve_scenario(path) if isinstance(path, str) else Path(path)
     source = str(path)
     if not path.is_file():
         raise InputError(source, "", "no such file")
