@@ -182,3 +182,30 @@ def test_random_small_warehouses_finish_every_task_without_conflict(seed, robots
     assert summary["tasks_finished"] == 15
     assert sorted(row["task"] for row in result.tasks) == list(range(15))
     assert all(row["assigned"] != "" and row["robot"] != "" for row in result.tasks)
+
+
+def test_plan_once_replans_a_robot_observed_off_its_fixed_path():
+    """In SUMO the observation can put a robot one cell off the path it was given (the cell
+    behind, when two fronts share one): its fixed path is planned again from there, instead
+    of the run failing (it did, at 300 tasks on the paper floor)."""
+    scenario = small(robots=2, tasks=4, level=0).with_overrides(planner={"rolling": False})
+    with simulation(scenario, "discrete") as sim:
+        controller = sim.controller
+        fleet, floor, coordinator = controller.fleet, controller.floor, controller.coordinator
+
+        def off_path(robot):
+            """A road cell just behind the robot that its fixed path does not pass."""
+            if fleet.state[robot] is not RobotState.TO_PICKUP or floor.is_bay[fleet.pos[robot]]:
+                return None
+            return next((c for c in floor.pred[fleet.pos[robot]] if not floor.is_bay[c]
+                         and c not in coordinator.fixed_path[robot]), None)
+
+        while not any(off_path(r) is not None for r in range(2)):
+            sim.step()
+            assert sim.loop.step_index < 300
+        robot = next(r for r in range(2) if off_path(r) is not None)
+        cell = off_path(robot)
+        fleet.pos[robot] = cell  # as a SUMO observation would report it
+        coordinator.wanted_entryway(robot, cell, floor.sector_of[cell])
+        assert coordinator.fixed_path[robot][0] == cell
+        assert coordinator.fixed_path[robot][-1] == fleet.goal[robot]

@@ -104,7 +104,7 @@ def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     return barred
 
 
-def sector_agents(parts: ControllerParts, closed: frozenset[int],
+def sector_agents(parts: ControllerParts, step: int, closed: frozenset[int],
                   blocked_behind: frozenset[int], with_local_goals: bool
                   ) -> tuple[dict[int, list[Agent]], dict[int, list[int]]]:
     """The robots each sector plans now, and the robots leaving each sector through an
@@ -186,7 +186,8 @@ class RollingCoordinator:
              blocked_behind: frozenset[int]) -> dict[int, list[int]]:
         parts = self.parts
         floor, fleet = parts.floor, parts.fleet
-        by_sector, leaving = sector_agents(parts, closed, blocked_behind, with_local_goals=True)
+        by_sector, leaving = sector_agents(parts, step, closed, blocked_behind,
+                                           with_local_goals=True)
         plans: dict[int, list[int]] = {}
         for sector in sorted(by_sector):
             agents = by_sector[sector]

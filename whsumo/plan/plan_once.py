@@ -49,7 +49,7 @@ class PlanOnceCoordinator:
 
     def wanted_entryway(self, robot: int, cell: int, sector: int) -> int | None:
         """The next cell of its fixed path, when that cell lies in the next sector."""
-        path = self.fixed_path[robot]
+        path = self._path_through(robot, cell)
         i = path.index(cell)
         if i + 1 >= len(path) or self.parts.floor.sector_of[path[i + 1]] == sector:
             return None
@@ -58,13 +58,21 @@ class PlanOnceCoordinator:
     def plan(self, step: int, closed: frozenset[int],
              blocked_behind: frozenset[int]) -> dict[int, list[int]]:
         parts = self.parts
-        by_sector, leaving = sector_agents(parts, closed, blocked_behind,
+        by_sector, leaving = sector_agents(parts, step, closed, blocked_behind,
                                            with_local_goals=False)
         plans: dict[int, list[int]] = {}
         for sector in sorted(by_sector):
             reservations = sector_reservations(parts.fleet, leaving.get(sector, ()))
             plans.update(self._plan_fixed(by_sector[sector], reservations, closed))
         return plans
+
+    def _path_through(self, robot: int, cell: int) -> list[int]:
+        """The robot's fixed path, planned again from `cell` if it is no longer on it (in
+        SUMO a robot observed in the cell behind or ahead of where its path has it)."""
+        if cell not in self.fixed_path[robot]:
+            self.parts.routing.reroute(robot)
+            self.fixed_path[robot] = self._full_path(robot)
+        return self.fixed_path[robot]
 
     def _full_path(self, robot: int) -> list[int]:
         """The whole cell path to the goal along the robot's current sector route."""
@@ -96,8 +104,8 @@ class PlanOnceCoordinator:
         for agent in sorted(agents, key=lambda a: a.priority):
             if reservations.vertex.get((agent.start, 1)) == agent.id:
                 del reservations.vertex[(agent.start, 1)]
-            path = self.fixed_path[agent.id]
-            i = path.index(agent.start) if agent.start in path else len(path) - 1
+            path = self._path_through(agent.id, agent.start)
+            i = path.index(agent.start)
             nxt = path[i + 1] if i + 1 < len(path) else agent.start
             crossing = sector_of[nxt] != sector_of[agent.start]
             if (agent.halted or nxt in closed
