@@ -209,3 +209,32 @@ def test_plan_once_replans_a_robot_observed_off_its_fixed_path():
         coordinator.wanted_entryway(robot, cell, floor.sector_of[cell])
         assert coordinator.fixed_path[robot][0] == cell
         assert coordinator.fixed_path[robot][-1] == fleet.goal[robot]
+
+
+def test_a_robot_that_waited_longer_than_unjam_steps_is_planned_first():
+    """Priority ageing: the order is halted, in a junction, waited too long, the rest, kept
+    out of a junction; a robot planned last every step would otherwise never get a window."""
+    from whsumo.plan.coordination import sector_agents
+
+    scenario = small(robots=8, tasks=8, level=0).with_overrides(planner={"unjam_steps": 20})
+    with simulation(scenario, "discrete") as sim:
+        controller = sim.controller
+        fleet = controller.fleet
+        for _ in range(6):
+            sim.step()
+        parts = controller.coordinator.parts
+        step = sim.loop.step_index + 1
+        moving = [r for r in range(fleet.n) if fleet.state[r] in (
+            RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING)]
+        assert len(moving) >= 2
+        old = moving[-1]
+        fleet.last_progress[old] = step - 21  # no progress for 21 steps
+        by_sector, _ = sector_agents(parts, step, frozenset(), frozenset(), True)
+        agents = {a.id: a for agents in by_sector.values() for a in agents}
+        tiers = {r: agents[r].priority[0] for r in moving}
+        assert tiers[old] == 2  # aged: before every robot that is not halted or inside
+        assert all(t in (1, 3, 4) for r, t in tiers.items() if r != old)
+        fleet.last_progress[old] = step - 20  # exactly unjam_steps: not yet
+        by_sector, _ = sector_agents(parts, step, frozenset(), frozenset(), True)
+        agents = {a.id: a for agents in by_sector.values() for a in agents}
+        assert agents[old].priority[0] != 2

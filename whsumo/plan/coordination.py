@@ -113,8 +113,10 @@ def sector_agents(parts: ControllerParts, step: int, closed: frozenset[int],
 
     An agent's goal is its local goal (`SectorRouting.local_goal`) when `with_local_goals`,
     else NO_GOAL. Halted robots go first (they stay), then robots inside junctions (they must
-    move), then the rest nearest-to-goal first; robots kept out of a junction this step go
-    last, so their later plans never hold up the robots that were let in.
+    move), then robots that have waited longer than `unjam_steps` (priority ageing: a robot
+    that is always planned last, e.g. in a bay whose lane cell is a busy exit-way, would
+    otherwise never get a window), then the rest nearest-to-goal first; robots kept out of a
+    junction this step go last, so their later plans never hold up the robots let in.
     """
     fleet, floor = parts.fleet, parts.floor
     holding = parts.entryways.holding
@@ -122,6 +124,8 @@ def sector_agents(parts: ControllerParts, step: int, closed: frozenset[int],
     leaving: dict[int, list[int]] = defaultdict(list)
     barred = junction_admission(parts)
     sector_of, junction_cells = floor.sector_of, floor.junction_cells
+    ageing = parts.routing.unjam_steps
+    last_progress = fleet.last_progress
     for robot in range(fleet.n):
         if not fleet.connected[robot] or fleet.state[robot] not in MOVING_STATES:
             continue
@@ -135,7 +139,14 @@ def sector_agents(parts: ControllerParts, step: int, closed: frozenset[int],
         dist = floor.dist(goal).get(cell) if goal >= 0 else None
         halted = cell in closed or robot in blocked_behind
         no_enter = barred.get(robot, frozenset())
-        tier = 0 if halted else 1 if cell in junction_cells else 3 if no_enter else 2
+        if halted:
+            tier = 0
+        elif cell in junction_cells:
+            tier = 1
+        elif no_enter:
+            tier = 4
+        else:
+            tier = 2 if step - last_progress[robot] > ageing else 3
         priority = (tier, dist if dist is not None else 1 << 20, robot)
         by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
     return by_sector, leaving
