@@ -216,7 +216,7 @@ def test_missing_file(tmp_path: Path) -> None:
 
 
 def test_folder_is_not_a_scenario(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="no such file"):
+    with pytest.raises(InputError, match="is a folder, not a scenario file"):
         load_scenario(tmp_path)
 
 

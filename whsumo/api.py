@@ -11,6 +11,7 @@ summary.json, tasks.csv and steps.csv hold.
 from __future__ import annotations
 
 import platform
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -21,28 +22,31 @@ from pathlib import Path
 from typing import Any
 
 from whsumo._version import __version__
+from whsumo.atomic import check_target, replace_dir, work_dir
 from whsumo.config import Scenario, load_scenario, random_streams, to_dict
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
-from whsumo.engine.loop import Loop, StepInfo
+from whsumo.engine.loop import FINISHED, STALL, Loop, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder
-from whsumo.metrics.records import StepRecord, summarise, task_rows, write_run
+from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
 from whsumo.net import export_scenario
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.coordination import Coordinator
 from whsumo.plan.routing import Router
-from whsumo.sim import SumoSim
+from whsumo.sim import SumoSim, require_display
 
 __all__ = ["CONTROLLERS", "ENGINES", "RunResult", "Scenario", "export", "load_scenario", "run",
            "simulation"]
 
 ENGINES = ("sumo", "discrete")
+UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
+UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
 CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 
@@ -89,15 +93,17 @@ def simulation(scenario: Scenario, engine: str = "sumo", *, controller: str = "w
                allocator: Allocator | None = None, router: Router | None = None,
                coordinator: Coordinator | None = None, gui: bool = False,
                sumo_output: bool = False, observers: tuple = (),
-               faults: FaultInjector | None = None,
+               faults: FaultInjector | None = None, layout: Layout | None = None,
                out_dir: str | Path | None = None) -> Iterator[Simulation]:
     """A run ready to step: the loop over one controller and one world (see `run`), with a
     `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
     closed on every way out of it. `faults` replaces the fault models the scenario's
-    `[uncertainty]` selects (e.g. a scripted one, in tests)."""
+    `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
+    when the caller has built and validated it already."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
-    layout = build_layout(scenario)
-    validate_layout(layout, scenario)
+    if layout is None:
+        layout = build_layout(scenario)
+        validate_layout(layout, scenario)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
     start_cells = [s.cell for s in start_stations(layout, scenario)][:robots]
@@ -136,25 +142,54 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     """
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
+    _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    target = None if out_dir is None else Path(out_dir).absolute()
+    if target is not None:
+        check_target(target, is_run_dir, "a whsumo run")
+    layout = build_layout(scenario)
+    validate_layout(layout, scenario)
+    # Everything is checked: the run is built beside its folder, which it replaces only
+    # when all of it is written (a failed or killed run leaves the last result as it was).
+    work = None if target is None else work_dir(target)
+    try:
+        result = _run_in(scenario, layout, engine, controller, allocator, router, coordinator,
+                         gui, sumo_output, progress, work)
+        if work is not None:
+            replace_dir(work, target)
+    except BaseException:
+        if work is not None:
+            shutil.rmtree(work, ignore_errors=True)
+        raise
+    return result
+
+
+def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
+            allocator: Allocator | None, router: Router | None,
+            coordinator: Coordinator | None, gui: bool, sumo_output: bool,
+            progress: Progress | None, out_dir: Path | None) -> RunResult:
+    """`run`, into the folder `out_dir` (or none)."""
     observers = () if progress is None else (_ProgressObserver(progress, scenario.tasks.count),)
-    if out_dir is not None:
-        # a rerun that fails must not leave the last run's results beside its new SUMO files
-        (Path(out_dir) / "summary.json").unlink(missing_ok=True)
     with simulation(scenario, engine, controller=controller, allocator=allocator,
                     router=router, coordinator=coordinator, gui=gui, sumo_output=sumo_output,
-                    observers=observers, out_dir=out_dir) as sim:
+                    observers=observers, layout=layout, out_dir=out_dir) as sim:
         started = time.perf_counter()
         outcome = sim.loop.run()
         wall = time.perf_counter() - started
         brain, world = sim.controller, sim.world
         deadlock_detail = [{**brain.describe(r, sim.loop.step_index), **world.describe(r)}
                            for r in brain.deadlocked[:10]]
-    recorder, layout = sim.recorder, sim.layout
+    recorder = sim.recorder
     safety = world.safety()  # after SUMO has closed: final counts
+    unsafe = {k: v for k, v in safety.items() if k in UNSAFE_COUNTS and v}
+    if outcome == FINISHED and unsafe:
+        outcome = UNSAFE  # every task done, but not safely: never "finished"
     extra = {
         "engine": engine,
         "controller": controller,
         "outcome": outcome,
+        "safe": not unsafe,
+        "ok": outcome == FINISHED,
+        **({"stall_reason": _stall_reason(scenario)} if outcome == STALL else {}),
         **safety,
         "deadlocks": len(brain.deadlocked),
         "deadlocked_robots": brain.deadlocked[:50],
@@ -170,12 +205,26 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
         "versions": _versions(),
         "config": to_dict(scenario),
     }
-    summary = summarise(recorder.steps, brain.tasks, brain.published, extra)
+    summary = summarise(recorder.steps, brain.tasks, brain.published,
+                        brain.task_level.stream.count, extra)
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
     if out_dir is not None:
-        write_run(Path(out_dir), summary, tasks, recorder.steps, recorder.sector_heat(),
+        write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(),
                   recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
+
+
+def _stall_reason(scenario: Scenario) -> str:
+    steps = scenario.planner.deadlock_steps
+    reason = f"every robot was offline for {steps} steps"
+    uncertainty = scenario.uncertainty
+    if uncertainty.link_model == "paper":
+        fc = uncertainty.rates[1]
+        reason += (f": the paper's link model takes one link per step and gives each back with "
+                   f"f_c = {fc:g}, so about {1 / fc:.0f} robots are offline whatever the fleet "
+                   f"size, and this fleet has {scenario.fleet.robots}; for small fleets use "
+                   "[uncertainty] link_model = \"per_robot\"")
+    return reason
 
 
 def _check_choices(engine: str, controller: str, allocator, router, coordinator, gui: bool,
@@ -194,6 +243,8 @@ def _check_choices(engine: str, controller: str, allocator, router, coordinator,
     if controller == "sumo" and (router is not None or coordinator is not None):
         raise InputError("--controller", "controller", "the SUMO-routing baseline has no "
                          "router or coordinator to replace (SUMO routes its robots)")
+    if gui:
+        require_display()
 
 
 def _open_sumo(scenario: Scenario, layout, out_dir: str | Path | None, sumo_output: bool,

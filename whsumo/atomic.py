@@ -1,16 +1,39 @@
-"""Atomic file writes: a file is written under a temporary name beside its target and renamed
-into place only when complete, so a half-written output never looks whole (an interrupted run,
-a full disk, a crash leave the old file or no file, never a truncated one).
+"""Outputs that never look whole when they are not, and never destroy a whole one.
+
+- Files: `atomic_open` / `write_atomic` write under a temporary name beside the target and
+  rename into place only when complete (an interrupted run, a full disk, a crash leave the old
+  file or no file, never a truncated one), with the usual permissions (0666 less the umask,
+  not the 0600 of a temporary file).
+- Folders (a run, an export): the whole folder is built as a hidden sibling
+  `.<name>.<pid>-<token>.tmp` (`work_dir`) and swapped in by `replace_dir` only when
+  everything is written; until then the target is what it was. A process killed half-way
+  leaves its sibling behind; the next `work_dir` for the same target removes the siblings of
+  processes that are gone (`remove_stale`).
+- `safe_name`: a scenario name made safe as one path component (no separators, no leading dot).
 """
 
 from __future__ import annotations
 
 import os
+import re
+import secrets
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
+
+from whsumo.errors import InputError
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+FILE_MODE = 0o666 & ~_umask()  # what open() would have given a new file
 
 
 @contextmanager
@@ -19,6 +42,7 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO]:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, mode, **({} if "b" in mode else {"newline": ""})) as handle:
             yield handle
         os.replace(tmp, path)
@@ -32,3 +56,94 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     with atomic_open(path, "wb" if isinstance(data, bytes) else "w") as handle:
         handle.write(data)
     return Path(path)
+
+
+def sibling(target: Path, kind: str) -> Path:
+    """A fresh hidden name beside `target` (same file system, so renames are atomic), carrying
+    this process's id so a later process can tell a dead one's leftovers."""
+    return target.parent / f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.{kind}"
+
+
+def check_target(target: Path, is_ours: Callable[[Path], bool], what: str) -> None:
+    """Refuse a target that is a file, or a non-empty folder that `is_ours` does not
+    recognise (a user's folder is never replaced); `what` names what would be written."""
+    if target.exists() and not target.is_dir():
+        raise InputError(str(target), "", "exists and is not a folder")
+    try:
+        full = target.is_dir() and any(target.iterdir())
+    except OSError as exc:
+        raise InputError(str(target), "", f"cannot read it: {exc.strerror or exc}") from None
+    if full and not is_ours(target):
+        raise InputError(str(target), "", f"is a non-empty folder that is not {what}; "
+                         "refusing to replace it (choose a new or empty folder)")
+
+
+def work_dir(target: Path) -> Path:
+    """Create the folder a new version of `target` is built in (see module doc); the parent
+    folders are created as needed. `InputError` when the place cannot be written."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(target.parent, rf"\.{re.escape(target.name)}\.(\d+)-[0-9a-f]+\.(tmp|old)")
+        work = sibling(target, "tmp")
+        work.mkdir()  # not mkdtemp: the folder gets the user's usual permissions
+        probe = work / ".write-test"
+        probe.write_bytes(b"")  # some file systems (e.g. /proc) accept mkdir-like calls only
+        probe.unlink()
+    except OSError as exc:
+        raise InputError(str(target), "", f"cannot write here: {exc.strerror or exc}") from None
+    return work
+
+
+def replace_dir(work: Path, target: Path) -> None:
+    """Move the finished `work` folder to `target`, replacing an old one only now."""
+    old = None
+    try:
+        if target.exists():
+            old = sibling(target, "old")
+            os.replace(target, old)
+        os.replace(work, target)
+    except OSError as exc:
+        if old is not None and not target.exists():
+            os.replace(old, target)
+        raise InputError(str(target), "", f"cannot write: {exc.strerror or exc}") from None
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def remove_stale(folder: Path, pattern: str) -> list[Path]:
+    """Remove the entries of `folder` whose name matches `pattern` (its first group: the id
+    of the process that made them) when that process is gone; returns what was removed."""
+    removed = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        match = re.fullmatch(pattern, entry.name)
+        if match is None or _alive(int(match.group(1))):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+        removed.append(entry)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's process
+    return True
+
+
+def safe_name(name: str) -> str:
+    """`name` as one safe path component: other characters than letters, digits, "-", "_"
+    and "." become "_", leading and trailing dots go ("../../x" -> "_.._x")."""
+    cleaned = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name).strip(".")
+    return cleaned or "scenario"

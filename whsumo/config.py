@@ -10,6 +10,8 @@ the CLI or a sweep) build a new one with `with_overrides`.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -33,6 +35,7 @@ UNCERTAINTY_LEVELS: dict[int, tuple[float, float]] = {
 }
 
 STATION_KINDS = ("robot", "task", "working")
+MAX_STEPS = 10_000_000  # control steps: ~116 days of 1 s steps, far inside SUMO's clock
 
 
 @dataclass(frozen=True)
@@ -227,9 +230,25 @@ def override_sections(options: dict[str, Any]) -> dict[str, Any]:
 
 
 def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
-    """`scenario` with the flat run `options` applied (see `override_sections`); a new one."""
+    """`scenario` with the flat run `options` applied (see `override_sections`); a new one.
+
+    An option that cannot apply is refused rather than ignored: `tasks` and `frequency` on a
+    scenario with a fixed task list."""
+    if scenario.tasks.fixed:
+        for option in ("tasks", "frequency"):
+            if options.get(option) is not None:
+                raise InputError(f"--{option}", f"tasks.{'count' if option == 'tasks' else option}",
+                                 f"does not apply: {scenario.source} has a fixed task list "
+                                 f"(tasks.fixed, {len(scenario.tasks.fixed)} tasks)")
     sections = override_sections(options)
     return scenario.with_overrides(**sections) if sections else scenario
+
+
+def config_key(engine: str, config: dict[str, Any]) -> str:
+    """A run's key: a hash of its engine (and controller) and full effective configuration."""
+    text = json.dumps({"engine": engine, "config": config}, sort_keys=True,
+                      separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
@@ -283,6 +302,8 @@ def load_scenario(path: str | Path) -> Scenario:
     every problem is an `InputError` naming file and key."""
     path = resolve_scenario(path) if isinstance(path, str) else Path(path)
     source = str(path)
+    if path.is_dir():
+        raise InputError(source, "", "is a folder, not a scenario file (give the .toml file)")
     if not path.is_file():
         raise InputError(source, "", "no such file")
     try:
@@ -292,6 +313,9 @@ def load_scenario(path: str | Path) -> Scenario:
         raise InputError(source, "", f"malformed TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(source, "", f"cannot read file: {exc}") from None
+    if not raw:
+        raise InputError(source, "", "is empty: a scenario names at least itself (name = "
+                         "\"...\"); start from a shipped one, e.g. scenarios/paper.toml")
     raw.setdefault("name", path.stem)
     return parse_scenario(raw, source=source)
 
@@ -532,7 +556,7 @@ def _parse_sim(t: _Table) -> SimConfig:
         control_step_s=control,
         step_length_s=step,
         service_s=t.number("service_s", d.service_s, 0.0),
-        max_steps=t.integer("max_steps", d.max_steps, 1),
+        max_steps=t.integer("max_steps", d.max_steps, 1, MAX_STEPS),
     )
     t.done()
     return out

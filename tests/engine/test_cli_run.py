@@ -102,7 +102,7 @@ def test_controller_sumo_runs_the_baseline(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["controller"] == "sumo"
     assert code == (0 if summary["outcome"] == "finished" and not summary["collisions"] else 1)
-    assert "(sumo controller)" in capsys.readouterr().out
+    assert "sumo controller" in capsys.readouterr().out
 
 
 @pytest.mark.sumo
@@ -125,7 +125,7 @@ def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, c
          "waiting_steps": 301, "lane": "e7_0", "pos": 1.5}])
     print_summary(summary, tmp_path)
     text = capsys.readouterr().out
-    assert "lab on discrete: deadlock" in text and "deadlocked robots: [4]" in text
+    assert "lab on discrete: DEADLOCK after" in text and "deadlocked robots: [4]" in text
     assert "robot 4 (to_pickup) at cell 17 (x 3, y 5) on e7_0 at 1.5 m, no progress for 301" in text
 
 

@@ -11,6 +11,7 @@ from whsumo.cli import main
 from whsumo.errors import InputError
 from whsumo.net import export_scenario, is_export_dir
 from whsumo.net import netconvert as netconvert_module
+from whsumo.net.sumocfg import sumo_seed
 
 LAB = str(Path(__file__).resolve().parents[2] / "scenarios" / "lab.toml")
 
@@ -60,7 +61,7 @@ def test_successful_export_replaces_a_previous_one(lab_scenario, tmp_path):
     (target / "stale.txt").write_text("from an older export")
     export_scenario(lab_scenario.with_overrides(seed=99), target)
     assert not (target / "stale.txt").exists()
-    assert '<seed value="99"' in (target / "lab.sumocfg").read_text()
+    assert f'<seed value="{sumo_seed(99)}"' in (target / "lab.sumocfg").read_text()
     assert is_export_dir(target) and _no_leftovers(tmp_path)
 
 

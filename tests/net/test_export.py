@@ -22,6 +22,7 @@ from whsumo.net import (
 )
 from whsumo.net.additional import cell_outline
 from whsumo.net.export import MANIFEST_FILE
+from whsumo.net.sumocfg import sumo_seed
 
 
 def _additional(result):
@@ -187,7 +188,7 @@ def test_sumocfg_keeps_the_rules(exported):
     assert options["time-to-teleport"] == "-1"
     assert options["collision.check-junctions"] == "true"
     assert float(options["step-length"]) == scenario.sim.step_length_s
-    assert options["seed"] == str(scenario.seed)
+    assert options["seed"] == str(sumo_seed(scenario.seed))  # SUMO's seed: a 31-bit int
     assert float(options["end"]) == scenario.sim.max_steps * scenario.sim.control_step_s
     for name in (options["net-file"], options["route-files"], options["gui-settings-file"],
                  *options["additional-files"].split(",")):

@@ -98,7 +98,7 @@ def test_emergency_braking_is_read_from_sumos_log_once_per_episode(strip, tmp_pa
 
 
 def test_sumo_seed_is_derived_from_the_scenario_seed_and_fits_sumo(strip):
-    from whsumo.sim.session import sumo_seed
+    from whsumo.net.sumocfg import sumo_seed
 
     seeds = [sumo_seed(s) for s in (1, 2, 3795707230, 2**32 - 1)]
     assert all(0 <= s < 2**31 for s in seeds) and len(set(seeds)) == 4

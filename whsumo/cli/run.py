@@ -13,11 +13,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from whsumo.api import CONTROLLERS, ENGINES, run
+from whsumo.atomic import safe_name
 from whsumo.cli.common import add_run_options, add_scenario, run_options
-from whsumo.config import apply_overrides, load_scenario, resolve_scenario
+from whsumo.config import apply_overrides, config_key, load_scenario, resolve_scenario, to_dict
 from whsumo.errors import InputError
 
 
@@ -39,10 +41,15 @@ def add_parser(sub) -> None:
     sumo.add_argument("--controller", choices=CONTROLLERS, default="whsumo",
                       help="whsumo: the hierarchical planner (default); sumo: baseline, SUMO "
                       "routes and resolves conflicts on its own (may collide or lock up)")
-    parser.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>)")
+    parser.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>-"
+                        "<key>, the key a hash of the effective configuration)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_run_options(parser)
     parser.set_defaults(handler=_cmd_run)
+
+
+# Options the SUMO-routing baseline has nothing to apply to (it has no sectors, routes or plans).
+NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -50,71 +57,130 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                       or args.step_length is not None):
         raise InputError("--engine", "engine", "--gui, --sumo-output and --step-length need "
                          "--engine sumo")
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    scenario = apply_overrides(scenario, run_options(args))
-    label = args.engine if args.controller == "whsumo" else f"{args.engine}-{args.controller}"
-    out = Path(args.out or f"runs/{scenario.name}-{label}-s{scenario.seed}")
-    progress, close = _progress_bar(scenario, args.quiet)
+    options = run_options(args)
+    if args.controller == "sumo":
+        for name in NOT_FOR_BASELINE:
+            if name in options:
+                flag = "--" + name.replace("_", "-")
+                raise InputError(flag, "controller", "does not apply to --controller sumo "
+                                 "(SUMO routes its robots: no sectors, routes or plans)")
+    scenario = apply_overrides(load_scenario(resolve_scenario(args.scenario)), options)
+    out = Path(args.out) if args.out else default_run_dir(scenario, args.engine, args.controller)
+    progress, close = progress_bar(scenario.name, args.quiet)
     try:
         result = run(scenario, engine=args.engine, controller=args.controller, gui=args.gui,
                      sumo_output=args.sumo_output, progress=progress, out_dir=out)
     finally:
         close()
     print_summary(result.summary, out)
-    summary = result.summary
-    ok = (summary["outcome"] == "finished" and summary["conflicts"] == 0
-          and summary["deadlocks"] == 0 and summary.get("collisions", 0) == 0
-          and summary.get("teleports", 0) == 0)
-    return 0 if ok else 1
+    return 0 if result.summary["ok"] else 1
 
 
-def _progress_bar(scenario, quiet: bool):
-    """A rich progress bar over finished tasks on a terminal; nothing elsewhere."""
-    if quiet or not sys.stderr.isatty():
+def default_run_dir(scenario, engine: str, controller: str) -> Path:
+    """runs/<name>-<engine>[-<controller>]-s<seed>-<key>: one folder per effective
+    configuration, so a run with other options never replaces an earlier one."""
+    label = engine if controller == "whsumo" else f"{engine}-{controller}"
+    key = config_key(f"{engine}/{controller}", to_dict(scenario))[:8]
+    return Path("runs") / f"{safe_name(scenario.name)}-{label}-s{scenario.seed}-{key}"
+
+
+def progress_bar(name: str, quiet: bool, console: Console | None = None):
+    """(update, close): a rich progress bar over finished tasks on a terminal (or `console`),
+    nothing elsewhere. `close` shows the last counts before the bar goes."""
+    if quiet or (console is None and not sys.stderr.isatty()):
         return None, lambda: None
     bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TextColumn("step {task.fields[step]} waiting {task.fields[waiting]} "
                               "lost {task.fields[lost]}{task.fields[safety]}"),
-                   TimeElapsedColumn(), transient=True)
+                   TimeElapsedColumn(), console=console, transient=True)
     bar.start()
-    task = bar.add_task(scenario.name, total=scenario.tasks.count, step=0, waiting=0, lost=0,
-                        safety="")
+    task = bar.add_task(name, total=None, step=0, waiting=0, lost=0, safety="")
+    last: dict[str, Any] = {}
+
+    def show(step: int, counts: dict[str, Any]) -> None:
+        safety = (f" collisions {counts['collisions']} e-brakes "
+                  f"{counts['emergency_brakes']}" if "collisions" in counts else "")
+        bar.update(task, completed=counts["finished"], total=counts["total"], step=step,
+                   waiting=counts["waiting"], lost=counts["lost"], safety=safety)
 
     def update(step: int, counts: dict[str, Any]) -> None:
-        if step % 5 == 0:
-            safety = (f" collisions {counts['collisions']} e-brakes "
-                      f"{counts['emergency_brakes']}" if "collisions" in counts else "")
-            bar.update(task, completed=counts["finished"], total=counts["total"], step=step,
-                       waiting=counts["waiting"], lost=counts["lost"], safety=safety)
+        last.update(step=step, counts=counts)
+        if step % 5 == 0 or counts["finished"] == counts["total"]:
+            show(step, counts)
 
-    return update, bar.stop
+    def close() -> None:
+        if last:  # the final counts, not those of the last multiple of 5 steps
+            show(last["step"], last["counts"])
+            bar.refresh()
+        bar.stop()
+
+    return update, close
+
+
+def _n(value: Any, digits: int = 1, unit: str = "") -> str:
+    """A number for the summary, "n/a" when there is nothing to measure."""
+    if value is None:
+        return "n/a"
+    return f"{value:.{digits}f}{unit}"
+
+
+def headline(summary: dict[str, Any]) -> str:
+    """What happened, in words that agree with the exit code."""
+    outcome = summary["outcome"]
+    finished, total = summary["tasks_finished"], summary.get("tasks_total", "?")
+    counts = [f"{summary[k]} {label}" for k, label in (
+        ("collisions", "collisions"), ("conflicts", "conflicts"), ("teleports", "teleports"),
+        ("emergency_brakes", "emergency brakes")) if summary.get(k)]
+    if "collisions" in summary:  # in SUMO a conflict is a collision: say it once
+        counts = [c for c in counts if not c.endswith(" conflicts")]
+    unsafe = f", UNSAFE: {', '.join(counts)}" if counts else ""
+    if outcome == "finished":
+        return f"finished: all {total} tasks, safely"
+    if outcome == "unsafe":
+        return f"UNSAFE: all {total} tasks finished, but with {', '.join(counts)}"
+    if outcome == "deadlock":
+        return f"DEADLOCK after {finished} of {total} tasks{unsafe}"
+    if outcome == "stall":
+        return f"STALLED after {finished} of {total} tasks: {summary['stall_reason']}{unsafe}"
+    if outcome == "max_steps":
+        return (f"STOPPED at max_steps ({summary['steps']} steps) after {finished} of "
+                f"{total} tasks{unsafe}")
+    return f"{outcome}{unsafe}"
 
 
 def print_summary(summary: dict[str, Any], out: Path | None) -> None:
     """The one-screen end-of-run summary."""
+    throughput = summary["throughput"]
+    makespan = summary["makespan"]
+    fixed = summary["config"]["tasks"]["fixed"]
+    tasks = (f"{len(fixed)} fixed tasks" if fixed
+             else f"frequency {summary['frequency']:g} tasks/step")
     lines = [
-        f"{summary['config']['name']} on {summary['engine']}: {summary['outcome']} "
-        f"(seed {summary['seed']}, {summary['robots']} robots, frequency "
-        f"{summary['frequency']:g}, f_m {summary['fm']:g}, f_c {summary['fc']:g})",
-        f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']}",
-        f"  makespan           {summary['makespan']} steps "
-        f"(throughput {summary['throughput']:.2f} tasks/step)",
-        f"  task waiting time  {summary['ave_task_waiting_time']:.1f} steps (publish -> pickup)",
-        f"  task finish time   {summary['ave_task_finish_time']:.1f} steps "
+        f"{summary['config']['name']} on {summary['engine']}: {headline(summary)}",
+        f"  run                seed {summary['seed']}, {summary['robots']} robots, {tasks}, "
+        f"f_m {summary['fm']:g}, f_c {summary['fc']:g}, {summary['controller']} controller",
+        f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']} "
+        f"published",
+        f"  makespan           {'n/a' if makespan is None else f'{makespan} steps'} "
+        f"(throughput {_n(throughput, 2)} tasks/step over {summary['steps']} steps)",
+        f"  task waiting time  {_n(summary['ave_task_waiting_time'], unit=' steps')} "
+        "(publish -> pickup)",
+        f"  task finish time   {_n(summary['ave_task_finish_time'], unit=' steps')} "
         "(publish -> delivered)",
-        f"  heat max/ave-max/ave {summary['max_max_heat']:.3f} / {summary['ave_max_heat']:.3f} "
-        f"/ {summary['ave_ave_heat']:.3f}",
-        f"  delayed / lost     {summary['ave_delay']:.1f} / {summary['ave_lost']:.1f} "
+        f"  heat max/ave-max/ave {_n(summary['max_max_heat'], 3)} / "
+        f"{_n(summary['ave_max_heat'], 3)} / {_n(summary['ave_ave_heat'], 3)}",
+        f"  delayed / lost     {_n(summary['ave_delay'])} / {_n(summary['ave_lost'])} "
         "robots per step",
-        f"  controller time    {1000 * summary['ave_cal_time']:.1f} ms/step mean, "
-        f"{1000 * summary['p95_cal_time']:.1f} ms p95",
+        f"  controller time    {_ms(summary['ave_cal_time'])} ms/step mean, "
+        f"{_ms(summary['p95_cal_time'])} ms p95",
         f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
-        f"deadlocked robots, {summary['safety_stops']} onboard stops",
+        f"deadlocked robots; {summary['safety_stops']} onboard stops (moves the robots' own "
+        "collision avoidance held back)",
     ]
     if "collisions" in summary:
         lines.append(f"  in SUMO            {summary['collisions']} collisions, "
                      f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
-                     f"emergency brakes ({summary.get('controller', 'whsumo')} controller)")
+                     f"emergency brakes")
     if summary["deadlocks"]:
         lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
         for d in summary.get("deadlock_detail", [])[:5]:
@@ -125,3 +191,7 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
     print("\n".join(lines))
+
+
+def _ms(seconds: float | None) -> str:
+    return "n/a" if seconds is None else f"{1000 * seconds:.1f}"

@@ -9,7 +9,8 @@ Every control step reads like the method: observe -> plan -> command -> step -> 
     observer.on_step(StepInfo(...))         # metrics, trajectories, progress
 
 A run ends when every task is finished, on a deadlock (a robot with a task and a link that
-made no progress for the planner's `deadlock_steps`), or after `max_steps`. The controller's
+made no progress for the planner's `deadlock_steps`), on a stall (every robot offline that
+long), or after `max_steps`. The controller's
 time (plan + update) is what the paper calls AveCalTime; the world's time is not in it.
 Observers are anything with `on_step(info)` (Mesa's DataCollector in spirit): the loop knows
 nothing of what they write, so this layer imports no metrics code.
@@ -28,6 +29,7 @@ from whsumo.plan.task_level import StepStatus
 
 FINISHED = "finished"
 DEADLOCK = "deadlock"
+STALL = "stall"
 MAX_STEPS = "max_steps"
 
 
@@ -45,6 +47,9 @@ class Controller(Protocol):
 
     @property
     def deadlocked(self) -> list[int]: ...
+
+    @property
+    def stalled(self) -> bool: ...
 
 
 @dataclass(frozen=True)
@@ -101,6 +106,9 @@ class Loop:
             self.step()
             if self.controller.deadlocked:
                 self.outcome = DEADLOCK
+                return self.outcome
+            if self.controller.stalled:
+                self.outcome = STALL
                 return self.outcome
         self.outcome = FINISHED
         return self.outcome

@@ -6,6 +6,8 @@ criterion and raises a `CriterionError` naming the first that fails. Pure Python
 
 from __future__ import annotations
 
+import os
+
 from whsumo.config import Scenario
 from whsumo.errors import CriterionError, InputError
 from whsumo.layout.criteria import CRITERIA, Check, check_all
@@ -17,8 +19,45 @@ __all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "Secto
            "build_layout", "start_stations", "validate_layout"]
 
 
+# What one grid cell of a floor costs a run (floor model, planner tables, criteria checks and
+# the SUMO export), measured on the paper floors at about 1.3 kB for the model alone.
+BYTES_PER_CELL = 4096
+MAX_CELLS_ENV = "WHSUMO_MAX_CELLS"
+
+
+def max_cells() -> tuple[int, str]:
+    """(the largest floor this machine may build, in cells; why): half the physical memory
+    at BYTES_PER_CELL per cell, or the WHSUMO_MAX_CELLS environment variable."""
+    given = os.environ.get(MAX_CELLS_ENV)
+    if given:
+        try:
+            return int(given), f"{MAX_CELLS_ENV}={given}"
+        except ValueError:
+            raise InputError(MAX_CELLS_ENV, "", f"must be a whole number of cells, got "
+                             f"{given!r}") from None
+    memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    limit = memory // 2 // BYTES_PER_CELL
+    return limit, (f"half of this machine's {memory / 2**30:.0f} GiB at about "
+                   f"{BYTES_PER_CELL} bytes per cell; set {MAX_CELLS_ENV} to raise it")
+
+
+def check_floor_size(scenario: Scenario) -> None:
+    """Refuse, before building anything, a floor too large for this machine's memory."""
+    config = scenario.layout
+    width = config.floor_m[0] / config.cell_m
+    height = config.floor_m[1] / config.cell_m
+    cells = width * height
+    limit, why = max_cells()
+    if cells > limit:
+        raise InputError(scenario.source, "layout.floor_m", f"a floor of {width:.3g} x "
+                         f"{height:.3g} cells of {config.cell_m:g} m ({cells:.3g} cells) is "
+                         f"more than the limit of {limit:,} cells ({why}); use a larger "
+                         "layout.cell_m or a smaller floor")
+
+
 def build_layout(scenario: Scenario) -> Layout:
     """The floor of `scenario`, with station names checked against the fleet and task list."""
+    check_floor_size(scenario)
     layout = build_grid(scenario.layout, source=scenario.source, name=scenario.name)
     _check_names(layout, scenario)
     return layout

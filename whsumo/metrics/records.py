@@ -23,6 +23,7 @@ from whsumo.plan.contract import FaultEvent
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup",
                 "working")
 TIMING_COLUMNS = ("cal_time",)
+RUN_MARKER = "whsumo-run.json"  # marks a folder as a whsumo run folder
 FAULT_COLUMNS = ("step", "robot", "event", "duration")
 
 
@@ -41,37 +42,41 @@ class StepRecord:
     safety_stops: int
 
 
-def summarise(steps: list[StepRecord], tasks: list, published: int,
+def summarise(steps: list[StepRecord], tasks: list, published: int, total: int,
               extra: dict[str, Any]) -> dict[str, Any]:
-    """The run's indices as one flat dict (the core of summary.json)."""
+    """The run's indices as one flat dict (the core of summary.json).
+
+    An index with nothing to measure is None (null in summary.json, "n/a" on the terminal),
+    never 0: the makespan of a run that did not finish its `total` tasks, the waiting time
+    when no task was picked up, the finish time when none was delivered, anything per step
+    of a run of no steps.
+    """
     finished = [t for t in tasks if t.finished is not None]
     picked = [t for t in tasks if t.picked is not None]
-    makespan = max((t.finished for t in finished), default=0) if finished else 0
-    if steps:
-        cal = np.array([s.cal_time for s in steps])
-        max_heat = np.array([s.max_heat for s in steps])
-        mean_heat = np.array([s.mean_heat for s in steps])
-    else:
-        cal = max_heat = mean_heat = np.zeros(1)
 
-    def mean(values: list[float]) -> float:
-        return float(np.mean(values)) if values else 0.0
+    def mean(values: list[float]) -> float | None:
+        return float(np.mean(values)) if values else None
 
+    def stat(name: str, how) -> float | None:
+        return float(how(np.array([getattr(s, name) for s in steps]))) if steps else None
+
+    complete = len(finished) == total
     summary = {
-        "makespan": int(makespan),
+        "makespan": max(t.finished for t in finished) if complete and finished else None,
         "steps": len(steps),
-        "ave_cal_time": float(cal.mean()),
-        "p95_cal_time": float(np.percentile(cal, 95)),
-        "ave_delay": mean([s.delayed for s in steps]),
-        "ave_lost": mean([s.lost for s in steps]),
+        "ave_cal_time": stat("cal_time", np.mean),
+        "p95_cal_time": stat("cal_time", lambda a: np.percentile(a, 95)),
+        "ave_delay": stat("delayed", np.mean),
+        "ave_lost": stat("lost", np.mean),
         "ave_task_waiting_time": mean([t.picked - t.published for t in picked]),
         "ave_task_finish_time": mean([t.finished - t.published for t in finished]),
-        "max_max_heat": float(max_heat.max()),
-        "ave_max_heat": float(max_heat.mean()),
-        "ave_ave_heat": float(mean_heat.mean()),
+        "max_max_heat": stat("max_heat", np.max),
+        "ave_max_heat": stat("max_heat", np.mean),
+        "ave_ave_heat": stat("mean_heat", np.mean),
         "tasks_published": int(published),
         "tasks_finished": len(finished),
-        "throughput": len(finished) / makespan if makespan else 0.0,
+        # tasks delivered per control step of the run (a finished run ends with its last task)
+        "throughput": len(finished) / len(steps) if steps else None,
         "safety_stops": int(sum(s.safety_stops for s in steps)),
     }
     summary.update(extra)
@@ -104,9 +109,13 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
               faults: list[FaultEvent] | None = None) -> None:
     """Write summary.json, tasks.csv, steps.csv (and sector_heat.csv: per-sector mean and peak
     heat over the run; faults.csv: step, robot, event, duration of every fault) into
-    `out_dir`; summary.json goes last, so a folder with a summary.json holds a complete run."""
+    `out_dir`, and the marker that makes it a run folder; summary.json goes last, so a folder
+    with a summary.json holds a complete run."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
+    marker = {"whsumo_run": 1, "whsumo": summary.get("versions", {}).get("whsumo"),
+              "engine": summary.get("engine"), "controller": summary.get("controller")}
+    _atomic_write(out_dir / RUN_MARKER, lambda h: h.write(json.dumps(marker) + "\n"))
 
     def write_tasks(handle) -> None:
         writer = csv.DictWriter(handle, fieldnames=TASK_COLUMNS)
@@ -144,3 +153,10 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
         _atomic_write(out_dir / "faults.csv", write_faults)
     _atomic_write(out_dir / "summary.json",
                   lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"))
+
+
+def is_run_dir(path: Path) -> bool:
+    """Whether `path` holds a whsumo run (ours to replace): our marker, a summary.json, or the
+    tasks.csv and steps.csv an earlier whsumo version left without one."""
+    return any((path / name).is_file() for name in (RUN_MARKER, "summary.json")) or all(
+        (path / name).is_file() for name in ("tasks.csv", "steps.csv"))

@@ -9,14 +9,13 @@ so a user's folder is never deleted. Bad targets and netconvert failures are `In
 from __future__ import annotations
 
 import json
-import os
-import secrets
 import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from whsumo._version import __version__
+from whsumo.atomic import check_target, replace_dir, safe_name, work_dir
 from whsumo.config import Scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
@@ -105,19 +104,14 @@ def export_scenario(scenario: Scenario, out_dir: Path, layout: Layout | None = N
     """
     started = time.perf_counter()
     out_dir = Path(out_dir).absolute()
-    _check_target(out_dir)
+    check_target(out_dir, is_export_dir, "a whsumo export")
     layout = layout if layout is not None else build_layout(scenario)
+    work = work_dir(out_dir)
     try:
-        out_dir.parent.mkdir(parents=True, exist_ok=True)
-        work = _sibling(out_dir, "tmp")
-        work.mkdir()  # not mkdtemp: the export gets the user's usual permissions
-    except OSError as exc:
-        raise InputError(str(out_dir), "", f"cannot write here: {exc.strerror or exc}") from None
-    try:
-        files = ExportFiles(_safe_name(scenario.name))
+        files = ExportFiles(safe_name(scenario.name))
         warnings, cells, counts = _write_all(scenario, layout, work, files)
         _write_manifest(scenario, files, counts, work / MANIFEST_FILE)
-        _replace(work, out_dir)
+        replace_dir(work, out_dir)
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
         raise
@@ -176,37 +170,3 @@ def is_export_dir(path: Path) -> bool:
         return "whsumo_export" in json.loads(manifest.read_text(encoding="utf-8"))
     except (OSError, ValueError, TypeError):
         return False
-
-
-def _check_target(out_dir: Path) -> None:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(str(out_dir), "", "exists and is not a folder")
-    if out_dir.is_dir() and any(out_dir.iterdir()) and not is_export_dir(out_dir):
-        raise InputError(str(out_dir), "", "is a non-empty folder that is not a whsumo export; "
-                         "refusing to replace it (choose a new or empty folder)")
-
-
-def _replace(work: Path, out_dir: Path) -> None:
-    """Move the finished `work` folder to `out_dir`, replacing an old export only now."""
-    old = None
-    if out_dir.exists():
-        old = _sibling(out_dir, "old")
-        os.replace(out_dir, old)
-    try:
-        os.replace(work, out_dir)
-    except OSError as exc:
-        if old is not None:
-            os.replace(old, out_dir)
-        raise InputError(str(out_dir), "", f"cannot write: {exc.strerror or exc}") from None
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _sibling(out_dir: Path, kind: str) -> Path:
-    """A fresh hidden name beside `out_dir` (same file system, so renames are atomic)."""
-    return out_dir.parent / f".{out_dir.name}.{secrets.token_hex(4)}.{kind}"
-
-
-def _safe_name(name: str) -> str:
-    cleaned = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name).strip(".")
-    return cleaned or "scenario"

@@ -10,11 +10,19 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
+
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
 from whsumo.net.xmlio import num, template, write_xml
 
 GUI_TEMPLATE = "gui-settings.xml"
+
+
+def sumo_seed(seed: int) -> int:
+    """SUMO's --seed for a scenario seed: derived, not copied (SUMO takes a 32-bit signed int;
+    sweep seeds go up to 2**32 and scenario seeds to 2**63), the same for the same seed."""
+    return int(np.random.SeedSequence(seed).generate_state(1)[0]) & 0x7FFFFFFF
 
 
 def end_time_s(scenario: Scenario) -> float:
@@ -33,7 +41,7 @@ def write_sumocfg(scenario: Scenario, path: Path, *, net: str, additionals: list
                  ("step-length", num(scenario.sim.step_length_s))],
         "processing": [("time-to-teleport", "-1"), ("collision.check-junctions", "true"),
                        ("collision.action", "warn"), ("collision.mingap-factor", "0")],
-        "random_number": [("seed", str(scenario.seed))],
+        "random_number": [("seed", str(sumo_seed(scenario.seed)))],
         "report": [("no-step-log", "true")],
         "gui_only": [("gui-settings-file", gui)],
     }

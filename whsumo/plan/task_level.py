@@ -67,6 +67,8 @@ class TaskLevel:
         self.deadlock_steps = scenario.planner.deadlock_steps
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
         self.deadlocked: list[int] = []
+        self.offline_steps = 0  # consecutive steps with every robot offline
+        self.stalled = False  # every robot offline for deadlock_steps: nothing can move
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
         self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
@@ -153,10 +155,15 @@ class TaskLevel:
         self.delayed_prev = outcome.delayed & active
         if step % DEADLOCK_CHECK_EVERY == 0:
             self.deadlocked = self._deadlocks(step)
+        lost = sum(1 for c in fleet.connected if not c)
+        # Offline robots never count as deadlocked (no progress is expected of them), so a
+        # fleet that is offline as a whole would wait for max_steps: call it a stall.
+        self.offline_steps = self.offline_steps + 1 if lost == fleet.n else 0
+        self.stalled = self.offline_steps >= self.deadlock_steps
         board = self.board
         return StepStatus(
             step=step, heat=self.heat, delayed=int(self.delayed_prev.sum()),
-            lost=sum(1 for c in fleet.connected if not c), tasks_waiting=len(board.waiting),
+            lost=lost, tasks_waiting=len(board.waiting),
             tasks_in_progress=board.assigned - board.finished, tasks_finished=board.finished,
             moving=len(movers), safety_stops=outcome.safety_stops)
 
@@ -261,6 +268,10 @@ class TaskLevelReadout:
     @property
     def deadlocked(self) -> list[int]:
         return self.task_level.deadlocked
+
+    @property
+    def stalled(self) -> bool:
+        return self.task_level.stalled
 
     @property
     def published(self) -> int:

@@ -11,8 +11,8 @@ from __future__ import annotations
 from whsumo.errors import SimError
 from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflicts
 from whsumo.sim.places import ExportPlaces
-from whsumo.sim.session import StepEvents, SumoSim
+from whsumo.sim.session import StepEvents, SumoSim, require_display
 from whsumo.sim.state import RobotStates
 
 __all__ = ["Connection", "ExportPlaces", "JunctionConflicts", "RobotStates", "SimError",
-           "StepEvents", "SumoSim", "junction_conflicts"]
+           "StepEvents", "SumoSim", "junction_conflicts", "require_display"]

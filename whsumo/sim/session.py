@@ -18,11 +18,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
+from whsumo.net.sumocfg import sumo_seed
 from whsumo.sim import backend, commands
 from whsumo.sim.backend import api
 from whsumo.sim.places import ExportPlaces
@@ -74,10 +73,12 @@ class _Counters:
 _BRAKING = re.compile(r"Vehicle '([^']+)' performs emergency braking .*time=([0-9]+(?:\.[0-9]+)?)")
 
 
-def sumo_seed(seed: int) -> int:
-    """SUMO's --seed for a scenario seed: derived, not copied (SUMO takes a 32-bit signed int;
-    sweep seeds go up to 2**32), the same for the same seed."""
-    return int(np.random.SeedSequence(seed).generate_state(1)[0]) & 0x7FFFFFFF
+def require_display() -> None:
+    """sumo-gui needs a display: `InputError` (bad input, exit 2) when there is none."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError("--gui", "gui", "no display here (DISPLAY is not set): run without "
+                         "--gui, or open the run folder's sumo/*.sumocfg in sumo-gui on a "
+                         "desktop")
 
 
 class SumoSim:
@@ -140,10 +141,8 @@ class SumoSim:
         if _active is not None or api.isLoaded():
             raise SimError("a SUMO session is already running in this process (libsumo is a "
                            "singleton): close it first")
-        if self.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise InputError("--gui", "gui", "no display here (DISPLAY is not set): run "
-                             "without --gui, or open the run folder's sumo/*.sumocfg in "
-                             "sumo-gui on a desktop")
+        if self.gui:
+            require_display()
         backend.select(self.gui)
         _active = self
         try:

@@ -21,7 +21,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from whsumo.errors import InputError
-from whsumo.sweep.worker import error_line, execute_run, ignore_sigint
+from whsumo.sweep.worker import error_line, execute_run, worker_init
 
 Job = dict[str, Any]
 WORKER_DIED = ("the worker process running this point died (killed, out of memory or crashed), "
@@ -59,7 +59,7 @@ class ProcessBackend:
         return [job for job, _ in self.running.values()]
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=self.workers, initializer=ignore_sigint,
+        return ProcessPoolExecutor(max_workers=self.workers, initializer=worker_init,
                                    mp_context=multiprocessing.get_context("spawn"))
 
     def results(self, jobs: list[Job]) -> Iterator[tuple[Job, dict[str, Any]]]:

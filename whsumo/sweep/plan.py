@@ -14,7 +14,6 @@ its folder `runs/<key>/` and makes a sweep resumable.
 from __future__ import annotations
 
 import hashlib
-import json
 import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 from whsumo.config import (
     Scenario,
     apply_overrides,
+    config_key,
     load_scenario,
     parse_scenario,
     resolve_scenario,
@@ -106,13 +106,6 @@ def run_seed(root: int, experiment: str, frequency: float, level: int, trial: in
     return int(state[0])
 
 
-def config_key(engine: str, config: dict[str, Any]) -> str:
-    """A run's key: a hash of its engine and full effective configuration."""
-    text = json.dumps({"engine": engine, "config": config}, sort_keys=True,
-                      separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir: Path) -> str:
     """The `whsumo run` command line that reproduces one run of the sweep."""
     words = ["whsumo", "run", scenario_arg, "--engine", engine]
@@ -151,6 +144,9 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
     fixed_level = shared.pop("level", PAPER_LEVEL)
     fixed_frequency = float(shared.pop("frequency", PAPER_FREQUENCY))
     shared.pop("seed", None)
+    if base.tasks.fixed:
+        _check_fixed_tasks(spec, base)
+        fixed_frequency = base.tasks.frequency  # a coordinate only: the list sets the times
     variants = VARIANTS if spec.baseline else VARIANTS[:1]
     points: list[RunPoint] = []
     for experiment in spec.experiments:
@@ -159,8 +155,9 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
             for frequency, level in coordinates:
                 for trial in range(1, spec.trials + 1):
                     seed = run_seed(root, experiment, frequency, level, trial)
-                    options = dict(shared, frequency=float(frequency), level=int(level),
-                                   seed=seed)
+                    options = dict(shared, level=int(level), seed=seed)
+                    if not base.tasks.fixed:
+                        options["frequency"] = float(frequency)
                     if variant == "shortest":
                         options.update(kh=0.0, kl=0.0)
                     scenario = apply_overrides(base, options)
@@ -182,6 +179,18 @@ def root_seed(spec: SweepSpec) -> int:
 def first_scenario(points: list[RunPoint]) -> Scenario:
     """The scenario of the first point (its floor is every point's floor)."""
     return parse_scenario(points[0].config, source="--override")
+
+
+def _check_fixed_tasks(spec: SweepSpec, base: Scenario) -> None:
+    """A scenario with a fixed task list has no task frequency to vary or set."""
+    if "frequency" in spec.options:
+        raise InputError("--frequency", "tasks.frequency", f"does not apply: {base.source} has "
+                         f"a fixed task list (tasks.fixed, {len(base.tasks.fixed)} tasks)")
+    varying = [e for e in spec.experiments if e in ("A", "grid")]
+    if varying:
+        raise InputError("--experiments", "", f"experiment {varying[0]} varies the task "
+                         f"frequency, but {base.source} has a fixed task list (tasks.fixed): "
+                         "only experiment B (uncertainty levels) applies (--experiments B)")
 
 
 def _coordinates(experiment: str, spec: SweepSpec, level: int,

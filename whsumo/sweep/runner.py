@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo.atomic import write_atomic
+from whsumo.errors import InputError
 from whsumo.layout import build_layout, validate_layout
 from whsumo.sweep.executors import make_backend
 from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
@@ -64,6 +65,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
     `executor` is "local" (`workers` processes; 1 = in this process; default: every core) or
     "dask" (`scheduler` address). A KeyboardInterrupt is caught: the outcome says what was cut.
     """
+    if workers is not None and workers < 1:
+        raise InputError("--workers", "", f"must be at least 1, got {workers}")
     directory = Path(out_dir)
     points = plan_runs(spec, directory)
     # The floor is the same at every point: a broken one is bad input, not 130 failed runs.

@@ -14,19 +14,24 @@ only with worker processes; in-process (`--workers 1`) it ends the sweep itself.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import socket
 import tempfile
+import threading
 import time
 import traceback
 from pathlib import Path
 from typing import Any
 
 from whsumo.api import run
+from whsumo.atomic import remove_stale
 from whsumo.config import parse_scenario
 
 FAIL_ENV = "WHSUMO_SWEEP_FAIL"
+RUN_TMP_PREFIX = "whsumo-run-"  # + the worker's pid: its private run folders in the temp dir
+PR_SET_PDEATHSIG = 1
 
 
 def execute_run(job: dict[str, Any]) -> dict[str, Any]:
@@ -36,9 +41,12 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
     try:
         _injected_failure(job["label"], job["key"])
         scenario = parse_scenario(job["config"], source=f"sweep run {job['label']}")
-        with tempfile.TemporaryDirectory(prefix="whsumo-run-") as tmp:
-            run(scenario, engine=job["engine"], out_dir=tmp)
-            files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+        # A killed worker leaves its folder behind: the next run on this machine removes it.
+        remove_stale(Path(tempfile.gettempdir()), rf"{RUN_TMP_PREFIX}(\d+)-.*")
+        with tempfile.TemporaryDirectory(prefix=f"{RUN_TMP_PREFIX}{os.getpid()}-") as tmp:
+            run(scenario, engine=job["engine"], out_dir=Path(tmp) / "run")
+            folder = Path(tmp) / "run"
+            files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     except Exception as exc:  # the sweep records it and goes on with the other runs
         return {"key": job["key"], "error": error_line(exc),
                 "traceback": "".join(traceback.format_exception(exc)),
@@ -53,10 +61,31 @@ def error_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
 
 
-def ignore_sigint() -> None:
+def worker_init() -> None:
     """Worker-process initializer: Ctrl-C is the sweep process's to handle (it stops the
-    workers), so a worker never dies half-way through writing its answer."""
+    workers), so a worker never dies half-way through writing its answer; and a worker whose
+    sweep process is gone (killed, even with SIGKILL) ends itself at once rather than waiting
+    on a pipe nobody writes to (which also lets multiprocessing's resource tracker end)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    if not _die_with_parent():
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def _die_with_parent() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies (prctl PR_SET_PDEATHSIG)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    """Elsewhere: poll; a process whose parent died is adopted by another one."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(70)
 
 
 def _injected_failure(label: str, key: str) -> None:
