@@ -68,10 +68,14 @@ class TrajectoryRecorder:
     holds ~35 MB in memory, not the ~100 MB of float arrays.
     """
 
-    def __init__(self, layout: Layout, robots: int, *, name: str = "") -> None:
+    def __init__(self, layout: Layout, robots: int, *, name: str = "",
+                 robot_m: tuple[float, float] | None = None) -> None:
         self.layout = layout
         self.robots = int(robots)
         self.name = name or layout.name
+        # The body (length, width) in metres, for a viewer drawing robots to scale; without one,
+        # the export's default body of 0.8 x 0.6 cells.
+        self.robot_m = robot_m or (0.8 * layout.cell_m, 0.6 * layout.cell_m)
         self.n_sectors = len(layout.sectors)
         self.xy_unit_m = xy_unit_for(layout.floor_m)
         self._steps: list[int] = []
@@ -129,6 +133,7 @@ class TrajectoryRecorder:
             "state_names": np.array(STATE_NAMES, dtype=np.str_),
             "station_kinds": np.array(STATION_KINDS, dtype=np.str_),
             "heat_full_scale": np.float64(HEAT_FULL_SCALE),
+            "robot_m": np.array(self.robot_m, dtype=np.float64),
         }
         dtypes = {"x_cm": np.uint16, "y_cm": np.uint16, "heading": np.uint8, "state": np.uint8,
                   "flags": np.uint8, "task": np.int32}
