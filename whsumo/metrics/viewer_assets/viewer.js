@@ -326,8 +326,10 @@
       if (selected < 0) {
         $("robot").innerHTML = 'Click a robot, or <label>pick id <input id="pick" type="number" min="0" step="1"></label>';
         bindPick();
+      } else {
+        showRobot(Math.min(T - 1, Math.floor(t)));  // at once: the panel answers the click
       }
-      shownFrame = -1; dirty = true;
+      dirty = true;
     }
     function bindPick() {
       const box = $("pick");
