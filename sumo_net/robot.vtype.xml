@@ -7,7 +7,7 @@
      never pushes into a gap impatiently. -->
 <additional>
     <vType id="robot" vClass="custom1" carFollowModel="Krauss" sigma="0" speedDev="0"
-           speedFactor="1" impatience="0" guiShape="passenger" color="255,140,0"
+           speedFactor="1" impatience="0" guiShape="passenger" color="200,30,120"
            length="0.8" width="0.6" maxSpeed="1.0" accel="1.0" decel="1.5"
            emergencyDecel="3.0" apparentDecel="1.5" tau="0.25" minGap="0.05"/>
 </additional>

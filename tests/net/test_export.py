@@ -112,12 +112,13 @@ def test_every_station_is_an_off_road_parking_area_at_its_access_cell(exported, 
 
 def test_sector_polygons_outline_their_cells(exported):
     _, layout, result = exported
-    polys = {p.get("id"): p for p in _additional(result).iter("poly")}
+    polys = {p.get("id"): p for p in _additional(result).iter("poly")
+             if p.get("type") == "sector"}
     assert len(polys) == len(layout.sectors) == result.sectors
     for sector in layout.sectors:
         poly = polys[sector_poly_id(sector.id)]
         assert poly.get("type") == "sector" and poly.get("fill") == "false"
-        assert int(poly.get("layer")) < 0
+        assert int(poly.get("layer")) > 0  # above the roads: outlines show everywhere
         points = [tuple(map(float, p.split(","))) for p in poly.get("shape").split()]
         area = 0.5 * abs(sum(ax * by - bx * ay for (ax, ay), (bx, by)
                              in zip(points, points[1:], strict=False)))

@@ -3,8 +3,11 @@
 A station is a parkingArea on the lane of its access cell, covering that cell's interval, with
 room for one robot (`roadsideCapacity` 1) drawn off the road on the lane's right, which is where
 the bay is: a parked robot leaves the lane free (criterion C2). Its id says kind and index
-(`robot_0007`), its name is the station's human name. A sector is a `<poly>` tracing the outline
-of its cells, drawn below the roads and not filled.
+(`robot_0007`), its name is the station's human name. sumo-gui draws every parkingArea in one
+fixed blue, so each bay also gets a filled square `<poly>` (`robot_0007_bay`) coloured by the
+station's kind, above the parkingArea and below the robots. A sector is a `<poly>` tracing the
+outline of its cells, not filled, drawn above the roads with a line wide enough to stay visible
+when the whole floor is in view.
 """
 
 from __future__ import annotations
@@ -18,7 +21,15 @@ from whsumo.net.ids import sector_poly_id
 from whsumo.net.xmlio import num, write_xml
 
 SECTOR_COLOR = "0,120,255"
-SECTOR_LAYER = "-1"  # roads are drawn at layer 0
+# sumo-gui draws a poly at its layer as depth: roads lie at 0-10, parkingAreas near 106 and
+# vehicles above 300, so these layers put outlines over the roads and bays over the
+# parkingAreas' blue, with the robots still on top.
+SECTOR_LAYER = "110"
+STATION_LAYER = "120"
+STATION_COLORS = {"robot": "60,120,210", "task": "235,170,40", "working": "60,170,70"}
+STATION_INSET = 0.06  # of a cell on each side, so neighbouring bays stay apart
+SECTOR_LINE_CELLS = 0.08  # outline width in cells, when zoomed in
+SECTOR_LINE_PX = 1.5  # ...and at least this many pixels with the floor across ~1000 pixels
 
 
 def write_additional(layout: Layout, cells: CellMap, path: Path) -> None:
@@ -33,7 +44,18 @@ def write_additional(layout: Layout, cells: CellMap, path: Path) -> None:
             "onRoad": "false", "width": width, "length": num(place.end - place.start),
             "friendlyPos": "false",
         })
-    line_width = num(0.08 * layout.cell_m)
+    inset = STATION_INSET * layout.cell_m
+    for station in sorted(layout.stations, key=lambda s: (s.kind, s.index)):
+        x0 = float(layout.x[station.cell]) * layout.cell_m + inset
+        y0 = float(layout.y[station.cell]) * layout.cell_m + inset
+        x1, y1 = x0 + layout.cell_m - 2 * inset, y0 + layout.cell_m - 2 * inset
+        square = [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
+        ET.SubElement(root, "poly", {
+            "id": station_poly_id(station.sumo_id), "type": f"station_{station.kind}",
+            "color": STATION_COLORS[station.kind], "fill": "true", "layer": STATION_LAYER,
+            "shape": " ".join(f"{num(x)},{num(y)}" for x, y in square),
+        })
+    line_width = num(sector_line_m(layout))
     for sector in layout.sectors:
         outline = cell_outline([(int(layout.x[c]), int(layout.y[c])) for c in sector.cells])
         shape = " ".join(f"{num(x * layout.cell_m)},{num(y * layout.cell_m)}" for x, y in outline)
@@ -43,6 +65,17 @@ def write_additional(layout: Layout, cells: CellMap, path: Path) -> None:
         })
     write_xml(root, path, f"whsumo {layout.name}: {len(layout.stations)} stations, "
               f"{len(layout.sectors)} sectors")
+
+
+def station_poly_id(parking_area: str) -> str:
+    """The id of the coloured square drawn on a station's bay."""
+    return f"{parking_area}_bay"
+
+
+def sector_line_m(layout: Layout) -> float:
+    """Sector outline width (m): a fraction of a cell, but wide enough to show as at least
+    SECTOR_LINE_PX pixels when the whole floor fits a window ~1000 pixels across."""
+    return max(SECTOR_LINE_CELLS * layout.cell_m, SECTOR_LINE_PX * max(layout.floor_m) / 1000)
 
 
 def cell_outline(cells: list[tuple[int, int]]) -> list[tuple[int, int]]:
