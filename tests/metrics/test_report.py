@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 
 import numpy as np
+import pytest
 
 from whsumo.cli import main
 from whsumo.config import load_scenario
@@ -105,3 +107,114 @@ def test_floor_heat_takes_per_sector_arrays(tiny_file, tmp_path):
                             [("mean", mean), ("peak", 2 * mean), ("stations only", None)])
     assert path.read_bytes()[:8] == PNG_SIGNATURE
     assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
+
+
+# --- polish: colours, units, milliseconds, plurals, wide tables, links to view.html -------
+
+
+def _table_after(text: str, marker: str) -> list[list[str]]:
+    """The first Markdown table after `marker`, as rows of cells (header first)."""
+    lines = text[text.index(marker):].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split(" | ")])
+    return [rows[0], *rows[2:]]
+
+
+def test_baseline_lines_differ_in_colour_not_only_in_dashes(sweep_dir, monkeypatch, tmp_path):
+    captured = []
+    real = plots.index_panels
+
+    def spy(path, indices, series, x_label, title):
+        captured.append(series)
+        return real(path, indices, series, x_label, title)
+
+    monkeypatch.setattr(plots, "index_panels", spy)
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    write_report(copy)
+    assert captured
+    for series in captured:
+        lines = series["makespan"]
+        heat = {line.colour for line in lines if not line.dashed}
+        base = {line.colour for line in lines if line.dashed}
+        assert heat and base and not heat & base
+
+
+def test_cal_time_is_in_milliseconds_and_every_index_header_has_its_unit(sweep_dir, tmp_path):
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    text = write_report(copy).markdown.read_text()
+    table = _table_after(text, "Mean +/- standard deviation over trials")
+    header = table[0]
+    assert header[:4] == ["variant", "frequency (tasks/step)", "level (0-5)", "n (trials)"]
+    assert "ave_cal_time (ms/step)" in header and "makespan (steps)" in header
+    assert all("(" in h for h in header[1:])  # every number column names its unit
+    column = header.index("ave_cal_time (ms/step)")
+    rows = [r for r in table[1:] if r[0] == "heat-aware"]
+    from whsumo.metrics.report import read_results_csv
+
+    results = [r for r in read_results_csv(copy / "results.csv")
+               if r["experiment"] == "A" and r["variant"] == "heat"
+               and r["frequency"] == float(rows[0][1]) and r["level"] == int(rows[0][2])]
+    mean_ms = 1000 * np.mean([r["ave_cal_time"] for r in results])
+    shown = float(rows[0][column].split(" ± ")[0])
+    assert shown == pytest.approx(mean_ms, rel=1e-3)
+    safety = _table_after(text, "## Safety per run")[0]
+    assert "collisions (count)" in safety and "deadlocks (robots)" in safety
+
+
+def test_one_trial_is_singular(sweep_dir, tmp_path):
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    meta = json.loads((copy / "sweep.json").read_text())
+    meta["spec"]["trials"] = 1
+    (copy / "sweep.json").write_text(json.dumps(meta))
+    text = write_report(copy).markdown.read_text()
+    assert "1 trial per point" in text and "1 trials" not in text
+    assert "2 trials" not in text
+
+
+def test_wide_tables_scroll_in_their_own_box(sweep_dir, tmp_path):
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    page = write_report(copy).html.read_text()
+    assert page.count("<table>") == page.count('<div class="table"><table>') > 0
+    assert "div.table{max-width:100%;overflow-x:auto" in page
+    assert "overflow-wrap:anywhere" in page  # long header names wrap
+
+
+def test_sweep_report_links_the_runs_that_have_a_view(sweep_dir, tmp_path):
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    from whsumo.metrics.report import read_results_csv
+
+    rows = read_results_csv(copy / "results.csv")
+    watched, unwatched = rows[0], rows[1]
+    (copy / "runs" / watched["key"] / "view.html").write_text("<!DOCTYPE html>")
+    report = write_report(copy)
+    text, page = report.markdown.read_text(), report.html.read_text()
+    href = f"runs/{watched['key']}/view.html"
+    assert f"| [{watched['label']}]({href}) |" in text
+    assert f'<a href="{href}">{watched["label"]}</a>' in page
+    assert f"runs/{unwatched['key']}/view.html" not in text  # no view, no link
+    assert "1 run can be watched" in text
+    assert "<script" not in page and "http" not in page
+
+
+def test_run_report_links_its_view_and_gives_index_units(run_dir, tmp_path):
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    (copy / "view.html").write_text("<!DOCTYPE html>")
+    report = write_report(copy)
+    assert '<a href="view.html">view.html</a>' in report.html.read_text()
+    text = report.markdown.read_text()
+    indices = _table_after(text, "## Indices")
+    assert indices[0] == ["index", "value", "unit"]
+    cal = next(r for r in indices if r[0] == "ave_cal_time")
+    summary = json.loads((copy / "summary.json").read_text())
+    assert cal[2] == "ms/step"
+    assert float(cal[1]) == pytest.approx(1000 * summary["ave_cal_time"], rel=1e-3)

@@ -22,7 +22,7 @@ from whsumo.atomic import atomic_open
 
 INDEX_TITLES = {
     "makespan": "Makespan (steps)",
-    "ave_cal_time": "AveCalTime (s/step)",
+    "ave_cal_time": "AveCalTime (ms/step)",  # the report passes milliseconds
     "ave_delay": "AveDelay (robots/step)",
     "ave_lost": "AveLost (robots/step)",
     "ave_task_waiting_time": "AveTaskWaitingTime (steps)",

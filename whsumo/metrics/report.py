@@ -8,7 +8,8 @@ sectors coloured by mean and peak heat (Fig. 7 in spirit) and a safety table per
 folder (summary.json, from `whsumo run`) gets its indices, its time series from steps.csv and its
 heat map. Heat maps need the run's sector_heat.csv; without one the floor is drawn with its
 stations only and the report says so. The HTML needs nothing but the PNGs beside it, which it
-references by relative path.
+references by relative path, and links a run's view.html (the animated run) where one exists.
+Every table header names its unit; AveCalTime is shown in milliseconds.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import csv
 import html
 import json
 import math
+import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +39,18 @@ VARIANT_NAMES = {"heat": "heat-aware", "shortest": "shortest-path baseline"}
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
            "#17becf", "#7f7f7f", "#bcbd22")
+# Heat-aware lines in blues, baseline lines in reds: the variants differ by colour, not only by
+# their dashes, and each extra value of the other parameter takes a darker shade.
+VARIANT_COLOURS = {"heat": ("#1f77b4", "#17becf", "#0b3d91", "#6baed6"),
+                   "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a")}
+# Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
+SCALE = {"ave_cal_time": 1000.0}
+UNITS = {"makespan": "steps", "ave_cal_time": "ms/step", "ave_delay": "robots/step",
+         "ave_lost": "robots/step", "ave_task_waiting_time": "steps",
+         "ave_task_finish_time": "steps", "max_max_heat": "robots/cell",
+         "ave_max_heat": "robots/cell", "ave_ave_heat": "robots/cell",
+         "throughput": "tasks/step", "frequency": "tasks/step", "level": "0-5", "n": "trials"}
+VIEW_FILE = "view.html"
 
 
 @dataclass
@@ -69,7 +83,8 @@ class _Doc:
         self.blocks.append(("p", f"Note: {text}"))
 
     def table(self, headers: list[str], rows: list[list[Any]]) -> None:
-        self.blocks.append(("table", headers, [[_cell(v) for v in row] for row in rows]))
+        self.blocks.append(("table", headers, [[v if isinstance(v, Link) else _cell(v)
+                                                for v in row] for row in rows]))
 
     def figure(self, path: Path, caption: str) -> None:
         self.figures.append(path)
@@ -86,8 +101,7 @@ class _Doc:
                 headers, rows = block[1], block[2]
                 out.append("| " + " | ".join(headers) + " |")
                 out.append("|" + "|".join(" --- " for _ in headers) + "|")
-                out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
-                        for row in rows]
+                out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
             else:
                 out.append(f"![{block[2]}]({block[1]})\n\n*{block[2]}*")
             out.append("")
@@ -102,10 +116,11 @@ class _Doc:
                 body.append(f"<p>{_inline_html(block[1])}</p>")
             elif block[0] == "table":
                 head = "".join(f"<th>{html.escape(h)}</th>" for h in block[1])
-                rows = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row)
+                rows = "".join("<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in row)
                                + "</tr>" for row in block[2])
-                body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody>"
-                            "</table>")
+                # A wide table scrolls inside its own box instead of widening the page.
+                body.append(f'<div class="table"><table><thead><tr>{head}</tr></thead>'
+                            f"<tbody>{rows}</tbody></table></div>")
             else:
                 src = html.escape(block[1], quote=True)
                 body.append(f'<figure><img src="{src}" alt="{html.escape(block[2])}">'
@@ -116,8 +131,11 @@ class _Doc:
 
 
 _CSS = ("body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;"
-        "color:#222}table{border-collapse:collapse;margin:1em 0;font-size:13px}"
-        "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f0f0f0}"
+        "color:#222}div.table{max-width:100%;overflow-x:auto;margin:1em 0}"
+        "table{border-collapse:collapse;font-size:13px}"
+        "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}"
+        "th{background:#f0f0f0;white-space:normal;overflow-wrap:anywhere;min-width:5em;"
+        "vertical-align:bottom}td{white-space:nowrap}"
         "td:first-child,th:first-child{text-align:left}img{max-width:100%}"
         "figure{margin:1.5em 0}figcaption{color:#555;font-size:13px}"
         "code{background:#f4f4f4;padding:1px 4px}")
@@ -162,11 +180,16 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
     doc.heading(title, 1)
     failed = [r for r in rows if r not in complete]
     engines = sorted({r["engine"] for r in rows if r["engine"]})
+    trials, runs = _count(spec.get("trials"), "trial"), _count(len(rows), "run")
     doc.para(f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
-             f"root seed {spec.get('root_seed', '?')}, {spec.get('trials', '?')} trials per "
-             f"point. {len(rows)} runs: {len(complete)} finished every task, {len(failed)} did "
-             "not (see the safety table). Means and bands are over the trials of a point that "
+             f"root seed {spec.get('root_seed', '?')}, {trials} per point. {runs}: "
+             f"{len(complete)} finished every task, {len(failed)} did not "
+             "(see the safety table). Means and bands are over the trials of a point that "
              "finished every task; bands are +/- one standard deviation.")
+    views = [r for r in rows if (directory / "runs" / str(r["key"]) / VIEW_FILE).is_file()]
+    if views:
+        doc.para(f"{_count(len(views), 'run')} can be watched: the run column of the safety "
+                 "table links each run's `view.html` (the robots animated on the floor).")
     layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
     experiments = list(dict.fromkeys(r["experiment"] for r in rows))
     for experiment in experiments:
@@ -176,7 +199,7 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
             doc.para("No complete run.")
             continue
         _experiment_section(doc, directory, experiment, runs, layout, plots)
-    _safety_section(doc, rows)
+    _safety_section(doc, directory, rows)
     if rows:
         doc.heading("Reproducing a run")
         doc.para("Every row of `results.csv` has the run's seed and the `whsumo run` command "
@@ -207,28 +230,33 @@ def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[
                 points = [(x, g) for x, g in points if g]
                 if not points:
                     continue
+                shades = VARIANT_COLOURS.get(variant)
+                colour = (shades[i % len(shades)] if shades and len(variants) > 1
+                          else COLOURS[i % len(COLOURS)])
                 label = VARIANT_NAMES[variant] if len(variants) > 1 else ""
                 if len(others) > 1:
                     label = f"{other} {value:g}" + (f", {label}" if label else "")
                 for index in INDEX_COLUMNS:
                     mean, std = zip(*(_mean_std([r[index] for r in g]) for _, g in points),
                                     strict=True)
+                    scale = SCALE.get(index, 1.0)
                     series[index].append(plots.Series(
                         label or VARIANT_NAMES[variant], np.array([x for x, _ in points]),
-                        np.array(mean), np.array(std), COLOURS[i % len(COLOURS)],
+                        scale * np.array(mean), scale * np.array(std), colour,
                         dashed=variant == "shortest"))
         path = plots.index_panels(directory / f"fig_{experiment}_vs_{axis}.png", INDEX_COLUMNS,
                                   series, AXIS_NAMES[axis],
                                   f"Experiment {experiment}: indices vs {AXIS_NAMES[axis]}")
         doc.figure(path, f"Experiment {experiment}: every index against {AXIS_NAMES[axis]}; "
                    "mean over trials with a +/- one standard deviation band"
-                   + ("; dashed: shortest-path baseline" if len(variants) > 1 else "") + ".")
+                   + ("; heat-aware in blues, the shortest-path baseline in reds and dashed"
+                      if len(variants) > 1 else "") + ".")
     doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")
-    headers = ["variant", "frequency", "level", "n", *INDEX_COLUMNS]
+    headers = ["variant", *map(_header, ("frequency", "level", "n", *INDEX_COLUMNS))]
     table = []
     for (variant, frequency, level), g in groups.items():
         table.append([VARIANT_NAMES.get(variant, variant), frequency, level, len(g)]
-                     + [_pm(*_mean_std([r[i] for r in g])) for i in INDEX_COLUMNS])
+                     + [_pm(*_mean_std([_shown(i, r[i]) for r in g])) for i in INDEX_COLUMNS])
     doc.table(headers, table)
     if len(variants) > 1:
         _baseline_table(doc, experiment, groups)
@@ -249,12 +277,12 @@ def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
             continue
         cells = []
         for index in INDEX_COLUMNS:
-            h = _mean_std([r[index] for r in heat])[0]
-            s = _mean_std([r[index] for r in short])[0]
+            h = _mean_std([_shown(index, r[index]) for r in heat])[0]
+            s = _mean_std([_shown(index, r[index]) for r in short])[0]
             change = f" ({100 * (h - s) / s:+.0f}%)" if s else ""
             cells.append(f"{_num(h)} / {_num(s)}{change}")
         table.append([frequency, level, *cells])
-    doc.table(["frequency", "level", *INDEX_COLUMNS], table)
+    doc.table([_header(h) for h in ("frequency", "level", *INDEX_COLUMNS)], table)
 
 
 def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
@@ -292,19 +320,23 @@ def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
                  "their floor is drawn without heat.")
 
 
-def _safety_section(doc: _Doc, rows: list[dict]) -> None:
+def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
     doc.heading("Safety per run")
     doc.para("Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
              "engine has none of them (n.a.): it moves robots cell by cell and counts "
              "conflicts instead.")
     table = []
     for r in rows:
-        table.append([r["label"], r["outcome"], _na(r["collisions"]), _na(r["teleports"]),
+        view = Path("runs") / str(r["key"]) / VIEW_FILE
+        label = (Link(str(r["label"]), view.as_posix()) if (directory / view).is_file()
+                 else r["label"])
+        table.append([label, r["outcome"], _na(r["collisions"]), _na(r["teleports"]),
                       _na(r.get("emergency_brakes")),
                       _na(r["deadlocks"]), _na(r["conflicts"]), _na(r["tasks_unfinished"]),
                       r["error"] or ""])
-    doc.table(["run", "outcome", "collisions", "teleports", "emergency brakes", "deadlocks",
-               "conflicts", "tasks unfinished", "error"], table)
+    doc.table(["run", "outcome", "collisions (count)", "teleports (count)",
+               "emergency brakes (count)", "deadlocks (robots)", "conflicts (count)",
+               "tasks unfinished (tasks)", "error"], table)
 
 
 # --- a single run -------------------------------------------------------------------------
@@ -321,16 +353,20 @@ def _run_report(doc: _Doc, directory: Path) -> str:
              f"{summary.get('tasks_published')} published tasks finished; "
              f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
              f"f_m {summary.get('fm')}, f_c {summary.get('fc')}.")
+    if (directory / VIEW_FILE).is_file():
+        doc.para(f"Watch the run: [{VIEW_FILE}]({VIEW_FILE}) animates every robot on the floor.")
     doc.heading("Indices")
-    doc.table(["index", "value"], [[i, summary.get(i)] for i in INDEX_COLUMNS])
+    doc.table(["index", "value", "unit"],
+              [[i, _shown(i, summary.get(i)), UNITS.get(i, "")] for i in INDEX_COLUMNS])
     doc.heading("Safety")
     if summary.get("controller") == "sumo":
         doc.para("Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
                  "conflicts on its own, without whsumo's sectors, reservations or junction "
                  "guard; its collisions and deadlocks are the baseline's result.")
     total = summary.get("options", {}).get("tasks", summary.get("tasks_published", 0))
-    doc.table(["collisions", "teleports", "emergency brakes", "deadlocks", "conflicts",
-               "onboard safety stops", "tasks unfinished"],
+    doc.table(["collisions (count)", "teleports (count)", "emergency brakes (count)",
+               "deadlocks (robots)", "conflicts (count)", "onboard safety stops (count)",
+               "tasks unfinished (tasks)"],
               [[_na(summary.get("collisions")), _na(summary.get("teleports")),
                 _na(summary.get("emergency_brakes")), summary.get("deadlocks"),
                 summary.get("conflicts"), summary.get("safety_stops"),
@@ -409,6 +445,47 @@ def _mean_std(values: list[Any]) -> tuple[float, float]:
     return float(data.mean()), float(data.std(ddof=1)) if len(data) > 1 else 0.0
 
 
+@dataclass(frozen=True)
+class Link:
+    """A table cell that links a file beside the report (a relative path)."""
+
+    text: str
+    href: str
+
+
+def _md_cell(cell: str | Link) -> str:
+    if isinstance(cell, Link):
+        text = cell.text.replace("|", "\\|")
+        return f"[{text}]({cell.href})"
+    return cell.replace("|", "\\|")
+
+
+def _html_cell(cell: str | Link) -> str:
+    if isinstance(cell, Link):
+        return f'<a href="{html.escape(cell.href, quote=True)}">{html.escape(cell.text)}</a>'
+    return html.escape(cell)
+
+
+def _header(name: str) -> str:
+    """A column name with its unit, e.g. "ave_cal_time (ms/step)"."""
+    unit = UNITS.get(name)
+    return f"{name} ({unit})" if unit else name
+
+
+def _shown(index: str, value: Any) -> Any:
+    """A stored index value in the unit the report shows (None stays None)."""
+    if value is None or index not in SCALE:
+        return value
+    return float(value) * SCALE[index]
+
+
+def _count(n: Any, noun: str) -> str:
+    """ "1 trial", "3 trials", "? trials" when unknown."""
+    if n is None or n == "?":
+        return f"? {noun}s"
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _pm(mean: float, std: float) -> str:
     return f"{_num(mean)} ± {_num(std, 2)}"
 
@@ -436,15 +513,19 @@ def _join(values: list) -> str:
 
 
 def _inline_html(text: str) -> str:
-    """`code` and **bold** in a paragraph, everything else escaped."""
+    """`code`, **bold** and [links](relative/path) in a paragraph, everything else escaped."""
     out = []
     for i, part in enumerate(text.split("`")):
         if i % 2:
             out.append(f"<code>{html.escape(part)}</code>")
         else:
             bits = html.escape(part).split("**")
-            out.append("".join(f"<b>{b}</b>" if j % 2 else b for j, b in enumerate(bits)))
+            joined = "".join(f"<b>{b}</b>" if j % 2 else b for j, b in enumerate(bits))
+            out.append(_LINK.sub(r'<a href="\2">\1</a>', joined))
     return "".join(out)
+
+
+_LINK = re.compile(r"\[([^\]]+)\]\(([^)\s\"]+)\)")
 
 
 def _number(text: str | None) -> Any:
