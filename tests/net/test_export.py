@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ET
 import pytest
 from exporthelp import run_sumo, small_grid
 
+from whsumo.layout import build_layout
 from whsumo.layout.model import CellKind
 from whsumo.net import (
     cell_map,
@@ -20,7 +21,14 @@ from whsumo.net import (
     start_stations,
     vehicle_id,
 )
-from whsumo.net.additional import cell_outline
+from whsumo.net.additional import (
+    SECTOR_LAYER,
+    STATION_COLORS,
+    STATION_LAYER,
+    cell_outline,
+    sector_line_m,
+    station_poly_id,
+)
 from whsumo.net.export import MANIFEST_FILE
 
 
@@ -123,6 +131,32 @@ def test_sector_polygons_outline_their_cells(exported):
         area = 0.5 * abs(sum(ax * by - bx * ay for (ax, ay), (bx, by)
                              in zip(points, points[1:], strict=False)))
         assert area == pytest.approx(len(sector.cells) * layout.cell_m ** 2)
+
+
+def test_every_bay_has_a_square_in_its_kinds_colour(exported):
+    _, layout, result = exported
+    polys = {p.get("id"): p for p in _additional(result).iter("poly")}
+    assert len({STATION_COLORS[k] for k in STATION_COLORS}) == 3
+    for station in layout.stations:
+        poly = polys[station_poly_id(station.sumo_id)]
+        assert poly.get("type") == f"station_{station.kind}" and poly.get("fill") == "true"
+        assert poly.get("color") == STATION_COLORS[station.kind]
+        points = [tuple(map(float, p.split(","))) for p in poly.get("shape").split()]
+        xs, ys = zip(*points, strict=True)
+        cx, cy = layout.centre_m(station.cell)
+        assert (min(xs) + max(xs)) / 2 == pytest.approx(cx)
+        assert (min(ys) + max(ys)) / 2 == pytest.approx(cy)
+        assert layout.cell_m * 0.8 < max(xs) - min(xs) < layout.cell_m
+    # bays over the parkingAreas (sumo-gui depth ~106), sector outlines over the roads, both
+    # under the vehicles (depth 300 and more)
+    assert 106 < int(SECTOR_LAYER) < int(STATION_LAYER) < 300
+
+
+def test_sector_outlines_stay_visible_on_the_whole_paper_floor(paper_scenario):
+    layout = build_layout(paper_scenario)
+    pixels_per_m = 1000 / max(layout.floor_m)  # the floor across a 1000-pixel window
+    assert sector_line_m(layout) * pixels_per_m >= 1.5
+    assert sector_line_m(layout) <= 0.5 * layout.cell_m  # and still thinner than a lane
 
 
 def test_cell_outline_of_an_l_shape():
