@@ -10,6 +10,7 @@ summary.json, tasks.csv and steps.csv hold.
 
 from __future__ import annotations
 
+import json
 import platform
 import shutil
 import tempfile
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo._version import __version__
-from whsumo.atomic import check_target, replace_dir, work_dir
+from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
 from whsumo.config import Scenario, load_scenario, random_streams, to_dict
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
@@ -31,7 +32,7 @@ from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
-from whsumo.metrics.collector import RunRecorder
+from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
 from whsumo.net import export_scenario
 from whsumo.plan.allocation import Allocator
@@ -39,16 +40,17 @@ from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.coordination import Coordinator
 from whsumo.plan.routing import Router
-from whsumo.sim import SumoSim, require_display
+from whsumo.sim import COMMANDS_FILE, CommandLog, SumoSim, read_commands, require_display
 
-__all__ = ["CONTROLLERS", "ENGINES", "RunResult", "Scenario", "export", "load_scenario", "run",
-           "simulation"]
+__all__ = ["CONTROLLERS", "ENGINES", "ReplayResult", "RunResult", "Scenario", "export",
+           "load_scenario", "replay", "run", "simulation"]
 
 ENGINES = ("sumo", "discrete")
 UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
 UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
 CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
+REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
 
 Progress = Callable[[int, dict[str, Any]], None]
 
@@ -130,7 +132,7 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
         allocator: Allocator | None = None, router: Router | None = None,
         coordinator: Coordinator | None = None, seed: int | None = None, gui: bool = False,
         sumo_output: bool = False, progress: Progress | None = None,
-        out_dir: str | Path | None = None) -> RunResult:
+        out_dir: str | Path | None = None, trajectory: bool = True) -> RunResult:
     """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
 
     `controller` is "whsumo" (the paper's, whose `allocator`, `router` and `coordinator`
@@ -138,7 +140,9 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     `whsumo.plan.policies`) or "sumo" (the SUMO-routing baseline, SUMO engine only). `seed`
     replaces the scenario's root seed. `gui` watches the run in sumo-gui (needs a display),
     `sumo_output` keeps SUMO's statistics, summary and tripinfo files in the run folder.
-    `progress(step, counts)` is called after every step.
+    `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
+    gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
+    SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
     """
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
@@ -153,7 +157,7 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     work = None if target is None else work_dir(target)
     try:
         result = _run_in(scenario, layout, engine, controller, allocator, router, coordinator,
-                         gui, sumo_output, progress, work)
+                         gui, sumo_output, progress, work, trajectory and work is not None)
         if work is not None:
             replace_dir(work, target)
     except BaseException:
@@ -166,16 +170,29 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
 def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
             allocator: Allocator | None, router: Router | None,
             coordinator: Coordinator | None, gui: bool, sumo_output: bool,
-            progress: Progress | None, out_dir: Path | None) -> RunResult:
+            progress: Progress | None, out_dir: Path | None, trajectory: bool) -> RunResult:
     """`run`, into the folder `out_dir` (or none)."""
-    observers = () if progress is None else (_ProgressObserver(progress, scenario.tasks.count),)
+    observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
+    if trajectory:
+        robot_m = (scenario.robot.length_m, scenario.robot.width_m)
+        observers.append(TrajectoryObserver(layout, scenario.fleet.robots, robot_m))
     with simulation(scenario, engine, controller=controller, allocator=allocator,
                     router=router, coordinator=coordinator, gui=gui, sumo_output=sumo_output,
-                    observers=observers, layout=layout, out_dir=out_dir) as sim:
+                    observers=tuple(observers), layout=layout, out_dir=out_dir) as sim:
+        log = None
+        if engine == "sumo" and out_dir is not None:  # kept for `whsumo replay`
+            log = sim.world.sim.recording = CommandLog(out_dir / SUMO_DIR / COMMANDS_FILE)
         started = time.perf_counter()
-        outcome = sim.loop.run()
+        try:
+            outcome = sim.loop.run()
+        finally:
+            if log is not None:
+                log.close()
         wall = time.perf_counter() - started
         brain, world = sim.controller, sim.world
+        if log is not None:
+            _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index,
+                                world.states)
         deadlock_detail = [{**brain.describe(r, sim.loop.step_index), **world.describe(r)}
                            for r in brain.deadlocked[:10]]
     recorder = sim.recorder
@@ -209,9 +226,88 @@ def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
                         brain.task_level.stream.count, extra)
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
     if out_dir is not None:
+        if trajectory:
+            observers[-1].save(out_dir, brain.tasks)
         write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(),
                   recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
+
+
+def _write_replay_check(path: Path, steps: int, states) -> None:
+    """What a replay must end with: the run's steps and every robot's final lane and position."""
+    n = len(states.lane)
+    write_atomic(path, json.dumps({
+        "steps": steps, "lanes": [states.lane_id(r) for r in range(n)],
+        "pos": [round(float(p), 6) for p in states.pos]}) + "\n")
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """A replay: how many steps, and how many robots ended where the run left them."""
+
+    steps: int
+    robots: int
+    same: int
+    seconds: float
+
+    @property
+    def identical(self) -> bool:
+        return self.same == self.robots
+
+
+def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
+           speed: float | None = None, snapshot: str | Path | None = None) -> ReplayResult:
+    """Drive SUMO through a finished SUMO run again, from the commands it gave (the run
+    folder's sumo/), and check that every robot ends where the run left it.
+
+    With `gui`, in sumo-gui: steps before `from_step` go by as fast as SUMO can, the rest at
+    `speed` simulated seconds per wall second (as fast as it can when None), and `snapshot`
+    saves the view at `from_step` as a PNG.
+    """
+    run_dir = Path(run_dir)
+    sumo_dir = run_dir / SUMO_DIR
+    summary_path = run_dir / "summary.json"
+    try:
+        summary = json.loads(summary_path.read_text())
+    except (OSError, ValueError):
+        raise InputError(str(run_dir), "", "is not a finished whsumo run (no summary.json)") \
+            from None
+    if summary.get("engine") != "sumo":
+        raise InputError(str(run_dir), "engine", f"is a {summary.get('engine')} run: only SUMO "
+                         "runs have SUMO commands to replay; watch it with whsumo view")
+    log, check = sumo_dir / COMMANDS_FILE, sumo_dir / REPLAY_FILE
+    if not log.is_file() or not check.is_file():
+        raise InputError(str(run_dir), "", f"has no {SUMO_DIR}/{COMMANDS_FILE} (a run made by "
+                         "an earlier whsumo, or without a run folder): run it again")
+    if speed is not None and speed <= 0:
+        raise InputError("--speed", "", f"must be > 0, got {speed}")
+    if (speed is not None or snapshot is not None) and not gui:
+        raise InputError("--speed", "", "--speed and --snapshot are for --gui")
+    if gui:
+        require_display()
+    expected = json.loads(check.read_text())
+    steps = int(expected["steps"])
+    if not 0 <= from_step <= steps:
+        raise InputError("--from", "", f"must be a step of the run, 0 to {steps}")
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, SumoSim(
+            sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim:
+
+        def watch(step: int) -> None:
+            if step == 0:
+                sim.set_gui_delay(0)
+            if step == from_step:
+                if speed is not None:
+                    sim.set_gui_delay(1000.0 * sim.step_length_s / speed)
+                if snapshot is not None:
+                    sim.screenshot(snapshot)
+
+        sim.replay(read_commands(log), steps, watch if gui else None)
+        final = sim.read_states()
+        lanes = [final.lane_id(r) for r in range(len(final.lane))]
+    same = sum(1 for r, lane in enumerate(lanes) if lane == expected["lanes"][r]
+               and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3)
+    return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
 
 
 def _stall_reason(scenario: Scenario) -> str:

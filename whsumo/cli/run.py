@@ -44,6 +44,9 @@ def add_parser(sub) -> None:
     parser.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>-"
                         "<key>, the key a hash of the effective configuration)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--no-trajectory", action="store_true",
+                        help="do not keep trajectory.npz (every robot at every step: what "
+                        "whsumo view plays)")
     add_run_options(parser)
     parser.set_defaults(handler=_cmd_run)
 
@@ -69,7 +72,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     progress, close = progress_bar(scenario.name, args.quiet)
     try:
         result = run(scenario, engine=args.engine, controller=args.controller, gui=args.gui,
-                     sumo_output=args.sumo_output, progress=progress, out_dir=out)
+                     sumo_output=args.sumo_output, progress=progress, out_dir=out,
+                     trajectory=not args.no_trajectory)
     finally:
         close()
     print_summary(result.summary, out)

@@ -72,6 +72,9 @@ def add_parsers(sub) -> None:
     sweep.add_argument("--scheduler", metavar="ADDRESS",
                        help="Dask scheduler address, e.g. tcp://HOST:8786 (needs the extra: "
                        "pip install 'whsumo[cluster]')")
+    sweep.add_argument("--keep", default="", metavar="LIST",
+                       help="what each run keeps beside its results: trajectories "
+                       "(trajectory.npz and view.html per run; ~5-15 MB each at 1008 robots)")
     sweep.add_argument("--dry-run", action="store_true", help="list the runs and their "
                        "commands; run nothing")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -95,7 +98,8 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
                      experiments=tuple(_words(args.experiments)),
                      frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
                      levels=tuple(_numbers("--levels", args.levels, int)), trials=args.trials,
-                     seed=args.seed, baseline=args.baseline, options=options)
+                     seed=args.seed, baseline=args.baseline, options=options,
+                     keep=tuple(_words(args.keep)))
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

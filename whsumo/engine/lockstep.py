@@ -79,6 +79,9 @@ class LockstepWorld:
         self.sector_of = layout.sector_of.tolist()
         self.conflicts = 0
         self.steps_done = 0
+        self.centres = np.stack([(layout.x + 0.5) * layout.cell_m,
+                                 (layout.y + 0.5) * layout.cell_m], axis=1)
+        self.headings = np.zeros(n)  # the direction of each robot's last move
         self._delayed = np.zeros(n, dtype=bool)
         self._link_step = 0  # the step whose link faults have been drawn
         self._link_events: list[FaultEvent] = []
@@ -92,7 +95,8 @@ class LockstepWorld:
                 if event.kind == LINK_LOST:
                     self.moves_offline[event.robot] = 0
         return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
-                           delayed=self._delayed, events=tuple(self._link_events))
+                           delayed=self._delayed, events=tuple(self._link_events),
+                           positions=self.centres[self.pos], headings=self.headings.copy())
 
     def apply(self, commands: Commands) -> Observation:
         if commands.park_at:
@@ -126,10 +130,15 @@ class LockstepWorld:
         for robot in movers:
             if not connected[robot]:
                 self.moves_offline[robot] += 1
+        if movers:
+            dx, dy = (self.centres[[pos[r] for r in movers]]
+                      - self.centres[[before[r] for r in movers]]).T
+            self.headings[movers] = np.arctan2(dy, dx)
         self.steps_done = step
         self._delayed = delayed
         return Observation(step=step, cells=list(pos), connected=list(connected),
-                           delayed=delayed, events=tuple(delay_events), safety_stops=stops)
+                           delayed=delayed, events=tuple(delay_events), safety_stops=stops,
+                           positions=self.centres[pos], headings=self.headings.copy())
 
     def safety(self) -> dict[str, int]:
         return {"conflicts": self.conflicts}

@@ -111,7 +111,8 @@ class SumoWorld:
                                and not self.states.parked[e.robot]}
         return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
                            delayed=self._delayed, blocked_behind=frozenset(self._behind),
-                           authority=self._authority, events=tuple(self._link_events))
+                           authority=self._authority, events=tuple(self._link_events),
+                           positions=self.states.xy, headings=self.states.heading)
 
     def apply(self, commands: Commands) -> Observation:
         self.observe()  # the step's link faults come first, observed or not
@@ -135,7 +136,8 @@ class SumoWorld:
         return Observation(step=step, cells=list(self.pos), connected=list(connected),
                            delayed=delayed, blocked_behind=frozenset(self._behind),
                            events=tuple(delay_events),
-                           safety_stops=events.emergency_stops + events.emergency_brakes)
+                           safety_stops=events.emergency_stops + events.emergency_brakes,
+                           positions=states.xy, headings=states.heading)
 
     def _route_to_stations(self, goals: dict[int, int]) -> None:
         """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""

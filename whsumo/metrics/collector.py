@@ -3,15 +3,28 @@
 `RunRecorder.on_step` is called by the loop after every control step with a `StepInfo`; it
 keeps one `StepRecord` per step (the rows of steps.csv), the per-sector heat summed and peaked
 over the run (sector_heat.csv), and every fault event the world reported (faults.csv: motion
-delays with their durations, links lost and regained). The loop never sees this module.
+delays with their durations, links lost and regained). `TrajectoryObserver` keeps every
+robot's place after every step (trajectory.npz, what the viewer plays). The loop never sees
+this module.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from whsumo.engine.loop import StepInfo
+from whsumo.layout.floor import Layout
 from whsumo.metrics.records import StepRecord
+from whsumo.metrics.trajectory import (
+    COUNTERS,
+    FLAG_DELAYED,
+    FLAG_HELD,
+    FLAG_OFFLINE,
+    TRAJECTORY_FILE,
+    TrajectoryRecorder,
+)
 from whsumo.plan.contract import FaultEvent
 
 
@@ -42,3 +55,38 @@ class RunRecorder:
     def sector_heat(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, peak) heat of every sector over the run."""
         return self.heat_sum / max(1, len(self.steps)), self.heat_peak
+
+
+class TrajectoryObserver:
+    """Every robot's place, heading, state, flags and task after every step, for
+    trajectory.npz (`whsumo.metrics.trajectory`); frame 0 is the fleet before the first step."""
+
+    def __init__(self, layout: Layout, robots: int, robot_m: tuple[float, float]) -> None:
+        self.recorder = TrajectoryRecorder(layout, robots, robot_m=robot_m)
+        self.robots = robots
+        self.layout = layout
+
+    def on_step(self, info: StepInfo) -> None:
+        status, before, after = info.status, info.observation, info.outcome
+        n = self.robots
+        if not len(self.recorder):
+            self.recorder.add(0, before.positions[:, 0], before.positions[:, 1],
+                              before.headings, np.zeros(n, np.uint8), np.zeros(n, np.uint8),
+                              np.full(n, -1, np.int32), np.zeros(len(self.layout.sectors)),
+                              dict.fromkeys(COUNTERS, 0))
+        flags = np.zeros(n, dtype=np.uint8)
+        held = [r for r, plan in info.commands.plans.items()
+                if len(plan) > 1 and plan[1] == plan[0]]
+        flags[held] |= FLAG_HELD
+        flags[after.delayed] |= FLAG_DELAYED
+        flags[~np.asarray(after.connected, dtype=bool)] |= FLAG_OFFLINE
+        counters = {"tasks_waiting": status.tasks_waiting,
+                    "tasks_in_progress": status.tasks_in_progress,
+                    "tasks_finished": status.tasks_finished, "delayed": status.delayed,
+                    "offline": status.lost}
+        self.recorder.add(status.step, after.positions[:, 0], after.positions[:, 1],
+                          after.headings, status.states, flags, status.tasks, status.heat,
+                          counters)
+
+    def save(self, run_dir: Path, tasks: list) -> Path:
+        return self.recorder.save(run_dir / TRAJECTORY_FILE, tasks=tasks)

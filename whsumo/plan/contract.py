@@ -9,7 +9,8 @@ controller never looks into SUMO, the world never looks at tasks, routes or rese
   told apart from the robot just ahead of it (so it cannot move before that one does), and, for
   robots whose link has just broken, the cells they may still drive through on what they were
   last told (their movement authority); plus the fault events since the last observation and
-  the moves the robots' own collision avoidance refused in the last step.
+  the moves the robots' own collision avoidance refused in the last step; and, for a person
+  watching (trajectories), every robot's centre in floor metres and its heading.
 - `Commands`: per robot the cells planned for it over the horizon (`plans[r][0]` is the cell
   the controller saw it in, `plans[r][1]` where it is to be after this step), the entryway it
   holds into the next sector, and, for the SUMO-routing baseline only, a station to drive to
@@ -56,6 +57,8 @@ class Observation:
     authority: Mapping[int, Sequence[int]] = field(default_factory=dict)
     events: tuple[FaultEvent, ...] = ()
     safety_stops: int = 0
+    positions: np.ndarray | None = None  # (n, 2) robot centres, metres
+    headings: np.ndarray | None = None  # radians, counter-clockwise from +x
 
 
 @dataclass(frozen=True)

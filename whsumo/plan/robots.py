@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from enum import Enum
 
+import numpy as np
+
 
 class RobotState(Enum):
     IDLE = "idle"
@@ -30,6 +32,8 @@ TRANSITIONS: dict[RobotState, frozenset[RobotState]] = {
     RobotState.RETURNING: frozenset({RobotState.IDLE, RobotState.TO_PICKUP}),
 }
 
+STATE_CODES = {state: code for code, state in enumerate(RobotState)}  # trajectory file codes
+
 FREE_STATES = frozenset({RobotState.IDLE, RobotState.RETURNING})
 MOVING_STATES = frozenset({RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING})
 SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
@@ -39,14 +43,17 @@ class Fleet:
     """What the controller knows and has decided of every robot, in plain lists indexed by robot
     id (cheap to read in the step loop): the cell the world last reported, the life-cycle state,
     task, goal, reserved robot station, remaining service, sector route and its costs, the radio
-    link as the controller sees it, the last plan it sent and the step of its last progress."""
+    link as the controller sees it, the last plan it sent and the step of its last progress.
+    `state_code` and `task_id` mirror `state` and `task` as numpy arrays (for the records)."""
 
     def __init__(self, start_cells: list[int]) -> None:
         n = len(start_cells)
         self.n = n
         self.pos = list(start_cells)
         self.state = [RobotState.IDLE] * n
+        self.state_code = np.zeros(n, dtype=np.uint8)
         self.task = [None] * n
+        self.task_id = np.full(n, -1, dtype=np.int32)
         self.goal: list[int | None] = [None] * n
         self.home: list[int | None] = list(start_cells)  # robot station held (parked/reserved)
         self.service_left = [0] * n
@@ -61,7 +68,13 @@ class Fleet:
         if new not in TRANSITIONS[old]:
             raise RuntimeError(f"robot {robot}: illegal transition {old.value} -> {new.value}")
         self.state[robot] = new
+        self.state_code[robot] = STATE_CODES[new]
         self.last_progress[robot] = step
+
+    def set_task(self, robot: int, task) -> None:
+        """The task `robot` carries or heads for (None: none)."""
+        self.task[robot] = task
+        self.task_id[robot] = -1 if task is None else task.id
 
     def is_free(self, robot: int) -> bool:
         """Free for a new task: idle or on its way back, and reachable by radio."""

@@ -46,6 +46,8 @@ class StepStatus:
     tasks_finished: int
     moving: int
     safety_stops: int
+    states: np.ndarray  # per robot: life-cycle state code (whsumo.plan.robots.STATE_CODES)
+    tasks: np.ndarray  # per robot: the id of its task, -1 for none
 
 
 class TaskLevel:
@@ -129,7 +131,7 @@ class TaskLevel:
                                    "which is not free")
             self.board.assign(task, working, robot, step)
             fleet.home[robot] = None  # leaves (or gives up) its robot station
-            fleet.task[robot] = task
+            fleet.set_task(robot, task)
             fleet.advance(robot, RobotState.TO_PICKUP, step)
             self.set_goal(robot, self.floor.station_cells[task.pickup])
 
@@ -165,7 +167,8 @@ class TaskLevel:
             step=step, heat=self.heat, delayed=int(self.delayed_prev.sum()),
             lost=lost, tasks_waiting=len(board.waiting),
             tasks_in_progress=board.assigned - board.finished, tasks_finished=board.finished,
-            moving=len(movers), safety_stops=outcome.safety_stops)
+            moving=len(movers), safety_stops=outcome.safety_stops,
+            states=fleet.state_code.copy(), tasks=fleet.task_id.copy())
 
     def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
         fleet = self.fleet
@@ -205,7 +208,7 @@ class TaskLevel:
         # left the bay: a robot waiting at the bay's lane cell would lock it in.
         self.board.finish(task, t, keep_working=True)
         self.vacating[robot] = task.working
-        fleet.task[robot] = None
+        fleet.set_task(robot, None)
         # A station is taken when reserved or when a robot still stands in it.
         taken = {h for h in fleet.home if h is not None}
         robot_stations = self.floor.robot_station_cells

@@ -3,16 +3,19 @@
 `SumoSim(export_dir)` runs an exported scenario in-process, one control step at a time
 (`step` -> `StepEvents`); `read_states` -> `RobotStates` reads the whole fleet; `drive`,
 `park_at` and `hold` command robots through SUMO stops used as movement authorities;
-`junction_conflicts` reads from the net which junction connections are foes.
+`junction_conflicts` reads from the net which junction connections are foes; `CommandLog`
+keeps every command a run gave, for `SumoSim.replay`.
 """
 
 from __future__ import annotations
 
 from whsumo.errors import SimError
+from whsumo.sim.command_log import COMMANDS_FILE, CommandLog, read_commands
 from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflicts
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.session import StepEvents, SumoSim, require_display
 from whsumo.sim.state import RobotStates
 
-__all__ = ["Connection", "ExportPlaces", "JunctionConflicts", "RobotStates", "SimError",
-           "StepEvents", "SumoSim", "junction_conflicts", "require_display"]
+__all__ = ["COMMANDS_FILE", "CommandLog", "Connection", "ExportPlaces", "JunctionConflicts",
+           "RobotStates", "SimError", "StepEvents", "SumoSim", "junction_conflicts",
+           "read_commands", "require_display"]

@@ -57,10 +57,14 @@ class ExportPlaces:
         self.step_length_s = float(config["sim"]["step_length_s"])
         self.control_step_s = float(config["sim"]["control_step_s"])
         self.service_s = float(config["sim"]["service_s"])
+        self.robot_length = float(config["robot"]["length_m"])
         self.cells: CellMap = read_cell_map(self.directory / CELLMAP_FILE)
         self.bay_of_station = {p.parking_area: p.cell for p in self.cells.places
                                if p.kind == "bay"}
         self.junctions = self._junction_cells()
+        # every cell's centre in floor metres (a parked robot is drawn in its bay)
+        self.cell_centres = (np.array([(p.x, p.y) for p in self.cells.places], dtype=float)
+                             + 0.5) * self.cell_m
 
     def _junction_cells(self) -> dict[str, JunctionCells]:
         grouped: dict[str, list[tuple[int, float, float]]] = {}

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
@@ -33,6 +35,7 @@ _STARTUP_STEPS = 20
 _active: SumoSim | None = None
 
 SUMO_LOG = "sumo-messages.log"  # SUMO's warnings and errors, in the export folder
+GUI_VIEW = "View #0"  # sumo-gui's main view
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,30 @@ class _Counters:
 _BRAKING = re.compile(r"Vehicle '([^']+)' performs emergency braking .*time=([0-9]+(?:\.[0-9]+)?)")
 
 
+@dataclass(frozen=True)
+class LaneGeometry:
+    """Each lane's start point and unit direction (its first shape segment), by lane index:
+    where a lane position lies on the floor. Straight lanes between junctions are exact; a
+    robot inside a junction (curved internal lanes) is placed by SUMO itself."""
+
+    start: np.ndarray  # (lanes, 2) metres
+    direction: np.ndarray  # (lanes, 2) unit vectors
+
+    @classmethod
+    def read(cls, lanes: Sequence[str]) -> LaneGeometry:
+        start = np.zeros((len(lanes), 2))
+        direction = np.tile([1.0, 0.0], (len(lanes), 1))
+        for i, lane in enumerate(lanes):
+            shape = api.lane.getShape(lane)
+            if len(shape) >= 2:
+                (x0, y0), (x1, y1) = shape[0], shape[1]
+                length = float(np.hypot(x1 - x0, y1 - y0))
+                start[i] = (x0, y0)
+                if length > 0:
+                    direction[i] = ((x1 - x0) / length, (y1 - y0) / length)
+        return cls(start, direction)
+
+
 def require_display() -> None:
     """sumo-gui needs a display: `InputError` (bad input, exit 2) when there is none."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -91,23 +118,28 @@ class SumoSim:
 
     def __init__(self, export_dir: str | Path, *, seed: int | None = None,
                  step_length_s: float | None = None, control_step_s: float | None = None,
-                 extra_args: Sequence[str] = (), gui: bool = False) -> None:
+                 extra_args: Sequence[str] = (), gui: bool = False,
+                 log_file: str | Path | None = None) -> None:
         self.gui = gui
         self.places = ExportPlaces(export_dir)
         self.seed = sumo_seed(self.places.seed if seed is None else int(seed))
         self.step_length_s = step_length_s or self.places.step_length_s
         self.control_step_s = control_step_s or self.places.control_step_s
         self.extra_args = tuple(extra_args)
+        # SUMO's warnings: the export's sumo-messages.log, or elsewhere (a replay keeps the
+        # run's own log as it was)
+        self.log_file = Path(log_file) if log_file else self.places.directory / SUMO_LOG
         self.robot_ids: tuple[str, ...] = tuple(vehicle_id(i) for i in range(self.places.robots))
         self.lanes: tuple[str, ...] = ()
         self.lane_index: dict[str, int] = {}
+        self.lane_geometry: LaneGeometry | None = None
         self._commands = [_RobotCommand() for _ in self.robot_ids]
         self._counters = _Counters()
         self._held: set[int] = set()
         self._open = False
         # When a list, every command is appended to it as (control step, name, args): the
         # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
-        self.recording: list[tuple[int, str, tuple]] | None = None
+        self.recording = None  # anything with append((step, name, args)): a list, a CommandLog
         self._settled: set[int] = set()  # parked, not commanded since (see `state`)
         self._log = None  # SUMO's message log, read as it grows
         self._last_states: RobotStates | None = None
@@ -132,7 +164,7 @@ class SumoSim:
                 "--collision.check-junctions", "true", "--collision.action", "warn",
                 "--step-length", f"{self.step_length_s:g}", "--no-step-log", "true",
                 # SUMO's warnings go to a file in the export, not over the progress bar
-                "--no-warnings", "true", "--error-log", str(self.places.directory / SUMO_LOG),
+                "--no-warnings", "true", "--error-log", str(self.log_file),
                 *self.extra_args]
 
     def start(self) -> None:
@@ -146,13 +178,14 @@ class SumoSim:
         backend.select(self.gui)
         _active = self
         try:
-            log = self.places.directory / SUMO_LOG
+            log = self.log_file
             log.unlink(missing_ok=True)
             api.start(self.command_line())
             self._open = True
             self._log = log.open(encoding="utf-8", errors="replace") if log.exists() else None
             self.lanes = tuple(sorted(api.lane.getIDList()))
             self.lane_index = {lane: i for i, lane in enumerate(self.lanes)}
+            self.lane_geometry = LaneGeometry.read(self.lanes)
             self._wait_for_fleet()
         except BaseException:
             self.close()
@@ -311,20 +344,37 @@ class SumoSim:
         if self.recording is not None:
             self.recording.append((self.control_steps, name, args))
 
-    def replay(self, recording: list[tuple[int, str, tuple]], steps: int) -> None:
-        """Run `steps` control steps issuing `recording`'s commands at the steps they were
-        first given (commands SUMO refused then are refused again, silently)."""
+    def replay(self, recording: Iterable[tuple[int, str, tuple]], steps: int,
+               on_step: Callable[[int], None] | None = None) -> None:
+        """Run `steps` control steps issuing `recording`'s commands (in step order) at the
+        steps they were first given (commands SUMO refused then are refused again, silently);
+        `on_step(step)` is called before each step's commands."""
         self._require_open()
-        k = 0
+        commands_in = iter(recording)
+        pending = next(commands_in, None)
         for step in range(steps):
-            while k < len(recording) and recording[k][0] == step:
-                _, name, args = recording[k]
-                k += 1
+            if on_step is not None:
+                on_step(step)
+            while pending is not None and pending[0] == step:
+                _, name, args = pending
+                pending = next(commands_in, None)
                 try:
                     getattr(commands, name)(self, *args)
                 except SimError:
                     pass
             self.step()
+
+    # -- watching (sumo-gui only) ---------------------------------------------------------
+
+    def set_gui_delay(self, milliseconds: float) -> None:
+        """sumo-gui's delay between two SUMO steps (how fast a person sees the run go)."""
+        if self.gui:
+            api.gui.setDelay(GUI_VIEW, float(milliseconds))
+
+    def screenshot(self, path: str | Path) -> None:
+        """sumo-gui saves its view as a picture (PNG) after the next step."""
+        if self.gui:
+            api.gui.screenshot(GUI_VIEW, str(Path(path).absolute()))
 
     def _require_open(self) -> None:
         if not self._open:

@@ -6,7 +6,9 @@ robot that has parked and has not been commanded since (`SumoSim._settled`: at s
 half the fleet waits in its stations), whose last reading still holds. Each robot
 also gets a planner cell: a parked robot its bay, a robot on a lane the cell under its front
 (a front exactly on a cell boundary counts to the cell behind), a robot inside a junction the
-junction cell nearest its front.
+junction cell nearest its front. Each robot's centre (x, y in metres) and heading come from the
+lane geometry read once at start (front position along the lane, half a body back), from
+SUMO's own position and angle only inside a junction, and from its bay for a parked robot.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ class RobotStates:
     parked_s: np.ndarray
     service_done: np.ndarray
     on_road: np.ndarray
+    xy: np.ndarray  # (n, 2) the robot's centre in floor metres
+    heading: np.ndarray  # radians, counter-clockwise from +x
 
     def lane_id(self, robot: int) -> str:
         """The SUMO lane id `robot` is on."""
@@ -70,24 +74,47 @@ def read_states(sim: SumoSim) -> RobotStates:
     parked_s = np.full(n, -1.0)
     junction = [""] * n
     on_road = np.ones(n, dtype=bool)
+    inside = {}  # robot -> (x, y, SUMO angle) of robots inside a junction
     try:
-        _read_all(sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road)
+        _read_all(sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road,
+                  inside)
     except api.TraCIException as exc:
         raise SimError(f"reading the fleet failed: {exc} (a robot that reaches the end of its "
                        "route without a stop leaves SUMO)") from None
     service = np.array([c.service_s for c in sim._commands])
     parked = (stop_state & _PARKING) != 0
+    xy, heading = _centres(sim, lanes, pos, on_road, cell, inside)
     states = RobotStates(
         time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
         stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
         parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9),
-        on_road=on_road)
+        on_road=on_road, xy=xy, heading=heading)
     sim._last_states, sim._last_stop = states, stop_state
     return states
 
 
+def _centres(sim: SumoSim, lanes: np.ndarray, pos: np.ndarray, on_road: np.ndarray,
+             cell: np.ndarray, inside: dict[int, tuple[float, float, float]]
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot's centre and heading (module doc), vectorised over the fleet."""
+    geometry = sim.lane_geometry
+    start, direction = geometry.start[lanes], geometry.direction[lanes]
+    back = np.maximum(pos - 0.5 * sim.places.robot_length, 0.0)
+    xy = start + direction * back[:, None]
+    heading = np.arctan2(direction[:, 1], direction[:, 0])
+    parked = ~on_road
+    if parked.any():
+        xy[parked] = sim.places.cell_centres[cell[parked]]
+    for robot, (x, y, angle) in inside.items():
+        theta = np.radians(90.0 - angle)  # SUMO: degrees clockwise from north
+        half = 0.5 * sim.places.robot_length
+        xy[robot] = (x - half * np.cos(theta), y - half * np.sin(theta))
+        heading[robot] = theta
+    return xy, heading
+
+
 def _read_all(sim: SumoSim, now: float, lanes, pos, speed, stop_state, cell, parked_s,
-              junction, on_road) -> None:
+              junction, on_road, inside) -> None:
     """The per-robot loop of `read_states`, filling its arrays in place."""
     vehicle = api.vehicle
     get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
@@ -126,6 +153,7 @@ def _read_all(sim: SumoSim, now: float, lanes, pos, speed, stop_state, cell, par
         if lane[0] == ":":
             junction[i] = junction_of_internal_lane(lane)
             x, y = vehicle.getPosition(vid)
+            inside[i] = (x, y, vehicle.getAngle(vid))
             cell[i] = places.junctions[junction[i]].nearest(x, y)
         else:
             cell[i] = places.lane_cell(lane, front)

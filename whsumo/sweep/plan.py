@@ -33,6 +33,7 @@ from whsumo.config import (
 from whsumo.errors import InputError
 
 EXPERIMENTS = ("A", "B", "grid")
+KEEPABLE = ("trajectories",)
 DEFAULT_FREQUENCIES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 DEFAULT_LEVELS = (1, 2, 3, 4, 5)
 DEFAULT_TRIALS = 5
@@ -56,6 +57,8 @@ class SweepSpec:
     `options` holds `whsumo run` options by argparse name (robots, kh, no_rolling, ...);
     `options["frequency"]` is experiment B's frequency and `options["level"]` experiment A's
     level (the paper's 5 and 1 when absent). `seed` is the root seed (the scenario's if None).
+    `keep` names what each run keeps beside its results ("trajectories": trajectory.npz and
+    view.html); it does not change a run's key.
     """
 
     scenario: str = "paper"
@@ -67,6 +70,7 @@ class SweepSpec:
     seed: int | None = None
     baseline: bool = False
     options: dict[str, Any] = field(default_factory=dict)
+    keep: tuple[str, ...] = ()  # what each run keeps beyond its results: "trajectories"
 
 
 @dataclass(frozen=True)
@@ -221,3 +225,6 @@ def _check_spec(spec: SweepSpec) -> None:
         raise InputError("--levels", "", "lists a level twice")
     if spec.trials < 1:
         raise InputError("--trials", "", f"must be >= 1, got {spec.trials}")
+    for item in spec.keep:
+        if item not in KEEPABLE:
+            raise InputError("--keep", "", f"unknown {item!r} (known: {', '.join(KEEPABLE)})")

@@ -84,7 +84,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
     jobs: dict[str, dict[str, Any]] = {}
     for point in points:
         jobs.setdefault(point.key, {"key": point.key, "label": point.label,
-                                    "engine": point.engine, "config": point.config})
+                                    "engine": point.engine, "config": point.config,
+                                    "keep": spec.keep})
     outcome = SweepOutcome(directory, points, [])
     status: dict[str, str] = {}
     todo = []

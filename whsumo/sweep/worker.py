@@ -28,6 +28,7 @@ from typing import Any
 from whsumo.api import run
 from whsumo.atomic import remove_stale
 from whsumo.config import parse_scenario
+from whsumo.metrics.viewer import write_viewer
 
 FAIL_ENV = "WHSUMO_SWEEP_FAIL"
 RUN_TMP_PREFIX = "whsumo-run-"  # + the worker's pid: its private run folders in the temp dir
@@ -35,8 +36,9 @@ PR_SET_PDEATHSIG = 1
 
 
 def execute_run(job: dict[str, Any]) -> dict[str, Any]:
-    """Run one job {key, label, engine, config}; returns {"files": {name: bytes}, ...} or
-    {"error": one line, "traceback": text}."""
+    """Run one job {key, label, engine, config, keep}; returns {"files": {name: bytes}, ...}
+    or {"error": one line, "traceback": text}. With "trajectories" in `keep` the run keeps its
+    trajectory.npz and gets its view.html."""
     started = time.perf_counter()
     try:
         _injected_failure(job["label"], job["key"])
@@ -44,8 +46,11 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
         # A killed worker leaves its folder behind: the next run on this machine removes it.
         remove_stale(Path(tempfile.gettempdir()), rf"{RUN_TMP_PREFIX}(\d+)-.*")
         with tempfile.TemporaryDirectory(prefix=f"{RUN_TMP_PREFIX}{os.getpid()}-") as tmp:
-            run(scenario, engine=job["engine"], out_dir=Path(tmp) / "run")
             folder = Path(tmp) / "run"
+            keep = job.get("keep", ())
+            run(scenario, engine=job["engine"], out_dir=folder, trajectory="trajectories" in keep)
+            if "trajectories" in keep:
+                write_viewer(folder)
             files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     except Exception as exc:  # the sweep records it and goes on with the other runs
         return {"key": job["key"], "error": error_line(exc),
