@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 import pytest
+from tomlhelp import toml_text
 
 from whsumo.config import (
     UNCERTAINTY_LEVELS,
@@ -44,43 +44,6 @@ SMALL: dict[str, Any] = {
     "fleet": {"robots": 5},
     "tasks": {"count": 10, "frequency": 0.5},
 }
-
-
-def toml_text(data: dict[str, Any]) -> str:
-    """Just enough of a TOML writer for scenario-shaped data (tables, scalars, lists)."""
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list | tuple):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
-        raise TypeError(v)
-
-    lines: list[str] = []
-
-    def table(prefix: str, tbl: dict[str, Any]) -> None:
-        scalars = {k: v for k, v in tbl.items() if not isinstance(v, dict)}
-        if prefix:
-            lines.append(f"[{prefix}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in scalars.items())
-        for k, v in tbl.items():
-            if isinstance(v, dict):
-                table(f"{prefix}.{k}" if prefix else k, v)
-
-    table("", data)
-    return "\n".join(lines) + "\n"
 
 
 def with_key(dotted: str, new: Any) -> dict[str, Any]:

@@ -35,6 +35,7 @@ from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
 from whsumo.net import export_scenario
+from whsumo.net.export import is_export_dir
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
@@ -149,7 +150,8 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
-        check_target(target, is_run_dir, "a whsumo run")
+        check_target(target, _is_our_run, "a whsumo run (or holds a sumo/ folder that is not "
+                     "a whsumo export)")
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
@@ -233,6 +235,12 @@ def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
     return RunResult(summary, tasks, recorder.steps)
 
 
+def _is_our_run(folder: Path) -> bool:
+    """A whsumo run folder, whose sumo/ (if any) is whsumo's export: ours to replace."""
+    sumo = folder / SUMO_DIR
+    return is_run_dir(folder) and (not sumo.exists() or is_export_dir(sumo))
+
+
 def _write_replay_check(path: Path, steps: int, states) -> None:
     """What a replay must end with: the run's steps and every robot's final lane and position."""
     n = len(states.lane)
@@ -312,7 +320,7 @@ def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
 
 def _stall_reason(scenario: Scenario) -> str:
     steps = scenario.planner.deadlock_steps
-    reason = f"every robot was offline for {steps} steps"
+    reason = f"the whole fleet was offline in 90 % or more of the last {steps} steps"
     uncertainty = scenario.uncertainty
     if uncertainty.link_model == "paper":
         fc = uncertainty.rates[1]

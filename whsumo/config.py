@@ -24,7 +24,7 @@ from whsumo.assets import asset_dir
 from whsumo.errors import InputError
 
 # The paper's uncertainty levels (f_m, f_c). The paper prints level 2's f_m as 0.05, which breaks
-# its own sequence 0.01, ?, 0.02, 0.025, 0.03; we ship 0.015 (DESIGN.md).
+# its own sequence 0.01, ?, 0.02, 0.025, 0.03; we ship 0.015 (docs/design.md).
 UNCERTAINTY_LEVELS: dict[int, tuple[float, float]] = {
     0: (0.0, 1.0),
     1: (0.01, 0.3),
@@ -286,7 +286,10 @@ def resolve_scenario(value: str) -> Path:
     # is_file, not exists: a folder named like a shipped scenario (e.g. paper/) must not shadow it.
     if path.is_file() or path.suffix == ".toml" or "/" in value:
         return path
-    return shipped_scenario(value)
+    shipped = asset_dir("scenarios") / f"{value}.toml"
+    if shipped.is_file() or not path.is_dir():
+        return shipped_scenario(value)
+    return path  # a folder, and no shipped scenario of that name: load_scenario says so
 
 
 def shipped_scenario(name: str) -> Path:

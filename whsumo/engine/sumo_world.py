@@ -5,7 +5,7 @@ observation); `apply` turns each connected robot's plan into SUMO commands, lets
 fleet for one control step, and reads back where every robot got to. The faults of the step
 (`FaultInjector`) hold delayed robots; robots whose link is down get no commands.
 
-Commands (DESIGN.md, "How the discrete plan meets continuous SUMO motion"):
+Commands (docs/design.md, "Two worlds, one controller"):
 - a movement authority at the end of the farthest cell the plan reaches without waiting in the
   next `LOOKAHEAD_STEPS` steps (at most K; two cells keep a robot cruising, one would make it
   brake at every cell), with the route up to it;

@@ -156,7 +156,12 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
 
 
 def is_run_dir(path: Path) -> bool:
-    """Whether `path` holds a whsumo run (ours to replace): our marker, a summary.json, or the
-    tasks.csv and steps.csv an earlier whsumo version left without one."""
-    return any((path / name).is_file() for name in (RUN_MARKER, "summary.json")) or all(
-        (path / name).is_file() for name in ("tasks.csv", "steps.csv"))
+    """Whether `path` holds a whsumo run (ours to replace): our marker, or the summary.json an
+    earlier whsumo version wrote (one with its engine and full configuration)."""
+    if (path / RUN_MARKER).is_file():
+        return True
+    try:
+        summary = json.loads((path / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and {"engine", "config", "versions"} <= set(summary)

@@ -14,6 +14,7 @@ this part; they differ in how robots are brought to their goals (`set_goal`).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,6 +32,7 @@ from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
+STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
 
 
 @dataclass(frozen=True)
@@ -69,8 +71,9 @@ class TaskLevel:
         self.deadlock_steps = scenario.planner.deadlock_steps
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
         self.deadlocked: list[int] = []
-        self.offline_steps = 0  # consecutive steps with every robot offline
-        self.stalled = False  # every robot offline for deadlock_steps: nothing can move
+        # Steps of the last deadlock_steps in which every robot was offline (see `update`).
+        self._offline = deque(maxlen=self.deadlock_steps)
+        self.stalled = False
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
         self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
@@ -159,9 +162,11 @@ class TaskLevel:
             self.deadlocked = self._deadlocks(step)
         lost = sum(1 for c in fleet.connected if not c)
         # Offline robots never count as deadlocked (no progress is expected of them), so a
-        # fleet that is offline as a whole would wait for max_steps: call it a stall.
-        self.offline_steps = self.offline_steps + 1 if lost == fleet.n else 0
-        self.stalled = self.offline_steps >= self.deadlock_steps
+        # fleet that is offline as a whole crawls on to max_steps: a fleet that was entirely
+        # offline in STALL_SHARE of the last deadlock_steps steps is stalled.
+        self._offline.append(lost == fleet.n)
+        self.stalled = (len(self._offline) == self._offline.maxlen
+                        and sum(self._offline) >= STALL_SHARE * self._offline.maxlen)
         board = self.board
         return StepStatus(
             step=step, heat=self.heat, delayed=int(self.delayed_prev.sum()),

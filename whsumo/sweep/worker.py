@@ -66,14 +66,18 @@ def error_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
 
 
-def worker_init() -> None:
+def worker_init(parent: int | None = None) -> None:
     """Worker-process initializer: Ctrl-C is the sweep process's to handle (it stops the
     workers), so a worker never dies half-way through writing its answer; and a worker whose
     sweep process is gone (killed, even with SIGKILL) ends itself at once rather than waiting
-    on a pipe nobody writes to (which also lets multiprocessing's resource tracker end)."""
+    on a pipe nobody writes to (which also lets multiprocessing's resource tracker end).
+    `parent` is the sweep process's id, passed in: by the time this runs it may be gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
-    if not _die_with_parent():
+    parent = os.getppid() if parent is None else parent
+    armed = _die_with_parent()
+    if os.getppid() != parent:  # the sweep died before this process could ask to follow it
+        os._exit(70)
+    if not armed:
         threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
