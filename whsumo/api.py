@@ -301,14 +301,20 @@ def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
     with tempfile.TemporaryDirectory() as tmp, SumoSim(
             sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim:
 
+        tick = None if speed is None else sim.control_step_s / speed  # wall s per step
+        next_at: float | None = None
+
         def watch(step: int) -> None:
-            if step == 0:
-                sim.set_gui_delay(0)
-            if step == from_step:
-                if speed is not None:
-                    sim.set_gui_delay(1000.0 * sim.step_length_s / speed)
-                if snapshot is not None:
-                    sim.screenshot(snapshot)
+            """Before each step: the snapshot, and from `from_step` on, the pace (sumo-gui
+            draws every step as it comes)."""
+            nonlocal next_at
+            if step == from_step and snapshot is not None:
+                sim.screenshot(snapshot)
+            if tick is not None and step >= from_step:
+                now = time.perf_counter()
+                if next_at is not None and next_at > now:
+                    time.sleep(next_at - now)
+                next_at = max(now, next_at or now) + tick
 
         sim.replay(read_commands(log), steps, watch if gui else None)
         final = sim.read_states()

@@ -78,3 +78,24 @@ def screenshot(session) -> np.ndarray:
 def hex_rgb(colour: str) -> tuple[int, int, int]:
     colour = colour.lstrip("#")
     return tuple(int(colour[i:i + 2], 16) for i in (0, 2, 4))
+
+
+def expected_codes(data, frame: int) -> np.ndarray:
+    """The colour code of every robot: offline > delayed > held > life-cycle state."""
+    flags, state = data["flags"][frame], data["state"][frame].astype(int)
+    return np.select([flags & 4 != 0, flags & 2 != 0, flags & 1 != 0], [8, 7, 6], state)
+
+
+def pixel(image: np.ndarray, dpr: float, x: float, y: float) -> tuple[int, int, int]:
+    return tuple(int(v) for v in image[int(round(y * dpr - 0.5)), int(round(x * dpr - 0.5))])
+
+
+def close_to(a, b, tol: int = 6) -> bool:
+    return all(abs(int(p) - int(q)) <= tol for p, q in zip(a, b, strict=True))
+
+
+def isolated(data, frame: int, robot: int, min_m: float) -> bool:
+    xy = np.stack([data["x_cm"][frame], data["y_cm"][frame]], axis=1) * float(data["xy_unit_m"])
+    d = np.hypot(*(xy - xy[robot]).T)
+    d[robot] = np.inf
+    return bool(d.min() >= min_m)

@@ -11,7 +11,17 @@ import zlib
 
 import numpy as np
 import pytest
-from browserhelp import find_chromium, hex_rgb, open_chromium, screenshot, wait_ready
+from browserhelp import (
+    close_to,
+    expected_codes,
+    find_chromium,
+    hex_rgb,
+    isolated,
+    open_chromium,
+    pixel,
+    screenshot,
+    wait_ready,
+)
 
 from whsumo.config import load_scenario
 from whsumo.layout import build_layout
@@ -34,12 +44,6 @@ def run(tiny_file, tmp_path_factory):
         {"engine": "discrete", "seed": 11, "config": {"name": "tiny"}}))
     page = write_viewer(folder)
     return folder, page, load_trajectory(folder / "trajectory.npz")
-
-
-def expected_codes(data, frame: int) -> np.ndarray:
-    """The colour code of every robot: offline > delayed > held > life-cycle state."""
-    flags, state = data["flags"][frame], data["state"][frame].astype(int)
-    return np.select([flags & 4 != 0, flags & 2 != 0, flags & 1 != 0], [8, 7, 6], state)
 
 
 def _unpack(page: str) -> tuple[dict, bytes]:
@@ -119,21 +123,6 @@ def page(run, tmp_path_factory):
         session.quit()
 
 
-def _pixel(image: np.ndarray, dpr: float, x: float, y: float) -> tuple[int, int, int]:
-    return tuple(int(v) for v in image[int(round(y * dpr - 0.5)), int(round(x * dpr - 0.5))])
-
-
-def _close(a, b, tol: int = 6) -> bool:
-    return all(abs(int(p) - int(q)) <= tol for p, q in zip(a, b, strict=True))
-
-
-def _isolated(data, frame: int, robot: int, min_m: float) -> bool:
-    xy = np.stack([data["x_cm"][frame], data["y_cm"][frame]], axis=1) * float(data["xy_unit_m"])
-    d = np.hypot(*(xy - xy[robot]).T)
-    d[robot] = np.inf
-    return bool(d.min() >= min_m)
-
-
 @browser
 @pytest.mark.parametrize("step", [0, 37, 120])
 def test_robots_are_drawn_in_their_state_colour_where_the_file_puts_them(page, run, step):
@@ -148,15 +137,15 @@ def test_robots_are_drawn_in_their_state_colour_where_the_file_puts_them(page, r
     unit = float(data["xy_unit_m"])
     checked = set()
     for robot in range(ROBOTS):
-        if not _isolated(data, frame, robot, float(data["cell_m"])):
+        if not isolated(data, frame, robot, float(data["cell_m"])):
             continue  # a neighbour's body could cover this one's centre
         x_m, y_m = data["x_cm"][frame, robot] * unit, data["y_cm"][frame, robot] * unit
         x = view["ox"] + x_m * view["scale"]
         y = view["oy"] + (view["floorH"] - y_m) * view["scale"]
         hook = page.execute_script(f"return window.whsumoViewer.robotPixel({robot});")
         assert abs(hook["x"] - x) < 0.01 and abs(hook["y"] - y) < 0.01
-        colour = _pixel(image, view["dpr"], x, y)
-        assert _close(colour, palette[codes[robot]]), (robot, colour, codes[robot])
+        colour = pixel(image, view["dpr"], x, y)
+        assert close_to(colour, palette[codes[robot]]), (robot, colour, codes[robot])
         checked.add(int(codes[robot]))
     assert len(checked) >= 2  # more than one colour was really told apart
 
@@ -178,12 +167,12 @@ def test_the_floor_shows_stations_by_kind_and_nothing_off_the_floor(page, run):
             continue
         x = view["ox"] + (cx + 0.5) * cell_m * view["scale"]
         y = view["oy"] + (view["floorH"] - (cy + 0.5) * cell_m) * view["scale"]
-        seen.setdefault(int(kind), set()).add(_pixel(image, view["dpr"], x, y))
+        seen.setdefault(int(kind), set()).add(pixel(image, view["dpr"], x, y))
     assert set(seen) == {0, 1, 2}
     assert all(len(colours) == 1 for colours in seen.values())  # one colour per kind
     assert len({next(iter(c)) for c in seen.values()}) == 3  # and three different ones
     left = view["ox"] - 6  # left of the floor: page background
-    assert _pixel(image, view["dpr"], left, view["oy"] + 20) == (255, 255, 255)
+    assert pixel(image, view["dpr"], left, view["oy"] + 20) == (255, 255, 255)
 
 
 @browser
@@ -240,7 +229,7 @@ def test_clicking_a_robot_shows_its_id_state_task_and_stations(page, run):
     frame = None
     for step in range(40, STEPS):
         carriers = [r for r in range(ROBOTS) if data["task"][step, r] >= 0
-                    and _isolated(data, step, r, 2 * float(data["cell_m"]))]
+                    and isolated(data, step, r, 2 * float(data["cell_m"]))]
         if carriers:
             frame, robot = step, carriers[0]
             break
@@ -270,8 +259,8 @@ def test_clicking_a_robot_shows_its_id_state_task_and_stations(page, run):
     x = view["ox"] + cx * view["scale"]
     y = view["oy"] + (view["floorH"] - cy) * view["scale"] - radius
     ring = hex_rgb("#d08a2c")
-    near = [_pixel(image, view["dpr"], x, y + d) for d in (-1, 0, 1)]
-    assert any(_close(p, ring, 30) for p in near), near
+    near = [pixel(image, view["dpr"], x, y + d) for d in (-1, 0, 1)]
+    assert any(close_to(p, ring, 30) for p in near), near
     page.execute_script("window.whsumoViewer.select(-1);")
 
 
@@ -291,10 +280,10 @@ def test_heat_overlay_tints_a_hot_sector(page, run):
     cx, cy = (data["cell_xy"][cells[0]] + 0.5) * cell_m
     x = view["ox"] + cx * view["scale"]
     y = view["oy"] + (view["floorH"] - cy) * view["scale"]
-    plain = _pixel(screenshot(page), view["dpr"], x, y)
+    plain = pixel(screenshot(page), view["dpr"], x, y)
     page.find_element("id", "heat").click()
     page.execute_script("return new Promise(r => requestAnimationFrame(() => r()));")
-    tinted = _pixel(screenshot(page), view["dpr"], x, y)
+    tinted = pixel(screenshot(page), view["dpr"], x, y)
     page.find_element("id", "heat").click()
     assert plain[0] == plain[1] == plain[2]  # a grey lane before
     assert tinted[0] > tinted[1] + 20 and tinted[0] > tinted[2] + 20  # red-tinted after

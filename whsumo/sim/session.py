@@ -366,11 +366,6 @@ class SumoSim:
 
     # -- watching (sumo-gui only) ---------------------------------------------------------
 
-    def set_gui_delay(self, milliseconds: float) -> None:
-        """sumo-gui's delay between two SUMO steps (how fast a person sees the run go)."""
-        if self.gui:
-            api.gui.setDelay(GUI_VIEW, float(milliseconds))
-
     def screenshot(self, path: str | Path) -> None:
         """sumo-gui saves its view as a picture (PNG) after the next step."""
         if self.gui:

@@ -1,0 +1,156 @@
+"""Watching a run afterwards, in the real tools: replay through SUMO (headless, checked, and in
+sumo-gui under Xvfb), the browser viewer on a real run, and view pages for a sweep."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from whsumo.api import replay, run
+from whsumo.cli import main
+from whsumo.config import load_scenario
+from whsumo.metrics.trajectory import load_trajectory
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "metrics"))
+from browserhelp import (  # noqa: E402
+    close_to,
+    expected_codes,
+    find_chromium,
+    hex_rgb,
+    isolated,
+    open_chromium,
+    pixel,
+    screenshot,
+    wait_ready,
+)
+
+pytestmark = pytest.mark.sumo
+ROBOT_COLOUR = np.array([200, 30, 120])  # the export's robot colour in sumo-gui
+
+
+@pytest.fixture(scope="module")
+def lab_run(tmp_path_factory) -> Path:
+    """The lab in SUMO, with its run folder (trajectory, commands, export)."""
+    folder = tmp_path_factory.mktemp("watch") / "lab"
+    run(load_scenario("lab"), engine="sumo", out_dir=folder)
+    return folder
+
+
+def test_headless_replay_of_the_lab_ends_where_the_run_did(lab_run, capsys):
+    assert main(["replay", str(lab_run)]) == 0
+    out = capsys.readouterr().out
+    assert "every robot ended where the run left it (7/7)" in out
+
+
+def test_headless_replay_of_a_paper_run_ends_where_the_run_did(tmp_path):
+    scenario = load_scenario("paper").with_overrides(tasks={"count": 300})
+    summary = run(scenario, engine="sumo", out_dir=tmp_path / "p").summary
+    assert summary["outcome"] == "finished"
+    result = replay(tmp_path / "p")
+    assert (result.robots, result.same, result.steps) == (1008, 1008, summary["steps"])
+
+
+def test_a_replay_that_ends_elsewhere_says_so(lab_run, tmp_path, capsys):
+    copy = tmp_path / "lab"
+    shutil.copytree(lab_run, copy)
+    check = copy / "sumo" / "replay.json"
+    data = json.loads(check.read_text())
+    data["pos"][0] += 0.5  # as if the run had left robot 0 half a metre further on
+    check.write_text(json.dumps(data))
+    assert main(["replay", str(copy)]) == 1
+    assert "1 of 7 robots ended ELSEWHERE" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
+def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(lab_run,
+                                                                              tmp_path):
+    data = load_trajectory(lab_run / "trajectory.npz")
+    unit = float(data["xy_unit_m"])
+    xy = np.stack([data["x_cm"], data["y_cm"]], axis=2) * unit  # (frames, robots, 2)
+    moved = np.hypot(*np.moveaxis(xy[1:] - xy[:-1], 2, 0))  # (frames - 1, robots)
+    # The picture is taken after the first SUMO step of control step step + 1: robots that
+    # stand still from frame `step` to the next are exactly where both frames put them. Look
+    # where some robots drive and at least three stand.
+    step = next(s for s in range(len(moved) - 1, 0, -1)
+                if (moved[s] < 0.01).sum() >= 3 and (moved[s] > 0.05).any())
+    picture = tmp_path / "replay.png"
+    done = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1280x900x24", sys.executable, "-m", "whsumo.cli",
+         "replay", str(lab_run), "--gui", "--from", str(step), "--speed", "1000",
+         "--snapshot", str(picture)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "every robot ended where the run left it" in done.stdout
+    from PIL import Image
+
+    image = np.asarray(Image.open(picture).convert("RGB")).astype(int)
+    here = xy[step]
+    still = np.flatnonzero(moved[step] < 0.01)
+    robot_pixels = np.all(np.abs(image - ROBOT_COLOUR) <= 12, axis=2)
+    ys, xs = np.nonzero(np.all(np.abs(image - np.array([0, 120, 255])) <= 20, axis=2))
+    x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()  # the sector outlines' box
+    width_m, height_m = (float(v) for v in data["floor_m"])
+    for robot in still:
+        x_m, y_m = here[robot]
+        x = int(round(x0 + x_m * (x1 - x0) / width_m))
+        y = int(round(y1 - y_m * (y1 - y0) / height_m))
+        window = robot_pixels[y - 2: y + 3, x - 2: x + 3]
+        assert window.any(), (int(robot), x_m, y_m)
+
+
+found = find_chromium()
+
+
+@pytest.mark.browser
+def test_the_viewer_draws_a_real_runs_robots_where_its_trajectory_puts_them(lab_run, tmp_path):
+    if isinstance(found, str):
+        pytest.skip(found)
+    assert main(["view", str(lab_run)]) == 0
+    data = load_trajectory(lab_run / "trajectory.npz")
+    session = open_chromium(*found, profile=tmp_path / "profile")
+    try:
+        session.get((lab_run / "view.html").as_uri())
+        wait_ready(session)
+        palette = [hex_rgb(c) for c in session.execute_script(
+            "return window.whsumoViewer.colours;")]
+        checked = 0
+        for step in (0, 30, 60):
+            state = session.execute_script(f"return window.whsumoViewer.seek({step});")
+            view = session.execute_script("return window.whsumoViewer.transform();")
+            image = screenshot(session)
+            frame = state["frame"]
+            codes = expected_codes(data, frame)
+            unit = float(data["xy_unit_m"])
+            for robot in range(len(codes)):
+                if not isolated(data, frame, robot, float(data["cell_m"])):
+                    continue
+                x_m = data["x_cm"][frame, robot] * unit
+                y_m = data["y_cm"][frame, robot] * unit
+                x = view["ox"] + x_m * view["scale"]
+                y = view["oy"] + (view["floorH"] - y_m) * view["scale"]
+                assert close_to(pixel(image, view["dpr"], x, y), palette[codes[robot]])
+                checked += 1
+        errors = [e for e in session.get_log("browser") if e["level"] == "SEVERE"]
+        assert not errors, errors
+    finally:
+        session.quit()
+    assert checked >= 10
+
+
+def test_a_sweep_that_keeps_trajectories_gets_a_viewer_per_run_and_links_them(tmp_path):
+    out = tmp_path / "sw"
+    code = main(["sweep", "lab", "--experiments", "B", "--levels", "0,1", "--trials", "1",
+                 "--engine", "discrete", "--keep", "trajectories", "--workers", "1",
+                 "--quiet", "--out", str(out)])
+    assert code == 0
+    pages = sorted(out.glob("runs/*/view.html"))
+    assert len(pages) == 2 and all((p.parent / "trajectory.npz").is_file() for p in pages)
+    assert main(["report", str(out)]) == 0
+    html = (out / "report.html").read_text()
+    assert all(f"runs/{p.parent.name}/view.html" in html for p in pages)
+    assert main(["view", str(out)]) == 0  # pages for a whole sweep folder, again
