@@ -1,8 +1,10 @@
 """Benchmark of the trajectory file and the viewer on a synthetic run (default: 1008 robots,
-3000 steps on the paper floor): file sizes, write times, and in headless Chromium the page's
+3000 steps on the paper floor) or on a real run folder (`--run DIR`, e.g. of
+`whsumo run paper --tasks 3000`): file sizes, write times, and in headless Chromium the page's
 load time (navigation to data decoded and first frame drawn) and its frame rate while playing.
 
     python tools/bench_viewer.py [SCENARIO] [--robots N] [--steps T] [--jitter M] [--seconds S]
+    python tools/bench_viewer.py --run RUN_DIR [--seconds S]
 
 The frame rate counts requestAnimationFrame callbacks in the page while it plays at 20 steps/s
 with the heat overlay on and a robot selected (its trail drawn): the browser calls back at most
@@ -18,6 +20,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from whsumo.config import load_scenario, shipped_scenario
 from whsumo.layout import build_layout
@@ -60,7 +64,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=5.0, help="how long to play")
     parser.add_argument("--loads", type=int, default=3, help="page loads to time")
     parser.add_argument("--keep", type=Path, help="keep the run folder here")
+    parser.add_argument("--run", type=Path, help="a real run folder with trajectory.npz "
+                        "(its view.html is written anew)")
     args = parser.parse_args(argv)
+    if args.run is not None:
+        return _real(args)
     path = Path(args.scenario)
     scenario = load_scenario(path if path.suffix == ".toml" else shipped_scenario(args.scenario))
     layout = build_layout(scenario)
@@ -81,6 +89,28 @@ def main(argv: list[str] | None = None) -> int:
               f"(synthetic, jitter {args.jitter:g} m; generated in {generated:.1f} s)")
         print(f"  trajectory.npz {npz.stat().st_size / 1e6:.2f} MB, saved in {saved:.2f} s")
         print(f"  view.html      {page.stat().st_size / 1e6:.2f} MB, written in {written:.2f} s")
+        browser = _browser(Path(tmp) / "profile")
+        if browser is None:
+            print("  no chromium/chromedriver/selenium: browser figures skipped")
+            return 0
+        try:
+            _measure(browser, page, args.loads, args.seconds)
+        finally:
+            browser.quit()
+    return 0
+
+
+def _real(args) -> int:
+    """The figures of a real run folder."""
+    npz = args.run / "trajectory.npz"
+    started = time.perf_counter()
+    page = write_viewer(args.run)
+    written = time.perf_counter() - started
+    frames = np.load(npz)["x_cm"].shape
+    print(f"{args.run}: {frames[1]} robots x {frames[0] - 1} steps (a real run)")
+    print(f"  trajectory.npz {npz.stat().st_size / 1e6:.2f} MB")
+    print(f"  view.html      {page.stat().st_size / 1e6:.2f} MB, written in {written:.2f} s")
+    with tempfile.TemporaryDirectory() as tmp:
         browser = _browser(Path(tmp) / "profile")
         if browser is None:
             print("  no chromium/chromedriver/selenium: browser figures skipped")

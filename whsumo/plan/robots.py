@@ -15,6 +15,10 @@ import numpy as np
 
 
 class RobotState(Enum):
+    # Members are singletons: hash them by identity (Enum's own hash is Python code, and the
+    # step loop asks "in MOVING_STATES" of every robot several times per step).
+    __hash__ = object.__hash__
+
     IDLE = "idle"
     TO_PICKUP = "to_pickup"
     PICKING = "picking"

@@ -61,6 +61,7 @@ class SectorRouter:
             self.out[u].append((v, i))
         self.weights = self.distance.copy()
         self._weights_list = self.weights.tolist()
+        self._cx, self._cy = self.centre[:, 0].tolist(), self.centre[:, 1].tolist()
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None:
         """Refresh every edge weight from the current heat and abnormal maps."""
@@ -85,54 +86,53 @@ class SectorRouter:
             if source == target:
                 return [source]
             first_hops = [v for v, _ in self.out[source]]
-        cx, cy = self.centre[:, 0].tolist(), self.centre[:, 1].tolist()
+        cx, cy, out, w = self._cx, self._cy, self.out, self._weights_list
         tx, ty = cx[target], cy[target]
-        w = self._weights_list
         arrived = self.n  # virtual node: `target` entered through an allowed last hop
         again = self.n + 1  # virtual node: `source` entered a second time
-
-        def real(node: int) -> int:
-            return source if node == again else node
-
         entry_ok = None if last_hops is None else set(last_hops)
         best: dict[int, float] = {}
         parent: dict[int, int] = {}
         heap: list[tuple[float, int, float, int]] = []
+        push, pop, hypot, inf = heapq.heappush, heapq.heappop, math.hypot, math.inf
         counter = 0
-
-        def relax(node: int, nxt: int, g: float) -> None:
-            nonlocal counter
-            candidates = [again if nxt == source else nxt]
-            if nxt == target and (entry_ok is None or (source if node == -1 else real(node))
-                                  in entry_ok):
-                candidates.append(arrived)
-            for cand in candidates:
-                if g < best.get(cand, math.inf):
-                    best[cand] = g
+        # A plain A* with two virtual nodes, written out flat: on large floors it is the
+        # controller's hottest loop. Relaxing an edge into `nxt` offers `nxt` (`again` for the
+        # source) and, when `nxt` is the target entered from an allowed sector, `arrived`;
+        # equal keys go by push order.
+        node, here, g = -1, source, 0.0
+        edges = [(nxt, self.edge_index[(source, nxt)]) for nxt in first_hops]
+        closed = set()
+        while True:
+            allowed = entry_ok is None or here in entry_ok
+            for nxt, e in edges:
+                g2 = g + w[e]
+                cand = again if nxt == source else nxt
+                if g2 < best.get(cand, inf):
+                    best[cand] = g2
                     parent[cand] = node
                     counter += 1
-                    at = real(nxt)
-                    h = 0.0 if cand == arrived else math.hypot(cx[at] - tx, cy[at] - ty)
-                    heapq.heappush(heap, (g + h, counter, g, cand))
-
-        for nxt in first_hops:
-            relax(-1, nxt, w[self.edge_index[(source, nxt)]])
-        closed = set()
-        while heap:
-            _, _, g, node = heapq.heappop(heap)
+                    push(heap, (g2 + hypot(cx[nxt] - tx, cy[nxt] - ty), counter, g2, cand))
+                if nxt == target and allowed and g2 < best.get(arrived, inf):
+                    best[arrived] = g2
+                    parent[arrived] = node
+                    counter += 1
+                    push(heap, (g2 + 0.0, counter, g2, arrived))
+            while heap:  # the next node to expand
+                _, _, g, node = pop(heap)
+                if node == arrived or node not in closed:
+                    break
+            else:
+                raise ValueError(f"no sector path from {source} to {target}")
             if node == arrived:
                 break
-            if node in closed:
-                continue
             closed.add(node)
-            for nxt, e in self.out[real(node)]:
-                relax(node, nxt, g + w[e])
-        if arrived not in parent:
-            raise ValueError(f"no sector path from {source} to {target}")
+            here = source if node == again else node
+            edges = out[here]
         path = [target]
         node = parent[arrived]
         while node != -1:
-            path.append(real(node))
+            path.append(source if node == again else node)
             node = parent[node]
         path.append(source)
         path.reverse()
