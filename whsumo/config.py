@@ -9,8 +9,10 @@ the CLI or a sweep) build a new one with `with_overrides`.
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,6 +55,47 @@ class LayoutConfig:
     task: BlockSpec = BlockSpec(294, 12)
     working: BlockSpec = BlockSpec(54, 8)
     generator: str = "grid"
+
+
+# What a map symbol can mean ([layout.symbols]): a station of a kind, travel (optionally with a
+# fixed lane direction), or blocked.
+SYMBOL_MEANINGS = ("travel", "blocked", *STATION_KINDS, "east", "west", "north", "south")
+
+# The conventions of the maps the field shares, plus whsumo's own (r/t/w, arrows); a scenario's
+# [layout.symbols] adds to or overrides these. MovingAI game maps use S for swamp (passable):
+# declare S = "travel" for them.
+DEFAULT_SYMBOLS: dict[str, str] = {
+    ".": "travel", "G": "travel",  # MovingAI passable
+    "@": "blocked", "O": "blocked", "T": "blocked", "W": "blocked",  # MovingAI out of bounds,
+    "e": "task",  # Kiva-style endpoint: a pick face beside a pod           trees, water
+    "r": "robot",  # Kiva-style robot home
+    "S": "task",  # competition service point (a pick face)
+    "E": "working",  # competition emitter (where goods leave)
+    "t": "task", "w": "working",  # whsumo's own station symbols (r is the robot's)
+    ">": "east", "<": "west", "^": "north", "v": "south",  # whsumo's fixed lane directions
+}
+ROBOT_STATION_SOURCES = ("symbols", "free")
+
+
+@dataclass(frozen=True)
+class MapLayoutConfig:
+    """A floor read from a grid map file (see whsumo.layout.mapfloor).
+
+    `map` is the map file (a relative path in a scenario file is relative to that file's folder;
+    it is stored resolved); `cell_m` is a map cell's size; `lanes_per_cell` 1 makes each map
+    cell one cell of one one-way lane, 2 splits it into 2 x 2 cells (a lane each way);
+    `open_pitch` is the spacing, in map cells, of the lanes laid through open areas;
+    `robot_stations` "symbols" takes robot homes from the map, "free" makes the free cells beside
+    lanes robot stations; `symbols` is the full symbol table (defaults plus the scenario's).
+    """
+
+    map: str = ""
+    cell_m: float = 1.0
+    lanes_per_cell: int = 1
+    open_pitch: int = 3
+    robot_stations: str = "symbols"
+    symbols: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_SYMBOLS))
+    generator: str = "map"
 
 
 @dataclass(frozen=True)
@@ -138,7 +181,7 @@ class Scenario:
     name: str
     seed: int = 1
     description: str = ""
-    layout: LayoutConfig = LayoutConfig()
+    layout: LayoutConfig | MapLayoutConfig = LayoutConfig()
     fleet: FleetConfig = FleetConfig()
     tasks: TasksConfig = TasksConfig()
     planner: PlannerConfig = PlannerConfig()
@@ -297,11 +340,13 @@ def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
                     source=source)
 
 
-def _parse_layout(t: _Table) -> LayoutConfig:
+def _parse_layout(t: _Table) -> LayoutConfig | MapLayoutConfig:
     d = LayoutConfig()
     generator = t.get("generator", str, d.generator)
+    if generator == "map":
+        return _parse_map_layout(t)
     if generator != "grid":
-        raise t.error("generator", f"unknown generator {generator!r} (known: grid)")
+        raise t.error("generator", f"unknown generator {generator!r} (known: grid, map)")
     floor = t.get("floor_m", list, list(d.floor_m))
     if len(floor) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool)
                                   for v in floor):
@@ -335,6 +380,91 @@ def _parse_layout(t: _Table) -> LayoutConfig:
                         split_blocks=split, generator=generator, **specs)
 
 
+def _parse_map_layout(t: _Table) -> MapLayoutConfig:
+    d = MapLayoutConfig()
+    path = t.get("map", str, "")
+    if not path:
+        raise t.error("map", "is required with generator = \"map\" (the grid map file)")
+    lanes = t.integer("lanes_per_cell", d.lanes_per_cell, 1, 2)
+    out = MapLayoutConfig(
+        map=_beside(t.source, path),
+        cell_m=t.number("cell_m", d.cell_m, 0.0, low_open=True),
+        lanes_per_cell=lanes,
+        open_pitch=t.integer("open_pitch", d.open_pitch, 2, 100),
+        robot_stations=t.get("robot_stations", str, d.robot_stations),
+        symbols=_parse_symbols(t.table("symbols")),
+    )
+    if out.robot_stations not in ROBOT_STATION_SOURCES:
+        raise t.error("robot_stations", f"must be \"symbols\" (robot homes drawn on the map) or "
+                      f"\"free\" (free cells beside lanes), got {out.robot_stations!r}")
+    t.done()
+    return out
+
+
+def _parse_symbols(t: _Table) -> dict[str, str]:
+    symbols = dict(DEFAULT_SYMBOLS)
+    for symbol in t.raw:
+        meaning = t.get(symbol, str, "")
+        if len(symbol) != 1 or symbol.isspace() or not symbol.isprintable():
+            raise t.error(symbol, "a map symbol is one printable, non-blank character")
+        if meaning not in SYMBOL_MEANINGS:
+            raise t.error(symbol, f"must be one of {', '.join(SYMBOL_MEANINGS)}, got {meaning!r}")
+        symbols[symbol] = meaning
+    t.done()
+    return symbols
+
+
+def _beside(source: str, path: str) -> str:
+    """`path` as written in scenario file `source`: relative to that file's folder, resolved (so
+    the scenario still finds it once rebuilt from its dictionary, e.g. in a sweep worker)."""
+    if Path(path).is_absolute() or not Path(source).is_file():
+        return path
+    return str((Path(source).parent / path).resolve())
+
+
+_ROW_COL = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*$")
+
+
+def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
+    """Fixed tasks from a CSV file `publish,pickup,working` (a header line of those names is
+    optional): pickup and working are station names, a working area, or a map position
+    `row:col` (written back as "row:col", the name of a map floor's station there)."""
+    source = str(path)
+    try:
+        with Path(path).open(newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+    except OSError as exc:
+        raise InputError(source, "", f"cannot read task file: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(source, "", f"not a CSV task file: {exc}") from None
+    tasks = []
+    for line, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row]
+        if not any(cells) or cells[0].startswith("#"):
+            continue
+        if line == 1 and [c.lower() for c in cells] == ["publish", "pickup", "working"]:
+            continue
+        if len(cells) != 3:
+            raise InputError(source, f"line {line}", f"expected 3 fields publish,pickup,working, "
+                             f"got {len(cells)}")
+        publish, pickup, working = cells
+        if not publish.isdigit():
+            raise InputError(source, f"line {line}:col 1", f"publish must be a whole number of "
+                             f"control steps >= 0, got {publish!r}")
+        for col, value in ((2, pickup), (3, working)):
+            if not value:
+                raise InputError(source, f"line {line}:col {col}", "empty station")
+        tasks.append(TaskSpec(int(publish), _station_ref(pickup), _station_ref(working)))
+    if not tasks:
+        raise InputError(source, "", "the task file holds no tasks")
+    return tuple(tasks)
+
+
+def _station_ref(text: str) -> str:
+    match = _ROW_COL.match(text)
+    return f"{int(match.group(1))}:{int(match.group(2))}" if match else text
+
+
 def _parse_fleet(t: _Table) -> FleetConfig:
     d = FleetConfig()
     robots = t.integer("robots", d.robots, 1)
@@ -358,7 +488,10 @@ def _parse_tasks(t: _Table) -> TasksConfig:
     count = t.integer("count", d.count, 0)
     frequency = t.number("frequency", d.frequency, 0.0, low_open=True)
     fixed_raw = t.get("fixed", list, [])
-    fixed = []
+    task_file = t.get("file", str, "")
+    if task_file and fixed_raw:
+        raise t.error("file", "give the tasks either in a file or as a fixed list, not both")
+    fixed = list(read_task_file(_beside(t.source, task_file))) if task_file else []
     for i, item in enumerate(fixed_raw):
         sub = _Table(item, t.source, f"{t.key('fixed')}[{i}]")
         publish = sub.integer("publish", 0, 0)
