@@ -11,15 +11,20 @@ from whsumo.errors import CriterionError, InputError
 from whsumo.layout.criteria import CRITERIA, Check, check_all
 from whsumo.layout.floor import Layout
 from whsumo.layout.grid import build_grid
+from whsumo.layout.mapfloor import MapLayout, build_map_layout
 from whsumo.layout.model import CellKind, Junction, Link, Sector, Station
 
-__all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "Sector", "Station",
-           "build_layout", "start_stations", "validate_layout"]
+__all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "MapLayout", "Sector",
+           "Station", "build_layout", "start_stations", "validate_layout"]
 
 
 def build_layout(scenario: Scenario) -> Layout:
-    """The floor of `scenario`, with station names checked against the fleet and task list."""
-    layout = build_grid(scenario.layout, source=scenario.source, name=scenario.name)
+    """The floor of `scenario`, with station names checked against the fleet and task list:
+    `generator = "grid"` draws one, `generator = "map"` reads a grid map (a `MapLayout`)."""
+    if scenario.layout.generator == "map":
+        layout = build_map_layout(scenario.layout, source=scenario.source, name=scenario.name)
+    else:
+        layout = build_grid(scenario.layout, source=scenario.source, name=scenario.name)
     _check_names(layout, scenario)
     return layout
 

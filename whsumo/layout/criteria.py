@@ -2,7 +2,15 @@
 
 Each check returns a `Check` (name, ok, reason) so `whsumo validate` can report all of them; the
 first failed one becomes a `CriterionError`. The checks work on the move graph and the sector
-assignment only, so they judge hand-made layouts as strictly as generated ones.
+assignment only, so they judge hand-made layouts as strictly as generated ones. A reason says
+where: on a floor read from a map (a layout with `describe_cell`, see `whsumo.layout.mapfloor`)
+as map positions row:col, elsewhere by cell and sector number.
+
+One-way floors: two neighbouring sectors joined by a one-way link have an entryway one way
+only. `sector_single_entryway` therefore reads "exactly one entryway in each direction in which
+two sectors meet, and every sector can reach every other" (the planner keys crossings by
+(from sector, to sector) and routes on the sector graph, so that is what it needs); on two-way
+floors, such as the generated ones, it is the paper's "one entryway each way".
 """
 
 from __future__ import annotations
@@ -25,6 +33,21 @@ class Check:
     name: str
     ok: bool
     reason: str = ""
+
+
+def where(layout: Layout, cell: int) -> str:
+    """A cell for a message: its map position on a map floor, else its number."""
+    describe = getattr(layout, "describe_cell", None)
+    return f"cell {cell} at {describe(cell)}" if describe else f"cell {cell}"
+
+
+def sector_name(layout: Layout, sector: int) -> str:
+    """A sector for a message: with the map position of its junction on a map floor."""
+    describe = getattr(layout, "describe_cell", None)
+    junction = layout.sectors[sector].junction if 0 <= sector < len(layout.sectors) else -1
+    if describe is None or junction < 0:
+        return f"sector {sector}"
+    return f"sector {sector} (junction at {describe(layout.junctions[junction].cells[0])})"
 
 
 def check_c1(layout: Layout, robots: int) -> Check:
@@ -77,29 +100,41 @@ def check_one_intersection(layout: Layout) -> Check:
         sectors = {int(layout.sector_of[c]) for c in component}
         if len(sectors) > 1:
             return Check("sector_one_intersection", False,
-                         f"an intersection is split across sectors {sorted(sectors)}")
+                         f"an intersection is split across sectors {sorted(sectors)}"
+                         + _at(layout, min(component)))
         count[sectors.pop()] += 1
     for sector in layout.sectors:
         if count[sector.id] != 1:
             return Check("sector_one_intersection", False,
-                         f"sector {sector.id} holds {count[sector.id]} intersections")
+                         f"sector {sector.id} holds {count[sector.id]} intersections"
+                         + (_at(layout, sector.cells[0]) if sector.cells else ""))
     return Check("sector_one_intersection", True)
 
 
 def check_single_entryway(layout: Layout) -> Check:
-    """Sector criterion 2: between neighbouring sectors exactly one entryway each way."""
-    crossings = Counter()
+    """Sector criterion 2: between neighbouring sectors exactly one entryway each way they meet,
+    and (for one-way links) every sector reaching every other (see the module docstring)."""
+    crossings: Counter = Counter()
+    first: dict[tuple[int, int], int] = {}
     for u, v in layout.graph.edges:
         a, b = int(layout.sector_of[u]), int(layout.sector_of[v])
         if a != b:
             crossings[(a, b)] += 1
+            first.setdefault((a, b), v)
     for (a, b), n in sorted(crossings.items()):
         if n != 1:
             return Check("sector_single_entryway", False,
-                         f"{n} entryways from sector {a} into sector {b}")
-        if (b, a) not in crossings:
-            return Check("sector_single_entryway", False,
-                         f"sector {a} leads into sector {b} but no entryway leads back")
+                         f"{n} entryways from {sector_name(layout, a)} into "
+                         f"{sector_name(layout, b)}")
+    one_way = sorted(k for k in crossings if (k[1], k[0]) not in crossings)
+    if one_way:
+        graph = nx.DiGraph(list(crossings))
+        graph.add_nodes_from(range(len(layout.sectors)))
+        for a, b in one_way:
+            if not nx.has_path(graph, b, a):
+                return Check("sector_single_entryway", False,
+                             f"{sector_name(layout, a)} leads into {sector_name(layout, b)} "
+                             "but no entryway leads back")
     return Check("sector_single_entryway", True)
 
 
@@ -111,14 +146,21 @@ def check_entry_to_exit(layout: Layout) -> Check:
         for entry in sector.entryways:
             if layout.kind[entry] == CellKind.BAY:
                 return Check("sector_entry_to_exit", False,
-                             f"sector {sector.id}: entryway cell {entry} is a station")
+                             f"{sector_name(layout, sector.id)}: entryway "
+                             f"{where(layout, entry)} is a station")
             reached = nx.descendants(local, entry) | {entry}
             missing = [x for x in sector.exitways if x not in reached]
             if missing:
                 return Check("sector_entry_to_exit", False,
-                             f"sector {sector.id}: entryway cell {entry} cannot reach exit-way "
-                             f"cell {missing[0]} without passing a station")
+                             f"{sector_name(layout, sector.id)}: entryway "
+                             f"{where(layout, entry)} cannot reach exit-way "
+                             f"{where(layout, missing[0])} without passing a station")
     return Check("sector_entry_to_exit", True)
+
+
+def _at(layout: Layout, cell: int) -> str:
+    describe = getattr(layout, "describe_cell", None)
+    return f" (at {describe(cell)})" if describe else ""
 
 
 def check_all(layout: Layout, robots: int) -> list[Check]:
