@@ -1,0 +1,155 @@
+"""Floor pictures: every cell to scale, lanes with their direction arrows, junctions, stations
+coloured by kind, sector outlines and, for floors read from a map, its blocked cells, the free
+cells between open-floor lanes and the dropped cells (crossed out in red).
+
+`draw_floor(layout, path_png)` works for generated and map floors alike; `draw_scenario` builds
+the scenario's floor first. matplotlib with the Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from whsumo.layout.model import CellKind
+
+COLOURS = {
+    "empty": (1.0, 1.0, 1.0),
+    "blocked": (0.30, 0.32, 0.36),
+    "free": (0.97, 0.95, 0.88),
+    "lane": (0.84, 0.84, 0.84),
+    "junction": (0.62, 0.62, 0.66),
+    "robot": (0.20, 0.45, 0.85),
+    "task": (0.95, 0.60, 0.15),
+    "working": (0.20, 0.65, 0.30),
+}
+SECTOR_COLOUR = (0.05, 0.25, 0.85)
+DROPPED_COLOUR = (0.85, 0.05, 0.05)
+MAX_PIXELS = 6000  # the longer side of the picture
+
+
+def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] | None = None,
+               title: str | None = None) -> Path:
+    """Draw `layout` into `path_png` (see the module docstring); returns the path.
+
+    `dropped` are floor cell positions (x, y) to cross out; by default a map floor's dropped
+    map cells.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Patch
+
+    width, height = layout.width_cells, layout.height_cells
+    is_map = hasattr(layout, "map_cells_xy")
+    image = np.ones((height, width, 3))
+    if is_map:
+        image[:] = COLOURS["blocked"]
+        for x, y in layout.map_cells_xy(_drivable(layout)):
+            image[y, x] = COLOURS["empty"]
+        for x, y in layout.map_cells_xy(layout.unused):
+            image[y, x] = COLOURS["free"]
+    kind_of = {s.cell: s.kind for s in layout.stations}
+    for cell in range(layout.n_cells):
+        x, y = int(layout.x[cell]), int(layout.y[cell])
+        if layout.kind[cell] == CellKind.BAY:
+            image[y, x] = COLOURS[kind_of.get(cell, "robot")]
+        elif layout.kind[cell] == CellKind.JUNCTION:
+            image[y, x] = COLOURS["junction"]
+        else:
+            image[y, x] = COLOURS["lane"]
+    px = max(3.0, min(28.0, MAX_PIXELS / max(width, height)))
+    dpi = 100
+    fig_w, fig_h = max(4.0, width * px / dpi), max(3.0, height * px / dpi + 0.6)
+    fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=dpi)
+    ax.imshow(image, origin="lower", extent=(0, width, 0, height), interpolation="nearest")
+    ax.add_collection(LineCollection(_sector_edges(layout), colors=[SECTOR_COLOUR],
+                                     linewidths=max(0.4, px / 12)))
+    _arrows(ax, layout, px)
+    if dropped is None and is_map:
+        dropped = layout.map_cells_xy(layout.dropped)
+    marks = list(dropped or ())
+    if marks:
+        xs = np.array([m[0] for m in marks]) + 0.5
+        ys = np.array([m[1] for m in marks]) + 0.5
+        ax.scatter(xs, ys, marker="x", s=(0.8 * px) ** 2, c=[DROPPED_COLOUR],
+                   linewidths=max(0.5, px / 10))
+    ax.set_xlim(0, width)
+    ax.set_ylim(0, height)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    counts = {k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")}
+    legend = [Patch(color=COLOURS[k], label=f"{k} station ({counts[k]})") for k in counts]
+    legend += [Patch(color=COLOURS["lane"], label="lane"),
+               Patch(color=COLOURS["junction"], label="junction"),
+               Patch(facecolor="none", edgecolor=SECTOR_COLOUR, label="sector")]
+    if is_map:
+        legend += [Patch(color=COLOURS["blocked"], label="blocked"),
+                   Patch(color=COLOURS["free"], label="free floor")]
+    if marks:
+        legend.append(Patch(color=DROPPED_COLOUR, label=f"dropped ({len(marks)})"))
+    ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, -0.01),
+              ncol=max(1, min(len(legend), int(fig_w / 1.7))), fontsize=8, frameon=False)
+    floor_w, floor_h = layout.floor_m
+    ax.set_title(title or f"{layout.name}: {floor_w:g} m x {floor_h:g} m, {layout.n_cells} "
+                 f"cells, {len(layout.junctions)} junctions, {len(layout.sectors)} sectors",
+                 fontsize=9)
+    path = Path(path_png)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
+    plt.close(fig)
+    return path
+
+
+def draw_scenario(scenario, path_png: str | Path) -> Path:
+    """Build `scenario`'s floor and draw it (what `whsumo validate --picture` shows)."""
+    from whsumo.layout import build_layout
+
+    return draw_floor(build_layout(scenario), path_png)
+
+
+def _drivable(layout) -> list[tuple[int, int]]:
+    """Map cells that are not blocked (drawn white unless something is on them)."""
+    return sorted(layout.streets.meaning)
+
+
+def _sector_edges(layout) -> list[list[tuple[float, float]]]:
+    """Unit segments between cells of different sectors (and around the floor's cells)."""
+    sector_at = {(int(layout.x[c]), int(layout.y[c])): int(layout.sector_of[c])
+                 for c in range(layout.n_cells)}
+    segments = []
+    for (x, y), s in sector_at.items():
+        for (dx, dy), seg in (((1, 0), ((x + 1, y), (x + 1, y + 1))),
+                              ((-1, 0), ((x, y), (x, y + 1))),
+                              ((0, 1), ((x, y + 1), (x + 1, y + 1))),
+                              ((0, -1), ((x, y), (x + 1, y)))):
+            other = sector_at.get((x + dx, y + dy))
+            if other != s and (other is None or (dx, dy) in ((1, 0), (0, 1))):
+                segments.append(list(seg))
+    return segments
+
+
+def _arrows(ax, layout, px: float) -> None:
+    """An arrow per move out of a lane cell and per move inside a junction (a junction's exits
+    show as the arrows of the lanes they lead into)."""
+    bays = layout.kind == CellKind.BAY
+    junction = layout.kind == CellKind.JUNCTION
+    starts, steps = [], []
+    for u, v in layout.graph.edges:
+        if bays[u] or bays[v] or (junction[u] and not junction[v]):
+            continue
+        starts.append((layout.x[u] + 0.5, layout.y[u] + 0.5))
+        steps.append((layout.x[v] - layout.x[u], layout.y[v] - layout.y[u]))
+    if not starts:
+        return
+    start = np.array(starts, dtype=float)
+    step = np.array(steps, dtype=float)
+    ax.quiver(start[:, 0] - 0.25 * step[:, 0], start[:, 1] - 0.25 * step[:, 1],
+              0.5 * step[:, 0], 0.5 * step[:, 1], angles="xy", scale_units="xy", scale=1,
+              width=max(0.0008, 0.12 / max(layout.width_cells, layout.height_cells)),
+              headwidth=4, headlength=4, headaxislength=3.5, color=(0.15, 0.15, 0.15))
