@@ -53,12 +53,12 @@ class MapLayout(Layout):
     """A `Layout` read from a grid map; knows each cell's map position and what was dropped."""
 
     def __init__(self, *, grid: GridMap, lanes_per_cell: int, map_pos: list[Pos],
-                 streets: Streets, **parts) -> None:
+                 streets: Streets, spare: set[Pos] = frozenset(), **parts) -> None:
         self.grid = grid
         self.lanes_per_cell = lanes_per_cell
         self.map_pos = map_pos
         self.dropped = streets.dropped
-        self.unused = tuple(sorted(streets.unused))
+        self.unused = tuple(sorted(streets.unused | set(spare)))
         self.warnings = streets.warnings
         self.streets = streets
         super().__init__(**parts)
@@ -97,11 +97,11 @@ def build_map_layout(config: MapLayoutConfig, source: str = "<memory>",
                          "use lanes_per_cell = 1")
     streets = plan_streets(grid, config.symbols, n, config.open_pitch)
     if n == 1:
-        parts, map_pos = _one_lane(streets, config, source)
+        parts, map_pos, spare = _one_lane(streets, config, source)
     else:
-        parts, map_pos = _two_lanes(streets, config, source)
-    return MapLayout(grid=grid, lanes_per_cell=n, map_pos=map_pos, streets=streets, name=name,
-                     **parts)
+        (parts, map_pos), spare = _two_lanes(streets, config, source), set()
+    return MapLayout(grid=grid, lanes_per_cell=n, map_pos=map_pos, streets=streets,
+                     spare=spare, name=name, **parts)
 
 
 # -- the junctions and chains of the street network --------------------------------------------
@@ -215,12 +215,17 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
         r, c = exc.cells[0]
         raise grid.error(r, c, f"{exc.reason}: {', '.join(f'{a}:{b}' for a, b in exc.cells[:8])}"
                          ) from None
-    degree = streets.degree()
+    oriented, spare = _drop_short_links(oriented, streets)
+    degree: dict[Pos, int] = defaultdict(int)
+    for chain in oriented:
+        for a, b in zip(chain.cells, chain.cells[1:], strict=False):
+            degree[a] += 1
+            degree[b] += 1
     junctions = {p for p, d in degree.items() if d >= 3}
     junctions = _split_links(oriented, junctions, streets, True, source)
     moves = {(a, b) for ch in oriented for a, b in zip(ch.cells, ch.cells[1:], strict=False)}
     moves |= _open_junctions(junctions, moves)
-    cells = sorted(streets.road)
+    cells = sorted(streets.road - spare)
     index = {p: i for i, p in enumerate(cells)}
     xy = [(c, grid.height - 1 - r) for r, c in cells]
     kinds = [CellKind.JUNCTION if p in junctions else CellKind.LANE for p in cells]
@@ -242,13 +247,37 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
         builder.bay(p, streets.stations[p], grid.rows[p[0]][p[1]], bxy, [index[p]], b)
     if config.robot_stations == "free":
         taken = {p for p in builder.used_positions}
-        for p in sorted(streets.unused):
+        for p in sorted(streets.unused | spare):
             if p in taken:
                 continue
             options = [index[n] for n in _around(p) if n in lanes]
             if options:
                 builder.bay(p, "robot", FREE_AREA, (p[1], grid.height - 1 - p[0]), options, p)
-    return builder.parts(source, (grid.width, grid.height), config.cell_m), builder.map_pos
+    parts = builder.parts(source, (grid.width, grid.height), config.cell_m)
+    return parts, builder.map_pos, spare
+
+
+def _drop_short_links(oriented: list[Chain], streets: Streets) -> tuple[list[Chain], set[Pos]]:
+    """Take out one-cell lanes between two crossings (two lanes a cell apart crossing a third)
+    where the floor stays strongly connected without them and no station needs them: such a
+    lane would join its two crossings into one junction of cells in a row, which SUMO cannot
+    shape to the cells. Returns the chains, rebuilt, and the cells taken out."""
+    spare = {ch.cells[1] for ch in oriented if len(ch.cells) == 3 and ch.cells[0] != ch.cells[2]
+             and not _beside_station(ch.cells[1], streets)}
+    if not spare:
+        return oriented, set()
+    kept = [ch for ch in oriented if not (len(ch.cells) == 3 and ch.cells[1] in spare)]
+    graph = nx.DiGraph()
+    for chain in kept:
+        nx.add_path(graph, chain.cells)
+    if not nx.is_strongly_connected(graph):
+        return oriented, set()
+    direction = {(a, b) for ch in kept for a, b in zip(ch.cells, ch.cells[1:], strict=False)}
+    rebuilt = []
+    for chain in chains([tuple(sorted(e)) for e in direction]):
+        forward = (chain.cells[0], chain.cells[1]) in direction
+        rebuilt.append(chain if forward else chain.reversed())
+    return rebuilt, spare
 
 
 def _open_junctions(junctions: set[Pos], moves: set[tuple[Pos, Pos]]) -> set[tuple[Pos, Pos]]:

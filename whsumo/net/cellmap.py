@@ -4,8 +4,9 @@ The planner moves robots between cells of `cell_m`; SUMO has nodes only at junct
 maps to the one lane of its link's edge and the interval of lane positions its square covers; a
 JUNCTION cell to its SUMO junction id; a BAY cell (a station) to its parkingArea and, through its
 access cell, to the lane and interval the robot stops on. Intervals come from the built net
-(each cell centre projected onto its lane), not from assumptions about how netconvert cuts lanes,
-and a centre farther than a quarter cell from its lane is an error. `cell_map` builds the map from
+(each cell centre projected onto its lane), not from assumptions about how netconvert cuts lanes;
+a centre farther than a quarter cell from its lane, or a cell its lane covers less than 0.9 of,
+is an error. `cell_map` builds the map from
 a sumolib net, `write_cell_map`/`read_cell_map` store it as `cellmap.csv` in an export.
 """
 
@@ -108,8 +109,15 @@ def cell_map(layout: Layout, net) -> CellMap:
                 raise InputError(layout.name, "layout", f"cell {cell} at {centre} lies "
                                  f"{distance:.3f} m off its lane {lane.getID()}: the net's "
                                  "geometry does not match the floor")
-            places[cell] = CellPlace(cell, "lane", lane.getID(), round(max(pos - half, 0.0), 4),
-                                     round(min(pos + half, length), 4), **_xy(layout, cell))
+            start, end = max(pos - half, 0.0), min(pos + half, length)
+            if end - start < 0.9 * layout.cell_m:
+                # a robot there would be seen in the next cell: the junction's SUMO shape cuts
+                # into the cell (junctions of cells in a row), so refuse rather than misplace
+                raise InputError(layout.name, "layout", f"cell {cell} at {centre} covers only "
+                                 f"{end - start:.3f} m of its lane {lane.getID()}: the net's "
+                                 "junction shape does not match the floor")
+            places[cell] = CellPlace(cell, "lane", lane.getID(), round(start, 4),
+                                     round(end, 4), **_xy(layout, cell))
     for junction in layout.junctions:
         for cell in junction.cells:
             places[cell] = CellPlace(cell, "junction", junction=node_id(junction.id),

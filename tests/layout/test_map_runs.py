@@ -1,0 +1,74 @@
+"""Map floors run: each test floor is validated and run in both engines until every task is
+finished, with no conflict, collision, teleport or deadlock.
+
+One-cell crossings and lanes longer than the planning window need two planner changes (see
+`maphelp.planner_ready`); until the planner has them these runs are skipped, not failed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from maphelp import (
+    DIRECTED,
+    KIVA,
+    SORTATION,
+    THROUGH,
+    map_scenario,
+    planner_ready,
+    run_floor,
+    write_map,
+)
+
+from whsumo.layout import build_layout, validate_layout
+from whsumo.layout.mapgen import floor_map
+
+pytestmark = pytest.mark.skipif(not planner_ready(), reason="needs the planner's junction rule "
+                                "for one-cell junctions and its A* start fix (report of the "
+                                "map-floor branch)")
+
+FLOORS = {
+    "kiva": (KIVA, 1, {}), "kiva-two-lanes": (KIVA, 2, {}),
+    "sortation": (SORTATION, 1, {"robot_stations": "free"}),
+    "directed": (DIRECTED, 1, {}), "through": (THROUGH, 1, {}),
+}
+
+
+def scenario_for(tmp_path: Path, name: str, small_grid=None):
+    if name == "generated":
+        text, lanes, layout = floor_map(build_layout(small_grid)), 1, {}
+    else:
+        text, lanes, layout = FLOORS[name]
+    return map_scenario(write_map(tmp_path, text, f"{name}.map"), robots=4,
+                        lanes_per_cell=lanes, tasks=10, **layout)
+
+
+def assert_clean(summary: dict) -> None:
+    assert summary["outcome"] == "finished", summary.get("deadlock_detail")
+    assert summary["tasks_finished"] == summary["tasks_published"] == 10
+    assert summary["conflicts"] == 0 and summary["deadlocks"] == 0
+    for key in ("collisions", "teleports"):
+        assert summary.get(key, 0) == 0, key
+
+
+@pytest.mark.parametrize("name", [*FLOORS, "generated"])
+def test_discrete(tmp_path: Path, name: str, small_grid) -> None:
+    scenario = scenario_for(tmp_path, name, small_grid)
+    validate_layout(build_layout(scenario), scenario)
+    assert_clean(run_floor(scenario, "discrete"))
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("name", [*FLOORS, "generated"])
+def test_sumo(tmp_path: Path, name: str, small_grid) -> None:
+    assert_clean(run_floor(scenario_for(tmp_path, name, small_grid), "sumo"))
+
+
+@pytest.fixture(scope="module")
+def small_grid():
+    from whsumo.config import parse_scenario
+
+    return parse_scenario({"layout": {"floor_m": [10.0, 7.0], "cell_m": 0.5, "face_cells": 4,
+                                      "robot": {"blocks": 2, "block_size": 4},
+                                      "task": {"blocks": 4, "block_size": 4},
+                                      "working": {"blocks": 2, "block_size": 2}}})
