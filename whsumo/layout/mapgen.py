@@ -34,11 +34,11 @@ def kiva_map(pod_rows: int = 8, left: int = 11, right: int = 12, home_blocks: in
 
 
 def sortation_map(height: int = 140, width: int = 500, emitter_every: int = 4,
-                  chute_every: int = 8) -> str:
+                  chute_every: int = 8, chute_emitters: bool = False) -> str:
     """An open sortation-style floor (MovingAI format): walls around an open floor, emitters
     `E` (working stations) set into the left and right walls every `emitter_every` rows, and
     2 x 2 chutes `@` every `chute_every` cells with a service point `S` (a task station) on
-    their upper side."""
+    their upper side and, with `chute_emitters`, an emitter on their lower side too."""
     grid = [["." for _ in range(width)] for _ in range(height)]
     for c in range(width):
         grid[0][c] = grid[height - 1][c] = "@"
@@ -46,11 +46,13 @@ def sortation_map(height: int = 140, width: int = 500, emitter_every: int = 4,
         grid[r][0] = grid[r][width - 1] = "@"
     for r in range(2, height - 2, emitter_every):
         grid[r][0] = grid[r][width - 1] = "E"
-    for r in range(4, height - 4, chute_every):
+    for r in range(4, height - 5, chute_every):
         for c in range(5, width - 5, chute_every):
             grid[r][c] = grid[r][c + 1] = "S"
             for dr in (1, 2):
                 grid[r + dr][c] = grid[r + dr][c + 1] = "@"
+            if chute_emitters:
+                grid[r + 3][c] = grid[r + 3][c + 1] = "E"
     lines = ["".join(row) for row in grid]
     return "\n".join(["type octile", f"height {height}", f"width {width}", "map", *lines]) + "\n"
 

@@ -284,23 +284,35 @@ def _station_wants(stations: dict[Pos, str], through: set[Pos], drivable: set[Po
     """Per open region, the lane rows and columns its stations want, and the ones they want
     clear. A station served from open floor wants a lane through one neighbour, along its
     side (a row for a neighbour above or below it, a column for one beside it), and no lane
-    across that neighbour. Stations beside an aisle are served by the aisle."""
-    out: dict[int, dict[str, set[int]]] = {}
+    across that neighbour. Stations beside an aisle are served by the aisle. Stations with one
+    way to be served choose first; the others take an option that leaves those intact."""
+    options: dict[Pos, list[tuple[Pos, bool]]] = {}
     for s in sorted(stations):
         if s in through or any(n in drivable and n not in open_cells for n in _around(s)):
             continue
-        options = []
-        for n in _around(s):
-            if n not in open_cells:
-                continue
-            along_row = n[1] == s[1]  # n above or below: a row through n passes the station
+        found = [(n, n[1] == s[1]) for n in _around(s) if n in open_cells]
+        if found:
+            # a neighbour above or below first: a row past a station is the natural lane
+            options[s] = sorted(found, key=lambda o: (not o[1], o[0]))
+    want: dict[tuple[int, bool], set[int]] = {}  # (region, lines are rows) -> lines wanted
+    clear: dict[tuple[int, bool], set[int]] = {}
+    out: dict[int, dict[str, set[int]]] = {}
+    for s in sorted(options, key=lambda s: (len(options[s]), s)):
+
+        def conflicts(option: tuple[Pos, bool]) -> int:
+            n, along_row = option
+            region = region_of[n]
             line, cross = (n[0], n[1]) if along_row else (n[1], n[0])
-            options.append((not along_row, n, along_row, line, cross))
-        if not options:
-            continue
-        _, n, along_row, line, cross = min(options)
-        wants = out.setdefault(region_of[n], {"rows": set(), "cols": set(), "not_rows": set(),
-                                              "not_cols": set(), "cells": []})
+            return ((line in clear.get((region, along_row), ()))
+                    + (cross in want.get((region, not along_row), ())))
+
+        n, along_row = min(options[s], key=conflicts)
+        region = region_of[n]
+        line, cross = (n[0], n[1]) if along_row else (n[1], n[0])
+        want.setdefault((region, along_row), set()).add(line)
+        clear.setdefault((region, not along_row), set()).add(cross)
+        wants = out.setdefault(region, {"rows": set(), "cols": set(), "not_rows": set(),
+                                        "not_cols": set(), "cells": []})
         wants["rows" if along_row else "cols"].add(line)
         wants["not_cols" if along_row else "not_rows"].add(cross)
         wants["cells"].append((n, along_row))
@@ -345,12 +357,11 @@ def choose_lines(lo: int, hi: int, required: set[int], pitch: int,
         pos = out[-1]
         while b - pos > pitch:
             top = min(pos + pitch, b - 3)
-            wider = [x for x in (top + 1, top + 2) if x <= b - 3]
-            options = [*range(top, pos + 2, -1), *wider]
+            options = [*range(top, pos + 2, -1), *range(top + 1, b - 2)]
             pick = next((x for x in options if x not in clear), None)
-            if pick is None and b - pos <= pitch + 2:
+            if pick is None:
                 break  # a gap wider than the pitch rather than a lane a station wants clear
-            pos = top if pick is None else pick
+            pos = pick
             if pos <= out[-1]:
                 break
             out.append(pos)
