@@ -86,7 +86,7 @@ class MapLayoutConfig:
     cell one cell of one one-way lane, 2 splits it into 2 x 2 cells (a lane each way);
     `open_pitch` is the spacing, in map cells, of the lanes laid through open areas;
     `robot_stations` "symbols" takes robot homes from the map, "free" makes the free cells beside
-    lanes robot stations; `symbols` is the full symbol table (defaults plus the scenario's).
+    lanes robot stations too; `symbols` is the full symbol table (defaults plus the scenario's).
     """
 
     map: str = ""

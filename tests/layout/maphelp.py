@@ -98,10 +98,11 @@ def run_floor(scenario: Scenario, engine: str) -> dict:
 
 
 def planner_ready() -> bool:
-    """Whether the planner has the two changes map floors need (see README, "Map floors"):
-    space-time A* does not take waiting at a start cell outside its distance table for free,
-    and a junction without a cycle inside admits robots (a one-cell crossing admits nobody
-    while one cell must stay free)."""
+    """Whether the planner has the two changes map floors need: space-time A* does not take
+    waiting at a start cell outside its distance table for free (a robot holding the next
+    sector's entryway waited for ever when its route there was longer than the window), and a
+    junction without a cycle inside admits robots (a one-cell crossing admits nobody while
+    one of its cells must stay free)."""
     import tempfile
 
     from whsumo.engine.discrete import DiscreteEngine, run_options

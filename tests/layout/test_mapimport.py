@@ -11,7 +11,7 @@ from maphelp import KIVA, SORTATION, write_map
 from whsumo.config import load_scenario
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
-from whsumo.layout.mapimport import import_map
+from whsumo.layout.mapimport import import_map, symbols_option
 
 
 def test_import_kiva_style_map(tmp_path: Path) -> None:
@@ -64,3 +64,11 @@ def test_import_errors(tmp_path: Path, symbols: dict, text: str, source: str, ke
     with pytest.raises(InputError) as info:
         import_map(write_map(tmp_path, text), symbols=symbols)
     assert Path(info.value.source).name == source and info.value.key == key
+
+
+def test_symbols_option() -> None:
+    assert symbols_option("r=working, x=blocked") == {"r": "working", "x": "blocked"}
+    assert symbols_option("") == {}
+    with pytest.raises(InputError) as info:
+        symbols_option("rx=working")
+    assert (info.value.source, info.value.key) == ("--symbols", "rx=working")

@@ -18,8 +18,12 @@ Stations (cells named `row:col`, their map position, in the area of their map sy
   a robot station bay too.
 A link that would start and end at one junction, or a second link between the same two
 junctions (in the same direction), is split by a junction in its middle cell, so every sector
-(one per junction) meets each neighbour at one entryway per direction. Map positions of every
-cell are kept (`MapLayout.map_position`) so criteria and pictures can say where things are.
+(one per junction) meets each neighbour at one entryway per direction. A one-way link of a
+single cell between two crossings (two lanes a cell apart, crossed by a third) is taken out when
+the floor stays strongly connected without it (its cell becomes free floor), else its cell
+joins the two crossings into one junction: a junction cell must never be a sector's entryway.
+Map positions of every cell are kept (`MapLayout.map_position`) so criteria and pictures can
+say where things are.
 """
 
 from __future__ import annotations

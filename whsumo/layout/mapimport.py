@@ -147,6 +147,20 @@ def import_map(map_path: str | Path, robots: int | None = None,
                         criteria=checks, notes=tuple(notes))
 
 
+def symbols_option(text: str, source: str = "--symbols") -> dict[str, str]:
+    """`r=working,x=blocked` (what `whsumo import --symbols` takes) as a symbol table; each
+    meaning is checked when the scenario is parsed."""
+    out: dict[str, str] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        symbol, sep, meaning = item.partition("=")
+        if not sep or len(symbol) != 1 or not meaning:
+            raise InputError(source, item, "expected SYMBOL=MEANING, e.g. r=working (one "
+                             "character, then travel, blocked, robot, task, working, east, west, "
+                             "north or south)")
+        out[symbol] = meaning.strip()
+    return out
+
+
 def _default_robots(agents: int | None, homes: int, layout: MapLayout, source: str) -> int:
     if agents:
         return max(1, min(agents, homes))

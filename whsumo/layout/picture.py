@@ -31,11 +31,12 @@ MAX_PIXELS = 6000  # the longer side of the picture
 
 
 def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] | None = None,
-               title: str | None = None) -> Path:
+               title: str | None = None,
+               window: tuple[int, int, int, int] | None = None) -> Path:
     """Draw `layout` into `path_png` (see the module docstring); returns the path.
 
     `dropped` are floor cell positions (x, y) to cross out; by default a map floor's dropped
-    map cells.
+    map cells. `window` (x0, y0, x1, y1 in floor cells) draws only that part, to scale.
     """
     import matplotlib
 
@@ -44,9 +45,10 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Patch
 
-    width, height = layout.width_cells, layout.height_cells
+    x0, y0, x1, y1 = window or (0, 0, layout.width_cells, layout.height_cells)
+    width, height = x1 - x0, y1 - y0
     is_map = hasattr(layout, "map_cells_xy")
-    image = np.ones((height, width, 3))
+    image = np.ones((layout.height_cells, layout.width_cells, 3))
     if is_map:
         image[:] = COLOURS["blocked"]
         for x, y in layout.map_cells_xy(_drivable(layout)):
@@ -66,10 +68,11 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     dpi = 100
     fig_w, fig_h = max(4.0, width * px / dpi), max(3.0, height * px / dpi + 0.6)
     fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=dpi)
-    ax.imshow(image, origin="lower", extent=(0, width, 0, height), interpolation="nearest")
+    ax.imshow(image[y0:y1, x0:x1], origin="lower", extent=(x0, x1, y0, y1),
+              interpolation="nearest")
     ax.add_collection(LineCollection(_sector_edges(layout), colors=[SECTOR_COLOUR],
                                      linewidths=max(0.4, px / 12)))
-    _arrows(ax, layout, px)
+    _arrows(ax, layout, (x0, y0, x1, y1))
     if dropped is None and is_map:
         dropped = layout.map_cells_xy(layout.dropped)
     marks = list(dropped or ())
@@ -78,8 +81,8 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
         ys = np.array([m[1] for m in marks]) + 0.5
         ax.scatter(xs, ys, marker="x", s=(0.8 * px) ** 2, c=[DROPPED_COLOUR],
                    linewidths=max(0.5, px / 10))
-    ax.set_xlim(0, width)
-    ax.set_ylim(0, height)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
@@ -134,14 +137,17 @@ def _sector_edges(layout) -> list[list[tuple[float, float]]]:
     return segments
 
 
-def _arrows(ax, layout, px: float) -> None:
+def _arrows(ax, layout, window: tuple[int, int, int, int]) -> None:
     """An arrow per move out of a lane cell and per move inside a junction (a junction's exits
-    show as the arrows of the lanes they lead into)."""
+    show as the arrows of the lanes they lead into), for cells inside `window`."""
     bays = layout.kind == CellKind.BAY
     junction = layout.kind == CellKind.JUNCTION
+    x0, y0, x1, y1 = window
     starts, steps = [], []
     for u, v in layout.graph.edges:
         if bays[u] or bays[v] or (junction[u] and not junction[v]):
+            continue
+        if not (x0 <= layout.x[u] < x1 and y0 <= layout.y[u] < y1):
             continue
         starts.append((layout.x[u] + 0.5, layout.y[u] + 0.5))
         steps.append((layout.x[v] - layout.x[u], layout.y[v] - layout.y[u]))
@@ -151,5 +157,5 @@ def _arrows(ax, layout, px: float) -> None:
     step = np.array(steps, dtype=float)
     ax.quiver(start[:, 0] - 0.25 * step[:, 0], start[:, 1] - 0.25 * step[:, 1],
               0.5 * step[:, 0], 0.5 * step[:, 1], angles="xy", scale_units="xy", scale=1,
-              width=max(0.0008, 0.12 / max(layout.width_cells, layout.height_cells)),
+              width=max(0.0008, 0.12 / max(x1 - x0, y1 - y0)),
               headwidth=4, headlength=4, headaxislength=3.5, color=(0.15, 0.15, 0.15))
