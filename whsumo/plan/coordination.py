@@ -71,9 +71,9 @@ class Coordinator(Protocol):
 def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     """Robots that may not enter a junction this step, with that junction's cells.
 
-    A roundabout is never filled: with one cell free it can always turn, so it cannot lock.
-    Each step a junction admits at most as many robots as it has room for, those waiting
-    longest first.
+    A roundabout is never filled: with one cell free it can always turn, so it cannot lock (a
+    crossing without a cycle inside may fill: nobody waits in it). Each step a junction admits
+    at most as many robots as it has room for, those waiting longest first.
     """
     fleet, floor = parts.fleet, parts.floor
     inside: dict[int, int] = defaultdict(int)
@@ -97,7 +97,7 @@ def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     junctions = floor.layout.junctions
     for junction, robots in waiting.items():
         cells = junctions[junction].cells
-        room = max(0, len(cells) - 1 - inside[junction])
+        room = max(0, floor.junction_room[junction] - inside[junction])
         robots.sort(key=lambda r: (fleet.last_progress[r], r))
         for robot in robots[room:]:
             barred[robot] = frozenset(cells)

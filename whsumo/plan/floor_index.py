@@ -10,6 +10,7 @@ redundancy) reads the same index instead of building its own.
 
 from __future__ import annotations
 
+import networkx as nx
 import numpy as np
 
 from whsumo.layout.floor import Layout
@@ -27,6 +28,12 @@ class FloorIndex:
         self.is_bay = (layout.kind == CellKind.BAY).tolist()
         self.junction_cells = frozenset(np.flatnonzero(layout.kind == CellKind.JUNCTION).tolist())
         self.junction_of_cell = {c: j.id for j in layout.junctions for c in j.cells}
+        # How many robots a junction may hold: a junction with a cycle inside (a roundabout)
+        # keeps one cell free, so it can always turn; robots never wait inside one without
+        # (a one-cell crossing of one-way lanes), so it may fill.
+        self.junction_room = [
+            len(j.cells) - (0 if nx.is_directed_acyclic_graph(layout.graph.subgraph(j.cells))
+                            else 1) for j in layout.junctions]
         self.approach_of_cell = {p: self.junction_of_cell[c] for c in self.junction_of_cell
                                  for p in self.pred[c] if p not in self.junction_of_cell}
         self.sector_of = layout.sector_of.tolist()
