@@ -22,22 +22,22 @@ from whsumo.cli import main
 # case -> (whsumo run arguments, tasks.csv digest, steps.csv digest without cal_time)
 GOLDEN = {
     "lab-discrete": (["lab", "--engine", "discrete"],
-                     "96f5ff6ac707bd6f", "caf3c9ceb25b6a4e"),
+                     "f74b9a83a6458bcf", "ab54a56da555836c"),
     "lab-L3-discrete": (["lab", "--engine", "discrete", "--level", "3"],
-                        "2759e0c853ecbed6", "8e6f2add315363b9"),
+                        "a687de9b01a91497", "7f335236df75cf26"),
     "lab-norolling-discrete": (["lab", "--engine", "discrete", "--no-rolling"],
                                "6923dc70d2368896", "fd9fb4b30e338700"),
     "paper60-discrete": (["paper", "--engine", "discrete", "--tasks", "60", "--level", "1"],
-                         "8bb3f4075270faea", "f0068cd2009ee64d"),
-    "lab-sumo": (["lab", "--engine", "sumo"], "493b5deeaa956aa3", "d857dcbfd35f0989"),
+                         "05b4768a462a2e89", "929f2996c1e47a0a"),
+    "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "10ff408157c6332d"),
     "lab-L3-sumo": (["lab", "--engine", "sumo", "--level", "3"],
-                    "7b643d46f543d901", "179b890d2b731522"),
+                    "a936f8fb75963d89", "33993c836cf93830"),
     "lab-norolling-sumo": (["lab", "--engine", "sumo", "--no-rolling"],
                            "2691ee2f1617ef99", "83d683a019249e17"),
     "lab-sumo-controller": (["lab", "--engine", "sumo", "--controller", "sumo"],
                             "4ac1e3e9e7455df8", "d039f309c80267bc"),
     "paper60-sumo": (["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
-                     "123cec8e03616085", "a120a889bd2f3abe"),
+                     "9b0be0267959ee8b", "7295b7c6d36fa548"),
 }
 
 

@@ -11,7 +11,6 @@ from whsumo.api import run
 from whsumo.config import Scenario, parse_scenario
 from whsumo.layout import CellKind, Layout
 from whsumo.layout.mapgen import kiva_map, sortation_map
-from whsumo.plan.motion import Agent, Reservations, SectorWorld, space_time_astar
 
 # A Kiva-style fulfilment floor: pods with pick faces on both sides, one-cell aisles, robot
 # homes at the sides, working stations in the side walls (13 x 19).
@@ -95,12 +94,3 @@ def assert_floor_model(layout: Layout) -> None:
 def run_floor(scenario: Scenario, engine: str) -> dict:
     """Run `scenario` on `engine` and return its summary."""
     return run(scenario, engine=engine).summary
-
-
-def planner_ready() -> bool:
-    """Whether space-time A* does not take waiting at a start cell outside its distance table
-    for free (a robot holding the next sector's entryway waited for ever when its route there
-    was longer than the window): map floors with two lanes per cell need it."""
-    world = SectorWorld([[1], [2], [2]], lambda c: True)
-    path, _ = space_time_astar(world, Agent(0, 0, 2), {1: 1, 2: 0}, Reservations(), 4)
-    return path[1] == 1

@@ -1,8 +1,5 @@
 """Map floors run: each test floor is validated and run in both engines until every task is
-finished, with no conflict, collision, teleport or deadlock.
-
-One-cell crossings and lanes longer than the planning window need two planner changes (see
-`maphelp.planner_ready`); until the planner has them these runs are skipped, not failed."""
+finished, with no conflict, collision, teleport or deadlock."""
 
 from __future__ import annotations
 
@@ -15,17 +12,12 @@ from maphelp import (
     SORTATION,
     THROUGH,
     map_scenario,
-    planner_ready,
     run_floor,
     write_map,
 )
 
 from whsumo.layout import build_layout, validate_layout
 from whsumo.layout.mapgen import floor_map
-
-pytestmark = pytest.mark.skipif(not planner_ready(), reason="needs the planner's junction rule "
-                                "for one-cell junctions and its A* start fix (report of the "
-                                "map-floor branch)")
 
 FLOORS = {
     "kiva": (KIVA, 1, {}), "kiva-two-lanes": (KIVA, 2, {}),

@@ -130,7 +130,14 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
     reservations.cover(horizon)
     vertex, no_enter = reservations.vertex, agent.no_enter
     big = len(dist) + horizon + 1
-    h0 = dist.get(start, big)
+    # A start outside the table (a bay, or an entryway held from the sector before) is one
+    # move more than its best next cell: waiting there must not look free (h = 0), or a robot
+    # whose route is longer than the window waits there for ever.
+    h_start = dist.get(start)
+    if h_start is None:
+        h_start = _moves_to_goal(world, start, dist)
+        h_start = big if h_start is None else h_start
+    h0 = h_start
     counter = 0
     open_heap = [(h0, 0, 0, counter, start, 0)]
     parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, 0): None}
@@ -173,7 +180,7 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
                 other = vertex.get((nxt, t))
                 if other is not None and other != aid and vertex.get((cell, nt)) == other:
                     continue
-            hn = dist.get(nxt, 0)
+            hn = dist.get(nxt, h_start if nxt == start else 0)
             parent[(nxt, nt)] = (cell, t)
             counter += 1
             # Equal cost: prefer the later time, then moving now over waiting now (a robot that
