@@ -7,7 +7,7 @@ from pathlib import Path
 from maphelp import KIVA, map_scenario, write_map
 
 from whsumo.layout import build_layout
-from whsumo.layout.picture import draw_floor, draw_scenario
+from whsumo.layout.picture import draw_floor
 
 
 def png_size(path: Path) -> tuple[int, int]:
@@ -29,6 +29,6 @@ def test_map_floor_picture_marks_dropped_cells(tmp_path: Path) -> None:
     scenario = map_scenario(write_map(tmp_path, "\n".join(rows) + "\n"), robots=4)
     layout = build_layout(scenario)
     assert layout.dropped
-    path = draw_scenario(scenario, tmp_path / "pictures" / "kiva.png")
+    path = draw_floor(layout, tmp_path / "pictures" / "kiva.png")
     assert png_size(path)[0] > 300
     assert layout.map_cells_xy(layout.dropped) == [(6, 11), (6, 10)]

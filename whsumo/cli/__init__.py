@@ -1,10 +1,10 @@
-"""Layer 7, the command line: `whsumo validate | export | run | sweep | report | view |
+"""Layer 7, the command line: `whsumo validate | export | import | run | sweep | report | view |
 replay`, a thin shell over the Python API.
 
 Every subcommand returns an exit code: 0 on success, 2 for bad input (one line on stderr naming
 file, key and reason, never a traceback), 1 when a run ends without finishing its tasks, 130 on
-Ctrl-C. CLI code lives only in this package: `floor` (validate, export), `run`, `sweep` (sweep,
-report), `watch` (view, replay); `common` holds what they share.
+Ctrl-C. CLI code lives only in this package: `floor` (validate, export, import), `run`,
+`sweep` (sweep, report), `watch` (view, replay); `common` holds what they share.
 """
 
 from __future__ import annotations

@@ -1,16 +1,22 @@
-"""`whsumo validate` and `whsumo export`: the floor of a scenario, checked and written for SUMO."""
+"""`whsumo validate`, `whsumo export` and `whsumo import`: the floor of a scenario, checked,
+drawn, written for SUMO, and made from a grid map."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from whsumo.api import export
+from whsumo.atomic import write_atomic
 from whsumo.cli.common import add_scenario
 from whsumo.config import load_scenario, resolve_scenario
+from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.layout.criteria import check_all
+from whsumo.layout.mapimport import import_map, symbols_option
+from whsumo.layout.picture import draw_floor
 
 
 def add_parsers(sub) -> None:
@@ -19,6 +25,9 @@ def add_parsers(sub) -> None:
                               "criteria C1, C2 and the three sector criteria")
     add_scenario(validate)
     validate.add_argument("--json", action="store_true", help="print one JSON object")
+    validate.add_argument("--picture", metavar="FILE.png",
+                          help="draw the floor: lanes with direction arrows, stations by kind, "
+                          "sector outlines, dropped map cells")
     validate.set_defaults(handler=_cmd_validate)
 
     exporter = sub.add_parser("export", help="write a self-contained SUMO scenario "
@@ -27,10 +36,36 @@ def add_parsers(sub) -> None:
     exporter.add_argument("-o", "--out", required=True, help="output folder")
     exporter.set_defaults(handler=_cmd_export)
 
+    importer = sub.add_parser(
+        "import", help="make a scenario for a grid map (MovingAI, Kiva-style or whsumo's own)",
+        description="Read a grid map and write a commented scenario for it with every default "
+        "filled in; print what the floor holds (cells, stations by kind, lanes, junctions, "
+        "sectors, the criteria it meets, dropped cells).")
+    importer.add_argument("map", help="the map file (.map, or a Kiva-style grid)")
+    importer.add_argument("-o", "--out", required=True, metavar="SCENARIO.toml",
+                          help="the scenario file to write (not replaced without --force)")
+    importer.add_argument("--robots", type=int, help="fleet size (default: what the map's "
+                          "robot homes allow, at most 100)")
+    importer.add_argument("--symbols", metavar="LIST", default="",
+                          help="extra symbol meanings, e.g. r=working,x=blocked (travel, blocked, "
+                          "robot, task, working, east, west, north, south)")
+    importer.add_argument("--lanes-per-cell", type=int, choices=(1, 2), default=1,
+                          help="1: a one-way lane per map cell (default); 2: each map cell "
+                          "becomes 2 x 2 cells, a lane each way")
+    importer.add_argument("--robot-stations", choices=("symbols", "free"),
+                          help="robot homes from the map's symbols, or also the free cells "
+                          "beside lanes (default: symbols when the map has any)")
+    importer.add_argument("--cell-m", type=float, default=1.0, help="a map cell's size (m)")
+    importer.add_argument("--picture", metavar="FILE.png", help="also draw the floor")
+    importer.add_argument("--force", action="store_true", help="replace an existing file")
+    importer.set_defaults(handler=_cmd_import)
+
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     scenario = load_scenario(resolve_scenario(args.scenario))
     layout = build_layout(scenario)
+    if args.picture:
+        _check_picture(args.picture)
     checks = check_all(layout, scenario.fleet.robots)
     counts = {kind: len(layout.stations_of_kind(kind)) for kind in ("robot", "task", "working")}
     entryways = sum(len(s.entryways) for s in layout.sectors)
@@ -61,11 +96,48 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         for check in checks:
             mark = "ok  " if check.ok else "FAIL"
             print(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
+    if args.picture:
+        draw_floor(layout, args.picture)
+        if not args.json:
+            print(f"  picture: {args.picture}")
     if failed:
         print(f"whsumo: error: {scenario.source}: {failed[0].name}: {failed[0].reason}",
               file=sys.stderr)
         return 2
     return 0
+
+
+def _cmd_import(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise InputError(str(out), "", "exists: choose another file or pass --force")
+    if out.suffix != ".toml":
+        raise InputError(str(out), "", "a scenario file ends in .toml")
+    if args.picture:
+        _check_picture(args.picture)
+    report = import_map(args.map, robots=args.robots, symbols=symbols_option(args.symbols),
+                        scenario_path=out, lanes_per_cell=args.lanes_per_cell,
+                        robot_stations=args.robot_stations, cell_m=args.cell_m)
+    print(report.summary())
+    failed = [c for c in report.criteria if not c.ok]
+    if failed:  # a scenario that cannot run is not written
+        raise InputError(args.map, failed[0].name, f"{failed[0].reason}; {out} not written")
+    try:
+        write_atomic(out, report.scenario_toml)
+    except OSError as exc:
+        raise InputError(str(out), "", f"cannot write: {exc.strerror or exc}") from None
+    print(f"  scenario: {out} (whsumo validate {out}; whsumo run {out})")
+    if args.picture:
+        draw_floor(report.layout, args.picture)
+        print(f"  picture: {args.picture}")
+    return 0
+
+
+def _check_picture(path: str) -> None:
+    if not path.endswith(".png"):
+        raise InputError(path, "--picture", "the picture is a PNG file (FILE.png)")
+    if not Path(path).absolute().parent.is_dir():
+        raise InputError(path, "--picture", "its folder does not exist")
 
 
 def _cmd_export(args: argparse.Namespace) -> int:

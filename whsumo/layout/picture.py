@@ -2,8 +2,8 @@
 coloured by kind, sector outlines and, for floors read from a map, its blocked cells, the free
 cells between open-floor lanes and the dropped cells (crossed out in red).
 
-`draw_floor(layout, path_png)` works for generated and map floors alike; `draw_scenario` builds
-the scenario's floor first. matplotlib with the Agg backend (no display needed).
+`draw_floor(layout, path_png)` works for generated and map floors alike (what `whsumo validate
+--picture` and `whsumo import --picture` draw). matplotlib with the Agg backend (no display).
 """
 
 from __future__ import annotations
@@ -109,11 +109,6 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     return path
 
 
-def draw_scenario(scenario, path_png: str | Path) -> Path:
-    """Build `scenario`'s floor and draw it (what `whsumo validate --picture` shows)."""
-    from whsumo.layout import build_layout
-
-    return draw_floor(build_layout(scenario), path_png)
 
 
 def _drivable(layout) -> list[tuple[int, int]]:
