@@ -90,3 +90,17 @@ def test_more_robots_than_robot_stations_is_refused(tmp_path, capsys):
                  "--robots", "100000"]) == 2
     assert "robot" in capsys.readouterr().err
     assert not (tmp_path / "k.toml").exists()
+
+
+def test_a_sweep_and_its_report_take_an_imported_floor(tmp_path):
+    (tmp_path / "kiva.map").write_text(KIVA)
+    scenario = tmp_path / "kiva.toml"
+    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--robots",
+                 "6"]) == 0
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(scenario), "--experiments", "B", "--levels", "0,1", "--trials",
+                 "1", "--tasks", "8", "--frequency", "0.5", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    assert len(list(out.glob("runs/*/summary.json"))) == 2
+    assert main(["report", str(out)]) == 0
+    assert list(out.glob("*.png"))  # the figures, the imported floor's heat map among them
