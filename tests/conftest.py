@@ -29,7 +29,6 @@ count = 15
 """
 
 
-
 @pytest.fixture
 def tiny(tmp_path: Path) -> Path:
     """The tiny scenario written under this test's tmp_path."""

@@ -24,14 +24,24 @@ def _tool(name: str) -> Path:
 
 
 def test_import_contracts_are_kept():
-    done = subprocess.run([str(_tool("lint-imports")), "--no-cache"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(_tool("lint-imports")), "--no-cache"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
     kept = [line for line in done.stdout.splitlines() if line.endswith(" KEPT")]
     assert len(kept) == 4, done.stdout
 
 
 def test_ruff_finds_nothing():
-    done = subprocess.run([str(_tool("ruff")), "check", "whsumo", "tests", "tools"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(_tool("ruff")), "check", "whsumo", "tests", "tools"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-3000:]

@@ -77,15 +77,15 @@ def test_validate_shipped_name_human_summary(capsys, tmp_path, monkeypatch) -> N
 def test_validate_lab_json(capsys) -> None:
     assert main(["validate", "lab", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert (data["robot_stations"], data["task_stations"], data["working_stations"]) == (12, 32,
-                                                                                         16)
+    assert (data["robot_stations"], data["task_stations"], data["working_stations"]) == (12, 32, 16)
     assert data["robots"] == 7
     assert data["floor_m"] == [5.4, 4.2]
     assert all(data["criteria"].values())
 
 
-def test_folder_named_like_a_shipped_scenario_does_not_shadow_it(capsys, tmp_path,
-                                                                 monkeypatch) -> None:
+def test_folder_named_like_a_shipped_scenario_does_not_shadow_it(
+    capsys, tmp_path, monkeypatch
+) -> None:
     (tmp_path / "lab").mkdir()
     monkeypatch.chdir(tmp_path)
     assert main(["validate", "lab", "--json"]) == 0
@@ -115,15 +115,22 @@ def test_small_scenario_validates(capsys, tmp_path) -> None:
     assert json.loads(capsys.readouterr().out)["robot_stations"] == 8
 
 
-@pytest.mark.parametrize(("content", "expected"), [
-    (None, "no such file"),
-    ('name = "x"\n[layout\n', "malformed TOML"),
-    ("[fleet]\nrobots = true\n", "fleet.robots: must be an integer, got a boolean"),
-    ("[layout.robot]\ncolour = 1\n", "layout.robot.colour: unknown key"),
-    ("[layout]\nfloor_m = [40.0, 40.0]\n", "layout: station blocks do not fit the floor"),
-    ("[layout]\nfloor_m = [10.0, 10.0]\n", "layout.floor_m: floor 10 x 10 m holds no street grid"),
-    ("[layout]\ncell_m = -1.0\n", "layout.cell_m: must be > 0.0"),
-], ids=["missing", "malformed", "bool", "unknown-nested", "does-not-fit", "no-grid", "negative"])
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        (None, "no such file"),
+        ('name = "x"\n[layout\n', "malformed TOML"),
+        ("[fleet]\nrobots = true\n", "fleet.robots: must be an integer, got a boolean"),
+        ("[layout.robot]\ncolour = 1\n", "layout.robot.colour: unknown key"),
+        ("[layout]\nfloor_m = [40.0, 40.0]\n", "layout: station blocks do not fit the floor"),
+        (
+            "[layout]\nfloor_m = [10.0, 10.0]\n",
+            "layout.floor_m: floor 10 x 10 m holds no street grid",
+        ),
+        ("[layout]\ncell_m = -1.0\n", "layout.cell_m: must be > 0.0"),
+    ],
+    ids=["missing", "malformed", "bool", "unknown-nested", "does-not-fit", "no-grid", "negative"],
+)
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, content, expected) -> None:
     path = tmp_path / "bad.toml"
     if content is not None:
@@ -151,12 +158,18 @@ def test_export_bad_input_is_one_line(capsys, tmp_path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("content", ['name = "x"\n[layout\n', "[fleet]\nrobots = 100000\n"],
-                         ids=["malformed", "c1"])
+@pytest.mark.parametrize(
+    "content", ['name = "x"\n[layout\n', "[fleet]\nrobots = 100000\n"], ids=["malformed", "c1"]
+)
 def test_console_script_has_no_traceback(tmp_path, content) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(content, encoding="utf-8")
-    done = subprocess.run([sys.executable, "-m", "whsumo.cli", "validate", str(path), "--json"],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "whsumo.cli", "validate", str(path), "--json"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert done.returncode == 2
     assert one_line(done.stderr).startswith(f"whsumo: error: {path}: ")

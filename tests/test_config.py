@@ -84,20 +84,35 @@ BAD_FILES = [
     ("malformed-value", "seed = = 3\n", "", "malformed TOML"),
     ("unknown-top", with_key("colour", "red"), "colour", "unknown key"),
     ("unknown-section", with_key("bogus.x", 1), "bogus", "unknown key"),
-    ("unknown-nested", with_key("layout.robot.colour", "red"), "layout.robot.colour",
-     "unknown key"),
-    ("unknown-task-key", with_key("tasks.fixed", [{"publish": 1, "pickup": "T1.1",
-                                                   "working": "w1", "priority": 2}]),
-     "tasks.fixed[0].priority", "unknown key"),
+    (
+        "unknown-nested",
+        with_key("layout.robot.colour", "red"),
+        "layout.robot.colour",
+        "unknown key",
+    ),
+    (
+        "unknown-task-key",
+        with_key("tasks.fixed", [{"publish": 1, "pickup": "T1.1", "working": "w1", "priority": 2}]),
+        "tasks.fixed[0].priority",
+        "unknown key",
+    ),
     ("type-str-for-int", with_key("fleet.robots", "many"), "fleet.robots", "must be an integer"),
-    ("type-float-for-int", with_key("layout.face_cells", 6.0), "layout.face_cells",
-     "must be an integer"),
+    (
+        "type-float-for-int",
+        with_key("layout.face_cells", 6.0),
+        "layout.face_cells",
+        "must be an integer",
+    ),
     ("type-str-for-float", with_key("layout.cell_m", "1m"), "layout.cell_m", "must be a number"),
     ("type-table", with_key("fleet", 3), "fleet", "must be a table"),
     ("type-list-item", with_key("tasks.fixed", [3]), "tasks.fixed[0]", "must be a table"),
     ("type-floor", with_key("layout.floor_m", "40x40"), "layout.floor_m", "must be a list"),
-    ("floor-three", with_key("layout.floor_m", [40.0, 40.0, 3.0]), "layout.floor_m",
-     "[width, height]"),
+    (
+        "floor-three",
+        with_key("layout.floor_m", [40.0, 40.0, 3.0]),
+        "layout.floor_m",
+        "[width, height]",
+    ),
     ("floor-bool", with_key("layout.floor_m", [True, 40.0]), "layout.floor_m", "[width, height]"),
     ("zero-cell", with_key("layout.cell_m", 0.0), "layout.cell_m", "must be > 0"),
     ("negative-cell", with_key("layout.cell_m", -0.5), "layout.cell_m", "must be > 0"),
@@ -108,48 +123,96 @@ BAD_FILES = [
     ("negative-floor", with_key("layout.floor_m", [40.0, -1.0]), "layout.floor_m", "> 0"),
     ("inf-floor", with_key("layout.floor_m", [math.inf, 40.0]), "layout.floor_m", "finite"),
     ("zero-blocks", with_key("layout.task.blocks", 0), "layout.task.blocks", ">= 1"),
-    ("negative-block-size", with_key("layout.robot.block_size", -3), "layout.robot.block_size",
-     ">= 1"),
+    (
+        "negative-block-size",
+        with_key("layout.robot.block_size", -3),
+        "layout.robot.block_size",
+        ">= 1",
+    ),
     ("zero-robots", with_key("fleet.robots", 0), "fleet.robots", ">= 1"),
     ("zero-speed", with_key("robot.max_speed", 0.0), "robot.max_speed", "> 0"),
     ("negative-step", with_key("sim.control_step_s", -1.0), "sim.control_step_s", "> 0"),
     ("step-over-control", with_key("sim.step_length_s", 2.0), "sim.step_length_s", "<= 1.0"),
     ("level-range", with_key("uncertainty.level", 6), "uncertainty.level", "<= 5"),
     ("fm-range", with_key("uncertainty.fm", 1.5), "uncertainty.fm", "[0, 1]"),
-    ("unknown-generator", with_key("layout.generator", "hex"), "layout.generator",
-     "unknown generator"),
-    ("areas-count", with_key("layout.working.areas", ["w1"]), "layout.working.areas",
-     "must list 2"),
-    ("areas-duplicate", with_key("layout.task.areas", ["a", "b", "a", "c"]),
-     "layout.task.areas", "unique"),
-    ("block-longer-than-face", with_key("layout.task.block_size", 7), "layout.task.block_size",
-     "do not fit a street face"),
+    (
+        "unknown-generator",
+        with_key("layout.generator", "hex"),
+        "layout.generator",
+        "unknown generator",
+    ),
+    (
+        "areas-count",
+        with_key("layout.working.areas", ["w1"]),
+        "layout.working.areas",
+        "must list 2",
+    ),
+    (
+        "areas-duplicate",
+        with_key("layout.task.areas", ["a", "b", "a", "c"]),
+        "layout.task.areas",
+        "unique",
+    ),
+    (
+        "block-longer-than-face",
+        with_key("layout.task.block_size", 7),
+        "layout.task.block_size",
+        "do not fit a street face",
+    ),
     ("blocks-do-not-fit", with_key("layout.task.blocks", 80), "layout", "do not fit the floor"),
-    ("floor-holds-no-grid", with_key("layout.floor_m", [7.0, 40.0]), "layout.floor_m",
-     "holds no street grid"),
-    ("area-name-clash", with_key("layout.task.areas", ["R1", "t2", "t3", "t4"]),
-     "layout.task.areas", "already used"),
+    (
+        "floor-holds-no-grid",
+        with_key("layout.floor_m", [7.0, 40.0]),
+        "layout.floor_m",
+        "holds no street grid",
+    ),
+    (
+        "area-name-clash",
+        with_key("layout.task.areas", ["R1", "t2", "t3", "t4"]),
+        "layout.task.areas",
+        "already used",
+    ),
     ("start-count", with_key("fleet.start", ["R1.1"]), "fleet.start", "lists 1 stations"),
-    ("start-unknown", with_key("fleet.start", ["R1.1", "R1.2", "R1.3", "R1.4", "zz"]),
-     "fleet.start", "'zz' is not a robot station"),
-    ("start-not-robot", with_key("fleet.start", ["R1.1", "R1.2", "R1.3", "R1.4", "T1.1"]),
-     "fleet.start", "'T1.1' is not a robot station"),
-    ("pickup-unknown", with_key("tasks.fixed", [{"publish": 1, "pickup": "nope",
-                                                 "working": "w1"}]),
-     "tasks.fixed[0].pickup", "not a task station"),
-    ("working-unknown", with_key("tasks.fixed", [{"publish": 1, "pickup": "T1.1",
-                                                  "working": "T1.2"}]),
-     "tasks.fixed[0].working", "neither a working station nor a working area"),
-    ("pickup-missing", with_key("tasks.fixed", [{"publish": 1, "working": "w1"}]),
-     "tasks.fixed[0].pickup", "is required"),
+    (
+        "start-unknown",
+        with_key("fleet.start", ["R1.1", "R1.2", "R1.3", "R1.4", "zz"]),
+        "fleet.start",
+        "'zz' is not a robot station",
+    ),
+    (
+        "start-not-robot",
+        with_key("fleet.start", ["R1.1", "R1.2", "R1.3", "R1.4", "T1.1"]),
+        "fleet.start",
+        "'T1.1' is not a robot station",
+    ),
+    (
+        "pickup-unknown",
+        with_key("tasks.fixed", [{"publish": 1, "pickup": "nope", "working": "w1"}]),
+        "tasks.fixed[0].pickup",
+        "not a task station",
+    ),
+    (
+        "working-unknown",
+        with_key("tasks.fixed", [{"publish": 1, "pickup": "T1.1", "working": "T1.2"}]),
+        "tasks.fixed[0].working",
+        "neither a working station nor a working area",
+    ),
+    (
+        "pickup-missing",
+        with_key("tasks.fixed", [{"publish": 1, "working": "w1"}]),
+        "tasks.fixed[0].pickup",
+        "is required",
+    ),
     ("more-robots-than-stations", with_key("fleet.robots", 9), "C1", "9 robots (fleet.robots)"),
 ]
 
 
-@pytest.mark.parametrize(("content", "key", "reason"), [c[1:] for c in BAD_FILES],
-                         ids=[c[0] for c in BAD_FILES])
-def test_bad_file_is_one_line_naming_file_key_reason(tmp_path: Path, content: Any, key: str,
-                                                     reason: str) -> None:
+@pytest.mark.parametrize(
+    ("content", "key", "reason"), [c[1:] for c in BAD_FILES], ids=[c[0] for c in BAD_FILES]
+)
+def test_bad_file_is_one_line_naming_file_key_reason(
+    tmp_path: Path, content: Any, key: str, reason: str
+) -> None:
     path = write(tmp_path, content)
     with pytest.raises(InputError) as info:
         load_build_validate(path)
@@ -192,10 +255,23 @@ def test_not_utf8(tmp_path: Path) -> None:
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("dotted", ["layout.cell_m", "layout.face_cells", "layout.robot.blocks",
-                                    "fleet.robots", "seed", "tasks.frequency", "planner.kh",
-                                    "planner.k", "uncertainty.level", "uncertainty.fc",
-                                    "robot.accel", "sim.max_steps"])
+@pytest.mark.parametrize(
+    "dotted",
+    [
+        "layout.cell_m",
+        "layout.face_cells",
+        "layout.robot.blocks",
+        "fleet.robots",
+        "seed",
+        "tasks.frequency",
+        "planner.kh",
+        "planner.k",
+        "uncertainty.level",
+        "uncertainty.fc",
+        "robot.accel",
+        "sim.max_steps",
+    ],
+)
 def test_booleans_are_not_numbers(tmp_path: Path, dotted: str) -> None:
     path = write(tmp_path, with_key(dotted, True))
     with pytest.raises(InputError) as info:
@@ -330,14 +406,30 @@ def test_lab_scenario_numbers() -> None:
     assert s.layout.floor_m == (5.4, 4.2) and s.layout.cell_m == 0.3
     assert (s.layout.robot.blocks, s.layout.robot.block_size) == (1, 12)
     assert (s.layout.task.blocks, s.layout.task.block_size, s.layout.task.areas) == (
-        4, 8, ("a", "b", "c", "d"))
+        4,
+        8,
+        ("a", "b", "c", "d"),
+    )
     assert (s.layout.working.blocks, s.layout.working.block_size) == (4, 4)
     assert s.fleet.robots == 7
     assert s.fleet.start == ("p7", "p11", "p4", "p12", "p6", "p5", "p9")
     # Table I of the paper.
     assert [t.publish for t in s.tasks.fixed] == [2, 2, 2, 2, 2, 8, 8, 14, 14, 20, 20, 26]
-    assert [t.pickup for t in s.tasks.fixed] == ["d8", "a7", "c2", "a2", "d3", "b4", "d6", "b8",
-                                                 "a5", "a5", "b2", "a2"]
-    assert [t.working for t in s.tasks.fixed] == [f"w{n}" for n in (4, 2, 3, 1, 1, 4, 4, 2, 1, 3,
-                                                                    2, 1)]
+    assert [t.pickup for t in s.tasks.fixed] == [
+        "d8",
+        "a7",
+        "c2",
+        "a2",
+        "d3",
+        "b4",
+        "d6",
+        "b8",
+        "a5",
+        "a5",
+        "b2",
+        "a2",
+    ]
+    assert [t.working for t in s.tasks.fixed] == [
+        f"w{n}" for n in (4, 2, 3, 1, 1, 4, 4, 2, 1, 3, 2, 1)
+    ]
     assert s.tasks.count == 12

@@ -21,23 +21,43 @@ from whsumo.cli import main
 
 # case -> (whsumo run arguments, tasks.csv digest, steps.csv digest without cal_time)
 GOLDEN = {
-    "lab-discrete": (["lab", "--engine", "discrete"],
-                     "f74b9a83a6458bcf", "ab54a56da555836c"),
-    "lab-L3-discrete": (["lab", "--engine", "discrete", "--level", "3"],
-                        "a687de9b01a91497", "7f335236df75cf26"),
-    "lab-norolling-discrete": (["lab", "--engine", "discrete", "--no-rolling"],
-                               "6923dc70d2368896", "fd9fb4b30e338700"),
-    "paper60-discrete": (["paper", "--engine", "discrete", "--tasks", "60", "--level", "1"],
-                         "05b4768a462a2e89", "929f2996c1e47a0a"),
+    "lab-discrete": (["lab", "--engine", "discrete"], "f74b9a83a6458bcf", "ab54a56da555836c"),
+    "lab-L3-discrete": (
+        ["lab", "--engine", "discrete", "--level", "3"],
+        "a687de9b01a91497",
+        "7f335236df75cf26",
+    ),
+    "lab-norolling-discrete": (
+        ["lab", "--engine", "discrete", "--no-rolling"],
+        "6923dc70d2368896",
+        "fd9fb4b30e338700",
+    ),
+    "paper60-discrete": (
+        ["paper", "--engine", "discrete", "--tasks", "60", "--level", "1"],
+        "05b4768a462a2e89",
+        "929f2996c1e47a0a",
+    ),
     "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "10ff408157c6332d"),
-    "lab-L3-sumo": (["lab", "--engine", "sumo", "--level", "3"],
-                    "a936f8fb75963d89", "33993c836cf93830"),
-    "lab-norolling-sumo": (["lab", "--engine", "sumo", "--no-rolling"],
-                           "2691ee2f1617ef99", "83d683a019249e17"),
-    "lab-sumo-controller": (["lab", "--engine", "sumo", "--controller", "sumo"],
-                            "4ac1e3e9e7455df8", "d039f309c80267bc"),
-    "paper60-sumo": (["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
-                     "9b0be0267959ee8b", "7295b7c6d36fa548"),
+    "lab-L3-sumo": (
+        ["lab", "--engine", "sumo", "--level", "3"],
+        "a936f8fb75963d89",
+        "33993c836cf93830",
+    ),
+    "lab-norolling-sumo": (
+        ["lab", "--engine", "sumo", "--no-rolling"],
+        "2691ee2f1617ef99",
+        "83d683a019249e17",
+    ),
+    "lab-sumo-controller": (
+        ["lab", "--engine", "sumo", "--controller", "sumo"],
+        "4ac1e3e9e7455df8",
+        "d039f309c80267bc",
+    ),
+    "paper60-sumo": (
+        ["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
+        "9b0be0267959ee8b",
+        "7295b7c6d36fa548",
+    ),
 }
 
 
@@ -46,7 +66,7 @@ def digests(run_dir: Path) -> tuple[str, str]:
     tasks = hashlib.sha256((run_dir / "tasks.csv").read_bytes()).hexdigest()[:16]
     rows = list(csv.reader(io.StringIO((run_dir / "steps.csv").read_text())))
     timing = rows[0].index("cal_time")
-    body = "\n".join(",".join(r[:timing] + r[timing + 1:]) for r in rows)
+    body = "\n".join(",".join(r[:timing] + r[timing + 1 :]) for r in rows)
     return tasks, hashlib.sha256(body.encode()).hexdigest()[:16]
 
 

@@ -65,8 +65,14 @@ def tree(folder: Path) -> dict[str, str]:
 
 
 def whsumo(*args: str, cwd: Path, timeout: int = 300, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "whsumo.cli", *args], cwd=cwd, text=True,
-                          capture_output=True, timeout=timeout, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "whsumo.cli", *args],
+        cwd=cwd,
+        text=True,
+        capture_output=True,
+        timeout=timeout,
+        **kw,
+    )
 
 
 @pytest.fixture
@@ -74,47 +80,82 @@ def workdir(tmp_path: Path) -> Path:
     """A folder with a scenario file and a complete previous run of it in `done/`."""
     (tmp_path / "tiny.toml").write_text(TINY)
     (tmp_path / "empty.toml").write_text("# nothing here\n")
-    (tmp_path / "huge.toml").write_text('name = "huge"\n[layout]\nfloor_m = [1e6, 100]\n'
-                                        "cell_m = 1e-6\n")
+    (tmp_path / "huge.toml").write_text(
+        'name = "huge"\n[layout]\nfloor_m = [1e6, 100]\ncell_m = 1e-6\n'
+    )
     (tmp_path / "escape.toml").write_text(TINY.replace('name = "tiny"', 'name = "../../x"'))
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "summary.json").write_text('{"my": "own file"}')
     (tmp_path / "mine" / "notes.txt").write_text("keep me")
     (tmp_path / "afile").write_text("a file, not a folder")
-    assert main(["run", str(tmp_path / "tiny.toml"), "--engine", "discrete", "--quiet",
-                 "--out", str(tmp_path / "done")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(tmp_path / "tiny.toml"),
+                "--engine",
+                "discrete",
+                "--quiet",
+                "--out",
+                str(tmp_path / "done"),
+            ]
+        )
+        == 0
+    )
     return tmp_path
 
 
 # case -> (arguments, what the one line must say)
 BAD_INPUT = {
     "gui-without-display": (["run", "lab", "--gui", "--out", "done"], "no display"),
-    "out-not-a-run": (["run", "tiny.toml", "--engine", "discrete", "--out", "mine"],
-                      "not a whsumo run"),
-    "out-is-a-file": (["run", "tiny.toml", "--engine", "discrete", "--out", "afile"],
-                      "not a folder"),
-    "out-under-a-file": (["run", "tiny.toml", "--engine", "discrete", "--out", "afile/run"],
-                         "cannot write here"),
-    "out-in-proc": (["run", "tiny.toml", "--engine", "discrete", "--out", "/proc/whsumo-run"],
-                    "cannot write here"),
+    "out-not-a-run": (
+        ["run", "tiny.toml", "--engine", "discrete", "--out", "mine"],
+        "not a whsumo run",
+    ),
+    "out-is-a-file": (
+        ["run", "tiny.toml", "--engine", "discrete", "--out", "afile"],
+        "not a folder",
+    ),
+    "out-under-a-file": (
+        ["run", "tiny.toml", "--engine", "discrete", "--out", "afile/run"],
+        "cannot write here",
+    ),
+    "out-in-proc": (
+        ["run", "tiny.toml", "--engine", "discrete", "--out", "/proc/whsumo-run"],
+        "cannot write here",
+    ),
     "floor-too-large": (["validate", "huge.toml"], "WHSUMO_MAX_CELLS"),
-    "run-floor-too-large": (["run", "huge.toml", "--engine", "discrete", "--out", "done"],
-                            "limit of"),
-    "max-steps-too-large": (["run", "tiny.toml", "--max-steps", "100000000000000000000",
-                             "--out", "done"], "sim.max_steps"),
+    "run-floor-too-large": (
+        ["run", "huge.toml", "--engine", "discrete", "--out", "done"],
+        "limit of",
+    ),
+    "max-steps-too-large": (
+        ["run", "tiny.toml", "--max-steps", "100000000000000000000", "--out", "done"],
+        "sim.max_steps",
+    ),
     "sweep-no-workers": (["sweep", "tiny.toml", "--workers", "0", "--out", "sw"], "--workers"),
-    "sweep-negative-workers": (["sweep", "tiny.toml", "--workers", "-3", "--out", "sw"],
-                               "--workers"),
+    "sweep-negative-workers": (
+        ["sweep", "tiny.toml", "--workers", "-3", "--out", "sw"],
+        "--workers",
+    ),
     "empty-scenario": (["run", "empty.toml", "--out", "done"], "is empty"),
     "folder-as-scenario": (["validate", "mine"], "is a folder"),
-    "tasks-on-fixed-list": (["run", "lab", "--engine", "discrete", "--tasks", "3",
-                             "--out", "done"], "fixed task list"),
-    "frequency-on-fixed-list": (["run", "lab", "--engine", "discrete", "--frequency", "2",
-                                 "--out", "done"], "fixed task list"),
-    "sweep-frequencies-on-fixed-list": (["sweep", "lab", "--frequencies", "1,2", "--out",
-                                         "sw"], "fixed task list"),
-    "planner-option-for-baseline": (["run", "lab", "--controller", "sumo", "--kh", "0",
-                                     "--out", "done"], "does not apply"),
+    "tasks-on-fixed-list": (
+        ["run", "lab", "--engine", "discrete", "--tasks", "3", "--out", "done"],
+        "fixed task list",
+    ),
+    "frequency-on-fixed-list": (
+        ["run", "lab", "--engine", "discrete", "--frequency", "2", "--out", "done"],
+        "fixed task list",
+    ),
+    "sweep-frequencies-on-fixed-list": (
+        ["sweep", "lab", "--frequencies", "1,2", "--out", "sw"],
+        "fixed task list",
+    ),
+    "planner-option-for-baseline": (
+        ["run", "lab", "--controller", "sumo", "--kh", "0", "--out", "done"],
+        "does not apply",
+    ),
     "replay-a-discrete-run": (["replay", "done"], "only SUMO runs"),
     "replay-speed-without-gui": (["replay", "done", "--speed", "2"], "discrete"),
     "view-nothing": (["view", "mine"], "no trajectory.npz"),
@@ -138,24 +179,47 @@ def test_a_failing_run_never_starts_the_simulation(workdir, monkeypatch):
     """The output folder is checked first: the discrete engine used to find out only after
     the whole simulation."""
     monkeypatch.setattr(Loop, "run", lambda self: pytest.fail("the simulation started"))
-    assert main(["run", str(workdir / "tiny.toml"), "--engine", "discrete", "--quiet",
-                 "--out", "/proc/whsumo-run"]) == 2
+    assert (
+        main(
+            [
+                "run",
+                str(workdir / "tiny.toml"),
+                "--engine",
+                "discrete",
+                "--quiet",
+                "--out",
+                "/proc/whsumo-run",
+            ]
+        )
+        == 2
+    )
 
 
 def test_a_run_folder_whose_sumo_folder_is_not_ours_is_not_replaced(workdir):
     (workdir / "done" / "sumo").mkdir()
     (workdir / "done" / "sumo" / "mine.txt").write_text("a user's file")
     before = tree(workdir)
-    done = whsumo("run", "tiny.toml", "--engine", "discrete", "--quiet", "--out", "done",
-                  cwd=workdir)
+    done = whsumo(
+        "run", "tiny.toml", "--engine", "discrete", "--quiet", "--out", "done", cwd=workdir
+    )
     assert done.returncode == 2 and "sumo/" in done.stderr
     assert tree(workdir) == before
 
 
 def test_a_rerun_replaces_a_run_only_when_it_is_complete(workdir):
     before = json.loads((workdir / "done" / "summary.json").read_text())
-    done = whsumo("run", "tiny.toml", "--engine", "discrete", "--quiet", "--seed", "9",
-                  "--out", "done", cwd=workdir)
+    done = whsumo(
+        "run",
+        "tiny.toml",
+        "--engine",
+        "discrete",
+        "--quiet",
+        "--seed",
+        "9",
+        "--out",
+        "done",
+        cwd=workdir,
+    )
     assert done.returncode == 0, done.stderr
     after = json.loads((workdir / "done" / "summary.json").read_text())
     assert (before["seed"], after["seed"]) == (3, 9)
@@ -164,9 +228,23 @@ def test_a_rerun_replaces_a_run_only_when_it_is_complete(workdir):
 
 def _start_sumo_run(workdir: Path, out: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "whsumo.cli", "run", "paper", "--tasks", "300", "--quiet",
-         "--out", out], cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+        [
+            sys.executable,
+            "-m",
+            "whsumo.cli",
+            "run",
+            "paper",
+            "--tasks",
+            "300",
+            "--quiet",
+            "--out",
+            out,
+        ],
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_until_running(workdir: Path, out: str, process: subprocess.Popen) -> Path:
@@ -195,8 +273,9 @@ def test_a_killed_rerun_leaves_the_previous_result_as_it_was(workdir, how):
         assert not work.exists()  # an interrupted run cleans up after itself
     else:
         assert work.exists()  # a killed one cannot; the next run does
-        done = whsumo("run", "tiny.toml", "--engine", "discrete", "--quiet", "--out", "done",
-                      cwd=workdir)
+        done = whsumo(
+            "run", "tiny.toml", "--engine", "discrete", "--quiet", "--out", "done", cwd=workdir
+        )
         assert done.returncode == 0, done.stderr
         assert not work.exists()
         assert not [p for p in workdir.iterdir() if p.name.startswith(".done.")]
@@ -231,9 +310,28 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     process = subprocess.Popen(
-        [sys.executable, "-m", "whsumo.cli", "sweep", "tiny.toml", "--experiments", "A",
-         "--frequencies", "0.5,1,1.5,2", "--trials", "2", "--workers", "2", "--quiet",
-         "--out", "sw"], cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        [
+            sys.executable,
+            "-m",
+            "whsumo.cli",
+            "sweep",
+            "tiny.toml",
+            "--experiments",
+            "A",
+            "--frequencies",
+            "0.5,1,1.5,2",
+            "--trials",
+            "2",
+            "--workers",
+            "2",
+            "--quiet",
+            "--out",
+            "sw",
+        ],
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     for _ in range(600):
         finished = list((workdir / "sw" / "runs").glob("*/summary.json"))
         workers = _descendants(process.pid)
@@ -256,8 +354,22 @@ def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     assert not left, "worker or resource-tracker processes outlived their sweep"
     assert all(p.read_bytes() == data for p, data in kept.items())
     # the interrupted sweep resumes: every run finished, none run twice
-    done = whsumo("sweep", "tiny.toml", "--experiments", "A", "--frequencies", "0.5,1,1.5,2",
-                  "--trials", "2", "--workers", "2", "--quiet", "--out", "sw", cwd=workdir)
+    done = whsumo(
+        "sweep",
+        "tiny.toml",
+        "--experiments",
+        "A",
+        "--frequencies",
+        "0.5,1,1.5,2",
+        "--trials",
+        "2",
+        "--workers",
+        "2",
+        "--quiet",
+        "--out",
+        "sw",
+        cwd=workdir,
+    )
     assert done.returncode == 0, done.stderr
     skipped = int(re.search(r"(\d+) skipped", done.stdout).group(1))
     assert len(kept) <= skipped < 8
@@ -265,13 +377,16 @@ def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
 
 def test_default_run_folders_differ_by_configuration_and_stay_under_runs(workdir):
     for tasks in ("5", "3"):
-        done = whsumo("run", "tiny.toml", "--engine", "discrete", "--quiet", "--tasks", tasks,
-                      cwd=workdir)
+        done = whsumo(
+            "run", "tiny.toml", "--engine", "discrete", "--quiet", "--tasks", tasks, cwd=workdir
+        )
         assert done.returncode == 0, done.stderr
     folders = sorted(p.name for p in (workdir / "runs").iterdir())
     assert len(folders) == 2 and all(f.startswith("tiny-discrete-s3-") for f in folders)
-    assert f"results in runs/{folders[0]}" in done.stdout or \
-        f"results in runs/{folders[1]}" in done.stdout
+    assert (
+        f"results in runs/{folders[0]}" in done.stdout
+        or f"results in runs/{folders[1]}" in done.stdout
+    )
     done = whsumo("run", "escape.toml", "--engine", "discrete", "--quiet", cwd=workdir)
     assert done.returncode == 0, done.stderr
     assert not (workdir.parent / "x-discrete-s3").exists()
@@ -296,22 +411,32 @@ def test_an_unsafe_run_says_so_in_its_headline_outcome_and_exit_code(tmp_path, c
     sys.path.insert(0, str(ROOT / "tests" / "engine"))
     from cosimhelp import strip_scenario
 
-    path = write_scenario(tmp_path / "strip.toml",
-                          to_dict(strip_scenario(robots=10, tasks=20, seed=1, level=1)))
-    code = main(["run", str(path), "--controller", "sumo", "--quiet", "--out",
-                 str(tmp_path / "r")])
+    path = write_scenario(
+        tmp_path / "strip.toml", to_dict(strip_scenario(robots=10, tasks=20, seed=1, level=1))
+    )
+    code = main(["run", str(path), "--controller", "sumo", "--quiet", "--out", str(tmp_path / "r")])
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     out = capsys.readouterr().out
     assert summary["collisions"] > 0 and summary["tasks_finished"] == 20
-    assert (summary["outcome"], summary["safe"], summary["ok"], code) == ("unsafe", False,
-                                                                          False, 1)
+    assert (summary["outcome"], summary["safe"], summary["ok"], code) == ("unsafe", False, False, 1)
     assert "UNSAFE: all 20 tasks finished, but with" in out.splitlines()[0]
 
 
 def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
     (tmp_path / "tiny.toml").write_text(TINY)
-    code = main(["run", str(tmp_path / "tiny.toml"), "--engine", "discrete", "--quiet",
-                 "--max-steps", "5", "--out", str(tmp_path / "r")])
+    code = main(
+        [
+            "run",
+            str(tmp_path / "tiny.toml"),
+            "--engine",
+            "discrete",
+            "--quiet",
+            "--max-steps",
+            "5",
+            "--out",
+            str(tmp_path / "r"),
+        ]
+    )
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     out = capsys.readouterr().out
     assert code == 1 and summary["outcome"] == "max_steps" and summary["tasks_finished"] == 0
@@ -337,8 +462,9 @@ def _tiny_dict() -> dict:
 
 def test_the_progress_bar_ends_on_the_final_counts():
     buffer = io.StringIO()
-    update, close = progress_bar("tiny", False, Console(file=buffer, force_terminal=True,
-                                                        width=120))
+    update, close = progress_bar(
+        "tiny", False, Console(file=buffer, force_terminal=True, width=120)
+    )
     for step in range(1, 52):  # the last update is at step 51, not a multiple of 5
         update(step, {"finished": step - 10, "total": 50, "waiting": 1, "lost": 0})
     close()
@@ -347,12 +473,16 @@ def test_the_progress_bar_ends_on_the_final_counts():
 
 
 def test_a_fleet_mostly_offline_is_reported_as_a_stall_with_its_reason():
-    few = {**_tiny_dict(), "fleet": {"robots": 4}, "uncertainty": {"level": 5},
-           "planner": {"deadlock_steps": 100}, "tasks": {"count": 20, "frequency": 0.5}}
+    few = {
+        **_tiny_dict(),
+        "fleet": {"robots": 4},
+        "uncertainty": {"level": 5},
+        "planner": {"deadlock_steps": 100},
+        "tasks": {"count": 20, "frequency": 0.5},
+    }
     summary = run(parse_scenario(few), engine="discrete").summary
     assert summary["outcome"] == "stall" and summary["steps"] < 1000
-    assert "link_model" in summary["stall_reason"] and "about 10 robots" in summary[
-        "stall_reason"]
+    assert "link_model" in summary["stall_reason"] and "about 10 robots" in summary["stall_reason"]
     few["uncertainty"] = {"level": 5, "link_model": "per_robot", "link_p": 0.002}
     summary = run(parse_scenario(few), engine="discrete").summary
     assert summary["outcome"] == "finished" and summary["tasks_finished"] == 20
@@ -362,20 +492,36 @@ def test_result_files_get_the_usual_permissions(tmp_path):
     old = os.umask(0o022)
     try:
         (tmp_path / "tiny.toml").write_text(TINY)
-        assert main(["run", str(tmp_path / "tiny.toml"), "--engine", "discrete", "--quiet",
-                     "--out", str(tmp_path / "r")]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    str(tmp_path / "tiny.toml"),
+                    "--engine",
+                    "discrete",
+                    "--quiet",
+                    "--out",
+                    str(tmp_path / "r"),
+                ]
+            )
+            == 0
+        )
         assert main(["report", str(tmp_path / "r")]) == 0
     finally:
         os.umask(old)
-    modes = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / "r").iterdir()
-             if p.is_file()}
+    modes = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / "r").iterdir() if p.is_file()}
     assert {"summary.json", "tasks.csv", "report.html"} <= set(modes)
     assert set(modes.values()) == {0o644}, modes
 
 
 def test_nothing_shipped_points_outside_the_repository():
-    shipped = [ROOT / "README.md", ROOT / "pyproject.toml", *(ROOT / "docs").rglob("*"),
-               *(ROOT / "whsumo").rglob("*.py"), *(ROOT / "scenarios").rglob("*")]
+    shipped = [
+        ROOT / "README.md",
+        ROOT / "pyproject.toml",
+        *(ROOT / "docs").rglob("*"),
+        *(ROOT / "whsumo").rglob("*.py"),
+        *(ROOT / "scenarios").rglob("*"),
+    ]
     for path in shipped:
         if path.is_file():
             text = path.read_text(errors="replace")

@@ -37,8 +37,10 @@ def test_the_random_allocator_changes_who_gets_what_and_is_reproducible():
     example = _example()
     lab = whsumo.load_scenario("lab")
     nearest = whsumo.run(lab, engine="discrete")
-    drawn = [whsumo.run(lab, engine="discrete", allocator=example.RandomFreeRobot(seed=7))
-             for _ in range(2)]
+    drawn = [
+        whsumo.run(lab, engine="discrete", allocator=example.RandomFreeRobot(seed=7))
+        for _ in range(2)
+    ]
     assert drawn[0].tasks == drawn[1].tasks  # its own seeded generator: same draws
     assert [t["robot"] for t in drawn[0].tasks] != [t["robot"] for t in nearest.tasks]
 
@@ -63,5 +65,4 @@ def test_an_allocator_that_hands_out_a_busy_robot_is_refused():
 
 def test_the_baseline_controller_has_no_router_to_replace():
     with pytest.raises(whsumo.errors.InputError, match="no router"):
-        whsumo.run(whsumo.load_scenario("lab"), engine="sumo", controller="sumo",
-                   router=object())
+        whsumo.run(whsumo.load_scenario("lab"), engine="sumo", controller="sumo", router=object())

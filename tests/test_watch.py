@@ -68,8 +68,7 @@ def test_a_replay_that_ends_elsewhere_says_so(lab_run, tmp_path, capsys):
 
 
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
-def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(lab_run,
-                                                                              tmp_path):
+def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(lab_run, tmp_path):
     data = load_trajectory(lab_run / "trajectory.npz")
     unit = float(data["xy_unit_m"])
     xy = np.stack([data["x_cm"], data["y_cm"]], axis=2) * unit  # (frames, robots, 2)
@@ -77,13 +76,35 @@ def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(la
     # The picture is taken after the first SUMO step of control step step + 1: robots that
     # stand still from frame `step` to the next are exactly where both frames put them. Look
     # where some robots drive and at least three stand.
-    step = next(s for s in range(len(moved) - 1, 0, -1)
-                if (moved[s] < 0.01).sum() >= 3 and (moved[s] > 0.05).any())
+    step = next(
+        s
+        for s in range(len(moved) - 1, 0, -1)
+        if (moved[s] < 0.01).sum() >= 3 and (moved[s] > 0.05).any()
+    )
     picture = tmp_path / "replay.png"
     done = subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1280x900x24", sys.executable, "-m", "whsumo.cli",
-         "replay", str(lab_run), "--gui", "--from", str(step), "--speed", "1000",
-         "--snapshot", str(picture)], capture_output=True, text=True, timeout=300)
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1280x900x24",
+            sys.executable,
+            "-m",
+            "whsumo.cli",
+            "replay",
+            str(lab_run),
+            "--gui",
+            "--from",
+            str(step),
+            "--speed",
+            "1000",
+            "--snapshot",
+            str(picture),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     assert "every robot ended where the run left it" in done.stdout
     from PIL import Image
@@ -99,7 +120,7 @@ def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(la
         x_m, y_m = here[robot]
         x = int(round(x0 + x_m * (x1 - x0) / width_m))
         y = int(round(y1 - y_m * (y1 - y0) / height_m))
-        window = robot_pixels[y - 2: y + 3, x - 2: x + 3]
+        window = robot_pixels[y - 2 : y + 3, x - 2 : x + 3]
         assert window.any(), (int(robot), x_m, y_m)
 
 
@@ -116,8 +137,9 @@ def test_the_viewer_draws_a_real_runs_robots_where_its_trajectory_puts_them(lab_
     try:
         session.get((lab_run / "view.html").as_uri())
         wait_ready(session)
-        palette = [hex_rgb(c) for c in session.execute_script(
-            "return window.whsumoViewer.colours;")]
+        palette = [
+            hex_rgb(c) for c in session.execute_script("return window.whsumoViewer.colours;")
+        ]
         checked = 0
         for step in (0, 30, 60):
             state = session.execute_script(f"return window.whsumoViewer.seek({step});")
@@ -144,9 +166,27 @@ def test_the_viewer_draws_a_real_runs_robots_where_its_trajectory_puts_them(lab_
 
 def test_a_sweep_that_keeps_trajectories_gets_a_viewer_per_run_and_links_them(tmp_path):
     out = tmp_path / "sw"
-    code = main(["sweep", "lab", "--experiments", "B", "--levels", "0,1", "--trials", "1",
-                 "--engine", "discrete", "--keep", "trajectories", "--workers", "1",
-                 "--quiet", "--out", str(out)])
+    code = main(
+        [
+            "sweep",
+            "lab",
+            "--experiments",
+            "B",
+            "--levels",
+            "0,1",
+            "--trials",
+            "1",
+            "--engine",
+            "discrete",
+            "--keep",
+            "trajectories",
+            "--workers",
+            "1",
+            "--quiet",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     pages = sorted(out.glob("runs/*/view.html"))
     assert len(pages) == 2 and all((p.parent / "trajectory.npz").is_file() for p in pages)

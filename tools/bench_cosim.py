@@ -83,11 +83,22 @@ def measure(robots: int, steps: int, step_length: float, workdir: Path) -> dict:
         again = sim.read_states()
     same = bool(np.array_equal(final.lane, again.lane) and np.allclose(final.pos, again.pos))
     simulated = steps * scenario.sim.control_step_s
-    return {"robots": robots, "steps": steps, "cosim": cosim_wall, "replay": replay_wall,
-            "ratio": cosim_wall / replay_wall, "rtf": simulated / cosim_wall,
-            "controller": cal, "sumo": timed.sumo_s, "reads": timed.read_s,
-            "commands": len(recording), "same": same, "finished": finished,
-            "busy": moving, **safety}
+    return {
+        "robots": robots,
+        "steps": steps,
+        "cosim": cosim_wall,
+        "replay": replay_wall,
+        "ratio": cosim_wall / replay_wall,
+        "rtf": simulated / cosim_wall,
+        "controller": cal,
+        "sumo": timed.sumo_s,
+        "reads": timed.read_s,
+        "commands": len(recording),
+        "same": same,
+        "finished": finished,
+        "busy": moving,
+        **safety,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -96,24 +107,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default="1008,4032")
     parser.add_argument("--step-length", type=float, default=0.25)
     args = parser.parse_args(argv)
-    print(f"SUMO engine, frequency 5 per 1008 robots, level 1, {args.steps} control steps of "
-          f"1 s, SUMO step {args.step_length:g} s")
-    print(f"{'robots':>7} {'co-sim s':>9} {'SUMO alone s':>13} {'ratio':>6} {'RTF':>6} "
-          f"{'ctrl s':>7} {'SUMO s':>7} {'reads s':>8} {'cmds s':>7} {'commands':>9} {'same':>5} "
-          f"{'done':>5} {'busy':>5} {'coll':>5}")
+    print(
+        f"SUMO engine, frequency 5 per 1008 robots, level 1, {args.steps} control steps of "
+        f"1 s, SUMO step {args.step_length:g} s"
+    )
+    print(
+        f"{'robots':>7} {'co-sim s':>9} {'SUMO alone s':>13} {'ratio':>6} {'RTF':>6} "
+        f"{'ctrl s':>7} {'SUMO s':>7} {'reads s':>8} {'cmds s':>7} {'commands':>9} {'same':>5} "
+        f"{'done':>5} {'busy':>5} {'coll':>5}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         for robots in (int(s) for s in args.sizes.split(",")):
             r = measure(robots, args.steps, args.step_length, Path(tmp))
-            print(f"{r['robots']:>7} {r['cosim']:>9.1f} {r['replay']:>13.1f} "
-                  f"{r['ratio']:>6.2f} {r['rtf']:>6.1f} {r['controller']:>7.1f} "
-                  f"{r['sumo']:>7.1f} {r['reads']:>8.1f} "
-                  f"{r['cosim'] - r['controller'] - r['sumo'] - r['reads']:>7.1f} "
-                  f"{r['commands']:>9} "
-                  f"{'yes' if r['same'] else 'NO':>5} {r['finished']:>5} {r['busy']:>5} "
-                  f"{r['collisions']:>5}", flush=True)
-    print("ratio = co-simulation wall / SUMO-alone replay wall (controller overhead); "
-          "RTF = simulated s / wall s of the co-simulation; ctrl = planning, SUMO = stepping, "
-          "reads = bulk state reads, cmds = turning plans into SUMO commands")
+            print(
+                f"{r['robots']:>7} {r['cosim']:>9.1f} {r['replay']:>13.1f} "
+                f"{r['ratio']:>6.2f} {r['rtf']:>6.1f} {r['controller']:>7.1f} "
+                f"{r['sumo']:>7.1f} {r['reads']:>8.1f} "
+                f"{r['cosim'] - r['controller'] - r['sumo'] - r['reads']:>7.1f} "
+                f"{r['commands']:>9} "
+                f"{'yes' if r['same'] else 'NO':>5} {r['finished']:>5} {r['busy']:>5} "
+                f"{r['collisions']:>5}",
+                flush=True,
+            )
+    print(
+        "ratio = co-simulation wall / SUMO-alone replay wall (controller overhead); "
+        "RTF = simulated s / wall s of the co-simulation; ctrl = planning, SUMO = stepping, "
+        "reads = bulk state reads, cmds = turning plans into SUMO commands"
+    )
     return 0
 
 

@@ -19,8 +19,12 @@ from whsumo.net import export_scenario, sumo_binary
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", nargs="?", default="paper",
-                        help="scenario file or shipped name (default: paper)")
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper",
+        help="scenario file or shipped name (default: paper)",
+    )
     parser.add_argument("--repeat", type=int, default=3, help="exports to time (best is shown)")
     args = parser.parse_args(argv)
     path = Path(args.scenario)
@@ -32,13 +36,20 @@ def main(argv: list[str] | None = None) -> int:
             result = export_scenario(scenario, Path(tmp) / f"export{i}")
             times.append(time.perf_counter() - started)
         started = time.perf_counter()
-        subprocess.run([str(sumo_binary("sumo")), "-c", str(result.sumocfg), "--end", "1"],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [str(sumo_binary("sumo")), "-c", str(result.sumocfg), "--end", "1"],
+            check=True,
+            capture_output=True,
+        )
         load = time.perf_counter() - started
-    print(f"scenario {scenario.name}: export best {min(times):.2f} s, worst {max(times):.2f} s "
-          f"({args.repeat} runs)")
-    print(f"  sumo net: {result.edges} edges, {result.junctions} junctions; "
-          f"{result.stations} stations, {result.sectors} sector polygons")
+    print(
+        f"scenario {scenario.name}: export best {min(times):.2f} s, worst {max(times):.2f} s "
+        f"({args.repeat} runs)"
+    )
+    print(
+        f"  sumo net: {result.edges} edges, {result.junctions} junctions; "
+        f"{result.stations} stations, {result.sectors} sector polygons"
+    )
     print(f"  sumo load + 1 s of simulation: {load:.2f} s")
     return 0
 

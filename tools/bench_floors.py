@@ -31,12 +31,29 @@ from whsumo.layout.picture import draw_floor
 FLOORS = {
     "kiva100": ("kiva-33x46", lambda: kiva_map(), 100),
     "kiva200": ("kiva-33x46", lambda: kiva_map(), 200),
-    "open1000": ("open-140x500", lambda: sortation_map(140, 500, emitter_every=4,
-                                                       chute_every=8, chute_emitters=True),
-                 1000),
+    "open1000": (
+        "open-140x500",
+        lambda: sortation_map(140, 500, emitter_every=4, chute_every=8, chute_emitters=True),
+        1000,
+    ),
 }
-COLUMNS = ("floor", "lanes", "engine", "robots", "tasks", "outcome", "makespan", "tasks/step",
-           "goals/step", "conflicts", "collisions", "teleports", "brakes", "deadlocks", "wall s")
+COLUMNS = (
+    "floor",
+    "lanes",
+    "engine",
+    "robots",
+    "tasks",
+    "outcome",
+    "makespan",
+    "tasks/step",
+    "goals/step",
+    "conflicts",
+    "collisions",
+    "teleports",
+    "brakes",
+    "deadlocks",
+    "wall s",
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,11 +62,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--engines", default="discrete,sumo")
     parser.add_argument("--lanes", default="1,2", help="lanes per map cell to run (1 and/or 2)")
     parser.add_argument("--tasks-per-robot", type=float, default=5.0)
-    parser.add_argument("--rate", type=float, default=0.05,
-                        help="tasks published per step per robot (default 0.05: saturating)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=0.05,
+        help="tasks published per step per robot (default 0.05: saturating)",
+    )
     parser.add_argument("--level", type=int, default=1, help="uncertainty level (default 1)")
-    parser.add_argument("--out", default="bench-floors", help="folder for maps, scenarios, "
-                        "pictures (default ./bench-floors)")
+    parser.add_argument(
+        "--out",
+        default="bench-floors",
+        help="folder for maps, scenarios, pictures (default ./bench-floors)",
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -60,8 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         map_path.write_text(draw(), encoding="utf-8")
         for lanes in (int(x) for x in args.lanes.split(",")):
             scenario_path = out / f"{map_name}-lanes{lanes}-r{robots}.toml"
-            report = import_map(map_path, robots=robots, lanes_per_cell=lanes,
-                                scenario_path=scenario_path)
+            report = import_map(
+                map_path, robots=robots, lanes_per_cell=lanes, scenario_path=scenario_path
+            )
             scenario_path.write_text(report.scenario_toml, encoding="utf-8")
             print(f"$ whsumo import {map_path} --robots {robots} --lanes-per-cell {lanes}")
             print(report.summary(), flush=True)
@@ -73,8 +98,10 @@ def main(argv: list[str] | None = None) -> int:
             tasks = int(args.tasks_per_robot * robots)
             scenario = report.scenario.with_overrides(
                 tasks={"count": tasks, "frequency": args.rate * robots},
-                uncertainty={"level": args.level}, sim={"max_steps": 40 * tasks},
-                seed=1)
+                uncertainty={"level": args.level},
+                sim={"max_steps": 40 * tasks},
+                seed=1,
+            )
             started = time.perf_counter()
             validate_layout(build_layout(scenario), scenario)
             print(f"  validated in {time.perf_counter() - started:.2f} s", flush=True)
@@ -92,19 +119,34 @@ def _run(key: str, lanes: int, engine: str, scenario) -> dict:
     s = result.summary
     steps = max(1, s["makespan"] or len(result.steps))
     goals = sum(1 for t in result.tasks if t.get("picked") not in (None, "")) + sum(
-        1 for t in result.tasks if t.get("finished") not in (None, ""))
-    return {"floor": key, "lanes": lanes, "engine": engine, "robots": scenario.fleet.robots,
-            "tasks": scenario.tasks.count, "outcome": s["outcome"], "makespan": s["makespan"],
-            "tasks/step": s["tasks_finished"] / steps, "goals/step": goals / steps,
-            "conflicts": s["conflicts"], "collisions": s.get("collisions", "-"),
-            "teleports": s.get("teleports", "-"), "brakes": s.get("emergency_brakes", "-"),
-            "deadlocks": s["deadlocks"], "wall s": time.perf_counter() - started}
+        1 for t in result.tasks if t.get("finished") not in (None, "")
+    )
+    return {
+        "floor": key,
+        "lanes": lanes,
+        "engine": engine,
+        "robots": scenario.fleet.robots,
+        "tasks": scenario.tasks.count,
+        "outcome": s["outcome"],
+        "makespan": s["makespan"],
+        "tasks/step": s["tasks_finished"] / steps,
+        "goals/step": goals / steps,
+        "conflicts": s["conflicts"],
+        "collisions": s.get("collisions", "-"),
+        "teleports": s.get("teleports", "-"),
+        "brakes": s.get("emergency_brakes", "-"),
+        "deadlocks": s["deadlocks"],
+        "wall s": time.perf_counter() - started,
+    }
 
 
 def _table(rows: list[dict]) -> None:
     def cell(value) -> str:
-        return f"{value:.3f}" if isinstance(value, float) and value < 100 else (
-            f"{value:.0f}" if isinstance(value, float) else str(value))
+        return (
+            f"{value:.3f}"
+            if isinstance(value, float) and value < 100
+            else (f"{value:.0f}" if isinstance(value, float) else str(value))
+        )
 
     print("| " + " | ".join(COLUMNS) + " |")
     print("|" + "---|" * len(COLUMNS))

@@ -35,8 +35,10 @@ def scaled(robots: int):
     factor = robots / PAPER_ROBOTS
     side = math.sqrt(factor)
     layout = base.layout
-    blocks = {kind: {"blocks": max(1, math.ceil(getattr(layout, kind).blocks * factor))}
-              for kind in ("robot", "task", "working")}
+    blocks = {
+        kind: {"blocks": max(1, math.ceil(getattr(layout, kind).blocks * factor))}
+        for kind in ("robot", "task", "working")
+    }
     return base.with_overrides(
         layout={"floor_m": [layout.floor_m[0] * side, layout.floor_m[1] * side], **blocks},
         fleet={"robots": robots, "start": "spread"},
@@ -61,10 +63,17 @@ def measure(robots: int, steps: int, warmup: int) -> dict[str, float]:
         conflicts = sim.world.safety()["conflicts"]
         sectors = len(sim.layout.sectors)
     ms = np.array(times) * 1000
-    return {"robots": robots, "sectors": sectors, "median": float(np.median(ms)),
-            "p95": float(np.percentile(ms, 95)), "max": float(ms.max()),
-            "moving": float(np.mean(moving)), "finished": finished, "conflicts": conflicts,
-            "wall": wall}
+    return {
+        "robots": robots,
+        "sectors": sectors,
+        "median": float(np.median(ms)),
+        "p95": float(np.percentile(ms, 95)),
+        "max": float(ms.max()),
+        "moving": float(np.mean(moving)),
+        "finished": finished,
+        "conflicts": conflicts,
+        "wall": wall,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,24 +83,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default="250,1008,2016,4032")
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
-    print(f"discrete engine, frequency 5 per 1008 robots, level 1, {args.steps} steps "
-          f"({args.warmup} warm-up steps not counted); controller ms per step")
-    print(f"{'robots':>7} {'sectors':>7} {'median':>8} {'p95':>8} {'max':>8} "
-          f"{'moving':>7} {'done':>6} {'confl':>5} {'wall s':>7} {'us/robot':>8}")
+    print(
+        f"discrete engine, frequency 5 per 1008 robots, level 1, {args.steps} steps "
+        f"({args.warmup} warm-up steps not counted); controller ms per step"
+    )
+    print(
+        f"{'robots':>7} {'sectors':>7} {'median':>8} {'p95':>8} {'max':>8} "
+        f"{'moving':>7} {'done':>6} {'confl':>5} {'wall s':>7} {'us/robot':>8}"
+    )
     rows = []
     for robots in sizes:
         row = measure(robots, args.steps, args.warmup)
         rows.append(row)
-        print(f"{row['robots']:>7} {row['sectors']:>7} {row['median']:>8.1f} "
-              f"{row['p95']:>8.1f} {row['max']:>8.1f} {row['moving']:>7.0f} "
-              f"{row['finished']:>6} {row['conflicts']:>5} {row['wall']:>7.1f} "
-              f"{1000 * row['median'] / row['robots']:>8.1f}", flush=True)
+        print(
+            f"{row['robots']:>7} {row['sectors']:>7} {row['median']:>8.1f} "
+            f"{row['p95']:>8.1f} {row['max']:>8.1f} {row['moving']:>7.0f} "
+            f"{row['finished']:>6} {row['conflicts']:>5} {row['wall']:>7.1f} "
+            f"{1000 * row['median'] / row['robots']:>8.1f}",
+            flush=True,
+        )
     if len(rows) > 1:
         first, last = rows[0], rows[-1]
         fleet_ratio = last["robots"] / first["robots"]
         time_ratio = last["median"] / first["median"]
-        print(f"fleet x{fleet_ratio:.1f} -> median controller time x{time_ratio:.2f} "
-              f"({'no faster than linear' if time_ratio <= fleet_ratio * 1.1 else 'SUPERLINEAR'})")
+        print(
+            f"fleet x{fleet_ratio:.1f} -> median controller time x{time_ratio:.2f} "
+            f"({'no faster than linear' if time_ratio <= fleet_ratio * 1.1 else 'SUPERLINEAR'})"
+        )
     return 0
 
 

@@ -28,9 +28,19 @@ from whsumo.layout import build_layout
 from whsumo.metrics.synthetic import synthetic_run
 from whsumo.metrics.viewer import write_viewer
 
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage", "--window-size=1280,860", "--force-device-scale-factor=1")
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-dev-shm-usage",
+    "--window-size=1280,860",
+    "--force-device-scale-factor=1",
+)
 
 FPS_SCRIPT = """
 const [seconds, done] = [arguments[0], arguments[arguments.length - 1]];
@@ -55,17 +65,28 @@ requestAnimationFrame(tick);
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", nargs="?", default="paper",
-                        help="scenario file or shipped name (default: paper)")
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper",
+        help="scenario file or shipped name (default: paper)",
+    )
     parser.add_argument("--robots", type=int, default=1008)
     parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--jitter", type=float, default=0.0,
-                        help="noise (m) on every position, as a co-simulated robot has")
+    parser.add_argument(
+        "--jitter",
+        type=float,
+        default=0.0,
+        help="noise (m) on every position, as a co-simulated robot has",
+    )
     parser.add_argument("--seconds", type=float, default=5.0, help="how long to play")
     parser.add_argument("--loads", type=int, default=3, help="page loads to time")
     parser.add_argument("--keep", type=Path, help="keep the run folder here")
-    parser.add_argument("--run", type=Path, help="a real run folder with trajectory.npz "
-                        "(its view.html is written anew)")
+    parser.add_argument(
+        "--run",
+        type=Path,
+        help="a real run folder with trajectory.npz (its view.html is written anew)",
+    )
     args = parser.parse_args(argv)
     if args.run is not None:
         return _real(args)
@@ -73,8 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     scenario = load_scenario(path if path.suffix == ".toml" else shipped_scenario(args.scenario))
     layout = build_layout(scenario)
     started = time.perf_counter()
-    recorder, tasks = synthetic_run(layout, args.robots, args.steps, seed=1,
-                                    jitter_m=args.jitter)
+    recorder, tasks = synthetic_run(layout, args.robots, args.steps, seed=1, jitter_m=args.jitter)
     generated = time.perf_counter() - started
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.keep or Path(tmp) / "run"
@@ -85,8 +105,10 @@ def main(argv: list[str] | None = None) -> int:
         started = time.perf_counter()
         page = write_viewer(folder)
         written = time.perf_counter() - started
-        print(f"{scenario.name}: {args.robots} robots x {args.steps} steps "
-              f"(synthetic, jitter {args.jitter:g} m; generated in {generated:.1f} s)")
+        print(
+            f"{scenario.name}: {args.robots} robots x {args.steps} steps "
+            f"(synthetic, jitter {args.jitter:g} m; generated in {generated:.1f} s)"
+        )
         print(f"  trajectory.npz {npz.stat().st_size / 1e6:.2f} MB, saved in {saved:.2f} s")
         print(f"  view.html      {page.stat().st_size / 1e6:.2f} MB, written in {written:.2f} s")
         browser = _browser(Path(tmp) / "profile")
@@ -130,8 +152,11 @@ def _measure(browser, page: Path, loads: int, seconds: float) -> None:
         browser.get("about:blank")
         started = time.perf_counter()
         browser.get(page.as_uri())
-        WebDriverWait(browser, 120, poll_frequency=0.02).until(lambda s: s.execute_script(
-            "const v = window.whsumoViewer; return v && (v.ready || v.error !== null);"))
+        WebDriverWait(browser, 120, poll_frequency=0.02).until(
+            lambda s: s.execute_script(
+                "const v = window.whsumoViewer; return v && (v.ready || v.error !== null);"
+            )
+        )
         wall = time.perf_counter() - started
         in_page = browser.execute_script("return window.whsumoViewer.loadMs;")
         error = browser.execute_script("return window.whsumoViewer.error;")
@@ -140,14 +165,17 @@ def _measure(browser, page: Path, loads: int, seconds: float) -> None:
         timings.append((wall, in_page / 1000))
     walls = ", ".join(f"{w:.2f}" for w, _ in timings)
     pages = ", ".join(f"{p:.2f}" for _, p in timings)
-    print(f"  load (navigation -> decoded, first frame): page clock {pages} s; "
-          f"wall clock {walls} s")
+    print(
+        f"  load (navigation -> decoded, first frame): page clock {pages} s; wall clock {walls} s"
+    )
     browser.set_script_timeout(seconds + 30)
     result = browser.execute_async_script(FPS_SCRIPT, seconds)
     mean_draw = result["draw_ms"] / max(1, result["draws"])
-    print(f"  playing (20 steps/s, heat on, robot selected): {result['fps']:.1f} frames/s, "
-          f"slowest frame {result['worst_ms']:.0f} ms, draw {mean_draw:.2f} ms/frame "
-          f"over {result['draws']} draws, reached frame {result['frame']}")
+    print(
+        f"  playing (20 steps/s, heat on, robot selected): {result['fps']:.1f} frames/s, "
+        f"slowest frame {result['worst_ms']:.0f} ms, draw {mean_draw:.2f} ms/frame "
+        f"over {result['draws']} draws, reached frame {result['frame']}"
+    )
 
 
 def _browser(profile: Path):

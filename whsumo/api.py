@@ -43,8 +43,18 @@ from whsumo.plan.coordination import Coordinator
 from whsumo.plan.routing import Router
 from whsumo.sim import COMMANDS_FILE, CommandLog, SumoSim, read_commands, require_display
 
-__all__ = ["CONTROLLERS", "ENGINES", "ReplayResult", "RunResult", "Scenario", "export",
-           "load_scenario", "replay", "run", "simulation"]
+__all__ = [
+    "CONTROLLERS",
+    "ENGINES",
+    "ReplayResult",
+    "RunResult",
+    "Scenario",
+    "export",
+    "load_scenario",
+    "replay",
+    "run",
+    "simulation",
+]
 
 ENGINES = ("sumo", "discrete")
 UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
@@ -92,12 +102,21 @@ class Simulation:
 
 
 @contextmanager
-def simulation(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
-               allocator: Allocator | None = None, router: Router | None = None,
-               coordinator: Coordinator | None = None, gui: bool = False,
-               sumo_output: bool = False, observers: tuple = (),
-               faults: FaultInjector | None = None, layout: Layout | None = None,
-               out_dir: str | Path | None = None) -> Iterator[Simulation]:
+def simulation(
+    scenario: Scenario,
+    engine: str = "sumo",
+    *,
+    controller: str = "whsumo",
+    allocator: Allocator | None = None,
+    router: Router | None = None,
+    coordinator: Coordinator | None = None,
+    gui: bool = False,
+    sumo_output: bool = False,
+    observers: tuple = (),
+    faults: FaultInjector | None = None,
+    layout: Layout | None = None,
+    out_dir: str | Path | None = None,
+) -> Iterator[Simulation]:
     """A run ready to step: the loop over one controller and one world (see `run`), with a
     `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
     closed on every way out of it. `faults` replaces the fault models the scenario's
@@ -121,19 +140,35 @@ def simulation(scenario: Scenario, engine: str = "sumo", *, controller: str = "w
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         else:
-            brain = HierarchicalController(scenario, layout, streams.tasks, allocator=allocator,
-                                           router=router, coordinator=coordinator,
-                                           reanchor_plans=engine == "sumo")
+            brain = HierarchicalController(
+                scenario,
+                layout,
+                streams.tasks,
+                allocator=allocator,
+                router=router,
+                coordinator=coordinator,
+                reanchor_plans=engine == "sumo",
+            )
         recorder = RunRecorder(len(layout.sectors))
         loop = Loop(brain, world, [recorder, *observers], max_steps=scenario.sim.max_steps)
         yield Simulation(loop, layout, recorder)
 
 
-def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
-        allocator: Allocator | None = None, router: Router | None = None,
-        coordinator: Coordinator | None = None, seed: int | None = None, gui: bool = False,
-        sumo_output: bool = False, progress: Progress | None = None,
-        out_dir: str | Path | None = None, trajectory: bool = True) -> RunResult:
+def run(
+    scenario: Scenario,
+    engine: str = "sumo",
+    *,
+    controller: str = "whsumo",
+    allocator: Allocator | None = None,
+    router: Router | None = None,
+    coordinator: Coordinator | None = None,
+    seed: int | None = None,
+    gui: bool = False,
+    sumo_output: bool = False,
+    progress: Progress | None = None,
+    out_dir: str | Path | None = None,
+    trajectory: bool = True,
+) -> RunResult:
     """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
 
     `controller` is "whsumo" (the paper's, whose `allocator`, `router` and `coordinator`
@@ -150,16 +185,31 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
-        check_target(target, _is_our_run, "a whsumo run (or holds a sumo/ folder that is not "
-                     "a whsumo export)")
+        check_target(
+            target,
+            _is_our_run,
+            "a whsumo run (or holds a sumo/ folder that is not a whsumo export)",
+        )
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
     # when all of it is written (a failed or killed run leaves the last result as it was).
     work = None if target is None else work_dir(target)
     try:
-        result = _run_in(scenario, layout, engine, controller, allocator, router, coordinator,
-                         gui, sumo_output, progress, work, trajectory and work is not None)
+        result = _run_in(
+            scenario,
+            layout,
+            engine,
+            controller,
+            allocator,
+            router,
+            coordinator,
+            gui,
+            sumo_output,
+            progress,
+            work,
+            trajectory and work is not None,
+        )
         if work is not None:
             replace_dir(work, target)
     except BaseException:
@@ -169,18 +219,38 @@ def run(scenario: Scenario, engine: str = "sumo", *, controller: str = "whsumo",
     return result
 
 
-def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
-            allocator: Allocator | None, router: Router | None,
-            coordinator: Coordinator | None, gui: bool, sumo_output: bool,
-            progress: Progress | None, out_dir: Path | None, trajectory: bool) -> RunResult:
+def _run_in(
+    scenario: Scenario,
+    layout: Layout,
+    engine: str,
+    controller: str,
+    allocator: Allocator | None,
+    router: Router | None,
+    coordinator: Coordinator | None,
+    gui: bool,
+    sumo_output: bool,
+    progress: Progress | None,
+    out_dir: Path | None,
+    trajectory: bool,
+) -> RunResult:
     """`run`, into the folder `out_dir` (or none)."""
     observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
         observers.append(TrajectoryObserver(layout, scenario.fleet.robots, robot_m))
-    with simulation(scenario, engine, controller=controller, allocator=allocator,
-                    router=router, coordinator=coordinator, gui=gui, sumo_output=sumo_output,
-                    observers=tuple(observers), layout=layout, out_dir=out_dir) as sim:
+    with simulation(
+        scenario,
+        engine,
+        controller=controller,
+        allocator=allocator,
+        router=router,
+        coordinator=coordinator,
+        gui=gui,
+        sumo_output=sumo_output,
+        observers=tuple(observers),
+        layout=layout,
+        out_dir=out_dir,
+    ) as sim:
         log = None
         if engine == "sumo" and out_dir is not None:  # kept for `whsumo replay`
             log = sim.world.sim.recording = CommandLog(out_dir / SUMO_DIR / COMMANDS_FILE)
@@ -193,10 +263,11 @@ def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
         wall = time.perf_counter() - started
         brain, world = sim.controller, sim.world
         if log is not None:
-            _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index,
-                                world.states)
-        deadlock_detail = [{**brain.describe(r, sim.loop.step_index), **world.describe(r)}
-                           for r in brain.deadlocked[:10]]
+            _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index, world.states)
+        deadlock_detail = [
+            {**brain.describe(r, sim.loop.step_index), **world.describe(r)}
+            for r in brain.deadlocked[:10]
+        ]
     recorder = sim.recorder
     safety = world.safety()  # after SUMO has closed: final counts
     unsafe = {k: v for k, v in safety.items() if k in UNSAFE_COUNTS and v}
@@ -224,14 +295,14 @@ def _run_in(scenario: Scenario, layout: Layout, engine: str, controller: str,
         "versions": _versions(),
         "config": to_dict(scenario),
     }
-    summary = summarise(recorder.steps, brain.tasks, brain.published,
-                        brain.task_level.stream.count, extra)
+    summary = summarise(
+        recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, extra
+    )
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
     if out_dir is not None:
         if trajectory:
             observers[-1].save(out_dir, brain.tasks)
-        write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(),
-                  recorder.faults)
+        write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(), recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
 
 
@@ -244,9 +315,17 @@ def _is_our_run(folder: Path) -> bool:
 def _write_replay_check(path: Path, steps: int, states) -> None:
     """What a replay must end with: the run's steps and every robot's final lane and position."""
     n = len(states.lane)
-    write_atomic(path, json.dumps({
-        "steps": steps, "lanes": [states.lane_id(r) for r in range(n)],
-        "pos": [round(float(p), 6) for p in states.pos]}) + "\n")
+    write_atomic(
+        path,
+        json.dumps(
+            {
+                "steps": steps,
+                "lanes": [states.lane_id(r) for r in range(n)],
+                "pos": [round(float(p), 6) for p in states.pos],
+            }
+        )
+        + "\n",
+    )
 
 
 @dataclass(frozen=True)
@@ -263,8 +342,14 @@ class ReplayResult:
         return self.same == self.robots
 
 
-def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
-           speed: float | None = None, snapshot: str | Path | None = None) -> ReplayResult:
+def replay(
+    run_dir: str | Path,
+    *,
+    gui: bool = False,
+    from_step: int = 0,
+    speed: float | None = None,
+    snapshot: str | Path | None = None,
+) -> ReplayResult:
     """Drive SUMO through a finished SUMO run again, from the commands it gave (the run
     folder's sumo/), and check that every robot ends where the run left it.
 
@@ -278,15 +363,24 @@ def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
     try:
         summary = json.loads(summary_path.read_text())
     except (OSError, ValueError):
-        raise InputError(str(run_dir), "", "is not a finished whsumo run (no summary.json)") \
-            from None
+        raise InputError(
+            str(run_dir), "", "is not a finished whsumo run (no summary.json)"
+        ) from None
     if summary.get("engine") != "sumo":
-        raise InputError(str(run_dir), "engine", f"is a {summary.get('engine')} run: only SUMO "
-                         "runs have SUMO commands to replay; watch it with whsumo view")
+        raise InputError(
+            str(run_dir),
+            "engine",
+            f"is a {summary.get('engine')} run: only SUMO "
+            "runs have SUMO commands to replay; watch it with whsumo view",
+        )
     log, check = sumo_dir / COMMANDS_FILE, sumo_dir / REPLAY_FILE
     if not log.is_file() or not check.is_file():
-        raise InputError(str(run_dir), "", f"has no {SUMO_DIR}/{COMMANDS_FILE} (a run made by "
-                         "an earlier whsumo, or without a run folder): run it again")
+        raise InputError(
+            str(run_dir),
+            "",
+            f"has no {SUMO_DIR}/{COMMANDS_FILE} (a run made by "
+            "an earlier whsumo, or without a run folder): run it again",
+        )
     if speed is not None and speed <= 0:
         raise InputError("--speed", "", f"must be > 0, got {speed}")
     if (speed is not None or snapshot is not None) and not gui:
@@ -298,9 +392,10 @@ def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
     if not 0 <= from_step <= steps:
         raise InputError("--from", "", f"must be a step of the run, 0 to {steps}")
     started = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp, SumoSim(
-            sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim:
-
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        SumoSim(sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim,
+    ):
         tick = None if speed is None else sim.control_step_s / speed  # wall s per step
         next_at: float | None = None
 
@@ -319,8 +414,11 @@ def replay(run_dir: str | Path, *, gui: bool = False, from_step: int = 0,
         sim.replay(read_commands(log), steps, watch if gui else None)
         final = sim.read_states()
         lanes = [final.lane_id(r) for r in range(len(final.lane))]
-    same = sum(1 for r, lane in enumerate(lanes) if lane == expected["lanes"][r]
-               and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3)
+    same = sum(
+        1
+        for r, lane in enumerate(lanes)
+        if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
+    )
     return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
 
 
@@ -330,35 +428,56 @@ def _stall_reason(scenario: Scenario) -> str:
     uncertainty = scenario.uncertainty
     if uncertainty.link_model == "paper":
         fc = uncertainty.rates[1]
-        reason += (f": the paper's link model takes one link per step and gives each back with "
-                   f"f_c = {fc:g}, so about {1 / fc:.0f} robots are offline whatever the fleet "
-                   f"size, and this fleet has {scenario.fleet.robots}; for small fleets use "
-                   "[uncertainty] link_model = \"per_robot\"")
+        reason += (
+            f": the paper's link model takes one link per step and gives each back with "
+            f"f_c = {fc:g}, so about {1 / fc:.0f} robots are offline whatever the fleet "
+            f"size, and this fleet has {scenario.fleet.robots}; for small fleets use "
+            '[uncertainty] link_model = "per_robot"'
+        )
     return reason
 
 
-def _check_choices(engine: str, controller: str, allocator, router, coordinator, gui: bool,
-                   sumo_output: bool) -> None:
+def _check_choices(
+    engine: str, controller: str, allocator, router, coordinator, gui: bool, sumo_output: bool
+) -> None:
     if engine not in ENGINES:
-        raise InputError("--engine", "engine", f"unknown engine {engine!r} "
-                         f"(available: {', '.join(ENGINES)})")
+        raise InputError(
+            "--engine", "engine", f"unknown engine {engine!r} (available: {', '.join(ENGINES)})"
+        )
     if controller not in CONTROLLERS:
-        raise InputError("--controller", "controller", f"unknown controller "
-                         f"{controller!r} (available: {', '.join(CONTROLLERS)})")
+        raise InputError(
+            "--controller",
+            "controller",
+            f"unknown controller {controller!r} (available: {', '.join(CONTROLLERS)})",
+        )
     if engine == "discrete" and controller != "whsumo":
-        raise InputError("--controller", "controller", "the discrete engine has only whsumo's "
-                         "controller; --controller sumo needs --engine sumo")
+        raise InputError(
+            "--controller",
+            "controller",
+            "the discrete engine has only whsumo's "
+            "controller; --controller sumo needs --engine sumo",
+        )
     if engine == "discrete" and (gui or sumo_output):
         raise InputError("--engine", "engine", "--gui and --sumo-output need --engine sumo")
     if controller == "sumo" and (router is not None or coordinator is not None):
-        raise InputError("--controller", "controller", "the SUMO-routing baseline has no "
-                         "router or coordinator to replace (SUMO routes its robots)")
+        raise InputError(
+            "--controller",
+            "controller",
+            "the SUMO-routing baseline has no "
+            "router or coordinator to replace (SUMO routes its robots)",
+        )
     if gui:
         require_display()
 
 
-def _open_sumo(scenario: Scenario, layout, out_dir: str | Path | None, sumo_output: bool,
-               gui: bool, stack: ExitStack) -> SumoSim:
+def _open_sumo(
+    scenario: Scenario,
+    layout,
+    out_dir: str | Path | None,
+    sumo_output: bool,
+    gui: bool,
+    stack: ExitStack,
+) -> SumoSim:
     """Export the scenario (into the run folder, or a temporary one) and open SUMO on it;
     `stack` closes SUMO and removes temporary files on every exit path."""
     if out_dir is None:
@@ -368,10 +487,16 @@ def _open_sumo(scenario: Scenario, layout, out_dir: str | Path | None, sumo_outp
     export_scenario(scenario, export_dir, layout=layout)
     extra_args = []
     if sumo_output:
-        extra_args += ["--statistic-output", str(export_dir / "statistics.xml"),
-                       "--summary-output", str(export_dir / "summary.xml"),
-                       "--tripinfo-output", str(export_dir / "tripinfo.xml"),
-                       "--tripinfo-output.write-unfinished", "true"]
+        extra_args += [
+            "--statistic-output",
+            str(export_dir / "statistics.xml"),
+            "--summary-output",
+            str(export_dir / "summary.xml"),
+            "--tripinfo-output",
+            str(export_dir / "tripinfo.xml"),
+            "--tripinfo-output.write-unfinished",
+            "true",
+        ]
     return stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=gui))
 
 
@@ -384,8 +509,13 @@ class _ProgressObserver:
 
     def on_step(self, info: StepInfo) -> None:
         status = info.status
-        live = {"finished": status.tasks_finished, "total": self.total,
-                "waiting": status.tasks_waiting, "lost": status.lost, **info.safety}
+        live = {
+            "finished": status.tasks_finished,
+            "total": self.total,
+            "waiting": status.tasks_waiting,
+            "lost": status.lost,
+            **info.safety,
+        }
         self.progress(status.step, live)
 
 

@@ -74,8 +74,12 @@ def check_target(target: Path, is_ours: Callable[[Path], bool], what: str) -> No
     except OSError as exc:
         raise InputError(str(target), "", f"cannot read it: {exc.strerror or exc}") from None
     if full and not is_ours(target):
-        raise InputError(str(target), "", f"is a non-empty folder that is not {what}; "
-                         "refusing to replace it (choose a new or empty folder)")
+        raise InputError(
+            str(target),
+            "",
+            f"is a non-empty folder that is not {what}; "
+            "refusing to replace it (choose a new or empty folder)",
+        )
 
 
 def work_dir(target: Path) -> Path:

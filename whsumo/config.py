@@ -71,14 +71,22 @@ SYMBOL_MEANINGS = ("travel", "blocked", *STATION_KINDS, "east", "west", "north",
 # [layout.symbols] adds to or overrides these. MovingAI game maps use S for swamp (passable):
 # declare S = "travel" for them.
 DEFAULT_SYMBOLS: dict[str, str] = {
-    ".": "travel", "G": "travel",  # MovingAI passable
-    "@": "blocked", "O": "blocked", "T": "blocked", "W": "blocked",  # MovingAI out of bounds,
+    ".": "travel",
+    "G": "travel",  # MovingAI passable
+    "@": "blocked",
+    "O": "blocked",
+    "T": "blocked",
+    "W": "blocked",  # MovingAI out of bounds,
     "e": "task",  # Kiva-style endpoint: a pick face beside a pod           trees, water
     "r": "robot",  # Kiva-style robot home
     "S": "task",  # competition service point (a pick face)
     "E": "working",  # competition emitter (where goods leave)
-    "t": "task", "w": "working",  # whsumo's own station symbols (r is the robot's)
-    ">": "east", "<": "west", "^": "north", "v": "south",  # whsumo's fixed lane directions
+    "t": "task",
+    "w": "working",  # whsumo's own station symbols (r is the robot's)
+    ">": "east",
+    "<": "west",
+    "^": "north",
+    "v": "south",  # whsumo's fixed lane directions
 }
 ROBOT_STATION_SOURCES = ("symbols", "free")
 
@@ -233,18 +241,24 @@ class RandomStreams:
 
 def random_streams(seed: int) -> RandomStreams:
     """The run's generators: `SeedSequence(seed).spawn(...)`, one child per subsystem."""
-    tasks, delays, links = (np.random.default_rng(s)
-                            for s in np.random.SeedSequence(seed).spawn(3))
+    tasks, delays, links = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
     return RandomStreams(tasks=tasks, delays=delays, links=links)
 
 
 # Flat run options (what `whsumo run` and sweeps take) -> the scenario key each one replaces.
 RUN_OVERRIDES: dict[str, tuple[str, str]] = {
-    "robots": ("fleet", "robots"), "tasks": ("tasks", "count"),
-    "frequency": ("tasks", "frequency"), "level": ("uncertainty", "level"),
-    "fm": ("uncertainty", "fm"), "fc": ("uncertainty", "fc"), "k": ("planner", "k"),
-    "kh": ("planner", "kh"), "kl": ("planner", "kl"), "horizon": ("planner", "horizon"),
-    "max_steps": ("sim", "max_steps"), "step_length": ("sim", "step_length_s"),
+    "robots": ("fleet", "robots"),
+    "tasks": ("tasks", "count"),
+    "frequency": ("tasks", "frequency"),
+    "level": ("uncertainty", "level"),
+    "fm": ("uncertainty", "fm"),
+    "fc": ("uncertainty", "fc"),
+    "k": ("planner", "k"),
+    "kh": ("planner", "kh"),
+    "kl": ("planner", "kl"),
+    "horizon": ("planner", "horizon"),
+    "max_steps": ("sim", "max_steps"),
+    "step_length": ("sim", "step_length_s"),
 }
 RUN_OPTION_NAMES = (*RUN_OVERRIDES, "no_rolling", "seed")
 
@@ -280,17 +294,19 @@ def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
     if scenario.tasks.fixed:
         for option in ("tasks", "frequency"):
             if options.get(option) is not None:
-                raise InputError(f"--{option}", f"tasks.{'count' if option == 'tasks' else option}",
-                                 f"does not apply: {scenario.source} has a fixed task list "
-                                 f"(tasks.fixed, {len(scenario.tasks.fixed)} tasks)")
+                raise InputError(
+                    f"--{option}",
+                    f"tasks.{'count' if option == 'tasks' else option}",
+                    f"does not apply: {scenario.source} has a fixed task list "
+                    f"(tasks.fixed, {len(scenario.tasks.fixed)} tasks)",
+                )
     sections = override_sections(options)
     return scenario.with_overrides(**sections) if sections else scenario
 
 
 def config_key(engine: str, config: dict[str, Any]) -> str:
     """A run's key: a hash of its engine (and controller) and full effective configuration."""
-    text = json.dumps({"engine": engine, "config": config}, sort_keys=True,
-                      separators=(",", ":"))
+    text = json.dumps({"engine": engine, "config": config}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -310,8 +326,11 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
 
     def plain(value: Any) -> Any:
         if dataclasses.is_dataclass(value):
-            return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
-                    if f.name != "source"}
+            return {
+                f.name: plain(getattr(value, f.name))
+                for f in dataclasses.fields(value)
+                if f.name != "source"
+            }
         if isinstance(value, tuple):
             return [plain(v) for v in value]
         return value
@@ -360,8 +379,12 @@ def load_scenario(path: str | Path) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(source, "", f"cannot read file: {exc}") from None
     if not raw:
-        raise InputError(source, "", "is empty: a scenario names at least itself (name = "
-                         "\"...\"); start from a shipped one, e.g. scenarios/paper.toml")
+        raise InputError(
+            source,
+            "",
+            "is empty: a scenario names at least itself (name = "
+            '"..."); start from a shipped one, e.g. scenarios/paper.toml',
+        )
     raw.setdefault("name", path.stem)
     return parse_scenario(raw, source=source)
 
@@ -398,8 +421,14 @@ class _Table:
             raise self.error(name, f"must be {_kind_name(kinds)}, got {type(value).__name__}")
         return value
 
-    def number(self, name: str, default: float, low: float, high: float = float("inf"),
-               low_open: bool = False) -> float:
+    def number(
+        self,
+        name: str,
+        default: float,
+        low: float,
+        high: float = float("inf"),
+        low_open: bool = False,
+    ) -> float:
         value = self.get(name, float, default)
         # TOML allows nan and inf; neither is a usable size, rate or weight.
         if not math.isfinite(value) or (value <= low if low_open else value < low) or value > high:
@@ -426,8 +455,14 @@ class _Table:
 
 
 def _kind_name(kinds: tuple[type, ...]) -> str:
-    names = {int: "an integer", float: "a number", str: "a string", bool: "a boolean",
-             list: "a list", dict: "a table"}
+    names = {
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        bool: "a boolean",
+        list: "a list",
+        dict: "a table",
+    }
     return " or ".join(names.get(k, k.__name__) for k in kinds)
 
 
@@ -445,9 +480,19 @@ def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
     robot = _parse_robot(top.table("robot"))
     sim = _parse_sim(top.table("sim"))
     top.done()
-    return Scenario(name=name, seed=seed, description=description, layout=layout, fleet=fleet,
-                    tasks=tasks, planner=planner, uncertainty=uncertainty, robot=robot, sim=sim,
-                    source=source)
+    return Scenario(
+        name=name,
+        seed=seed,
+        description=description,
+        layout=layout,
+        fleet=fleet,
+        tasks=tasks,
+        planner=planner,
+        uncertainty=uncertainty,
+        robot=robot,
+        sim=sim,
+        source=source,
+    )
 
 
 def _parse_layout(t: _Table) -> LayoutConfig | MapLayoutConfig:
@@ -458,8 +503,9 @@ def _parse_layout(t: _Table) -> LayoutConfig | MapLayoutConfig:
     if generator != "grid":
         raise t.error("generator", f"unknown generator {generator!r} (known: grid, map)")
     floor = t.get("floor_m", list, list(d.floor_m))
-    if len(floor) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool)
-                                  for v in floor):
+    if len(floor) != 2 or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in floor
+    ):
         raise t.error("floor_m", "must be [width, height] in metres")
     if not all(v > 0 and math.isfinite(v) for v in floor):
         raise t.error("floor_m", f"width and height must be finite and > 0, got {floor}")
@@ -478,23 +524,32 @@ def _parse_layout(t: _Table) -> LayoutConfig | MapLayoutConfig:
         if len(set(areas)) != len(areas):
             raise sub.error("areas", "names must be unique")
         if size > face and not split:
-            raise sub.error("block_size", f"{size} stations do not fit a street face of "
-                            f"{face} cells (layout.face_cells); set layout.split_blocks = true")
+            raise sub.error(
+                "block_size",
+                f"{size} stations do not fit a street face of "
+                f"{face} cells (layout.face_cells); set layout.split_blocks = true",
+            )
         sub.done()
         specs[kind] = BlockSpec(blocks, size, tuple(areas))
     all_areas = [a for s in specs.values() for a in s.areas]
     if len(set(all_areas)) != len(all_areas):
         raise t.error("areas", "area names must be unique across station kinds")
     t.done()
-    return LayoutConfig(floor_m=(float(floor[0]), float(floor[1])), cell_m=cell, face_cells=face,
-                        split_blocks=split, generator=generator, **specs)
+    return LayoutConfig(
+        floor_m=(float(floor[0]), float(floor[1])),
+        cell_m=cell,
+        face_cells=face,
+        split_blocks=split,
+        generator=generator,
+        **specs,
+    )
 
 
 def _parse_map_layout(t: _Table) -> MapLayoutConfig:
     d = MapLayoutConfig()
     path = t.get("map", str, "")
     if not path:
-        raise t.error("map", "is required with generator = \"map\" (the grid map file)")
+        raise t.error("map", 'is required with generator = "map" (the grid map file)')
     lanes = t.integer("lanes_per_cell", d.lanes_per_cell, 1, 2)
     out = MapLayoutConfig(
         map=_beside(t.source, path),
@@ -505,8 +560,11 @@ def _parse_map_layout(t: _Table) -> MapLayoutConfig:
         symbols=_parse_symbols(t.table("symbols")),
     )
     if out.robot_stations not in ROBOT_STATION_SOURCES:
-        raise t.error("robot_stations", f"must be \"symbols\" (robot homes drawn on the map) or "
-                      f"\"free\" (free cells beside lanes), got {out.robot_stations!r}")
+        raise t.error(
+            "robot_stations",
+            f'must be "symbols" (robot homes drawn on the map) or '
+            f'"free" (free cells beside lanes), got {out.robot_stations!r}',
+        )
     t.done()
     return out
 
@@ -555,12 +613,18 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
         if line == 1 and [c.lower() for c in cells] == ["publish", "pickup", "working"]:
             continue
         if len(cells) != 3:
-            raise InputError(source, f"line {line}", f"expected 3 fields publish,pickup,working, "
-                             f"got {len(cells)}")
+            raise InputError(
+                source,
+                f"line {line}",
+                f"expected 3 fields publish,pickup,working, got {len(cells)}",
+            )
         publish, pickup, working = cells
         if not publish.isdigit():
-            raise InputError(source, f"line {line}:col 1", f"publish must be a whole number of "
-                             f"control steps >= 0, got {publish!r}")
+            raise InputError(
+                source,
+                f"line {line}:col 1",
+                f"publish must be a whole number of control steps >= 0, got {publish!r}",
+            )
         for col, value in ((2, pickup), (3, working)):
             if not value:
                 raise InputError(source, f"line {line}:col {col}", "empty station")
@@ -581,8 +645,9 @@ def _parse_fleet(t: _Table) -> FleetConfig:
     start = t.get("start", (str, list), d.start)
     if isinstance(start, str):
         if start != "spread":
-            raise t.error("start", f"must be \"spread\" or a list of robot station names, "
-                          f"got {start!r}")
+            raise t.error(
+                "start", f'must be "spread" or a list of robot station names, got {start!r}'
+            )
     else:
         if len(start) != robots:
             raise t.error("start", f"lists {len(start)} stations for {robots} robots")
@@ -650,12 +715,19 @@ def _parse_uncertainty(t: _Table) -> UncertaintyConfig:
     if delay_max < delay_min:
         raise t.error("delay_max", f"must be >= delay_min ({delay_min}), got {delay_max}")
     out = UncertaintyConfig(
-        level=level, fm=fm, fc=fc, model=model,
+        level=level,
+        fm=fm,
+        fc=fc,
+        model=model,
         delay_p=t.number("delay_p", d.delay_p, 0.0, high=1.0 if model == "bernoulli" else 50.0),
-        delay_duration=duration, delay_min=delay_min, delay_max=delay_max,
+        delay_duration=duration,
+        delay_min=delay_min,
+        delay_max=delay_max,
         delay_mean=t.number("delay_mean", d.delay_mean, 0.0),
         delay_sd=t.number("delay_sd", d.delay_sd, 0.0),
-        link_model=link_model, link_p=t.number("link_p", d.link_p, 0.0, high=1.0))
+        link_model=link_model,
+        link_p=t.number("link_p", d.link_p, 0.0, high=1.0),
+    )
     t.done()
     return out
 
@@ -686,8 +758,10 @@ def _parse_sim(t: _Table) -> SimConfig:
     step = t.number("step_length_s", d.step_length_s, 0.0, high=control, low_open=True)
     substeps = control / step
     if abs(substeps - round(substeps)) > 1e-6:
-        raise t.error("step_length_s", f"must divide control_step_s ({control:g} s) into "
-                      f"whole SUMO steps, got {step:g} s")
+        raise t.error(
+            "step_length_s",
+            f"must divide control_step_s ({control:g} s) into whole SUMO steps, got {step:g} s",
+        )
     out = SimConfig(
         control_step_s=control,
         step_length_s=step,

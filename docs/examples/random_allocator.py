@@ -21,8 +21,9 @@ class RandomFreeRobot:
     def __init__(self, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
 
-    def allocate(self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int],
-                 floor: FloorIndex) -> Iterator[tuple[Task, int, int]]:
+    def allocate(
+        self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
+    ) -> Iterator[tuple[Task, int, int]]:
         for task, working in offers:
             if not free_at:
                 return  # no free robot left: the other tasks wait for the next step
@@ -31,8 +32,9 @@ class RandomFreeRobot:
             yield task, working, free_at.pop(cell)
 
 
-def compare(scenario_name: str = "lab", engines: tuple[str, ...] = ("discrete", "sumo")
-            ) -> dict[str, dict[str, dict]]:
+def compare(
+    scenario_name: str = "lab", engines: tuple[str, ...] = ("discrete", "sumo")
+) -> dict[str, dict[str, dict]]:
     """Nearest-free-robot vs random allocation on `scenario_name`, in each engine."""
     scenario = whsumo.load_scenario(scenario_name)
     out: dict[str, dict[str, dict]] = {}

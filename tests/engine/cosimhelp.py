@@ -24,19 +24,27 @@ from whsumo.plan.contract import DELAY, LINK_BACK, LINK_LOST, FaultEvent
 # link every step (the paper's model, made for 1008 robots): a fleet of a handful is then mostly
 # offline, so small fleets are tried at the lower levels.
 SMALL_WAREHOUSES = {
-    "seed": st.integers(0, 10_000), "robots": st.integers(6, 12), "level": st.integers(0, 2),
-    "face": st.integers(6, 9), "frequency": st.sampled_from([0.25, 0.5, 1.0, 2.0]),
+    "seed": st.integers(0, 10_000),
+    "robots": st.integers(6, 12),
+    "level": st.integers(0, 2),
+    "face": st.integers(6, 9),
+    "frequency": st.sampled_from([0.25, 0.5, 1.0, 2.0]),
 }
 
 
 def small(robots: int = 6, tasks: int = 20, level: int = 1, seed: int = 3, **layout):
     """A 30 m x 18 m grid floor with the default 1 m cells and 6-bay faces (engine tests)."""
     raw = {
-        "name": "small", "seed": seed,
-        "layout": {"floor_m": [30.0, 18.0], "face_cells": 6,
-                   "robot": {"blocks": 2, "block_size": 6},
-                   "task": {"blocks": 6, "block_size": 6},
-                   "working": {"blocks": 2, "block_size": 4}, **layout},
+        "name": "small",
+        "seed": seed,
+        "layout": {
+            "floor_m": [30.0, 18.0],
+            "face_cells": 6,
+            "robot": {"blocks": 2, "block_size": 6},
+            "task": {"blocks": 6, "block_size": 6},
+            "working": {"blocks": 2, "block_size": 4},
+            **layout,
+        },
         "fleet": {"robots": robots},
         "tasks": {"count": tasks, "frequency": 0.5},
         "uncertainty": {"level": level},
@@ -46,17 +54,29 @@ def small(robots: int = 6, tasks: int = 20, level: int = 1, seed: int = 3, **lay
     return parse_scenario(raw, source="small.toml")
 
 
-def strip_scenario(*, robots: int = 6, start: list[str] | None = None,
-                   fixed: list[dict] | None = None, tasks: int = 3, level: int = 0,
-                   seed: int = 3, **planner) -> Scenario:
+def strip_scenario(
+    *,
+    robots: int = 6,
+    start: list[str] | None = None,
+    fixed: list[dict] | None = None,
+    tasks: int = 3,
+    level: int = 0,
+    seed: int = 3,
+    **planner,
+) -> Scenario:
     """A 30 m x 14 m grid floor of 1 m cells (12 m faces, 24 robot / 48 task / 4 working
     stations), robots 0.8 m long at 1 m/s."""
     raw = {
-        "name": "strip", "seed": seed,
-        "layout": {"floor_m": [30.0, 14.0], "cell_m": 1.0, "face_cells": 12,
-                   "robot": {"blocks": 2, "block_size": 12},
-                   "task": {"blocks": 4, "block_size": 12},
-                   "working": {"blocks": 2, "block_size": 2}},
+        "name": "strip",
+        "seed": seed,
+        "layout": {
+            "floor_m": [30.0, 14.0],
+            "cell_m": 1.0,
+            "face_cells": 12,
+            "robot": {"blocks": 2, "block_size": 12},
+            "task": {"blocks": 4, "block_size": 12},
+            "working": {"blocks": 2, "block_size": 2},
+        },
         "fleet": {"robots": robots, **({"start": start} if start else {})},
         "tasks": {"count": tasks, "frequency": 0.5, **({"fixed": fixed} if fixed else {})},
         "uncertainty": {"level": level},
@@ -67,8 +87,9 @@ def strip_scenario(*, robots: int = 6, start: list[str] | None = None,
 
 
 @contextmanager
-def cosim(scenario: Scenario, out: Path, faults: FaultInjector | None = None,
-          engine: str = "sumo") -> Iterator[Simulation]:
+def cosim(
+    scenario: Scenario, out: Path, faults: FaultInjector | None = None, engine: str = "sumo"
+) -> Iterator[Simulation]:
     """A run of `scenario` to step by hand, its SUMO export in `out`/sumo."""
     with simulation(scenario, engine, out_dir=out, faults=faults) as sim:
         yield sim
@@ -197,8 +218,8 @@ def entryway_trio(layout: Layout):
                 if len(chosen) == 3:
                     break
             if len(chosen) == 3 and greedy_assignment(
-                    layout, [r for r, _ in chosen], [t for _, t in chosen]) == [
-                    r for r, _ in chosen]:
+                layout, [r for r, _ in chosen], [t for _, t in chosen]
+            ) == [r for r, _ in chosen]:
                 return entry, chosen
     raise AssertionError("no entryway trio on this floor")
 

@@ -34,9 +34,33 @@ def test_run_lab_writes_the_run_folder(tmp_path, capsys):
 
 def test_options_override_the_scenario(tmp_path):
     out = tmp_path / "small"
-    code = main(["run", "paper", "--robots", "40", "--tasks", "10", "--frequency", "0.5",
-                 "--level", "2", "--fm", "0.05", "--k", "2", "--kh", "0", "--kl", "0",
-                 "--seed", "7", "--out", str(out), "--quiet"])
+    code = main(
+        [
+            "run",
+            "paper",
+            "--robots",
+            "40",
+            "--tasks",
+            "10",
+            "--frequency",
+            "0.5",
+            "--level",
+            "2",
+            "--fm",
+            "0.05",
+            "--k",
+            "2",
+            "--kh",
+            "0",
+            "--kl",
+            "0",
+            "--seed",
+            "7",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0
     assert summary["robots"] == 40 and summary["tasks_published"] == 10
@@ -63,8 +87,10 @@ def test_too_many_robots_fails_c1(tmp_path, capsys):
 
 def test_sumo_output_keeps_sumo_files_in_the_run_folder(tmp_path, capsys):
     out = tmp_path / "lab"
-    assert main(["run", "lab", "--sumo-output", "--step-length", "0.2", "--out", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(["run", "lab", "--sumo-output", "--step-length", "0.2", "--out", str(out), "--quiet"])
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["engine"] == "sumo" and summary["controller"] == "whsumo"
     assert (summary["collisions"], summary["teleports"], summary["emergency_brakes"]) == (0, 0, 0)
@@ -83,10 +109,22 @@ def test_gui_without_a_display_is_refused(tmp_path, capsys, monkeypatch):
 
 
 def test_sumo_options_need_the_sumo_engine(tmp_path, capsys):
-    for extra in (["--gui"], ["--sumo-output"], ["--step-length", "0.1"],
-                  ["--controller", "sumo"]):
-        assert main(["run", "lab", "--engine", "discrete", *extra, "--quiet",
-                     "--out", str(tmp_path / "x")]) == 2
+    for extra in (["--gui"], ["--sumo-output"], ["--step-length", "0.1"], ["--controller", "sumo"]):
+        assert (
+            main(
+                [
+                    "run",
+                    "lab",
+                    "--engine",
+                    "discrete",
+                    *extra,
+                    "--quiet",
+                    "--out",
+                    str(tmp_path / "x"),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and ("--engine" in err[0] or "--controller" in err[0])
     assert main(["run", "lab", "--step-length", "0", "--quiet"]) == 2
@@ -111,8 +149,23 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
     """--gui drives sumo-gui over traci: the same robots, the same tasks as through libsumo."""
     gui, headless = tmp_path / "gui", tmp_path / "headless"
     done = subprocess.run(
-        ["xvfb-run", "-a", sys.executable, "-m", "whsumo.cli", "run", "lab", "--gui", "--quiet",
-         "--out", str(gui)], capture_output=True, text=True, timeout=300)
+        [
+            "xvfb-run",
+            "-a",
+            sys.executable,
+            "-m",
+            "whsumo.cli",
+            "run",
+            "lab",
+            "--gui",
+            "--quiet",
+            "--out",
+            str(gui),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     assert main(["run", "lab", "--quiet", "--out", str(headless)]) == 0
     assert (gui / "tasks.csv").read_text() == (headless / "tasks.csv").read_text()
@@ -120,9 +173,24 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
 
 def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, capsys):
     summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
-    summary.update(outcome="deadlock", deadlocks=1, deadlocked_robots=[4], deadlock_detail=[
-        {"robot": 4, "state": "to_pickup", "cell": 17, "x": 3, "y": 5, "goal": 40,
-         "waiting_steps": 301, "lane": "e7_0", "pos": 1.5}])
+    summary.update(
+        outcome="deadlock",
+        deadlocks=1,
+        deadlocked_robots=[4],
+        deadlock_detail=[
+            {
+                "robot": 4,
+                "state": "to_pickup",
+                "cell": 17,
+                "x": 3,
+                "y": 5,
+                "goal": 40,
+                "waiting_steps": 301,
+                "lane": "e7_0",
+                "pos": 1.5,
+            }
+        ],
+    )
     print_summary(summary, tmp_path)
     text = capsys.readouterr().out
     assert "lab on discrete: DEADLOCK after" in text and "deadlocked robots: [4]" in text
@@ -131,6 +199,7 @@ def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, c
 
 def test_sumo_gui_closed_mid_run_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
     """What traci raises when the user closes sumo-gui during a --gui run."""
+
     def closed(*args, **kwargs):
         raise traci.exceptions.FatalTraCIError("Connection closed by SUMO.")
 

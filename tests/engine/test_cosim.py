@@ -27,8 +27,9 @@ def _one_task():
     """One robot at R1.1 and one task from the last task station to W2.1: (scenario, pickup)."""
     layout = build_layout(strip_scenario(robots=1))
     pickup = sorted(s.name for s in layout.stations_of_kind("task"))[-1]
-    return strip_scenario(robots=1, start=["R1.1"], fixed=[
-        {"publish": 1, "pickup": pickup, "working": "W2.1"}]), pickup
+    return strip_scenario(
+        robots=1, start=["R1.1"], fixed=[{"publish": 1, "pickup": pickup, "working": "W2.1"}]
+    ), pickup
 
 
 def _run_to_end(sim, watch=None, limit=400):
@@ -48,8 +49,13 @@ def test_one_robot_does_one_task_end_to_end(tmp_path):
     seen = []  # (state, parked, station)
 
     def watch(sim):
-        seen.append((sim.controller.fleet.state[0], bool(sim.world.states.parked[0]),
-                     sim.world.sim.station_of(0)))
+        seen.append(
+            (
+                sim.controller.fleet.state[0],
+                bool(sim.world.states.parked[0]),
+                sim.world.sim.station_of(0),
+            )
+        )
 
     with cosim(scenario, tmp_path) as sim:
         stations = {s.name: s.sumo_id for s in sim.layout.stations}
@@ -78,9 +84,13 @@ def test_robots_crossing_one_junction_never_share_it_on_foe_connections(tmp_path
     layout = build_layout(strip_scenario(robots=2))
     junction, (start_a, pickup_a), (start_b, pickup_b) = crossing_pair(layout)
     scenario = strip_scenario(
-        robots=2, start=[station_name(layout, start_a), station_name(layout, start_b)],
-        fixed=[{"publish": 1, "pickup": station_name(layout, pickup_a), "working": "W1.1"},
-               {"publish": 1, "pickup": station_name(layout, pickup_b), "working": "W2.2"}])
+        robots=2,
+        start=[station_name(layout, start_a), station_name(layout, start_b)],
+        fixed=[
+            {"publish": 1, "pickup": station_name(layout, pickup_a), "working": "W1.1"},
+            {"publish": 1, "pickup": station_name(layout, pickup_b), "working": "W2.2"},
+        ],
+    )
     inside = []  # per step: the robots in the junction
     contended = []  # per step: one robot inside while the other waits at its stop line
 
@@ -109,9 +119,13 @@ def test_three_robots_through_one_entryway_pass_one_at_a_time(tmp_path):
     entry, trips = entryway_trio(layout)
     working = ["W1.1", "W1.2", "W2.1"]
     scenario = strip_scenario(
-        robots=3, start=[station_name(layout, s) for s, _ in trips],
-        fixed=[{"publish": 1, "pickup": station_name(layout, t), "working": w}
-               for (_, t), w in zip(trips, working, strict=True)])
+        robots=3,
+        start=[station_name(layout, s) for s, _ in trips],
+        fixed=[
+            {"publish": 1, "pickup": station_name(layout, t), "working": w}
+            for (_, t), w in zip(trips, working, strict=True)
+        ],
+    )
     holders, occupants = [], []
 
     def watch(sim):
@@ -140,7 +154,8 @@ def _moving_on_a_lane(sim, robot, steps=40):
         if states.speed[robot] > 0.9 and lane[0] != ":" and states.on_road[robot]:
             cells = sim.world.cells.lane_cells(lane)
             if sim.controller.fleet.pos[robot] in cells and (
-                    len(cells) - cells.index(sim.controller.fleet.pos[robot]) > 4):
+                len(cells) - cells.index(sim.controller.fleet.pos[robot]) > 4
+            ):
                 return
     raise AssertionError("the robot never cruised along a lane")
 
@@ -162,7 +177,7 @@ def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
         advanced = cells.index(sim.controller.fleet.pos[0]) - start
         assert 1 <= advanced <= scenario.planner.k
         closure = sim.controller.task_level.redundancy.closures[0]
-        assert set(closure) >= set(cells[start: start + advanced + 1])
+        assert set(closure) >= set(cells[start : start + advanced + 1])
         _run_to_end(sim)
         assert sim.controller.board.finished == 1
 
@@ -235,11 +250,13 @@ def test_guard_invariant_on_a_busy_floor(tmp_path):
         assert sim.controller.board.finished == 16
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow],
-          database=None)
+@settings(
+    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None
+)
 @given(**SMALL_WAREHOUSES)
-def test_random_small_warehouses_finish_in_sumo_without_collisions(seed, robots, level, face,
-                                                                   frequency):
+def test_random_small_warehouses_finish_in_sumo_without_collisions(
+    seed, robots, level, face, frequency
+):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
     summary = run(scenario.with_overrides(tasks={"frequency": frequency}), engine="sumo").summary
     assert summary["outcome"] == "finished" and summary["tasks_finished"] == 15
@@ -264,8 +281,9 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
         while not sim.controller.done and sim.loop.step_index < 400:
             t = sim.loop.step_index + 1
             approach = sim.controller.floor.approach_of_cell
-            at_stop_line = (approach.get(sim.controller.fleet.pos[0]) is not None
-                            and 0 not in sim.world.passage)
+            at_stop_line = (
+                approach.get(sim.controller.fleet.pos[0]) is not None and 0 not in sim.world.passage
+            )
             if at_stop_line and delayed_at != t - 1:
                 delays.delays = {t: [0]}
                 delayed_at = t
@@ -284,16 +302,22 @@ def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):
     import numpy as np
 
     with cosim(strip_scenario(robots=4), tmp_path) as sim:
-        lane = next(p.lane for p in sim.world.cells.places if p.kind == "lane"
-                    and len(sim.world.cells.lane_cells(p.lane)) >= 4)
+        lane = next(
+            p.lane
+            for p in sim.world.cells.places
+            if p.kind == "lane" and len(sim.world.cells.lane_cells(p.lane)) >= 4
+        )
         c0, c1, c2 = sim.world.cells.lane_cells(lane)[1:4]
         index = sim.world.states.lanes.index(lane)
         bay = sim.controller.fleet.pos[3]  # robot 3 stays parked unless a case puts it on the lane
 
         def observed(cells, fronts):
             states = dataclasses.replace(
-                sim.world.states, cell=np.array(cells), pos=np.array(fronts, dtype=float),
-                lane=np.full(4, index, dtype=np.int32))
+                sim.world.states,
+                cell=np.array(cells),
+                pos=np.array(fronts, dtype=float),
+                lane=np.full(4, index, dtype=np.int32),
+            )
             return sim.world._observe(states)
 
         e0, e1, e2 = (sim.world.cells[c].end for c in (c0, c1, c2))

@@ -73,8 +73,11 @@ def test_disconnected_robot_moves_at_most_k_cells_then_resumes():
     faults, links, _ = scripted_faults(1)
     with simulation(scenario, "discrete", faults=faults) as sim:
         fleet, floor = sim.controller.fleet, sim.controller.floor
-        while not (fleet.state[0] is RobotState.TO_WORKING and len(set(fleet.last_plan[0])) > 4
-                   and not sim.layout.kind[fleet.pos[0]] == 2):
+        while not (
+            fleet.state[0] is RobotState.TO_WORKING
+            and len(set(fleet.last_plan[0])) > 4
+            and not sim.layout.kind[fleet.pos[0]] == 2
+        ):
             sim.step()
             assert sim.loop.step_index < 500
         # the link drops before the next step: the robot keeps its last plan, the coordinator
@@ -116,8 +119,13 @@ def _contended_entryway():
                 continue
             scenario = base.with_overrides(
                 fleet={"start": [s.name for s in robots[:3]]},
-                tasks={"fixed": [{"publish": 1, "pickup": t.name, "working": w}
-                                 for t, w in zip(tasks[:3], working, strict=True)]})
+                tasks={
+                    "fixed": [
+                        {"publish": 1, "pickup": t.name, "working": w}
+                        for t, w in zip(tasks[:3], working, strict=True)
+                    ]
+                },
+            )
             with simulation(scenario, "discrete") as sim:
                 sim.step()
                 if all(sim.controller.fleet.route[r] == [a, b] for r in range(3)):
@@ -140,8 +148,14 @@ def test_entryway_is_held_by_one_robot_at_a_time_and_all_pass():
                 assert fleet.pos[holder] in (exitway, entryway)
                 # whoever is not the holder never stands in the entryway
                 assert all(fleet.pos[r] != entryway for r in range(3) if r != holder)
-                queued = max(queued, sum(1 for r in range(3) if r != holder
-                                         and controller.floor.sector_of[fleet.pos[r]] == a))
+                queued = max(
+                    queued,
+                    sum(
+                        1
+                        for r in range(3)
+                        if r != holder and controller.floor.sector_of[fleet.pos[r]] == a
+                    ),
+                )
             arrived |= {r for r in range(3) if fleet.state[r] is RobotState.PICKING}
             if len(arrived) == 3:
                 break
@@ -167,11 +181,13 @@ def test_unknown_engine_is_bad_input():
         run(lab(), engine="warp")
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow],
-          database=None)
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None
+)
 @given(**SMALL_WAREHOUSES)
-def test_random_small_warehouses_finish_every_task_without_conflict(seed, robots, level, face,
-                                                                  frequency):
+def test_random_small_warehouses_finish_every_task_without_conflict(
+    seed, robots, level, face, frequency
+):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
     scenario = scenario.with_overrides(tasks={"frequency": frequency})
     result = run(scenario, engine="discrete")
@@ -197,8 +213,14 @@ def test_plan_once_replans_a_robot_observed_off_its_fixed_path():
             """A road cell just behind the robot that its fixed path does not pass."""
             if fleet.state[robot] is not RobotState.TO_PICKUP or floor.is_bay[fleet.pos[robot]]:
                 return None
-            return next((c for c in floor.pred[fleet.pos[robot]] if not floor.is_bay[c]
-                         and c not in coordinator.fixed_path[robot]), None)
+            return next(
+                (
+                    c
+                    for c in floor.pred[fleet.pos[robot]]
+                    if not floor.is_bay[c] and c not in coordinator.fixed_path[robot]
+                ),
+                None,
+            )
 
         while not any(off_path(r) is not None for r in range(2)):
             sim.step()
@@ -224,8 +246,11 @@ def test_a_robot_that_waited_longer_than_unjam_steps_is_planned_first():
             sim.step()
         parts = controller.coordinator.parts
         step = sim.loop.step_index + 1
-        moving = [r for r in range(fleet.n) if fleet.state[r] in (
-            RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING)]
+        moving = [
+            r
+            for r in range(fleet.n)
+            if fleet.state[r] in (RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING)
+        ]
         assert len(moving) >= 2
         old = moving[-1]
         fleet.last_progress[old] = step - 21  # no progress for 21 steps

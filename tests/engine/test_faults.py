@@ -57,8 +57,9 @@ def test_event_delays_last_their_drawn_duration(arrivals):
 
 
 def test_gaussian_delay_durations_are_whole_steps_of_at_least_one():
-    config = UncertaintyConfig(model="bernoulli", delay_p=0.2, delay_duration="gaussian",
-                               delay_mean=3.0, delay_sd=2.0)
+    config = UncertaintyConfig(
+        model="bernoulli", delay_p=0.2, delay_duration="gaussian", delay_mean=3.0, delay_sd=2.0
+    )
     model = EventDelays(config, 100, rng(3))
     durations = [e.duration for step in range(1, 300) for e in model.draw(step, 100)[1]]
     assert min(durations) >= 1 and isinstance(durations[0], int)
@@ -101,23 +102,35 @@ def test_per_robot_link_loss_has_rate_p_per_connected_robot():
 
 
 def test_scenario_selects_the_models():
-    scenario = parse_scenario({"name": "x", "uncertainty": {
-        "level": 2, "model": "poisson", "delay_p": 0.05, "link_model": "per_robot",
-        "link_p": 0.002}})
+    scenario = parse_scenario(
+        {
+            "name": "x",
+            "uncertainty": {
+                "level": 2,
+                "model": "poisson",
+                "delay_p": 0.05,
+                "link_model": "per_robot",
+                "link_p": 0.002,
+            },
+        }
+    )
     injector = fault_injector(scenario.uncertainty, 4, rng(), rng(2))
     assert isinstance(injector.delay_model, EventDelays)
     assert isinstance(injector.link_model, PerRobotLinkLoss)
     assert injector.link_model.p == 0.002 and injector.link_model.fc == 0.25
 
 
-@pytest.mark.parametrize("table, key", [
-    ({"model": "weibull"}, "uncertainty.model"),
-    ({"link_model": "all"}, "uncertainty.link_model"),
-    ({"model": "bernoulli", "delay_p": 1.5}, "uncertainty.delay_p"),
-    ({"delay_min": 4, "delay_max": 2}, "uncertainty.delay_max"),
-    ({"delay_duration": "exp"}, "uncertainty.delay_duration"),
-    ({"link_p": -0.1}, "uncertainty.link_p"),
-])
+@pytest.mark.parametrize(
+    "table, key",
+    [
+        ({"model": "weibull"}, "uncertainty.model"),
+        ({"link_model": "all"}, "uncertainty.link_model"),
+        ({"model": "bernoulli", "delay_p": 1.5}, "uncertainty.delay_p"),
+        ({"delay_min": 4, "delay_max": 2}, "uncertainty.delay_max"),
+        ({"delay_duration": "exp"}, "uncertainty.delay_duration"),
+        ({"link_p": -0.1}, "uncertainty.link_p"),
+    ],
+)
 def test_bad_fault_model_keys_are_named(table, key):
     with pytest.raises(InputError) as caught:
         parse_scenario({"name": "x", "uncertainty": table}, source="f.toml")

@@ -24,8 +24,12 @@ def lab() -> tuple[Scenario, Layout]:
 def paper_x4(paper: tuple[Scenario, Layout]) -> tuple[Scenario, Layout]:
     """Four times the paper's floor area and blocks: only the counts change, not block sizes."""
     scenario = paper[0].with_overrides(
-        layout={"floor_m": [320.0, 200.0], "robot": {"blocks": 336}, "task": {"blocks": 1176},
-                "working": {"blocks": 216}},
+        layout={
+            "floor_m": [320.0, 200.0],
+            "robot": {"blocks": 336},
+            "task": {"blocks": 1176},
+            "working": {"blocks": 216},
+        },
         fleet={"robots": 4032},
     )
     return scenario, build_layout(scenario)

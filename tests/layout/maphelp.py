@@ -48,19 +48,29 @@ def write_map(tmp_path: Path, text: str, name: str = "floor.map") -> Path:
     return path
 
 
-def map_scenario(path: Path | str, robots: int = 4, lanes_per_cell: int = 1,
-                 tasks: int = 12, **layout) -> Scenario:
+def map_scenario(
+    path: Path | str, robots: int = 4, lanes_per_cell: int = 1, tasks: int = 12, **layout
+) -> Scenario:
     """A scenario on map `path` with robots sized to the floor's cells."""
     cell = 1.0 / lanes_per_cell
     raw = {
         "name": Path(path).stem,
         "seed": 3,
-        "layout": {"generator": "map", "map": str(path), "lanes_per_cell": lanes_per_cell,
-                   **layout},
+        "layout": {
+            "generator": "map",
+            "map": str(path),
+            "lanes_per_cell": lanes_per_cell,
+            **layout,
+        },
         "fleet": {"robots": robots},
         "tasks": {"count": tasks, "frequency": 0.5},
-        "robot": {"length_m": 0.8 * cell, "width_m": 0.6 * cell, "max_speed": cell,
-                  "accel": cell, "decel": 1.5 * cell},
+        "robot": {
+            "length_m": 0.8 * cell,
+            "width_m": 0.6 * cell,
+            "max_speed": cell,
+            "accel": cell,
+            "decel": 1.5 * cell,
+        },
         "uncertainty": {"level": 1},
         "sim": {"max_steps": 3000},
         "planner": {"deadlock_steps": 200},

@@ -37,22 +37,34 @@ def test_bare_grid_with_comments_and_crlf() -> None:
     assert grid.symbols() == {"@": 12, ".": 3, "e": 1}
 
 
-@pytest.mark.parametrize(("text", "key", "reason"), [
-    ("", "", "empty map file"),
-    ("type octile\nheight 4\nwidth 4\nmap\n@@@@\n@..\n@..@\n@@@@\n", "line 6:col 4",
-     "ragged row: 3 characters, the first grid row has 4"),
-    ("type octile\nheight 5\nwidth 4\nmap\n" + "\n".join(GRID), "line 2:col 1",
-     "the header says 5 rows, the grid has 4"),
-    ("type octile\nheight 4\nwidth 3\nmap\n" + "\n".join(GRID), "line 3:col 1",
-     "the header says 3 columns, the grid has 4"),
-    ("type octile\nheight x\nwidth 4\nmap\n", "line 2:col 8", "height must be a positive"),
-    ("type octile\nheight 4\nwidth 4\n" + "\n".join(GRID), "line 4:col 1", "expected 'type'"),
-    ("type octile\nheight 4\nwidth 4\nmap\n", "line 5:col 1", "the map has no grid rows"),
-    ("4,4\n1\nmany\n5000\n" + "\n".join(GRID), "line 3:col 1", "count of agents"),
-    ("@@@@\n@. @\n@@@@\n", "line 2:col 3", "blank or control character"),
-    ("@@@@\n\n@..@\n@@@@\n", "line 2:col 1", "empty line inside the grid"),
-    ("type octile\nheight 5000\nwidth 5000\nmap\n", "line 2:col 1", "too large for memory"),
-])
+@pytest.mark.parametrize(
+    ("text", "key", "reason"),
+    [
+        ("", "", "empty map file"),
+        (
+            "type octile\nheight 4\nwidth 4\nmap\n@@@@\n@..\n@..@\n@@@@\n",
+            "line 6:col 4",
+            "ragged row: 3 characters, the first grid row has 4",
+        ),
+        (
+            "type octile\nheight 5\nwidth 4\nmap\n" + "\n".join(GRID),
+            "line 2:col 1",
+            "the header says 5 rows, the grid has 4",
+        ),
+        (
+            "type octile\nheight 4\nwidth 3\nmap\n" + "\n".join(GRID),
+            "line 3:col 1",
+            "the header says 3 columns, the grid has 4",
+        ),
+        ("type octile\nheight x\nwidth 4\nmap\n", "line 2:col 8", "height must be a positive"),
+        ("type octile\nheight 4\nwidth 4\n" + "\n".join(GRID), "line 4:col 1", "expected 'type'"),
+        ("type octile\nheight 4\nwidth 4\nmap\n", "line 5:col 1", "the map has no grid rows"),
+        ("4,4\n1\nmany\n5000\n" + "\n".join(GRID), "line 3:col 1", "count of agents"),
+        ("@@@@\n@. @\n@@@@\n", "line 2:col 3", "blank or control character"),
+        ("@@@@\n\n@..@\n@@@@\n", "line 2:col 1", "empty line inside the grid"),
+        ("type octile\nheight 5000\nwidth 5000\nmap\n", "line 2:col 1", "too large for memory"),
+    ],
+)
 def test_bad_maps(text: str, key: str, reason: str) -> None:
     with pytest.raises(InputError) as info:
         parse_map(text, "bad.map")

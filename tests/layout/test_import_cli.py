@@ -25,8 +25,21 @@ def png_size(path: Path) -> tuple[int, int]:
 def test_import_writes_a_scenario_that_every_command_takes(tmp_path, capsys):
     (tmp_path / "kiva.map").write_text(KIVA)
     scenario = tmp_path / "kiva.toml"
-    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--robots", "6",
-                 "--picture", str(tmp_path / "kiva.png")]) == 0
+    assert (
+        main(
+            [
+                "import",
+                str(tmp_path / "kiva.map"),
+                "-o",
+                str(scenario),
+                "--robots",
+                "6",
+                "--picture",
+                str(tmp_path / "kiva.png"),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "stations:" in out and "ok   C1" in out and "dropped cells: none" in out
     assert png_size(tmp_path / "kiva.png")[0] > 300
@@ -36,8 +49,22 @@ def test_import_writes_a_scenario_that_every_command_takes(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["robots"] == 6 and all(data["criteria"].values())
     assert main(["export", str(scenario), "-o", str(tmp_path / "sumo")]) == 0
-    assert main(["run", str(scenario), "--engine", "discrete", "--tasks", "12", "--quiet",
-                 "--out", str(tmp_path / "run")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(scenario),
+                "--engine",
+                "discrete",
+                "--tasks",
+                "12",
+                "--quiet",
+                "--out",
+                str(tmp_path / "run"),
+            ]
+        )
+        == 0
+    )
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0
     assert main(["report", str(tmp_path / "run")]) == 0
@@ -75,9 +102,13 @@ BROKEN = {
 def test_a_broken_map_is_one_line_exit_2_and_nothing_written(tmp_path, case):
     text, says = BROKEN[case]
     (tmp_path / "bad.map").write_text(text)
-    done = subprocess.run([sys.executable, "-m", "whsumo.cli", "import", "bad.map", "-o",
-                           "bad.toml"], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "whsumo.cli", "import", "bad.map", "-o", "bad.toml"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert "bad.map" in lines[0] and says in lines[0], lines[0]
@@ -86,8 +117,19 @@ def test_a_broken_map_is_one_line_exit_2_and_nothing_written(tmp_path, case):
 
 def test_more_robots_than_robot_stations_is_refused(tmp_path, capsys):
     (tmp_path / "kiva.map").write_text(KIVA)
-    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(tmp_path / "k.toml"),
-                 "--robots", "100000"]) == 2
+    assert (
+        main(
+            [
+                "import",
+                str(tmp_path / "kiva.map"),
+                "-o",
+                str(tmp_path / "k.toml"),
+                "--robots",
+                "100000",
+            ]
+        )
+        == 2
+    )
     assert "robot" in capsys.readouterr().err
     assert not (tmp_path / "k.toml").exists()
 
@@ -95,12 +137,32 @@ def test_more_robots_than_robot_stations_is_refused(tmp_path, capsys):
 def test_a_sweep_and_its_report_take_an_imported_floor(tmp_path):
     (tmp_path / "kiva.map").write_text(KIVA)
     scenario = tmp_path / "kiva.toml"
-    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--robots",
-                 "6"]) == 0
+    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--robots", "6"]) == 0
     out = tmp_path / "sweep"
-    assert main(["sweep", str(scenario), "--experiments", "B", "--levels", "0,1", "--trials",
-                 "1", "--tasks", "8", "--frequency", "0.5", "--workers", "1", "--quiet",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                str(scenario),
+                "--experiments",
+                "B",
+                "--levels",
+                "0,1",
+                "--trials",
+                "1",
+                "--tasks",
+                "8",
+                "--frequency",
+                "0.5",
+                "--workers",
+                "1",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert len(list(out.glob("runs/*/summary.json"))) == 2
     assert main(["report", str(out)]) == 0
     assert list(out.glob("*.png"))  # the figures, the imported floor's heat map among them

@@ -34,21 +34,53 @@ L, J, B = CellKind.LANE, CellKind.JUNCTION, CellKind.BAY
 
 BASE: dict[str, Any] = {
     "cells": {
-        "J0a": (0, 1, J), "J0b": (0, 2, J), "J1a": (3, 1, J), "J1b": (3, 2, J),
-        "E1": (1, 1, L), "E2": (2, 1, L), "W1": (1, 2, L), "W2": (2, 2, L),
-        "S1": (1, 3, B), "S2": (2, 3, B), "S3": (1, 0, B), "S4": (2, 0, B),
+        "J0a": (0, 1, J),
+        "J0b": (0, 2, J),
+        "J1a": (3, 1, J),
+        "J1b": (3, 2, J),
+        "E1": (1, 1, L),
+        "E2": (2, 1, L),
+        "W1": (1, 2, L),
+        "W2": (2, 2, L),
+        "S1": (1, 3, B),
+        "S2": (2, 3, B),
+        "S3": (1, 0, B),
+        "S4": (2, 0, B),
     },
     "moves": [
-        ("J0a", "J0b"), ("J0b", "J0a"), ("J1a", "J1b"), ("J1b", "J1a"),
-        ("J0a", "E1"), ("E1", "E2"), ("E2", "J1a"),
-        ("J1b", "W2"), ("W2", "W1"), ("W1", "J0b"),
+        ("J0a", "J0b"),
+        ("J0b", "J0a"),
+        ("J1a", "J1b"),
+        ("J1b", "J1a"),
+        ("J0a", "E1"),
+        ("E1", "E2"),
+        ("E2", "J1a"),
+        ("J1b", "W2"),
+        ("W2", "W1"),
+        ("W1", "J0b"),
     ],
     # name: (kind, access cell); the bay cell has the station's name
-    "stations": {"S1": ("robot", "W1"), "S2": ("robot", "W2"), "S3": ("task", "E1"),
-                 "S4": ("working", "E2")},
+    "stations": {
+        "S1": ("robot", "W1"),
+        "S2": ("robot", "W2"),
+        "S3": ("task", "E1"),
+        "S4": ("working", "E2"),
+    },
     "junctions": [("J0a", "J0b"), ("J1a", "J1b")],
-    "sector": {"J0a": 0, "J0b": 0, "E1": 0, "W1": 0, "S1": 0, "S3": 0,
-               "J1a": 1, "J1b": 1, "E2": 1, "W2": 1, "S2": 1, "S4": 1},
+    "sector": {
+        "J0a": 0,
+        "J0b": 0,
+        "E1": 0,
+        "W1": 0,
+        "S1": 0,
+        "S3": 0,
+        "J1a": 1,
+        "J1b": 1,
+        "E2": 1,
+        "W2": 1,
+        "S2": 1,
+        "S4": 1,
+    },
 }
 
 
@@ -67,20 +99,32 @@ def make(floor: dict[str, Any]) -> Layout:
     counters: dict[str, int] = {}
     for name, (kind, access) in floor["stations"].items():
         moves += [(index[access], index[name]), (index[name], index[access])]
-        stations.append(Station(name, kind, counters.get(kind, 0), name, index[name],
-                                index[access]))
+        stations.append(
+            Station(name, kind, counters.get(kind, 0), name, index[name], index[access])
+        )
         counters[kind] = counters.get(kind, 0) + 1
     junctions = []
     for i, cells in enumerate(floor["junctions"]):
         ids = tuple(index[c] for c in cells)
-        centre = (sum(xy[c][0] + 0.5 for c in ids) / len(ids),
-                  sum(xy[c][1] + 0.5 for c in ids) / len(ids))
+        centre = (
+            sum(xy[c][0] + 0.5 for c in ids) / len(ids),
+            sum(xy[c][1] + 0.5 for c in ids) / len(ids),
+        )
         junctions.append(Junction(i, ids, centre))
     width = max(x for x, _ in xy) + 1
     height = max(y for _, y in xy) + 1
-    return Layout(cell_m=1.0, size_cells=(width, height), xy=xy, kinds=kinds, moves=moves,
-                  stations=stations, junctions=junctions, links=[],
-                  sector_of=[floor["sector"][n] for n in names], name="hand")
+    return Layout(
+        cell_m=1.0,
+        size_cells=(width, height),
+        xy=xy,
+        kinds=kinds,
+        moves=moves,
+        stations=stations,
+        junctions=junctions,
+        links=[],
+        sector_of=[floor["sector"][n] for n in names],
+        name="hand",
+    )
 
 
 def failed(layout: Layout, robots: int = 2) -> dict[str, str]:
@@ -198,8 +242,15 @@ def test_two_entryways_from_one_sector_into_another() -> None:
         del floor["cells"][name], floor["stations"][name], floor["sector"][name]
     floor["cells"].update({"J0c": (0, 0, J), "J1c": (3, 0, J), "F1": (1, 0, L), "F2": (2, 0, L)})
     floor["sector"].update({"J0c": 0, "F1": 0, "J1c": 1, "F2": 1})
-    floor["moves"] += [("J0c", "J0a"), ("J0a", "J0c"), ("J1c", "J1a"), ("J1a", "J1c"),
-                       ("J0c", "F1"), ("F1", "F2"), ("F2", "J1c")]
+    floor["moves"] += [
+        ("J0c", "J0a"),
+        ("J0a", "J0c"),
+        ("J1c", "J1a"),
+        ("J1a", "J1c"),
+        ("J0c", "F1"),
+        ("F1", "F2"),
+        ("F2", "J1c"),
+    ]
     floor["junctions"] = [("J0a", "J0b", "J0c"), ("J1a", "J1b", "J1c")]
     layout = make(floor)
     check = check_single_entryway(layout)

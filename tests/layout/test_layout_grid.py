@@ -122,20 +122,47 @@ def test_lab_start_and_task_stations_exist(lab) -> None:
 
 
 def test_default_names_when_no_areas() -> None:
-    scenario = parse_scenario({"name": "n", "layout": {
-        "floor_m": [20.0, 12.0], "face_cells": 4,
-        "robot": {"blocks": 2, "block_size": 2}, "task": {"blocks": 1, "block_size": 3},
-        "working": {"blocks": 1, "block_size": 1}}, "fleet": {"robots": 1}})
+    scenario = parse_scenario(
+        {
+            "name": "n",
+            "layout": {
+                "floor_m": [20.0, 12.0],
+                "face_cells": 4,
+                "robot": {"blocks": 2, "block_size": 2},
+                "task": {"blocks": 1, "block_size": 3},
+                "working": {"blocks": 1, "block_size": 1},
+            },
+            "fleet": {"robots": 1},
+        }
+    )
     layout = build_layout(scenario)
-    assert sorted(s.name for s in layout.stations) == ["R1.1", "R1.2", "R2.1", "R2.2", "T1.1",
-                                                       "T1.2", "T1.3", "W1.1"]
+    assert sorted(s.name for s in layout.stations) == [
+        "R1.1",
+        "R1.2",
+        "R2.1",
+        "R2.2",
+        "T1.1",
+        "T1.2",
+        "T1.3",
+        "W1.1",
+    ]
 
 
 def test_too_many_blocks_names_layout() -> None:
-    scenario = parse_scenario({"name": "n", "layout": {
-        "floor_m": [20.0, 12.0], "face_cells": 4,
-        "robot": {"blocks": 2, "block_size": 2}, "task": {"blocks": 20, "block_size": 3},
-        "working": {"blocks": 1, "block_size": 1}}, "fleet": {"robots": 1}}, source="f.toml")
+    scenario = parse_scenario(
+        {
+            "name": "n",
+            "layout": {
+                "floor_m": [20.0, 12.0],
+                "face_cells": 4,
+                "robot": {"blocks": 2, "block_size": 2},
+                "task": {"blocks": 20, "block_size": 3},
+                "working": {"blocks": 1, "block_size": 1},
+            },
+            "fleet": {"robots": 1},
+        },
+        source="f.toml",
+    )
     with pytest.raises(InputError) as info:
         build_layout(scenario)
     assert info.value.key == "layout"
@@ -156,13 +183,17 @@ def grid_scenarios(draw) -> dict:
     for kind in STATION_KINDS:
         layout[kind] = {"blocks": draw(st.integers(1, 4)), "block_size": draw(st.integers(1, 12))}
     robot_stations = layout["robot"]["blocks"] * layout["robot"]["block_size"]
-    return {"name": "prop", "layout": layout,
-            "fleet": {"robots": draw(st.integers(1, robot_stations))}}
+    return {
+        "name": "prop",
+        "layout": layout,
+        "fleet": {"robots": draw(st.integers(1, robot_stations))},
+    }
 
 
 # No example database: tests write nothing outside tmp_path.
-@settings(max_examples=30, deadline=None, database=None,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=30, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(grid_scenarios())
 def test_generated_floors_meet_every_criterion(raw: dict) -> None:
     try:

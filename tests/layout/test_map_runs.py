@@ -20,9 +20,11 @@ from whsumo.layout import build_layout, validate_layout
 from whsumo.layout.mapgen import floor_map
 
 FLOORS = {
-    "kiva": (KIVA, 1, {}), "kiva-two-lanes": (KIVA, 2, {}),
+    "kiva": (KIVA, 1, {}),
+    "kiva-two-lanes": (KIVA, 2, {}),
     "sortation": (SORTATION, 1, {"robot_stations": "free"}),
-    "directed": (DIRECTED, 1, {}), "through": (THROUGH, 1, {}),
+    "directed": (DIRECTED, 1, {}),
+    "through": (THROUGH, 1, {}),
 }
 
 
@@ -31,8 +33,9 @@ def scenario_for(tmp_path: Path, name: str, small_grid=None):
         text, lanes, layout = floor_map(build_layout(small_grid)), 1, {}
     else:
         text, lanes, layout = FLOORS[name]
-    return map_scenario(write_map(tmp_path, text, f"{name}.map"), robots=4,
-                        lanes_per_cell=lanes, tasks=10, **layout)
+    return map_scenario(
+        write_map(tmp_path, text, f"{name}.map"), robots=4, lanes_per_cell=lanes, tasks=10, **layout
+    )
 
 
 def assert_clean(summary: dict) -> None:
@@ -60,7 +63,15 @@ def test_sumo(tmp_path: Path, name: str, small_grid) -> None:
 def small_grid():
     from whsumo.config import parse_scenario
 
-    return parse_scenario({"layout": {"floor_m": [10.0, 7.0], "cell_m": 0.5, "face_cells": 4,
-                                      "robot": {"blocks": 2, "block_size": 4},
-                                      "task": {"blocks": 4, "block_size": 4},
-                                      "working": {"blocks": 2, "block_size": 2}}})
+    return parse_scenario(
+        {
+            "layout": {
+                "floor_m": [10.0, 7.0],
+                "cell_m": 0.5,
+                "face_cells": 4,
+                "robot": {"blocks": 2, "block_size": 4},
+                "task": {"blocks": 4, "block_size": 4},
+                "working": {"blocks": 2, "block_size": 2},
+            }
+        }
+    )

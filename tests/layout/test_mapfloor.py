@@ -30,9 +30,11 @@ def test_kiva_style_floor(tmp_path: Path, lanes: int) -> None:
     layout = floor(tmp_path, KIVA, robots=12, lanes_per_cell=lanes)
     assert isinstance(layout, MapLayout)
     text = KIVA.splitlines()[4:]
-    assert counts(layout) == {"robot": sum(r.count("r") for r in text),
-                              "task": sum(r.count("e") for r in text),
-                              "working": sum(r.count("w") for r in text)}
+    assert counts(layout) == {
+        "robot": sum(r.count("r") for r in text),
+        "task": sum(r.count("e") for r in text),
+        "working": sum(r.count("w") for r in text),
+    }
     assert_floor_model(layout)
     assert all(c.ok for c in check_all(layout, 12)), check_all(layout, 12)
     assert layout.dropped == ()
@@ -43,7 +45,8 @@ def test_kiva_style_floor(tmp_path: Path, lanes: int) -> None:
     if lanes == 1:
         assert all(len(j.cells) == 1 for j in layout.junctions)  # one-cell crossings
         assert layout.cell_m == 1.0 and layout.n_cells == sum(
-            r.count(".") + r.count("r") + r.count("e") + r.count("w") for r in text)
+            r.count(".") + r.count("r") + r.count("e") + r.count("w") for r in text
+        )
     else:
         assert all(len(j.cells) == 4 for j in layout.junctions)  # 2 x 2 roundabouts
         assert layout.cell_m == 0.5
@@ -59,9 +62,11 @@ def test_one_way_floor_alternates_parallel_aisles(tmp_path: Path) -> None:
             heading.setdefault(row_a, set()).add(int(layout.x[b]) > int(layout.x[a]))
     inner = sorted(heading)[1:-1]  # the outer rows may be turned by the repair
     assert all(len(heading[r]) == 1 for r in inner)
-    assert [heading[r] for r in inner] == [{True}, {False}] * (len(inner) // 2) + [
-        {True}] * (len(inner) % 2) or [heading[r] for r in inner] == [{False}, {True}] * (
-        len(inner) // 2) + [{False}] * (len(inner) % 2)
+    assert [heading[r] for r in inner] == [{True}, {False}] * (len(inner) // 2) + [{True}] * (
+        len(inner) % 2
+    ) or [heading[r] for r in inner] == [{False}, {True}] * (len(inner) // 2) + [{False}] * (
+        len(inner) % 2
+    )
 
 
 @pytest.mark.parametrize("lanes", [1, 2])
@@ -80,7 +85,7 @@ def test_free_parking_is_needed_without_robot_homes(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         floor(tmp_path, SORTATION)
     assert info.value.key == "layout.robot_stations"
-    assert "robot_stations = \"free\"" in info.value.reason
+    assert 'robot_stations = "free"' in info.value.reason
 
 
 def test_lane_directions_drawn_on_the_map(tmp_path: Path) -> None:
@@ -94,8 +99,10 @@ def test_lane_directions_drawn_on_the_map(tmp_path: Path) -> None:
         r, c = layout.map_position(cell)
         if rows[r][c] in steps and not bays[cell]:
             (nxt,) = [v for v in layout.graph.successors(cell) if not bays[v]]
-            assert (int(layout.x[nxt] - layout.x[cell]), int(layout.y[nxt] - layout.y[cell])) \
-                == steps[rows[r][c]]
+            assert (
+                int(layout.x[nxt] - layout.x[cell]),
+                int(layout.y[nxt] - layout.y[cell]),
+            ) == steps[rows[r][c]]
 
 
 def test_pick_faces_on_the_only_way_through_stay_drivable(tmp_path: Path) -> None:
@@ -112,17 +119,28 @@ def test_pick_faces_on_the_only_way_through_stay_drivable(tmp_path: Path) -> Non
 def test_paper_floor_written_as_a_map_reads_back_the_same(tmp_path: Path, paper) -> None:
     scenario, generated = paper
     path = write_map(tmp_path, floor_map(generated), "paper.map")
-    again = build_layout(parse_scenario({"layout": {"generator": "map", "map": str(path)},
-                                         "fleet": {"robots": scenario.fleet.robots}}))
+    again = build_layout(
+        parse_scenario(
+            {
+                "layout": {"generator": "map", "map": str(path)},
+                "fleet": {"robots": scenario.fleet.robots},
+            }
+        )
+    )
     assert counts(again) == counts(generated)
     assert (again.n_cells, len(again.links), len(again.junctions), len(again.sectors)) == (
-        generated.n_cells, len(generated.links), len(generated.junctions),
-        len(generated.sectors))
+        generated.n_cells,
+        len(generated.links),
+        len(generated.junctions),
+        len(generated.sectors),
+    )
     assert sorted(map(tuple, again.graph.edges)) != [] and {
         (int(again.x[u]), int(again.y[u]), int(again.x[v]), int(again.y[v]))
-        for u, v in again.graph.edges} == {
+        for u, v in again.graph.edges
+    } == {
         (int(generated.x[u]), int(generated.y[u]), int(generated.x[v]), int(generated.y[v]))
-        for u, v in generated.graph.edges}
+        for u, v in generated.graph.edges
+    }
     assert [c.ok for c in check_all(again, 1008)] == [c.ok for c in check_all(generated, 1008)]
     assert [c.name for c in validate_layout(again, scenario)] == list(CRITERIA)
 
@@ -158,22 +176,45 @@ BROKEN = [
     ("unknown-symbol", "@@@@@\n@.x.@\n@ewr@\n@@@@@\n", "line 2:col 3", "unknown symbol 'x'"),
     ("no-task", "@@@@@\n@...@\n@rwr@\n@@@@@\n", "layout.symbols", "no task station"),
     ("no-working", "@@@@@\n@...@\n@rer@\n@@@@@\n", "layout.symbols", "no working station"),
-    ("falls-apart", "@@@@@@@@\n@..@@..@\n@..@@..@\n@re@@w.@\n@@@@@@@@\n", "line 4:col 6",
-     "falls apart into 2 unconnected parts"),
-    ("dead-end-station", "@@@@@@@@@\n@.......@\n@.@@.@@.@\n@.@@.e@.@\n@.@@.@@.@\n"
-     "@.@@@@@.@\n@.......@\n@rrwwwrr@\n@@@@@@@@@\n", None, None),
-    ("arrows-head-on", "@@@@@@\n@.><.@\n@.er.@\n@.w..@\n@@@@@@\n", "line 2:col 3",
-     "point at each other"),
-    ("arrows-both-ways", "@@@@@@@\n@.....@\n@.@@@.@\n@>>>>v@\n@rewv<@\n@@@@@@@\n", "line",
-     "arrows both ways"),
-    ("arrows-trap", "@@@@@@@@@@\n@........@\n@.rrew@@.@\n@.@@@@@@.@\n@........@\n@v@@@@@v@@\n"
-     "@>>>>>>v@@\n@^@@@@@v@@\n@^<<<<<<@@\n@@@@@@@@@@\n", "line", "cannot reach"),
+    (
+        "falls-apart",
+        "@@@@@@@@\n@..@@..@\n@..@@..@\n@re@@w.@\n@@@@@@@@\n",
+        "line 4:col 6",
+        "falls apart into 2 unconnected parts",
+    ),
+    (
+        "dead-end-station",
+        "@@@@@@@@@\n@.......@\n@.@@.@@.@\n@.@@.e@.@\n@.@@.@@.@\n"
+        "@.@@@@@.@\n@.......@\n@rrwwwrr@\n@@@@@@@@@\n",
+        None,
+        None,
+    ),
+    (
+        "arrows-head-on",
+        "@@@@@@\n@.><.@\n@.er.@\n@.w..@\n@@@@@@\n",
+        "line 2:col 3",
+        "point at each other",
+    ),
+    (
+        "arrows-both-ways",
+        "@@@@@@@\n@.....@\n@.@@@.@\n@>>>>v@\n@rewv<@\n@@@@@@@\n",
+        "line",
+        "arrows both ways",
+    ),
+    (
+        "arrows-trap",
+        "@@@@@@@@@@\n@........@\n@.rrew@@.@\n@.@@@@@@.@\n@........@\n@v@@@@@v@@\n"
+        "@>>>>>>v@@\n@^@@@@@v@@\n@^<<<<<<@@\n@@@@@@@@@@\n",
+        "line",
+        "cannot reach",
+    ),
 ]
 
 
 @pytest.mark.parametrize(("case", "text", "key", "reason"), BROKEN, ids=[b[0] for b in BROKEN])
-def test_broken_maps(tmp_path: Path, case: str, text: str, key: str | None,
-                     reason: str | None) -> None:
+def test_broken_maps(
+    tmp_path: Path, case: str, text: str, key: str | None, reason: str | None
+) -> None:
     path = write_map(tmp_path, text)
     if key is None:  # a station only a one-cell dead end reaches: fine with a lane each way
         with pytest.raises(InputError) as info:
@@ -220,12 +261,15 @@ def test_generated_floors_are_unchanged(paper, lab) -> None:
 
 def test_task_file_on_a_map_floor(tmp_path: Path) -> None:
     path = write_map(tmp_path, KIVA)
-    (tmp_path / "orders.csv").write_text("publish,pickup,working\n1,1:5,2:0\n4,03:5,w\n",
-                                         encoding="utf-8")
+    (tmp_path / "orders.csv").write_text(
+        "publish,pickup,working\n1,1:5,2:0\n4,03:5,w\n", encoding="utf-8"
+    )
     scenario_file = tmp_path / "s.toml"
-    scenario_file.write_text(f'[layout]\ngenerator = "map"\nmap = "{path.name}"\n'
-                             '[fleet]\nrobots = 2\n[tasks]\nfile = "orders.csv"\n',
-                             encoding="utf-8")
+    scenario_file.write_text(
+        f'[layout]\ngenerator = "map"\nmap = "{path.name}"\n'
+        '[fleet]\nrobots = 2\n[tasks]\nfile = "orders.csv"\n',
+        encoding="utf-8",
+    )
     scenario = load_scenario(scenario_file)
     layout = build_layout(scenario)
     assert [t.pickup for t in scenario.tasks.fixed] == ["1:5", "3:5"]
@@ -239,13 +283,16 @@ def test_task_file_on_a_map_floor(tmp_path: Path) -> None:
 
 def test_lab_as_fixed_task_file(tmp_path: Path) -> None:
     lab = load_scenario(shipped_scenario("lab"))
-    lines = ["publish,pickup,working"] + [f"{t.publish},{t.pickup},{t.working}"
-                                         for t in lab.tasks.fixed]
+    lines = ["publish,pickup,working"] + [
+        f"{t.publish},{t.pickup},{t.working}" for t in lab.tasks.fixed
+    ]
     (tmp_path / "table1.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
     again = lab.with_overrides(tasks={"fixed": []})
     raw_file = tmp_path / "lab.toml"
-    raw_file.write_text(shipped_scenario("lab").read_text().split("[tasks]")[0]
-                        + '[tasks]\nfile = "table1.csv"\n', encoding="utf-8")
+    raw_file.write_text(
+        shipped_scenario("lab").read_text().split("[tasks]")[0] + '[tasks]\nfile = "table1.csv"\n',
+        encoding="utf-8",
+    )
     from_file = load_scenario(raw_file)
     assert from_file.tasks.fixed == lab.tasks.fixed and again.tasks.fixed == ()
     build_layout(from_file)

@@ -19,8 +19,11 @@ def test_import_kiva_style_map(tmp_path: Path) -> None:
     path = write_map(tmp_path / "floors", KIVA)
     report = import_map(path, scenario_path=tmp_path / "kiva.toml")
     assert report.map_format == "kiva"
-    assert report.stations == {"robot": KIVA.count("r"), "task": KIVA.count("e"),
-                               "working": KIVA.count("w")}
+    assert report.stations == {
+        "robot": KIVA.count("r"),
+        "task": KIVA.count("e"),
+        "working": KIVA.count("w"),
+    }
     assert report.scenario.fleet.robots == 36  # the Kiva header's agents
     assert all(c.ok for c in report.criteria)
     assert report.lanes == len(report.layout.links) and report.dropped == ()
@@ -42,8 +45,9 @@ def test_import_open_floor_parks_robots_in_free_cells(tmp_path: Path) -> None:
 
 
 def test_import_with_symbols_and_two_lanes(tmp_path: Path) -> None:
-    report = import_map(write_map(tmp_path, KIVA), symbols={"e": "working", "w": "task"},
-                        lanes_per_cell=2, robots=4)
+    report = import_map(
+        write_map(tmp_path, KIVA), symbols={"e": "working", "w": "task"}, lanes_per_cell=2, robots=4
+    )
     assert report.stations["working"] == KIVA.count("e")
     assert '"e" = "working"' in report.scenario_toml
     assert report.scenario.layout.lanes_per_cell == 2
@@ -55,11 +59,14 @@ def test_import_too_many_robots_fails_c1_in_the_report(tmp_path: Path) -> None:
     assert [c.name for c in report.criteria if not c.ok] == ["C1"]
 
 
-@pytest.mark.parametrize(("symbols", "text", "source", "key"), [
-    ({"rr": "robot"}, KIVA, "--symbols", "layout.symbols.rr"),
-    ({"r": "pod"}, KIVA, "--symbols", "layout.symbols.r"),
-    ({}, KIVA.replace("e", "x", 1), "floor.map", "line 6:col 6"),
-])
+@pytest.mark.parametrize(
+    ("symbols", "text", "source", "key"),
+    [
+        ({"rr": "robot"}, KIVA, "--symbols", "layout.symbols.rr"),
+        ({"r": "pod"}, KIVA, "--symbols", "layout.symbols.r"),
+        ({}, KIVA.replace("e", "x", 1), "floor.map", "line 6:col 6"),
+    ],
+)
 def test_import_errors(tmp_path: Path, symbols: dict, text: str, source: str, key: str) -> None:
     with pytest.raises(InputError) as info:
         import_map(write_map(tmp_path, text), symbols=symbols)

@@ -11,10 +11,17 @@ from whsumo.layout.orient import OrientationError, chains, line_directions, orie
 
 def grid_edges(rows: list[int], cols: list[int], height: int, width: int):
     """A street grid: full rows and columns of cells."""
-    cells = {(r, c) for r in rows for c in range(width)} | {(r, c) for c in cols
-                                                             for r in range(height)}
-    return sorted({tuple(sorted((a, b))) for a in cells for b in
-                   ((a[0] + 1, a[1]), (a[0], a[1] + 1)) if b in cells})
+    cells = {(r, c) for r in rows for c in range(width)} | {
+        (r, c) for c in cols for r in range(height)
+    }
+    return sorted(
+        {
+            tuple(sorted((a, b)))
+            for a in cells
+            for b in ((a[0] + 1, a[1]), (a[0], a[1] + 1))
+            if b in cells
+        }
+    )
 
 
 def strongly_connected(oriented) -> bool:
@@ -40,12 +47,17 @@ def test_chains_split_at_branch_cells() -> None:
     assert len(found[0].cells) - 1 == len(edges)
     t_edges = grid_edges([0, 4], [0, 2, 4], 5, 5)
     ends = {c.ends for c in chains(t_edges)}
-    assert all(e in {(0, 2), (4, 2)} or e in {(0, 0), (0, 4), (4, 0), (4, 4)}
-               for pair in ends for e in pair)
+    assert all(
+        e in {(0, 2), (4, 2)} or e in {(0, 0), (0, 4), (4, 0), (4, 4)}
+        for pair in ends
+        for e in pair
+    )
 
 
-@pytest.mark.parametrize(("rows", "cols"), [([0, 4, 8], [0, 3, 6, 9]), ([0, 4, 8, 12, 16], [0, 5]),
-                                            ([0, 2, 4], [0, 2, 4, 6, 8])])
+@pytest.mark.parametrize(
+    ("rows", "cols"),
+    [([0, 4, 8], [0, 3, 6, 9]), ([0, 4, 8, 12, 16], [0, 5]), ([0, 2, 4], [0, 2, 4, 6, 8])],
+)
 def test_any_street_grid_becomes_strongly_connected(rows: list[int], cols: list[int]) -> None:
     edges = grid_edges(rows, cols, max(rows) + 1, max(cols) + 1)
     row_dir, col_dir = line_directions(rows), line_directions(cols, first=1)
@@ -73,9 +85,14 @@ def test_fixed_directions_are_kept_or_refused() -> None:
     ring = {frozenset(((0, 0), (0, 1))): ((0, 1), (0, 0))}
     oriented = orient(edges, lambda a, b: 1, ring)
     assert strongly_connected(oriented)
-    assert any(ch.cells[:2] == ((0, 1), (0, 0)) or ((0, 1), (0, 0)) in zip(
-        ch.cells, ch.cells[1:], strict=False) for ch in oriented)
-    clash = {frozenset(((0, 0), (0, 1))): ((0, 0), (0, 1)),
-             frozenset(((0, 1), (0, 2))): ((0, 2), (0, 1))}
+    assert any(
+        ch.cells[:2] == ((0, 1), (0, 0))
+        or ((0, 1), (0, 0)) in zip(ch.cells, ch.cells[1:], strict=False)
+        for ch in oriented
+    )
+    clash = {
+        frozenset(((0, 0), (0, 1))): ((0, 0), (0, 1)),
+        frozenset(((0, 1), (0, 2))): ((0, 2), (0, 1)),
+    }
     with pytest.raises(OrientationError, match="arrows both ways"):
         orient(edges, lambda a, b: 1, clash)

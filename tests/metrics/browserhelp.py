@@ -27,12 +27,16 @@ def find_chromium() -> tuple[str, str] | str:
     except ImportError:
         return "selenium is not installed (pip install -e '.[test]')"
     browser = os.environ.get("WHSUMO_CHROMIUM") or next(
-        (p for p in map(shutil.which, BROWSERS) if p), None)
+        (p for p in map(shutil.which, BROWSERS) if p), None
+    )
     driver = os.environ.get("WHSUMO_CHROMEDRIVER") or next(
-        (p for p in map(shutil.which, DRIVERS) if p), None)
+        (p for p in map(shutil.which, DRIVERS) if p), None
+    )
     if browser is None or driver is None:
-        return ("chromium and chromedriver not found (apt-get install chromium "
-                "chromium-driver, as .ci/run does)")
+        return (
+            "chromium and chromedriver not found (apt-get install chromium "
+            "chromium-driver, as .ci/run does)"
+        )
     return browser, driver
 
 
@@ -44,11 +48,21 @@ def open_chromium(browser: str, driver: str, profile: Path | None = None):
     profile = profile or Path(tempfile.mkdtemp(prefix="whsumo-chromium-"))
     options = webdriver.ChromeOptions()
     options.binary_location = browser
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage",
-                 "--hide-scrollbars", "--force-device-scale-factor=1",
-                 f"--window-size={WINDOW[0]},{WINDOW[1]}", f"--user-data-dir={profile}"):
+    for flag in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--disable-dev-shm-usage",
+        "--hide-scrollbars",
+        "--force-device-scale-factor=1",
+        f"--window-size={WINDOW[0]},{WINDOW[1]}",
+        f"--user-data-dir={profile}",
+    ):
         options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     # An explicit driver path keeps selenium from looking one up on the network.
@@ -61,7 +75,9 @@ def wait_ready(session, timeout_s: float = 60.0) -> None:
 
     WebDriverWait(session, timeout_s, poll_frequency=0.05).until(
         lambda s: s.execute_script(
-            "const v = window.whsumoViewer; return v && (v.ready || v.error !== null);"))
+            "const v = window.whsumoViewer; return v && (v.ready || v.error !== null);"
+        )
+    )
     error = session.execute_script("return window.whsumoViewer.error;")
     if error:
         raise AssertionError(f"the viewer failed: {error}")
@@ -77,7 +93,7 @@ def screenshot(session) -> np.ndarray:
 
 def hex_rgb(colour: str) -> tuple[int, int, int]:
     colour = colour.lstrip("#")
-    return tuple(int(colour[i:i + 2], 16) for i in (0, 2, 4))
+    return tuple(int(colour[i : i + 2], 16) for i in (0, 2, 4))
 
 
 def expected_codes(data, frame: int) -> np.ndarray:

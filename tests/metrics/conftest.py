@@ -14,9 +14,26 @@ from whsumo.cli import main
 def sweep_dir(tiny_file: Path, tmp_path_factory) -> Path:
     """Experiments A (frequencies 1, 2) and B (levels 0, 1) with 2 trials and the baseline."""
     out = tmp_path_factory.mktemp("sweep")
-    code = main(["sweep", str(tiny_file), "--out", str(out), "--frequencies", "1,2",
-                 "--levels", "0,1", "--frequency", "2", "--trials", "2", "--baseline",
-                 "--workers", "1", "--quiet"])
+    code = main(
+        [
+            "sweep",
+            str(tiny_file),
+            "--out",
+            str(out),
+            "--frequencies",
+            "1,2",
+            "--levels",
+            "0,1",
+            "--frequency",
+            "2",
+            "--trials",
+            "2",
+            "--baseline",
+            "--workers",
+            "1",
+            "--quiet",
+        ]
+    )
     assert code == 0
     return out
 

@@ -39,14 +39,19 @@ def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, c
     assert "report.html" in capsys.readouterr().out
     report = write_report(sweep_dir)
     images = _assert_figures(sweep_dir, report)
-    assert set(images) == {"fig_A_vs_frequency.png", "fig_A_floor_heat.png",
-                           "fig_B_vs_level.png", "fig_B_floor_heat.png"}
+    assert set(images) == {
+        "fig_A_vs_frequency.png",
+        "fig_A_floor_heat.png",
+        "fig_B_vs_level.png",
+        "fig_B_floor_heat.png",
+    }
     text = report.markdown.read_text()
     assert "heat-aware vs shortest-path baseline" in text
     assert text.count("Experiment A") >= 2 and "Safety per run" in text
-    safety = text[text.index("## Safety per run"):]
-    rows = [line for line in safety.splitlines() if line.startswith("| A-") or
-            line.startswith("| B-")]
+    safety = text[text.index("## Safety per run") :]
+    rows = [
+        line for line in safety.splitlines() if line.startswith("| A-") or line.startswith("| B-")
+    ]
     assert len(rows) == 16  # 2 points x 2 trials x 2 variants x 2 experiments
     assert all("| finished | n.a. | n.a. | n.a. | 0 | 0 | 0 |" in row for row in rows)
     assert not report.notes  # every run has its sector_heat.csv
@@ -65,7 +70,8 @@ def test_sweep_report_names_failed_runs(sweep_dir, tmp_path):
     stuck = lines[2].split(",")
     stuck[header.index("outcome")] = "deadlock"
     (copy / "results.csv").write_text(
-        "\n".join([lines[0], ",".join(cells), ",".join(stuck), *lines[3:]]) + "\n")
+        "\n".join([lines[0], ",".join(cells), ",".join(stuck), *lines[3:]]) + "\n"
+    )
     report = write_report(copy)
     text = report.markdown.read_text()
     assert "14 finished every task, 2 did not" in text and "RuntimeError: boom" in text
@@ -103,8 +109,11 @@ def test_floor_heat_takes_per_sector_arrays(tiny_file, tmp_path):
     layout = build_layout(load_scenario(tiny_file))
     n = len(layout.sectors)
     mean = np.linspace(0.0, 0.5, n)
-    path = plots.floor_heat(tmp_path / "floor.png", layout,
-                            [("mean", mean), ("peak", 2 * mean), ("stations only", None)])
+    path = plots.floor_heat(
+        tmp_path / "floor.png",
+        layout,
+        [("mean", mean), ("peak", 2 * mean), ("stations only", None)],
+    )
     assert path.read_bytes()[:8] == PNG_SIGNATURE
     assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
 
@@ -114,7 +123,7 @@ def test_floor_heat_takes_per_sector_arrays(tiny_file, tmp_path):
 
 def _table_after(text: str, marker: str) -> list[list[str]]:
     """The first Markdown table after `marker`, as rows of cells (header first)."""
-    lines = text[text.index(marker):].splitlines()
+    lines = text[text.index(marker) :].splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("|"))
     rows = []
     for line in lines[start:]:
@@ -157,9 +166,14 @@ def test_cal_time_is_in_milliseconds_and_every_index_header_has_its_unit(sweep_d
     rows = [r for r in table[1:] if r[0] == "heat-aware"]
     from whsumo.metrics.report import read_results_csv
 
-    results = [r for r in read_results_csv(copy / "results.csv")
-               if r["experiment"] == "A" and r["variant"] == "heat"
-               and r["frequency"] == float(rows[0][1]) and r["level"] == int(rows[0][2])]
+    results = [
+        r
+        for r in read_results_csv(copy / "results.csv")
+        if r["experiment"] == "A"
+        and r["variant"] == "heat"
+        and r["frequency"] == float(rows[0][1])
+        and r["level"] == int(rows[0][2])
+    ]
     mean_ms = 1000 * np.mean([r["ave_cal_time"] for r in results])
     shown = float(rows[0][column].split(" ± ")[0])
     assert shown == pytest.approx(mean_ms, rel=1e-3)

@@ -48,16 +48,46 @@ def test_plain_np_load_reads_every_key_without_pickle(saved, layout):
     with np.load(path, allow_pickle=False) as data:
         keys = set(data.files)
         arrays = {k: data[k] for k in keys}
-    assert {"format", "steps", "x_cm", "y_cm", "heading", "state", "flags", "task",
-            "sector_heat", *COUNTERS, "cell_m", "floor_m", "cell_xy", "cell_kind",
-            "cell_sector", "moves", "station_cell", "station_kind", "station_name",
-            "task_pickup", "task_working", "task_published", "task_assigned", "task_picked",
-            "task_finished", "state_names", "xy_unit_m"} <= keys
+    assert {
+        "format",
+        "steps",
+        "x_cm",
+        "y_cm",
+        "heading",
+        "state",
+        "flags",
+        "task",
+        "sector_heat",
+        *COUNTERS,
+        "cell_m",
+        "floor_m",
+        "cell_xy",
+        "cell_kind",
+        "cell_sector",
+        "moves",
+        "station_cell",
+        "station_kind",
+        "station_name",
+        "task_pickup",
+        "task_working",
+        "task_published",
+        "task_assigned",
+        "task_picked",
+        "task_finished",
+        "state_names",
+        "xy_unit_m",
+    } <= keys
     t, n = 121, 8
     assert int(arrays["format"]) == 1
     assert arrays["steps"].dtype == np.int32 and list(arrays["steps"]) == list(range(t))
-    for key, dtype in (("x_cm", np.uint16), ("y_cm", np.uint16), ("heading", np.uint8),
-                       ("state", np.uint8), ("flags", np.uint8), ("task", np.int32)):
+    for key, dtype in (
+        ("x_cm", np.uint16),
+        ("y_cm", np.uint16),
+        ("heading", np.uint8),
+        ("state", np.uint8),
+        ("flags", np.uint8),
+        ("task", np.int32),
+    ):
         assert arrays[key].dtype == dtype and arrays[key].shape == (t, n), key
     assert arrays["sector_heat"].shape == (t, len(layout.sectors))
     assert arrays["sector_heat"].dtype == np.uint8
@@ -86,18 +116,25 @@ def test_floor_arrays_are_the_layout(saved, layout):
 def test_positions_are_the_cells_the_robots_drove_on(saved, layout):
     data = load_trajectory(saved[2])
     assert data["xy_unit_m"] == pytest.approx(0.01)
-    centres = {(round((x + 0.5) * layout.cell_m, 2), round((y + 0.5) * layout.cell_m, 2))
-               for x, y in zip(layout.x, layout.y, strict=True)}
-    road = {c for c, k in zip(range(layout.n_cells), layout.kind, strict=True)
-            if k != CellKind.BAY}
-    road_centres = {(round((layout.x[c] + 0.5) * layout.cell_m, 2),
-                     round((layout.y[c] + 0.5) * layout.cell_m, 2)) for c in road}
+    centres = {
+        (round((x + 0.5) * layout.cell_m, 2), round((y + 0.5) * layout.cell_m, 2))
+        for x, y in zip(layout.x, layout.y, strict=True)
+    }
+    road = {c for c, k in zip(range(layout.n_cells), layout.kind, strict=True) if k != CellKind.BAY}
+    road_centres = {
+        (
+            round((layout.x[c] + 0.5) * layout.cell_m, 2),
+            round((layout.y[c] + 0.5) * layout.cell_m, 2),
+        )
+        for c in road
+    }
     for frame in (0, 60, 120):
         places = [tuple(round(v, 2) for v in p) for p in positions_m(data, frame)]
         assert set(places) <= road_centres <= centres
         assert len(set(places)) == len(places)  # never two robots in one cell
     moved = np.any(data["x_cm"][1:] != data["x_cm"][:-1]) or np.any(
-        data["y_cm"][1:] != data["y_cm"][:-1])
+        data["y_cm"][1:] != data["y_cm"][:-1]
+    )
     assert moved
 
 
@@ -106,14 +143,28 @@ def test_values_are_packed_as_documented(layout, tmp_path):
     heading = np.array([0.0, math.pi / 2, -math.pi / 2, 2 * math.pi - 1e-9])
     heat = np.zeros(len(layout.sectors))
     heat[:3] = [0.5, 1.0, 1.7]  # above full scale is clipped
-    recorder.add(0, np.array([0.0, 1.234, 29.99, 15.0]), np.array([0.0, 2.0, 17.99, 0.005]),
-                 heading, np.array([0, 1, 3, 5]), np.array([0, 1, 2, 6]),
-                 np.array([-1, 0, 3, -1]), heat,
-                 _counters(tasks_waiting=4, tasks_in_progress=2, tasks_finished=1, delayed=1,
-                           offline=1))
-    path = recorder.save(tmp_path / "t.npz", tasks={
-        "task_pickup": [2, 3], "task_working": [5, -1], "task_published": [0, 1],
-        "task_assigned": [0, -1], "task_picked": [-1, -1], "task_finished": [-1, -1]})
+    recorder.add(
+        0,
+        np.array([0.0, 1.234, 29.99, 15.0]),
+        np.array([0.0, 2.0, 17.99, 0.005]),
+        heading,
+        np.array([0, 1, 3, 5]),
+        np.array([0, 1, 2, 6]),
+        np.array([-1, 0, 3, -1]),
+        heat,
+        _counters(tasks_waiting=4, tasks_in_progress=2, tasks_finished=1, delayed=1, offline=1),
+    )
+    path = recorder.save(
+        tmp_path / "t.npz",
+        tasks={
+            "task_pickup": [2, 3],
+            "task_working": [5, -1],
+            "task_published": [0, 1],
+            "task_assigned": [0, -1],
+            "task_picked": [-1, -1],
+            "task_finished": [-1, -1],
+        },
+    )
     data = load_trajectory(path)
     assert list(data["x_cm"][0]) == [0, 123, 2999, 1500]
     assert list(data["y_cm"][0]) == [0, 200, 1799, 0]  # 0.5 cm rounds to even
@@ -129,8 +180,12 @@ def test_values_are_packed_as_documented(layout, tmp_path):
 def test_task_objects_become_arrays_with_minus_one_for_not_happened(saved):
     _, tasks, path = saved
     data = load_trajectory(path)
-    for key, attr in (("task_published", "published"), ("task_assigned", "assigned"),
-                      ("task_finished", "finished"), ("task_pickup", "pickup")):
+    for key, attr in (
+        ("task_published", "published"),
+        ("task_assigned", "assigned"),
+        ("task_finished", "finished"),
+        ("task_pickup", "pickup"),
+    ):
         expected = [-1 if getattr(t, attr) is None else getattr(t, attr) for t in tasks]
         assert list(data[key]) == expected
     assert (data["task_finished"] == -1).any()  # some tasks were still on their way
@@ -156,9 +211,16 @@ def test_large_floors_take_a_coarser_unit_so_they_still_fit():
 
 def test_recorder_refuses_wrong_shapes_and_steps(layout):
     recorder = TrajectoryRecorder(layout, 2)
-    ok = dict(x_m=np.zeros(2), y_m=np.zeros(2), heading_rad=np.zeros(2), state=np.zeros(2),
-              flags=np.zeros(2), task=np.zeros(2), sector_heat=np.zeros(len(layout.sectors)),
-              counters=_counters())
+    ok = dict(
+        x_m=np.zeros(2),
+        y_m=np.zeros(2),
+        heading_rad=np.zeros(2),
+        state=np.zeros(2),
+        flags=np.zeros(2),
+        task=np.zeros(2),
+        sector_heat=np.zeros(len(layout.sectors)),
+        counters=_counters(),
+    )
     recorder.add(0, **ok)
     with pytest.raises(ValueError, match="steps must increase"):
         recorder.add(0, **ok)

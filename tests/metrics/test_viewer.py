@@ -40,8 +40,9 @@ def run(tiny_file, tmp_path_factory):
     folder = tmp_path_factory.mktemp("viewer") / "run"
     folder.mkdir()
     recorder.save(folder / "trajectory.npz", tasks=tasks)
-    (folder / "summary.json").write_text(json.dumps(
-        {"engine": "discrete", "seed": 11, "config": {"name": "tiny"}}))
+    (folder / "summary.json").write_text(
+        json.dumps({"engine": "discrete", "seed": 11, "config": {"name": "tiny"}})
+    )
     page = write_viewer(folder)
     return folder, page, load_trajectory(folder / "trajectory.npz")
 
@@ -50,7 +51,7 @@ def _unpack(page: str) -> tuple[dict, bytes]:
     blob = re.search(r'id="whsumo-data">([^<]*)</script>', page).group(1)
     raw = zlib.decompress(base64.b64decode(blob))
     n = int.from_bytes(raw[:4], "little")
-    return json.loads(raw[8:8 + n]), raw
+    return json.loads(raw[8 : 8 + n]), raw
 
 
 def test_page_is_one_file_that_fetches_nothing(run):
@@ -89,8 +90,11 @@ def test_positions_that_wrap_around_survive_the_difference_coding(run):
     data = dict(run[2])
     data["x_cm"] = data["x_cm"].copy()
     data["x_cm"][:, 0] = np.where(np.arange(len(data["x_cm"])) % 2, 65535, 0)
-    header, raw = _unpack(base64.b64encode(zlib.compress(pack(data))).decode().join(
-        ['id="whsumo-data">', "</script>"]))
+    header, raw = _unpack(
+        base64.b64encode(zlib.compress(pack(data)))
+        .decode()
+        .join(['id="whsumo-data">', "</script>"])
+    )
     spec = header["arrays"]["x"]
     diffs = np.frombuffer(raw, np.uint16, int(np.prod(spec["shape"])), spec["offset"])
     sums = np.cumsum(diffs.reshape(spec["shape"]), axis=1, dtype=np.uint16)
@@ -157,9 +161,12 @@ def test_the_floor_shows_stations_by_kind_and_nothing_off_the_floor(page, run):
     view = page.execute_script("return window.whsumoViewer.transform();")
     image = screenshot(page)
     cell_m = float(data["cell_m"])
-    occupied = {(int(x), int(y)) for x, y in zip(data["x_cm"][0] // (100 * cell_m),
-                                                  data["y_cm"][0] // (100 * cell_m),
-                                                  strict=True)}
+    occupied = {
+        (int(x), int(y))
+        for x, y in zip(
+            data["x_cm"][0] // (100 * cell_m), data["y_cm"][0] // (100 * cell_m), strict=True
+        )
+    }
     seen = {}
     for cell, kind in zip(data["station_cell"], data["station_kind"], strict=True):
         cx, cy = data["cell_xy"][cell]
@@ -202,7 +209,8 @@ def test_play_advances_and_pause_stops(page):
     start = page.execute_script("return window.whsumoViewer.seek(10);")["frame"]
     page.find_element(By.ID, "play").click()
     WebDriverWait(page, 30).until(
-        lambda s: s.execute_script("return window.whsumoViewer.frame().frame;") > start + 2)
+        lambda s: s.execute_script("return window.whsumoViewer.frame().frame;") > start + 2
+    )
     page.find_element(By.ID, "play").click()
     paused = page.execute_script("return window.whsumoViewer.frame();")
     assert not paused["playing"]
@@ -228,8 +236,11 @@ def test_clicking_a_robot_shows_its_id_state_task_and_stations(page, run):
     data = run[2]
     frame = None
     for step in range(40, STEPS):
-        carriers = [r for r in range(ROBOTS) if data["task"][step, r] >= 0
-                    and isolated(data, step, r, 2 * float(data["cell_m"]))]
+        carriers = [
+            r
+            for r in range(ROBOTS)
+            if data["task"][step, r] >= 0 and isolated(data, step, r, 2 * float(data["cell_m"]))
+        ]
         if carriers:
             frame, robot = step, carriers[0]
             break
@@ -238,11 +249,13 @@ def test_clicking_a_robot_shows_its_id_state_task_and_stations(page, run):
     where = page.execute_script(f"return window.whsumoViewer.robotPixel({robot});")
     body = page.find_element(By.TAG_NAME, "body")
     ActionChains(page).move_to_element_with_offset(
-        body, int(where["x"] - body.size["width"] / 2),
-        int(where["y"] - body.size["height"] / 2)).click().perform()
+        body, int(where["x"] - body.size["width"] / 2), int(where["y"] - body.size["height"] / 2)
+    ).click().perform()
     assert page.execute_script("return window.whsumoViewer.selected();") == robot
-    text = {n: page.find_element(By.ID, f"r-{n}").text
-            for n in ("robot", "state", "task", "pickup", "working")}
+    text = {
+        n: page.find_element(By.ID, f"r-{n}").text
+        for n in ("robot", "state", "task", "pickup", "working")
+    }
     task = int(data["task"][frame, robot])
     names = data["station_name"]
     assert text["robot"] == str(robot)
@@ -272,11 +285,19 @@ def test_heat_overlay_tints_a_hot_sector(page, run):
     page.execute_script(f"window.whsumoViewer.seekFrame({frame});")
     view = page.execute_script("return window.whsumoViewer.transform();")
     cell_m = float(data["cell_m"])
-    taken = {(int(x), int(y)) for x, y in zip(data["x_cm"][frame] // (100 * cell_m),
-                                              data["y_cm"][frame] // (100 * cell_m),
-                                              strict=True)}
-    cells = [c for c in np.flatnonzero(data["cell_sector"] == sector)
-             if tuple(data["cell_xy"][c]) not in taken and data["cell_kind"][c] == 0]
+    taken = {
+        (int(x), int(y))
+        for x, y in zip(
+            data["x_cm"][frame] // (100 * cell_m),
+            data["y_cm"][frame] // (100 * cell_m),
+            strict=True,
+        )
+    }
+    cells = [
+        c
+        for c in np.flatnonzero(data["cell_sector"] == sector)
+        if tuple(data["cell_xy"][c]) not in taken and data["cell_kind"][c] == 0
+    ]
     cx, cy = (data["cell_xy"][cells[0]] + 0.5) * cell_m
     x = view["ox"] + cx * view["scale"]
     y = view["oy"] + (view["floorH"] - cy) * view["scale"]

@@ -13,8 +13,13 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 def robot_for(cell_m: float) -> dict[str, float]:
     """A robot body and drive scaled to a cell: 0.8 cell long, one cell per second."""
-    return {"length_m": 0.8 * cell_m, "width_m": 0.6 * cell_m, "max_speed": cell_m,
-            "accel": cell_m, "decel": 1.5 * cell_m}
+    return {
+        "length_m": 0.8 * cell_m,
+        "width_m": 0.6 * cell_m,
+        "max_speed": cell_m,
+        "accel": cell_m,
+        "decel": 1.5 * cell_m,
+    }
 
 
 def small_grid(**layout) -> Scenario:
@@ -22,10 +27,15 @@ def small_grid(**layout) -> Scenario:
     raw = {
         "name": "small",
         "seed": 7,
-        "layout": {"floor_m": [10.0, 7.0], "cell_m": 0.5, "face_cells": 4,
-                   "robot": {"blocks": 2, "block_size": 4},
-                   "task": {"blocks": 4, "block_size": 4},
-                   "working": {"blocks": 2, "block_size": 2}, **layout},
+        "layout": {
+            "floor_m": [10.0, 7.0],
+            "cell_m": 0.5,
+            "face_cells": 4,
+            "robot": {"blocks": 2, "block_size": 4},
+            "task": {"blocks": 4, "block_size": 4},
+            "working": {"blocks": 2, "block_size": 2},
+            **layout,
+        },
         "fleet": {"robots": 5},
         "robot": robot_for(layout.get("cell_m", 0.5)),
         "tasks": {"count": 3},
@@ -36,5 +46,9 @@ def small_grid(**layout) -> Scenario:
 
 def run_sumo(sumocfg: Path, *extra: str, timeout: float = 120) -> subprocess.CompletedProcess:
     """Run the packaged sumo binary on `sumocfg`; returns the finished process (not checked)."""
-    return subprocess.run([str(sumo_binary("sumo")), "-c", str(sumocfg), *extra],
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [str(sumo_binary("sumo")), "-c", str(sumocfg), *extra],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )

@@ -26,11 +26,15 @@ def _no_leftovers(parent: Path) -> bool:
 
 def _break_netconvert(monkeypatch, how: str) -> None:
     if how == "missing binary":
-        monkeypatch.setattr(netconvert_module, "sumo_binary",
-                            lambda name: Path("/nonexistent/bin/netconvert"))
+        monkeypatch.setattr(
+            netconvert_module, "sumo_binary", lambda name: Path("/nonexistent/bin/netconvert")
+        )
     else:
-        monkeypatch.setattr(netconvert_module, "NETCONVERT_OPTIONS",
-                            [*netconvert_module.NETCONVERT_OPTIONS, ("no-such-option", "1")])
+        monkeypatch.setattr(
+            netconvert_module,
+            "NETCONVERT_OPTIONS",
+            [*netconvert_module.NETCONVERT_OPTIONS, ("no-such-option", "1")],
+        )
 
 
 @pytest.mark.parametrize("how", ["missing binary", "invalid option"])

@@ -63,12 +63,14 @@ def test_lanes_cover_exactly_their_cells(exported, exported_net):
         first, last = layout.centre_m(link.cells[0]), layout.centre_m(link.cells[-1])
         start, end = lane.getShape()[0], lane.getShape()[-1]
         # The lane starts half a cell before its first cell centre, on the same row/column.
-        direction = ((last[0] - first[0]) / max(len(link.cells) - 1, 1),
-                     (last[1] - first[1]) / max(len(link.cells) - 1, 1))
-        assert start[0] == pytest.approx(first[0] - direction[0] / 2 if len(link.cells) > 1
-                                         else start[0], abs=1e-3)
-        assert abs(start[0] - first[0]) + abs(start[1] - first[1]) == pytest.approx(c / 2,
-                                                                                     abs=1e-3)
+        direction = (
+            (last[0] - first[0]) / max(len(link.cells) - 1, 1),
+            (last[1] - first[1]) / max(len(link.cells) - 1, 1),
+        )
+        assert start[0] == pytest.approx(
+            first[0] - direction[0] / 2 if len(link.cells) > 1 else start[0], abs=1e-3
+        )
+        assert abs(start[0] - first[0]) + abs(start[1] - first[1]) == pytest.approx(c / 2, abs=1e-3)
         assert abs(end[0] - last[0]) + abs(end[1] - last[1]) == pytest.approx(c / 2, abs=1e-3)
 
 
@@ -88,11 +90,13 @@ def test_every_turn_and_the_u_turn_exist(exported, exported_net):
     for link in layout.links:
         edge = exported_net.getEdge(edge_id(link.id))
         reachable = {e.getID() for e in edge.getOutgoing()}
-        expected = {edge_id(other.id) for other in layout.links
-                    if other.from_junction == link.to_junction}
+        expected = {
+            edge_id(other.id) for other in layout.links if other.from_junction == link.to_junction
+        }
         assert reachable == expected
-        assert any(e.getToNode().getID() == node_id(link.from_junction)
-                   for e in edge.getOutgoing())  # the U-turn back along the street
+        assert any(
+            e.getToNode().getID() == node_id(link.from_junction) for e in edge.getOutgoing()
+        )  # the U-turn back along the street
 
 
 def test_netconvert_reports_no_warnings(exported):
@@ -113,25 +117,26 @@ def test_every_station_is_an_off_road_parking_area_at_its_access_cell(exported, 
         link = int(layout.link_of[station.access])
         assert area.get("lane") == lane_id(link)
         lane = exported_net.getLane(area.get("lane"))
-        expected = polygonOffsetWithMinimumDistanceToPoint(layout.centre_m(station.access),
-                                                           lane.getShape())
+        expected = polygonOffsetWithMinimumDistanceToPoint(
+            layout.centre_m(station.access), lane.getShape()
+        )
         centre = 0.5 * (float(area.get("startPos")) + float(area.get("endPos")))
         assert abs(centre - expected) <= layout.cell_m / 2
 
 
 def test_sector_polygons_outline_their_cells(exported):
     _, layout, result = exported
-    polys = {p.get("id"): p for p in _additional(result).iter("poly")
-             if p.get("type") == "sector"}
+    polys = {p.get("id"): p for p in _additional(result).iter("poly") if p.get("type") == "sector"}
     assert len(polys) == len(layout.sectors) == result.sectors
     for sector in layout.sectors:
         poly = polys[sector_poly_id(sector.id)]
         assert poly.get("type") == "sector" and poly.get("fill") == "false"
         assert int(poly.get("layer")) > 0  # above the roads: outlines show everywhere
         points = [tuple(map(float, p.split(","))) for p in poly.get("shape").split()]
-        area = 0.5 * abs(sum(ax * by - bx * ay for (ax, ay), (bx, by)
-                             in zip(points, points[1:], strict=False)))
-        assert area == pytest.approx(len(sector.cells) * layout.cell_m ** 2)
+        area = 0.5 * abs(
+            sum(ax * by - bx * ay for (ax, ay), (bx, by) in zip(points, points[1:], strict=False))
+        )
+        assert area == pytest.approx(len(sector.cells) * layout.cell_m**2)
 
 
 def test_every_bay_has_a_square_in_its_kinds_colour(exported):
@@ -200,7 +205,8 @@ def test_start_stations_spread_and_named(lab_scenario):
     layout = build_layout(spread)
     pool = sorted(layout.stations_of_kind("robot"), key=lambda s: s.index)
     assert [s.index for s in start_stations(layout, spread)] == [
-        (i * len(pool)) // 3 for i in range(3)]
+        (i * len(pool)) // 3 for i in range(3)
+    ]
 
 
 def test_routes_park_one_vehicle_per_robot(exported):
@@ -225,8 +231,12 @@ def test_sumocfg_keeps_the_rules(exported):
     assert float(options["step-length"]) == scenario.sim.step_length_s
     assert options["seed"] == str(sumo_seed(scenario.seed))  # SUMO's seed: a 31-bit int
     assert float(options["end"]) == scenario.sim.max_steps * scenario.sim.control_step_s
-    for name in (options["net-file"], options["route-files"], options["gui-settings-file"],
-                 *options["additional-files"].split(",")):
+    for name in (
+        options["net-file"],
+        options["route-files"],
+        options["gui-settings-file"],
+        *options["additional-files"].split(","),
+    ):
         assert (result.directory / name).is_file()
     manifest = json.loads((result.directory / MANIFEST_FILE).read_text())
     assert manifest["edges"] == result.edges and manifest["scenario"] == scenario.name
@@ -258,5 +268,9 @@ def test_sumo_runs_to_the_end_with_robots_parked_in_their_bays(exported, tmp_pat
         x, y = positions[vehicle_id(i)]
         bx, by = layout.centre_m(station.cell)
         # Parked off the lane: the robot stands in its bay cell, not on the access lane.
-        assert abs(x - bx) <= layout.cell_m and abs(y - by) <= layout.cell_m / 2 + 1e-6 or \
-            abs(y - by) <= layout.cell_m and abs(x - bx) <= layout.cell_m / 2 + 1e-6
+        assert (
+            abs(x - bx) <= layout.cell_m
+            and abs(y - by) <= layout.cell_m / 2 + 1e-6
+            or abs(y - by) <= layout.cell_m
+            and abs(x - bx) <= layout.cell_m / 2 + 1e-6
+        )

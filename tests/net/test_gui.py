@@ -29,10 +29,27 @@ def _rgb(text: str) -> np.ndarray:
 
 def _snapshot(sumocfg: Path, settings: Path, picture: Path, end: float = 2) -> np.ndarray:
     done = subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1280x900x24", str(sumo_binary("sumo-gui")),
-         "-c", str(sumocfg), "--gui-settings-file", str(settings), "--start",
-         "--quit-on-end", "--end", str(end), "--window-size", f"{WINDOW[0]},{WINDOW[1]}"],
-        capture_output=True, text=True, timeout=120)
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1280x900x24",
+            str(sumo_binary("sumo-gui")),
+            "-c",
+            str(sumocfg),
+            "--gui-settings-file",
+            str(settings),
+            "--start",
+            "--quit-on-end",
+            "--end",
+            str(end),
+            "--window-size",
+            f"{WINDOW[0]},{WINDOW[1]}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     from PIL import Image
 
@@ -165,8 +182,9 @@ def test_a_turning_robot_shows_no_blinker_hexagons(lab_view, tmp_path):
     for vehicle in tree.getroot().iter("vehicle"):
         route = vehicle.find("route")
         edge = net.getEdge(route.get("edges"))
-        turn = next(c for c in edge.getOutgoing().values() for c in c
-                    if c.getDirection() in ("r", "l"))
+        turn = next(
+            c for c in edge.getOutgoing().values() for c in c if c.getDirection() in ("r", "l")
+        )
         route.set("edges", f"{edge.getID()} {turn.getTo().getID()}")
         vehicle.find("stop").set("until", "1")  # leave the bay at once and turn
     tree.write(routes)
@@ -179,7 +197,8 @@ def test_a_turning_robot_shows_no_blinker_hexagons(lab_view, tmp_path):
         picture = tmp_path / f"blink{blinkers}.png"
         ET.SubElement(settings.getroot(), "snapshot", time="2", file=str(picture))
         settings.write(tmp_path / f"blink{blinkers}.gui.xml")
-        pictures[blinkers] = _snapshot(folder / result.sumocfg.name,
-                                       tmp_path / f"blink{blinkers}.gui.xml", picture, end=3)
+        pictures[blinkers] = _snapshot(
+            folder / result.sumocfg.name, tmp_path / f"blink{blinkers}.gui.xml", picture, end=3
+        )
     assert _matches(pictures["1"], np.array(BLINKER), 20).sum() > 100
     assert _matches(pictures["0"], np.array(BLINKER), 20).sum() == 0

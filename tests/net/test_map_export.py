@@ -19,10 +19,14 @@ from whsumo.net import export_scenario  # noqa: E402
 from whsumo.net.ids import edge_id  # noqa: E402
 from whsumo.net.plainxml import link_geometry  # noqa: E402
 
-FLOORS = [("kiva", KIVA, 1, {}), ("kiva2", KIVA, 2, {}),
-          ("sortation", SORTATION, 1, {"robot_stations": "free"}),
-          ("sortation2", SORTATION, 2, {"robot_stations": "free"}),
-          ("directed", DIRECTED, 1, {}), ("through", THROUGH, 1, {})]
+FLOORS = [
+    ("kiva", KIVA, 1, {}),
+    ("kiva2", KIVA, 2, {}),
+    ("sortation", SORTATION, 1, {"robot_stations": "free"}),
+    ("sortation2", SORTATION, 2, {"robot_stations": "free"}),
+    ("directed", DIRECTED, 1, {}),
+    ("through", THROUGH, 1, {}),
+]
 
 
 def missing_connections(layout, net) -> list[tuple[int, int, int]]:
@@ -43,12 +47,14 @@ def missing_connections(layout, net) -> list[tuple[int, int, int]]:
 
 @pytest.mark.sumo
 @pytest.mark.parametrize(("name", "text", "lanes", "layout"), FLOORS, ids=[f[0] for f in FLOORS])
-def test_map_floor_exports_load_in_sumo(tmp_path: Path, name: str, text: str, lanes: int,
-                                        layout: dict) -> None:
+def test_map_floor_exports_load_in_sumo(
+    tmp_path: Path, name: str, text: str, lanes: int, layout: dict
+) -> None:
     import sumolib
 
-    scenario = map_scenario(write_map(tmp_path, text, f"{name}.map"), robots=3,
-                            lanes_per_cell=lanes, **layout)
+    scenario = map_scenario(
+        write_map(tmp_path, text, f"{name}.map"), robots=3, lanes_per_cell=lanes, **layout
+    )
     floor = build_layout(scenario)
     result = export_scenario(scenario, tmp_path / "out", layout=floor)  # cell map checked
     net = sumolib.net.readNet(str(result.net_file), withInternal=True)

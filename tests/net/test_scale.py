@@ -27,8 +27,9 @@ def test_paper_exports_and_loads(paper_scenario, tmp_path):
 
 
 @pytest.mark.sumo
-@settings(max_examples=8, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(
     cell_m=st.sampled_from([0.3, 0.5, 1.0]),
     face=st.integers(2, 8),
@@ -38,17 +39,23 @@ def test_paper_exports_and_loads(paper_scenario, tmp_path):
     task_blocks=st.integers(1, 3),
     split=st.booleans(),
 )
-def test_random_small_floors_run_in_sumo(tmp_path_factory, cell_m, face, columns, rows,
-                                         robot_blocks, task_blocks, split):
+def test_random_small_floors_run_in_sumo(
+    tmp_path_factory, cell_m, face, columns, rows, robot_blocks, task_blocks, split
+):
     width = (columns * (face + 2) + 2) * cell_m
     height = (rows * 4 + 2) * cell_m
     raw = {
-        "name": "random", "seed": 3,
-        "layout": {"floor_m": [width, height], "cell_m": cell_m, "face_cells": face,
-                   "split_blocks": split,
-                   "robot": {"blocks": robot_blocks, "block_size": min(face, 3)},
-                   "task": {"blocks": task_blocks, "block_size": min(face, 4)},
-                   "working": {"blocks": 1, "block_size": min(face, 2)}},
+        "name": "random",
+        "seed": 3,
+        "layout": {
+            "floor_m": [width, height],
+            "cell_m": cell_m,
+            "face_cells": face,
+            "split_blocks": split,
+            "robot": {"blocks": robot_blocks, "block_size": min(face, 3)},
+            "task": {"blocks": task_blocks, "block_size": min(face, 4)},
+            "working": {"blocks": 1, "block_size": min(face, 2)},
+        },
         "fleet": {"robots": robot_blocks},
         "tasks": {"count": 1},
         "robot": robot_for(cell_m),

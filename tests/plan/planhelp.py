@@ -47,24 +47,36 @@ def by_distance(agent_id: int, cell: int, goal: int, dist: dict[int, int]) -> tu
     return (dist.get(cell, 1 << 20), agent_id)
 
 
-def check_moves(succ: Sequence[Sequence[int]], before: Sequence[int], after: Sequence[int],
-                halted: Sequence[bool] = ()) -> None:
+def check_moves(
+    succ: Sequence[Sequence[int]],
+    before: Sequence[int],
+    after: Sequence[int],
+    halted: Sequence[bool] = (),
+) -> None:
     """Committed moves: waits or graph edges, no two agents in one cell, no swaps."""
     n = len(before)
     assert len(set(after)) == n, f"vertex conflict: {before} -> {after}"
     for i in range(n):
         assert after[i] == before[i] or after[i] in succ[before[i]], (
-            f"agent {i} jumps {before[i]} -> {after[i]}")
+            f"agent {i} jumps {before[i]} -> {after[i]}"
+        )
         if halted and halted[i]:
             assert after[i] == before[i], f"halted agent {i} moved"
         for j in range(i + 1, n):
-            assert not (after[i] == before[j] and after[j] == before[i]
-                        and before[i] != after[i]), f"swap of {i} and {j}: {before} -> {after}"
+            assert not (
+                after[i] == before[j] and after[j] == before[i] and before[i] != after[i]
+            ), f"swap of {i} and {j}: {before} -> {after}"
 
 
-def rolling(world: SectorWorld, starts: Sequence[int], goals: Sequence[int], horizon: int,
-            steps: int, priority: Callable[..., tuple] = by_id,
-            halted: Sequence[bool] = ()) -> list[tuple[int, ...]]:
+def rolling(
+    world: SectorWorld,
+    starts: Sequence[int],
+    goals: Sequence[int],
+    horizon: int,
+    steps: int,
+    priority: Callable[..., tuple] = by_id,
+    halted: Sequence[bool] = (),
+) -> list[tuple[int, ...]]:
     """Rolling planning: plan the sector, commit every agent's first move, repeat.
 
     Fresh reservations every step. Stops early once every agent is at its goal. Returns the
@@ -83,12 +95,18 @@ def rolling(world: SectorWorld, starts: Sequence[int], goals: Sequence[int], hor
     for _ in range(steps):
         if pos == list(goals):
             break
-        agents = [Agent(i, pos[i], goals[i], priority(i, pos[i], goals[i], dist_for(goals[i])),
-                        halted=bool(halted and halted[i]))
-                  for i in range(len(pos))]
+        agents = [
+            Agent(
+                i,
+                pos[i],
+                goals[i],
+                priority(i, pos[i], goals[i], dist_for(goals[i])),
+                halted=bool(halted and halted[i]),
+            )
+            for i in range(len(pos))
+        ]
         # As the engine does: last step's plans are offered for reuse.
-        plans = plan_sector(world, agents, dist_for, Reservations(), horizon,
-                            previous=previous)
+        plans = plan_sector(world, agents, dist_for, Reservations(), horizon, previous=previous)
         previous = plans
         assert sorted(plans) == list(range(len(pos)))
         for i, path in plans.items():

@@ -38,8 +38,12 @@ def test_one_connection_per_robot_and_repeat_requests_keep_it():
 
 
 @settings(max_examples=60, deadline=None, database=None)
-@given(st.lists(st.tuples(st.sampled_from(["ask", "leave"]), st.integers(0, 5),
-                          st.integers(0, 3)), max_size=40))
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["ask", "leave"]), st.integers(0, 5), st.integers(0, 3)),
+        max_size=40,
+    )
+)
 def test_held_connections_are_never_foes(ops):
     guard = JunctionGuard({"j": FOES})
     for op, robot, link in ops:

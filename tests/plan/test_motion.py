@@ -49,8 +49,9 @@ def test_single_agent_waits_out_a_reservation_instead_of_swapping():
     """Corridor 0-1-2; cell 1 is someone else's at t=1: the shortest safe path waits once."""
     world = SectorWorld(succ_from_edges(3, two_way([(0, 1), (1, 2)])), everywhere)
     reservations = Reservations(vertex={(1, 1): 9})
-    path, complete = space_time_astar(world, Agent(0, 0, 2), dist_to(world.succ, 2),
-                                      reservations, horizon=6)
+    path, complete = space_time_astar(
+        world, Agent(0, 0, 2), dist_to(world.succ, 2), reservations, horizon=6
+    )
     assert complete
     assert path == [0, 0, 1, 2]
 
@@ -65,8 +66,9 @@ def test_single_agent_never_swaps_with_a_reserved_robot():
 
 def test_halted_agent_stays_for_the_whole_horizon():
     world = SectorWorld(succ_from_edges(3, two_way([(0, 1), (1, 2)])), everywhere)
-    path, complete = space_time_astar(world, Agent(0, 0, 2, halted=True),
-                                      dist_to(world.succ, 2), Reservations(), horizon=5)
+    path, complete = space_time_astar(
+        world, Agent(0, 0, 2, halted=True), dist_to(world.succ, 2), Reservations(), horizon=5
+    )
     assert path == [0] * 6
     assert complete
 
@@ -119,8 +121,11 @@ def test_head_on_corridor_both_reach_their_goals(priority, horizon):
 def test_full_roundabout_rotates_to_the_next_but_one_cell():
     """a->b->c->d->a, nobody may wait on the ring, every cell taken: only a joint rotation
     moves anyone (CA* alone cannot: each agent's next cell is reserved for its owner)."""
-    world = SectorWorld(succ_from_edges(4, [(0, 1), (1, 2), (2, 3), (3, 0)]), everywhere,
-                        no_wait=frozenset(range(4)))
+    world = SectorWorld(
+        succ_from_edges(4, [(0, 1), (1, 2), (2, 3), (3, 0)]),
+        everywhere,
+        no_wait=frozenset(range(4)),
+    )
     goals = [2, 3, 0, 1]
     log = rolling(world, [0, 1, 2, 3], goals, horizon=8, steps=10)
     assert log == [(0, 1, 2, 3), (1, 2, 3, 0), (2, 3, 0, 1)]
@@ -139,8 +144,9 @@ def test_full_roundabout_with_exits_empties():
 
 @pytest.mark.parametrize("priority", [by_id, by_distance], ids=["by_id", "by_distance"])
 def test_full_roundabout_with_a_robot_waiting_to_enter(priority):
-    log = rolling(ring_with_exits(), [0, 1, 2, 3, 8], [6, 7, 4, 5, 1], horizon=8, steps=12,
-                  priority=priority)
+    log = rolling(
+        ring_with_exits(), [0, 1, 2, 3, 8], [6, 7, 4, 5, 1], horizon=8, steps=12, priority=priority
+    )
     assert log[1][:4] == (1, 2, 3, 0)  # the ring moves at once; 8 waits (0 is taken at t=1)
     assert log[-1] == (6, 7, 4, 5, 1)
 
@@ -157,8 +163,9 @@ def test_plan_sector_keeps_reservations_it_was_given():
     """A foreign robot holding cell 1 at t=1 (e.g. one leaving the sector) is respected."""
     world = SectorWorld(succ_from_edges(3, two_way([(0, 1), (1, 2)])), everywhere)
     reservations = Reservations(vertex={(1, 0): 99, (1, 1): 99})
-    plans = plan_sector(world, [Agent(0, 0, 2)], lambda g: dist_to(world.succ, g),
-                        reservations, horizon=6)
+    plans = plan_sector(
+        world, [Agent(0, 0, 2)], lambda g: dist_to(world.succ, g), reservations, horizon=6
+    )
     assert plans[0][1] == 0
 
 
@@ -207,8 +214,9 @@ def test_single_agent_path_is_a_shortest_path(data):
     no_wait = frozenset(data.draw(st.sets(st.sampled_from(range(len(succ))))))
     world = SectorWorld(succ, everywhere, no_wait=no_wait)
     length = nx.shortest_path_length(graph, start, goal)
-    path, complete = space_time_astar(world, Agent(0, start, goal), dist_to(succ, goal),
-                                      Reservations(), horizon=length + 2)
+    path, complete = space_time_astar(
+        world, Agent(0, start, goal), dist_to(succ, goal), Reservations(), horizon=length + 2
+    )
     assert complete
     assert len(path) - 1 == length
     assert path[0] == start and path[-1] == goal

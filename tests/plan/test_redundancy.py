@@ -64,9 +64,13 @@ def test_disconnected_robot_follows_a_plan_that_revisits_a_cell():
 
 
 @settings(max_examples=25, deadline=None)
-@given(route=st.lists(st.integers(0, 12), min_size=1, max_size=10),
-       waits=st.lists(st.integers(0, 2), min_size=10, max_size=10),
-       k=st.integers(0, 5), start=st.integers(0, 1), exitways=st.sets(st.integers(0, 12)))
+@given(
+    route=st.lists(st.integers(0, 12), min_size=1, max_size=10),
+    waits=st.lists(st.integers(0, 2), min_size=10, max_size=10),
+    k=st.integers(0, 5),
+    start=st.integers(0, 1),
+    exitways=st.sets(st.integers(0, 12)),
+)
 def test_a_disconnected_robot_stays_inside_its_reach(route, waits, k, start, exitways):
     """Whatever the plan (waits, revisits), the cells it visits are inside the closed area."""
     cells = [c for i, c in enumerate(route) if i == 0 or c != route[i - 1]]

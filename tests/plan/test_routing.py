@@ -153,8 +153,7 @@ def sector_graphs(draw):
             graph.add_edge(v, u)
     for u, v in graph.edges:
         (ux, uy), (vx, vy) = graph.nodes[u]["centre"], graph.nodes[v]["centre"]
-        graph.edges[u, v]["distance"] = math.hypot(ux - vx, uy - vy) * draw(
-            st.floats(1.0, 3.0))
+        graph.edges[u, v]["distance"] = math.hypot(ux - vx, uy - vy) * draw(st.floats(1.0, 3.0))
     assert nx.is_strongly_connected(graph)
     return graph
 
@@ -166,8 +165,10 @@ def test_route_cost_equals_dijkstra(data):
     n = graph.number_of_nodes()
     router = SectorRouter(graph, kh=data.draw(st.floats(0, 20)), kl=data.draw(st.floats(0, 60)))
     unit = st.floats(0.0, 1.0)
-    router.update(np.array(data.draw(st.lists(unit, min_size=n, max_size=n))),
-                  np.array(data.draw(st.lists(unit, min_size=n, max_size=n))))
+    router.update(
+        np.array(data.draw(st.lists(unit, min_size=n, max_size=n))),
+        np.array(data.draw(st.lists(unit, min_size=n, max_size=n))),
+    )
     s = data.draw(st.integers(0, n - 1))
     t = data.draw(st.integers(0, n - 1))
     weighted = weighted_copy(router, graph)
@@ -184,14 +185,17 @@ def test_restricted_route_cost_equals_brute_force(data):
     graph = data.draw(sector_graphs())
     n = graph.number_of_nodes()
     router = SectorRouter(graph, kh=10.0, kl=50.0)
-    router.update(np.array(data.draw(st.lists(st.floats(0, 1), min_size=n, max_size=n))),
-                  np.zeros(n))
+    router.update(
+        np.array(data.draw(st.lists(st.floats(0, 1), min_size=n, max_size=n))), np.zeros(n)
+    )
     s = data.draw(st.integers(0, n - 1))
     t = data.draw(st.integers(0, n - 1))
-    first = data.draw(st.lists(st.sampled_from(sorted(graph.successors(s))), min_size=1,
-                               unique=True))
-    last = data.draw(st.lists(st.sampled_from(sorted(graph.predecessors(t))), min_size=1,
-                              unique=True))
+    first = data.draw(
+        st.lists(st.sampled_from(sorted(graph.successors(s))), min_size=1, unique=True)
+    )
+    last = data.draw(
+        st.lists(st.sampled_from(sorted(graph.predecessors(t))), min_size=1, unique=True)
+    )
     weighted = weighted_copy(router, graph)
     d = dict(nx.all_pairs_dijkstra_path_length(weighted))
     w = {(u, v): a["weight"] for u, v, a in weighted.edges(data=True)}

@@ -12,8 +12,9 @@ from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 
 def stream(layout, frequency: float, count: int = 1000, seed: int = 1) -> TaskStream:
-    return TaskStream(TasksConfig(count=count, frequency=frequency), layout,
-                      np.random.default_rng(seed))
+    return TaskStream(
+        TasksConfig(count=count, frequency=frequency), layout, np.random.default_rng(seed)
+    )
 
 
 def counts(s: TaskStream, steps: int) -> list[int]:
@@ -72,7 +73,12 @@ def test_fixed_list_replays_table_one(lab):
     assert s.count == 12
     published = {step: s.publish(step) for step in range(30)}
     assert {step: len(ts) for step, ts in published.items() if ts} == {
-        2: 5, 8: 2, 14: 2, 20: 2, 26: 1}
+        2: 5,
+        8: 2,
+        14: 2,
+        20: 2,
+        26: 1,
+    }
     assert s.exhausted
     first = published[2][0]
     assert layout.stations[first.pickup].name == "d8"

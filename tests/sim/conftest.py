@@ -15,8 +15,13 @@ def strip(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny(tmp_path_factory):
     """(scenario, layout, export dir) of a 20 m x 14 m floor with 4 m lanes and 5 robots."""
-    return export_grid(tmp_path_factory.mktemp("tiny") / "out", name="tiny", face_cells=4,
-                       floor_m=(20.0, 14.0), robots=5)
+    return export_grid(
+        tmp_path_factory.mktemp("tiny") / "out",
+        name="tiny",
+        face_cells=4,
+        floor_m=(20.0, 14.0),
+        robots=5,
+    )
 
 
 @pytest.fixture(scope="session")

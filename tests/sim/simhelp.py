@@ -11,16 +11,28 @@ from whsumo.layout.floor import Layout
 from whsumo.net import export_scenario
 
 
-def grid_scenario(name: str = "tiny", *, face_cells: int = 12, robots: int = 6,
-                  floor_m: tuple[float, float] = (30.0, 14.0), **sim) -> Scenario:
+def grid_scenario(
+    name: str = "tiny",
+    *,
+    face_cells: int = 12,
+    robots: int = 6,
+    floor_m: tuple[float, float] = (30.0, 14.0),
+    **sim,
+) -> Scenario:
     """A small grid floor of 1 m cells (robots 0.8 m, 1 m/s, the paper's drive)."""
     raw = {
-        "name": name, "seed": 3,
-        "layout": {"floor_m": list(floor_m), "cell_m": 1.0, "face_cells": face_cells,
-                   "robot": {"blocks": 2, "block_size": face_cells},
-                   "task": {"blocks": 4, "block_size": face_cells},
-                   "working": {"blocks": 2, "block_size": 2}},
-        "fleet": {"robots": robots}, "tasks": {"count": 3},
+        "name": name,
+        "seed": 3,
+        "layout": {
+            "floor_m": list(floor_m),
+            "cell_m": 1.0,
+            "face_cells": face_cells,
+            "robot": {"blocks": 2, "block_size": face_cells},
+            "task": {"blocks": 4, "block_size": face_cells},
+            "working": {"blocks": 2, "block_size": 2},
+        },
+        "fleet": {"robots": robots},
+        "tasks": {"count": 3},
         "sim": {"max_steps": 400, **sim},
     }
     return parse_scenario(raw, source=f"<{name}>")

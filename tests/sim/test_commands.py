@@ -104,8 +104,13 @@ def test_park_reports_service_done_after_service_time(strip, strip_net):
         for _ in range(12):
             sim.step()
             states = sim.read_states()
-            seen.append((bool(states.parked[robot]), bool(states.service_done[robot]),
-                         float(states.parked_s[robot])))
+            seen.append(
+                (
+                    bool(states.parked[robot]),
+                    bool(states.service_done[robot]),
+                    float(states.parked_s[robot]),
+                )
+            )
         bay = sim.places.bay_of_station[station]
         assert states.cell[robot] == bay
         assert line.distance(states.lane_id(robot), states.pos[robot]) == pytest.approx(10.0)

@@ -56,16 +56,23 @@ def test_opposing_left_turns_collide_once_in_sumo(tiny, tiny_net):
     assert conflicts.foes[a, b]
 
     def route(start, via, to):
-        return [e.getID() for e in tiny_net.getShortestPath(tiny_net.getEdge(start),
-                                                            tiny_net.getEdge(via))[0]] + [to]
+        return [
+            e.getID()
+            for e in tiny_net.getShortestPath(tiny_net.getEdge(start), tiny_net.getEdge(via))[0]
+        ] + [to]
 
     robots = {0: route("e5", "e33", "e8"), 3: route("e15", "e30", "e7")}
     lines = {r: RouteLine(tiny_net, edges) for r, edges in robots.items()}
     arms = {0: "e33", 3: "e30"}
     with SumoSim(export) as sim:
         for r, line in lines.items():  # both wait at the junction ...
-            sim.drive(r, robots[r], *line.authority(
-                line.distance(arms[r] + "_0", tiny_net.getEdge(arms[r]).getLength())))
+            sim.drive(
+                r,
+                robots[r],
+                *line.authority(
+                    line.distance(arms[r] + "_0", tiny_net.getEdge(arms[r]).getLength())
+                ),
+            )
         for _ in range(40):
             sim.step()
         for r, line in lines.items():  # ... and are let go at once

@@ -36,8 +36,12 @@ def test_seeds_are_stable_numbers_not_python_hash():
 
 
 def test_baseline_shares_the_seed_and_differs_in_weights_and_key(tiny, tmp_path):
-    points = plan_runs(SweepSpec(scenario=str(tiny), experiments=("A",), frequencies=(1.0,),
-                                 trials=1, baseline=True), tmp_path)
+    points = plan_runs(
+        SweepSpec(
+            scenario=str(tiny), experiments=("A",), frequencies=(1.0,), trials=1, baseline=True
+        ),
+        tmp_path,
+    )
     heat, short = points
     assert (heat.variant, short.variant) == ("heat", "shortest")
     assert heat.seed == short.seed and heat.key != short.key
@@ -48,9 +52,16 @@ def test_baseline_shares_the_seed_and_differs_in_weights_and_key(tiny, tmp_path)
 
 
 def test_shared_overrides_reach_every_run_and_its_command(tiny, tmp_path):
-    points = plan_runs(SweepSpec(scenario=str(tiny), experiments=("B",), levels=(0, 2),
-                                 trials=1, options={"robots": 6, "kh": 5.0, "frequency": 2.0}),
-                       tmp_path)
+    points = plan_runs(
+        SweepSpec(
+            scenario=str(tiny),
+            experiments=("B",),
+            levels=(0, 2),
+            trials=1,
+            options={"robots": 6, "kh": 5.0, "frequency": 2.0},
+        ),
+        tmp_path,
+    )
     for point in points:
         assert point.config["fleet"]["robots"] == 6 and point.config["planner"]["kh"] == 5.0
         assert point.config["tasks"]["frequency"] == 2.0
@@ -64,8 +75,28 @@ def test_shared_overrides_reach_every_run_and_its_command(tiny, tmp_path):
 
 def test_recorded_command_reruns_a_point_alone_with_the_same_numbers(tiny, tmp_path):
     out = tmp_path / "sweep"
-    assert main(["sweep", str(tiny), "--out", str(out), "--experiments", "A", "--frequencies",
-                 "2", "--level", "2", "--trials", "1", "--workers", "1", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "--out",
+                str(out),
+                "--experiments",
+                "A",
+                "--frequencies",
+                "2",
+                "--level",
+                "2",
+                "--trials",
+                "1",
+                "--workers",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     row = (out / "results.csv").read_text().splitlines()[1]
     point = json.loads((out / "sweep.json").read_text())["runs"][0]
     assert str(point["seed"]) in row
@@ -76,18 +107,23 @@ def test_recorded_command_reruns_a_point_alone_with_the_same_numbers(tiny, tmp_p
     assert main(words[1:]) == 0
     rerun = json.loads((alone / "summary.json").read_text())
     timing = {"ave_cal_time", "p95_cal_time", "wall_time_s"}
-    assert {k: v for k, v in rerun.items() if k not in timing} == \
-        {k: v for k, v in swept.items() if k not in timing}
-    assert (alone / "steps.csv").read_text().count("\n") == \
-        (out / "runs" / point["key"] / "steps.csv").read_text().count("\n")
+    assert {k: v for k, v in rerun.items() if k not in timing} == {
+        k: v for k, v in swept.items() if k not in timing
+    }
+    assert (alone / "steps.csv").read_text().count("\n") == (
+        out / "runs" / point["key"] / "steps.csv"
+    ).read_text().count("\n")
 
 
-@pytest.mark.parametrize("spec, option", [
-    (SweepSpec(experiments=("C",)), "--experiments"),
-    (SweepSpec(frequencies=(0.0,)), "--frequencies"),
-    (SweepSpec(levels=(6,)), "--levels"),
-    (SweepSpec(trials=0), "--trials"),
-])
+@pytest.mark.parametrize(
+    "spec, option",
+    [
+        (SweepSpec(experiments=("C",)), "--experiments"),
+        (SweepSpec(frequencies=(0.0,)), "--frequencies"),
+        (SweepSpec(levels=(6,)), "--levels"),
+        (SweepSpec(trials=0), "--trials"),
+    ],
+)
 def test_bad_spec_is_an_input_error(spec, option, tmp_path):
     with pytest.raises(InputError) as info:
         plan_runs(spec, tmp_path)
@@ -97,8 +133,25 @@ def test_bad_spec_is_an_input_error(spec, option, tmp_path):
 def test_bad_input_exits_2_with_one_line_and_runs_nothing(tiny, tmp_path, capsys):
     out = tmp_path / "s"
     assert main(["sweep", str(tiny), "--out", str(out), "--frequencies", "1,x"]) == 2
-    assert main(["sweep", str(tiny), "--out", str(out), "--robots", "99", "--trials", "1",
-                 "--experiments", "A", "--frequencies", "1"]) == 2
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "--out",
+                str(out),
+                "--robots",
+                "99",
+                "--trials",
+                "1",
+                "--experiments",
+                "A",
+                "--frequencies",
+                "1",
+            ]
+        )
+        == 2
+    )
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 2 and "--frequencies" in errors[0] and "C1" in errors[1]
     assert not (out / "runs").exists()
@@ -106,9 +159,27 @@ def test_bad_input_exits_2_with_one_line_and_runs_nothing(tiny, tmp_path, capsys
 
 def test_dry_run_lists_runs_and_commands(tiny, tmp_path, capsys):
     out = tmp_path / "s"
-    assert main(["sweep", str(tiny), "--out", str(out), "--experiments", "grid",
-                 "--frequencies", "1,3", "--levels", "0,2", "--trials", "2", "--baseline",
-                 "--dry-run"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "--out",
+                str(out),
+                "--experiments",
+                "grid",
+                "--frequencies",
+                "1,3",
+                "--levels",
+                "0,2",
+                "--trials",
+                "2",
+                "--baseline",
+                "--dry-run",
+            ]
+        )
+        == 0
+    )
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 17 and lines[-1].startswith("16 runs (16 distinct)")
     assert lines[0].startswith("grid-f1-l0-t1-heat") and "whsumo run" in lines[0]

@@ -14,8 +14,7 @@ from whsumo.sweep import TIMING_COLUMNS, SweepSpec, read_results, run_sweep
 from whsumo.sweep.worker import FAIL_ENV
 
 # 2 frequencies x 2 levels x 2 trials, every combination: 8 runs.
-SMALL_GRID = ["--experiments", "grid", "--frequencies", "1,3", "--levels", "0,2",
-              "--trials", "2"]
+SMALL_GRID = ["--experiments", "grid", "--frequencies", "1,3", "--levels", "0,2", "--trials", "2"]
 
 
 def _rows(out) -> list[dict[str, str]]:
@@ -37,14 +36,28 @@ def test_serial_processes_and_dask_give_identical_results(tiny, tmp_path):
     distributed = pytest.importorskip("distributed")
     assert _sweep(tiny, tmp_path / "serial", "--workers", "1") == 0
     assert _sweep(tiny, tmp_path / "procs", "--workers", "2") == 0
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
-        assert _sweep(tiny, tmp_path / "dask", "--executor", "dask", "--scheduler",
-                      cluster.scheduler_address) == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        assert (
+            _sweep(
+                tiny,
+                tmp_path / "dask",
+                "--executor",
+                "dask",
+                "--scheduler",
+                cluster.scheduler_address,
+            )
+            == 0
+        )
     serial = _rows(tmp_path / "serial")
     assert len(serial) == 8
     assert {(r["frequency"], r["level"]) for r in serial} == {
-        ("1.0", "0"), ("1.0", "2"), ("3.0", "0"), ("3.0", "2")}
+        ("1.0", "0"),
+        ("1.0", "2"),
+        ("3.0", "0"),
+        ("3.0", "2"),
+    }
     assert all(r["outcome"] == "finished" and r["error"] == "" for r in serial)
     assert _rows(tmp_path / "procs") == serial
     assert _rows(tmp_path / "dask") == serial
@@ -65,8 +78,9 @@ def test_results_csv_has_one_typed_row_per_run(tiny, tmp_path):
         assert isinstance(row["makespan"], int) and isinstance(row["throughput"], float)
         assert row["tasks_unfinished"] == 0 and row["conflicts"] == 0
         assert row["collisions"] is None and row["teleports"] is None  # n.a. in discrete
-        assert row["label"] == (f"grid-f{row['frequency']:g}-l{row['level']}-"
-                                f"t{row['trial']}-{row['variant']}")
+        assert row["label"] == (
+            f"grid-f{row['frequency']:g}-l{row['level']}-t{row['trial']}-{row['variant']}"
+        )
 
 
 def test_resume_skips_complete_runs_and_reruns_an_incomplete_one(tiny, tmp_path, capsys):
@@ -87,8 +101,7 @@ def test_resume_skips_complete_runs_and_reruns_an_incomplete_one(tiny, tmp_path,
     assert _rows(out) == rows
 
 
-def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, capsys,
-                                                               monkeypatch):
+def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, capsys, monkeypatch):
     out = tmp_path / "s"
     monkeypatch.setenv(FAIL_ENV, "grid-f3-l0-t2-heat")
     assert _sweep(tiny, out, "--workers", "2") == 1
@@ -123,8 +136,9 @@ def test_a_killed_worker_is_blamed_on_its_run_only(tiny, tmp_path, capsys, monke
 @pytest.mark.parametrize("workers", [1, 2])
 def test_interrupt_keeps_finished_runs_and_resumes(tiny, tmp_path, workers):
     out = tmp_path / "s"
-    spec = SweepSpec(scenario=str(tiny), experiments=("grid",), frequencies=(1.0, 3.0),
-                     levels=(0, 2), trials=2)
+    spec = SweepSpec(
+        scenario=str(tiny), experiments=("grid",), frequencies=(1.0, 3.0), levels=(0, 2), trials=2
+    )
 
     def ctrl_c_after_three(done: int, total: int, label: str) -> None:
         if done == 3:
@@ -146,8 +160,9 @@ def test_interrupt_keeps_finished_runs_and_resumes(tiny, tmp_path, workers):
 
 def test_dask_without_the_extra_is_one_line_naming_it(tiny, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    assert _sweep(tiny, tmp_path / "s", "--executor", "dask", "--scheduler",
-                  "tcp://127.0.0.1:1") == 2
+    assert (
+        _sweep(tiny, tmp_path / "s", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1") == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cluster" in err[0] and "pip install" in err[0]
 
@@ -166,8 +181,28 @@ def test_sweep_json_records_the_spec_and_every_run(tiny, tmp_path):
 def test_a_sweep_in_sumo_records_sumos_safety_counts(tiny, tmp_path):
     # sweep seeds go up to 2**32: SUMO gets its own 31-bit seed derived from each
     out = tmp_path / "s"
-    assert main(["sweep", str(tiny), "--engine", "sumo", "--out", str(out), "--experiments",
-                 "A", "--frequencies", "1", "--trials", "2", "--workers", "2", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                str(tiny),
+                "--engine",
+                "sumo",
+                "--out",
+                str(out),
+                "--experiments",
+                "A",
+                "--frequencies",
+                "1",
+                "--trials",
+                "2",
+                "--workers",
+                "2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rows = read_results(out / "results.csv")
     assert len(rows) == 2 and {r["engine"] for r in rows} == {"sumo"}
     for row in rows:

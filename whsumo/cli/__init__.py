@@ -21,7 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="whsumo",
         description="Simulate a robotic warehouse in SUMO, coordinated by the hierarchical "
-        "planner of Liu et al. 2018.")
+        "planner of Liu et al. 2018.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     floor.add_parsers(sub)
     run.add_parser(sub)

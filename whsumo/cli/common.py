@@ -13,9 +13,12 @@ DEFAULT_SCENARIO = "paper"
 def add_scenario(parser: argparse.ArgumentParser, optional: bool = False) -> None:
     """The positional scenario argument (a file, or a shipped name)."""
     if optional:
-        parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
-                            help="scenario file, or a shipped name: paper, lab "
-                            f"(default: {DEFAULT_SCENARIO})")
+        parser.add_argument(
+            "scenario",
+            nargs="?",
+            default=DEFAULT_SCENARIO,
+            help=f"scenario file, or a shipped name: paper, lab (default: {DEFAULT_SCENARIO})",
+        )
     else:
         parser.add_argument("scenario", help="scenario file, or a shipped name: paper, lab")
 
@@ -23,28 +26,45 @@ def add_scenario(parser: argparse.ArgumentParser, optional: bool = False) -> Non
 def add_run_options(parser: argparse.ArgumentParser) -> None:
     """The scenario overrides every run accepts (also every run of a sweep)."""
     group = parser.add_argument_group("scenario overrides")
-    group.add_argument("--robots", type=int, help="fleet size (robots start spread over the "
-                       "robot stations)")
+    group.add_argument(
+        "--robots", type=int, help="fleet size (robots start spread over the robot stations)"
+    )
     group.add_argument("--tasks", type=int, help="number of online tasks")
     group.add_argument("--frequency", type=float, help="tasks published per control step")
-    group.add_argument("--level", type=int, choices=range(0, 6), metavar="L",
-                       help="uncertainty level 1-5 of the paper (0 = no faults)")
-    group.add_argument("--fm", type=float, help="fraction of robots delayed each step "
-                       "(overrides the level)")
-    group.add_argument("--fc", type=float, help="probability a disconnected robot reconnects "
-                       "each step (overrides the level)")
+    group.add_argument(
+        "--level",
+        type=int,
+        choices=range(0, 6),
+        metavar="L",
+        help="uncertainty level 1-5 of the paper (0 = no faults)",
+    )
+    group.add_argument(
+        "--fm", type=float, help="fraction of robots delayed each step (overrides the level)"
+    )
+    group.add_argument(
+        "--fc",
+        type=float,
+        help="probability a disconnected robot reconnects each step (overrides the level)",
+    )
     group.add_argument("--k", type=int, help="K-step redundancy")
-    group.add_argument("--kh", type=float, help="heat weight k_h (0 with --kl 0: shortest-path "
-                       "baseline)")
+    group.add_argument(
+        "--kh", type=float, help="heat weight k_h (0 with --kl 0: shortest-path baseline)"
+    )
     group.add_argument("--kl", type=float, help="abnormal-robot weight k_l")
     group.add_argument("--horizon", type=int, help="space-time planning window (steps)")
-    group.add_argument("--no-rolling", action="store_true",
-                       help="baseline: plan each leg once and wait on conflict, no rolling "
-                       "replanning")
+    group.add_argument(
+        "--no-rolling",
+        action="store_true",
+        help="baseline: plan each leg once and wait on conflict, no rolling replanning",
+    )
     group.add_argument("--max-steps", type=int, help="stop a run that has not finished by then")
-    group.add_argument("--step-length", type=float, metavar="S",
-                       help="SUMO step length in seconds (default: the scenario's sim."
-                       "step_length_s); several SUMO steps make one control step")
+    group.add_argument(
+        "--step-length",
+        type=float,
+        metavar="S",
+        help="SUMO step length in seconds (default: the scenario's sim."
+        "step_length_s); several SUMO steps make one control step",
+    )
     group.add_argument("--seed", type=int, help="root seed of every random draw")
 
 

@@ -21,40 +21,71 @@ from whsumo.layout.picture import draw_floor
 
 def add_parsers(sub) -> None:
     """Register `whsumo validate` and `whsumo export`."""
-    validate = sub.add_parser("validate", help="check a scenario and its floor against the "
-                              "criteria C1, C2 and the three sector criteria")
+    validate = sub.add_parser(
+        "validate",
+        help="check a scenario and its floor against the "
+        "criteria C1, C2 and the three sector criteria",
+    )
     add_scenario(validate)
     validate.add_argument("--json", action="store_true", help="print one JSON object")
-    validate.add_argument("--picture", metavar="FILE.png",
-                          help="draw the floor: lanes with direction arrows, stations by kind, "
-                          "sector outlines, dropped map cells")
+    validate.add_argument(
+        "--picture",
+        metavar="FILE.png",
+        help="draw the floor: lanes with direction arrows, stations by kind, "
+        "sector outlines, dropped map cells",
+    )
     validate.set_defaults(handler=_cmd_validate)
 
-    exporter = sub.add_parser("export", help="write a self-contained SUMO scenario "
-                              "(.net.xml, stations, sectors, vTypes, routes, .sumocfg)")
+    exporter = sub.add_parser(
+        "export",
+        help="write a self-contained SUMO scenario "
+        "(.net.xml, stations, sectors, vTypes, routes, .sumocfg)",
+    )
     add_scenario(exporter)
     exporter.add_argument("-o", "--out", required=True, help="output folder")
     exporter.set_defaults(handler=_cmd_export)
 
     importer = sub.add_parser(
-        "import", help="make a scenario for a grid map (MovingAI, Kiva-style or whsumo's own)",
+        "import",
+        help="make a scenario for a grid map (MovingAI, Kiva-style or whsumo's own)",
         description="Read a grid map and write a commented scenario for it with every default "
         "filled in; print what the floor holds (cells, stations by kind, lanes, junctions, "
-        "sectors, the criteria it meets, dropped cells).")
+        "sectors, the criteria it meets, dropped cells).",
+    )
     importer.add_argument("map", help="the map file (.map, or a Kiva-style grid)")
-    importer.add_argument("-o", "--out", required=True, metavar="SCENARIO.toml",
-                          help="the scenario file to write (not replaced without --force)")
-    importer.add_argument("--robots", type=int, help="fleet size (default: what the map's "
-                          "robot homes allow, at most 100)")
-    importer.add_argument("--symbols", metavar="LIST", default="",
-                          help="extra symbol meanings, e.g. r=working,x=blocked (travel, blocked, "
-                          "robot, task, working, east, west, north, south)")
-    importer.add_argument("--lanes-per-cell", type=int, choices=(1, 2), default=1,
-                          help="1: a one-way lane per map cell (default); 2: each map cell "
-                          "becomes 2 x 2 cells, a lane each way")
-    importer.add_argument("--robot-stations", choices=("symbols", "free"),
-                          help="robot homes from the map's symbols, or also the free cells "
-                          "beside lanes (default: symbols when the map has any)")
+    importer.add_argument(
+        "-o",
+        "--out",
+        required=True,
+        metavar="SCENARIO.toml",
+        help="the scenario file to write (not replaced without --force)",
+    )
+    importer.add_argument(
+        "--robots",
+        type=int,
+        help="fleet size (default: what the map's robot homes allow, at most 100)",
+    )
+    importer.add_argument(
+        "--symbols",
+        metavar="LIST",
+        default="",
+        help="extra symbol meanings, e.g. r=working,x=blocked (travel, blocked, "
+        "robot, task, working, east, west, north, south)",
+    )
+    importer.add_argument(
+        "--lanes-per-cell",
+        type=int,
+        choices=(1, 2),
+        default=1,
+        help="1: a one-way lane per map cell (default); 2: each map cell "
+        "becomes 2 x 2 cells, a lane each way",
+    )
+    importer.add_argument(
+        "--robot-stations",
+        choices=("symbols", "free"),
+        help="robot homes from the map's symbols, or also the free cells "
+        "beside lanes (default: symbols when the map has any)",
+    )
     importer.add_argument("--cell-m", type=float, default=1.0, help="a map cell's size (m)")
     importer.add_argument("--picture", metavar="FILE.png", help="also draw the floor")
     importer.add_argument("--force", action="store_true", help="replace an existing file")
@@ -71,28 +102,38 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     entryways = sum(len(s.entryways) for s in layout.sectors)
     failed = [c for c in checks if not c.ok]
     if args.json:
-        print(json.dumps({
-            "scenario": scenario.name,
-            "robot_stations": counts["robot"],
-            "task_stations": counts["task"],
-            "working_stations": counts["working"],
-            "robots": scenario.fleet.robots,
-            "sectors": len(layout.sectors),
-            "entryways": entryways,
-            "junctions": len(layout.junctions),
-            "links": len(layout.links),
-            "cells": layout.n_cells,
-            "floor_m": list(layout.floor_m),
-            "criteria": {c.name: c.ok for c in checks},
-        }))
+        print(
+            json.dumps(
+                {
+                    "scenario": scenario.name,
+                    "robot_stations": counts["robot"],
+                    "task_stations": counts["task"],
+                    "working_stations": counts["working"],
+                    "robots": scenario.fleet.robots,
+                    "sectors": len(layout.sectors),
+                    "entryways": entryways,
+                    "junctions": len(layout.junctions),
+                    "links": len(layout.links),
+                    "cells": layout.n_cells,
+                    "floor_m": list(layout.floor_m),
+                    "criteria": {c.name: c.ok for c in checks},
+                }
+            )
+        )
     else:
         width, height = layout.floor_m
-        print(f"{scenario.name}: {width:g} m x {height:g} m floor, {layout.n_cells} cells of "
-              f"{layout.cell_m:g} m")
-        print(f"  stations: {counts['robot']} robot, {counts['task']} task, "
-              f"{counts['working']} working; robots: {scenario.fleet.robots}")
-        print(f"  sectors: {len(layout.sectors)}, entryways: {entryways}, "
-              f"street links: {len(layout.links)}")
+        print(
+            f"{scenario.name}: {width:g} m x {height:g} m floor, {layout.n_cells} cells of "
+            f"{layout.cell_m:g} m"
+        )
+        print(
+            f"  stations: {counts['robot']} robot, {counts['task']} task, "
+            f"{counts['working']} working; robots: {scenario.fleet.robots}"
+        )
+        print(
+            f"  sectors: {len(layout.sectors)}, entryways: {entryways}, "
+            f"street links: {len(layout.links)}"
+        )
         for check in checks:
             mark = "ok  " if check.ok else "FAIL"
             print(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
@@ -101,8 +142,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"  picture: {args.picture}")
     if failed:
-        print(f"whsumo: error: {scenario.source}: {failed[0].name}: {failed[0].reason}",
-              file=sys.stderr)
+        print(
+            f"whsumo: error: {scenario.source}: {failed[0].name}: {failed[0].reason}",
+            file=sys.stderr,
+        )
         return 2
     return 0
 
@@ -115,9 +158,15 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise InputError(str(out), "", "a scenario file ends in .toml")
     if args.picture:
         _check_picture(args.picture)
-    report = import_map(args.map, robots=args.robots, symbols=symbols_option(args.symbols),
-                        scenario_path=out, lanes_per_cell=args.lanes_per_cell,
-                        robot_stations=args.robot_stations, cell_m=args.cell_m)
+    report = import_map(
+        args.map,
+        robots=args.robots,
+        symbols=symbols_option(args.symbols),
+        scenario_path=out,
+        lanes_per_cell=args.lanes_per_cell,
+        robot_stations=args.robot_stations,
+        cell_m=args.cell_m,
+    )
     print(report.summary())
     failed = [c for c in report.criteria if not c.ok]
     if failed:  # a scenario that cannot run is not written
@@ -143,8 +192,10 @@ def _check_picture(path: str) -> None:
 def _cmd_export(args: argparse.Namespace) -> int:
     scenario = load_scenario(resolve_scenario(args.scenario))
     result = export(scenario, args.out)
-    print(f"exported {scenario.name} to {result.directory} in {result.seconds:.1f} s: "
-          f"{result.edges} edges, {result.junctions} junctions, {result.stations} stations, "
-          f"{result.sectors} sector polygons")
+    print(
+        f"exported {scenario.name} to {result.directory} in {result.seconds:.1f} s: "
+        f"{result.edges} edges, {result.junctions} junctions, {result.stations} stations, "
+        f"{result.sectors} sector polygons"
+    )
     print(f"  sumo -c {result.sumocfg}")
     return 0

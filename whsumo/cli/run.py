@@ -25,28 +25,48 @@ from whsumo.errors import InputError
 
 def add_parser(sub) -> None:
     """Register `whsumo run`."""
-    parser = sub.add_parser("run", help="run a scenario: tasks, planner, robots; writes "
-                            "summary.json, tasks.csv, steps.csv",
-                            description="Run the lifelong warehouse on a scenario.")
+    parser = sub.add_parser(
+        "run",
+        help="run a scenario: tasks, planner, robots; writes summary.json, tasks.csv, steps.csv",
+        description="Run the lifelong warehouse on a scenario.",
+    )
     add_scenario(parser, optional=True)
-    parser.add_argument("--engine", choices=ENGINES, default="sumo",
-                        help="sumo: SUMO moves the robots, whsumo commands them (default); "
-                        "discrete: the paper's lock-step model, no SUMO")
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="sumo",
+        help="sumo: SUMO moves the robots, whsumo commands them (default); "
+        "discrete: the paper's lock-step model, no SUMO",
+    )
     sumo = parser.add_argument_group("SUMO engine")
-    sumo.add_argument("--gui", action="store_true",
-                      help="watch the run in sumo-gui (through traci; needs a display)")
-    sumo.add_argument("--sumo-output", action="store_true",
-                      help="keep SUMO's statistics, summary and tripinfo files in the run "
-                      "folder's sumo/")
-    sumo.add_argument("--controller", choices=CONTROLLERS, default="whsumo",
-                      help="whsumo: the hierarchical planner (default); sumo: baseline, SUMO "
-                      "routes and resolves conflicts on its own (may collide or lock up)")
-    parser.add_argument("--out", help="run folder (default: runs/<scenario>-<engine>-s<seed>-"
-                        "<key>, the key a hash of the effective configuration)")
+    sumo.add_argument(
+        "--gui",
+        action="store_true",
+        help="watch the run in sumo-gui (through traci; needs a display)",
+    )
+    sumo.add_argument(
+        "--sumo-output",
+        action="store_true",
+        help="keep SUMO's statistics, summary and tripinfo files in the run folder's sumo/",
+    )
+    sumo.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="whsumo",
+        help="whsumo: the hierarchical planner (default); sumo: baseline, SUMO "
+        "routes and resolves conflicts on its own (may collide or lock up)",
+    )
+    parser.add_argument(
+        "--out",
+        help="run folder (default: runs/<scenario>-<engine>-s<seed>-"
+        "<key>, the key a hash of the effective configuration)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument("--no-trajectory", action="store_true",
-                        help="do not keep trajectory.npz (every robot at every step: what "
-                        "whsumo view plays)")
+    parser.add_argument(
+        "--no-trajectory",
+        action="store_true",
+        help="do not keep trajectory.npz (every robot at every step: what whsumo view plays)",
+    )
     add_run_options(parser)
     parser.set_defaults(handler=_cmd_run)
 
@@ -56,24 +76,35 @@ NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    if args.engine == "discrete" and (args.gui or args.sumo_output
-                                      or args.step_length is not None):
-        raise InputError("--engine", "engine", "--gui, --sumo-output and --step-length need "
-                         "--engine sumo")
+    if args.engine == "discrete" and (args.gui or args.sumo_output or args.step_length is not None):
+        raise InputError(
+            "--engine", "engine", "--gui, --sumo-output and --step-length need --engine sumo"
+        )
     options = run_options(args)
     if args.controller == "sumo":
         for name in NOT_FOR_BASELINE:
             if name in options:
                 flag = "--" + name.replace("_", "-")
-                raise InputError(flag, "controller", "does not apply to --controller sumo "
-                                 "(SUMO routes its robots: no sectors, routes or plans)")
+                raise InputError(
+                    flag,
+                    "controller",
+                    "does not apply to --controller sumo "
+                    "(SUMO routes its robots: no sectors, routes or plans)",
+                )
     scenario = apply_overrides(load_scenario(resolve_scenario(args.scenario)), options)
     out = Path(args.out) if args.out else default_run_dir(scenario, args.engine, args.controller)
     progress, close = progress_bar(scenario.name, args.quiet)
     try:
-        result = run(scenario, engine=args.engine, controller=args.controller, gui=args.gui,
-                     sumo_output=args.sumo_output, progress=progress, out_dir=out,
-                     trajectory=not args.no_trajectory)
+        result = run(
+            scenario,
+            engine=args.engine,
+            controller=args.controller,
+            gui=args.gui,
+            sumo_output=args.sumo_output,
+            progress=progress,
+            out_dir=out,
+            trajectory=not args.no_trajectory,
+        )
     finally:
         close()
     print_summary(result.summary, out)
@@ -93,19 +124,37 @@ def progress_bar(name: str, quiet: bool, console: Console | None = None):
     nothing elsewhere. `close` shows the last counts before the bar goes."""
     if quiet or (console is None and not sys.stderr.isatty()):
         return None, lambda: None
-    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("step {task.fields[step]} waiting {task.fields[waiting]} "
-                              "lost {task.fields[lost]}{task.fields[safety]}"),
-                   TimeElapsedColumn(), console=console, transient=True)
+    bar = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(
+            "step {task.fields[step]} waiting {task.fields[waiting]} "
+            "lost {task.fields[lost]}{task.fields[safety]}"
+        ),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )
     bar.start()
     task = bar.add_task(name, total=None, step=0, waiting=0, lost=0, safety="")
     last: dict[str, Any] = {}
 
     def show(step: int, counts: dict[str, Any]) -> None:
-        safety = (f" collisions {counts['collisions']} e-brakes "
-                  f"{counts['emergency_brakes']}" if "collisions" in counts else "")
-        bar.update(task, completed=counts["finished"], total=counts["total"], step=step,
-                   waiting=counts["waiting"], lost=counts["lost"], safety=safety)
+        safety = (
+            f" collisions {counts['collisions']} e-brakes {counts['emergency_brakes']}"
+            if "collisions" in counts
+            else ""
+        )
+        bar.update(
+            task,
+            completed=counts["finished"],
+            total=counts["total"],
+            step=step,
+            waiting=counts["waiting"],
+            lost=counts["lost"],
+            safety=safety,
+        )
 
     def update(step: int, counts: dict[str, Any]) -> None:
         last.update(step=step, counts=counts)
@@ -132,9 +181,16 @@ def headline(summary: dict[str, Any]) -> str:
     """What happened, in words that agree with the exit code."""
     outcome = summary["outcome"]
     finished, total = summary["tasks_finished"], summary.get("tasks_total", "?")
-    counts = [f"{summary[k]} {label}" for k, label in (
-        ("collisions", "collisions"), ("conflicts", "conflicts"), ("teleports", "teleports"),
-        ("emergency_brakes", "emergency brakes")) if summary.get(k)]
+    counts = [
+        f"{summary[k]} {label}"
+        for k, label in (
+            ("collisions", "collisions"),
+            ("conflicts", "conflicts"),
+            ("teleports", "teleports"),
+            ("emergency_brakes", "emergency brakes"),
+        )
+        if summary.get(k)
+    ]
     if "collisions" in summary:  # in SUMO a conflict is a collision: say it once
         counts = [c for c in counts if not c.endswith(" conflicts")]
     unsafe = f", UNSAFE: {', '.join(counts)}" if counts else ""
@@ -147,8 +203,10 @@ def headline(summary: dict[str, Any]) -> str:
     if outcome == "stall":
         return f"STALLED after {finished} of {total} tasks: {summary['stall_reason']}{unsafe}"
     if outcome == "max_steps":
-        return (f"STOPPED at max_steps ({summary['steps']} steps) after {finished} of "
-                f"{total} tasks{unsafe}")
+        return (
+            f"STOPPED at max_steps ({summary['steps']} steps) after {finished} of "
+            f"{total} tasks{unsafe}"
+        )
     return f"{outcome}{unsafe}"
 
 
@@ -157,8 +215,9 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
     throughput = summary["throughput"]
     makespan = summary["makespan"]
     fixed = summary["config"]["tasks"]["fixed"]
-    tasks = (f"{len(fixed)} fixed tasks" if fixed
-             else f"frequency {summary['frequency']:g} tasks/step")
+    tasks = (
+        f"{len(fixed)} fixed tasks" if fixed else f"frequency {summary['frequency']:g} tasks/step"
+    )
     lines = [
         f"{summary['config']['name']} on {summary['engine']}: {headline(summary)}",
         f"  run                seed {summary['seed']}, {summary['robots']} robots, {tasks}, "
@@ -182,16 +241,20 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
         "collision avoidance held back)",
     ]
     if "collisions" in summary:
-        lines.append(f"  in SUMO            {summary['collisions']} collisions, "
-                     f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
-                     f"emergency brakes")
+        lines.append(
+            f"  in SUMO            {summary['collisions']} collisions, "
+            f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
+            f"emergency brakes"
+        )
     if summary["deadlocks"]:
         lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
         for d in summary.get("deadlock_detail", [])[:5]:
             where = f" on {d['lane']} at {d['pos']} m" if "lane" in d else ""
-            lines.append(f"    robot {d['robot']} ({d['state']}) at cell {d['cell']} "
-                         f"(x {d['x']}, y {d['y']}){where}, no progress for "
-                         f"{d['waiting_steps']} steps")
+            lines.append(
+                f"    robot {d['robot']} ({d['state']}) at cell {d['cell']} "
+                f"(x {d['x']}, y {d['y']}){where}, no progress for "
+                f"{d['waiting_steps']} steps"
+            )
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
     print("\n".join(lines))

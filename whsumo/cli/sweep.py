@@ -44,62 +44,114 @@ Results: DIR/results.csv, DIR/runs/<key>/ per run; rerunning the same command re
 def add_parsers(sub) -> None:
     """Register `whsumo sweep` and `whsumo report`."""
     sweep = sub.add_parser(
-        "sweep", help="run the paper's experiments (indices vs task frequency and vs "
+        "sweep",
+        help="run the paper's experiments (indices vs task frequency and vs "
         "uncertainty level), in parallel and resumable",
         description="Sweep task frequency and uncertainty level over a scenario: every run's\n"
         "files go to DIR/runs/<key>/, one row per run to DIR/results.csv.",
-        epilog=SWEEP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=SWEEP_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_scenario(sweep, optional=True)
-    sweep.add_argument("--engine", choices=ENGINES, default="discrete",
-                       help="engine of every run (default: discrete)")
-    sweep.add_argument("--out", metavar="DIR",
-                       help="sweep folder (default: sweeps/<scenario>-<engine>-s<seed>)")
-    sweep.add_argument("--experiments", default="A,B", metavar="LIST",
-                       help="comma list of A, B, grid (default: A,B)")
-    sweep.add_argument("--frequencies", default="1,2,3,4,5,6,7,8", metavar="LIST",
-                       help="task frequencies of experiments A and grid (default: "
-                       "1,2,3,4,5,6,7,8)")
-    sweep.add_argument("--levels", default="1,2,3,4,5", metavar="LIST",
-                       help="uncertainty levels of experiments B and grid (default: 1,2,3,4,5)")
-    sweep.add_argument("--trials", type=int, default=DEFAULT_TRIALS, metavar="N",
-                       help=f"runs per point, each with its own seed (default: {DEFAULT_TRIALS})")
-    sweep.add_argument("--baseline", action="store_true", help="add the shortest-path "
-                       "baseline (--kh 0 --kl 0) beside every run")
-    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
-                       help="local worker processes (default: every core; 1 = in this process)")
-    sweep.add_argument("--executor", choices=("local", "dask"), default="local",
-                       help="local processes (default) or a Dask cluster (--scheduler)")
-    sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="Dask scheduler address, e.g. tcp://HOST:8786 (needs the extra: "
-                       "pip install 'whsumo[cluster]')")
-    sweep.add_argument("--keep", default="", metavar="LIST",
-                       help="what each run keeps beside its results: trajectories "
-                       "(trajectory.npz and view.html per run; ~5-15 MB each at 1008 robots)")
-    sweep.add_argument("--dry-run", action="store_true", help="list the runs and their "
-                       "commands; run nothing")
+    sweep.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="discrete",
+        help="engine of every run (default: discrete)",
+    )
+    sweep.add_argument(
+        "--out", metavar="DIR", help="sweep folder (default: sweeps/<scenario>-<engine>-s<seed>)"
+    )
+    sweep.add_argument(
+        "--experiments",
+        default="A,B",
+        metavar="LIST",
+        help="comma list of A, B, grid (default: A,B)",
+    )
+    sweep.add_argument(
+        "--frequencies",
+        default="1,2,3,4,5,6,7,8",
+        metavar="LIST",
+        help="task frequencies of experiments A and grid (default: 1,2,3,4,5,6,7,8)",
+    )
+    sweep.add_argument(
+        "--levels",
+        default="1,2,3,4,5",
+        metavar="LIST",
+        help="uncertainty levels of experiments B and grid (default: 1,2,3,4,5)",
+    )
+    sweep.add_argument(
+        "--trials",
+        type=int,
+        default=DEFAULT_TRIALS,
+        metavar="N",
+        help=f"runs per point, each with its own seed (default: {DEFAULT_TRIALS})",
+    )
+    sweep.add_argument(
+        "--baseline",
+        action="store_true",
+        help="add the shortest-path baseline (--kh 0 --kl 0) beside every run",
+    )
+    sweep.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="local worker processes (default: every core; 1 = in this process)",
+    )
+    sweep.add_argument(
+        "--executor",
+        choices=("local", "dask"),
+        default="local",
+        help="local processes (default) or a Dask cluster (--scheduler)",
+    )
+    sweep.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://HOST:8786 (needs the extra: "
+        "pip install 'whsumo[cluster]')",
+    )
+    sweep.add_argument(
+        "--keep",
+        default="",
+        metavar="LIST",
+        help="what each run keeps beside its results: trajectories "
+        "(trajectory.npz and view.html per run; ~5-15 MB each at 1008 robots)",
+    )
+    sweep.add_argument(
+        "--dry-run", action="store_true", help="list the runs and their commands; run nothing"
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     add_run_options(sweep)
     sweep.set_defaults(handler=_cmd_sweep)
 
     report = sub.add_parser(
-        "report", help="write report.md and report.html (with PNG figures) for a sweep or "
-        "a run folder",
+        "report",
+        help="write report.md and report.html (with PNG figures) for a sweep or a run folder",
         description="Figures and tables of a sweep (indices vs frequency and level, baseline "
-        "comparison, floor heat maps, safety) or of one run (time series, heat map).")
-    report.add_argument("directory", help="a sweep folder (results.csv) or a `whsumo run` "
-                        "folder (summary.json)")
+        "comparison, floor heat maps, safety) or of one run (time series, heat map).",
+    )
+    report.add_argument(
+        "directory", help="a sweep folder (results.csv) or a `whsumo run` folder (summary.json)"
+    )
     report.set_defaults(handler=_cmd_report)
 
 
 def sweep_spec(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the parsed options describe."""
     options = {k: v for k, v in run_options(args).items() if k != "seed"}
-    return SweepSpec(scenario=args.scenario, engine=args.engine,
-                     experiments=tuple(_words(args.experiments)),
-                     frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
-                     levels=tuple(_numbers("--levels", args.levels, int)), trials=args.trials,
-                     seed=args.seed, baseline=args.baseline, options=options,
-                     keep=tuple(_words(args.keep)))
+    return SweepSpec(
+        scenario=args.scenario,
+        engine=args.engine,
+        experiments=tuple(_words(args.experiments)),
+        frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
+        levels=tuple(_numbers("--levels", args.levels, int)),
+        trials=args.trials,
+        seed=args.seed,
+        baseline=args.baseline,
+        options=options,
+        keep=tuple(_words(args.keep)),
+    )
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -115,8 +167,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     progress, close = _progress_bar(args.quiet)
     try:
-        outcome = run_sweep(spec, out, executor=args.executor, workers=args.workers,
-                            scheduler=args.scheduler, progress=progress)
+        outcome = run_sweep(
+            spec,
+            out,
+            executor=args.executor,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=progress,
+        )
     finally:
         close()
     _print_summary(outcome, args)
@@ -125,40 +183,62 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _print_summary(outcome, args: argparse.Namespace) -> None:
     labels = {p.key: p.label for p in outcome.points}
-    where = (f"on {args.scheduler}" if args.executor == "dask"
-             else f"on {args.workers} worker{'s' * (args.workers != 1)}")
+    where = (
+        f"on {args.scheduler}"
+        if args.executor == "dask"
+        else f"on {args.workers} worker{'s' * (args.workers != 1)}"
+    )
     total = len(labels)
-    print(f"sweep {outcome.directory}: {total} runs: {len(outcome.ran)} ran, "
-          f"{len(outcome.skipped)} skipped (complete), {len(outcome.failed)} failed, "
-          f"{len(outcome.interrupted)} interrupted; {outcome.seconds:.1f} s {where}")
+    print(
+        f"sweep {outcome.directory}: {total} runs: {len(outcome.ran)} ran, "
+        f"{len(outcome.skipped)} skipped (complete), {len(outcome.failed)} failed, "
+        f"{len(outcome.interrupted)} interrupted; {outcome.seconds:.1f} s {where}"
+    )
     finished = [r for r in outcome.rows if r["outcome"] == "finished"]
     if finished:
         makespans = [r["makespan"] for r in finished]
-        print(f"  finished runs      {len(finished)}; makespan {min(makespans)}-"
-              f"{max(makespans)} steps")
-    print(f"  results            {outcome.directory / 'results.csv'} (one row per run); "
-          f"figures: whsumo report {outcome.directory}")
+        print(
+            f"  finished runs      {len(finished)}; makespan {min(makespans)}-"
+            f"{max(makespans)} steps"
+        )
+    print(
+        f"  results            {outcome.directory / 'results.csv'} (one row per run); "
+        f"figures: whsumo report {outcome.directory}"
+    )
     for key, error in outcome.failed.items():
-        print(f"  FAILED {labels[key]} ({outcome.directory / 'runs' / key / 'error.txt'}): "
-              f"{error}", file=sys.stderr)
+        print(
+            f"  FAILED {labels[key]} ({outcome.directory / 'runs' / key / 'error.txt'}): {error}",
+            file=sys.stderr,
+        )
     for row in outcome.unsafe:
         label = labels[row["key"]]
-        print(f"  UNSAFE {label}: {row['outcome']}, {row['conflicts']} conflicts, "
-              f"{row['deadlocks']} deadlocks, {row['tasks_unfinished']} tasks unfinished",
-              file=sys.stderr)
+        print(
+            f"  UNSAFE {label}: {row['outcome']}, {row['conflicts']} conflicts, "
+            f"{row['deadlocks']} deadlocks, {row['tasks_unfinished']} tasks unfinished",
+            file=sys.stderr,
+        )
     if outcome.cancelled:
         names = ", ".join(labels[k] for k in outcome.interrupted) or "none"
-        print(f"whsumo: sweep interrupted; finished runs are kept; cut short: {names}. "
-              "Run the same command again to resume.", file=sys.stderr)
+        print(
+            f"whsumo: sweep interrupted; finished runs are kept; cut short: {names}. "
+            "Run the same command again to resume.",
+            file=sys.stderr,
+        )
 
 
 def _progress_bar(quiet: bool):
     """A rich progress bar over runs on a terminal; nothing elsewhere."""
     if quiet or not sys.stderr.isatty():
         return None, lambda: None
-    bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-                   transient=True)
+    bar = Progress(
+        TextColumn("[bold]sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[last]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        transient=True,
+    )
     bar.start()
     task = bar.add_task("runs", total=None, last="")
 

@@ -21,31 +21,44 @@ from whsumo.metrics.viewer import write_viewer
 def add_parsers(sub) -> None:
     """Register `whsumo view` and `whsumo replay`."""
     view = sub.add_parser(
-        "view", help="write RUN_DIR/view.html: the run played in a browser (one file, no "
-        "server needed)",
+        "view",
+        help="write RUN_DIR/view.html: the run played in a browser (one file, no server needed)",
         description="Write a self-contained page (view.html) that plays a run: the floor to "
         "scale, the robots coloured by state, a time slider, the sector heat, a robot picker. "
         "For a sweep folder, a page for every run that kept its trajectory (--keep "
-        "trajectories).")
+        "trajectories).",
+    )
     view.add_argument("directory", help="a `whsumo run` folder (or a sweep folder)")
     view.set_defaults(handler=_cmd_view)
 
     play = sub.add_parser(
-        "replay", help="drive SUMO through a SUMO run again, headless (checked) or in sumo-gui",
+        "replay",
+        help="drive SUMO through a SUMO run again, headless (checked) or in sumo-gui",
         description="Re-drive SUMO from the commands a SUMO run gave, so the run can be "
         "watched in sumo-gui long after it ran; without --gui, check that every robot ends "
-        "where the run left it.")
+        "where the run left it.",
+    )
     play.add_argument("directory", help="a `whsumo run --engine sumo` folder")
-    play.add_argument("--gui", action="store_true", help="watch it in sumo-gui (needs a "
-                      "display)")
-    play.add_argument("--from", dest="from_step", type=int, default=0, metavar="T",
-                      help="with --gui: go as fast as SUMO can up to control step T, watch "
-                      "from there")
-    play.add_argument("--speed", type=float, metavar="X",
-                      help="with --gui: X simulated seconds per wall second (default: as "
-                      "fast as it draws)")
-    play.add_argument("--snapshot", metavar="FILE.png",
-                      help="with --gui: save sumo-gui's view at step T as a picture")
+    play.add_argument("--gui", action="store_true", help="watch it in sumo-gui (needs a display)")
+    play.add_argument(
+        "--from",
+        dest="from_step",
+        type=int,
+        default=0,
+        metavar="T",
+        help="with --gui: go as fast as SUMO can up to control step T, watch from there",
+    )
+    play.add_argument(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="with --gui: X simulated seconds per wall second (default: as fast as it draws)",
+    )
+    play.add_argument(
+        "--snapshot",
+        metavar="FILE.png",
+        help="with --gui: save sumo-gui's view at step T as a picture",
+    )
     play.set_defaults(handler=_cmd_replay)
 
 
@@ -59,21 +72,37 @@ def _cmd_view(args: argparse.Namespace) -> int:
         return 0
     runs = sorted(p.parent for p in (directory / "runs").glob(f"*/{TRAJECTORY_FILE}"))
     if not runs:
-        raise InputError(str(directory), "", f"has no {TRAJECTORY_FILE}: a run made with "
-                         "--no-trajectory, or a sweep without --keep trajectories")
+        raise InputError(
+            str(directory),
+            "",
+            f"has no {TRAJECTORY_FILE}: a run made with "
+            "--no-trajectory, or a sweep without --keep trajectories",
+        )
     for run_dir in runs:
         write_viewer(run_dir)
-    print(f"view: {len(runs)} pages, {runs[0] / 'view.html'} and the rest (whsumo report "
-          f"{directory} links them)")
+    print(
+        f"view: {len(runs)} pages, {runs[0] / 'view.html'} and the rest (whsumo report "
+        f"{directory} links them)"
+    )
     return 0
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    result = replay(args.directory, gui=args.gui, from_step=args.from_step, speed=args.speed,
-                    snapshot=args.snapshot)
-    verdict = ("every robot ended where the run left it" if result.identical else
-               f"{result.robots - result.same} of {result.robots} robots ended ELSEWHERE than "
-               "in the run")
-    print(f"replay: {result.steps} steps of {args.directory} in {result.seconds:.1f} s; "
-          f"{verdict} ({result.same}/{result.robots})")
+    result = replay(
+        args.directory,
+        gui=args.gui,
+        from_step=args.from_step,
+        speed=args.speed,
+        snapshot=args.snapshot,
+    )
+    verdict = (
+        "every robot ended where the run left it"
+        if result.identical
+        else f"{result.robots - result.same} of {result.robots} robots ended ELSEWHERE than "
+        "in the run"
+    )
+    print(
+        f"replay: {result.steps} steps of {args.directory} in {result.seconds:.1f} s; "
+        f"{verdict} ({result.same}/{result.robots})"
+    )
     return 0 if result.identical else 1

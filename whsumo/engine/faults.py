@@ -111,8 +111,9 @@ class PerRobotLinkLoss:
         return events
 
 
-def _reconnections(step: int, connected: list[bool], fc: float,
-                   rng: np.random.Generator) -> list[FaultEvent]:
+def _reconnections(
+    step: int, connected: list[bool], fc: float, rng: np.random.Generator
+) -> list[FaultEvent]:
     """Every disconnected robot, in id order, regains its link with probability `fc`."""
     offline = [r for r, c in enumerate(connected) if not c]
     events = []
@@ -143,8 +144,9 @@ class FaultInjector:
         return self.delay_model.draw(step, self.n)
 
 
-def fault_injector(config: UncertaintyConfig, n: int, delay_rng: np.random.Generator,
-                   link_rng: np.random.Generator) -> FaultInjector:
+def fault_injector(
+    config: UncertaintyConfig, n: int, delay_rng: np.random.Generator, link_rng: np.random.Generator
+) -> FaultInjector:
     """The fault models a scenario's `[uncertainty]` table selects, on their own streams."""
     fm, fc = config.rates
     if config.model == "paper":

@@ -55,9 +55,14 @@ def count_conflicts(before: list[int], after: list[int]) -> int:
     """Vertex conflicts (robots sharing a cell) plus swaps (two robots trading cells)."""
     vertex = len(after) - len(set(after))
     where = {cell: robot for robot, cell in enumerate(before)}
-    swaps = sum(1 for robot, cell in enumerate(after)
-                if cell != before[robot] and where.get(cell) is not None
-                and after[where[cell]] == before[robot] and where[cell] > robot)
+    swaps = sum(
+        1
+        for robot, cell in enumerate(after)
+        if cell != before[robot]
+        and where.get(cell) is not None
+        and after[where[cell]] == before[robot]
+        and where[cell] > robot
+    )
     return vertex + swaps
 
 
@@ -66,8 +71,9 @@ class LockstepWorld:
 
     name = "discrete"
 
-    def __init__(self, layout: Layout, start_cells: list[int], k: int,
-                 faults: FaultInjector) -> None:
+    def __init__(
+        self, layout: Layout, start_cells: list[int], k: int, faults: FaultInjector
+    ) -> None:
         self.layout = layout
         self.k = k
         self.faults = faults
@@ -79,8 +85,9 @@ class LockstepWorld:
         self.sector_of = layout.sector_of.tolist()
         self.conflicts = 0
         self.steps_done = 0
-        self.centres = np.stack([(layout.x + 0.5) * layout.cell_m,
-                                 (layout.y + 0.5) * layout.cell_m], axis=1)
+        self.centres = np.stack(
+            [(layout.x + 0.5) * layout.cell_m, (layout.y + 0.5) * layout.cell_m], axis=1
+        )
         self.headings = np.zeros(n)  # the direction of each robot's last move
         self._delayed = np.zeros(n, dtype=bool)
         self._link_step = 0  # the step whose link faults have been drawn
@@ -94,14 +101,22 @@ class LockstepWorld:
             for event in self._link_events:
                 if event.kind == LINK_LOST:
                     self.moves_offline[event.robot] = 0
-        return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
-                           delayed=self._delayed, events=tuple(self._link_events),
-                           positions=self.centres[self.pos], headings=self.headings.copy())
+        return Observation(
+            step=step,
+            cells=list(self.pos),
+            connected=list(self.faults.connected),
+            delayed=self._delayed,
+            events=tuple(self._link_events),
+            positions=self.centres[self.pos],
+            headings=self.headings.copy(),
+        )
 
     def apply(self, commands: Commands) -> Observation:
         if commands.park_at:
-            raise ValueError("the lock-step world has no routing of its own: the SUMO-routing "
-                             "baseline needs the SUMO world")
+            raise ValueError(
+                "the lock-step world has no routing of its own: the SUMO-routing "
+                "baseline needs the SUMO world"
+            )
         self.observe()  # the step's link faults come first, observed or not
         step = self.steps_done + 1
         connected = self.faults.connected
@@ -117,9 +132,13 @@ class LockstepWorld:
                     self.last_plan[robot] = plan
                     nxt = plan[1] if len(plan) > 1 else plan[0]
             else:
-                nxt = next_move_disconnected(self.last_plan[robot], pos[robot],
-                                             self.moves_offline[robot], self.k,
-                                             self.exitways[self.sector_of[pos[robot]]])
+                nxt = next_move_disconnected(
+                    self.last_plan[robot],
+                    pos[robot],
+                    self.moves_offline[robot],
+                    self.k,
+                    self.exitways[self.sector_of[pos[robot]]],
+                )
             if delayed[robot]:
                 nxt = pos[robot]
             if nxt != pos[robot]:
@@ -131,14 +150,22 @@ class LockstepWorld:
             if not connected[robot]:
                 self.moves_offline[robot] += 1
         if movers:
-            dx, dy = (self.centres[[pos[r] for r in movers]]
-                      - self.centres[[before[r] for r in movers]]).T
+            dx, dy = (
+                self.centres[[pos[r] for r in movers]] - self.centres[[before[r] for r in movers]]
+            ).T
             self.headings[movers] = np.arctan2(dy, dx)
         self.steps_done = step
         self._delayed = delayed
-        return Observation(step=step, cells=list(pos), connected=list(connected),
-                           delayed=delayed, events=tuple(delay_events), safety_stops=stops,
-                           positions=self.centres[pos], headings=self.headings.copy())
+        return Observation(
+            step=step,
+            cells=list(pos),
+            connected=list(connected),
+            delayed=delayed,
+            events=tuple(delay_events),
+            safety_stops=stops,
+            positions=self.centres[pos],
+            headings=self.headings.copy(),
+        )
 
     def safety(self) -> dict[str, int]:
         return {"conflicts": self.conflicts}

@@ -71,8 +71,13 @@ class Observer(Protocol):
 class Loop:
     """Steps `controller` with `world` (see module doc)."""
 
-    def __init__(self, controller: Controller, world: World,
-                 observers: Sequence[Observer] = (), max_steps: int = 20000) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        world: World,
+        observers: Sequence[Observer] = (),
+        max_steps: int = 20000,
+    ) -> None:
         self.controller = controller
         self.world = world
         self.observers = list(observers)

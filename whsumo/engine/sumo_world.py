@@ -60,8 +60,14 @@ class SumoWorld:
 
     name = "sumo"
 
-    def __init__(self, scenario: Scenario, layout: Layout, start_cells: list[int],
-                 sim: SumoSim, faults: FaultInjector) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        start_cells: list[int],
+        sim: SumoSim,
+        faults: FaultInjector,
+    ) -> None:
         self.sim = sim
         self.faults = faults
         self.cells = sim.places.cells
@@ -71,8 +77,11 @@ class SumoWorld:
         self.robot_length = scenario.robot.length_m
         tables = junction_conflicts(sim.places.net_file)
         self.guard = JunctionGuard({j: _guard_foes(t) for j, t in tables.items()})
-        self.link_index = {(t.junction, c.from_edge, c.to_edge): c.index
-                           for t in tables.values() for c in t.connections}
+        self.link_index = {
+            (t.junction, c.from_edge, c.to_edge): c.index
+            for t in tables.values()
+            for c in t.connections
+        }
         self.kind = layout.kind.tolist()
         self.pred = [sorted(layout.graph.predecessors(c)) for c in range(layout.n_cells)]
         self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
@@ -94,8 +103,10 @@ class SumoWorld:
         self.pos = self._observe(self.states)
         mismatched = [r for r in range(len(start_cells)) if self.pos[r] != start_cells[r]]
         if mismatched:
-            raise SimError(f"robots {mismatched[:5]} do not start where the floor puts them: "
-                           "the export does not belong to this scenario")
+            raise SimError(
+                f"robots {mismatched[:5]} do not start where the floor puts them: "
+                "the export does not belong to this scenario"
+            )
 
     # -- the world step ----------------------------------------------------------------------
 
@@ -106,13 +117,22 @@ class SumoWorld:
             self._link_step = step
             # A robot that has just lost its link may still drive to the end of its last
             # authority (unless parked: then that authority led into its bay).
-            self._authority = {e.robot: self.committed.get(e.robot, [])
-                               for e in self._link_events if e.kind == LINK_LOST
-                               and not self.states.parked[e.robot]}
-        return Observation(step=step, cells=list(self.pos), connected=list(self.faults.connected),
-                           delayed=self._delayed, blocked_behind=frozenset(self._behind),
-                           authority=self._authority, events=tuple(self._link_events),
-                           positions=self.states.xy, headings=self.states.heading)
+            self._authority = {
+                e.robot: self.committed.get(e.robot, [])
+                for e in self._link_events
+                if e.kind == LINK_LOST and not self.states.parked[e.robot]
+            }
+        return Observation(
+            step=step,
+            cells=list(self.pos),
+            connected=list(self.faults.connected),
+            delayed=self._delayed,
+            blocked_behind=frozenset(self._behind),
+            authority=self._authority,
+            events=tuple(self._link_events),
+            positions=self.states.xy,
+            headings=self.states.heading,
+        )
 
     def apply(self, commands: Commands) -> Observation:
         self.observe()  # the step's link faults come first, observed or not
@@ -122,8 +142,9 @@ class SumoWorld:
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
         if commands.plans:
-            self._issue_commands([r for r in sorted(commands.plans) if connected[r]], delayed,
-                                 commands.plans)
+            self._issue_commands(
+                [r for r in sorted(commands.plans) if connected[r]], delayed, commands.plans
+            )
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         events = self.sim.step()
@@ -133,11 +154,17 @@ class SumoWorld:
         self.pos = self._observe(states)
         self.steps_done = step
         self._delayed = delayed
-        return Observation(step=step, cells=list(self.pos), connected=list(connected),
-                           delayed=delayed, blocked_behind=frozenset(self._behind),
-                           events=tuple(delay_events),
-                           safety_stops=events.emergency_stops + events.emergency_brakes,
-                           positions=states.xy, headings=states.heading)
+        return Observation(
+            step=step,
+            cells=list(self.pos),
+            connected=list(connected),
+            delayed=delayed,
+            blocked_behind=frozenset(self._behind),
+            events=tuple(delay_events),
+            safety_stops=events.emergency_stops + events.emergency_brakes,
+            positions=states.xy,
+            headings=states.heading,
+        )
 
     def _route_to_stations(self, goals: dict[int, int]) -> None:
         """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""
@@ -153,8 +180,9 @@ class SumoWorld:
 
     # -- plan -> commands --------------------------------------------------------------------
 
-    def _issue_commands(self, robots: list[int], delayed: np.ndarray,
-                        plans: Mapping[int, Sequence[int]]) -> None:
+    def _issue_commands(
+        self, robots: list[int], delayed: np.ndarray, plans: Mapping[int, Sequence[int]]
+    ) -> None:
         """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
 
         A robot's reach is checked against the cells the robots around it really hold and
@@ -195,8 +223,9 @@ class SumoWorld:
                 if blocker is not None and blocker not in visiting:
                     stack.append(blocker)
                     continue
-                self._issue(robot, wants[robot] if blocker is None else [], states,
-                            bool(delayed[robot]))
+                self._issue(
+                    robot, wants[robot] if blocker is None else [], states, bool(delayed[robot])
+                )
                 visiting.discard(robot)
                 done.add(robot)
                 stack.pop()
@@ -211,8 +240,8 @@ class SumoWorld:
             if exit_cell not in path:  # the plan went another way: the crossing cannot
                 return [] if path[0] == exit_cell else [exit_cell]
             cut = path.index(exit_cell)
-            cells = path[1: cut + 1]
-            for c in path[cut + 1: cut + self.lookahead]:
+            cells = path[1 : cut + 1]
+            for c in path[cut + 1 : cut + self.lookahead]:
                 if c == path[cut] or kind[c] != CellKind.LANE or self.cells[c].lane != exit_lane:
                     break
                 cells.append(c)
@@ -222,8 +251,9 @@ class SumoWorld:
             c = path[i]
             if c == path[i - 1]:
                 break  # the plan waits here
-            if len(ahead) >= self.lookahead and not (ahead and kind[ahead[-1]]
-                                                       == CellKind.JUNCTION):
+            if len(ahead) >= self.lookahead and not (
+                ahead and kind[ahead[-1]] == CellKind.JUNCTION
+            ):
                 break  # (a crossing begun inside the window goes on to its exit cell)
             ahead.append(c)
             if kind[c] == CellKind.BAY:
@@ -233,14 +263,19 @@ class SumoWorld:
             ahead.pop()
         return ahead
 
-    def _unresolved_blocker(self, robot: int, want: list[int], resolved: set[int],
-                            commanded: set[int]) -> int | None:
+    def _unresolved_blocker(
+        self, robot: int, want: list[int], resolved: set[int], commanded: set[int]
+    ) -> int | None:
         """A robot not yet commanded that holds a lane cell `robot` wants."""
         occupant = self._occupant_of
         for cell in want:
             other = occupant.get(cell)
-            if other is not None and other != robot and other in commanded \
-                    and other not in resolved:
+            if (
+                other is not None
+                and other != robot
+                and other in commanded
+                and other not in resolved
+            ):
                 return other
         return None
 
@@ -253,8 +288,11 @@ class SumoWorld:
         reach: list[int] = []
         if delayed and not crossing:
             want = []  # held this step: it asks for nothing (a crossing begun goes on)
-        if want and kind[start] == CellKind.BAY and any(
-                other != robot for other, _, _ in claims.get(want[0], ())):
+        if (
+            want
+            and kind[start] == CellKind.BAY
+            and any(other != robot for other, _, _ in claims.get(want[0], ()))
+        ):
             want = []  # leave a bay only onto a lane cell nobody else is in or heading for
         for index, cell in enumerate(want, start=1):
             if kind[cell] == CellKind.JUNCTION:
@@ -275,8 +313,7 @@ class SumoWorld:
         if target not in cells:
             # It keeps its last authority (it could not brake for the new one, or SUMO
             # refused it): claim what it will really drive through.
-            ahead = old_reach[old_reach.index(start) + 1:] if start in old_reach \
-                else old_reach
+            ahead = old_reach[old_reach.index(start) + 1 :] if start in old_reach else old_reach
             cells = [start] + ahead
         last = cells.index(target) if target in cells else 0
         for index, cell in enumerate(cells[: last + 1]):
@@ -291,8 +328,9 @@ class SumoWorld:
                 return False
         return True
 
-    def _grant(self, robot: int, start: int, reach: list[int], exit_cell: int,
-               states: RobotStates) -> bool:
+    def _grant(
+        self, robot: int, start: int, reach: list[int], exit_cell: int, states: RobotStates
+    ) -> bool:
         """Ask the guard for the connection from the lane before `reach`'s junction cells to
         `exit_cell`'s lane; on a grant the robot is crossing until its rear is out."""
         lane_now = states.lane_id(robot)
@@ -321,8 +359,12 @@ class SumoWorld:
             station = self.station_of_cell[reach[-1]]
             if self.sim.station_of(robot) != station:
                 try:
-                    self.sim.park_at(robot, station, self._edges(lane_now, [start] + reach),
-                                     self.sim.places.service_s)
+                    self.sim.park_at(
+                        robot,
+                        station,
+                        self._edges(lane_now, [start] + reach),
+                        self.sim.places.service_s,
+                    )
                 except SimError:
                     return self._current_target(robot, start)
             self.committed[robot] = reach
@@ -381,8 +423,11 @@ class SumoWorld:
             lane = states.lane_id(robot)
             if lane[0] == ":" or (lane == from_lane and not states.parked[robot]):
                 continue  # inside, or not there yet
-            if (lane == exit_lane and not states.parked[robot]
-                    and states.pos[robot] < self.robot_length + CLEAR_M):
+            if (
+                lane == exit_lane
+                and not states.parked[robot]
+                and states.pos[robot] < self.robot_length + CLEAR_M
+            ):
                 continue  # its rear is still in the junction
             del self.passage[robot]
             self.guard.release(robot)
@@ -399,8 +444,9 @@ class SumoWorld:
             return cells
         taken = set(cells)
         for cell in shared:
-            robots = sorted(np.flatnonzero(states.cell == cell).tolist(),
-                            key=lambda r: -float(states.pos[r]))
+            robots = sorted(
+                np.flatnonzero(states.cell == cell).tolist(), key=lambda r: -float(states.pos[r])
+            )
             place = self.cells[cell]
             if len(robots) == 2 and place.kind == "lane":
                 behind = self._cell_behind(cell, place, taken)
@@ -450,21 +496,26 @@ class SumoWorld:
 
     def describe(self, robot: int) -> dict:
         """Where SUMO has the robot: its lane and its front's position on it."""
-        return {"lane": self.states.lane_id(robot),
-                "pos": round(float(self.states.pos[robot]), 2)}
+        return {"lane": self.states.lane_id(robot), "pos": round(float(self.states.pos[robot]), 2)}
 
     def diagnostics(self) -> dict:
         """What a reader of a run needs to look into a collision or an odd observation."""
-        return {"collision_pairs": self.collision_pairs[:50],
-                "shared_cell_observations": self.shared_cells}
+        return {
+            "collision_pairs": self.collision_pairs[:50],
+            "shared_cell_observations": self.shared_cells,
+        }
 
     def safety(self) -> dict[str, int]:
         """SUMO's event counts so far (final once the SUMO session is closed); in SUMO a
         conflict is a collision."""
         totals = self.sim.totals
-        return {"conflicts": totals["collisions"], "collisions": totals["collisions"],
-                "teleports": totals["teleports"], "emergency_brakes": totals["emergency_brakes"],
-                "emergency_stops": totals["emergency_stops"]}
+        return {
+            "conflicts": totals["collisions"],
+            "collisions": totals["collisions"],
+            "teleports": totals["teleports"],
+            "emergency_brakes": totals["emergency_brakes"],
+            "emergency_stops": totals["emergency_stops"],
+        }
 
 
 def _guard_foes(table) -> np.ndarray:

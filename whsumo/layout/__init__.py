@@ -15,8 +15,20 @@ from whsumo.layout.limits import check_cells
 from whsumo.layout.mapfloor import MapLayout, build_map_layout
 from whsumo.layout.model import CellKind, Junction, Link, Sector, Station
 
-__all__ = ["CRITERIA", "CellKind", "Check", "Junction", "Layout", "Link", "MapLayout", "Sector",
-           "Station", "build_layout", "start_stations", "validate_layout"]
+__all__ = [
+    "CRITERIA",
+    "CellKind",
+    "Check",
+    "Junction",
+    "Layout",
+    "Link",
+    "MapLayout",
+    "Sector",
+    "Station",
+    "build_layout",
+    "start_stations",
+    "validate_layout",
+]
 
 
 def check_floor_size(scenario: Scenario) -> None:
@@ -26,9 +38,13 @@ def check_floor_size(scenario: Scenario) -> None:
         return  # a map's size is checked when its file is read (whsumo.layout.mapfloor)
     width = config.floor_m[0] / config.cell_m
     height = config.floor_m[1] / config.cell_m
-    check_cells(width * height, scenario.source, "layout.floor_m",
-                f"a floor of {width:.3g} x {height:.3g} cells of {config.cell_m:g} m",
-                "use a larger layout.cell_m or a smaller floor")
+    check_cells(
+        width * height,
+        scenario.source,
+        "layout.floor_m",
+        f"a floor of {width:.3g} x {height:.3g} cells of {config.cell_m:g} m",
+        "use a larger layout.cell_m or a smaller floor",
+    )
 
 
 def build_layout(scenario: Scenario) -> Layout:
@@ -57,18 +73,25 @@ def _check_names(layout: Layout, scenario: Scenario) -> None:
         for name in scenario.fleet.start:
             station = layout.station_by_name.get(name)
             if station is None or station.kind != "robot":
-                raise InputError(scenario.source, "fleet.start",
-                                 f"{name!r} is not a robot station of this floor")
+                raise InputError(
+                    scenario.source, "fleet.start", f"{name!r} is not a robot station of this floor"
+                )
     areas = {s.area for s in layout.stations_of_kind("working")}
     for i, task in enumerate(scenario.tasks.fixed):
         pickup = layout.station_by_name.get(task.pickup)
         if pickup is None or pickup.kind != "task":
-            raise InputError(scenario.source, f"tasks.fixed[{i}].pickup",
-                             f"{task.pickup!r} is not a task station of this floor")
+            raise InputError(
+                scenario.source,
+                f"tasks.fixed[{i}].pickup",
+                f"{task.pickup!r} is not a task station of this floor",
+            )
         working = layout.station_by_name.get(task.working)
         if task.working not in areas and (working is None or working.kind != "working"):
-            raise InputError(scenario.source, f"tasks.fixed[{i}].working",
-                             f"{task.working!r} is neither a working station nor a working area")
+            raise InputError(
+                scenario.source,
+                f"tasks.fixed[{i}].working",
+                f"{task.working!r} is neither a working station nor a working area",
+            )
 
 
 def start_stations(layout: Layout, scenario: Scenario) -> list[Station]:
@@ -83,10 +106,14 @@ def start_stations(layout: Layout, scenario: Scenario) -> list[Station]:
         try:
             return [layout.station_by_name[name] for name in start]
         except KeyError as exc:
-            raise InputError(scenario.source, "fleet.start",
-                             f"{exc.args[0]!r} is not a station of this floor") from None
+            raise InputError(
+                scenario.source, "fleet.start", f"{exc.args[0]!r} is not a station of this floor"
+            ) from None
     pool = sorted(layout.stations_of_kind("robot"), key=lambda s: s.index)
     if robots > len(pool):
-        raise InputError(scenario.source, "fleet.robots", f"{robots} robots but only "
-                         f"{len(pool)} robot stations (criterion C1)")
+        raise InputError(
+            scenario.source,
+            "fleet.robots",
+            f"{robots} robots but only {len(pool)} robot stations (criterion C1)",
+        )
     return [pool[(i * len(pool)) // robots] for i in range(robots)]

@@ -24,8 +24,7 @@ import numpy as np
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 
-CRITERIA = ("C1", "C2", "sector_one_intersection", "sector_single_entryway",
-            "sector_entry_to_exit")
+CRITERIA = ("C1", "C2", "sector_one_intersection", "sector_single_entryway", "sector_entry_to_exit")
 
 
 @dataclass(frozen=True)
@@ -74,8 +73,9 @@ def check_c2(layout: Layout) -> Check:
         ins = {component[u] for u in layout.graph.predecessors(s.cell) if u not in bays}
         if not outs or not ins:
             verb = "left" if not outs else "reached"
-            return Check("C2", False, f"station {s.name} cannot be {verb} without passing "
-                         "another station")
+            return Check(
+                "C2", False, f"station {s.name} cannot be {verb} without passing another station"
+            )
         leaves[s.name] = (outs, ins)
     if len(scc) == 1:
         return Check("C2", True)
@@ -86,8 +86,11 @@ def check_c2(layout: Layout) -> Check:
         reachable = set().union(*(reach[c] for c in outs))
         for t in stations:
             if t is not s and not (leaves[t.name][1] & reachable):
-                return Check("C2", False, f"no path from station {s.name} to {t.name} that "
-                             "passes no other station")
+                return Check(
+                    "C2",
+                    False,
+                    f"no path from station {s.name} to {t.name} that passes no other station",
+                )
     return Check("C2", True)
 
 
@@ -99,15 +102,21 @@ def check_one_intersection(layout: Layout) -> Check:
     for component in nx.connected_components(undirected):
         sectors = {int(layout.sector_of[c]) for c in component}
         if len(sectors) > 1:
-            return Check("sector_one_intersection", False,
-                         f"an intersection is split across sectors {sorted(sectors)}"
-                         + _at(layout, min(component)))
+            return Check(
+                "sector_one_intersection",
+                False,
+                f"an intersection is split across sectors {sorted(sectors)}"
+                + _at(layout, min(component)),
+            )
         count[sectors.pop()] += 1
     for sector in layout.sectors:
         if count[sector.id] != 1:
-            return Check("sector_one_intersection", False,
-                         f"sector {sector.id} holds {count[sector.id]} intersections"
-                         + (_at(layout, sector.cells[0]) if sector.cells else ""))
+            return Check(
+                "sector_one_intersection",
+                False,
+                f"sector {sector.id} holds {count[sector.id]} intersections"
+                + (_at(layout, sector.cells[0]) if sector.cells else ""),
+            )
     return Check("sector_one_intersection", True)
 
 
@@ -123,18 +132,23 @@ def check_single_entryway(layout: Layout) -> Check:
             first.setdefault((a, b), v)
     for (a, b), n in sorted(crossings.items()):
         if n != 1:
-            return Check("sector_single_entryway", False,
-                         f"{n} entryways from {sector_name(layout, a)} into "
-                         f"{sector_name(layout, b)}")
+            return Check(
+                "sector_single_entryway",
+                False,
+                f"{n} entryways from {sector_name(layout, a)} into {sector_name(layout, b)}",
+            )
     one_way = sorted(k for k in crossings if (k[1], k[0]) not in crossings)
     if one_way:
         graph = nx.DiGraph(list(crossings))
         graph.add_nodes_from(range(len(layout.sectors)))
         for a, b in one_way:
             if not nx.has_path(graph, b, a):
-                return Check("sector_single_entryway", False,
-                             f"{sector_name(layout, a)} leads into {sector_name(layout, b)} "
-                             "but no entryway leads back")
+                return Check(
+                    "sector_single_entryway",
+                    False,
+                    f"{sector_name(layout, a)} leads into {sector_name(layout, b)} "
+                    "but no entryway leads back",
+                )
     return Check("sector_single_entryway", True)
 
 
@@ -145,16 +159,22 @@ def check_entry_to_exit(layout: Layout) -> Check:
         local = layout.graph.subgraph(inside)
         for entry in sector.entryways:
             if layout.kind[entry] == CellKind.BAY:
-                return Check("sector_entry_to_exit", False,
-                             f"{sector_name(layout, sector.id)}: entryway "
-                             f"{where(layout, entry)} is a station")
+                return Check(
+                    "sector_entry_to_exit",
+                    False,
+                    f"{sector_name(layout, sector.id)}: entryway "
+                    f"{where(layout, entry)} is a station",
+                )
             reached = nx.descendants(local, entry) | {entry}
             missing = [x for x in sector.exitways if x not in reached]
             if missing:
-                return Check("sector_entry_to_exit", False,
-                             f"{sector_name(layout, sector.id)}: entryway "
-                             f"{where(layout, entry)} cannot reach exit-way "
-                             f"{where(layout, missing[0])} without passing a station")
+                return Check(
+                    "sector_entry_to_exit",
+                    False,
+                    f"{sector_name(layout, sector.id)}: entryway "
+                    f"{where(layout, entry)} cannot reach exit-way "
+                    f"{where(layout, missing[0])} without passing a station",
+                )
     return Check("sector_entry_to_exit", True)
 
 
@@ -165,5 +185,10 @@ def _at(layout: Layout, cell: int) -> str:
 
 def check_all(layout: Layout, robots: int) -> list[Check]:
     """Every criterion, in the order of CRITERIA."""
-    return [check_c1(layout, robots), check_c2(layout), check_one_intersection(layout),
-            check_single_entryway(layout), check_entry_to_exit(layout)]
+    return [
+        check_c1(layout, robots),
+        check_c2(layout),
+        check_one_intersection(layout),
+        check_single_entryway(layout),
+        check_entry_to_exit(layout),
+    ]

@@ -54,10 +54,13 @@ def build_grid(config: LayoutConfig, source: str = "<memory>", name: str = "floo
     """Generate the floor described by `config` (see the module docstring for the geometry)."""
     width, height, columns, rows = grid_dimensions(config)
     if columns < 1 or rows < 1:
-        raise InputError(source, "layout.floor_m",
-                         f"floor {config.floor_m[0]:g} x {config.floor_m[1]:g} m holds no street "
-                         f"grid at cell_m={config.cell_m:g} and face_cells={config.face_cells} "
-                         f"(needs at least {config.face_cells + 4} x 6 cells)")
+        raise InputError(
+            source,
+            "layout.floor_m",
+            f"floor {config.floor_m[0]:g} x {config.floor_m[1]:g} m holds no street "
+            f"grid at cell_m={config.cell_m:g} and face_cells={config.face_cells} "
+            f"(needs at least {config.face_cells + 4} x 6 cells)",
+        )
     pitch_x = config.face_cells + STREET_WIDTH
     used_w = columns * pitch_x + STREET_WIDTH
     used_h = rows * POD_PITCH + STREET_WIDTH
@@ -84,31 +87,66 @@ def build_grid(config: LayoutConfig, source: str = "<memory>", name: str = "floo
         exit_cell, entry_cell = builder.cell_at[exit_xy], builder.cell_at[entry_xy]
         chain = [exit_cell, *cells, entry_cell]
         builder.moves.extend(zip(chain, chain[1:], strict=False))
-        builder.links.append(Link(len(builder.links), junction_id[from_ij], junction_id[to_ij],
-                                  tuple(cells), exit_cell, entry_cell))
+        builder.links.append(
+            Link(
+                len(builder.links),
+                junction_id[from_ij],
+                junction_id[to_ij],
+                tuple(cells),
+                exit_cell,
+                entry_cell,
+            )
+        )
 
     for j, y in enumerate(jy):
         for i in range(columns):
             xa, xb = jx[i], jx[i + 1]
-            street((i, j), (i + 1, j), [(x, y) for x in range(xa + 2, xb)],
-                   (xa + 1, y), (xb, y))  # eastbound, lower lane
-            street((i + 1, j), (i, j), [(x, y + 1) for x in range(xb - 1, xa + 1, -1)],
-                   (xb, y + 1), (xa + 1, y + 1))  # westbound, upper lane
+            street(
+                (i, j), (i + 1, j), [(x, y) for x in range(xa + 2, xb)], (xa + 1, y), (xb, y)
+            )  # eastbound, lower lane
+            street(
+                (i + 1, j),
+                (i, j),
+                [(x, y + 1) for x in range(xb - 1, xa + 1, -1)],
+                (xb, y + 1),
+                (xa + 1, y + 1),
+            )  # westbound, upper lane
     for i, x in enumerate(jx):
         for j in range(rows):
             ya, yb = jy[j], jy[j + 1]
-            street((i, j), (i, j + 1), [(x + 1, y) for y in range(ya + 2, yb)],
-                   (x + 1, ya + 1), (x + 1, yb))  # northbound, right lane
-            street((i, j + 1), (i, j), [(x, y) for y in range(yb - 1, ya + 1, -1)],
-                   (x, yb), (x, ya + 1))  # southbound, left lane
+            street(
+                (i, j),
+                (i, j + 1),
+                [(x + 1, y) for y in range(ya + 2, yb)],
+                (x + 1, ya + 1),
+                (x + 1, yb),
+            )  # northbound, right lane
+            street(
+                (i, j + 1),
+                (i, j),
+                [(x, y) for y in range(yb - 1, ya + 1, -1)],
+                (x, yb),
+                (x, ya + 1),
+            )  # southbound, left lane
 
-    faces = [Face(c, r, upper, jx[c] + 2, jy[r] + 2 + upper,
-                  jy[r] + 1 if not upper else jy[r + 1])
-             for r in range(rows) for c in range(columns) for upper in (False, True)]
+    faces = [
+        Face(c, r, upper, jx[c] + 2, jy[r] + 2 + upper, jy[r] + 1 if not upper else jy[r + 1])
+        for r in range(rows)
+        for c in range(columns)
+        for upper in (False, True)
+    ]
     _place_stations(builder, config, faces, columns, rows, source)
-    return Layout(cell_m=config.cell_m, size_cells=(width, height), xy=builder.xy,
-                  kinds=builder.kinds, moves=builder.moves, stations=builder.stations,
-                  junctions=builder.junctions, links=builder.links, name=name)
+    return Layout(
+        cell_m=config.cell_m,
+        size_cells=(width, height),
+        xy=builder.xy,
+        kinds=builder.kinds,
+        moves=builder.moves,
+        stations=builder.stations,
+        junctions=builder.junctions,
+        links=builder.links,
+        name=name,
+    )
 
 
 class _Builder:
@@ -133,13 +171,22 @@ class _Builder:
 def _face_order(faces: list[Face], columns: int, rows: int) -> dict[str, list[Face]]:
     """Which faces each station kind gets, before counting: see the module docstring."""
     centre_row = (rows - 1) / 2
-    by_wall = sorted(faces, key=lambda f: (min(f.column, columns - 1 - f.column),
-                                           abs(f.row - centre_row), f.row, f.column, f.upper))
+    by_wall = sorted(
+        faces,
+        key=lambda f: (
+            min(f.column, columns - 1 - f.column),
+            abs(f.row - centre_row),
+            f.row,
+            f.column,
+            f.upper,
+        ),
+    )
     return {"working": by_wall, "row": faces}
 
 
-def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], columns: int,
-                    rows: int, source: str) -> None:
+def _place_stations(
+    builder: _Builder, config: LayoutConfig, faces: list[Face], columns: int, rows: int, source: str
+) -> None:
     face_len = config.face_cells
     need = {}
     for kind in STATION_KINDS:
@@ -150,10 +197,14 @@ def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], 
             need[kind] = spec.blocks
     total = sum(need.values())
     if total > len(faces):
-        raise InputError(source, "layout", f"station blocks do not fit the floor: they need "
-                         f"{total} street faces of {face_len} cells, a "
-                         f"{config.floor_m[0]:g} x {config.floor_m[1]:g} m floor has "
-                         f"{len(faces)} ({columns} x {rows} pods)")
+        raise InputError(
+            source,
+            "layout",
+            f"station blocks do not fit the floor: they need "
+            f"{total} street faces of {face_len} cells, a "
+            f"{config.floor_m[0]:g} x {config.floor_m[1]:g} m floor has "
+            f"{len(faces)} ({columns} x {rows} pods)",
+        )
     order = _face_order(faces, columns, rows)
     working = order["working"][: need["working"]]
     taken = set(working)
@@ -176,8 +227,9 @@ def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], 
                 slots.append([(face, start + k) for k in range(spec.block_size)])
         if config.split_blocks:
             flat = [s for face_slots in slots for s in face_slots]
-            slots = [flat[b * spec.block_size:(b + 1) * spec.block_size]
-                     for b in range(spec.blocks)]
+            slots = [
+                flat[b * spec.block_size : (b + 1) * spec.block_size] for b in range(spec.blocks)
+            ]
         index = 0
         for block in range(spec.blocks):
             area = spec.areas[block] if spec.areas else f"{kind[0].upper()}{block + 1}"
@@ -190,8 +242,12 @@ def _place_stations(builder: _Builder, config: LayoutConfig, faces: list[Face], 
                 name = f"{area}{sep}{k + 1}"
                 # A chosen area name can equal a default one (R1, T2, W3): names must stay unique.
                 if name in names:
-                    raise InputError(source, f"layout.{kind}.areas", f"station name {name!r} "
-                                     "is already used by another block; choose other area names")
+                    raise InputError(
+                        source,
+                        f"layout.{kind}.areas",
+                        f"station name {name!r} "
+                        "is already used by another block; choose other area names",
+                    )
                 names.add(name)
                 builder.stations.append(Station(name, kind, index, area, bay, access))
                 index += 1

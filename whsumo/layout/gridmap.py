@@ -72,8 +72,12 @@ def read_map(path: str | Path) -> GridMap:
     except OSError:
         raise InputError(source, "", "no such map file") from None
     if size > MAX_FILE_BYTES:
-        raise InputError(source, "", f"map file of {size / 2**20:.0f} MiB is too large for "
-                         f"memory (at most {MAX_FILE_BYTES // 2**20} MiB)")
+        raise InputError(
+            source,
+            "",
+            f"map file of {size / 2**20:.0f} MiB is too large for "
+            f"memory (at most {MAX_FILE_BYTES // 2**20} MiB)",
+        )
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -110,18 +114,26 @@ def _movingai(lines: list[str], first: int, source: str) -> GridMap:
         if key == "map":
             break
         if key not in _MOVINGAI_KEYS or len(words) != 2:
-            raise InputError(source, f"line {i + 1}:col 1", f"expected 'type', 'height', "
-                             f"'width' or 'map' in the MovingAI header, got {lines[i].strip()!r}")
+            raise InputError(
+                source,
+                f"line {i + 1}:col 1",
+                f"expected 'type', 'height', "
+                f"'width' or 'map' in the MovingAI header, got {lines[i].strip()!r}",
+            )
         if key != "type":
             if not words[1].isdigit() or int(words[1]) < 1:
-                raise InputError(source, f"line {i + 1}:col {len(words[0]) + 2}",
-                                 f"{key} must be a positive integer, got {words[1]!r}")
+                raise InputError(
+                    source,
+                    f"line {i + 1}:col {len(words[0]) + 2}",
+                    f"{key} must be a positive integer, got {words[1]!r}",
+                )
             header[key] = int(words[1])
             where[key] = i + 1
         i += 1
     else:
-        raise InputError(source, f"line {len(lines)}:col 1", "the MovingAI header has no "
-                         "'map' line")
+        raise InputError(
+            source, f"line {len(lines)}:col 1", "the MovingAI header has no 'map' line"
+        )
     for key in ("height", "width"):
         if key not in header:
             raise InputError(source, f"line {i + 1}:col 1", f"the MovingAI header has no {key}")
@@ -139,8 +151,11 @@ def _kiva(lines: list[str], first: int, source: str) -> GridMap:
     for name in ("endpoints", "agents", "maxtime"):
         if i >= len(lines) or not lines[i].strip().isdigit():
             got = lines[i].strip() if i < len(lines) else "the end of the file"
-            raise InputError(source, f"line {i + 1}:col 1", f"the Kiva header needs a count of "
-                             f"{name} here (one integer), got {got!r}")
+            raise InputError(
+                source,
+                f"line {i + 1}:col 1",
+                f"the Kiva header needs a count of {name} here (one integer), got {got!r}",
+            )
         header[name] = int(lines[i])
         i += 1
     grid = _grid(lines, i, source)
@@ -171,26 +186,43 @@ def _grid(lines: list[str], start: int, source: str) -> GridMap:
             raise InputError(source, f"line {start + k + 1}:col 1", "empty line inside the grid")
         if len(row) != width:
             col = min(len(row), width) + 1
-            raise InputError(source, f"line {start + k + 1}:col {col}", f"ragged row: "
-                             f"{len(row)} characters, the first grid row has {width}")
+            raise InputError(
+                source,
+                f"line {start + k + 1}:col {col}",
+                f"ragged row: {len(row)} characters, the first grid row has {width}",
+            )
         bad = next((c for c, ch in enumerate(row) if ch.isspace() or not ch.isprintable()), None)
         if bad is not None:
-            raise InputError(source, f"line {start + k + 1}:col {bad + 1}",
-                             f"blank or control character {row[bad]!r} in the grid")
+            raise InputError(
+                source,
+                f"line {start + k + 1}:col {bad + 1}",
+                f"blank or control character {row[bad]!r} in the grid",
+            )
     return GridMap(source, "", tuple(rows), start + 1)
 
 
-def _check_header(grid: GridMap, height: int, width: int, height_line: int,
-                  width_line: int) -> None:
+def _check_header(
+    grid: GridMap, height: int, width: int, height_line: int, width_line: int
+) -> None:
     if grid.height != height:
-        raise InputError(grid.source, f"line {height_line}:col 1", f"the header says "
-                         f"{height} rows, the grid has {grid.height}")
+        raise InputError(
+            grid.source,
+            f"line {height_line}:col 1",
+            f"the header says {height} rows, the grid has {grid.height}",
+        )
     if grid.width != width:
-        raise InputError(grid.source, f"line {width_line}:col 1", f"the header says "
-                         f"{width} columns, the grid has {grid.width}")
+        raise InputError(
+            grid.source,
+            f"line {width_line}:col 1",
+            f"the header says {width} columns, the grid has {grid.width}",
+        )
 
 
 def _check_size(source: str, height: int, width: int, key: str) -> None:
     if height * width > MAX_MAP_CELLS:
-        raise InputError(source, key, f"a {height} x {width} map ({height * width} cells) is too "
-                         f"large for memory (at most {MAX_MAP_CELLS} cells)")
+        raise InputError(
+            source,
+            key,
+            f"a {height} x {width} map ({height * width} cells) is too "
+            f"large for memory (at most {MAX_MAP_CELLS} cells)",
+        )

@@ -24,17 +24,24 @@ def max_cells() -> tuple[int, str]:
         try:
             return int(given), f"{MAX_CELLS_ENV}={given}"
         except ValueError:
-            raise InputError(MAX_CELLS_ENV, "", f"must be a whole number of cells, got "
-                             f"{given!r}") from None
+            raise InputError(
+                MAX_CELLS_ENV, "", f"must be a whole number of cells, got {given!r}"
+            ) from None
     memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     limit = memory // 2 // BYTES_PER_CELL
-    return limit, (f"half of this machine's {memory / 2**30:.0f} GiB at about "
-                   f"{BYTES_PER_CELL} bytes per cell; set {MAX_CELLS_ENV} to raise it")
+    return limit, (
+        f"half of this machine's {memory / 2**30:.0f} GiB at about "
+        f"{BYTES_PER_CELL} bytes per cell; set {MAX_CELLS_ENV} to raise it"
+    )
 
 
 def check_cells(cells: float, source: str, key: str, what: str, advice: str) -> None:
     """Refuse a floor of `cells` cells (`what` describes it) above `max_cells`."""
     limit, why = max_cells()
     if cells > limit:
-        raise InputError(source, key, f"{what} ({cells:.3g} cells) is more than the limit of "
-                         f"{limit:,} cells ({why}); {advice}")
+        raise InputError(
+            source,
+            key,
+            f"{what} ({cells:.3g} cells) is more than the limit of "
+            f"{limit:,} cells ({why}); {advice}",
+        )

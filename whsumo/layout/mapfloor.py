@@ -49,15 +49,27 @@ RING = ((SW, SE), (SE, NE), (NE, NW), (NW, SW))  # anticlockwise
 # (map step to the neighbour) -> the two cells of a map cell on that side, and the inner
 # corner cell of a bend towards two sides
 SIDE = {(0, 1): (SE, NE), (0, -1): (SW, NW), (-1, 0): (NW, NE), (1, 0): (SW, SE)}
-FACING = {(0, 1): {SE: SW, NE: NW}, (0, -1): {SW: SE, NW: NE},
-          (-1, 0): {NW: SW, NE: SE}, (1, 0): {SW: NW, SE: NE}}
+FACING = {
+    (0, 1): {SE: SW, NE: NW},
+    (0, -1): {SW: SE, NW: NE},
+    (-1, 0): {NW: SW, NE: SE},
+    (1, 0): {SW: NW, SE: NE},
+}
 
 
 class MapLayout(Layout):
     """A `Layout` read from a grid map; knows each cell's map position and what was dropped."""
 
-    def __init__(self, *, grid: GridMap, lanes_per_cell: int, map_pos: list[Pos],
-                 streets: Streets, spare: set[Pos] = frozenset(), **parts) -> None:
+    def __init__(
+        self,
+        *,
+        grid: GridMap,
+        lanes_per_cell: int,
+        map_pos: list[Pos],
+        streets: Streets,
+        spare: set[Pos] = frozenset(),
+        **parts,
+    ) -> None:
         self.grid = grid
         self.lanes_per_cell = lanes_per_cell
         self.map_pos = map_pos
@@ -85,26 +97,44 @@ class MapLayout(Layout):
         return out
 
 
-def build_map_layout(config: MapLayoutConfig, source: str = "<memory>",
-                     name: str = "floor") -> MapLayout:
+def build_map_layout(
+    config: MapLayoutConfig, source: str = "<memory>", name: str = "floor"
+) -> MapLayout:
     """The floor of the map `config.map` (see the module docstring)."""
     grid = read_map(config.map)
     n = config.lanes_per_cell
-    check_cells(grid.height * grid.width * n * n, source, "layout.map",
-                f"{grid.source}: a {grid.height} x {grid.width} map at {n} x {n} cells per map "
-                "cell", "use lanes_per_cell = 1 or a smaller map")
-    if n == 2 and any(m in ("east", "west", "north", "south") for m in
-                      (config.symbols.get(ch) for ch in grid.symbols())):
-        raise InputError(source, "layout.lanes_per_cell", "the map fixes lane directions "
-                         "(arrows), which lanes_per_cell = 2 (a lane each way) cannot keep; "
-                         "use lanes_per_cell = 1")
+    check_cells(
+        grid.height * grid.width * n * n,
+        source,
+        "layout.map",
+        f"{grid.source}: a {grid.height} x {grid.width} map at {n} x {n} cells per map cell",
+        "use lanes_per_cell = 1 or a smaller map",
+    )
+    if n == 2 and any(
+        m in ("east", "west", "north", "south")
+        for m in (config.symbols.get(ch) for ch in grid.symbols())
+    ):
+        raise InputError(
+            source,
+            "layout.lanes_per_cell",
+            "the map fixes lane directions "
+            "(arrows), which lanes_per_cell = 2 (a lane each way) cannot keep; "
+            "use lanes_per_cell = 1",
+        )
     streets = plan_streets(grid, config.symbols, n, config.open_pitch)
     if n == 1:
         parts, map_pos, spare = _one_lane(streets, config, source)
     else:
         (parts, map_pos), spare = _two_lanes(streets, config, source), set()
-    return MapLayout(grid=grid, lanes_per_cell=n, map_pos=map_pos, streets=streets,
-                     spare=spare, name=name, **parts)
+    return MapLayout(
+        grid=grid,
+        lanes_per_cell=n,
+        map_pos=map_pos,
+        streets=streets,
+        spare=spare,
+        name=name,
+        **parts,
+    )
 
 
 # -- the junctions and chains of the street network --------------------------------------------
@@ -118,8 +148,9 @@ def _groups(junction_cells: set[Pos], edges) -> dict[Pos, int]:
     return {p: i for i, comp in enumerate(comps) for p in comp}
 
 
-def _split_links(found: list[Chain], junctions: set[Pos], streets: Streets, directed: bool,
-                 source: str) -> set[Pos]:
+def _split_links(
+    found: list[Chain], junctions: set[Pos], streets: Streets, directed: bool, source: str
+) -> set[Pos]:
     """Junction cells after splitting links that start and end at one junction or repeat
     another link between the same two junctions (see the module docstring)."""
     junctions = set(junctions)
@@ -150,11 +181,18 @@ def _split_links(found: list[Chain], junctions: set[Pos], streets: Streets, dire
                 cell = _middle(piece, streets, directed)
                 if cell is None:
                     where = ", ".join(f"{r}:{c}" for r, c in piece[1:-1][:6])
-                    raise InputError(streets.grid.source, "layout.map", f"a lane of "
-                                     f"{len(piece) - 2} cells ({where}) "
-                                     + ("loops back to its own junction" if loop else
-                                        "repeats another between the same two junctions")
-                                     + " and is too short to split into two")
+                    raise InputError(
+                        streets.grid.source,
+                        "layout.map",
+                        f"a lane of "
+                        f"{len(piece) - 2} cells ({where}) "
+                        + (
+                            "loops back to its own junction"
+                            if loop
+                            else "repeats another between the same two junctions"
+                        )
+                        + " and is too short to split into two",
+                    )
                 split.append(cell)
         if not split:
             return junctions
@@ -216,8 +254,9 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
         oriented = orient(streets.edges, prefer, streets.fixed)
     except OrientationError as exc:
         r, c = exc.cells[0]
-        raise grid.error(r, c, f"{exc.reason}: {', '.join(f'{a}:{b}' for a, b in exc.cells[:8])}"
-                         ) from None
+        raise grid.error(
+            r, c, f"{exc.reason}: {', '.join(f'{a}:{b}' for a, b in exc.cells[:8])}"
+        ) from None
     oriented, spare = _drop_short_links(oriented, streets)
     degree: dict[Pos, int] = defaultdict(int)
     for chain in oriented:
@@ -235,8 +274,12 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
     map_pos = list(cells)
     builder = _Floor(config, grid, xy, kinds, [(index[a], index[b]) for a, b in moves], map_pos)
     lanes = {p for p in cells if p not in junctions}
-    blocked = {(r, c) for r in range(grid.height) for c in range(grid.width)
-               if (r, c) not in streets.meaning}
+    blocked = {
+        (r, c)
+        for r in range(grid.height)
+        for c in range(grid.width)
+        if (r, c) not in streets.meaning
+    }
     for p in sorted(streets.stations):
         kind = streets.stations[p]
         if p in streets.through:
@@ -244,8 +287,10 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
         options = [index[n] for n in _around(p) if n in lanes]
         builder.bay(p, kind, grid.rows[p[0]][p[1]], (p[1], grid.height - 1 - p[0]), options, p)
     # Ways through: bays in the blocked cells beside them, one each.
-    slots = {p: [(b, (b[1], grid.height - 1 - b[0])) for b in _around(p) if b in blocked]
-             for p in sorted(streets.through)}
+    slots = {
+        p: [(b, (b[1], grid.height - 1 - b[0])) for b in _around(p) if b in blocked]
+        for p in sorted(streets.through)
+    }
     for p, (b, bxy) in _match(slots, grid).items():
         builder.bay(p, streets.stations[p], grid.rows[p[0]][p[1]], bxy, [index[p]], b)
     if config.robot_stations == "free":
@@ -265,8 +310,13 @@ def _drop_short_links(oriented: list[Chain], streets: Streets) -> tuple[list[Cha
     where the floor stays strongly connected without them and no station needs them: such a
     lane would join its two crossings into one junction of cells in a row, which SUMO cannot
     shape to the cells. Returns the chains, rebuilt, and the cells taken out."""
-    spare = {ch.cells[1] for ch in oriented if len(ch.cells) == 3 and ch.cells[0] != ch.cells[2]
-             and not _beside_station(ch.cells[1], streets)}
+    spare = {
+        ch.cells[1]
+        for ch in oriented
+        if len(ch.cells) == 3
+        and ch.cells[0] != ch.cells[2]
+        and not _beside_station(ch.cells[1], streets)
+    }
     if not spare:
         return oriented, set()
     kept = [ch for ch in oriented if not (len(ch.cells) == 3 and ch.cells[1] in spare)]
@@ -320,9 +370,12 @@ def _match(slots: dict[Pos, list], grid: GridMap) -> dict[Pos, object]:
     for p in slots:
         slot = matching.get(("s", p))
         if slot is None:
-            raise grid.error(*p, f"station {p[0]}:{p[1]} lies on a way through and no blocked "
-                             "cell beside it is free for its bay (a robot parks beside the lane, "
-                             "in the pod it serves)")
+            raise grid.error(
+                *p,
+                f"station {p[0]}:{p[1]} lies on a way through and no blocked "
+                "cell beside it is free for its bay (a robot parks beside the lane, "
+                "in the pod it serves)",
+            )
         out[p] = slot[1]
     return out
 
@@ -364,8 +417,12 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
             moves += [(cell_of[(b, NE)], cell_of[(a, SE)]), (cell_of[(a, SW)], cell_of[(b, NW)])]
     builder = _Floor(config, grid, xy, kinds, moves, map_pos, sub=True)
     lanes = {p for p in blocks if p not in junctions}
-    blocked = {(r, c) for r in range(grid.height) for c in range(grid.width)
-               if (r, c) not in streets.meaning}
+    blocked = {
+        (r, c)
+        for r in range(grid.height)
+        for c in range(grid.width)
+        if (r, c) not in streets.meaning
+    }
 
     def facing(p: Pos, n: Pos) -> list[tuple[int, tuple[int, int]]]:
         """(access cell in block n, bay position in map cell p) pairs on their common side."""
@@ -389,8 +446,7 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
                 slots[p].append((b, bsub))
                 pairs[(p, b, bsub)] = (cell_of[(p, sub)], _sub_xy(grid, b, bsub))
     for p, (b, bsub) in _match(slots, grid).items():
-        builder.bay_pairs(p, streets.stations[p], grid.rows[p[0]][p[1]], [pairs[(p, b, bsub)]],
-                          b)
+        builder.bay_pairs(p, streets.stations[p], grid.rows[p[0]][p[1]], [pairs[(p, b, bsub)]], b)
     if config.robot_stations == "free":
         taken = set(builder.used_positions)
         for p in sorted(streets.unused):
@@ -429,8 +485,9 @@ def _inner_moves(junction: bool, steps: list[Pos]) -> list[tuple]:
 class _Floor:
     """Road cells and moves, then bays, then the floor model's junctions, links and stations."""
 
-    def __init__(self, config: MapLayoutConfig, grid: GridMap, xy, kinds, moves, map_pos,
-                 sub: bool = False) -> None:
+    def __init__(
+        self, config: MapLayoutConfig, grid: GridMap, xy, kinds, moves, map_pos, sub: bool = False
+    ) -> None:
         self.config = config
         self.grid = grid
         self.xy = list(xy)
@@ -442,16 +499,18 @@ class _Floor:
         self.used_positions: set[Pos] = set()
         self.bays_at: dict[int, int] = defaultdict(int)
 
-    def bay(self, station: Pos, kind: str, area: str, bay_xy, options: list[int],
-            bay_pos: Pos) -> None:
+    def bay(
+        self, station: Pos, kind: str, area: str, bay_xy, options: list[int], bay_pos: Pos
+    ) -> None:
         self.bay_pairs(station, kind, area, [(a, bay_xy) for a in options], bay_pos)
 
     def bay_pairs(self, station: Pos, kind: str, area: str, options, bay_pos: Pos) -> None:
         """A bay for `station` at the (access cell, bay position) option whose access cell has
         the fewest bays so far."""
         if not options:
-            raise self.grid.error(*station, f"{kind} station {station[0]}:{station[1]} is "
-                                  "beside no lane cell")
+            raise self.grid.error(
+                *station, f"{kind} station {station[0]}:{station[1]} is beside no lane cell"
+            )
         access, bay_xy = min(options, key=lambda o: (self.bays_at[o[0]], options.index(o)))
         self.bays_at[access] += 1
         cell = len(self.xy)
@@ -464,17 +523,25 @@ class _Floor:
 
     def parts(self, source: str, size: tuple[int, int], cell_m: float) -> dict:
         junction_cells = [i for i, k in enumerate(self.kinds) if k == CellKind.JUNCTION]
-        road_moves = [(a, b) for a, b in self.moves
-                      if self.kinds[a] != CellKind.BAY and self.kinds[b] != CellKind.BAY]
+        road_moves = [
+            (a, b)
+            for a, b in self.moves
+            if self.kinds[a] != CellKind.BAY and self.kinds[b] != CellKind.BAY
+        ]
         succ: dict[int, list[int]] = defaultdict(list)
         for a, b in road_moves:
             succ[a].append(b)
         graph = nx.Graph()
         graph.add_nodes_from(junction_cells)
-        graph.add_edges_from((a, b) for a, b in road_moves if self.kinds[a] == CellKind.JUNCTION
-                             and self.kinds[b] == CellKind.JUNCTION)
-        groups = sorted((sorted(c) for c in nx.connected_components(graph)),
-                        key=lambda c: (self.map_pos[c[0]], c[0]))
+        graph.add_edges_from(
+            (a, b)
+            for a, b in road_moves
+            if self.kinds[a] == CellKind.JUNCTION and self.kinds[b] == CellKind.JUNCTION
+        )
+        groups = sorted(
+            (sorted(c) for c in nx.connected_components(graph)),
+            key=lambda c: (self.map_pos[c[0]], c[0]),
+        )
         junction_of = {c: j for j, cells in enumerate(groups) for c in cells}
         junctions = []
         for j, cells in enumerate(groups):
@@ -490,28 +557,42 @@ class _Floor:
                 while self.kinds[lane[-1]] == CellKind.LANE:
                     nxt = succ[lane[-1]]
                     if len(nxt) != 1:
-                        raise AssertionError(f"lane cell {self.map_pos[lane[-1]]} has "
-                                             f"{len(nxt)} ways on")
+                        raise AssertionError(
+                            f"lane cell {self.map_pos[lane[-1]]} has {len(nxt)} ways on"
+                        )
                     lane.append(nxt[0])
                 entry = lane.pop()
                 covered.update(lane)
                 links.append((junction_of[j], self.map_pos[first], j, lane, entry))
         links.sort(key=lambda item: (item[0], item[1], item[2]))
-        link_objs = [Link(i, junction_of[j], junction_of[entry], tuple(lane), j, entry)
-                     for i, (_, _, j, lane, entry) in enumerate(links)]
+        link_objs = [
+            Link(i, junction_of[j], junction_of[entry], tuple(lane), j, entry)
+            for i, (_, _, j, lane, entry) in enumerate(links)
+        ]
         stray = [i for i, k in enumerate(self.kinds) if k == CellKind.LANE and i not in covered]
         if stray:
             raise AssertionError(f"lane cells on no link, first at {self.map_pos[stray[0]]}")
         stations = self._stations()
         if not any(s.kind == "robot" for s in stations):
             declared = "".join(sorted(s for s, m in self.config.symbols.items() if m == "robot"))
-            raise InputError(source, "layout.robot_stations", f"the map has no robot station "
-                             f"(no cell is one of {declared or 'the symbols declared robot'}); "
-                             "set robot_stations = \"free\" to park idle robots in the free cells "
-                             "beside the lanes, or declare a symbol a robot station")
-        return {"cell_m": cell_m, "size_cells": size, "xy": self.xy, "kinds": self.kinds,
-                "moves": self.moves, "stations": stations, "junctions": junctions,
-                "links": link_objs}
+            raise InputError(
+                source,
+                "layout.robot_stations",
+                f"the map has no robot station "
+                f"(no cell is one of {declared or 'the symbols declared robot'}); "
+                'set robot_stations = "free" to park idle robots in the free cells '
+                "beside the lanes, or declare a symbol a robot station",
+            )
+        return {
+            "cell_m": cell_m,
+            "size_cells": size,
+            "xy": self.xy,
+            "kinds": self.kinds,
+            "moves": self.moves,
+            "stations": stations,
+            "junctions": junctions,
+            "links": link_objs,
+        }
 
     def _stations(self) -> list[Station]:
         out = []

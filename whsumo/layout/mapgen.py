@@ -33,8 +33,13 @@ def kiva_map(pod_rows: int = 8, left: int = 11, right: int = 12, home_blocks: in
     return "\n".join([f"{len(rows)},{width}", str(endpoints), str(agents), "5000", *rows]) + "\n"
 
 
-def sortation_map(height: int = 140, width: int = 500, emitter_every: int = 4,
-                  chute_every: int = 8, chute_emitters: bool = False) -> str:
+def sortation_map(
+    height: int = 140,
+    width: int = 500,
+    emitter_every: int = 4,
+    chute_every: int = 8,
+    chute_emitters: bool = False,
+) -> str:
     """An open sortation-style floor (MovingAI format): walls around an open floor, emitters
     `E` (working stations) set into the left and right walls every `emitter_every` rows, and
     2 x 2 chutes `@` every `chute_every` cells with a service point `S` (a task station) on

@@ -93,10 +93,17 @@ class ImportReport:
         return "\n".join(lines)
 
 
-def import_map(map_path: str | Path, robots: int | None = None,
-               symbols: dict[str, str] | None = None, *, scenario_path: str | Path | None = None,
-               lanes_per_cell: int = 1, robot_stations: str | None = None,
-               cell_m: float = 1.0, name: str | None = None) -> ImportReport:
+def import_map(
+    map_path: str | Path,
+    robots: int | None = None,
+    symbols: dict[str, str] | None = None,
+    *,
+    scenario_path: str | Path | None = None,
+    lanes_per_cell: int = 1,
+    robot_stations: str | None = None,
+    cell_m: float = 1.0,
+    name: str | None = None,
+) -> ImportReport:
     """Read `map_path` and write a scenario for it (see the module docstring).
 
     `symbols` adds to or overrides the default symbol table; `scenario_path` is where the
@@ -113,38 +120,62 @@ def import_map(map_path: str | Path, robots: int | None = None,
     if robot_stations is None:
         robot_stations = "symbols" if has_homes else "free"
         if not has_homes:
-            notes.append("the map has no robot homes: idle robots park in the free cells "
-                         "beside the lanes (robot_stations = \"free\")")
+            notes.append(
+                "the map has no robot homes: idle robots park in the free cells "
+                'beside the lanes (robot_stations = "free")'
+            )
     name = name or _safe_name(map_path.stem)
-    layout_raw = {"generator": "map", "map": str(map_path.resolve()), "cell_m": cell_m,
-                  "lanes_per_cell": lanes_per_cell, "robot_stations": robot_stations,
-                  "symbols": dict(symbols or {})}
+    layout_raw = {
+        "generator": "map",
+        "map": str(map_path.resolve()),
+        "cell_m": cell_m,
+        "lanes_per_cell": lanes_per_cell,
+        "robot_stations": robot_stations,
+        "symbols": dict(symbols or {}),
+    }
     draft = parse_scenario({"name": name, "layout": layout_raw}, source="--symbols")
     layout = build_map_layout(draft.layout, source=str(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:
         robots = _default_robots(grid.header.get("agents"), homes, layout, robot_stations)
         if grid.header.get("agents") and robots != grid.header["agents"]:
-            notes.append(f"the map header asks for {grid.header['agents']} agents, the floor "
-                         f"has {homes} robot stations: fleet.robots = {robots}")
+            notes.append(
+                f"the map header asks for {grid.header['agents']} agents, the floor "
+                f"has {homes} robot stations: fleet.robots = {robots}"
+            )
     if robots < 1:
         raise InputError("--robots", "robots", f"must be at least 1, got {robots}")
     scenario_dir = Path(scenario_path).resolve().parent if scenario_path else None
-    written_map = (os.path.relpath(map_path.resolve(), scenario_dir) if scenario_dir
-                   else str(map_path))
+    written_map = (
+        os.path.relpath(map_path.resolve(), scenario_dir) if scenario_dir else str(map_path)
+    )
     used = {ch: table[ch] for ch in sorted(grid.symbols()) if ch in table}
-    text = scenario_toml(name, map_text=written_map, grid_format=grid.format,
-                         size=(grid.height, grid.width), cell_m=cell_m,
-                         lanes_per_cell=lanes_per_cell, robot_stations=robot_stations,
-                         symbols=used, overrides=dict(symbols or {}), robots=robots,
-                         counts={k: len(layout.stations_of_kind(k))
-                                 for k in ("robot", "task", "working")})
+    text = scenario_toml(
+        name,
+        map_text=written_map,
+        grid_format=grid.format,
+        size=(grid.height, grid.width),
+        cell_m=cell_m,
+        lanes_per_cell=lanes_per_cell,
+        robot_stations=robot_stations,
+        symbols=used,
+        overrides=dict(symbols or {}),
+        robots=robots,
+        counts={k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")},
+    )
     scenario = _parse_text(text, scenario_path, map_path)
     checks = tuple(check_all(layout, robots))
-    return ImportReport(map_path=map_path, map_format=grid.format,
-                        map_size=(grid.height, grid.width), scenario_toml=text,
-                        scenario=scenario, layout=layout, seconds=time.perf_counter() - started,
-                        criteria=checks, notes=tuple(notes))
+    return ImportReport(
+        map_path=map_path,
+        map_format=grid.format,
+        map_size=(grid.height, grid.width),
+        scenario_toml=text,
+        scenario=scenario,
+        layout=layout,
+        seconds=time.perf_counter() - started,
+        criteria=checks,
+        notes=tuple(notes),
+    )
 
 
 def symbols_option(text: str, source: str = "--symbols") -> dict[str, str]:
@@ -154,9 +185,13 @@ def symbols_option(text: str, source: str = "--symbols") -> dict[str, str]:
     for item in filter(None, (part.strip() for part in text.split(","))):
         symbol, sep, meaning = item.partition("=")
         if not sep or len(symbol) != 1 or not meaning:
-            raise InputError(source, item, "expected SYMBOL=MEANING, e.g. r=working (one "
-                             "character, then travel, blocked, robot, task, working, east, west, "
-                             "north or south)")
+            raise InputError(
+                source,
+                item,
+                "expected SYMBOL=MEANING, e.g. r=working (one "
+                "character, then travel, blocked, robot, task, working, east, west, "
+                "north or south)",
+            )
         out[symbol] = meaning.strip()
     return out
 
@@ -179,10 +214,20 @@ def _parse_text(text: str, scenario_path, map_path: Path) -> Scenario:
     return parse_scenario(raw, source=str(scenario_path) if scenario_path else "<import>")
 
 
-def scenario_toml(name: str, *, map_text: str, grid_format: str, size: tuple[int, int],
-                  cell_m: float, lanes_per_cell: int, robot_stations: str,
-                  symbols: dict[str, str], overrides: dict[str, str], robots: int,
-                  counts: dict[str, int]) -> str:
+def scenario_toml(
+    name: str,
+    *,
+    map_text: str,
+    grid_format: str,
+    size: tuple[int, int],
+    cell_m: float,
+    lanes_per_cell: int,
+    robot_stations: str,
+    symbols: dict[str, str],
+    overrides: dict[str, str],
+    robots: int,
+    counts: dict[str, int],
+) -> str:
     """The commented scenario file for a map (every knob written out)."""
     cell = cell_m / lanes_per_cell
     planner, sim = PlannerConfig(), SimConfig()
@@ -201,25 +246,33 @@ def scenario_toml(name: str, *, map_text: str, grid_format: str, size: tuple[int
         _kv("generator", _q("map"), "a grid map file (MovingAI, Kiva-style or bare)"),
         _kv("map", _q(map_text), "relative to this file's folder"),
         _kv("cell_m", repr(float(cell_m)), "metres per map cell"),
-        _kv("lanes_per_cell", str(lanes_per_cell), "1: a one-way lane per map cell; 2: 2 x 2 "
-            "cells, a lane each way"),
+        _kv(
+            "lanes_per_cell",
+            str(lanes_per_cell),
+            "1: a one-way lane per map cell; 2: 2 x 2 cells, a lane each way",
+        ),
         _kv("open_pitch", "3", "map cells between the lanes laid through open floor"),
-        _kv("robot_stations", _q(robot_stations), "\"symbols\": robot homes on the map; "
-            "\"free\": free cells by lanes"),
+        _kv(
+            "robot_stations",
+            _q(robot_stations),
+            '"symbols": robot homes on the map; "free": free cells by lanes',
+        ),
         "",
         _kv("[layout.symbols]", None, "what a map symbol means: travel, blocked, robot, task,"),
         _kv("", None, "working, or a lane direction east/west/north/south"),
     ]
     for ch, meaning in symbols.items():
         note = _SYMBOL_NOTES.get((ch, meaning), "")
-        lines.append(_kv(_q(ch), _q(meaning), note if ch in overrides else
-                         f"(default) {note}".strip()))
+        lines.append(
+            _kv(_q(ch), _q(meaning), note if ch in overrides else f"(default) {note}".strip())
+        )
     lines += [
         "",
         "[fleet]",
         f"robots = {robots}",
-        _kv("start", _q("spread"), "\"spread\" over the robot stations, or station names "
-            "(\"row:col\")"),
+        _kv(
+            "start", _q("spread"), '"spread" over the robot stations, or station names ("row:col")'
+        ),
         "",
         "[tasks]",
         _kv("count", str(tasks), "online tasks: random task station -> random working station"),
@@ -233,8 +286,11 @@ def scenario_toml(name: str, *, map_text: str, grid_format: str, size: tuple[int
         _kv("kl", repr(planner.kl), "weight of abnormal (delayed/disconnected) robots"),
         _kv("horizon", str(planner.horizon), "space-time planning window, control steps"),
         _kv("rolling", "true", "replan every robot every step"),
-        _kv("reroute_threshold", repr(planner.reroute_threshold),
-            "path-cost change that triggers rerouting"),
+        _kv(
+            "reroute_threshold",
+            repr(planner.reroute_threshold),
+            "path-cost change that triggers rerouting",
+        ),
         _kv("deadlock_steps", str(planner.deadlock_steps), "no progress this long: deadlock"),
         _kv("unjam_steps", str(planner.unjam_steps), "stuck this long: take another exit"),
         "",
@@ -260,14 +316,21 @@ def scenario_toml(name: str, *, map_text: str, grid_format: str, size: tuple[int
 
 
 _SYMBOL_NOTES = {
-    (".", "travel"): "free floor", ("G", "travel"): "MovingAI passable",
-    ("@", "blocked"): "obstacle, pod or wall", ("O", "blocked"): "MovingAI out of bounds",
-    ("T", "blocked"): "MovingAI tree", ("W", "blocked"): "MovingAI water",
-    ("e", "task"): "Kiva endpoint: a pick face beside a pod", ("r", "robot"): "robot home",
+    (".", "travel"): "free floor",
+    ("G", "travel"): "MovingAI passable",
+    ("@", "blocked"): "obstacle, pod or wall",
+    ("O", "blocked"): "MovingAI out of bounds",
+    ("T", "blocked"): "MovingAI tree",
+    ("W", "blocked"): "MovingAI water",
+    ("e", "task"): "Kiva endpoint: a pick face beside a pod",
+    ("r", "robot"): "robot home",
     ("S", "task"): "service point (a pick face); swamp in game maps: travel",
     ("E", "working"): "emitter: where goods leave",
-    ("t", "task"): "whsumo task station", ("w", "working"): "whsumo working station",
-    (">", "east"): "lane east", ("<", "west"): "lane west", ("^", "north"): "lane north",
+    ("t", "task"): "whsumo task station",
+    ("w", "working"): "whsumo working station",
+    (">", "east"): "lane east",
+    ("<", "west"): "lane west",
+    ("^", "north"): "lane north",
     ("v", "south"): "lane south",
 }
 

@@ -119,8 +119,11 @@ def chains(edges: Sequence[Edge]) -> list[Chain]:
     return out
 
 
-def orient(edges: Sequence[Edge], prefer: Callable[[Cell, Cell], int],
-           fixed: dict[frozenset, Edge] | None = None) -> list[Chain]:
+def orient(
+    edges: Sequence[Edge],
+    prefer: Callable[[Cell, Cell], int],
+    fixed: dict[frozenset, Edge] | None = None,
+) -> list[Chain]:
     """The chains of `edges`, each in its travel direction, strongly connected together.
 
     `prefer(a, b)` is +1 when a robot should go a -> b, -1 for b -> a, 0 for no preference;
@@ -148,9 +151,11 @@ def orient(edges: Sequence[Edge], prefer: Callable[[Cell, Cell], int],
     parts = _components(oriented)
     if len(parts) > 1:
         small = min(parts, key=len)
-        raise OrientationError("the lane directions fixed on the map leave cells that cannot "
-                               "reach the rest of the floor (or cannot be reached from it)",
-                               sorted(small, key=_key))
+        raise OrientationError(
+            "the lane directions fixed on the map leave cells that cannot "
+            "reach the rest of the floor (or cannot be reached from it)",
+            sorted(small, key=_key),
+        )
     return oriented
 
 
@@ -162,8 +167,7 @@ def _fixed_direction(chain: Chain, fixed: dict[frozenset, Edge]) -> int | None:
             continue
         sign = 1 if want == (a, b) else -1
         if direction is not None and sign != direction:
-            raise OrientationError("the lane through these cells has arrows both ways",
-                                   [a, b])
+            raise OrientationError("the lane through these cells has arrows both ways", [a, b])
         direction = sign
     return direction
 

@@ -30,9 +30,13 @@ DROPPED_COLOUR = (0.85, 0.05, 0.05)
 MAX_PIXELS = 6000  # the longer side of the picture
 
 
-def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] | None = None,
-               title: str | None = None,
-               window: tuple[int, int, int, int] | None = None) -> Path:
+def draw_floor(
+    layout,
+    path_png: str | Path,
+    dropped: Iterable[tuple[int, int]] | None = None,
+    title: str | None = None,
+    window: tuple[int, int, int, int] | None = None,
+) -> Path:
     """Draw `layout` into `path_png` (see the module docstring); returns the path.
 
     `dropped` are floor cell positions (x, y) to cross out; by default a map floor's dropped
@@ -68,10 +72,10 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     dpi = 100
     fig_w, fig_h = max(4.0, width * px / dpi), max(3.0, height * px / dpi + 0.6)
     fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=dpi)
-    ax.imshow(image[y0:y1, x0:x1], origin="lower", extent=(x0, x1, y0, y1),
-              interpolation="nearest")
-    ax.add_collection(LineCollection(_sector_edges(layout), colors=[SECTOR_COLOUR],
-                                     linewidths=max(0.4, px / 12)))
+    ax.imshow(image[y0:y1, x0:x1], origin="lower", extent=(x0, x1, y0, y1), interpolation="nearest")
+    ax.add_collection(
+        LineCollection(_sector_edges(layout), colors=[SECTOR_COLOUR], linewidths=max(0.4, px / 12))
+    )
     _arrows(ax, layout, (x0, y0, x1, y1))
     if dropped is None and is_map:
         dropped = layout.map_cells_xy(layout.dropped)
@@ -79,8 +83,9 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     if marks:
         xs = np.array([m[0] for m in marks]) + 0.5
         ys = np.array([m[1] for m in marks]) + 0.5
-        ax.scatter(xs, ys, marker="x", s=(0.8 * px) ** 2, c=[DROPPED_COLOUR],
-                   linewidths=max(0.5, px / 10))
+        ax.scatter(
+            xs, ys, marker="x", s=(0.8 * px) ** 2, c=[DROPPED_COLOUR], linewidths=max(0.5, px / 10)
+        )
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
@@ -88,27 +93,38 @@ def draw_floor(layout, path_png: str | Path, dropped: Iterable[tuple[int, int]] 
     ax.set_yticks([])
     counts = {k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")}
     legend = [Patch(color=COLOURS[k], label=f"{k} station ({counts[k]})") for k in counts]
-    legend += [Patch(color=COLOURS["lane"], label="lane"),
-               Patch(color=COLOURS["junction"], label="junction"),
-               Patch(facecolor="none", edgecolor=SECTOR_COLOUR, label="sector")]
+    legend += [
+        Patch(color=COLOURS["lane"], label="lane"),
+        Patch(color=COLOURS["junction"], label="junction"),
+        Patch(facecolor="none", edgecolor=SECTOR_COLOUR, label="sector"),
+    ]
     if is_map:
-        legend += [Patch(color=COLOURS["blocked"], label="blocked"),
-                   Patch(color=COLOURS["free"], label="free floor")]
+        legend += [
+            Patch(color=COLOURS["blocked"], label="blocked"),
+            Patch(color=COLOURS["free"], label="free floor"),
+        ]
     if marks:
         legend.append(Patch(color=DROPPED_COLOUR, label=f"dropped ({len(marks)})"))
-    ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, -0.01),
-              ncol=max(1, min(len(legend), int(fig_w / 1.7))), fontsize=8, frameon=False)
+    ax.legend(
+        handles=legend,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.01),
+        ncol=max(1, min(len(legend), int(fig_w / 1.7))),
+        fontsize=8,
+        frameon=False,
+    )
     floor_w, floor_h = layout.floor_m
-    ax.set_title(title or f"{layout.name}: {floor_w:g} m x {floor_h:g} m, {layout.n_cells} "
-                 f"cells, {len(layout.junctions)} junctions, {len(layout.sectors)} sectors",
-                 fontsize=9)
+    ax.set_title(
+        title
+        or f"{layout.name}: {floor_w:g} m x {floor_h:g} m, {layout.n_cells} "
+        f"cells, {len(layout.junctions)} junctions, {len(layout.sectors)} sectors",
+        fontsize=9,
+    )
     path = Path(path_png)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
     plt.close(fig)
     return path
-
-
 
 
 def _drivable(layout) -> list[tuple[int, int]]:
@@ -118,14 +134,18 @@ def _drivable(layout) -> list[tuple[int, int]]:
 
 def _sector_edges(layout) -> list[list[tuple[float, float]]]:
     """Unit segments between cells of different sectors (and around the floor's cells)."""
-    sector_at = {(int(layout.x[c]), int(layout.y[c])): int(layout.sector_of[c])
-                 for c in range(layout.n_cells)}
+    sector_at = {
+        (int(layout.x[c]), int(layout.y[c])): int(layout.sector_of[c])
+        for c in range(layout.n_cells)
+    }
     segments = []
     for (x, y), s in sector_at.items():
-        for (dx, dy), seg in (((1, 0), ((x + 1, y), (x + 1, y + 1))),
-                              ((-1, 0), ((x, y), (x, y + 1))),
-                              ((0, 1), ((x, y + 1), (x + 1, y + 1))),
-                              ((0, -1), ((x, y), (x + 1, y)))):
+        for (dx, dy), seg in (
+            ((1, 0), ((x + 1, y), (x + 1, y + 1))),
+            ((-1, 0), ((x, y), (x, y + 1))),
+            ((0, 1), ((x, y + 1), (x + 1, y + 1))),
+            ((0, -1), ((x, y), (x + 1, y))),
+        ):
             other = sector_at.get((x + dx, y + dy))
             if other != s and (other is None or (dx, dy) in ((1, 0), (0, 1))):
                 segments.append(list(seg))
@@ -150,7 +170,17 @@ def _arrows(ax, layout, window: tuple[int, int, int, int]) -> None:
         return
     start = np.array(starts, dtype=float)
     step = np.array(steps, dtype=float)
-    ax.quiver(start[:, 0] - 0.25 * step[:, 0], start[:, 1] - 0.25 * step[:, 1],
-              0.5 * step[:, 0], 0.5 * step[:, 1], angles="xy", scale_units="xy", scale=1,
-              width=max(0.0008, 0.12 / max(x1 - x0, y1 - y0)),
-              headwidth=4, headlength=4, headaxislength=3.5, color=(0.15, 0.15, 0.15))
+    ax.quiver(
+        start[:, 0] - 0.25 * step[:, 0],
+        start[:, 1] - 0.25 * step[:, 1],
+        0.5 * step[:, 0],
+        0.5 * step[:, 1],
+        angles="xy",
+        scale_units="xy",
+        scale=1,
+        width=max(0.0008, 0.12 / max(x1 - x0, y1 - y0)),
+        headwidth=4,
+        headlength=4,
+        headaxislength=3.5,
+        color=(0.15, 0.15, 0.15),
+    )

@@ -61,13 +61,27 @@ def partition_sectors(
             centre = layout.junctions[junction_of[s]].centre
         else:
             cells = members[s] or [0]
-            centre = (float(np.mean([layout.centre_m(c)[0] for c in cells])),
-                      float(np.mean([layout.centre_m(c)[1] for c in cells])))
+            centre = (
+                float(np.mean([layout.centre_m(c)[0] for c in cells])),
+                float(np.mean([layout.centre_m(c)[1] for c in cells])),
+            )
         sectors.append(_sector(s, junction_of[s], members[s], centre, entry[s], exit_[s]))
     return tuple(sectors), owner
 
 
-def _sector(sid: int, junction: int, cells: list[int], centre: tuple[float, float],
-            entry: set[int], exit_: set[int]) -> Sector:
-    return Sector(id=sid, junction=junction, cells=tuple(cells), centre=centre,
-                  entryways=tuple(sorted(entry)), exitways=tuple(sorted(exit_)))
+def _sector(
+    sid: int,
+    junction: int,
+    cells: list[int],
+    centre: tuple[float, float],
+    entry: set[int],
+    exit_: set[int],
+) -> Sector:
+    return Sector(
+        id=sid,
+        junction=junction,
+        cells=tuple(cells),
+        centre=centre,
+        entryways=tuple(sorted(entry)),
+        exitways=tuple(sorted(exit_)),
+    )

@@ -61,16 +61,21 @@ class Streets:
         return out
 
 
-def plan_streets(grid: GridMap, symbols: dict[str, str], lanes_per_cell: int = 1,
-                 pitch: int = 3) -> Streets:
+def plan_streets(
+    grid: GridMap, symbols: dict[str, str], lanes_per_cell: int = 1, pitch: int = 3
+) -> Streets:
     """The street network of `grid` read with `symbols` (see the module docstring)."""
     meaning, arrows = _meanings(grid, symbols)
     stations = {p: m for p, m in meaning.items() if m in STATION_KINDS}
     for kind in ("task", "working"):
         if kind not in stations.values():
             declared = "".join(sorted(s for s, m in symbols.items() if m == kind)) or "none"
-            raise InputError(grid.source, "layout.symbols", f"the map has no {kind} station "
-                             f"(no cell is one of the symbols declared {kind}: {declared})")
+            raise InputError(
+                grid.source,
+                "layout.symbols",
+                f"the map has no {kind} station "
+                f"(no cell is one of the symbols declared {kind}: {declared})",
+            )
     travel = {p for p, m in meaning.items() if m == "travel"}
     through = _ways_through(grid, stations, travel)
     drivable = travel | through
@@ -83,21 +88,34 @@ def plan_streets(grid: GridMap, symbols: dict[str, str], lanes_per_cell: int = 1
     passages = _passages(drivable - open_cells, open_cells, stations, one_way)
     region_of = {p: i for i, region in enumerate(regions) for p in region}
     wants = _station_wants(stations, through, drivable, open_cells, region_of, passages)
-    lines = {i: _initial_lines(region, passages, wants.get(i, {}), pitch)
-             for i, region in enumerate(regions)}
+    lines = {
+        i: _initial_lines(region, passages, wants.get(i, {}), pitch)
+        for i, region in enumerate(regions)
+    }
     edges, fixed = _edges(grid, drivable, arrows, open_cells, region_of, lines)
     road, pruned = _prune(edges, one_way, fixed)
     road_cells = frozenset(c for e in road for c in e)
     lost = sorted(p for p in pruned if p not in open_cells)
     unused = frozenset(p for p in drivable - road_cells if p not in lost and p not in through)
     if lost:
-        warnings.append(f"{len(lost)} cells no one-way lane can serve are dropped (dead ends or "
-                        f"one-cell-wide passages): {_list(lost)}")
-    streets = Streets(grid=grid, meaning=meaning, arrows=arrows, stations=stations,
-                      through=frozenset(through), road=road_cells, edges=tuple(sorted(road)),
-                      fixed={k: v for k, v in fixed.items() if tuple(sorted(k)) in road},
-                      open_cells=frozenset(open_cells), unused=unused,
-                      dropped=tuple(sorted(set(dropped) | set(lost))), warnings=tuple(warnings))
+        warnings.append(
+            f"{len(lost)} cells no one-way lane can serve are dropped (dead ends or "
+            f"one-cell-wide passages): {_list(lost)}"
+        )
+    streets = Streets(
+        grid=grid,
+        meaning=meaning,
+        arrows=arrows,
+        stations=stations,
+        through=frozenset(through),
+        road=road_cells,
+        edges=tuple(sorted(road)),
+        fixed={k: v for k, v in fixed.items() if tuple(sorted(k)) in road},
+        open_cells=frozenset(open_cells),
+        unused=unused,
+        dropped=tuple(sorted(set(dropped) | set(lost))),
+        warnings=tuple(warnings),
+    )
     _check_served(streets, one_way)
     return streets
 
@@ -110,8 +128,12 @@ def _meanings(grid: GridMap, symbols: dict[str, str]) -> tuple[dict[Pos, str], d
             m = symbols.get(ch)
             if m is None:
                 count = sum(line.count(ch) for line in grid.rows)
-                raise grid.error(r, c, f"unknown symbol {ch!r} ({count} cells); declare it in "
-                                 "[layout.symbols] as travel, blocked or a station kind")
+                raise grid.error(
+                    r,
+                    c,
+                    f"unknown symbol {ch!r} ({count} cells); declare it in "
+                    "[layout.symbols] as travel, blocked or a station kind",
+                )
             if m == "blocked":
                 continue
             if m in STEPS:
@@ -134,8 +156,11 @@ def _ways_through(grid: GridMap, stations: dict[Pos, str], travel: set[Pos]) -> 
     while changed:
         changed = False
         for run, (before, after), sides in _station_runs(stations, through):
-            if before in drivable and after in drivable and all(
-                    s not in stations and s not in travel for s in sides):
+            if (
+                before in drivable
+                and after in drivable
+                and all(s not in stations and s not in travel for s in sides)
+            ):
                 through.update(run)
                 drivable.update(run)
                 changed = True
@@ -145,8 +170,11 @@ def _ways_through(grid: GridMap, stations: dict[Pos, str], travel: set[Pos]) -> 
             continue
         path = _path_to(p, stations, drivable)
         if path is None:
-            raise grid.error(*p, f"station {p[0]}:{p[1]} has no travel cell beside it and no "
-                             "way through other stations to one")
+            raise grid.error(
+                *p,
+                f"station {p[0]}:{p[1]} has no travel cell beside it and no "
+                "way through other stations to one",
+            )
         through.update(path)
         drivable.update(path)
     return through
@@ -188,8 +216,9 @@ def _path_to(start: Pos, stations: dict[Pos, str], drivable: set[Pos]) -> list[P
     return None
 
 
-def _main_part(grid: GridMap, drivable: set[Pos], stations: dict[Pos, str],
-               warnings: list[str]) -> list[Pos]:
+def _main_part(
+    grid: GridMap, drivable: set[Pos], stations: dict[Pos, str], warnings: list[str]
+) -> list[Pos]:
     """Drivable cells outside the main connected part (dropped); an error when a station can
     only be reached from such a part."""
     graph = nx.Graph()
@@ -208,12 +237,17 @@ def _main_part(grid: GridMap, drivable: set[Pos], stations: dict[Pos, str],
     for s, parts_of_s in zip(sorted(stations), served, strict=True):
         if main not in parts_of_s:
             other = parts[min(parts_of_s)] if parts_of_s else {s}
-            raise grid.error(*s, f"the floor falls apart into {len(parts)} unconnected parts: "
-                             f"station {s[0]}:{s[1]} lies in a part of {len(other)} cells "
-                             f"around {_at(min(other))} that no way joins to the main floor")
+            raise grid.error(
+                *s,
+                f"the floor falls apart into {len(parts)} unconnected parts: "
+                f"station {s[0]}:{s[1]} lies in a part of {len(other)} cells "
+                f"around {_at(min(other))} that no way joins to the main floor",
+            )
     lost = sorted(p for i, part in enumerate(parts) if i != main for p in part)
-    warnings.append(f"{len(parts) - 1} parts of the map no way joins to the main floor are "
-                    f"dropped ({len(lost)} cells): {_list(lost)}")
+    warnings.append(
+        f"{len(parts) - 1} parts of the map no way joins to the main floor are "
+        f"dropped ({len(lost)} cells): {_list(lost)}"
+    )
     return lost
 
 
@@ -236,8 +270,9 @@ def _regions(open_cells: set[Pos]) -> list[set[Pos]]:
     return sorted((set(c) for c in nx.connected_components(graph)), key=min)
 
 
-def _initial_lines(region: set[Pos], passages: set[Pos], wants: dict[str, set[int]],
-                   pitch: int) -> tuple[list[int], list[int]]:
+def _initial_lines(
+    region: set[Pos], passages: set[Pos], wants: dict[str, set[int]], pitch: int
+) -> tuple[list[int], list[int]]:
     """Lane rows and columns of an open region: where aisles meet it, where its stations want
     a lane beside them, on its outer rows and columns, and every `pitch` in between (avoiding
     the lines stations want clear: a lane cell beside a station must not be a crossing)."""
@@ -249,10 +284,22 @@ def _initial_lines(region: set[Pos], passages: set[Pos], wants: dict[str, set[in
             cols_req.add(c)
     rows = [r for r, _ in region]
     cols = [c for _, c in region]
-    road_rows = choose_lines(min(rows), max(rows), rows_req, pitch, wants.get("rows", set()),
-                             wants.get("not_rows", set()))
-    road_cols = choose_lines(min(cols), max(cols), cols_req, pitch, wants.get("cols", set()),
-                             wants.get("not_cols", set()))
+    road_rows = choose_lines(
+        min(rows),
+        max(rows),
+        rows_req,
+        pitch,
+        wants.get("rows", set()),
+        wants.get("not_rows", set()),
+    )
+    road_cols = choose_lines(
+        min(cols),
+        max(cols),
+        cols_req,
+        pitch,
+        wants.get("cols", set()),
+        wants.get("not_cols", set()),
+    )
     # A lane beside a station must reach a crossing both ways, or it is a dead end: where the
     # lanes across it stop short of the region's edge, the edge gets one.
     for n, along_row in wants.get("cells", ()):
@@ -278,9 +325,14 @@ def _run(region: set[Pos], p: Pos, axis: int) -> tuple[int, int]:
     return lo[axis], hi[axis]
 
 
-def _station_wants(stations: dict[Pos, str], through: set[Pos], drivable: set[Pos],
-                   open_cells: set[Pos], region_of: dict[Pos, int], passages: set[Pos]
-                   ) -> dict[int, dict[str, set[int]]]:
+def _station_wants(
+    stations: dict[Pos, str],
+    through: set[Pos],
+    drivable: set[Pos],
+    open_cells: set[Pos],
+    region_of: dict[Pos, int],
+    passages: set[Pos],
+) -> dict[int, dict[str, set[int]]]:
     """Per open region, the lane rows and columns its stations want, and the ones they want
     clear. A station served from open floor wants a lane through one neighbour, along its
     side (a row for a neighbour above or below it, a column for one beside it), and no lane
@@ -303,24 +355,28 @@ def _station_wants(stations: dict[Pos, str], through: set[Pos], drivable: set[Po
             n, along_row = option
             region = region_of[n]
             line, cross = (n[0], n[1]) if along_row else (n[1], n[0])
-            return ((line in clear.get((region, along_row), ()))
-                    + (cross in want.get((region, not along_row), ())))
+            return (line in clear.get((region, along_row), ())) + (
+                cross in want.get((region, not along_row), ())
+            )
 
         n, along_row = min(options[s], key=conflicts)
         region = region_of[n]
         line, cross = (n[0], n[1]) if along_row else (n[1], n[0])
         want.setdefault((region, along_row), set()).add(line)
         clear.setdefault((region, not along_row), set()).add(cross)
-        wants = out.setdefault(region, {"rows": set(), "cols": set(), "not_rows": set(),
-                                        "not_cols": set(), "cells": []})
+        wants = out.setdefault(
+            region,
+            {"rows": set(), "cols": set(), "not_rows": set(), "not_cols": set(), "cells": []},
+        )
         wants["rows" if along_row else "cols"].add(line)
         wants["not_cols" if along_row else "not_rows"].add(cross)
         wants["cells"].append((n, along_row))
     return out
 
 
-def _passages(aisles: set[Pos], open_cells: set[Pos], stations: dict[Pos, str],
-              one_way: bool) -> set[Pos]:
+def _passages(
+    aisles: set[Pos], open_cells: set[Pos], stations: dict[Pos, str], one_way: bool
+) -> set[Pos]:
     """Aisle cells of aisle pieces that lead somewhere: touching open floor at two places or
     more (with two lanes per cell, also a dead end that serves a station)."""
     graph = nx.Graph()
@@ -338,8 +394,14 @@ def _passages(aisles: set[Pos], open_cells: set[Pos], stations: dict[Pos, str],
     return out
 
 
-def choose_lines(lo: int, hi: int, required: set[int], pitch: int,
-                 wanted: set[int] = frozenset(), clear: set[int] = frozenset()) -> list[int]:
+def choose_lines(
+    lo: int,
+    hi: int,
+    required: set[int],
+    pitch: int,
+    wanted: set[int] = frozenset(),
+    clear: set[int] = frozenset(),
+) -> list[int]:
     """Lane rows (or columns) from `lo` to `hi`: the required and wanted ones, the outer ones
     unless a chosen line is near them, and more wherever the gap is wider than `pitch`. Added
     lines keep three cells from the others (two lane cells between crossings: a one-cell link
@@ -369,9 +431,14 @@ def choose_lines(lo: int, hi: int, required: set[int], pitch: int,
     return out
 
 
-def _edges(grid: GridMap, drivable: set[Pos], arrows: dict[Pos, Pos], open_cells: set[Pos],
-           region_of: dict[Pos, int], lines: dict[int, tuple[list[int], list[int]]]
-           ) -> tuple[list[tuple[Pos, Pos]], dict[frozenset, tuple[Pos, Pos]]]:
+def _edges(
+    grid: GridMap,
+    drivable: set[Pos],
+    arrows: dict[Pos, Pos],
+    open_cells: set[Pos],
+    region_of: dict[Pos, int],
+    lines: dict[int, tuple[list[int], list[int]]],
+) -> tuple[list[tuple[Pos, Pos]], dict[frozenset, tuple[Pos, Pos]]]:
     road_rows = {i: set(rows) for i, (rows, _) in lines.items()}
     road_cols = {i: set(cols) for i, (_, cols) in lines.items()}
     edges: list[tuple[Pos, Pos]] = []
@@ -407,8 +474,7 @@ def _arrow_edge(grid: GridMap, a: Pos, b: Pos, arrows: dict[Pos, Pos]) -> tuple[
         back = (-step[0], -step[1])
         return arrows.get(x) in (None, step) and arrows.get(y) != back
 
-    if arrows.get(a) == (b[0] - a[0], b[1] - a[1]) and arrows.get(b) == (a[0] - b[0],
-                                                                      a[1] - b[1]):
+    if arrows.get(a) == (b[0] - a[0], b[1] - a[1]) and arrows.get(b) == (a[0] - b[0], a[1] - b[1]):
         raise grid.error(*a, f"arrows at {_at(a)} and {_at(b)} point at each other")
     if way(a, b):
         return (a, b)
@@ -417,8 +483,9 @@ def _arrow_edge(grid: GridMap, a: Pos, b: Pos, arrows: dict[Pos, Pos]) -> tuple[
     return None
 
 
-def _prune(edges: list[tuple[Pos, Pos]], one_way: bool, fixed: dict[frozenset, tuple[Pos, Pos]]
-           ) -> tuple[set[tuple[Pos, Pos]], set[Pos]]:
+def _prune(
+    edges: list[tuple[Pos, Pos]], one_way: bool, fixed: dict[frozenset, tuple[Pos, Pos]]
+) -> tuple[set[tuple[Pos, Pos]], set[Pos]]:
     """The edges worth keeping and the cells lost: with one-way lanes only the largest
     2-edge-connected part survives (dead ends and bridges cannot be driven both ways)."""
     graph = nx.Graph()
@@ -460,10 +527,12 @@ def _check_served(streets: Streets, one_way: bool) -> None:
         else:
             near = [n for n in _around(p) if n in streets.dropped]
             if near:
-                reason = (f"can only be reached over {_list(near)}, which "
-                          + ("one-way lanes cannot serve (a dead end or the only way "
-                             "through); try lanes_per_cell = 2" if one_way
-                             else "no way joins to the floor"))
+                reason = f"can only be reached over {_list(near)}, which " + (
+                    "one-way lanes cannot serve (a dead end or the only way "
+                    "through); try lanes_per_cell = 2"
+                    if one_way
+                    else "no way joins to the floor"
+                )
             elif any(degree.get(n, 0) > 2 for n in _around(p)):
                 reason = "is beside junctions only; a station needs a lane cell beside it"
             else:

@@ -44,13 +44,21 @@ class RunRecorder:
         np.maximum(self.heat_peak, heat, out=self.heat_peak)
         self.faults.extend(info.observation.events)
         self.faults.extend(info.outcome.events)
-        self.steps.append(StepRecord(
-            step=status.step, cal_time=info.cal_time, delayed=status.delayed, lost=status.lost,
-            max_heat=float(heat.max()) if heat.size else 0.0,
-            mean_heat=float(heat.mean()) if heat.size else 0.0,
-            tasks_waiting=status.tasks_waiting, tasks_in_progress=status.tasks_in_progress,
-            tasks_finished=status.tasks_finished, moving=status.moving,
-            safety_stops=status.safety_stops))
+        self.steps.append(
+            StepRecord(
+                step=status.step,
+                cal_time=info.cal_time,
+                delayed=status.delayed,
+                lost=status.lost,
+                max_heat=float(heat.max()) if heat.size else 0.0,
+                mean_heat=float(heat.mean()) if heat.size else 0.0,
+                tasks_waiting=status.tasks_waiting,
+                tasks_in_progress=status.tasks_in_progress,
+                tasks_finished=status.tasks_finished,
+                moving=status.moving,
+                safety_stops=status.safety_stops,
+            )
+        )
 
     def sector_heat(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, peak) heat of every sector over the run."""
@@ -70,23 +78,42 @@ class TrajectoryObserver:
         status, before, after = info.status, info.observation, info.outcome
         n = self.robots
         if not len(self.recorder):
-            self.recorder.add(0, before.positions[:, 0], before.positions[:, 1],
-                              before.headings, np.zeros(n, np.uint8), np.zeros(n, np.uint8),
-                              np.full(n, -1, np.int32), np.zeros(len(self.layout.sectors)),
-                              dict.fromkeys(COUNTERS, 0))
+            self.recorder.add(
+                0,
+                before.positions[:, 0],
+                before.positions[:, 1],
+                before.headings,
+                np.zeros(n, np.uint8),
+                np.zeros(n, np.uint8),
+                np.full(n, -1, np.int32),
+                np.zeros(len(self.layout.sectors)),
+                dict.fromkeys(COUNTERS, 0),
+            )
         flags = np.zeros(n, dtype=np.uint8)
-        held = [r for r, plan in info.commands.plans.items()
-                if len(plan) > 1 and plan[1] == plan[0]]
+        held = [
+            r for r, plan in info.commands.plans.items() if len(plan) > 1 and plan[1] == plan[0]
+        ]
         flags[held] |= FLAG_HELD
         flags[after.delayed] |= FLAG_DELAYED
         flags[~np.asarray(after.connected, dtype=bool)] |= FLAG_OFFLINE
-        counters = {"tasks_waiting": status.tasks_waiting,
-                    "tasks_in_progress": status.tasks_in_progress,
-                    "tasks_finished": status.tasks_finished, "delayed": status.delayed,
-                    "offline": status.lost}
-        self.recorder.add(status.step, after.positions[:, 0], after.positions[:, 1],
-                          after.headings, status.states, flags, status.tasks, status.heat,
-                          counters)
+        counters = {
+            "tasks_waiting": status.tasks_waiting,
+            "tasks_in_progress": status.tasks_in_progress,
+            "tasks_finished": status.tasks_finished,
+            "delayed": status.delayed,
+            "offline": status.lost,
+        }
+        self.recorder.add(
+            status.step,
+            after.positions[:, 0],
+            after.positions[:, 1],
+            after.headings,
+            status.states,
+            flags,
+            status.tasks,
+            status.heat,
+            counters,
+        )
 
     def save(self, run_dir: Path, tasks: list) -> Path:
         return self.recorder.save(run_dir / TRAJECTORY_FILE, tasks=tasks)

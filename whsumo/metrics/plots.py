@@ -32,9 +32,11 @@ INDEX_TITLES = {
     "ave_ave_heat": "AveAveHeatValue",
     "throughput": "Throughput (tasks/step)",
 }
-STATION_STYLE = {"robot": ("s", "#1f4e9c", "robot station"),
-                 "task": ("o", "#555555", "task station"),
-                 "working": ("^", "#00a651", "working station")}
+STATION_STYLE = {
+    "robot": ("s", "#1f4e9c", "robot station"),
+    "task": ("o", "#555555", "task station"),
+    "working": ("^", "#00a651", "working station"),
+}
 DPI = 100
 
 
@@ -50,8 +52,9 @@ class Series:
     dashed: bool = False
 
 
-def index_panels(path: Path, indices: Sequence[str], series: dict[str, list[Series]],
-                 x_label: str, title: str) -> Path:
+def index_panels(
+    path: Path, indices: Sequence[str], series: dict[str, list[Series]], x_label: str, title: str
+) -> Path:
     """A grid of small panels, one per index, each with every series and its +/- 1 sd band.
 
     `series[index]` lists the lines of one panel.
@@ -63,10 +66,23 @@ def index_panels(path: Path, indices: Sequence[str], series: dict[str, list[Seri
     for ax, index in zip(axes, indices, strict=False):
         for line in series[index]:
             style = "--" if line.dashed else "-"
-            ax.plot(line.x, line.mean, style, marker="o", markersize=3, color=line.colour,
-                    label=line.label)
-            ax.fill_between(line.x, line.mean - line.std, line.mean + line.std,
-                            color=line.colour, alpha=0.18, linewidth=0)
+            ax.plot(
+                line.x,
+                line.mean,
+                style,
+                marker="o",
+                markersize=3,
+                color=line.colour,
+                label=line.label,
+            )
+            ax.fill_between(
+                line.x,
+                line.mean - line.std,
+                line.mean + line.std,
+                color=line.colour,
+                alpha=0.18,
+                linewidth=0,
+            )
         ticks = sorted({float(x) for line in series[index] for x in line.x})
         if 0 < len(ticks) <= 12:  # the swept values themselves, not 0.25 steps of a level
             ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
@@ -74,18 +90,29 @@ def index_panels(path: Path, indices: Sequence[str], series: dict[str, list[Seri
         ax.set_xlabel(x_label, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-    for ax in axes[len(indices):]:
+    for ax in axes[len(indices) :]:
         ax.set_visible(False)
     handles, labels = axes[0].get_legend_handles_labels()
     if len(labels) > 1:
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(6, len(labels)),
-                   fontsize=8, frameon=False)
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(6, len(labels)),
+            fontsize=8,
+            frameon=False,
+        )
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 
 
-def floor_heat(path: Path, layout, panels: Sequence[tuple[str, np.ndarray | None]],
-               columns: int = 2, title: str = "") -> Path:
+def floor_heat(
+    path: Path,
+    layout,
+    panels: Sequence[tuple[str, np.ndarray | None]],
+    columns: int = 2,
+    title: str = "",
+) -> Path:
     """The floor to scale: each panel colours every cell by its sector's value (None: cell
     kinds in greys, no heat) and marks the stations by kind. Panels in one column share a
     colour scale, so a column compares like with like (e.g. mean heat of two variants)."""
@@ -96,12 +123,21 @@ def floor_heat(path: Path, layout, panels: Sequence[tuple[str, np.ndarray | None
     rows = -(-len(panels) // columns)
     panel_w = 6.0
     panel_h = panel_w * height_m / width_m + 0.5
-    fig = Figure(figsize=(panel_w * columns + 1.2 * columns, panel_h * rows + 0.9),
-                 layout="constrained")
+    fig = Figure(
+        figsize=(panel_w * columns + 1.2 * columns, panel_h * rows + 0.9), layout="constrained"
+    )
     axes = fig.subplots(rows, columns, squeeze=False)
-    column_max = [max([float(np.max(v)) for i, (_, v) in enumerate(panels)
-                       if v is not None and i % columns == c and len(v)] + [1e-9])
-                  for c in range(columns)]
+    column_max = [
+        max(
+            [
+                float(np.max(v))
+                for i, (_, v) in enumerate(panels)
+                if v is not None and i % columns == c and len(v)
+            ]
+            + [1e-9]
+        )
+        for c in range(columns)
+    ]
     sector_of = np.asarray(layout.sector_of)
     for i, (label, values) in enumerate(panels):
         ax = axes[i // columns][i % columns]
@@ -111,14 +147,28 @@ def floor_heat(path: Path, layout, panels: Sequence[tuple[str, np.ndarray | None
             inside = grid_of >= 0
             kinds[inside] = np.asarray(layout.kind)[grid_of[inside]]
             greys = ListedColormap(["#d9d9d9", "#a6a6a6", "#f2f2f2"])
-            ax.imshow(kinds, origin="lower", extent=extent, cmap=greys, vmin=-0.5, vmax=2.5,
-                      interpolation="nearest")
+            ax.imshow(
+                kinds,
+                origin="lower",
+                extent=extent,
+                cmap=greys,
+                vmin=-0.5,
+                vmax=2.5,
+                interpolation="nearest",
+            )
         else:
             heat = np.full(grid_of.shape, np.nan)
             inside = grid_of >= 0
             heat[inside] = np.asarray(values, dtype=float)[sector_of[grid_of[inside]]]
-            image = ax.imshow(heat, origin="lower", extent=extent, cmap="YlOrRd", vmin=0.0,
-                              vmax=column_max[i % columns], interpolation="nearest")
+            image = ax.imshow(
+                heat,
+                origin="lower",
+                extent=extent,
+                cmap="YlOrRd",
+                vmin=0.0,
+                vmax=column_max[i % columns],
+                interpolation="nearest",
+            )
             fig.colorbar(image, ax=ax, shrink=0.85, label="heat (robots / capacity)")
         _mark_stations(ax, layout, panel_w)
         ax.set_title(label, fontsize=10)
@@ -130,11 +180,19 @@ def floor_heat(path: Path, layout, panels: Sequence[tuple[str, np.ndarray | None
         ax.tick_params(labelsize=7)
     for j in range(len(panels), rows * columns):
         axes[j // columns][j % columns].set_visible(False)
-    handles = [Line2D([], [], marker=marker, color=colour, markerfacecolor="none",
-                      linestyle="none", label=label)
-               for marker, colour, label in STATION_STYLE.values()]
-    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8,
-               frameon=False)
+    handles = [
+        Line2D(
+            [],
+            [],
+            marker=marker,
+            color=colour,
+            markerfacecolor="none",
+            linestyle="none",
+            label=label,
+        )
+        for marker, colour, label in STATION_STYLE.values()
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=11)
     # At least ~5 pixels per cell, so a station stays visible on a large floor.
@@ -142,13 +200,14 @@ def floor_heat(path: Path, layout, panels: Sequence[tuple[str, np.ndarray | None
     return _save(fig, path, dpi)
 
 
-def time_series(path: Path, step: np.ndarray, columns: dict[str, np.ndarray],
-                title: str) -> Path:
+def time_series(path: Path, step: np.ndarray, columns: dict[str, np.ndarray], title: str) -> Path:
     """A single run per control step: tasks (waiting, in progress, finished), heat (max,
     mean), robots delayed and lost."""
-    groups = [("tasks", ("tasks_waiting", "tasks_in_progress", "tasks_finished")),
-              ("heat", ("max_heat", "mean_heat")),
-              ("robots", ("delayed", "lost"))]
+    groups = [
+        ("tasks", ("tasks_waiting", "tasks_in_progress", "tasks_finished")),
+        ("heat", ("max_heat", "mean_heat")),
+        ("robots", ("delayed", "lost")),
+    ]
     fig = Figure(figsize=(10, 7.5), layout="constrained")
     axes = fig.subplots(len(groups), 1, sharex=True)
     for ax, (ylabel, names) in zip(axes, groups, strict=True):
@@ -184,8 +243,9 @@ def _mark_stations(ax, layout, panel_w: float) -> None:
         x = (np.asarray(layout.x)[cells] + 0.5) * layout.cell_m
         y = (np.asarray(layout.y)[cells] + 0.5) * layout.cell_m
         if hollow:
-            ax.scatter(x, y, s=size, marker=marker, facecolors="none", edgecolors=colour,
-                       linewidths=0.8)
+            ax.scatter(
+                x, y, s=size, marker=marker, facecolors="none", edgecolors=colour, linewidths=0.8
+            )
         else:
             ax.scatter(x, y, s=size, marker=marker, color=colour, linewidths=0, alpha=0.8)
 

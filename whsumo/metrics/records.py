@@ -20,8 +20,7 @@ import numpy as np
 from whsumo.atomic import atomic_open
 from whsumo.plan.contract import FaultEvent
 
-TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup",
-                "working")
+TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup", "working")
 TIMING_COLUMNS = ("cal_time",)
 RUN_MARKER = "whsumo-run.json"  # marks a folder as a whsumo run folder
 FAULT_COLUMNS = ("step", "robot", "event", "duration")
@@ -42,8 +41,9 @@ class StepRecord:
     safety_stops: int
 
 
-def summarise(steps: list[StepRecord], tasks: list, published: int, total: int,
-              extra: dict[str, Any]) -> dict[str, Any]:
+def summarise(
+    steps: list[StepRecord], tasks: list, published: int, total: int, extra: dict[str, Any]
+) -> dict[str, Any]:
     """The run's indices as one flat dict (the core of summary.json).
 
     An index with nothing to measure is None (null in summary.json, "n/a" on the terminal),
@@ -87,15 +87,18 @@ def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
     """One row per task, columns TASK_COLUMNS (empty where an instant has not happened)."""
     rows = []
     for t in sorted(tasks, key=lambda t: t.id):
-        rows.append({
-            "task": t.id, "published": t.published,
-            "assigned": "" if t.assigned is None else t.assigned,
-            "picked": "" if t.picked is None else t.picked,
-            "finished": "" if t.finished is None else t.finished,
-            "robot": "" if t.robot is None else t.robot,
-            "pickup": station_names[t.pickup],
-            "working": "" if t.working is None else station_names[t.working],
-        })
+        rows.append(
+            {
+                "task": t.id,
+                "published": t.published,
+                "assigned": "" if t.assigned is None else t.assigned,
+                "picked": "" if t.picked is None else t.picked,
+                "finished": "" if t.finished is None else t.finished,
+                "robot": "" if t.robot is None else t.robot,
+                "pickup": station_names[t.pickup],
+                "working": "" if t.working is None else station_names[t.working],
+            }
+        )
     return rows
 
 
@@ -104,17 +107,26 @@ def _atomic_write(path: Path, write) -> None:
         write(handle)
 
 
-def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]],
-              steps: list[StepRecord], sector_heat: tuple[np.ndarray, np.ndarray] | None = None,
-              faults: list[FaultEvent] | None = None) -> None:
+def write_run(
+    out_dir: Path,
+    summary: dict[str, Any],
+    tasks: list[dict[str, Any]],
+    steps: list[StepRecord],
+    sector_heat: tuple[np.ndarray, np.ndarray] | None = None,
+    faults: list[FaultEvent] | None = None,
+) -> None:
     """Write summary.json, tasks.csv, steps.csv (and sector_heat.csv: per-sector mean and peak
     heat over the run; faults.csv: step, robot, event, duration of every fault) into
     `out_dir`, and the marker that makes it a run folder; summary.json goes last, so a folder
     with a summary.json holds a complete run."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
-    marker = {"whsumo_run": 1, "whsumo": summary.get("versions", {}).get("whsumo"),
-              "engine": summary.get("engine"), "controller": summary.get("controller")}
+    marker = {
+        "whsumo_run": 1,
+        "whsumo": summary.get("versions", {}).get("whsumo"),
+        "engine": summary.get("engine"),
+        "controller": summary.get("controller"),
+    }
     _atomic_write(out_dir / RUN_MARKER, lambda h: h.write(json.dumps(marker) + "\n"))
 
     def write_tasks(handle) -> None:
@@ -151,8 +163,10 @@ def write_run(out_dir: Path, summary: dict[str, Any], tasks: list[dict[str, Any]
         _atomic_write(out_dir / "sector_heat.csv", write_heat)
     if faults is not None:
         _atomic_write(out_dir / "faults.csv", write_faults)
-    _atomic_write(out_dir / "summary.json",
-                  lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"))
+    _atomic_write(
+        out_dir / "summary.json",
+        lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"),
+    )
 
 
 def is_run_dir(path: Path) -> bool:

@@ -30,26 +30,57 @@ from whsumo.atomic import write_atomic
 from whsumo.errors import InputError
 
 # The paper's indices plus throughput, in the order the report shows them.
-INDEX_COLUMNS = ("makespan", "ave_cal_time", "ave_delay", "ave_lost", "ave_task_waiting_time",
-                 "ave_task_finish_time", "max_max_heat", "ave_max_heat", "ave_ave_heat",
-                 "throughput")
+INDEX_COLUMNS = (
+    "makespan",
+    "ave_cal_time",
+    "ave_delay",
+    "ave_lost",
+    "ave_task_waiting_time",
+    "ave_task_finish_time",
+    "max_max_heat",
+    "ave_max_heat",
+    "ave_ave_heat",
+    "throughput",
+)
 TEXT_COLUMNS = ("experiment", "variant", "key", "label", "outcome", "error", "engine", "command")
 NOT_COMPLETE = ("error", "interrupted", "pending")
 VARIANT_NAMES = {"heat": "heat-aware", "shortest": "shortest-path baseline"}
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
-COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
-           "#17becf", "#7f7f7f", "#bcbd22")
+COLOURS = (
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#9467bd",
+    "#ff7f0e",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+    "#7f7f7f",
+    "#bcbd22",
+)
 # Heat-aware lines in blues, baseline lines in reds: the variants differ by colour, not only by
 # their dashes, and each extra value of the other parameter takes a darker shade.
-VARIANT_COLOURS = {"heat": ("#1f77b4", "#17becf", "#0b3d91", "#6baed6"),
-                   "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a")}
+VARIANT_COLOURS = {
+    "heat": ("#1f77b4", "#17becf", "#0b3d91", "#6baed6"),
+    "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a"),
+}
 # Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
 SCALE = {"ave_cal_time": 1000.0}
-UNITS = {"makespan": "steps", "ave_cal_time": "ms/step", "ave_delay": "robots/step",
-         "ave_lost": "robots/step", "ave_task_waiting_time": "steps",
-         "ave_task_finish_time": "steps", "max_max_heat": "robots/cell",
-         "ave_max_heat": "robots/cell", "ave_ave_heat": "robots/cell",
-         "throughput": "tasks/step", "frequency": "tasks/step", "level": "0-5", "n": "trials"}
+UNITS = {
+    "makespan": "steps",
+    "ave_cal_time": "ms/step",
+    "ave_delay": "robots/step",
+    "ave_lost": "robots/step",
+    "ave_task_waiting_time": "steps",
+    "ave_task_finish_time": "steps",
+    "max_max_heat": "robots/cell",
+    "ave_max_heat": "robots/cell",
+    "ave_ave_heat": "robots/cell",
+    "throughput": "tasks/step",
+    "frequency": "tasks/step",
+    "level": "0-5",
+    "n": "trials",
+}
 VIEW_FILE = "view.html"
 
 
@@ -83,8 +114,13 @@ class _Doc:
         self.blocks.append(("p", f"Note: {text}"))
 
     def table(self, headers: list[str], rows: list[list[Any]]) -> None:
-        self.blocks.append(("table", headers, [[v if isinstance(v, Link) else _cell(v)
-                                                for v in row] for row in rows]))
+        self.blocks.append(
+            (
+                "table",
+                headers,
+                [[v if isinstance(v, Link) else _cell(v) for v in row] for row in rows],
+            )
+        )
 
     def figure(self, path: Path, caption: str) -> None:
         self.figures.append(path)
@@ -116,29 +152,40 @@ class _Doc:
                 body.append(f"<p>{_inline_html(block[1])}</p>")
             elif block[0] == "table":
                 head = "".join(f"<th>{html.escape(h)}</th>" for h in block[1])
-                rows = "".join("<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in row)
-                               + "</tr>" for row in block[2])
+                rows = "".join(
+                    "<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in row) + "</tr>"
+                    for row in block[2]
+                )
                 # A wide table scrolls inside its own box instead of widening the page.
-                body.append(f'<div class="table"><table><thead><tr>{head}</tr></thead>'
-                            f"<tbody>{rows}</tbody></table></div>")
+                body.append(
+                    f'<div class="table"><table><thead><tr>{head}</tr></thead>'
+                    f"<tbody>{rows}</tbody></table></div>"
+                )
             else:
                 src = html.escape(block[1], quote=True)
-                body.append(f'<figure><img src="{src}" alt="{html.escape(block[2])}">'
-                            f"<figcaption>{html.escape(block[2])}</figcaption></figure>")
-        return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-                f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
-                + "\n".join(body) + "\n</body>\n</html>\n")
+                body.append(
+                    f'<figure><img src="{src}" alt="{html.escape(block[2])}">'
+                    f"<figcaption>{html.escape(block[2])}</figcaption></figure>"
+                )
+        return (
+            f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
+            + "\n".join(body)
+            + "\n</body>\n</html>\n"
+        )
 
 
-_CSS = ("body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;"
-        "color:#222}div.table{max-width:100%;overflow-x:auto;margin:1em 0}"
-        "table{border-collapse:collapse;font-size:13px}"
-        "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}"
-        "th{background:#f0f0f0;white-space:normal;overflow-wrap:anywhere;min-width:5em;"
-        "vertical-align:bottom}td{white-space:nowrap}"
-        "td:first-child,th:first-child{text-align:left}img{max-width:100%}"
-        "figure{margin:1.5em 0}figcaption{color:#555;font-size:13px}"
-        "code{background:#f4f4f4;padding:1px 4px}")
+_CSS = (
+    "body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;"
+    "color:#222}div.table{max-width:100%;overflow-x:auto;margin:1em 0}"
+    "table{border-collapse:collapse;font-size:13px}"
+    "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}"
+    "th{background:#f0f0f0;white-space:normal;overflow-wrap:anywhere;min-width:5em;"
+    "vertical-align:bottom}td{white-space:nowrap}"
+    "td:first-child,th:first-child{text-align:left}img{max-width:100%}"
+    "figure{margin:1.5em 0}figcaption{color:#555;font-size:13px}"
+    "code{background:#f4f4f4;padding:1px 4px}"
+)
 
 
 def write_report(directory: str | Path) -> Report:
@@ -150,8 +197,11 @@ def write_report(directory: str | Path) -> Report:
     elif (directory / "results.csv").is_file():
         title = _sweep_report(doc, directory)
     else:
-        raise InputError(str(directory), "", "neither a run folder (summary.json) nor a sweep "
-                         "folder (results.csv)")
+        raise InputError(
+            str(directory),
+            "",
+            "neither a run folder (summary.json) nor a sweep folder (results.csv)",
+        )
     markdown = _write_text(directory / "report.md", doc.markdown())
     page = _write_text(directory / "report.html", doc.html(title))
     return Report(markdown, page, doc.figures, doc.notes)
@@ -160,8 +210,10 @@ def write_report(directory: str | Path) -> Report:
 def read_results_csv(path: Path) -> list[dict[str, Any]]:
     """A sweep's results.csv as dicts, numbers parsed, empty cells None."""
     with path.open(newline="") as handle:
-        return [{k: v if k in TEXT_COLUMNS else _number(v) for k, v in row.items()}
-                for row in csv.DictReader(handle)]
+        return [
+            {k: v if k in TEXT_COLUMNS else _number(v) for k, v in row.items()}
+            for row in csv.DictReader(handle)
+        ]
 
 
 # --- a sweep ------------------------------------------------------------------------------
@@ -181,15 +233,19 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
     failed = [r for r in rows if r not in complete]
     engines = sorted({r["engine"] for r in rows if r["engine"]})
     trials, runs = _count(spec.get("trials"), "trial"), _count(len(rows), "run")
-    doc.para(f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
-             f"root seed {spec.get('root_seed', '?')}, {trials} per point. {runs}: "
-             f"{len(complete)} finished every task, {len(failed)} did not "
-             "(see the safety table). Means and bands are over the trials of a point that "
-             "finished every task; bands are +/- one standard deviation.")
+    doc.para(
+        f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
+        f"root seed {spec.get('root_seed', '?')}, {trials} per point. {runs}: "
+        f"{len(complete)} finished every task, {len(failed)} did not "
+        "(see the safety table). Means and bands are over the trials of a point that "
+        "finished every task; bands are +/- one standard deviation."
+    )
     views = [r for r in rows if (directory / "runs" / str(r["key"]) / VIEW_FILE).is_file()]
     if views:
-        doc.para(f"{_count(len(views), 'run')} can be watched: the run column of the safety "
-                 "table links each run's `view.html` (the robots animated on the floor).")
+        doc.para(
+            f"{_count(len(views), 'run')} can be watched: the run column of the safety "
+            "table links each run's `view.html` (the robots animated on the floor)."
+        )
     layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
     experiments = list(dict.fromkeys(r["experiment"] for r in rows))
     for experiment in experiments:
@@ -202,19 +258,23 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
     _safety_section(doc, directory, rows)
     if rows:
         doc.heading("Reproducing a run")
-        doc.para("Every row of `results.csv` has the run's seed and the `whsumo run` command "
-                 f"that reproduces it alone, e.g. `{rows[0]['command']}`.")
+        doc.para(
+            "Every row of `results.csv` has the run's seed and the `whsumo run` command "
+            f"that reproduces it alone, e.g. `{rows[0]['command']}`."
+        )
     return title
 
 
-def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
-                        layout, plots) -> None:
+def _experiment_section(
+    doc: _Doc, directory: Path, experiment: str, runs: list[dict], layout, plots
+) -> None:
     frequencies = sorted({r["frequency"] for r in runs})
     levels = sorted({r["level"] for r in runs})
     variants = [v for v in VARIANT_NAMES if any(r["variant"] == v for r in runs)]
-    what = {"A": f"indices vs task frequency at uncertainty level {_join(levels)}",
-            "B": f"indices vs uncertainty level at task frequency {_join(frequencies)}"}.get(
-                experiment, "every task frequency x every uncertainty level")
+    what = {
+        "A": f"indices vs task frequency at uncertainty level {_join(levels)}",
+        "B": f"indices vs uncertainty level at task frequency {_join(frequencies)}",
+    }.get(experiment, "every task frequency x every uncertainty level")
     doc.heading(f"Experiment {experiment}: {what}")
     groups = _group(runs, ("variant", "frequency", "level"))
     for axis, other in (("frequency", "level"), ("level", "frequency")):
@@ -225,38 +285,68 @@ def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[
         series: dict[str, list] = {index: [] for index in INDEX_COLUMNS}
         for i, value in enumerate(others):
             for variant in variants:
-                points = [(x, groups.get((variant, x, value) if axis == "frequency"
-                                         else (variant, value, x))) for x in xs]
+                points = [
+                    (
+                        x,
+                        groups.get(
+                            (variant, x, value) if axis == "frequency" else (variant, value, x)
+                        ),
+                    )
+                    for x in xs
+                ]
                 points = [(x, g) for x, g in points if g]
                 if not points:
                     continue
                 shades = VARIANT_COLOURS.get(variant)
-                colour = (shades[i % len(shades)] if shades and len(variants) > 1
-                          else COLOURS[i % len(COLOURS)])
+                colour = (
+                    shades[i % len(shades)]
+                    if shades and len(variants) > 1
+                    else COLOURS[i % len(COLOURS)]
+                )
                 label = VARIANT_NAMES[variant] if len(variants) > 1 else ""
                 if len(others) > 1:
                     label = f"{other} {value:g}" + (f", {label}" if label else "")
                 for index in INDEX_COLUMNS:
-                    mean, std = zip(*(_mean_std([r[index] for r in g]) for _, g in points),
-                                    strict=True)
+                    mean, std = zip(
+                        *(_mean_std([r[index] for r in g]) for _, g in points), strict=True
+                    )
                     scale = SCALE.get(index, 1.0)
-                    series[index].append(plots.Series(
-                        label or VARIANT_NAMES[variant], np.array([x for x, _ in points]),
-                        scale * np.array(mean), scale * np.array(std), colour,
-                        dashed=variant == "shortest"))
-        path = plots.index_panels(directory / f"fig_{experiment}_vs_{axis}.png", INDEX_COLUMNS,
-                                  series, AXIS_NAMES[axis],
-                                  f"Experiment {experiment}: indices vs {AXIS_NAMES[axis]}")
-        doc.figure(path, f"Experiment {experiment}: every index against {AXIS_NAMES[axis]}; "
-                   "mean over trials with a +/- one standard deviation band"
-                   + ("; heat-aware in blues, the shortest-path baseline in reds and dashed"
-                      if len(variants) > 1 else "") + ".")
+                    series[index].append(
+                        plots.Series(
+                            label or VARIANT_NAMES[variant],
+                            np.array([x for x, _ in points]),
+                            scale * np.array(mean),
+                            scale * np.array(std),
+                            colour,
+                            dashed=variant == "shortest",
+                        )
+                    )
+        path = plots.index_panels(
+            directory / f"fig_{experiment}_vs_{axis}.png",
+            INDEX_COLUMNS,
+            series,
+            AXIS_NAMES[axis],
+            f"Experiment {experiment}: indices vs {AXIS_NAMES[axis]}",
+        )
+        doc.figure(
+            path,
+            f"Experiment {experiment}: every index against {AXIS_NAMES[axis]}; "
+            "mean over trials with a +/- one standard deviation band"
+            + (
+                "; heat-aware in blues, the shortest-path baseline in reds and dashed"
+                if len(variants) > 1
+                else ""
+            )
+            + ".",
+        )
     doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")
     headers = ["variant", *map(_header, ("frequency", "level", "n", *INDEX_COLUMNS))]
     table = []
     for (variant, frequency, level), g in groups.items():
-        table.append([VARIANT_NAMES.get(variant, variant), frequency, level, len(g)]
-                     + [_pm(*_mean_std([_shown(i, r[i]) for r in g])) for i in INDEX_COLUMNS])
+        table.append(
+            [VARIANT_NAMES.get(variant, variant), frequency, level, len(g)]
+            + [_pm(*_mean_std([_shown(i, r[i]) for r in g])) for i in INDEX_COLUMNS]
+        )
     doc.table(headers, table)
     if len(variants) > 1:
         _baseline_table(doc, experiment, groups)
@@ -265,14 +355,18 @@ def _experiment_section(doc: _Doc, directory: Path, experiment: str, runs: list[
 
 def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
     doc.heading(f"Experiment {experiment}: heat-aware vs shortest-path baseline", 3)
-    doc.para("Each cell: heat-aware mean / shortest-path mean (change of heat-aware relative "
-             "to the baseline). The baseline routes on the shortest sector path (k_h = k_l = 0) "
-             "with the same seeds.")
+    doc.para(
+        "Each cell: heat-aware mean / shortest-path mean (change of heat-aware relative "
+        "to the baseline). The baseline routes on the shortest sector path (k_h = k_l = 0) "
+        "with the same seeds."
+    )
     table = []
     points = sorted({(f, lv) for (_, f, lv) in groups})
     for frequency, level in points:
-        heat, short = groups.get(("heat", frequency, level)), groups.get(
-            ("shortest", frequency, level))
+        heat, short = (
+            groups.get(("heat", frequency, level)),
+            groups.get(("shortest", frequency, level)),
+        )
         if not heat or not short:
             continue
         cells = []
@@ -285,8 +379,9 @@ def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
     doc.table([_header(h) for h in ("frequency", "level", *INDEX_COLUMNS)], table)
 
 
-def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
-                  variants: list[str], layout) -> None:
+def _heat_section(
+    doc: _Doc, directory: Path, experiment: str, runs: list[dict], variants: list[str], layout
+) -> None:
     from whsumo.metrics import plots
 
     if layout is None:
@@ -296,8 +391,11 @@ def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
     panels = []
     missing = 0
     for variant in variants:
-        chosen = [r for r in runs if (r["variant"], r["frequency"], r["level"])
-                  == (variant, frequency, level)]
+        chosen = [
+            r
+            for r in runs
+            if (r["variant"], r["frequency"], r["level"]) == (variant, frequency, level)
+        ]
         heats = [_sector_heat(directory / "runs" / r["key"]) for r in chosen]
         missing += sum(h is None for h in heats)
         heats = [h for h in heats if h is not None]
@@ -305,38 +403,73 @@ def _heat_section(doc: _Doc, directory: Path, experiment: str, runs: list[dict],
         if heats:
             mean = np.mean([h[0] for h in heats], axis=0)
             peak = np.max([h[1] for h in heats], axis=0)
-            panels += [(f"{name}: mean heat per sector", mean),
-                       (f"{name}: peak heat per sector", peak)]
+            panels += [
+                (f"{name}: mean heat per sector", mean),
+                (f"{name}: peak heat per sector", peak),
+            ]
         else:
             panels.append((f"{name}: floor and stations (no sector heat)", None))
     where = f"task frequency {frequency:g}, uncertainty level {level}"
-    path = plots.floor_heat(directory / f"fig_{experiment}_floor_heat.png", layout, panels,
-                            columns=2, title=f"Experiment {experiment}: {where}")
-    doc.figure(path, f"Experiment {experiment}, the floor to scale at {where}: sectors "
-               "coloured by heat (mean over the run, then over trials; peak: the highest over "
-               "the run and trials), stations marked by kind.")
+    path = plots.floor_heat(
+        directory / f"fig_{experiment}_floor_heat.png",
+        layout,
+        panels,
+        columns=2,
+        title=f"Experiment {experiment}: {where}",
+    )
+    doc.figure(
+        path,
+        f"Experiment {experiment}, the floor to scale at {where}: sectors "
+        "coloured by heat (mean over the run, then over trials; peak: the highest over "
+        "the run and trials), stations marked by kind.",
+    )
     if missing:
-        doc.note(f"{missing} run(s) of experiment {experiment} have no sector_heat.csv; "
-                 "their floor is drawn without heat.")
+        doc.note(
+            f"{missing} run(s) of experiment {experiment} have no sector_heat.csv; "
+            "their floor is drawn without heat."
+        )
 
 
 def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
     doc.heading("Safety per run")
-    doc.para("Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
-             "engine has none of them (n.a.): it moves robots cell by cell and counts "
-             "conflicts instead.")
+    doc.para(
+        "Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
+        "engine has none of them (n.a.): it moves robots cell by cell and counts "
+        "conflicts instead."
+    )
     table = []
     for r in rows:
         view = Path("runs") / str(r["key"]) / VIEW_FILE
-        label = (Link(str(r["label"]), view.as_posix()) if (directory / view).is_file()
-                 else r["label"])
-        table.append([label, r["outcome"], _na(r["collisions"]), _na(r["teleports"]),
-                      _na(r.get("emergency_brakes")),
-                      _na(r["deadlocks"]), _na(r["conflicts"]), _na(r["tasks_unfinished"]),
-                      r["error"] or ""])
-    doc.table(["run", "outcome", "collisions (count)", "teleports (count)",
-               "emergency brakes (count)", "deadlocks (robots)", "conflicts (count)",
-               "tasks unfinished (tasks)", "error"], table)
+        label = (
+            Link(str(r["label"]), view.as_posix()) if (directory / view).is_file() else r["label"]
+        )
+        table.append(
+            [
+                label,
+                r["outcome"],
+                _na(r["collisions"]),
+                _na(r["teleports"]),
+                _na(r.get("emergency_brakes")),
+                _na(r["deadlocks"]),
+                _na(r["conflicts"]),
+                _na(r["tasks_unfinished"]),
+                r["error"] or "",
+            ]
+        )
+    doc.table(
+        [
+            "run",
+            "outcome",
+            "collisions (count)",
+            "teleports (count)",
+            "emergency brakes (count)",
+            "deadlocks (robots)",
+            "conflicts (count)",
+            "tasks unfinished (tasks)",
+            "error",
+        ],
+        table,
+    )
 
 
 # --- a single run -------------------------------------------------------------------------
@@ -349,35 +482,60 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     name = summary.get("config", {}).get("name", directory.name)
     title = f"whsumo run: {name} on {summary.get('engine', '?')}, seed {summary.get('seed')}"
     doc.heading(title, 1)
-    doc.para(f"Outcome **{summary.get('outcome')}**: {summary.get('tasks_finished')} of "
-             f"{summary.get('tasks_published')} published tasks finished; "
-             f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
-             f"f_m {summary.get('fm')}, f_c {summary.get('fc')}.")
+    doc.para(
+        f"Outcome **{summary.get('outcome')}**: {summary.get('tasks_finished')} of "
+        f"{summary.get('tasks_published')} published tasks finished; "
+        f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
+        f"f_m {summary.get('fm')}, f_c {summary.get('fc')}."
+    )
     if (directory / VIEW_FILE).is_file():
         doc.para(f"Watch the run: [{VIEW_FILE}]({VIEW_FILE}) animates every robot on the floor.")
     doc.heading("Indices")
-    doc.table(["index", "value", "unit"],
-              [[i, _shown(i, summary.get(i)), UNITS.get(i, "")] for i in INDEX_COLUMNS])
+    doc.table(
+        ["index", "value", "unit"],
+        [[i, _shown(i, summary.get(i)), UNITS.get(i, "")] for i in INDEX_COLUMNS],
+    )
     doc.heading("Safety")
     if summary.get("controller") == "sumo":
-        doc.para("Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
-                 "conflicts on its own, without whsumo's sectors, reservations or junction "
-                 "guard; its collisions and deadlocks are the baseline's result.")
+        doc.para(
+            "Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
+            "conflicts on its own, without whsumo's sectors, reservations or junction "
+            "guard; its collisions and deadlocks are the baseline's result."
+        )
     total = summary.get("tasks_total", summary.get("tasks_published", 0))
-    doc.table(["collisions (count)", "teleports (count)", "emergency brakes (count)",
-               "deadlocks (robots)", "conflicts (count)", "onboard safety stops (count)",
-               "tasks unfinished (tasks)"],
-              [[_na(summary.get("collisions")), _na(summary.get("teleports")),
-                _na(summary.get("emergency_brakes")), summary.get("deadlocks"),
-                summary.get("conflicts"), summary.get("safety_stops"),
-                total - summary.get("tasks_finished", 0)]])
+    doc.table(
+        [
+            "collisions (count)",
+            "teleports (count)",
+            "emergency brakes (count)",
+            "deadlocks (robots)",
+            "conflicts (count)",
+            "onboard safety stops (count)",
+            "tasks unfinished (tasks)",
+        ],
+        [
+            [
+                _na(summary.get("collisions")),
+                _na(summary.get("teleports")),
+                _na(summary.get("emergency_brakes")),
+                summary.get("deadlocks"),
+                summary.get("conflicts"),
+                summary.get("safety_stops"),
+                total - summary.get("tasks_finished", 0),
+            ]
+        ],
+    )
     steps = _read_steps(directory / "steps.csv")
     doc.heading("Time series")
     if steps:
-        path = plots.time_series(directory / "fig_time_series.png", steps["step"], steps,
-                                 f"{name}: per control step")
-        doc.figure(path, "Tasks waiting, in progress and finished; max and mean sector heat; "
-                   "robots delayed and lost (disconnected), per control step.")
+        path = plots.time_series(
+            directory / "fig_time_series.png", steps["step"], steps, f"{name}: per control step"
+        )
+        doc.figure(
+            path,
+            "Tasks waiting, in progress and finished; max and mean sector heat; "
+            "robots delayed and lost (disconnected), per control step.",
+        )
     else:
         doc.note("steps.csv is missing or empty: no time series.")
     layout = _layout_of(directory)
@@ -385,14 +543,24 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.heading("Heat map")
     if heat is None:
         panels = [("floor and stations", None)]
-        doc.note("this run folder has no sector_heat.csv: the floor is drawn with its stations "
-                 "only, without heat.")
+        doc.note(
+            "this run folder has no sector_heat.csv: the floor is drawn with its stations "
+            "only, without heat."
+        )
     else:
         panels = [("mean heat per sector", heat[0]), ("peak heat per sector", heat[1])]
-    path = plots.floor_heat(directory / "fig_floor_heat.png", layout, panels, columns=2,
-                            title=f"{name}: the floor to scale")
-    doc.figure(path, "The floor to scale: sectors coloured by their mean and peak heat over the "
-               "run (robots in the sector over its capacity), stations marked by kind.")
+    path = plots.floor_heat(
+        directory / "fig_floor_heat.png",
+        layout,
+        panels,
+        columns=2,
+        title=f"{name}: the floor to scale",
+    )
+    doc.figure(
+        path,
+        "The floor to scale: sectors coloured by their mean and peak heat over the "
+        "run (robots in the sector over its capacity), stations marked by kind.",
+    )
     return title
 
 
@@ -415,8 +583,10 @@ def _sector_heat(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     with path.open(newline="") as handle:
         rows = sorted(csv.DictReader(handle), key=lambda r: int(r["sector"]))
-    return (np.array([float(r["mean_heat"]) for r in rows]),
-            np.array([float(r["peak_heat"]) for r in rows]))
+    return (
+        np.array([float(r["mean_heat"]) for r in rows]),
+        np.array([float(r["peak_heat"]) for r in rows]),
+    )
 
 
 def _read_steps(path: Path) -> dict[str, np.ndarray]:
@@ -432,8 +602,9 @@ def _read_steps(path: Path) -> dict[str, np.ndarray]:
 def _group(rows: list[dict], keys: tuple[str, ...]) -> dict[tuple, list[dict]]:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     order = {v: i for i, v in enumerate(VARIANT_NAMES)}
-    for row in sorted(rows, key=lambda r: (order.get(r["variant"], 9), r["frequency"],
-                                           r["level"], r["trial"])):
+    for row in sorted(
+        rows, key=lambda r: (order.get(r["variant"], 9), r["frequency"], r["level"], r["trial"])
+    ):
         groups[tuple(row[k] for k in keys)].append(row)
     return dict(groups)
 

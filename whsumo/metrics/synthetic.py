@@ -38,9 +38,14 @@ class SyntheticTask:
     finished: int | None = None
 
 
-def synthetic_run(layout: Layout, robots: int, steps: int, seed: int = 0,
-                  fault_rate: float = 0.003, jitter_m: float = 0.0
-                  ) -> tuple[TrajectoryRecorder, list[SyntheticTask]]:
+def synthetic_run(
+    layout: Layout,
+    robots: int,
+    steps: int,
+    seed: int = 0,
+    fault_rate: float = 0.003,
+    jitter_m: float = 0.0,
+) -> tuple[TrajectoryRecorder, list[SyntheticTask]]:
     """A recorder holding `steps` + 1 frames of `robots` robots, and the tasks they carried.
 
     `jitter_m` adds that much uniform noise to every recorded position: a co-simulated robot is
@@ -80,9 +85,20 @@ def synthetic_run(layout: Layout, robots: int, steps: int, seed: int = 0,
         moving = state != 0
         heat = np.bincount(sectors[moving & (sectors >= 0)], minlength=len(capacity)) / capacity
         noise = rng.uniform(-jitter_m, jitter_m, (2, robots)) if jitter_m else np.zeros((2, 1))
-        frames.append((step, cx[cell] + noise[0], cy[cell] + noise[1], heading.copy(), state,
-                       flags.astype(np.uint8), task.copy(), heat, int(delayed.sum()),
-                       int(offline.sum())))
+        frames.append(
+            (
+                step,
+                cx[cell] + noise[0],
+                cy[cell] + noise[1],
+                heading.copy(),
+                state,
+                flags.astype(np.uint8),
+                task.copy(),
+                heat,
+                int(delayed.sum()),
+                int(offline.sum()),
+            )
+        )
 
     record(0)
     for step in range(1, steps + 1):
@@ -115,9 +131,21 @@ def synthetic_run(layout: Layout, robots: int, steps: int, seed: int = 0,
     # assigned), so they are counted once the walk is over.
     counted = _task_counts(tasks, steps)
     for k, (step, x, y, h, state, flags, carried, heat, n_delayed, n_offline) in enumerate(frames):
-        recorder.add(step, x, y, h, state, flags, carried, heat,
-                     {**{key: int(v[k]) for key, v in counted.items()},
-                      "delayed": n_delayed, "offline": n_offline})
+        recorder.add(
+            step,
+            x,
+            y,
+            h,
+            state,
+            flags,
+            carried,
+            heat,
+            {
+                **{key: int(v[k]) for key, v in counted.items()},
+                "delayed": n_delayed,
+                "offline": n_offline,
+            },
+        )
     return recorder, tasks
 
 
@@ -132,17 +160,29 @@ def _task_counts(tasks: list[SyntheticTask], steps: int) -> dict[str, np.ndarray
     published = count([t.published for t in tasks])
     assigned = count([t.assigned for t in tasks])
     finished = count([t.finished for t in tasks])
-    return {"tasks_waiting": published - assigned, "tasks_in_progress": assigned - finished,
-            "tasks_finished": finished}
+    return {
+        "tasks_waiting": published - assigned,
+        "tasks_in_progress": assigned - finished,
+        "tasks_finished": finished,
+    }
 
 
-def _advance_task(phase: int, r: int, step: int, task: np.ndarray, tasks: list[SyntheticTask],
-                  rng: np.random.Generator, task_st: list[int], work_st: list[int]) -> None:
+def _advance_task(
+    phase: int,
+    r: int,
+    step: int,
+    task: np.ndarray,
+    tasks: list[SyntheticTask],
+    rng: np.random.Generator,
+    task_st: list[int],
+    work_st: list[int],
+) -> None:
     state = PHASES[phase][0]
     if state == 1:  # to_pickup: a new task, published a little earlier
         published = max(0, step - int(rng.integers(0, 15)))
-        new = SyntheticTask(len(tasks), int(rng.choice(task_st)), int(rng.choice(work_st)),
-                            published, assigned=step)
+        new = SyntheticTask(
+            len(tasks), int(rng.choice(task_st)), int(rng.choice(work_st)), published, assigned=step
+        )
         tasks.append(new)
         task[r] = new.id
     elif state == 3 and task[r] >= 0:

@@ -28,8 +28,14 @@ STATE_NAMES = ("idle", "to_pickup", "picking", "to_working", "dropping", "return
 STATION_KINDS = ("robot", "task", "working")
 FLAG_HELD, FLAG_DELAYED, FLAG_OFFLINE = 1, 2, 4
 COUNTERS = ("tasks_waiting", "tasks_in_progress", "tasks_finished", "delayed", "offline")
-TASK_KEYS = ("task_pickup", "task_working", "task_published", "task_assigned", "task_picked",
-             "task_finished")
+TASK_KEYS = (
+    "task_pickup",
+    "task_working",
+    "task_published",
+    "task_assigned",
+    "task_picked",
+    "task_finished",
+)
 HEAT_FULL_SCALE = 1.0  # heat is robots / capacity (one robot per cell): 1.0 is a full sector
 PER_ROBOT = ("x_cm", "y_cm", "heading", "state", "flags", "task")
 UINT16_MAX = 65535
@@ -54,8 +60,7 @@ def floor_arrays(layout: Layout) -> dict[str, np.ndarray]:
         "cell_sector": np.asarray(layout.sector_of, dtype=np.int32),
         "moves": moves,
         "station_cell": np.array([s.cell for s in stations], dtype=np.int32),
-        "station_kind": np.array([STATION_KINDS.index(s.kind) for s in stations],
-                                 dtype=np.uint8),
+        "station_kind": np.array([STATION_KINDS.index(s.kind) for s in stations], dtype=np.uint8),
         "station_name": np.array([s.name for s in stations], dtype=np.str_),
         "sector_capacity": np.array([s.capacity for s in layout.sectors], dtype=np.int32),
     }
@@ -68,8 +73,14 @@ class TrajectoryRecorder:
     holds ~35 MB in memory, not the ~100 MB of float arrays.
     """
 
-    def __init__(self, layout: Layout, robots: int, *, name: str = "",
-                 robot_m: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self,
+        layout: Layout,
+        robots: int,
+        *,
+        name: str = "",
+        robot_m: tuple[float, float] | None = None,
+    ) -> None:
         self.layout = layout
         self.robots = int(robots)
         self.name = name or layout.name
@@ -86,22 +97,38 @@ class TrajectoryRecorder:
     def __len__(self) -> int:
         return len(self._steps)
 
-    def add(self, step: int, x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray,
-            state: np.ndarray, flags: np.ndarray, task: np.ndarray, sector_heat: np.ndarray,
-            counters: Mapping[str, int]) -> None:
+    def add(
+        self,
+        step: int,
+        x_m: np.ndarray,
+        y_m: np.ndarray,
+        heading_rad: np.ndarray,
+        state: np.ndarray,
+        flags: np.ndarray,
+        task: np.ndarray,
+        sector_heat: np.ndarray,
+        counters: Mapping[str, int],
+    ) -> None:
         """The world after control step `step` (step 0: the start). Arrays have one entry per
         robot (`sector_heat` one per sector); `counters` has every name of COUNTERS."""
         if self._steps and step <= self._steps[-1]:
             raise ValueError(f"step {step} after step {self._steps[-1]}: steps must increase")
         n = self.robots
-        arrays = {"x_m": x_m, "y_m": y_m, "heading_rad": heading_rad, "state": state,
-                  "flags": flags, "task": task}
+        arrays = {
+            "x_m": x_m,
+            "y_m": y_m,
+            "heading_rad": heading_rad,
+            "state": state,
+            "flags": flags,
+            "task": task,
+        }
         for key, value in arrays.items():
             if np.shape(value) != (n,):
                 raise ValueError(f"{key} has shape {np.shape(value)}, expected ({n},)")
         if np.shape(sector_heat) != (self.n_sectors,):
-            raise ValueError(f"sector_heat has shape {np.shape(sector_heat)}, "
-                             f"expected ({self.n_sectors},)")
+            raise ValueError(
+                f"sector_heat has shape {np.shape(sector_heat)}, expected ({self.n_sectors},)"
+            )
         missing = [k for k in COUNTERS if k not in counters]
         if missing:
             raise ValueError(f"counters lack {', '.join(missing)}")
@@ -110,8 +137,9 @@ class TrajectoryRecorder:
         self._frames["x_cm"].append(_quantise(x_m, unit))
         self._frames["y_cm"].append(_quantise(y_m, unit))
         turns = np.asarray(heading_rad, dtype=np.float64) / (2 * math.pi)
-        self._frames["heading"].append((np.round(turns * 256).astype(np.int64) % 256)
-                                       .astype(np.uint8))
+        self._frames["heading"].append(
+            (np.round(turns * 256).astype(np.int64) % 256).astype(np.uint8)
+        )
         self._frames["state"].append(np.asarray(state).astype(np.uint8))
         self._frames["flags"].append(np.asarray(flags).astype(np.uint8))
         self._frames["task"].append(np.asarray(task).astype(np.int32))
@@ -120,8 +148,9 @@ class TrajectoryRecorder:
         for key in COUNTERS:
             self._counters[key].append(int(counters[key]))
 
-    def arrays(self, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()
-               ) -> dict[str, np.ndarray]:
+    def arrays(
+        self, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()
+    ) -> dict[str, np.ndarray]:
         """Everything the file holds, as the arrays `save` writes."""
         t = len(self._steps)
         n = self.robots
@@ -135,20 +164,28 @@ class TrajectoryRecorder:
             "heat_full_scale": np.float64(HEAT_FULL_SCALE),
             "robot_m": np.array(self.robot_m, dtype=np.float64),
         }
-        dtypes = {"x_cm": np.uint16, "y_cm": np.uint16, "heading": np.uint8, "state": np.uint8,
-                  "flags": np.uint8, "task": np.int32}
+        dtypes = {
+            "x_cm": np.uint16,
+            "y_cm": np.uint16,
+            "heading": np.uint8,
+            "state": np.uint8,
+            "flags": np.uint8,
+            "task": np.int32,
+        }
         for key, frames in self._frames.items():
             out[key] = (np.stack(frames) if frames else np.zeros((0, n))).astype(dtypes[key])
-        out["sector_heat"] = (np.stack(self._heat) if self._heat
-                              else np.zeros((0, self.n_sectors))).astype(np.uint8)
+        out["sector_heat"] = (
+            np.stack(self._heat) if self._heat else np.zeros((0, self.n_sectors))
+        ).astype(np.uint8)
         for key, values in self._counters.items():
             out[key] = np.array(values, dtype=np.int32).reshape(t)
         out.update(floor_arrays(self.layout))
         out.update(task_arrays(tasks))
         return out
 
-    def save(self, path: str | Path, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()
-             ) -> Path:
+    def save(
+        self, path: str | Path, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()
+    ) -> Path:
         """Write the file (atomically: a temporary name, then a rename). `tasks` is the run's
         task list (objects with id, pickup, working, published, assigned, picked, finished;
         None where unknown or not happened) or a mapping of the TASK_KEYS arrays."""
@@ -167,12 +204,21 @@ def task_arrays(tasks: Sequence[Any] | Mapping[str, Sequence[int]]) -> dict[str,
             raise ValueError("task arrays differ in length")
         return out
     ordered = sorted(tasks, key=lambda t: t.id)
-    fields = {"task_pickup": "pickup", "task_working": "working",
-              "task_published": "published", "task_assigned": "assigned",
-              "task_picked": "picked", "task_finished": "finished"}
-    return {key: np.array([-1 if getattr(t, attr) is None else int(getattr(t, attr))
-                           for t in ordered], dtype=np.int32)
-            for key, attr in fields.items()}
+    fields = {
+        "task_pickup": "pickup",
+        "task_working": "working",
+        "task_published": "published",
+        "task_assigned": "assigned",
+        "task_picked": "picked",
+        "task_finished": "finished",
+    }
+    return {
+        key: np.array(
+            [-1 if getattr(t, attr) is None else int(getattr(t, attr)) for t in ordered],
+            dtype=np.int32,
+        )
+        for key, attr in fields.items()
+    }
 
 
 def load_trajectory(path: str | Path) -> dict[str, np.ndarray]:

@@ -38,21 +38,29 @@ def write_viewer(run_dir: str | Path, out: str | Path | None = None) -> Path:
         raise FileNotFoundError(f"{source}: no trajectory file in this run folder")
     trajectory = load_trajectory(source)
     summary = _read_json(run_dir / "summary.json")
-    page = render_page(trajectory, title=_title(trajectory, summary, run_dir),
-                       robot_m=_robot_m(trajectory, summary))
+    page = render_page(
+        trajectory,
+        title=_title(trajectory, summary, run_dir),
+        robot_m=_robot_m(trajectory, summary),
+    )
     return write_atomic(Path(out) if out is not None else run_dir / VIEW_FILE, page)
 
 
-def render_page(trajectory: dict[str, Any], title: str,
-                robot_m: tuple[float, float] | None = None) -> str:
+def render_page(
+    trajectory: dict[str, Any], title: str, robot_m: tuple[float, float] | None = None
+) -> str:
     """The whole HTML page of a loaded trajectory (see `load_trajectory`)."""
     blob = base64.b64encode(zlib.compress(pack(trajectory, robot_m), 6)).decode("ascii")
     template = _asset("view.html")
     script = _asset("viewer.js")
     if "</script" in script.lower():
         raise ValueError("viewer.js must not contain a closing script tag")
-    parts = {"{{TITLE}}": html.escape(title), "{{CSS}}": _asset("viewer.css"),
-             "{{DATA}}": blob, "{{JS}}": script}
+    parts = {
+        "{{TITLE}}": html.escape(title),
+        "{{CSS}}": _asset("viewer.css"),
+        "{{DATA}}": blob,
+        "{{JS}}": script,
+    }
     out = template
     for key, value in parts.items():
         out = out.replace(key, value)
@@ -87,8 +95,11 @@ def pack(trajectory: dict[str, Any], robot_m: tuple[float, float] | None = None)
     for key in TASK_KEYS:
         arrays[key] = (trajectory[key].astype(np.int32), False)
     meta = {
-        "frames": int(t), "robots": int(n), "xy_unit_m": float(trajectory["xy_unit_m"]),
-        "cell_m": cell_m, "floor_m": [float(v) for v in trajectory["floor_m"]],
+        "frames": int(t),
+        "robots": int(n),
+        "xy_unit_m": float(trajectory["xy_unit_m"]),
+        "cell_m": cell_m,
+        "floor_m": [float(v) for v in trajectory["floor_m"]],
         "cells": int(len(trajectory["cell_kind"])),
         "sectors": int(trajectory["sector_heat"].shape[1]),
         "stations": int(len(trajectory["station_cell"])),
@@ -102,21 +113,41 @@ def pack(trajectory: dict[str, Any], robot_m: tuple[float, float] | None = None)
     specs: dict[str, dict[str, Any]] = {}
     # Offsets depend on the header's length and the header names the offsets: lay the arrays
     # out after a header padded to a generous fixed size, then write the real header into it.
-    header_room = _align(len(json.dumps({"meta": meta, "arrays": {
-        k: {"dtype": "float64", "shape": list(v.shape), "offset": 10**12, "delta": True}
-        for k, (v, _) in arrays.items()}}).encode()) + 64)
+    header_room = _align(
+        len(
+            json.dumps(
+                {
+                    "meta": meta,
+                    "arrays": {
+                        k: {
+                            "dtype": "float64",
+                            "shape": list(v.shape),
+                            "offset": 10**12,
+                            "delta": True,
+                        }
+                        for k, (v, _) in arrays.items()
+                    },
+                }
+            ).encode()
+        )
+        + 64
+    )
     offset = 8 + header_room
     for name, (array, delta) in arrays.items():
-        specs[name] = {"dtype": array.dtype.name, "shape": list(array.shape), "offset": offset,
-                       "delta": delta}
+        specs[name] = {
+            "dtype": array.dtype.name,
+            "shape": list(array.shape),
+            "offset": offset,
+            "delta": delta,
+        }
         offset = _align(offset + array.nbytes)
     header = json.dumps({"meta": meta, "arrays": specs}).encode()
     buffer = bytearray(offset)
     buffer[0:4] = len(header).to_bytes(4, "little")
-    buffer[8:8 + len(header)] = header
+    buffer[8 : 8 + len(header)] = header
     for name, (array, _) in arrays.items():
         start = specs[name]["offset"]
-        buffer[start:start + array.nbytes] = array.tobytes()
+        buffer[start : start + array.nbytes] = array.tobytes()
     return bytes(buffer)
 
 
@@ -140,8 +171,10 @@ def _asset(name: str) -> str:
 def _title(trajectory: dict[str, Any], summary: dict[str, Any], run_dir: Path) -> str:
     name = summary.get("config", {}).get("name") or str(trajectory.get("name") or run_dir.name)
     if summary:
-        bits = [f"on {summary['engine']}" if summary.get("engine") else "",
-                f"seed {summary['seed']}" if summary.get("seed") is not None else ""]
+        bits = [
+            f"on {summary['engine']}" if summary.get("engine") else "",
+            f"seed {summary['seed']}" if summary.get("seed") is not None else "",
+        ]
         return f"whsumo run: {name} " + ", ".join(b for b in bits if b)
     return f"whsumo run: {name}"
 

@@ -13,6 +13,19 @@ from whsumo.net.demand import start_stations
 from whsumo.net.export import ExportResult, export_scenario, is_export_dir
 from whsumo.net.ids import edge_id, lane_id, node_id, sector_poly_id, vehicle_id
 
-__all__ = ["CellMap", "CellPlace", "ExportResult", "cell_map", "edge_id", "export_scenario",
-           "is_export_dir", "lane_id", "node_id", "read_cell_map", "sector_poly_id",
-           "start_stations", "sumo_binary", "vehicle_id"]
+__all__ = [
+    "CellMap",
+    "CellPlace",
+    "ExportResult",
+    "cell_map",
+    "edge_id",
+    "export_scenario",
+    "is_export_dir",
+    "lane_id",
+    "node_id",
+    "read_cell_map",
+    "sector_poly_id",
+    "start_stations",
+    "sumo_binary",
+    "vehicle_id",
+]

@@ -38,33 +38,62 @@ def write_additional(layout: Layout, cells: CellMap, path: Path) -> None:
     width = num(layout.cell_m)
     for station in sorted(layout.stations, key=lambda s: (s.kind, s.index)):
         place = cells[station.access]
-        ET.SubElement(root, "parkingArea", {
-            "id": station.sumo_id, "name": station.name, "lane": place.lane,
-            "startPos": num(place.start), "endPos": num(place.end), "roadsideCapacity": "1",
-            "onRoad": "false", "width": width, "length": num(place.end - place.start),
-            "friendlyPos": "false",
-        })
+        ET.SubElement(
+            root,
+            "parkingArea",
+            {
+                "id": station.sumo_id,
+                "name": station.name,
+                "lane": place.lane,
+                "startPos": num(place.start),
+                "endPos": num(place.end),
+                "roadsideCapacity": "1",
+                "onRoad": "false",
+                "width": width,
+                "length": num(place.end - place.start),
+                "friendlyPos": "false",
+            },
+        )
     inset = STATION_INSET * layout.cell_m
     for station in sorted(layout.stations, key=lambda s: (s.kind, s.index)):
         x0 = float(layout.x[station.cell]) * layout.cell_m + inset
         y0 = float(layout.y[station.cell]) * layout.cell_m + inset
         x1, y1 = x0 + layout.cell_m - 2 * inset, y0 + layout.cell_m - 2 * inset
         square = [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
-        ET.SubElement(root, "poly", {
-            "id": station_poly_id(station.sumo_id), "type": f"station_{station.kind}",
-            "color": STATION_COLORS[station.kind], "fill": "true", "layer": STATION_LAYER,
-            "shape": " ".join(f"{num(x)},{num(y)}" for x, y in square),
-        })
+        ET.SubElement(
+            root,
+            "poly",
+            {
+                "id": station_poly_id(station.sumo_id),
+                "type": f"station_{station.kind}",
+                "color": STATION_COLORS[station.kind],
+                "fill": "true",
+                "layer": STATION_LAYER,
+                "shape": " ".join(f"{num(x)},{num(y)}" for x, y in square),
+            },
+        )
     line_width = num(sector_line_m(layout))
     for sector in layout.sectors:
         outline = cell_outline([(int(layout.x[c]), int(layout.y[c])) for c in sector.cells])
         shape = " ".join(f"{num(x * layout.cell_m)},{num(y * layout.cell_m)}" for x, y in outline)
-        ET.SubElement(root, "poly", {
-            "id": sector_poly_id(sector.id), "type": "sector", "color": SECTOR_COLOR,
-            "fill": "false", "lineWidth": line_width, "layer": SECTOR_LAYER, "shape": shape,
-        })
-    write_xml(root, path, f"whsumo {layout.name}: {len(layout.stations)} stations, "
-              f"{len(layout.sectors)} sectors")
+        ET.SubElement(
+            root,
+            "poly",
+            {
+                "id": sector_poly_id(sector.id),
+                "type": "sector",
+                "color": SECTOR_COLOR,
+                "fill": "false",
+                "lineWidth": line_width,
+                "layer": SECTOR_LAYER,
+                "shape": shape,
+            },
+        )
+    write_xml(
+        root,
+        path,
+        f"whsumo {layout.name}: {len(layout.stations)} stations, {len(layout.sectors)} sectors",
+    )
 
 
 def station_poly_id(parking_area: str) -> str:
@@ -111,8 +140,11 @@ def cell_outline(cells: list[tuple[int, int]]) -> list[tuple[int, int]]:
             point = nxt
         rings.append(ring)
     outer = max(rings, key=_area)
-    simple = [p for i, p in enumerate(outer)
-              if not _collinear(outer[i - 1], p, outer[(i + 1) % len(outer)])]
+    simple = [
+        p
+        for i, p in enumerate(outer)
+        if not _collinear(outer[i - 1], p, outer[(i + 1) % len(outer)])
+    ]
     return [*simple, simple[0]]
 
 

@@ -18,8 +18,9 @@ def sumo_binary(name: str) -> Path:
     try:
         import sumo
     except ImportError:
-        raise InputError(name, "", "the eclipse-sumo package is not installed "
-                         "(pip install eclipse-sumo)") from None
+        raise InputError(
+            name, "", "the eclipse-sumo package is not installed (pip install eclipse-sumo)"
+        ) from None
     exe = name + ".exe" if os.name == "nt" else name
     path = Path(sumo.SUMO_HOME) / "bin" / exe
     if not path.is_file():

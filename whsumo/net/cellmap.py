@@ -51,7 +51,8 @@ class CellMap:
 
     places: tuple[CellPlace, ...]
     _by_lane: dict[str, tuple[list[float], list[int]]] = field(
-        default_factory=dict, repr=False, compare=False)
+        default_factory=dict, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         by_lane: dict[str, list[tuple[float, int]]] = {}
@@ -106,31 +107,50 @@ def cell_map(layout: Layout, net) -> CellMap:
             centre = layout.centre_m(cell)
             pos, distance = polygonOffsetAndDistanceToPoint(centre, shape)
             if distance > 0.5 * half or pos < 0:
-                raise InputError(layout.name, "layout", f"cell {cell} at {centre} lies "
-                                 f"{distance:.3f} m off its lane {lane.getID()}: the net's "
-                                 "geometry does not match the floor")
+                raise InputError(
+                    layout.name,
+                    "layout",
+                    f"cell {cell} at {centre} lies "
+                    f"{distance:.3f} m off its lane {lane.getID()}: the net's "
+                    "geometry does not match the floor",
+                )
             start, end = max(pos - half, 0.0), min(pos + half, length)
             if end - start < 0.9 * layout.cell_m:
                 # a robot there would be seen in the next cell: the junction's SUMO shape cuts
                 # into the cell (junctions of cells in a row), so refuse rather than misplace
-                raise InputError(layout.name, "layout", f"cell {cell} at {centre} covers only "
-                                 f"{end - start:.3f} m of its lane {lane.getID()}: the net's "
-                                 "junction shape does not match the floor")
-            places[cell] = CellPlace(cell, "lane", lane.getID(), round(start, 4),
-                                     round(end, 4), **_xy(layout, cell))
+                raise InputError(
+                    layout.name,
+                    "layout",
+                    f"cell {cell} at {centre} covers only "
+                    f"{end - start:.3f} m of its lane {lane.getID()}: the net's "
+                    "junction shape does not match the floor",
+                )
+            places[cell] = CellPlace(
+                cell, "lane", lane.getID(), round(start, 4), round(end, 4), **_xy(layout, cell)
+            )
     for junction in layout.junctions:
         for cell in junction.cells:
-            places[cell] = CellPlace(cell, "junction", junction=node_id(junction.id),
-                                     **_xy(layout, cell))
+            places[cell] = CellPlace(
+                cell, "junction", junction=node_id(junction.id), **_xy(layout, cell)
+            )
     for station in layout.stations:
         access = places[station.access]
-        places[station.cell] = CellPlace(station.cell, "bay", access.lane, access.start,
-                                         access.end, parking_area=station.sumo_id,
-                                         **_xy(layout, station.cell))
+        places[station.cell] = CellPlace(
+            station.cell,
+            "bay",
+            access.lane,
+            access.start,
+            access.end,
+            parking_area=station.sumo_id,
+            **_xy(layout, station.cell),
+        )
     missing = [i for i, p in enumerate(places) if p is None]
     if missing:
-        raise InputError(layout.name, "layout", f"{len(missing)} cells (first {missing[0]}) are "
-                         "on no link, junction or station")
+        raise InputError(
+            layout.name,
+            "layout",
+            f"{len(missing)} cells (first {missing[0]}) are on no link, junction or station",
+        )
     return CellMap(tuple(places))
 
 
@@ -140,9 +160,19 @@ def write_cell_map(cells: CellMap, path: Path) -> None:
         writer = csv.writer(handle)
         writer.writerow(_COLUMNS)
         for place in cells.places:
-            writer.writerow([place.cell, place.x, place.y, place.kind, place.lane,
-                             _fmt(place.start), _fmt(place.end), place.junction,
-                             place.parking_area])
+            writer.writerow(
+                [
+                    place.cell,
+                    place.x,
+                    place.y,
+                    place.kind,
+                    place.lane,
+                    _fmt(place.start),
+                    _fmt(place.end),
+                    place.junction,
+                    place.parking_area,
+                ]
+            )
 
 
 def read_cell_map(path: str | Path) -> CellMap:
@@ -150,10 +180,19 @@ def read_cell_map(path: str | Path) -> CellMap:
     places = []
     with Path(path).open(newline="", encoding="utf-8") as handle:
         for row in csv.DictReader(handle):
-            places.append(CellPlace(int(row["cell"]), row["kind"], row["lane"],
-                                    float(row["start"] or 0), float(row["end"] or 0),
-                                    row["junction"], row["parking_area"], int(row["x"]),
-                                    int(row["y"])))
+            places.append(
+                CellPlace(
+                    int(row["cell"]),
+                    row["kind"],
+                    row["lane"],
+                    float(row["start"] or 0),
+                    float(row["end"] or 0),
+                    row["junction"],
+                    row["parking_area"],
+                    int(row["x"]),
+                    int(row["y"]),
+                )
+            )
     places.sort(key=lambda p: p.cell)
     return CellMap(tuple(places))
 

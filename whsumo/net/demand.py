@@ -54,10 +54,14 @@ def write_routes(layout: Layout, scenario: Scenario, until_s: float, path: Path)
     root = ET.Element("routes")
     until = num(until_s)
     for i, station in enumerate(start_stations(layout, scenario)):
-        vehicle = ET.SubElement(root, "vehicle", id=vehicle_id(i), type=VTYPE_ID, depart="0",
-                                departPos="stop")
+        vehicle = ET.SubElement(
+            root, "vehicle", id=vehicle_id(i), type=VTYPE_ID, depart="0", departPos="stop"
+        )
         link = int(layout.link_of[station.access])
         ET.SubElement(vehicle, "route", edges=edge_id(link))
         ET.SubElement(vehicle, "stop", parkingArea=station.sumo_id, until=until)
-    write_xml(root, path, f"whsumo {scenario.name}: {scenario.fleet.robots} robots parked at "
-              "their start stations")
+    write_xml(
+        root,
+        path,
+        f"whsumo {scenario.name}: {scenario.fleet.robots} robots parked at their start stations",
+    )

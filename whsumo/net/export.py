@@ -96,8 +96,9 @@ class ExportResult:
     netconvert_warnings: tuple[str, ...] = ()
 
 
-def export_scenario(scenario: Scenario, out_dir: Path, layout: Layout | None = None
-                    ) -> ExportResult:
+def export_scenario(
+    scenario: Scenario, out_dir: Path, layout: Layout | None = None
+) -> ExportResult:
     """Write the self-contained SUMO scenario of `scenario` into `out_dir` (see module doc).
 
     `layout` saves rebuilding the floor when the caller already has it.
@@ -116,23 +117,36 @@ def export_scenario(scenario: Scenario, out_dir: Path, layout: Layout | None = N
         shutil.rmtree(work, ignore_errors=True)
         raise
     return ExportResult(
-        directory=out_dir, seconds=time.perf_counter() - started, edges=counts["edges"],
-        junctions=counts["junctions"], stations=len(layout.stations),
-        sectors=len(layout.sectors), sumocfg=out_dir / files.sumocfg,
-        net_file=out_dir / files.net, cellmap_file=out_dir / CELLMAP_FILE,
-        netconvert_warnings=tuple(warnings))
+        directory=out_dir,
+        seconds=time.perf_counter() - started,
+        edges=counts["edges"],
+        junctions=counts["junctions"],
+        stations=len(layout.stations),
+        sectors=len(layout.sectors),
+        sumocfg=out_dir / files.sumocfg,
+        net_file=out_dir / files.net,
+        cellmap_file=out_dir / CELLMAP_FILE,
+        netconvert_warnings=tuple(warnings),
+    )
 
 
-def _write_all(scenario: Scenario, layout: Layout, work: Path, files: ExportFiles
-               ) -> tuple[list[str], CellMap, dict[str, int]]:
+def _write_all(
+    scenario: Scenario, layout: Layout, work: Path, files: ExportFiles
+) -> tuple[list[str], CellMap, dict[str, int]]:
     import sumolib
 
     try:
         write_nodes(layout, work / files.nodes)
         write_edges(layout, scenario, work / files.edges)
         write_xml(template(TYPES_FILE), work / files.types, "whsumo edge types")
-        write_netccfg(work / files.netccfg, nodes=work / files.nodes, edges=work / files.edges,
-                      types=work / files.types, net=work / files.net, cell_m=layout.cell_m)
+        write_netccfg(
+            work / files.netccfg,
+            nodes=work / files.nodes,
+            edges=work / files.edges,
+            types=work / files.types,
+            net=work / files.net,
+            cell_m=layout.cell_m,
+        )
     except OSError as exc:
         raise InputError(str(work), "", f"cannot write: {exc.strerror or exc}") from None
     stderr = run_netconvert(work / files.netccfg)
@@ -146,18 +160,30 @@ def _write_all(scenario: Scenario, layout: Layout, work: Path, files: ExportFile
     end = end_time_s(scenario)
     write_routes(layout, scenario, end + scenario.sim.control_step_s, work / files.routes)
     write_gui_settings(layout, work / files.gui)
-    write_sumocfg(scenario, work / files.sumocfg, net=files.net,
-                  additionals=[files.vtype, files.additional], routes=files.routes,
-                  gui=files.gui)
+    write_sumocfg(
+        scenario,
+        work / files.sumocfg,
+        net=files.net,
+        additionals=[files.vtype, files.additional],
+        routes=files.routes,
+        gui=files.gui,
+    )
     return warnings, cells, counts
 
 
-def _write_manifest(scenario: Scenario, files: ExportFiles, counts: dict[str, int],
-                    path: Path) -> None:
+def _write_manifest(
+    scenario: Scenario, files: ExportFiles, counts: dict[str, int], path: Path
+) -> None:
     manifest = {
-        "whsumo_export": 1, "whsumo": __version__, "sumo": sumo_version(),
-        "scenario": scenario.name, "source": scenario.source, "sumocfg": files.sumocfg,
-        "net": files.net, "cellmap": CELLMAP_FILE, **counts,
+        "whsumo_export": 1,
+        "whsumo": __version__,
+        "sumo": sumo_version(),
+        "scenario": scenario.name,
+        "source": scenario.source,
+        "sumocfg": files.sumocfg,
+        "net": files.net,
+        "cellmap": CELLMAP_FILE,
+        **counts,
         "config": to_dict(scenario),
     }
     path.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")

@@ -36,8 +36,9 @@ NETCONVERT_OPTIONS: list[tuple[str, str]] = [
 _SECTION = "processing"
 
 
-def write_netccfg(path: Path, *, nodes: Path, edges: Path, types: Path, net: Path,
-                  cell_m: float) -> None:
+def write_netccfg(
+    path: Path, *, nodes: Path, edges: Path, types: Path, net: Path, cell_m: float
+) -> None:
     """A netconvert configuration file reading the plain XML and writing `net` (names relative
     to `path`'s folder)."""
     root = ET.Element("configuration")
@@ -58,14 +59,21 @@ def run_netconvert(config: Path) -> str:
     `InputError` with netconvert's first error line when it fails."""
     binary = sumo_binary("netconvert")
     try:
-        done = subprocess.run([str(binary), "-c", config.name], cwd=config.parent,
-                              capture_output=True, text=True, check=True)
+        done = subprocess.run(
+            [str(binary), "-c", config.name],
+            cwd=config.parent,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
     except FileNotFoundError as exc:
         raise InputError(str(binary), "", f"cannot run netconvert: {exc.strerror}") from None
     except subprocess.CalledProcessError as exc:
-        raise InputError(str(config.name), "netconvert",
-                         f"failed with exit code {exc.returncode}: "
-                         f"{_first_error(exc.stderr)}") from None
+        raise InputError(
+            str(config.name),
+            "netconvert",
+            f"failed with exit code {exc.returncode}: {_first_error(exc.stderr)}",
+        ) from None
     return done.stderr
 
 

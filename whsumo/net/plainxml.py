@@ -40,9 +40,14 @@ def write_edges(layout: Layout, scenario: Scenario, path: Path) -> None:
     speed = num(scenario.robot.max_speed)
     for link in layout.links:
         attrs = {
-            "id": edge_id(link.id), "from": node_id(link.from_junction),
-            "to": node_id(link.to_junction), "type": EDGE_TYPE, "numLanes": "1",
-            "width": width, "speed": speed, "spreadType": "right",
+            "id": edge_id(link.id),
+            "from": node_id(link.from_junction),
+            "to": node_id(link.to_junction),
+            "type": EDGE_TYPE,
+            "numLanes": "1",
+            "width": width,
+            "speed": speed,
+            "spreadType": "right",
         }
         attrs.update(link_geometry(layout, link))
         ET.SubElement(root, "edge", attrs)
@@ -65,10 +70,16 @@ def link_geometry(layout: Layout, link) -> dict[str, str]:
     # netconvert cuts an edge where it enters its junctions, measured from the nodes: a shape
     # must start and end at them (a junction of several cells has its node at their centre).
     points = [a, *centres, b]
-    shape = [points[0]] + [q for p, q, r in zip(points, points[1:], points[2:], strict=False)
-                           if not _collinear(p, q, r)] + [points[-1]]
-    return {"spreadType": "center",
-            "shape": " ".join(f"{num(x)},{num(y)}" for x, y in shape)}
+    shape = (
+        [points[0]]
+        + [
+            q
+            for p, q, r in zip(points, points[1:], points[2:], strict=False)
+            if not _collinear(p, q, r)
+        ]
+        + [points[-1]]
+    )
+    return {"spreadType": "center", "shape": " ".join(f"{num(x)},{num(y)}" for x, y in shape)}
 
 
 def _off(a, b, p, offset: float) -> bool:

@@ -40,17 +40,28 @@ def end_time_s(scenario: Scenario) -> float:
     return scenario.sim.max_steps * scenario.sim.control_step_s
 
 
-def write_sumocfg(scenario: Scenario, path: Path, *, net: str, additionals: list[str],
-                  routes: str, gui: str) -> None:
+def write_sumocfg(
+    scenario: Scenario, path: Path, *, net: str, additionals: list[str], routes: str, gui: str
+) -> None:
     """`<name>.sumocfg` naming the other files (relative, so the folder can move)."""
     root = ET.Element("configuration")
     sections = {
-        "input": [("net-file", net), ("additional-files", ",".join(additionals)),
-                  ("route-files", routes)],
-        "time": [("begin", "0"), ("end", num(end_time_s(scenario))),
-                 ("step-length", num(scenario.sim.step_length_s))],
-        "processing": [("time-to-teleport", "-1"), ("collision.check-junctions", "true"),
-                       ("collision.action", "warn"), ("collision.mingap-factor", "0")],
+        "input": [
+            ("net-file", net),
+            ("additional-files", ",".join(additionals)),
+            ("route-files", routes),
+        ],
+        "time": [
+            ("begin", "0"),
+            ("end", num(end_time_s(scenario))),
+            ("step-length", num(scenario.sim.step_length_s)),
+        ],
+        "processing": [
+            ("time-to-teleport", "-1"),
+            ("collision.check-junctions", "true"),
+            ("collision.action", "warn"),
+            ("collision.mingap-factor", "0"),
+        ],
         "random_number": [("seed", str(sumo_seed(scenario.seed)))],
         "report": [("no-step-log", "true")],
         "gui_only": [("gui-settings-file", gui)],
@@ -82,8 +93,9 @@ def fit_zoom(layout: Layout) -> float:
     return 100.0 * shown / needed
 
 
-def write_gui_settings(layout: Layout, path: Path,
-                       snapshot: tuple[float, str] | None = None) -> None:
+def write_gui_settings(
+    layout: Layout, path: Path, snapshot: tuple[float, str] | None = None
+) -> None:
     """sumo-gui settings: the template with the viewport fitted to the floor; `snapshot`
     (time, png file) makes sumo-gui save a picture, for tests and figures."""
     root = template(GUI_TEMPLATE)

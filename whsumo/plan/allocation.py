@@ -16,9 +16,12 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.tasks import Task
 
 
-def nearest_free_robot(pred: Sequence[Sequence[int]], target: int,
-                       free_robot_at: Callable[[int], int | None],
-                       is_bay: Callable[[int], bool]) -> tuple[int, int] | None:
+def nearest_free_robot(
+    pred: Sequence[Sequence[int]],
+    target: int,
+    free_robot_at: Callable[[int], int | None],
+    is_bay: Callable[[int], bool],
+) -> tuple[int, int] | None:
     """(robot, distance) of the free robot nearest to `target` by road, or None.
 
     `pred[c]` lists the cells from which c is one move away. The search does not continue
@@ -28,9 +31,12 @@ def nearest_free_robot(pred: Sequence[Sequence[int]], target: int,
     return None if found is None else found[:2]
 
 
-def _nearest(pred: Sequence[Sequence[int]], target: int,
-             free_robot_at: Callable[[int], int | None],
-             is_bay: Callable[[int], bool]) -> tuple[int, int, int] | None:
+def _nearest(
+    pred: Sequence[Sequence[int]],
+    target: int,
+    free_robot_at: Callable[[int], int | None],
+    is_bay: Callable[[int], bool],
+) -> tuple[int, int, int] | None:
     """(robot, distance, its cell): `nearest_free_robot` with where the robot was found."""
     robot = free_robot_at(target)
     if robot is not None:
@@ -70,8 +76,9 @@ class Allocator(Protocol):
     task it gives to a robot, each robot at most once; tasks it does not yield wait.
     """
 
-    def allocate(self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int],
-                 floor: FloorIndex) -> Iterator[tuple[Task, int, int]]: ...
+    def allocate(
+        self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
+    ) -> Iterator[tuple[Task, int, int]]: ...
 
 
 class NearestFreeRobot:
@@ -79,8 +86,9 @@ class NearestFreeRobot:
     robot nearest to its pickup station by road (`nearest_free_robot`), until no free robot is
     left or none can reach the next task's station."""
 
-    def allocate(self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int],
-                 floor: FloorIndex) -> Iterator[tuple[Task, int, int]]:
+    def allocate(
+        self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
+    ) -> Iterator[tuple[Task, int, int]]:
         """Yield (task, working station, robot) for each task to assign (see `Allocator`)."""
         if not free_at:
             return
@@ -94,4 +102,3 @@ class NearestFreeRobot:
             yield task, working, robot
             if not free_at:
                 break
-

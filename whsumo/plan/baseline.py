@@ -27,8 +27,14 @@ class SumoRoutingController(TaskLevelReadout):
 
     name = "sumo"
 
-    def __init__(self, scenario: Scenario, layout: Layout, task_rng: np.random.Generator, *,
-                 allocator: Allocator | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        task_rng: np.random.Generator,
+        *,
+        allocator: Allocator | None = None,
+    ) -> None:
         self.floor = FloorIndex(layout)
         self.task_level = TaskLevel(scenario, layout, self.floor, task_rng, allocator)
         self.fleet = self.task_level.fleet
@@ -43,8 +49,13 @@ class SumoRoutingController(TaskLevelReadout):
         task_level.heat_maps()
         task_level.allocate(step)
         fleet = self.fleet
-        return Commands(park_at={r: fleet.goal[r] for r in range(fleet.n)
-                                 if fleet.connected[r] and fleet.state[r] in MOVING_STATES})
+        return Commands(
+            park_at={
+                r: fleet.goal[r]
+                for r in range(fleet.n)
+                if fleet.connected[r] and fleet.state[r] in MOVING_STATES
+            }
+        )
 
     def update(self, outcome: Observation) -> StepStatus:
         return self.task_level.update(outcome)

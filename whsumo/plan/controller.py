@@ -38,24 +38,45 @@ class HierarchicalController(TaskLevelReadout):
 
     name = "whsumo"
 
-    def __init__(self, scenario: Scenario, layout: Layout, task_rng: np.random.Generator, *,
-                 allocator: Allocator | None = None, router: Router | None = None,
-                 coordinator: Coordinator | None = None, reanchor_plans: bool = False) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        task_rng: np.random.Generator,
+        *,
+        allocator: Allocator | None = None,
+        router: Router | None = None,
+        coordinator: Coordinator | None = None,
+        reanchor_plans: bool = False,
+    ) -> None:
         planner = scenario.planner
         self.floor = floor = FloorIndex(layout)
         self.task_level = TaskLevel(scenario, layout, floor, task_rng, allocator)
         self.fleet = fleet = self.task_level.fleet
-        self.router = router if router is not None else SectorRouter(
-            floor.sector_graph, planner.kh, planner.kl)
+        self.router = (
+            router
+            if router is not None
+            else SectorRouter(floor.sector_graph, planner.kh, planner.kl)
+        )
         self.entryways = EntrywayReservations(floor)
-        self.routing = SectorRouting(floor, fleet, self.router, self.entryways,
-                                     planner.reroute_threshold, planner.unjam_steps)
+        self.routing = SectorRouting(
+            floor,
+            fleet,
+            self.router,
+            self.entryways,
+            planner.reroute_threshold,
+            planner.unjam_steps,
+        )
         if coordinator is None:
-            coordinator = (RollingCoordinator(planner.horizon, reanchor_plans) if planner.rolling
-                           else PlanOnceCoordinator(planner.horizon))
+            coordinator = (
+                RollingCoordinator(planner.horizon, reanchor_plans)
+                if planner.rolling
+                else PlanOnceCoordinator(planner.horizon)
+            )
         self.coordinator = coordinator
-        coordinator.attach(ControllerParts(floor, fleet, self.routing, self.entryways,
-                                           self.task_level.redundancy))
+        coordinator.attach(
+            ControllerParts(floor, fleet, self.routing, self.entryways, self.task_level.redundancy)
+        )
         self.task_level.set_goal = self._set_goal
         self.task_level.link_back = coordinator.link_back
 

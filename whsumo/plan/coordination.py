@@ -60,8 +60,9 @@ class Coordinator(Protocol):
 
     def wanted_entryway(self, robot: int, cell: int, sector: int) -> int | None: ...
 
-    def plan(self, step: int, closed: frozenset[int],
-             blocked_behind: frozenset[int]) -> dict[int, list[int]]: ...
+    def plan(
+        self, step: int, closed: frozenset[int], blocked_behind: frozenset[int]
+    ) -> dict[int, list[int]]: ...
 
     def goal_set(self, robot: int) -> None: ...
 
@@ -104,9 +105,13 @@ def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     return barred
 
 
-def sector_agents(parts: ControllerParts, step: int, closed: frozenset[int],
-                  blocked_behind: frozenset[int], with_local_goals: bool
-                  ) -> tuple[dict[int, list[Agent]], dict[int, list[int]]]:
+def sector_agents(
+    parts: ControllerParts,
+    step: int,
+    closed: frozenset[int],
+    blocked_behind: frozenset[int],
+    with_local_goals: bool,
+) -> tuple[dict[int, list[Agent]], dict[int, list[int]]]:
     """The robots each sector plans now, and the robots leaving each sector through an
     entryway they hold (they are planned by the sector they enter, and the sector they are
     still in keeps their cell for them).
@@ -193,21 +198,27 @@ class RollingCoordinator:
             return None
         return parts.floor.crossing[(sector, route[1])][1]
 
-    def plan(self, step: int, closed: frozenset[int],
-             blocked_behind: frozenset[int]) -> dict[int, list[int]]:
+    def plan(
+        self, step: int, closed: frozenset[int], blocked_behind: frozenset[int]
+    ) -> dict[int, list[int]]:
         parts = self.parts
         floor, fleet = parts.floor, parts.fleet
-        by_sector, leaving = sector_agents(parts, step, closed, blocked_behind,
-                                           with_local_goals=True)
+        by_sector, leaving = sector_agents(
+            parts, step, closed, blocked_behind, with_local_goals=True
+        )
         plans: dict[int, list[int]] = {}
         for sector in sorted(by_sector):
             agents = by_sector[sector]
             reservations = sector_reservations(fleet, leaving.get(sector, ()))
-            world = SectorWorld(floor.succ, floor.road_cells[sector].__contains__,
-                                floor.junction_cells, closed)
+            world = SectorWorld(
+                floor.succ, floor.road_cells[sector].__contains__, floor.junction_cells, closed
+            )
             previous = {a.id: self._previous_plan(a.id, a.start) for a in agents}
-            plans.update(plan_sector(world, agents, floor.dist, reservations, self.horizon,
-                                     previous=previous))
+            plans.update(
+                plan_sector(
+                    world, agents, floor.dist, reservations, self.horizon, previous=previous
+                )
+            )
         return plans
 
     def _previous_plan(self, robot: int, start: int) -> list[int]:
@@ -221,7 +232,7 @@ class RollingCoordinator:
         # one step late, no longer than it was (an all-wait plan must still run out before the
         # horizon, or it would be kept for ever).
         k = plan.index(start)
-        return plan[k - 1:] if k > 0 else [start, *plan[:-1]]
+        return plan[k - 1 :] if k > 0 else [start, *plan[:-1]]
 
     def goal_set(self, robot: int) -> None:
         return None

@@ -32,14 +32,18 @@ class EntrywayReservations:
                 del self.entry_holder[entry]
                 del self.holding[robot]
 
-    def grant(self, fleet: Fleet, closed: Container[int],
-              wanted: Callable[[int, int, int], int | None]) -> None:
+    def grant(
+        self, fleet: Fleet, closed: Container[int], wanted: Callable[[int, int, int], int | None]
+    ) -> None:
         """Grant free entryways to the robots that want one: `wanted(robot, cell, sector)` is
         the entryway a connected, moving robot without a grant asks for now (None: none)."""
         sector_of = self.floor.sector_of
         for robot in range(fleet.n):
-            if (robot in self.holding or not fleet.connected[robot]
-                    or fleet.state[robot] not in MOVING_STATES):
+            if (
+                robot in self.holding
+                or not fleet.connected[robot]
+                or fleet.state[robot] not in MOVING_STATES
+            ):
                 continue
             cell = fleet.pos[robot]
             entry = wanted(robot, cell, sector_of[cell])

@@ -32,18 +32,26 @@ class FloorIndex:
         # keeps one cell free, so it can always turn; robots never wait inside one without
         # (a one-cell crossing of one-way lanes), so it may fill.
         self.junction_room = [
-            len(j.cells) - (0 if nx.is_directed_acyclic_graph(layout.graph.subgraph(j.cells))
-                            else 1) for j in layout.junctions]
-        self.approach_of_cell = {p: self.junction_of_cell[c] for c in self.junction_of_cell
-                                 for p in self.pred[c] if p not in self.junction_of_cell}
+            len(j.cells)
+            - (0 if nx.is_directed_acyclic_graph(layout.graph.subgraph(j.cells)) else 1)
+            for j in layout.junctions
+        ]
+        self.approach_of_cell = {
+            p: self.junction_of_cell[c]
+            for c in self.junction_of_cell
+            for p in self.pred[c]
+            if p not in self.junction_of_cell
+        }
         self.sector_of = layout.sector_of.tolist()
         self.sector_of_np = layout.sector_of.astype(np.int64)
         self.sector_graph = graph = layout.sector_graph()
-        self.crossing = {(a, b): (d["exitway"], d["entryway"])
-                         for a, b, d in graph.edges(data=True)}
+        self.crossing = {
+            (a, b): (d["exitway"], d["entryway"]) for a, b, d in graph.edges(data=True)
+        }
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
-        self.road_cells = [frozenset(c for c in s.cells if not self.is_bay[c])
-                           for s in layout.sectors]
+        self.road_cells = [
+            frozenset(c for c in s.cells if not self.is_bay[c]) for s in layout.sectors
+        ]
         self.exit_of_entry = {e: x for x, e in self.crossing.values()}
         self.neighbours = [sorted(graph.successors(s)) for s in range(len(layout.sectors))]
         self.predecessors = [sorted(graph.predecessors(s)) for s in range(len(layout.sectors))]

@@ -21,14 +21,16 @@ def heat_map(robot_sectors: np.ndarray, counted: np.ndarray, capacity: np.ndarra
     return counts / capacity
 
 
-def abnormal_map(robot_sectors: np.ndarray, abnormal: np.ndarray,
-                 capacity: np.ndarray) -> np.ndarray:
+def abnormal_map(
+    robot_sectors: np.ndarray, abnormal: np.ndarray, capacity: np.ndarray
+) -> np.ndarray:
     """l_j for every sector: delayed or disconnected robots per sector, normalised by capacity."""
     counts = np.bincount(robot_sectors[abnormal], minlength=len(capacity))
     return counts / capacity
 
 
-def edge_weights(distance: np.ndarray, head: np.ndarray, heat: np.ndarray, lost: np.ndarray,
-                 kh: float, kl: float) -> np.ndarray:
+def edge_weights(
+    distance: np.ndarray, head: np.ndarray, heat: np.ndarray, lost: np.ndarray, kh: float, kl: float
+) -> np.ndarray:
     """w_ij = d_ij (1 + k_h h_j + k_l l_j) for edges given as arrays (distance, head sector j)."""
     return distance * (1.0 + kh * heat[head] + kl * lost[head])

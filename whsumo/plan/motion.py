@@ -111,10 +111,15 @@ class SectorWorld:
     blocked: frozenset[int] = frozenset()
 
 
-def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
-                     reservations: Reservations, horizon: int,
-                     constraints: frozenset = frozenset(),
-                     max_expansions: int = 4000) -> tuple[list[int], bool]:
+def space_time_astar(
+    world: SectorWorld,
+    agent: Agent,
+    dist: dict[int, int],
+    reservations: Reservations,
+    horizon: int,
+    constraints: frozenset = frozenset(),
+    max_expansions: int = 4000,
+) -> tuple[list[int], bool]:
     """Shortest-time path for one agent from its start to its goal avoiding reservations.
 
     Returns (path, complete): path[t] is the cell at time t; complete is True when the path
@@ -159,8 +164,9 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
             best_state, best_key = (cell, t), (t, -dist.get(cell, big))
         if expansions > max_expansions:
             break
-        moves = [c for c in succ[cell]
-                 if (c in dist and allowed(c) or c == goal) and c not in blocked]
+        moves = [
+            c for c in succ[cell] if (c in dist and allowed(c) or c == goal) and c not in blocked
+        ]
         if cell not in no_wait or t == 0 and not moves:
             moves.append(cell)
         nt = t + 1
@@ -191,8 +197,9 @@ def space_time_astar(world: SectorWorld, agent: Agent, dist: dict[int, int],
     return path, goal_reached is not None
 
 
-def _can_stay(reservations: Reservations, constraints: frozenset, cell: int, t: int,
-              horizon: int, agent: int) -> bool:
+def _can_stay(
+    reservations: Reservations, constraints: frozenset, cell: int, t: int, horizon: int, agent: int
+) -> bool:
     if reservations.horizon < horizon:
         reservations.cover(horizon)
     vertex = reservations.vertex  # covered up to the horizon: one lookup per time
@@ -214,10 +221,15 @@ def _unwind(parent: dict, state: tuple[int, int]) -> list[int]:
     return path
 
 
-def plan_sector(world: SectorWorld, agents: Sequence[Agent],
-                dist_for: Callable[[int], dict[int, int]], reservations: Reservations,
-                horizon: int, cbs_budget: int = 64,
-                previous: dict[int, list[int]] | None = None) -> dict[int, list[int]]:
+def plan_sector(
+    world: SectorWorld,
+    agents: Sequence[Agent],
+    dist_for: Callable[[int], dict[int, int]],
+    reservations: Reservations,
+    horizon: int,
+    cbs_budget: int = 64,
+    previous: dict[int, list[int]] | None = None,
+) -> dict[int, list[int]]:
     """Plan every agent of one sector; returns agent id -> path (path[1] is its next cell).
 
     `reservations` may already hold other robots' cells (closed areas, incoming robots); it is
@@ -238,14 +250,16 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
         if reservations.vertex.get((agent.start, 1)) == agent.id:
             del reservations.vertex[(agent.start, 1)]
         dist = dist_for(agent.goal)
-        path, complete = _quick_plan(world, agent, dist, reservations, horizon,
-                                     previous.get(agent.id) if previous else None)
+        path, complete = _quick_plan(
+            world, agent, dist, reservations, horizon, previous.get(agent.id) if previous else None
+        )
         if path is None:
             path, complete = space_time_astar(world, agent, dist, reservations, horizon)
             if complete and len(path) > 2 and path[1] == path[0]:
                 path = _move_early(world, agent, path, reservations, horizon)
-            kept = _kept_plan(world, agent, reservations, horizon,
-                              previous.get(agent.id) if previous else None)
+            kept = _kept_plan(
+                world, agent, reservations, horizon, previous.get(agent.id) if previous else None
+            )
             if kept is not None and (not complete or len(kept) <= len(path)):
                 path, complete = kept, True
         if len(path) < 2:
@@ -264,8 +278,14 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
                 continue
             group = _blockers(agent, plans, by_id, dist_for, world.succ)
             # Only first moves are committed: a short conflict-free window is enough for CBS.
-            solved = cbs(world, [by_id[i] for i in group], dist_for, reservations,
-                         min(horizon, CBS_WINDOW), cbs_budget)
+            solved = cbs(
+                world,
+                [by_id[i] for i in group],
+                dist_for,
+                reservations,
+                min(horizon, CBS_WINDOW),
+                cbs_budget,
+            )
             if solved is not None:
                 solved_groups.append(set(group))
                 for aid in group:
@@ -277,8 +297,9 @@ def plan_sector(world: SectorWorld, agents: Sequence[Agent],
     return plans
 
 
-def _valid(world: SectorWorld, agent: Agent, path: Sequence[int],
-           reservations: Reservations, horizon: int) -> bool:
+def _valid(
+    world: SectorWorld, agent: Agent, path: Sequence[int], reservations: Reservations, horizon: int
+) -> bool:
     """Is `path` (from the agent's start) conflict-free, allowed, and ending where it may?"""
     aid = agent.id
     if len(path) < 2 or path[0] != agent.start or path[1] in agent.no_enter:
@@ -305,8 +326,9 @@ def _valid(world: SectorWorld, agent: Agent, path: Sequence[int],
     return len(path) - 1 >= horizon and end not in world.no_wait
 
 
-def _move_early(world: SectorWorld, agent: Agent, path: list[int],
-                reservations: Reservations, horizon: int) -> list[int]:
+def _move_early(
+    world: SectorWorld, agent: Agent, path: list[int], reservations: Reservations, horizon: int
+) -> list[int]:
     """Among plans as fast as `path` (which starts with a wait), one that moves at once.
 
     A* breaks ties arbitrarily; a rolling planner that commits "wait now, dodge later" every
@@ -315,26 +337,36 @@ def _move_early(world: SectorWorld, agent: Agent, path: list[int],
     """
     ahead = path[1:]
     for k in range(1, len(ahead)):
-        candidate = ahead[: k + 1] + [ahead[k]] + ahead[k + 1:]
+        candidate = ahead[: k + 1] + [ahead[k]] + ahead[k + 1 :]
         if _valid(world, agent, candidate, reservations, horizon):
             return candidate
     return path
 
 
-def _kept_plan(world: SectorWorld, agent: Agent, reservations: Reservations, horizon: int,
-               previous: list[int] | None) -> list[int] | None:
+def _kept_plan(
+    world: SectorWorld,
+    agent: Agent,
+    reservations: Reservations,
+    horizon: int,
+    previous: list[int] | None,
+) -> list[int] | None:
     """Last step's plan without its executed first move, if it still holds."""
     if agent.halted or not previous or len(previous) < 3 or previous[1] != agent.start:
         return None
-    kept = list(previous[1: horizon + 2])
+    kept = list(previous[1 : horizon + 2])
     if kept[-1] != agent.goal and len(kept) - 1 < horizon:
         return None
     return kept if _valid(world, agent, kept, reservations, horizon) else None
 
 
-def _quick_plan(world: SectorWorld, agent: Agent, dist: dict[int, int],
-                reservations: Reservations, horizon: int,
-                previous: list[int] | None) -> tuple[list[int] | None, bool]:
+def _quick_plan(
+    world: SectorWorld,
+    agent: Agent,
+    dist: dict[int, int],
+    reservations: Reservations,
+    horizon: int,
+    previous: list[int] | None,
+) -> tuple[list[int] | None, bool]:
     """A plan found without searching: last step's plan when it is optimal, else the walk along
     the shortest route (or last step's plan when that walk is no faster). (None, False) when
     neither works and A* has to search."""
@@ -364,8 +396,9 @@ def _moves_to_goal(world: SectorWorld, cell: int, dist: dict[int, int]) -> int |
     return 1 + min(options) if options else None
 
 
-def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
-                  reservations: Reservations, horizon: int) -> list[int] | None:
+def _follow_route(
+    world: SectorWorld, agent: Agent, dist: dict[int, int], reservations: Reservations, horizon: int
+) -> list[int] | None:
     """Space-time plan along the agent's shortest spatial route: move whenever the next cell
     is free, wait (where waiting is allowed) whenever it is not.
 
@@ -379,8 +412,13 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
     cell = agent.start
     here_to_goal = _moves_to_goal(world, cell, dist)
     while cell != goal and len(route) <= horizon:
-        options = [c for c in world.succ[cell] if dist.get(c) == here_to_goal - 1
-                   and c not in world.blocked and (c == goal or world.allowed(c))]
+        options = [
+            c
+            for c in world.succ[cell]
+            if dist.get(c) == here_to_goal - 1
+            and c not in world.blocked
+            and (c == goal or world.allowed(c))
+        ]
         here_to_goal -= 1
         if not options:
             return None
@@ -407,15 +445,17 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
         # Cells where waiting is not allowed (a junction) are entered only when the robot can
         # drive through them without stopping: don't block the box.
         run = 0
-        while (i + run + 1 < len(route)
-               and (run == 0 or route[i + run] in no_wait)
-               and not (t == 0 and run == 0 and route[i + 1] in agent.no_enter)
-               and move_ok(route[i + run], route[i + run + 1], t + run)):
+        while (
+            i + run + 1 < len(route)
+            and (run == 0 or route[i + run] in no_wait)
+            and not (t == 0 and run == 0 and route[i + 1] in agent.no_enter)
+            and move_ok(route[i + run], route[i + run + 1], t + run)
+        ):
             run += 1
             if route[i + run] not in no_wait:
                 break
         if run and (route[i + run] not in no_wait or t + run >= horizon):
-            path.extend(route[i + 1: i + run + 1])
+            path.extend(route[i + 1 : i + run + 1])
             i += run
             t += run
         elif here not in no_wait and vertex.get((here, t + 1)) in (None, aid):
@@ -429,14 +469,20 @@ def _follow_route(world: SectorWorld, agent: Agent, dist: dict[int, int],
     # Every move and wait was checked on the way; only where the plan ends remains to check.
     end = path[-1]
     if end == goal:
-        return path if _can_stay(reservations, frozenset(), end, len(path) - 1, horizon,
-                                 aid) else None
+        return (
+            path if _can_stay(reservations, frozenset(), end, len(path) - 1, horizon, aid) else None
+        )
     return path if len(path) - 1 >= horizon and end not in no_wait else None
 
 
-def _blockers(agent: Agent, plans: dict[int, list[int]], by_id: dict[int, Agent],
-              dist_for: Callable[[int], dict[int, int]], succ: Sequence[Sequence[int]],
-              limit: int = 5) -> list[int]:
+def _blockers(
+    agent: Agent,
+    plans: dict[int, list[int]],
+    by_id: dict[int, Agent],
+    dist_for: Callable[[int], dict[int, int]],
+    succ: Sequence[Sequence[int]],
+    limit: int = 5,
+) -> list[int]:
     """The agent plus the agents standing in its way, transitively: whoever occupies one of
     the next cells of a member's shortest route (a full roundabout is such a chain). Agents
     whose plans merely cross those cells later stay fixed, as background."""
@@ -471,9 +517,14 @@ def _greedy_route(agent: Agent, dist_for, succ, length: int) -> list[int]:
     return route
 
 
-def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], dict[int, int]],
-        background: Reservations, horizon: int,
-        budget: int) -> dict[int, list[int]] | None:
+def cbs(
+    world: SectorWorld,
+    group: Sequence[Agent],
+    dist_for: Callable[[int], dict[int, int]],
+    background: Reservations,
+    horizon: int,
+    budget: int,
+) -> dict[int, list[int]] | None:
     """Conflict-based search for `group` against the fixed `background` reservations.
 
     The group's own current reservations are lifted from the background for the search. Returns
@@ -518,8 +569,10 @@ def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], di
         if conflict is None:
             return paths
         a, b, kind, t, cells = conflict
-        for agent_id, constraint in ((a, _constraint(kind, t, cells, first=True)),
-                                     (b, _constraint(kind, t, cells, first=False))):
+        for agent_id, constraint in (
+            (a, _constraint(kind, t, cells, first=True)),
+            (b, _constraint(kind, t, cells, first=False)),
+        ):
             child_constraints = dict(constraints)
             child_constraints[agent_id] = constraints[agent_id] | {constraint}
             solved = solve(by_id[agent_id], child_constraints[agent_id])
@@ -529,8 +582,10 @@ def cbs(world: SectorWorld, group: Sequence[Agent], dist_for: Callable[[int], di
             child_costs = dict(costs)
             child_paths[agent_id], child_costs[agent_id] = solved
             counter += 1
-            heapq.heappush(heap, (sum(child_costs.values()), counter, child_constraints,
-                                  child_paths, child_costs))
+            heapq.heappush(
+                heap,
+                (sum(child_costs.values()), counter, child_constraints, child_paths, child_costs),
+            )
     return None
 
 
@@ -561,7 +616,10 @@ def first_conflict(paths: dict[int, list[int]], horizon: int):
         for x in range(len(ids)):
             for y in range(x + 1, len(ids)):
                 pa, pb = paths[ids[x]], paths[ids[y]]
-                if (_at(pa, t - 1) == _at(pb, t) and _at(pb, t - 1) == _at(pa, t)
-                        and _at(pa, t) != _at(pa, t - 1)):
+                if (
+                    _at(pa, t - 1) == _at(pb, t)
+                    and _at(pb, t - 1) == _at(pa, t)
+                    and _at(pa, t) != _at(pa, t - 1)
+                ):
                     return (ids[x], ids[y], "edge", t, (_at(pa, t - 1), _at(pa, t)))
     return None

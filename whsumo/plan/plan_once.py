@@ -42,8 +42,11 @@ class PlanOnceCoordinator:
         fleet, sector_of = parts.fleet, parts.floor.sector_of
         sector = sector_of[fleet.pos[robot]]
         for r in range(fleet.n):
-            if (fleet.connected[r] and fleet.state[r] in MOVING_STATES
-                    and sector_of[fleet.pos[r]] == sector):
+            if (
+                fleet.connected[r]
+                and fleet.state[r] in MOVING_STATES
+                and sector_of[fleet.pos[r]] == sector
+            ):
                 parts.routing.reroute(r)
                 self.fixed_path[r] = self._full_path(r)
 
@@ -55,11 +58,13 @@ class PlanOnceCoordinator:
             return None
         return path[i + 1]
 
-    def plan(self, step: int, closed: frozenset[int],
-             blocked_behind: frozenset[int]) -> dict[int, list[int]]:
+    def plan(
+        self, step: int, closed: frozenset[int], blocked_behind: frozenset[int]
+    ) -> dict[int, list[int]]:
         parts = self.parts
-        by_sector, leaving = sector_agents(parts, step, closed, blocked_behind,
-                                           with_local_goals=False)
+        by_sector, leaving = sector_agents(
+            parts, step, closed, blocked_behind, with_local_goals=False
+        )
         plans: dict[int, list[int]] = {}
         for sector in sorted(by_sector):
             reservations = sector_reservations(parts.fleet, leaving.get(sector, ()))
@@ -81,8 +86,11 @@ class PlanOnceCoordinator:
         path = [fleet.pos[robot]]
         route = fleet.route[robot]
         for i, sector in enumerate(route):
-            goal = fleet.goal[robot] if i + 1 == len(route) else floor.crossing[
-                (sector, route[i + 1])][0]
+            goal = (
+                fleet.goal[robot]
+                if i + 1 == len(route)
+                else floor.crossing[(sector, route[i + 1])][0]
+            )
             dist = floor.dist(goal)
             cell = path[-1]
             while cell != goal:
@@ -93,8 +101,9 @@ class PlanOnceCoordinator:
                 path.append(floor.crossing[(sector, route[i + 1])][1])
         return path
 
-    def _plan_fixed(self, agents: list[Agent], reservations: Reservations,
-                    closed: frozenset[int]) -> dict[int, list[int]]:
+    def _plan_fixed(
+        self, agents: list[Agent], reservations: Reservations, closed: frozenset[int]
+    ) -> dict[int, list[int]]:
         """Follow the fixed path, wait whenever the next cell is taken."""
         sector_of, holding = self.parts.floor.sector_of, self.parts.entryways.holding
         for agent in agents:
@@ -108,12 +117,15 @@ class PlanOnceCoordinator:
             i = path.index(agent.start)
             nxt = path[i + 1] if i + 1 < len(path) else agent.start
             crossing = sector_of[nxt] != sector_of[agent.start]
-            if (agent.halted or nxt in closed
-                    or not reservations.move_ok(agent.start, nxt, 0, agent.id)
-                    or (crossing and holding.get(agent.id) != nxt)):
+            if (
+                agent.halted
+                or nxt in closed
+                or not reservations.move_ok(agent.start, nxt, 0, agent.id)
+                or (crossing and holding.get(agent.id) != nxt)
+            ):
                 nxt = agent.start
             # The rest of the fixed path as the plan (the K-step closure reads only its first K
             # moves; the SUMO world needs to see a junction crossing through to its exit).
-            plans[agent.id] = [agent.start, nxt] + path[i + 2: i + 1 + self.horizon]
+            plans[agent.id] = [agent.start, nxt] + path[i + 2 : i + 1 + self.horizon]
             reservations.vertex[(nxt, 1)] = agent.id
         return plans

@@ -19,5 +19,13 @@ from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordi
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter
 
-__all__ = ["Allocator", "ControllerParts", "Coordinator", "NearestFreeRobot",
-           "PlanOnceCoordinator", "RollingCoordinator", "Router", "SectorRouter"]
+__all__ = [
+    "Allocator",
+    "ControllerParts",
+    "Coordinator",
+    "NearestFreeRobot",
+    "PlanOnceCoordinator",
+    "RollingCoordinator",
+    "Router",
+    "SectorRouter",
+]

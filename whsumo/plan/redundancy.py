@@ -24,8 +24,7 @@ def spatial_route(plan: Sequence[int]) -> list[int]:
     return route
 
 
-def k_step_reach(plan: Sequence[int], position: int, k: int,
-                 exitways: Container[int]) -> list[int]:
+def k_step_reach(plan: Sequence[int], position: int, k: int, exitways: Container[int]) -> list[int]:
     """Cells a disconnected robot at `position` may still reach following `plan` (K moves)."""
     route = spatial_route(plan)
     if position not in route:
@@ -34,15 +33,16 @@ def k_step_reach(plan: Sequence[int], position: int, k: int,
     reach = [position]
     if position in exitways:
         return reach
-    for cell in route[i + 1: i + 1 + k]:
+    for cell in route[i + 1 : i + 1 + k]:
         reach.append(cell)
         if cell in exitways:
             break
     return reach
 
 
-def next_move_disconnected(plan: Sequence[int], position: int, moves_done: int, k: int,
-                           exitways: Container[int]) -> int:
+def next_move_disconnected(
+    plan: Sequence[int], position: int, moves_done: int, k: int, exitways: Container[int]
+) -> int:
     """Where a disconnected robot goes next on its own: one cell along its last plan, or stay."""
     if moves_done >= k or position in exitways:
         return position
@@ -59,20 +59,26 @@ class KStepRedundancy:
     """The cells closed for disconnected robots (`closures`: robot -> cells) and the step each
     went offline (`offline_since`)."""
 
-    def __init__(self, exitways: Sequence[Container[int]], sector_of: Sequence[int],
-                 k: int) -> None:
+    def __init__(
+        self, exitways: Sequence[Container[int]], sector_of: Sequence[int], k: int
+    ) -> None:
         self.exitways = exitways
         self.sector_of = sector_of
         self.k = k
         self.closures: dict[int, list[int]] = {}
         self.offline_since: dict[int, int] = {}
 
-    def lost(self, robot: int, step: int, last_plan: Sequence[int], position: int,
-             authority: Sequence[int] = ()) -> None:
+    def lost(
+        self,
+        robot: int,
+        step: int,
+        last_plan: Sequence[int],
+        position: int,
+        authority: Sequence[int] = (),
+    ) -> None:
         """`robot` lost its link at `step`: close its K-step reach along `last_plan`, and the
         cells of its movement `authority` beyond that reach."""
-        cells = k_step_reach(last_plan, position, self.k,
-                             self.exitways[self.sector_of[position]])
+        cells = k_step_reach(last_plan, position, self.k, self.exitways[self.sector_of[position]])
         cells += [c for c in authority if c not in cells]
         self.closures[robot] = cells
         self.offline_since[robot] = step

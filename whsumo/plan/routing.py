@@ -37,8 +37,13 @@ class Router(Protocol):
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None: ...
 
-    def route(self, source: int, target: int, first_hops: list[int] | None = None,
-              last_hops: list[int] | None = None) -> list[int]: ...
+    def route(
+        self,
+        source: int,
+        target: int,
+        first_hops: list[int] | None = None,
+        last_hops: list[int] | None = None,
+    ) -> list[int]: ...
 
     def cost(self, path: list[int]) -> float: ...
 
@@ -73,8 +78,13 @@ class SectorRouter:
         w = self._weights_list
         return sum(w[self.edge_index[(a, b)]] for a, b in zip(path, path[1:], strict=False))
 
-    def route(self, source: int, target: int, first_hops: list[int] | None = None,
-              last_hops: list[int] | None = None) -> list[int]:
+    def route(
+        self,
+        source: int,
+        target: int,
+        first_hops: list[int] | None = None,
+        last_hops: list[int] | None = None,
+    ) -> list[int]:
         """Cheapest sector path from `source` to `target` under the current weights.
 
         `first_hops` restricts the first step to those neighbours (a robot on a lane that
@@ -150,9 +160,15 @@ class SectorRouting:
     graph search itself is the `router` policy (`Router`: `SectorRouter` by default).
     """
 
-    def __init__(self, floor: FloorIndex, fleet: Fleet, router: Router,
-                 entryways: EntrywayReservations, reroute_threshold: float,
-                 unjam_steps: int) -> None:
+    def __init__(
+        self,
+        floor: FloorIndex,
+        fleet: Fleet,
+        router: Router,
+        entryways: EntrywayReservations,
+        reroute_threshold: float,
+        unjam_steps: int,
+    ) -> None:
         self.floor = floor
         self.fleet = fleet
         self.router = router
@@ -180,18 +196,25 @@ class SectorRouting:
         if floor.sector_of[goal] == sector and probe in floor.dist(goal):
             route = [sector]
         else:
-            hops = [n for n in floor.neighbours[sector]
-                    if probe in floor.dist(floor.crossing[(sector, n)][0])]
+            hops = [
+                n
+                for n in floor.neighbours[sector]
+                if probe in floor.dist(floor.crossing[(sector, n)][0])
+            ]
             if only is not None and any(n in only for n in hops):
                 hops = [n for n in hops if n in only]
             target = floor.sector_of[goal]
             reach_goal = floor.dist(goal)
-            entries = [p for p in floor.predecessors[target]
-                       if floor.crossing[(p, target)][1] in reach_goal]
+            entries = [
+                p
+                for p in floor.predecessors[target]
+                if floor.crossing[(p, target)][1] in reach_goal
+            ]
             route = self.router.route(sector, target, hops, entries)
         fleet.route[robot] = route
-        fleet.route_cost[robot] = [self.router.cost([a, b])
-                                   for a, b in zip(route, route[1:], strict=False)]
+        fleet.route_cost[robot] = [
+            self.router.cost([a, b]) for a, b in zip(route, route[1:], strict=False)
+        ]
 
     def unjam(self, t: int) -> None:
         """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
@@ -204,9 +227,12 @@ class SectorRouting:
         limit = self.unjam_steps
         occupied = None
         for robot in range(fleet.n):
-            if (fleet.state[robot] not in MOVING_STATES or not fleet.connected[robot]
-                    or t - fleet.last_progress[robot] < limit
-                    or t - self.last_unjam[robot] < limit):
+            if (
+                fleet.state[robot] not in MOVING_STATES
+                or not fleet.connected[robot]
+                or t - fleet.last_progress[robot] < limit
+                or t - self.last_unjam[robot] < limit
+            ):
                 continue
             route = fleet.route[robot]
             if len(route) < 2:
@@ -217,8 +243,11 @@ class SectorRouting:
             # Another exit, and one that is open now: flipping between two blocked exits
             # would keep the robot where it is.
             sector = route[0]
-            open_hops = [n for n in floor.neighbours[sector] if n != route[1]
-                         and not occupied & set(floor.crossing[(sector, n)])]
+            open_hops = [
+                n
+                for n in floor.neighbours[sector]
+                if n != route[1] and not occupied & set(floor.crossing[(sector, n)])
+            ]
             if open_hops:
                 self.reroute(robot, only=open_hops)
 
@@ -255,7 +284,10 @@ class SectorRouting:
             self.reroute(robot)
             route = fleet.route[robot]
             if len(route) == 1 or route[0] != sector:
-                return fleet.goal[robot] if len(route) == 1 else floor.crossing[
-                    (route[0], route[1])][0]
+                return (
+                    fleet.goal[robot]
+                    if len(route) == 1
+                    else floor.crossing[(route[0], route[1])][0]
+                )
             exit_cell = floor.crossing[(sector, route[1])][0]
         return exit_cell

@@ -55,8 +55,14 @@ class StepStatus:
 class TaskLevel:
     """Task stream and board, the fleet's state, allocation, services and the heat map."""
 
-    def __init__(self, scenario: Scenario, layout: Layout, floor: FloorIndex,
-                 task_rng: np.random.Generator, allocator: Allocator | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        floor: FloorIndex,
+        task_rng: np.random.Generator,
+        allocator: Allocator | None = None,
+    ) -> None:
         self.floor = floor
         self.layout = layout
         self.stream = TaskStream(scenario.tasks, layout, task_rng)
@@ -66,8 +72,9 @@ class TaskLevel:
         self.fleet = Fleet(cells)
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
-        self.service_steps = int(np.ceil(scenario.sim.service_s / scenario.sim.control_step_s
-                                         - 1e-9))
+        self.service_steps = int(
+            np.ceil(scenario.sim.service_s / scenario.sim.control_step_s - 1e-9)
+        )
         self.deadlock_steps = scenario.planner.deadlock_steps
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
         self.deadlocked: list[int] = []
@@ -108,8 +115,13 @@ class TaskLevel:
                 self.link_back(robot)
             elif event.kind == LINK_LOST:
                 fleet.connected[robot] = False
-                self.redundancy.lost(robot, step, fleet.last_plan[robot], fleet.pos[robot],
-                                     observation.authority.get(robot, ()))
+                self.redundancy.lost(
+                    robot,
+                    step,
+                    fleet.last_plan[robot],
+                    fleet.pos[robot],
+                    observation.authority.get(robot, ()),
+                )
 
     def heat_maps(self) -> tuple[np.ndarray, np.ndarray]:
         """(h, l): robots per sector (idle ones excluded) and abnormal robots per sector, each
@@ -127,11 +139,13 @@ class TaskLevel:
         """Give the tasks C3 allows to free robots, as the allocation policy decides."""
         fleet = self.fleet
         free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
-        for task, working, robot in self.allocator.allocate(self.board.eligible(), free_at,
-                                                            self.floor):
+        for task, working, robot in self.allocator.allocate(
+            self.board.eligible(), free_at, self.floor
+        ):
             if not fleet.is_free(robot):
-                raise RuntimeError(f"the allocator gave task {task.id} to robot {robot}, "
-                                   "which is not free")
+                raise RuntimeError(
+                    f"the allocator gave task {task.id} to robot {robot}, which is not free"
+                )
             self.board.assign(task, working, robot, step)
             fleet.home[robot] = None  # leaves (or gives up) its robot station
             fleet.set_task(robot, task)
@@ -143,8 +157,9 @@ class TaskLevel:
 
     # -- after the move ----------------------------------------------------------------------
 
-    def update(self, outcome: Observation, release: Callable[[list[int]], None] | None = None
-               ) -> StepStatus:
+    def update(
+        self, outcome: Observation, release: Callable[[list[int]], None] | None = None
+    ) -> StepStatus:
         """Take in where the world moved the robots in step `outcome.step`: releases (through
         `release`, with the new cells), arrivals, services, deadlocks."""
         step = outcome.step
@@ -165,15 +180,24 @@ class TaskLevel:
         # fleet that is offline as a whole crawls on to max_steps: a fleet that was entirely
         # offline in STALL_SHARE of the last deadlock_steps steps is stalled.
         self._offline.append(lost == fleet.n)
-        self.stalled = (len(self._offline) == self._offline.maxlen
-                        and sum(self._offline) >= STALL_SHARE * self._offline.maxlen)
+        self.stalled = (
+            len(self._offline) == self._offline.maxlen
+            and sum(self._offline) >= STALL_SHARE * self._offline.maxlen
+        )
         board = self.board
         return StepStatus(
-            step=step, heat=self.heat, delayed=int(self.delayed_prev.sum()),
-            lost=lost, tasks_waiting=len(board.waiting),
-            tasks_in_progress=board.assigned - board.finished, tasks_finished=board.finished,
-            moving=len(movers), safety_stops=outcome.safety_stops,
-            states=fleet.state_code.copy(), tasks=fleet.task_id.copy())
+            step=step,
+            heat=self.heat,
+            delayed=int(self.delayed_prev.sum()),
+            lost=lost,
+            tasks_waiting=len(board.waiting),
+            tasks_in_progress=board.assigned - board.finished,
+            tasks_finished=board.finished,
+            moving=len(movers),
+            safety_stops=outcome.safety_stops,
+            states=fleet.state_code.copy(),
+            tasks=fleet.task_id.copy(),
+        )
 
     def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
         fleet = self.fleet
@@ -242,17 +266,27 @@ class TaskLevel:
     def _deadlocks(self, t: int) -> list[int]:
         fleet = self.fleet
         limit = self.deadlock_steps
-        return [r for r in range(fleet.n)
-                if fleet.state[r] is not RobotState.IDLE and fleet.connected[r]
-                and t - fleet.last_progress[r] > limit]
+        return [
+            r
+            for r in range(fleet.n)
+            if fleet.state[r] is not RobotState.IDLE
+            and fleet.connected[r]
+            and t - fleet.last_progress[r] > limit
+        ]
 
     def describe(self, robot: int, step: int) -> dict:
         """Where a robot is and what it is doing (for deadlock reports)."""
         fleet = self.fleet
         cell = fleet.pos[robot]
-        return {"robot": robot, "state": fleet.state[robot].value, "cell": cell,
-                "x": int(self.layout.x[cell]), "y": int(self.layout.y[cell]),
-                "goal": fleet.goal[robot], "waiting_steps": step - fleet.last_progress[robot]}
+        return {
+            "robot": robot,
+            "state": fleet.state[robot].value,
+            "cell": cell,
+            "x": int(self.layout.x[cell]),
+            "y": int(self.layout.y[cell]),
+            "goal": fleet.goal[robot],
+            "waiting_steps": step - fleet.last_progress[robot],
+        }
 
 
 class TaskLevelReadout:

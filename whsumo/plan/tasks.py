@@ -45,8 +45,14 @@ class Task:
 class TaskStream:
     """Publishes tasks step by step: random ones at `frequency` per step, or a fixed list."""
 
-    def __init__(self, config: TasksConfig, layout: Layout, rng: np.random.Generator,
-                 count: int | None = None, frequency: float | None = None) -> None:
+    def __init__(
+        self,
+        config: TasksConfig,
+        layout: Layout,
+        rng: np.random.Generator,
+        count: int | None = None,
+        frequency: float | None = None,
+    ) -> None:
         self.layout = layout
         self.rng = rng
         self.count = config.count if count is None else count
@@ -88,8 +94,11 @@ class TaskStream:
         pickups = self.rng.integers(0, len(self.task_stations), size=n)
         workings = self.rng.integers(0, len(self.working_stations), size=n)
         for p, w in zip(pickups, workings, strict=True):
-            out.append(Task(self.published, step, self.task_stations[int(p)],
-                            self.working_stations[int(w)]))
+            out.append(
+                Task(
+                    self.published, step, self.task_stations[int(p)], self.working_stations[int(w)]
+                )
+            )
             self.published += 1
         return out
 
@@ -124,8 +133,14 @@ class TaskBoard:
                 continue
             working = task.working
             if task.working_area is not None:
-                working = next((w for w in self.area_stations[task.working_area]
-                                if w not in self.busy_stations and w not in claimed), None)
+                working = next(
+                    (
+                        w
+                        for w in self.area_stations[task.working_area]
+                        if w not in self.busy_stations and w not in claimed
+                    ),
+                    None,
+                )
                 if working is None:
                     continue
             elif working in self.busy_stations or working in claimed:

@@ -16,6 +16,17 @@ from whsumo.sim.places import ExportPlaces
 from whsumo.sim.session import StepEvents, SumoSim, require_display
 from whsumo.sim.state import RobotStates
 
-__all__ = ["COMMANDS_FILE", "CommandLog", "Connection", "ExportPlaces", "JunctionConflicts",
-           "RobotStates", "SimError", "StepEvents", "SumoSim", "junction_conflicts",
-           "read_commands", "require_display"]
+__all__ = [
+    "COMMANDS_FILE",
+    "CommandLog",
+    "Connection",
+    "ExportPlaces",
+    "JunctionConflicts",
+    "RobotStates",
+    "SimError",
+    "StepEvents",
+    "SumoSim",
+    "junction_conflicts",
+    "read_commands",
+    "require_display",
+]

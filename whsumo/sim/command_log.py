@@ -36,8 +36,9 @@ class CommandLog:
 
     def _flush(self) -> None:
         if self._pending:
-            self._handle.write(json.dumps([self._step, self._pending],
-                                          separators=(",", ":")) + "\n")
+            self._handle.write(
+                json.dumps([self._step, self._pending], separators=(",", ":")) + "\n"
+            )
             self._pending = []
 
     def close(self) -> None:

@@ -50,8 +50,9 @@ def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float)
     command.parked_since = None
 
 
-def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
-            service_s: float) -> None:
+def park_at(
+    sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None, service_s: float
+) -> None:
     """Send `robot` into parkingArea `station`, where it stays (service, then waiting)."""
     vid = sim.robot_ids[robot]
     command = sim._commands[robot]
@@ -62,8 +63,7 @@ def park_at(sim: SumoSim, robot: int, station: str, edges: Sequence[str] | None,
     edge = edge_of_lane(api.parkingarea.getLaneID(station))
     if edge not in command.route:
         _restore(sim, robot, None, "", old_route)
-        raise SimError(f"{vid}: station {station} (on {edge}) is not on its route "
-                       f"{command.route}")
+        raise SimError(f"{vid}: station {station} (on {edge}) is not on its route {command.route}")
     previous = (command.authority, command.station)
     _remove_next_stop(vid)
     try:
@@ -95,8 +95,11 @@ def route_to(sim: SumoSim, robot: int, station: str) -> list[str]:
     if here == target and pos <= api.parkingarea.getEndPos(station) - 1e-3:
         return [here]
     best: list[str] = []
-    starts = [here] if here != target else [
-        edge_of_lane(link[0]) for link in api.lane.getLinks(target_lane)]
+    starts = (
+        [here]
+        if here != target
+        else [edge_of_lane(link[0]) for link in api.lane.getLinks(target_lane)]
+    )
     for start in starts:
         edges = list(api.simulation.findRoute(start, target).edges)
         if edges and (not best or len(edges) < len(best)):
@@ -123,10 +126,10 @@ def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> tuple[str, ...
     """Replace the robot's route by `edges` if it differs; the remaining route it had."""
     edges = tuple(edges)
     command = sim._commands[robot]
-    if not edges or command.route[-len(edges):] == edges:
+    if not edges or command.route[-len(edges) :] == edges:
         return None  # the remaining route is unchanged
     vid = sim.robot_ids[robot]
-    before = tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid):])
+    before = tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid) :])
     try:
         api.vehicle.setRoute(vid, list(edges))
     except api.TraCIException as exc:
@@ -143,8 +146,13 @@ def _remove_next_stop(vid: str) -> None:
         pass  # it had none (it was lost earlier): the new stop is all it gets
 
 
-def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None, station: str,
-             old_route: tuple[str, ...] | None) -> None:
+def _restore(
+    sim: SumoSim,
+    robot: int,
+    authority: tuple[str, float] | None,
+    station: str,
+    old_route: tuple[str, ...] | None,
+) -> None:
     """Put back the route and the stop a failed command replaced: they were valid (the robot
     was before that stop), and a robot must never run off the end of its route (SUMO would
     remove it)."""
@@ -157,5 +165,4 @@ def _restore(sim: SumoSim, robot: int, authority: tuple[str, float] | None, stat
         api.vehicle.setStop(vid, station, duration=LONG_STOP_S, flags=PARKING_FLAGS)
     elif authority is not None:
         lane, pos = authority
-        api.vehicle.setStop(vid, edge_of_lane(lane), pos, int(lane.rsplit("_", 1)[1]),
-                            LONG_STOP_S)
+        api.vehicle.setStop(vid, edge_of_lane(lane), pos, int(lane.rsplit("_", 1)[1]), LONG_STOP_S)

@@ -70,16 +70,23 @@ def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
     for node in net.getNodes():
         if node.getType() == "internal":
             continue
-        links = sorted((c for c in node.getConnections() if c.getJunctionIndex() >= 0),
-                       key=lambda c: c.getJunctionIndex())
+        links = sorted(
+            (c for c in node.getConnections() if c.getJunctionIndex() >= 0),
+            key=lambda c: c.getJunctionIndex(),
+        )
         if not links:
             continue
         connections = tuple(
-            Connection(c.getJunctionIndex(), c.getFrom().getID(), c.getTo().getID(),
-                       c.getViaLaneID(), c.getDirection(),
-                       round(net.getLane(c.getViaLaneID()).getLength(), 3)
-                       if c.getViaLaneID() else 0.0)
-            for c in links)
+            Connection(
+                c.getJunctionIndex(),
+                c.getFrom().getID(),
+                c.getTo().getID(),
+                c.getViaLaneID(),
+                c.getDirection(),
+                round(net.getLane(c.getViaLaneID()).getLength(), 3) if c.getViaLaneID() else 0.0,
+            )
+            for c in links
+        )
         n = len(links)
         foes = np.zeros((n, n), dtype=bool)
         yields = np.zeros((n, n), dtype=bool)

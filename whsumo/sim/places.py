@@ -59,22 +59,26 @@ class ExportPlaces:
         self.service_s = float(config["sim"]["service_s"])
         self.robot_length = float(config["robot"]["length_m"])
         self.cells: CellMap = read_cell_map(self.directory / CELLMAP_FILE)
-        self.bay_of_station = {p.parking_area: p.cell for p in self.cells.places
-                               if p.kind == "bay"}
+        self.bay_of_station = {p.parking_area: p.cell for p in self.cells.places if p.kind == "bay"}
         self.junctions = self._junction_cells()
         # every cell's centre in floor metres (a parked robot is drawn in its bay)
-        self.cell_centres = (np.array([(p.x, p.y) for p in self.cells.places], dtype=float)
-                             + 0.5) * self.cell_m
+        self.cell_centres = (
+            np.array([(p.x, p.y) for p in self.cells.places], dtype=float) + 0.5
+        ) * self.cell_m
 
     def _junction_cells(self) -> dict[str, JunctionCells]:
         grouped: dict[str, list[tuple[int, float, float]]] = {}
         for place in self.cells.places:
             if place.kind == "junction":
                 grouped.setdefault(place.junction, []).append(
-                    (place.cell, (place.x + 0.5) * self.cell_m, (place.y + 0.5) * self.cell_m))
-        return {junction: JunctionCells(tuple(c for c, _, _ in items),
-                                        np.array([(x, y) for _, x, y in items], dtype=float))
-                for junction, items in grouped.items()}
+                    (place.cell, (place.x + 0.5) * self.cell_m, (place.y + 0.5) * self.cell_m)
+                )
+        return {
+            junction: JunctionCells(
+                tuple(c for c, _, _ in items), np.array([(x, y) for _, x, y in items], dtype=float)
+            )
+            for junction, items in grouped.items()
+        }
 
     def lane_cell(self, lane: str, front_pos: float) -> int:
         """The LANE cell holding a robot whose front is at `front_pos` on `lane`, or -1."""

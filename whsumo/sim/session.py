@@ -68,8 +68,11 @@ class _Counters:
     colliding: set[tuple[str, str]] = field(default_factory=set)
     emergency: set[str] = field(default_factory=set)
     braking_until: dict[str, float] = field(default_factory=dict)  # robot -> last braking time
-    totals: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
-        ("collisions", "teleports", "emergency_stops", "emergency_brakes"), 0))
+    totals: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(
+            ("collisions", "teleports", "emergency_stops", "emergency_brakes"), 0
+        )
+    )
 
 
 # SUMO reports emergency braking (harder than the robot's decel) only as a warning.
@@ -103,9 +106,13 @@ class LaneGeometry:
 def require_display() -> None:
     """sumo-gui needs a display: `InputError` (bad input, exit 2) when there is none."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise InputError("--gui", "gui", "no display here (DISPLAY is not set): run without "
-                         "--gui, or open the run folder's sumo/*.sumocfg in sumo-gui on a "
-                         "desktop")
+        raise InputError(
+            "--gui",
+            "gui",
+            "no display here (DISPLAY is not set): run without "
+            "--gui, or open the run folder's sumo/*.sumocfg in sumo-gui on a "
+            "desktop",
+        )
 
 
 class SumoSim:
@@ -116,10 +123,17 @@ class SumoSim:
     (robot i is vehicle `robot<i>`).
     """
 
-    def __init__(self, export_dir: str | Path, *, seed: int | None = None,
-                 step_length_s: float | None = None, control_step_s: float | None = None,
-                 extra_args: Sequence[str] = (), gui: bool = False,
-                 log_file: str | Path | None = None) -> None:
+    def __init__(
+        self,
+        export_dir: str | Path,
+        *,
+        seed: int | None = None,
+        step_length_s: float | None = None,
+        control_step_s: float | None = None,
+        extra_args: Sequence[str] = (),
+        gui: bool = False,
+        log_file: str | Path | None = None,
+    ) -> None:
         self.gui = gui
         self.places = ExportPlaces(export_dir)
         self.seed = sumo_seed(self.places.seed if seed is None else int(seed))
@@ -159,20 +173,39 @@ class SumoSim:
         """The sumo command line this session starts libsumo with."""
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         gui_args = ["--start", "--quit-on-end"] if self.gui else []
-        return [str(binary), *gui_args, "-c", str(self.places.sumocfg),
-                "--seed", str(self.seed), "--time-to-teleport", "-1",
-                "--collision.check-junctions", "true", "--collision.action", "warn",
-                "--step-length", f"{self.step_length_s:g}", "--no-step-log", "true",
-                # SUMO's warnings go to a file in the export, not over the progress bar
-                "--no-warnings", "true", "--error-log", str(self.log_file),
-                *self.extra_args]
+        return [
+            str(binary),
+            *gui_args,
+            "-c",
+            str(self.places.sumocfg),
+            "--seed",
+            str(self.seed),
+            "--time-to-teleport",
+            "-1",
+            "--collision.check-junctions",
+            "true",
+            "--collision.action",
+            "warn",
+            "--step-length",
+            f"{self.step_length_s:g}",
+            "--no-step-log",
+            "true",
+            # SUMO's warnings go to a file in the export, not over the progress bar
+            "--no-warnings",
+            "true",
+            "--error-log",
+            str(self.log_file),
+            *self.extra_args,
+        ]
 
     def start(self) -> None:
         """Start libsumo and step until the whole fleet is parked at its start stations."""
         global _active
         if _active is not None or api.isLoaded():
-            raise SimError("a SUMO session is already running in this process (libsumo is a "
-                           "singleton): close it first")
+            raise SimError(
+                "a SUMO session is already running in this process (libsumo is a "
+                "singleton): close it first"
+            )
         if self.gui:
             require_display()
         backend.select(self.gui)
@@ -195,13 +228,16 @@ class SumoSim:
         for _ in range(_STARTUP_STEPS):
             api.simulationStep()
             present = set(api.vehicle.getIDList())
-            if (present.issuperset(self.robot_ids)
-                    and all(api.vehicle.isStoppedParking(v) for v in self.robot_ids)):
+            if present.issuperset(self.robot_ids) and all(
+                api.vehicle.isStoppedParking(v) for v in self.robot_ids
+            ):
                 break
         else:
             missing = [v for v in self.robot_ids if v not in set(api.vehicle.getIDList())]
-            raise SimError(f"{len(missing)} robots (first {missing[:1]}) were not inserted and "
-                           f"parked within {_STARTUP_STEPS} SUMO steps")
+            raise SimError(
+                f"{len(missing)} robots (first {missing[:1]}) were not inserted and "
+                f"parked within {_STARTUP_STEPS} SUMO steps"
+            )
         for command, vid in zip(self._commands, self.robot_ids, strict=True):
             stop = api.vehicle.getStops(vid, 1)[0]
             command.station = command.bay = stop.stoppingPlaceID
@@ -264,9 +300,15 @@ class SumoSim:
         totals["collisions"] += len(collisions)
         totals["teleports"] += teleports
         totals["emergency_stops"] += len(emergencies)
-        return StepEvents(time=self.time, collisions=len(collisions), teleports=teleports,
-                          emergency_stops=len(emergencies), emergency_brakes=braking,
-                          collision_pairs=tuple(collisions), emergency_robots=tuple(emergencies))
+        return StepEvents(
+            time=self.time,
+            collisions=len(collisions),
+            teleports=teleports,
+            emergency_stops=len(emergencies),
+            emergency_brakes=braking,
+            collision_pairs=tuple(collisions),
+            emergency_robots=tuple(emergencies),
+        )
 
     def _scan_log(self) -> int:
         """New emergency braking events in SUMO's message log (one per robot per episode of
@@ -296,8 +338,9 @@ class SumoSim:
 
     # -- commands (see `commands`) ----------------------------------------------------------
 
-    def drive(self, robot: int, edges: Sequence[str], authority_lane: str,
-              authority_pos: float) -> None:
+    def drive(
+        self, robot: int, edges: Sequence[str], authority_lane: str, authority_pos: float
+    ) -> None:
         """Give `robot` the route `edges` (from its current edge on) and a movement authority at
         (`authority_lane`, `authority_pos`) it may not pass; a parked robot leaves its bay.
 
@@ -308,14 +351,14 @@ class SumoSim:
         self._record("drive", robot, tuple(edges), authority_lane, authority_pos)
         commands.drive(self, robot, edges, authority_lane, authority_pos)
 
-    def park_at(self, robot: int, station: str, edges: Sequence[str] | None = None,
-                service_s: float = 0.0) -> None:
+    def park_at(
+        self, robot: int, station: str, edges: Sequence[str] | None = None, service_s: float = 0.0
+    ) -> None:
         """Send `robot` into parkingArea `station` (on its route, or on `edges`) for a service
         of `service_s` (see `RobotStates.service_done`); it then waits there until `drive`."""
         self._require_open()
         self._settled.discard(robot)
-        self._record("park_at", robot, station, None if edges is None else tuple(edges),
-                     service_s)
+        self._record("park_at", robot, station, None if edges is None else tuple(edges), service_s)
         commands.park_at(self, robot, station, edges, service_s)
 
     def hold(self, robot: int) -> None:
@@ -328,7 +371,7 @@ class SumoSim:
     def route(self, robot: int) -> tuple[str, ...]:
         """The edges `robot` still has to drive, its current edge first."""
         vid = self.robot_ids[robot]
-        return tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid):])
+        return tuple(api.vehicle.getRoute(vid)[api.vehicle.getRouteIndex(vid) :])
 
     def route_to(self, robot: int, station: str) -> list[str]:
         """SUMO's own fastest route from `robot`'s edge to parkingArea `station` (for the
@@ -344,8 +387,12 @@ class SumoSim:
         if self.recording is not None:
             self.recording.append((self.control_steps, name, args))
 
-    def replay(self, recording: Iterable[tuple[int, str, tuple]], steps: int,
-               on_step: Callable[[int], None] | None = None) -> None:
+    def replay(
+        self,
+        recording: Iterable[tuple[int, str, tuple]],
+        steps: int,
+        on_step: Callable[[int], None] | None = None,
+    ) -> None:
         """Run `steps` control steps issuing `recording`'s commands (in step order) at the
         steps they were first given (commands SUMO refused then are refused again, silently);
         `on_step(step)` is called before each step's commands."""

@@ -76,26 +76,45 @@ def read_states(sim: SumoSim) -> RobotStates:
     on_road = np.ones(n, dtype=bool)
     inside = {}  # robot -> (x, y, SUMO angle) of robots inside a junction
     try:
-        _read_all(sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road,
-                  inside)
+        _read_all(
+            sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road, inside
+        )
     except api.TraCIException as exc:
-        raise SimError(f"reading the fleet failed: {exc} (a robot that reaches the end of its "
-                       "route without a stop leaves SUMO)") from None
+        raise SimError(
+            f"reading the fleet failed: {exc} (a robot that reaches the end of its "
+            "route without a stop leaves SUMO)"
+        ) from None
     service = np.array([c.service_s for c in sim._commands])
     parked = (stop_state & _PARKING) != 0
     xy, heading = _centres(sim, lanes, pos, on_road, cell, inside)
     states = RobotStates(
-        time=now, lanes=sim.lanes, lane=lanes, pos=pos, speed=speed, parked=parked,
-        stopped=(stop_state & _STOPPED) != 0, cell=cell, junction=tuple(junction),
-        parked_s=parked_s, service_done=parked & (parked_s >= service - 1e-9),
-        on_road=on_road, xy=xy, heading=heading)
+        time=now,
+        lanes=sim.lanes,
+        lane=lanes,
+        pos=pos,
+        speed=speed,
+        parked=parked,
+        stopped=(stop_state & _STOPPED) != 0,
+        cell=cell,
+        junction=tuple(junction),
+        parked_s=parked_s,
+        service_done=parked & (parked_s >= service - 1e-9),
+        on_road=on_road,
+        xy=xy,
+        heading=heading,
+    )
     sim._last_states, sim._last_stop = states, stop_state
     return states
 
 
-def _centres(sim: SumoSim, lanes: np.ndarray, pos: np.ndarray, on_road: np.ndarray,
-             cell: np.ndarray, inside: dict[int, tuple[float, float, float]]
-             ) -> tuple[np.ndarray, np.ndarray]:
+def _centres(
+    sim: SumoSim,
+    lanes: np.ndarray,
+    pos: np.ndarray,
+    on_road: np.ndarray,
+    cell: np.ndarray,
+    inside: dict[int, tuple[float, float, float]],
+) -> tuple[np.ndarray, np.ndarray]:
     """Every robot's centre and heading (module doc), vectorised over the fleet."""
     geometry = sim.lane_geometry
     start, direction = geometry.start[lanes], geometry.direction[lanes]
@@ -113,8 +132,19 @@ def _centres(sim: SumoSim, lanes: np.ndarray, pos: np.ndarray, on_road: np.ndarr
     return xy, heading
 
 
-def _read_all(sim: SumoSim, now: float, lanes, pos, speed, stop_state, cell, parked_s,
-              junction, on_road, inside) -> None:
+def _read_all(
+    sim: SumoSim,
+    now: float,
+    lanes,
+    pos,
+    speed,
+    stop_state,
+    cell,
+    parked_s,
+    junction,
+    on_road,
+    inside,
+) -> None:
     """The per-robot loop of `read_states`, filling its arrays in place."""
     vehicle = api.vehicle
     get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition

@@ -12,5 +12,15 @@ from whsumo.sweep.plan import RunPoint, SweepSpec, plan_runs, run_seed
 from whsumo.sweep.results import INDEX_COLUMNS, RESULT_COLUMNS, TIMING_COLUMNS, read_results
 from whsumo.sweep.runner import SweepOutcome, run_sweep
 
-__all__ = ["INDEX_COLUMNS", "RESULT_COLUMNS", "TIMING_COLUMNS", "RunPoint", "SweepOutcome",
-           "SweepSpec", "plan_runs", "read_results", "run_seed", "run_sweep"]
+__all__ = [
+    "INDEX_COLUMNS",
+    "RESULT_COLUMNS",
+    "TIMING_COLUMNS",
+    "RunPoint",
+    "SweepOutcome",
+    "SweepSpec",
+    "plan_runs",
+    "read_results",
+    "run_seed",
+    "run_sweep",
+]

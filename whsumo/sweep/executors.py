@@ -25,8 +25,10 @@ from whsumo.errors import InputError
 from whsumo.sweep.worker import error_line, execute_run, worker_init
 
 Job = dict[str, Any]
-WORKER_DIED = ("the worker process running this point died (killed, out of memory or crashed), "
-               "also when rerun alone")
+WORKER_DIED = (
+    "the worker process running this point died (killed, out of memory or crashed), "
+    "also when rerun alone"
+)
 
 
 class SerialBackend:
@@ -60,9 +62,12 @@ class ProcessBackend:
         return [job for job, _ in self.running.values()]
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=self.workers, initializer=worker_init,
-                                   initargs=(os.getpid(),),
-                                   mp_context=multiprocessing.get_context("spawn"))
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            initializer=worker_init,
+            initargs=(os.getpid(),),
+            mp_context=multiprocessing.get_context("spawn"),
+        )
 
     def results(self, jobs: list[Job]) -> Iterator[tuple[Job, dict[str, Any]]]:
         queue: deque[tuple[Job, bool]] = deque((job, False) for job in jobs)
@@ -132,13 +137,19 @@ class DaskBackend:
         try:
             from distributed import Client
         except ImportError:
-            raise InputError("--executor", "dask", "needs the optional extra 'cluster': "
-                             "pip install 'whsumo[cluster]'") from None
+            raise InputError(
+                "--executor",
+                "dask",
+                "needs the optional extra 'cluster': pip install 'whsumo[cluster]'",
+            ) from None
         try:
             self.client = Client(scheduler, timeout="15s", set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError("--scheduler", "", f"cannot reach the Dask scheduler "
-                             f"{scheduler!r}: {error_line(exc)}") from None
+            raise InputError(
+                "--scheduler",
+                "",
+                f"cannot reach the Dask scheduler {scheduler!r}: {error_line(exc)}",
+            ) from None
         self.futures: dict[Any, Job] = {}
 
     @property
@@ -172,8 +183,11 @@ def make_backend(executor: str, workers: int, scheduler: str | None):
     """The backend for `--executor` (local or dask) and `--workers`."""
     if executor == "dask":
         if not scheduler:
-            raise InputError("--scheduler", "", "--executor dask needs --scheduler ADDRESS "
-                             "(e.g. tcp://HOST:8786)")
+            raise InputError(
+                "--scheduler",
+                "",
+                "--executor dask needs --scheduler ADDRESS (e.g. tcp://HOST:8786)",
+            )
         return DaskBackend(scheduler)
     if executor != "local":
         raise InputError("--executor", "", f"unknown executor {executor!r} (known: local, dask)")

@@ -43,10 +43,22 @@ PAPER_FREQUENCY = 5.0
 VARIANTS = ("heat", "shortest")
 
 # `whsumo run` options in the order the recorded command line lists them (argparse dest, flag).
-RUN_FLAGS = (("robots", "--robots"), ("tasks", "--tasks"), ("frequency", "--frequency"),
-             ("level", "--level"), ("fm", "--fm"), ("fc", "--fc"), ("k", "--k"), ("kh", "--kh"),
-             ("kl", "--kl"), ("horizon", "--horizon"), ("no_rolling", "--no-rolling"),
-             ("max_steps", "--max-steps"), ("step_length", "--step-length"), ("seed", "--seed"))
+RUN_FLAGS = (
+    ("robots", "--robots"),
+    ("tasks", "--tasks"),
+    ("frequency", "--frequency"),
+    ("level", "--level"),
+    ("fm", "--fm"),
+    ("fc", "--fc"),
+    ("k", "--k"),
+    ("kh", "--kh"),
+    ("kl", "--kl"),
+    ("horizon", "--horizon"),
+    ("no_rolling", "--no-rolling"),
+    ("max_steps", "--max-steps"),
+    ("step_length", "--step-length"),
+    ("seed", "--seed"),
+)
 RUN_OPTIONS = tuple(dest for dest, _ in RUN_FLAGS)
 
 
@@ -91,21 +103,29 @@ class RunPoint:
     @property
     def label(self) -> str:
         """A short human name, e.g. A-f5-l1-t2-heat (also what WHSUMO_SWEEP_FAIL matches)."""
-        return (f"{self.experiment}-f{self.frequency:g}-l{self.level}-t{self.trial}-"
-                f"{self.variant}")
+        return f"{self.experiment}-f{self.frequency:g}-l{self.level}-t{self.trial}-{self.variant}"
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data for point.json and sweep.json."""
-        return {"experiment": self.experiment, "frequency": self.frequency, "level": self.level,
-                "trial": self.trial, "variant": self.variant, "seed": self.seed, "key": self.key,
-                "label": self.label, "engine": self.engine, "command": self.command}
+        return {
+            "experiment": self.experiment,
+            "frequency": self.frequency,
+            "level": self.level,
+            "trial": self.trial,
+            "variant": self.variant,
+            "seed": self.seed,
+            "key": self.key,
+            "label": self.label,
+            "engine": self.engine,
+            "command": self.command,
+        }
 
 
 def run_seed(root: int, experiment: str, frequency: float, level: int, trial: int) -> int:
     """The seed of one point: SeedSequence(root) keyed by a stable hash of its coordinates."""
     text = f"{experiment}|{float(frequency)!r}|{int(level)}|{int(trial)}".encode()
     digest = hashlib.blake2b(text, digest_size=16).digest()
-    spawn_key = tuple(int.from_bytes(digest[i:i + 4], "big") for i in range(0, 16, 4))
+    spawn_key = tuple(int.from_bytes(digest[i : i + 4], "big") for i in range(0, 16, 4))
     state = np.random.SeedSequence(root, spawn_key=spawn_key).generate_state(1, np.uint32)
     return int(state[0])
 
@@ -168,8 +188,20 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
                     config = to_dict(scenario)
                     key = config_key(spec.engine, config)
                     command = run_command(scenario_arg, spec.engine, options, runs_dir / key)
-                    points.append(RunPoint(experiment, float(frequency), int(level), trial,
-                                           variant, seed, key, spec.engine, config, command))
+                    points.append(
+                        RunPoint(
+                            experiment,
+                            float(frequency),
+                            int(level),
+                            trial,
+                            variant,
+                            seed,
+                            key,
+                            spec.engine,
+                            config,
+                            command,
+                        )
+                    )
     return points
 
 
@@ -188,17 +220,26 @@ def first_scenario(points: list[RunPoint]) -> Scenario:
 def _check_fixed_tasks(spec: SweepSpec, base: Scenario) -> None:
     """A scenario with a fixed task list has no task frequency to vary or set."""
     if "frequency" in spec.options:
-        raise InputError("--frequency", "tasks.frequency", f"does not apply: {base.source} has "
-                         f"a fixed task list (tasks.fixed, {len(base.tasks.fixed)} tasks)")
+        raise InputError(
+            "--frequency",
+            "tasks.frequency",
+            f"does not apply: {base.source} has "
+            f"a fixed task list (tasks.fixed, {len(base.tasks.fixed)} tasks)",
+        )
     varying = [e for e in spec.experiments if e in ("A", "grid")]
     if varying:
-        raise InputError("--experiments", "", f"experiment {varying[0]} varies the task "
-                         f"frequency, but {base.source} has a fixed task list (tasks.fixed): "
-                         "only experiment B (uncertainty levels) applies (--experiments B)")
+        raise InputError(
+            "--experiments",
+            "",
+            f"experiment {varying[0]} varies the task "
+            f"frequency, but {base.source} has a fixed task list (tasks.fixed): "
+            "only experiment B (uncertainty levels) applies (--experiments B)",
+        )
 
 
-def _coordinates(experiment: str, spec: SweepSpec, level: int,
-                 frequency: float) -> list[tuple[float, int]]:
+def _coordinates(
+    experiment: str, spec: SweepSpec, level: int, frequency: float
+) -> list[tuple[float, int]]:
     if experiment == "A":
         return [(f, level) for f in spec.frequencies]
     if experiment == "B":
@@ -209,8 +250,11 @@ def _coordinates(experiment: str, spec: SweepSpec, level: int,
 def _check_spec(spec: SweepSpec) -> None:
     for name in spec.experiments:
         if name not in EXPERIMENTS:
-            raise InputError("--experiments", "", f"unknown experiment {name!r} "
-                             f"(known: {', '.join(EXPERIMENTS)})")
+            raise InputError(
+                "--experiments",
+                "",
+                f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})",
+            )
     if not spec.experiments:
         raise InputError("--experiments", "", "names no experiment")
     if len(set(spec.experiments)) != len(spec.experiments):

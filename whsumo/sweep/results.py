@@ -18,25 +18,65 @@ from whsumo.atomic import atomic_open
 from whsumo.metrics.report import INDEX_COLUMNS, NOT_COMPLETE, read_results_csv
 from whsumo.sweep.plan import RunPoint
 
-SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes", "deadlocks", "conflicts",
-                  "safety_stops", "tasks_unfinished")
-RESULT_COLUMNS = ("experiment", "variant", "frequency", "level", "trial", "seed", "key", "label",
-                  *INDEX_COLUMNS, "p95_cal_time", "tasks_published", "tasks_finished",
-                  "tasks_total", *SAFETY_COLUMNS, "steps", "outcome", "error", "engine",
-                  "wall_time_s", "command")
+SAFETY_COLUMNS = (
+    "collisions",
+    "teleports",
+    "emergency_brakes",
+    "deadlocks",
+    "conflicts",
+    "safety_stops",
+    "tasks_unfinished",
+)
+RESULT_COLUMNS = (
+    "experiment",
+    "variant",
+    "frequency",
+    "level",
+    "trial",
+    "seed",
+    "key",
+    "label",
+    *INDEX_COLUMNS,
+    "p95_cal_time",
+    "tasks_published",
+    "tasks_finished",
+    "tasks_total",
+    *SAFETY_COLUMNS,
+    "steps",
+    "outcome",
+    "error",
+    "engine",
+    "wall_time_s",
+    "command",
+)
 TIMING_COLUMNS = ("ave_cal_time", "p95_cal_time", "wall_time_s")
-__all__ = ["INDEX_COLUMNS", "NOT_COMPLETE", "RESULT_COLUMNS", "TIMING_COLUMNS", "read_results",
-           "read_summary", "result_row", "write_results"]
+__all__ = [
+    "INDEX_COLUMNS",
+    "NOT_COMPLETE",
+    "RESULT_COLUMNS",
+    "TIMING_COLUMNS",
+    "read_results",
+    "read_summary",
+    "result_row",
+    "write_results",
+]
 
 
 def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dict[str, Any]:
     """The row of one run: from its summary.json when complete, else `status` (error,
     interrupted, pending) and the first line of its error.txt."""
-    row: dict[str, Any] = {"experiment": point.experiment, "variant": point.variant,
-                           "frequency": point.frequency, "level": point.level,
-                           "trial": point.trial, "seed": point.seed, "key": point.key,
-                           "label": point.label,
-                           "engine": point.engine, "command": point.command}
+    row: dict[str, Any] = {
+        "experiment": point.experiment,
+        "variant": point.variant,
+        "frequency": point.frequency,
+        "level": point.level,
+        "trial": point.trial,
+        "seed": point.seed,
+        "key": point.key,
+        "label": point.label,
+        "engine": point.engine,
+        "command": point.command,
+    }
     summary = read_summary(run_dir)
     if summary is None:
         error = run_dir / "error.txt"
@@ -45,8 +85,18 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dic
             lines = error.read_text().splitlines()
             row["error"] = lines[0] if lines else ""
         return {c: row.get(c, "") for c in RESULT_COLUMNS}
-    for column in (*INDEX_COLUMNS, "p95_cal_time", "tasks_published", "tasks_finished",
-                   "conflicts", "deadlocks", "safety_stops", "steps", "outcome", "wall_time_s"):
+    for column in (
+        *INDEX_COLUMNS,
+        "p95_cal_time",
+        "tasks_published",
+        "tasks_finished",
+        "conflicts",
+        "deadlocks",
+        "safety_stops",
+        "steps",
+        "outcome",
+        "wall_time_s",
+    ):
         row[column] = summary.get(column, "")
     total = summary.get("tasks_total", summary.get("tasks_published", 0))
     row["tasks_total"] = total

@@ -46,8 +46,12 @@ class SweepOutcome:
     @property
     def unsafe(self) -> list[dict[str, Any]]:
         """Complete runs that did not finish every task safely."""
-        return [r for r in self.rows if r["outcome"] not in ("error", "interrupted", "pending")
-                and (r["outcome"] != "finished" or r["conflicts"] or r["deadlocks"])]
+        return [
+            r
+            for r in self.rows
+            if r["outcome"] not in ("error", "interrupted", "pending")
+            and (r["outcome"] != "finished" or r["conflicts"] or r["deadlocks"])
+        ]
 
     @property
     def exit_code(self) -> int:
@@ -57,9 +61,15 @@ class SweepOutcome:
         return 1 if self.failed or self.unsafe else 0
 
 
-def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
-              workers: int | None = None, scheduler: str | None = None,
-              progress: Progress | None = None) -> SweepOutcome:
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: str | Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+) -> SweepOutcome:
     """Run every point of `spec` not yet complete in `out_dir`; see the module docstring.
 
     `executor` is "local" (`workers` processes; 1 = in this process; default: every core) or
@@ -74,18 +84,36 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
     validate_layout(build_layout(scenario), scenario)
     runs_dir = directory / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    _write_json(directory / "sweep.json", {
-        "spec": {"scenario": spec.scenario, "engine": spec.engine,
-                 "experiments": list(spec.experiments), "frequencies": list(spec.frequencies),
-                 "levels": list(spec.levels), "trials": spec.trials, "seed": spec.seed,
-                 "root_seed": root_seed(spec), "baseline": spec.baseline,
-                 "options": spec.options},
-        "runs": [p.as_dict() for p in points]})
+    _write_json(
+        directory / "sweep.json",
+        {
+            "spec": {
+                "scenario": spec.scenario,
+                "engine": spec.engine,
+                "experiments": list(spec.experiments),
+                "frequencies": list(spec.frequencies),
+                "levels": list(spec.levels),
+                "trials": spec.trials,
+                "seed": spec.seed,
+                "root_seed": root_seed(spec),
+                "baseline": spec.baseline,
+                "options": spec.options,
+            },
+            "runs": [p.as_dict() for p in points],
+        },
+    )
     jobs: dict[str, dict[str, Any]] = {}
     for point in points:
-        jobs.setdefault(point.key, {"key": point.key, "label": point.label,
-                                    "engine": point.engine, "config": point.config,
-                                    "keep": spec.keep})
+        jobs.setdefault(
+            point.key,
+            {
+                "key": point.key,
+                "label": point.label,
+                "engine": point.engine,
+                "config": point.config,
+                "keep": spec.keep,
+            },
+        )
     outcome = SweepOutcome(directory, points, [])
     status: dict[str, str] = {}
     todo = []
@@ -96,8 +124,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
             continue
         run_dir.mkdir(exist_ok=True)
         (run_dir / "error.txt").unlink(missing_ok=True)  # a failure of an earlier attempt
-        _write_json(run_dir / "point.json", {"runs": [p.as_dict() for p in points
-                                                      if p.key == key], "config": job["config"]})
+        _write_json(
+            run_dir / "point.json",
+            {"runs": [p.as_dict() for p in points if p.key == key], "config": job["config"]},
+        )
         todo.append(job)
     labels = {key: job["label"] for key, job in jobs.items()}
 
@@ -133,9 +163,14 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "local",
         backend = None
         for key in cut:
             if read_summary(runs_dir / key) is None:
-                _record_error(runs_dir / key, {"error": "interrupted (Ctrl-C) before this run "
-                                               "finished; rerun the sweep to resume",
-                                               "traceback": ""})
+                _record_error(
+                    runs_dir / key,
+                    {
+                        "error": "interrupted (Ctrl-C) before this run "
+                        "finished; rerun the sweep to resume",
+                        "traceback": "",
+                    },
+                )
                 status[key] = "interrupted"
                 outcome.interrupted.append(key)
         started_keys = set(outcome.ran) | set(cut)
@@ -161,8 +196,9 @@ def _store_run(run_dir: Path, files: dict[str, bytes]) -> None:
 
 def _record_error(run_dir: Path, answer: dict[str, Any]) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
-    text = answer["error"] + "\n" + (("\n" + answer["traceback"]) if answer.get("traceback")
-                                     else "")
+    text = (
+        answer["error"] + "\n" + (("\n" + answer["traceback"]) if answer.get("traceback") else "")
+    )
     _atomic_bytes(run_dir / "error.txt", text.encode())
 
 

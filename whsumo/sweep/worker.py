@@ -53,11 +53,18 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
                 write_viewer(folder)
             files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     except Exception as exc:  # the sweep records it and goes on with the other runs
-        return {"key": job["key"], "error": error_line(exc),
-                "traceback": "".join(traceback.format_exception(exc)),
-                "host": socket.gethostname()}
-    return {"key": job["key"], "files": files, "host": socket.gethostname(),
-            "seconds": time.perf_counter() - started}
+        return {
+            "key": job["key"],
+            "error": error_line(exc),
+            "traceback": "".join(traceback.format_exception(exc)),
+            "host": socket.gethostname(),
+        }
+    return {
+        "key": job["key"],
+        "files": files,
+        "host": socket.gethostname(),
+        "seconds": time.perf_counter() - started,
+    }
 
 
 def error_line(exc: BaseException) -> str:
