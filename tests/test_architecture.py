@@ -36,6 +36,17 @@ def test_import_contracts_are_kept():
     assert len(kept) == 4, done.stdout
 
 
+def test_the_code_is_ruff_formatted():
+    done = subprocess.run(
+        [str(_tool("ruff")), "format", "--check", "whsumo", "tests", "tools", "docs"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout[-3000:]
+
+
 def test_ruff_finds_nothing():
     done = subprocess.run(
         [str(_tool("ruff")), "check", "whsumo", "tests", "tools"],

@@ -8,27 +8,29 @@ from pathlib import Path
 from typing import Any
 
 
+def _value(v: Any) -> str:
+    """One TOML value."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(v)
+
+
 def toml_text(data: dict[str, Any]) -> str:
     """Just enough of a TOML writer for scenario-shaped data (tables, scalars, lists)."""
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list | tuple):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
-        raise TypeError(v)
 
     lines: list[str] = []
 
@@ -36,7 +38,7 @@ def toml_text(data: dict[str, Any]) -> str:
         scalars = {k: v for k, v in tbl.items() if not isinstance(v, dict)}
         if prefix:
             lines.append(f"[{prefix}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in scalars.items())
+        lines.extend(f"{k} = {_value(v)}" for k, v in scalars.items())
         for k, v in tbl.items():
             if isinstance(v, dict):
                 table(f"{prefix}.{k}" if prefix else k, v)

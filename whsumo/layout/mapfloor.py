@@ -274,33 +274,7 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
     map_pos = list(cells)
     builder = _Floor(config, grid, xy, kinds, [(index[a], index[b]) for a, b in moves], map_pos)
     lanes = {p for p in cells if p not in junctions}
-    blocked = {
-        (r, c)
-        for r in range(grid.height)
-        for c in range(grid.width)
-        if (r, c) not in streets.meaning
-    }
-    for p in sorted(streets.stations):
-        kind = streets.stations[p]
-        if p in streets.through:
-            continue
-        options = [index[n] for n in _around(p) if n in lanes]
-        builder.bay(p, kind, grid.rows[p[0]][p[1]], (p[1], grid.height - 1 - p[0]), options, p)
-    # Ways through: bays in the blocked cells beside them, one each.
-    slots = {
-        p: [(b, (b[1], grid.height - 1 - b[0])) for b in _around(p) if b in blocked]
-        for p in sorted(streets.through)
-    }
-    for p, (b, bxy) in _match(slots, grid).items():
-        builder.bay(p, streets.stations[p], grid.rows[p[0]][p[1]], bxy, [index[p]], b)
-    if config.robot_stations == "free":
-        taken = {p for p in builder.used_positions}
-        for p in sorted(streets.unused | spare):
-            if p in taken:
-                continue
-            options = [index[n] for n in _around(p) if n in lanes]
-            if options:
-                builder.bay(p, "robot", FREE_AREA, (p[1], grid.height - 1 - p[0]), options, p)
+    _one_lane_stations(builder, streets, config, index, lanes, spare)
     parts = builder.parts(source, (grid.width, grid.height), config.cell_m)
     return parts, builder.map_pos, spare
 
@@ -417,12 +391,48 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
             moves += [(cell_of[(b, NE)], cell_of[(a, SE)]), (cell_of[(a, SW)], cell_of[(b, NW)])]
     builder = _Floor(config, grid, xy, kinds, moves, map_pos, sub=True)
     lanes = {p for p in blocks if p not in junctions}
-    blocked = {
-        (r, c)
-        for r in range(grid.height)
-        for c in range(grid.width)
-        if (r, c) not in streets.meaning
+
+    _two_lane_stations(builder, streets, config, cell_of, lanes)
+    parts = builder.parts(source, (2 * grid.width, 2 * grid.height), config.cell_m / 2)
+    return parts, builder.map_pos
+
+
+def _one_lane_stations(
+    builder, streets: Streets, config: MapLayoutConfig, index: dict, lanes: set, spare: set
+) -> None:
+    """The stations of a one-lane floor: bays off a lane, bays of ways through in a blocked
+    cell beside them, and (robot_stations = "free") robot bays in free cells beside lanes."""
+    grid = streets.grid
+    blocked = _blocked(streets)
+    for p in sorted(streets.stations):
+        kind = streets.stations[p]
+        if p in streets.through:
+            continue
+        options = [index[n] for n in _around(p) if n in lanes]
+        builder.bay(p, kind, grid.rows[p[0]][p[1]], (p[1], grid.height - 1 - p[0]), options, p)
+    # Ways through: bays in the blocked cells beside them, one each.
+    slots = {
+        p: [(b, (b[1], grid.height - 1 - b[0])) for b in _around(p) if b in blocked]
+        for p in sorted(streets.through)
     }
+    for p, (b, bxy) in _match(slots, grid).items():
+        builder.bay(p, streets.stations[p], grid.rows[p[0]][p[1]], bxy, [index[p]], b)
+    if config.robot_stations == "free":
+        taken = {p for p in builder.used_positions}
+        for p in sorted(streets.unused | spare):
+            if p in taken:
+                continue
+            options = [index[n] for n in _around(p) if n in lanes]
+            if options:
+                builder.bay(p, "robot", FREE_AREA, (p[1], grid.height - 1 - p[0]), options, p)
+
+
+def _two_lane_stations(
+    builder, streets: Streets, config: MapLayoutConfig, cell_of: dict, lanes: set
+) -> None:
+    """The stations of a two-lane floor (as `_one_lane_stations`, on the 2 x 2 cells)."""
+    grid = streets.grid
+    blocked = _blocked(streets)
 
     def facing(p: Pos, n: Pos) -> list[tuple[int, tuple[int, int]]]:
         """(access cell in block n, bay position in map cell p) pairs on their common side."""
@@ -434,17 +444,7 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
             continue
         options = [pair for n in _around(p) if n in lanes for pair in facing(p, n)]
         builder.bay_pairs(p, streets.stations[p], grid.rows[p[0]][p[1]], options, p)
-    # Ways through: a bay in a blocked neighbour's cell on the common side. A corner cell of
-    # a blocked map cell faces two neighbours, so the matching is over (map cell, cell) slots.
-    slots, pairs = {}, {}
-    for p in sorted(streets.through):
-        slots[p] = []
-        for b in _around(p):
-            if b not in blocked:
-                continue
-            for sub, bsub in FACING[(b[0] - p[0], b[1] - p[1])].items():
-                slots[p].append((b, bsub))
-                pairs[(p, b, bsub)] = (cell_of[(p, sub)], _sub_xy(grid, b, bsub))
+    slots, pairs = _through_slots(streets, cell_of, blocked)
     for p, (b, bsub) in _match(slots, grid).items():
         builder.bay_pairs(p, streets.stations[p], grid.rows[p[0]][p[1]], [pairs[(p, b, bsub)]], b)
     if config.robot_stations == "free":
@@ -455,8 +455,34 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
             options = [pair for n in _around(p) if n in lanes for pair in facing(p, n)]
             if options:
                 builder.bay_pairs(p, "robot", FREE_AREA, options[:1], p)
-    parts = builder.parts(source, (2 * grid.width, 2 * grid.height), config.cell_m / 2)
-    return parts, builder.map_pos
+
+
+def _through_slots(streets: Streets, cell_of: dict, blocked: set[Pos]) -> tuple[dict, dict]:
+    """Ways through on a two-lane floor: a bay in a blocked neighbour's cell on the common
+    side. A corner cell of a blocked map cell faces two neighbours, so the matching is over
+    (map cell, cell) slots: (map cell -> slots, (map cell, slot) -> (access cell, bay))."""
+    grid = streets.grid
+    slots, pairs = {}, {}
+    for p in sorted(streets.through):
+        slots[p] = []
+        for b in _around(p):
+            if b not in blocked:
+                continue
+            for sub, bsub in FACING[(b[0] - p[0], b[1] - p[1])].items():
+                slots[p].append((b, bsub))
+                pairs[(p, b, bsub)] = (cell_of[(p, sub)], _sub_xy(grid, b, bsub))
+    return slots, pairs
+
+
+def _blocked(streets: Streets) -> set[Pos]:
+    """The map cells that are neither travel nor stations."""
+    grid = streets.grid
+    return {
+        (r, c)
+        for r in range(grid.height)
+        for c in range(grid.width)
+        if (r, c) not in streets.meaning
+    }
 
 
 def _sub_xy(grid: GridMap, p: Pos, sub: tuple[int, int]) -> tuple[int, int]:

@@ -27,18 +27,7 @@ def partition_sectors(
     With `sector_of` given (a hand-made layout), that assignment is used as it is; a sector's
     junction is then the first junction whose cells lie in it (-1 when it has none).
     """
-    if sector_of is not None:
-        owner = np.asarray(sector_of, dtype=np.int32)
-    else:
-        owner = np.full(layout.n_cells, -1, dtype=np.int32)
-        for junction in layout.junctions:
-            owner[list(junction.cells)] = junction.id
-        for link in layout.links:
-            n = len(link.cells)
-            for k, cell in enumerate(link.cells):
-                owner[cell] = link.from_junction if k < (n + 1) // 2 else link.to_junction
-        for station in layout.stations:
-            owner[station.cell] = owner[station.access]
+    owner = _owners(layout) if sector_of is None else np.asarray(sector_of, dtype=np.int32)
     n_sectors = int(owner.max()) + 1 if owner.size and owner.max() >= 0 else 0
     members: list[list[int]] = [[] for _ in range(n_sectors)]
     for cell in range(layout.n_cells):
@@ -67,6 +56,20 @@ def partition_sectors(
             )
         sectors.append(_sector(s, junction_of[s], members[s], centre, entry[s], exit_[s]))
     return tuple(sectors), owner
+
+
+def _owners(layout: Layout) -> np.ndarray:
+    """Each cell's sector: its junction's, the nearer end's along its link, its access cell's."""
+    owner = np.full(layout.n_cells, -1, dtype=np.int32)
+    for junction in layout.junctions:
+        owner[list(junction.cells)] = junction.id
+    for link in layout.links:
+        n = len(link.cells)
+        for k, cell in enumerate(link.cells):
+            owner[cell] = link.from_junction if k < (n + 1) // 2 else link.to_junction
+    for station in layout.stations:
+        owner[station.cell] = owner[station.access]
+    return owner
 
 
 def _sector(

@@ -111,7 +111,7 @@ class SectorWorld:
     blocked: frozenset[int] = frozenset()
 
 
-def space_time_astar(
+def space_time_astar(  # noqa: C901 - the planner's inner search, kept flat for speed
     world: SectorWorld,
     agent: Agent,
     dist: dict[int, int],
@@ -269,32 +269,49 @@ def plan_sector(
         if not complete:
             failed.append(agent)
     if failed and cbs_budget > 0:
-        by_id = {a.id: a for a in ordered}
-        solved_groups: list[set[int]] = []
-        for agent in failed:
-            if agent.halted:
-                continue
-            if any(agent.id in g for g in solved_groups):
-                continue
-            group = _blockers(agent, plans, by_id, dist_for, world.succ)
-            # Only first moves are committed: a short conflict-free window is enough for CBS.
-            solved = cbs(
-                world,
-                [by_id[i] for i in group],
-                dist_for,
-                reservations,
-                min(horizon, CBS_WINDOW),
-                cbs_budget,
-            )
-            if solved is not None:
-                solved_groups.append(set(group))
-                for aid in group:
-                    old = plans[aid]
-                    reservations.remove_path(aid, old, hold_end=old[-1] == by_id[aid].goal)
-                for aid, path in solved.items():
-                    plans[aid] = path
-                    reservations.add_path(aid, path, hold_end=path[-1] == by_id[aid].goal)
+        _resolve_with_cbs(
+            world, ordered, failed, plans, dist_for, reservations, horizon, cbs_budget
+        )
     return plans
+
+
+def _resolve_with_cbs(
+    world: SectorWorld,
+    ordered: Sequence[Agent],
+    failed: list[Agent],
+    plans: dict[int, list[int]],
+    dist_for: Callable[[int], dict[int, int]],
+    reservations: Reservations,
+    horizon: int,
+    cbs_budget: int,
+) -> None:
+    """Re-solve each agent A* could not place, with the agents in its way, by CBS; a group
+    CBS solves gets its new plans (in `plans` and `reservations`)."""
+    by_id = {a.id: a for a in ordered}
+    solved_groups: list[set[int]] = []
+    for agent in failed:
+        if agent.halted:
+            continue
+        if any(agent.id in g for g in solved_groups):
+            continue
+        group = _blockers(agent, plans, by_id, dist_for, world.succ)
+        # Only first moves are committed: a short conflict-free window is enough for CBS.
+        solved = cbs(
+            world,
+            [by_id[i] for i in group],
+            dist_for,
+            reservations,
+            min(horizon, CBS_WINDOW),
+            cbs_budget,
+        )
+        if solved is not None:
+            solved_groups.append(set(group))
+            for aid in group:
+                old = plans[aid]
+                reservations.remove_path(aid, old, hold_end=old[-1] == by_id[aid].goal)
+            for aid, path in solved.items():
+                plans[aid] = path
+                reservations.add_path(aid, path, hold_end=path[-1] == by_id[aid].goal)
 
 
 def _valid(
@@ -396,7 +413,7 @@ def _moves_to_goal(world: SectorWorld, cell: int, dist: dict[int, int]) -> int |
     return 1 + min(options) if options else None
 
 
-def _follow_route(
+def _follow_route(  # noqa: C901 - the walk most robots are planned by, kept flat for speed
     world: SectorWorld, agent: Agent, dist: dict[int, int], reservations: Reservations, horizon: int
 ) -> list[int] | None:
     """Space-time plan along the agent's shortest spatial route: move whenever the next cell

@@ -84,6 +84,36 @@ def run_sweep(
     validate_layout(build_layout(scenario), scenario)
     runs_dir = directory / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
+    _write_sweep_json(directory, spec, points)
+    jobs = _jobs(spec, points)
+    outcome = SweepOutcome(directory, points, [])
+    todo = _prepare(jobs, points, runs_dir, outcome)
+    status: dict[str, str] = {}
+
+    def refresh() -> None:
+        outcome.rows = [result_row(p, runs_dir / p.key, status.get(p.key)) for p in points]
+        write_results(directory / "results.csv", outcome.rows)
+
+    started = time.perf_counter()
+    if progress is not None:
+        progress(len(outcome.skipped), len(jobs), "")
+    workers = min(workers or os.cpu_count() or 1, len(todo))
+    backend = make_backend(executor, workers, scheduler) if todo else None
+    try:
+        if backend is not None:
+            _dispatch(backend, todo, runs_dir, outcome, len(jobs), refresh, progress)
+    except KeyboardInterrupt:
+        _interrupted(backend, todo, runs_dir, outcome, status)
+        backend = None
+    finally:
+        if backend is not None:
+            backend.close()
+        outcome.seconds = time.perf_counter() - started
+        refresh()
+    return outcome
+
+
+def _write_sweep_json(directory: Path, spec: SweepSpec, points: list[RunPoint]) -> None:
     _write_json(
         directory / "sweep.json",
         {
@@ -102,6 +132,10 @@ def run_sweep(
             "runs": [p.as_dict() for p in points],
         },
     )
+
+
+def _jobs(spec: SweepSpec, points: list[RunPoint]) -> dict[str, dict[str, Any]]:
+    """One job per distinct run (points that share a key share a run)."""
     jobs: dict[str, dict[str, Any]] = {}
     for point in points:
         jobs.setdefault(
@@ -114,8 +148,13 @@ def run_sweep(
                 "keep": spec.keep,
             },
         )
-    outcome = SweepOutcome(directory, points, [])
-    status: dict[str, str] = {}
+    return jobs
+
+
+def _prepare(
+    jobs: dict[str, dict[str, Any]], points: list[RunPoint], runs_dir: Path, outcome: SweepOutcome
+) -> list[dict[str, Any]]:
+    """The jobs still to run (complete runs are skipped), each with its run folder ready."""
     todo = []
     for key, job in jobs.items():
         run_dir = runs_dir / key
@@ -129,60 +168,62 @@ def run_sweep(
             {"runs": [p.as_dict() for p in points if p.key == key], "config": job["config"]},
         )
         todo.append(job)
-    labels = {key: job["label"] for key, job in jobs.items()}
+    return todo
 
-    def refresh() -> None:
-        outcome.rows = [result_row(p, runs_dir / p.key, status.get(p.key)) for p in points]
-        write_results(directory / "results.csv", outcome.rows)
 
-    started = time.perf_counter()
+def _dispatch(
+    backend,
+    todo: list[dict[str, Any]],
+    runs_dir: Path,
+    outcome: SweepOutcome,
+    total: int,
+    refresh,
+    progress: Progress | None,
+) -> None:
+    """Store every answer as it comes: the run's files, or its error."""
     done = len(outcome.skipped)
-    if progress is not None:
-        progress(done, len(jobs), "")
-    workers = min(workers or os.cpu_count() or 1, len(todo))
-    backend = make_backend(executor, workers, scheduler) if todo else None
-    try:
-        if backend is not None:
-            for job, answer in backend.results(todo):
-                run_dir = runs_dir / job["key"]
-                if "error" in answer:
-                    _record_error(run_dir, answer)
-                    outcome.failed[job["key"]] = answer["error"]
-                else:
-                    _store_run(run_dir, answer["files"])
-                outcome.ran.append(job["key"])
-                done += 1
-                refresh()
-                if progress is not None:
-                    progress(done, len(jobs), labels[job["key"]])
-    except KeyboardInterrupt:
-        outcome.cancelled = True
-        cut = [job["key"] for job in backend.in_flight] if backend is not None else []
-        if backend is not None:
-            backend.close()
-        backend = None
-        for key in cut:
-            if read_summary(runs_dir / key) is None:
-                _record_error(
-                    runs_dir / key,
-                    {
-                        "error": "interrupted (Ctrl-C) before this run "
-                        "finished; rerun the sweep to resume",
-                        "traceback": "",
-                    },
-                )
-                status[key] = "interrupted"
-                outcome.interrupted.append(key)
-        started_keys = set(outcome.ran) | set(cut)
-        for job in todo:
-            if job["key"] not in started_keys:
-                status[job["key"]] = "pending"
-    finally:
-        if backend is not None:
-            backend.close()
-        outcome.seconds = time.perf_counter() - started
+    for job, answer in backend.results(todo):
+        run_dir = runs_dir / job["key"]
+        if "error" in answer:
+            _record_error(run_dir, answer)
+            outcome.failed[job["key"]] = answer["error"]
+        else:
+            _store_run(run_dir, answer["files"])
+        outcome.ran.append(job["key"])
+        done += 1
         refresh()
-    return outcome
+        if progress is not None:
+            progress(done, total, job["label"])
+
+
+def _interrupted(
+    backend,
+    todo: list[dict[str, Any]],
+    runs_dir: Path,
+    outcome: SweepOutcome,
+    status: dict[str, str],
+) -> None:
+    """Ctrl-C: stop the workers; the runs cut short say so, the others stay pending."""
+    outcome.cancelled = True
+    cut = [job["key"] for job in backend.in_flight] if backend is not None else []
+    if backend is not None:
+        backend.close()
+    for key in cut:
+        if read_summary(runs_dir / key) is None:
+            _record_error(
+                runs_dir / key,
+                {
+                    "error": "interrupted (Ctrl-C) before this run finished; rerun the sweep "
+                    "to resume",
+                    "traceback": "",
+                },
+            )
+            status[key] = "interrupted"
+            outcome.interrupted.append(key)
+    started_keys = set(outcome.ran) | set(cut)
+    for job in todo:
+        if job["key"] not in started_keys:
+            status[job["key"]] = "pending"
 
 
 def _store_run(run_dir: Path, files: dict[str, bytes]) -> None:
