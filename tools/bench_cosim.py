@@ -1,7 +1,8 @@
 """Benchmark: what the whsumo controller costs on top of SUMO, and how fast a run goes.
 
-For the paper scenario (1008 robots, frequency 5, level 1) and the same warehouse scaled to
-4032 robots on the 4x floor (as in bench_planner.py), in one process:
+For the paper warehouse (1008 robots, frequency 5, level 1) and the same warehouse scaled with
+the fleet (floor area, station blocks and task frequency proportional), each size in a fresh
+process:
 
 1. co-simulation: `--steps` control steps of the SUMO engine (plan, command, SUMO, observe),
    wall time measured, every command SUMO received recorded;
@@ -9,16 +10,20 @@ For the paper scenario (1008 robots, frequency 5, level 1) and the same warehous
    nothing else (no planning, no state reads): SUMO alone moving the same fleet along the same
    routes and authorities. The final positions are compared, so the replay is the same motion.
 
-Printed: both wall times, their ratio (controller overhead = co-simulation / SUMO alone), the
-real-time factor (simulated seconds per wall second) of the co-simulation, and where the
-co-simulation's time went (planning, SUMO stepping, state reads, commands).
+Printed per size: both wall times, their ratio (controller overhead = co-simulation / SUMO
+alone), the real-time factor (simulated seconds per wall second), the per-step split (planning
+= the controller's plan and update, commands = turning plans into SUMO commands, reads = bulk
+state reads and observation, SUMO = stepping), peak memory; then the cost exponent b of the
+controller's time per step (planning + commands + reads) ~ robots**b, fitted over the sizes.
 
-    python tools/bench_cosim.py [--steps 600] [--sizes 1008,4032] [--step-length 0.25]
+    python tools/bench_cosim.py [--steps 600] [--sizes 1008,2016,4032,10080] [--step-length 0.25]
+                                [--planner-workers N]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -26,77 +31,56 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tools"))
-
-from bench_planner import scaled  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchhelp import exponent, in_fresh_process, peak_memory_mib, scaled  # noqa: E402
 
 from whsumo.api import simulation  # noqa: E402
 from whsumo.sim import SumoSim  # noqa: E402
 
 
-class _Timed:
-    """Wraps a SumoSim's stepping and bulk reads with a stopwatch each."""
-
-    def __init__(self, sim: SumoSim) -> None:
-        self.sumo_s = self.read_s = 0.0
-        step, read = sim.step, sim.read_states
-
-        def timed_step(*a, **k):
-            t = time.perf_counter()
-            out = step(*a, **k)
-            self.sumo_s += time.perf_counter() - t
-            return out
-
-        def timed_read(*a, **k):
-            t = time.perf_counter()
-            out = read(*a, **k)
-            self.read_s += time.perf_counter() - t
-            return out
-
-        sim.step, sim.read_states = timed_step, timed_read
-
-
-def measure(robots: int, steps: int, step_length: float, workdir: Path) -> dict:
-    scenario = scaled(robots)
-    scenario = scenario.with_overrides(sim={"step_length_s": step_length})
-    out = workdir / f"paper{robots}"
-    with simulation(scenario, "sumo", out_dir=out) as run:
-        sumo = run.world.sim
-        timed = _Timed(sumo)
-        sumo.recording = []
+def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
+    """One size: the co-simulation, then SUMO alone replaying its commands."""
+    scenario = scaled(robots).with_overrides(sim={"step_length_s": step_length})
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
         started = time.perf_counter()
-        cal = 0.0
-        for _ in range(steps):
-            cal += run.step().cal_time
-        cosim_wall = time.perf_counter() - started
-        recording = sumo.recording
-        final = sumo.read_states()
-        safety = run.world.safety()
-        finished = run.controller.board.finished
-        moving = int(sum(1 for s in run.controller.fleet.state if s.value != "idle"))
-    with SumoSim(out / "sumo") as sim:
-        started = time.perf_counter()
-        sim.replay(recording, steps)
-        replay_wall = time.perf_counter() - started
-        again = sim.read_states()
+        with simulation(scenario, "sumo", out_dir=out, planner_workers=workers) as run:
+            ready = time.perf_counter() - started  # floor, export, SUMO load, world
+            sumo = run.world.sim
+            sumo.recording = []
+            started = time.perf_counter()
+            planning = 0.0
+            for _ in range(steps):
+                planning += run.step().cal_time
+            cosim = time.perf_counter() - started
+            recording, final = sumo.recording, sumo.read_states()
+            timing = dict(run.world.timing)
+            safety = run.world.safety()
+            finished = run.controller.board.finished
+        with SumoSim(out / "sumo") as alone:
+            started = time.perf_counter()
+            alone.replay(recording, steps)
+            replay = time.perf_counter() - started
+            again = alone.read_states()
     same = bool(np.array_equal(final.lane, again.lane) and np.allclose(final.pos, again.pos))
-    simulated = steps * scenario.sim.control_step_s
+    per = 1000.0 / steps
     return {
         "robots": robots,
         "steps": steps,
-        "cosim": cosim_wall,
-        "replay": replay_wall,
-        "ratio": cosim_wall / replay_wall,
-        "rtf": simulated / cosim_wall,
-        "controller": cal,
-        "sumo": timed.sumo_s,
-        "reads": timed.read_s,
-        "commands": len(recording),
+        "ready_s": ready,
+        "cosim_s": cosim,
+        "replay_s": replay,
+        "ratio": cosim / replay,
+        "rtf": steps / cosim,
+        "planning_ms": planning * per,
+        "commands_ms": timing["commands"] * per,
+        "reads_ms": timing["reads"] * per,
+        "sumo_ms": timing["sumo"] * per,
+        "controller_ms": (planning + timing["commands"] + timing["reads"]) * per,
+        "peak_mib": peak_memory_mib(),
         "same": same,
         "finished": finished,
-        "busy": moving,
+        "commands": len(recording),
         **safety,
     }
 
@@ -106,34 +90,55 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--sizes", default="1008,4032")
     parser.add_argument("--step-length", type=float, default=0.25)
+    parser.add_argument("--planner-workers", type=int, default=1)
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a size, in this process
     args = parser.parse_args(argv)
+    if args.one is not None:
+        print(json.dumps(measure(args.one, args.steps, args.step_length, args.planner_workers)))
+        return 0
+    sizes = [int(s) for s in args.sizes.split(",")]
     print(
         f"SUMO engine, frequency 5 per 1008 robots, level 1, {args.steps} control steps of "
-        f"1 s, SUMO step {args.step_length:g} s"
+        f"1 s, SUMO step {args.step_length:g} s, {args.planner_workers} planning process(es)"
     )
     print(
-        f"{'robots':>7} {'co-sim s':>9} {'SUMO alone s':>13} {'ratio':>6} {'RTF':>6} "
-        f"{'ctrl s':>7} {'SUMO s':>7} {'reads s':>8} {'cmds s':>7} {'commands':>9} {'same':>5} "
-        f"{'done':>5} {'busy':>5} {'coll':>5}"
+        f"{'robots':>7} {'co-sim s':>9} {'alone s':>8} {'ratio':>6} {'RTF':>6} "
+        f"{'plan ms':>8} {'cmds ms':>8} {'reads ms':>9} {'SUMO ms':>8} {'ctrl ms':>8} "
+        f"{'peak MiB':>9} {'ready s':>8} {'same':>5} {'done':>6} {'coll':>5}"
     )
-    with tempfile.TemporaryDirectory() as tmp:
-        for robots in (int(s) for s in args.sizes.split(",")):
-            r = measure(robots, args.steps, args.step_length, Path(tmp))
-            print(
-                f"{r['robots']:>7} {r['cosim']:>9.1f} {r['replay']:>13.1f} "
-                f"{r['ratio']:>6.2f} {r['rtf']:>6.1f} {r['controller']:>7.1f} "
-                f"{r['sumo']:>7.1f} {r['reads']:>8.1f} "
-                f"{r['cosim'] - r['controller'] - r['sumo'] - r['reads']:>7.1f} "
-                f"{r['commands']:>9} "
-                f"{'yes' if r['same'] else 'NO':>5} {r['finished']:>5} {r['busy']:>5} "
-                f"{r['collisions']:>5}",
-                flush=True,
-            )
+    rows = []
+    extra = [
+        "--steps",
+        str(args.steps),
+        "--step-length",
+        str(args.step_length),
+        "--planner-workers",
+        str(args.planner_workers),
+    ]
+    for robots in sizes:
+        r = in_fresh_process(Path(__file__), robots, extra)
+        rows.append(r)
+        print(
+            f"{r['robots']:>7} {r['cosim_s']:>9.1f} {r['replay_s']:>8.1f} {r['ratio']:>6.2f} "
+            f"{r['rtf']:>6.1f} {r['planning_ms']:>8.1f} {r['commands_ms']:>8.1f} "
+            f"{r['reads_ms']:>9.1f} {r['sumo_ms']:>8.1f} {r['controller_ms']:>8.1f} "
+            f"{r['peak_mib']:>9.0f} {r['ready_s']:>8.1f} {'yes' if r['same'] else 'NO':>5} "
+            f"{r['finished']:>6} {r['collisions']:>5}",
+            flush=True,
+        )
     print(
-        "ratio = co-simulation wall / SUMO-alone replay wall (controller overhead); "
-        "RTF = simulated s / wall s of the co-simulation; ctrl = planning, SUMO = stepping, "
-        "reads = bulk state reads, cmds = turning plans into SUMO commands"
+        "ratio = co-simulation wall / SUMO-alone replay wall; RTF = simulated s / wall s; "
+        "per step: plan = controller (plan + update), cmds = plans -> SUMO commands, reads = "
+        "bulk read + observation, SUMO = stepping; ctrl = plan + cmds + reads; ready = floor, "
+        "export, SUMO load"
     )
+    if len(rows) > 2:
+        b = exponent([r["robots"] for r in rows], [r["controller_ms"] for r in rows])
+        s = exponent([r["robots"] for r in rows], [r["sumo_ms"] for r in rows])
+        print(
+            f"cost exponent (controller ms/step ~ robots^b) over {len(rows)} sizes: b = {b:.2f}"
+            f" (SUMO stepping: {s:.2f})"
+        )
     return 0
 
 

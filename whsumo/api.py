@@ -116,13 +116,17 @@ def simulation(
     faults: FaultInjector | None = None,
     layout: Layout | None = None,
     out_dir: str | Path | None = None,
+    planner_workers: int = 1,
 ) -> Iterator[Simulation]:
     """A run ready to step: the loop over one controller and one world (see `run`), with a
     `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
     closed on every way out of it. `faults` replaces the fault models the scenario's
     `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
-    when the caller has built and validated it already."""
+    when the caller has built and validated it already; `planner_workers` processes plan the
+    sectors of a step side by side (the same plans, sooner where there are cores)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    if planner_workers < 1:
+        raise InputError("--planner-workers", "", f"must be at least 1, got {planner_workers}")
     if layout is None:
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
@@ -148,7 +152,9 @@ def simulation(
                 router=router,
                 coordinator=coordinator,
                 reanchor_plans=engine == "sumo",
+                planner_workers=planner_workers,
             )
+        stack.callback(brain.close)
         recorder = RunRecorder(len(layout.sectors))
         loop = Loop(brain, world, [recorder, *observers], max_steps=scenario.sim.max_steps)
         yield Simulation(loop, layout, recorder)
@@ -168,6 +174,7 @@ def run(
     progress: Progress | None = None,
     out_dir: str | Path | None = None,
     trajectory: bool = True,
+    planner_workers: int = 1,
 ) -> RunResult:
     """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
 
@@ -179,6 +186,8 @@ def run(
     `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
     gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
     SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
+    `planner_workers` > 1 plans the sectors of each step in that many processes (the same
+    decisions).
     """
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
@@ -199,16 +208,19 @@ def run(
         result = _run_in(
             scenario,
             layout,
-            engine,
-            controller,
-            allocator,
-            router,
-            coordinator,
-            gui,
-            sumo_output,
             progress,
             work,
             trajectory and work is not None,
+            dict(
+                engine=engine,
+                controller=controller,
+                allocator=allocator,
+                router=router,
+                coordinator=coordinator,
+                gui=gui,
+                sumo_output=sumo_output,
+                planner_workers=planner_workers,
+            ),
         )
         if work is not None:
             replace_dir(work, target)
@@ -222,34 +234,19 @@ def run(
 def _run_in(
     scenario: Scenario,
     layout: Layout,
-    engine: str,
-    controller: str,
-    allocator: Allocator | None,
-    router: Router | None,
-    coordinator: Coordinator | None,
-    gui: bool,
-    sumo_output: bool,
     progress: Progress | None,
     out_dir: Path | None,
     trajectory: bool,
+    choices: dict[str, Any],
 ) -> RunResult:
-    """`run`, into the folder `out_dir` (or none)."""
+    """`run`, into the folder `out_dir` (or none); `choices` are `simulation`'s options."""
+    engine, controller = choices["engine"], choices["controller"]
     observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
         observers.append(TrajectoryObserver(layout, scenario.fleet.robots, robot_m))
     with simulation(
-        scenario,
-        engine,
-        controller=controller,
-        allocator=allocator,
-        router=router,
-        coordinator=coordinator,
-        gui=gui,
-        sumo_output=sumo_output,
-        observers=tuple(observers),
-        layout=layout,
-        out_dir=out_dir,
+        scenario, observers=tuple(observers), layout=layout, out_dir=out_dir, **choices
     ) as sim:
         log = None
         if engine == "sumo" and out_dir is not None:  # kept for `whsumo replay`

@@ -263,3 +263,12 @@ def test_a_robot_that_waited_longer_than_unjam_steps_is_planned_first():
         by_sector, _ = sector_agents(parts, step, frozenset(), frozenset(), True)
         agents = {a.id: a for agents in by_sector.values() for a in agents}
         assert agents[old].priority[0] != 2
+
+
+def test_sectors_planned_in_parallel_processes_decide_exactly_the_same():
+    scenario = small(robots=10, tasks=20, level=2, seed=5)
+    one = run(scenario, engine="discrete")
+    two = run(scenario, engine="discrete", planner_workers=2)
+    assert one.tasks == two.tasks
+    strip = [{k: v for k, v in vars(s).items() if k != "cal_time"} for s in one.steps]
+    assert strip == [{k: v for k, v in vars(s).items() if k != "cal_time"} for s in two.steps]

@@ -63,6 +63,14 @@ def add_parser(sub) -> None:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
+        "--planner-workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="plan the sectors of each step in N processes (the same decisions; faster where "
+        "cores are free)",
+    )
+    parser.add_argument(
         "--no-trajectory",
         action="store_true",
         help="do not keep trajectory.npz (every robot at every step: what whsumo view plays)",
@@ -104,6 +112,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             progress=progress,
             out_dir=out,
             trajectory=not args.no_trajectory,
+            planner_workers=args.planner_workers,
         )
     finally:
         close()

@@ -36,6 +36,7 @@ Collisions, teleports and emergency brakes are SUMO's own counts, each event onc
 
 from __future__ import annotations
 
+import time
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 
@@ -95,6 +96,8 @@ class SumoWorld:
         self.shared_cells = 0  # observations of two fronts in one cell that could not be split
         self._behind: set[int] = set()  # rear robots of such pairs on a lane
         self.steps_done = 0
+        # seconds spent, over the run, turning plans into commands, stepping SUMO, reading it
+        self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
         self._delayed = np.zeros(len(start_cells), dtype=bool)
         self._link_step = 0  # the step whose link faults have been drawn
         self._link_events: list[FaultEvent] = []
@@ -139,6 +142,8 @@ class SumoWorld:
         step = self.steps_done + 1
         connected = self.faults.connected
         delayed, delay_events = self.faults.delays(step)
+        timing, clock = self.timing, time.perf_counter
+        started = clock()
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
         if commands.plans:
@@ -147,11 +152,16 @@ class SumoWorld:
             )
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
+        stepped = clock()
         events = self.sim.step()
+        read = clock()
         self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
         self._release_passages(states)
         self.pos = self._observe(states)
+        timing["commands"] += stepped - started
+        timing["sumo"] += read - stepped
+        timing["reads"] += clock() - read  # the bulk read and the observation made of it
         self.steps_done = step
         self._delayed = delayed
         return Observation(

@@ -57,5 +57,8 @@ class SumoRoutingController(TaskLevelReadout):
             }
         )
 
+    def close(self) -> None:
+        return None
+
     def update(self, outcome: Observation) -> StepStatus:
         return self.task_level.update(outcome)

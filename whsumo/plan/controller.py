@@ -48,6 +48,7 @@ class HierarchicalController(TaskLevelReadout):
         router: Router | None = None,
         coordinator: Coordinator | None = None,
         reanchor_plans: bool = False,
+        planner_workers: int = 1,
     ) -> None:
         planner = scenario.planner
         self.floor = floor = FloorIndex(layout)
@@ -69,7 +70,7 @@ class HierarchicalController(TaskLevelReadout):
         )
         if coordinator is None:
             coordinator = (
-                RollingCoordinator(planner.horizon, reanchor_plans)
+                RollingCoordinator(planner.horizon, reanchor_plans, planner_workers)
                 if planner.rolling
                 else PlanOnceCoordinator(planner.horizon)
             )
@@ -103,6 +104,12 @@ class HierarchicalController(TaskLevelReadout):
     def update(self, outcome: Observation) -> StepStatus:
         """Take in the world after the step: entryways passed, arrivals, services."""
         return self.task_level.update(outcome, release=self.entryways.release)
+
+    def close(self) -> None:
+        """Let go of what the parts hold (the sector planning processes, if any)."""
+        close = getattr(self.coordinator, "close", None)
+        if close is not None:
+            close()
 
     def _set_goal(self, robot: int, goal: int) -> None:
         self.fleet.goal[robot] = goal

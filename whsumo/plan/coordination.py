@@ -20,10 +20,11 @@ from typing import Protocol
 
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
-from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
+from whsumo.plan.motion import Agent, Reservations
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, Fleet
 from whsumo.plan.routing import SectorRouting
+from whsumo.plan.sector_pool import SectorPool, plan_jobs
 
 NO_GOAL = -1
 
@@ -177,13 +178,23 @@ class RollingCoordinator:
     fast; on the lock-step floor robots are where their plans put them or have not moved.
     """
 
-    def __init__(self, horizon: int, reanchor_plans: bool = False) -> None:
+    def __init__(self, horizon: int, reanchor_plans: bool = False, workers: int = 1) -> None:
         self.horizon = horizon
         self.reanchor_plans = reanchor_plans
+        self.workers = workers
         self.parts: ControllerParts | None = None
+        self.pool: SectorPool | None = None
 
     def attach(self, parts: ControllerParts) -> None:
         self.parts = parts
+        if self.workers > 1:
+            self.pool = SectorPool(parts.floor, self.workers)
+
+    def close(self) -> None:
+        """Stop the planning processes, if any."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
 
     def prepare(self, step: int) -> None:
         self.parts.routing.unjam(step)
@@ -201,25 +212,23 @@ class RollingCoordinator:
     def plan(
         self, step: int, closed: frozenset[int], blocked_behind: frozenset[int]
     ) -> dict[int, list[int]]:
-        parts = self.parts
-        floor, fleet = parts.floor, parts.fleet
+        """Every sector's robots, sector by sector (in parallel with `workers` > 1)."""
+        fleet = self.parts.fleet
         by_sector, leaving = sector_agents(
-            parts, step, closed, blocked_behind, with_local_goals=True
+            self.parts, step, closed, blocked_behind, with_local_goals=True
         )
-        plans: dict[int, list[int]] = {}
-        for sector in sorted(by_sector):
-            agents = by_sector[sector]
-            reservations = sector_reservations(fleet, leaving.get(sector, ()))
-            world = SectorWorld(
-                floor.succ, floor.road_cells[sector].__contains__, floor.junction_cells, closed
+        jobs = [
+            (
+                sector,
+                by_sector[sector],
+                [(r, fleet.pos[r]) for r in leaving.get(sector, ())],
+                {a.id: self._previous_plan(a.id, a.start) for a in by_sector[sector]},
             )
-            previous = {a.id: self._previous_plan(a.id, a.start) for a in agents}
-            plans.update(
-                plan_sector(
-                    world, agents, floor.dist, reservations, self.horizon, previous=previous
-                )
-            )
-        return plans
+            for sector in sorted(by_sector)
+        ]
+        if self.pool is not None:
+            return self.pool.plan(jobs, closed, self.horizon)
+        return plan_jobs(self.parts.floor, jobs, closed, self.horizon)
 
     def _previous_plan(self, robot: int, start: int) -> list[int]:
         """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot

@@ -68,10 +68,16 @@ class FloorIndex:
     def dist(self, goal: int) -> dict[int, int]:
         """Moves to `goal` from every road cell of its sector (reverse BFS, cached)."""
         table = self._dist_cache.get(goal)
-        if table is not None:
-            return table
-        sector = self.sector_of[goal]
-        pred, sector_of, is_bay = self.pred, self.sector_of, self.is_bay
+        if table is None:
+            table = self.distances(goal, self.pred, self.sector_of, self.is_bay)
+            self._dist_cache[goal] = table
+        return table
+
+    @staticmethod
+    def distances(goal: int, pred, sector_of, is_bay) -> dict[int, int]:
+        """Moves to `goal` from every road cell of its sector: a reverse breadth-first search
+        over `pred` that stays in the goal's sector and never passes a bay."""
+        sector = sector_of[goal]
         table = {goal: 0}
         frontier = [goal]
         d = 0
@@ -84,5 +90,4 @@ class FloorIndex:
                         table[p] = d
                         nxt.append(p)
             frontier = nxt
-        self._dist_cache[goal] = table
         return table

@@ -1,0 +1,57 @@
+"""What the benchmarks share: the paper's warehouse scaled to a fleet size, one fresh process per
+size (so each size's peak memory is its own), and the cost exponent fitted over the sizes."""
+
+from __future__ import annotations
+
+import json
+import math
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_ROBOTS = 1008
+
+
+def scaled(robots: int):
+    """The paper scenario scaled to `robots` (floor area, station blocks, fleet and task
+    frequency proportional: the load per robot stays the paper's)."""
+    from whsumo.config import load_scenario
+
+    base = load_scenario(ROOT / "scenarios" / "paper.toml")
+    factor = robots / PAPER_ROBOTS
+    side = math.sqrt(factor)
+    layout = base.layout
+    blocks = {
+        kind: {"blocks": max(1, math.ceil(getattr(layout, kind).blocks * factor))}
+        for kind in ("robot", "task", "working")
+    }
+    return base.with_overrides(
+        layout={"floor_m": [layout.floor_m[0] * side, layout.floor_m[1] * side], **blocks},
+        fleet={"robots": robots, "start": "spread"},
+        tasks={"count": 10**6, "frequency": base.tasks.frequency * factor},
+        uncertainty={"level": 1},
+    )
+
+
+def peak_memory_mib() -> float:
+    """This process's peak resident memory (MiB; Linux reports ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def in_fresh_process(tool: Path, size: int, args: list[str]) -> dict:
+    """Run `tool --one SIZE args` in a new interpreter and return the JSON line it prints."""
+    done = subprocess.run(
+        [sys.executable, str(tool), "--one", str(size), *args], capture_output=True, text=True
+    )
+    if done.returncode != 0:
+        raise SystemExit(f"{tool.name} at {size} robots failed:\n{done.stderr[-3000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def exponent(sizes: list[int], values: list[float]) -> float:
+    """b of values ~ a * sizes**b, least squares in log-log."""
+    return float(np.polyfit(np.log(sizes), np.log(values), 1)[0])
