@@ -63,7 +63,8 @@ def check_c2(layout: Layout) -> Check:
     if len(stations) < 2:
         return Check("C2", True)
     bays = {s.cell for s in stations}
-    road = layout.graph.subgraph([c for c in layout.graph.nodes if c not in bays])
+    # a graph of its own, not a view: views are slow to walk on a floor of 100,000 cells
+    road = layout.graph.subgraph([c for c in layout.graph.nodes if c not in bays]).copy()
     scc = list(nx.strongly_connected_components(road))
     component = {c: i for i, comp in enumerate(scc) for c in comp}
     condensed = nx.condensation(road, scc)
@@ -156,7 +157,7 @@ def check_entry_to_exit(layout: Layout) -> Check:
     """Sector criterion 3: in each sector every entryway reaches every exit-way, passing no bay."""
     for sector in layout.sectors:
         inside = [c for c in sector.cells if layout.kind[c] != CellKind.BAY]
-        local = layout.graph.subgraph(inside)
+        local = layout.graph.subgraph(inside).copy()
         for entry in sector.entryways:
             if layout.kind[entry] == CellKind.BAY:
                 return Check(

@@ -11,6 +11,7 @@ SUMO's right-of-way, which brakes robots the planner expected to move.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,39 +63,55 @@ class JunctionConflicts:
 
 
 def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
-    """The conflict tables of every junction of `net_file` that has connections."""
-    import sumolib
+    """The conflict tables of every junction of `net_file` that has connections.
 
-    net = sumolib.net.readNet(str(net_file), withInternal=True)
-    out: dict[str, JunctionConflicts] = {}
-    for node in net.getNodes():
-        if node.getType() == "internal":
-            continue
-        links = sorted(
-            (c for c in node.getConnections() if c.getJunctionIndex() >= 0),
-            key=lambda c: c.getJunctionIndex(),
-        )
-        if not links:
-            continue
-        connections = tuple(
-            Connection(
-                c.getJunctionIndex(),
-                c.getFrom().getID(),
-                c.getTo().getID(),
-                c.getViaLaneID(),
-                c.getDirection(),
-                round(net.getLane(c.getViaLaneID()).getLength(), 3) if c.getViaLaneID() else 0.0,
+    Read straight from the net's XML in one pass (a junction's `intLanes` are its internal
+    lanes in link-index order, its `<request>`s the bit strings; `<connection via=...>` names
+    each internal lane's from and to edge): sumolib's per-link lookups are linear in the
+    junction's links and took minutes on a floor of 10,000 robots.
+    """
+    lengths: dict[str, float] = {}
+    junctions: list[tuple[str, list[str], dict[int, tuple[str, str]]]] = []
+    via: dict[str, tuple[str, str, str]] = {}
+    for _, element in ET.iterparse(str(net_file), events=("end",)):
+        tag = element.tag
+        if tag == "lane" and element.get("id", "").startswith(":"):  # an internal lane
+            lengths[element.get("id")] = float(element.get("length"))
+        elif tag == "edge":
+            element.clear()
+        elif tag == "junction":
+            if element.get("type") != "internal":
+                lanes = element.get("intLanes", "").split()
+                requests = {
+                    int(r.get("index")): (r.get("response"), r.get("foes"))
+                    for r in element.iter("request")
+                }
+                junctions.append((element.get("id"), lanes, requests))
+            element.clear()
+        elif tag == "connection" and element.get("via"):
+            via[element.get("via")] = (
+                element.get("from"),
+                element.get("to"),
+                element.get("dir", ""),
             )
-            for c in links
-        )
-        n = len(links)
+    out: dict[str, JunctionConflicts] = {}
+    for junction, lanes, requests in junctions:
+        if not lanes:
+            continue
+        connections = []
+        for index, lane in enumerate(lanes):
+            from_edge, to_edge, direction = via[lane]
+            connections.append(
+                Connection(
+                    index, from_edge, to_edge, lane, direction, round(lengths.get(lane, 0.0), 3)
+                )
+            )
+        n = len(lanes)
         foes = np.zeros((n, n), dtype=bool)
         yields = np.zeros((n, n), dtype=bool)
-        for a in links:
-            i = a.getJunctionIndex()
-            for b in links:
-                j = b.getJunctionIndex()
-                foes[i, j] = node.areFoes(i, j)
-                yields[i, j] = node.forbids(b, a)
-        out[node.getID()] = JunctionConflicts(node.getID(), connections, foes, yields)
+        for i, (response, foe_bits) in requests.items():
+            # the rightmost character is link 0
+            foes[i] = [bit == "1" for bit in reversed(foe_bits)]
+            yields[i] = [bit == "1" for bit in reversed(response)]
+        out[junction] = JunctionConflicts(junction, tuple(connections), foes, yields)
     return out
