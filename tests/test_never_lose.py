@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import TINY_TOML
 from rich.console import Console
 from tomlhelp import write_scenario
 
@@ -31,26 +32,7 @@ from whsumo.engine.loop import Loop
 from whsumo.net.sumocfg import sumo_seed
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = """\
-name = "tiny"
-seed = 3
-[layout]
-floor_m = [30.0, 18.0]
-face_cells = 6
-[layout.robot]
-blocks = 2
-block_size = 6
-[layout.task]
-blocks = 6
-block_size = 6
-[layout.working]
-blocks = 2
-block_size = 4
-[fleet]
-robots = 8
-[tasks]
-count = 15
-"""
+TINY = TINY_TOML
 
 
 def tree(folder: Path) -> dict[str, str]:
@@ -281,6 +263,24 @@ def test_a_killed_rerun_leaves_the_previous_result_as_it_was(workdir, how):
         assert not [p for p in workdir.iterdir() if p.name.startswith(".done.")]
 
 
+# a sweep of 8 tiny runs on 2 workers (long enough to be killed half-way)
+SWEEP = (
+    "sweep",
+    "tiny.toml",
+    "--experiments",
+    "A",
+    "--frequencies",
+    "0.5,1,1.5,2",
+    "--trials",
+    "2",
+    "--workers",
+    "2",
+    "--quiet",
+    "--out",
+    "sw",
+)
+
+
 def _descendants(pid: int) -> set[int]:
     """Every process below `pid` (from /proc)."""
     children: dict[int, list[int]] = {}
@@ -310,24 +310,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "whsumo.cli",
-            "sweep",
-            "tiny.toml",
-            "--experiments",
-            "A",
-            "--frequencies",
-            "0.5,1,1.5,2",
-            "--trials",
-            "2",
-            "--workers",
-            "2",
-            "--quiet",
-            "--out",
-            "sw",
-        ],
+        [sys.executable, "-m", "whsumo.cli", *SWEEP],
         cwd=workdir,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -354,22 +337,7 @@ def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     assert not left, "worker or resource-tracker processes outlived their sweep"
     assert all(p.read_bytes() == data for p, data in kept.items())
     # the interrupted sweep resumes: every run finished, none run twice
-    done = whsumo(
-        "sweep",
-        "tiny.toml",
-        "--experiments",
-        "A",
-        "--frequencies",
-        "0.5,1,1.5,2",
-        "--trials",
-        "2",
-        "--workers",
-        "2",
-        "--quiet",
-        "--out",
-        "sw",
-        cwd=workdir,
-    )
+    done = whsumo(*SWEEP, cwd=workdir)
     assert done.returncode == 0, done.stderr
     skipped = int(re.search(r"(\d+) skipped", done.stdout).group(1))
     assert len(kept) <= skipped < 8
