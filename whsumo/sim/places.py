@@ -9,6 +9,7 @@ its 0.8-cell body stands inside the cell). Pure Python: no libsumo here.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,6 +102,8 @@ def junction_of_internal_lane(lane: str) -> str:
     return lane[1:].rsplit("_", 2)[0]
 
 
+@functools.cache
 def edge_of_lane(lane: str) -> str:
-    """The edge id of a lane id ("e12_0" -> "e12")."""
+    """The edge id of a lane id ("e12_0" -> "e12"); cached (asked ~10 times per robot and
+    step when commands are built, and a floor has a bounded set of lanes)."""
     return lane.rsplit("_", 1)[0]
