@@ -41,12 +41,15 @@ from whsumo.sim import SumoSim  # noqa: E402
 def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
     """One size: the co-simulation, then SUMO alone replaying its commands."""
     scenario = scaled(robots).with_overrides(sim={"step_length_s": step_length})
+    # (a whsumo from before the world timed itself, or had planning processes, still measures)
+    extra = {"planner_workers": workers} if workers > 1 else {}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         started = time.perf_counter()
-        with simulation(scenario, "sumo", out_dir=out, planner_workers=workers) as run:
+        with simulation(scenario, "sumo", out_dir=out, **extra) as run:
             ready = time.perf_counter() - started  # floor, export, SUMO load, world
             sumo = run.world.sim
+            timed = None if hasattr(run.world, "timing") else _Timed(sumo)
             sumo.recording = []
             started = time.perf_counter()
             planning = 0.0
@@ -54,7 +57,7 @@ def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
                 planning += run.step().cal_time
             cosim = time.perf_counter() - started
             recording, final = sumo.recording, sumo.read_states()
-            timing = dict(run.world.timing)
+            timing = dict(run.world.timing) if timed is None else timed.split(cosim, planning)
             safety = run.world.safety()
             finished = run.controller.board.finished
         with SumoSim(out / "sumo") as alone:
@@ -83,6 +86,36 @@ def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
         "commands": len(recording),
         **safety,
     }
+
+
+class _Timed:
+    """A stopwatch around a SumoSim's stepping and bulk reads (for a whsumo whose SUMO world
+    does not time itself); commands are what is left of the world's time."""
+
+    def __init__(self, sim: SumoSim) -> None:
+        self.sumo = self.reads = 0.0
+        step, read = sim.step, sim.read_states
+
+        def timed_step(*a, **k):
+            t = time.perf_counter()
+            out = step(*a, **k)
+            self.sumo += time.perf_counter() - t
+            return out
+
+        def timed_read(*a, **k):
+            t = time.perf_counter()
+            out = read(*a, **k)
+            self.reads += time.perf_counter() - t
+            return out
+
+        sim.step, sim.read_states = timed_step, timed_read
+
+    def split(self, cosim: float, planning: float) -> dict[str, float]:
+        return {
+            "sumo": self.sumo,
+            "reads": self.reads,
+            "commands": cosim - planning - self.sumo - self.reads,
+        }
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -34,7 +34,8 @@ def measure(robots: int, steps: int, warmup: int, workers: int) -> dict:
     scenario = scaled(robots)
     times, moving = [], []
     started = time.perf_counter()
-    with simulation(scenario, "discrete", planner_workers=workers) as sim:
+    extra = {"planner_workers": workers} if workers > 1 else {}
+    with simulation(scenario, "discrete", **extra) as sim:
         ready = time.perf_counter() - started
         started = time.perf_counter()
         for i in range(steps):
