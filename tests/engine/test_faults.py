@@ -135,3 +135,48 @@ def test_bad_fault_model_keys_are_named(table, key):
     with pytest.raises(InputError) as caught:
         parse_scenario({"name": "x", "uncertainty": table}, source="f.toml")
     assert caught.value.key == key and caught.value.source == "f.toml"
+
+
+def test_a_runs_fault_events_are_recorded_in_faults_csv(tmp_path):
+    import csv
+
+    from whsumo.api import run
+
+    scenario = parse_scenario(
+        {
+            "name": "f",
+            "seed": 4,
+            "layout": {
+                "floor_m": [30.0, 18.0],
+                "face_cells": 6,
+                "robot": {"blocks": 2, "block_size": 6},
+                "task": {"blocks": 6, "block_size": 6},
+                "working": {"blocks": 2, "block_size": 4},
+            },
+            "fleet": {"robots": 8},
+            "tasks": {"count": 10, "frequency": 0.5},
+            "uncertainty": {"level": 3},
+        }
+    )
+    run(scenario, engine="discrete", out_dir=tmp_path / "r")
+    with (tmp_path / "r" / "faults.csv").open() as handle:
+        events = list(csv.DictReader(handle))
+    with (tmp_path / "r" / "steps.csv").open() as handle:
+        steps = list(csv.DictReader(handle))
+    lost = [e for e in events if e["event"] == LINK_LOST]
+    back = [e for e in events if e["event"] == LINK_BACK]
+    delays = [e for e in events if e["event"] == DELAY]
+    # the paper's model: one link lost before a step, unless every robot is offline already
+    per_step = [int(e["step"]) for e in lost]
+    assert len(per_step) == len(set(per_step)) and len(lost) > 0.9 * len(steps)
+    assert 0 < len(back) <= len(lost) and delays
+    # replaying the link events gives every step's offline count in steps.csv
+    offline: dict[int, bool] = {}
+    by_step: dict[int, list[dict]] = {}
+    for e in events:
+        by_step.setdefault(int(e["step"]), []).append(e)
+    for row in steps:
+        for e in by_step.get(int(row["step"]), []):
+            if e["event"] in (LINK_LOST, LINK_BACK):
+                offline[int(e["robot"])] = e["event"] == LINK_LOST
+        assert sum(offline.values()) == int(row["lost"]), row["step"]
