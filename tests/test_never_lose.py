@@ -25,6 +25,7 @@ from rich.console import Console
 from tomlhelp import write_scenario
 
 from whsumo.api import run
+from whsumo.atomic import work_dir
 from whsumo.cli import main
 from whsumo.cli.run import progress_bar
 from whsumo.config import load_scenario, parse_scenario, to_dict
@@ -141,6 +142,7 @@ BAD_INPUT = {
     "replay-a-discrete-run": (["replay", "done"], "only SUMO runs"),
     "replay-speed-without-gui": (["replay", "done", "--speed", "2"], "discrete"),
     "view-nothing": (["view", "mine"], "no trajectory.npz"),
+    "no-tasks": (["run", "tiny.toml", "--engine", "discrete", "--tasks", "0"], "tasks.count"),
 }
 
 
@@ -206,6 +208,21 @@ def test_a_rerun_replaces_a_run_only_when_it_is_complete(workdir):
     after = json.loads((workdir / "done" / "summary.json").read_text())
     assert (before["seed"], after["seed"]) == (3, 9)
     assert not [p for p in workdir.iterdir() if p.name.startswith(".done.")]  # no leftovers
+
+
+def test_a_result_left_aside_by_a_process_killed_mid_swap_is_put_back(tmp_path):
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    old = tmp_path / f".done.{int(dead.stdout)}-0badf00d.old"  # the first rename happened
+    old.mkdir()
+    (old / "summary.json").write_text('{"steps": 7}')
+    work = work_dir(tmp_path / "done")
+    assert (tmp_path / "done" / "summary.json").read_text() == '{"steps": 7}'
+    assert not old.exists() and work.is_dir() and work.parent == tmp_path
 
 
 def _start_sumo_run(workdir: Path, out: str) -> subprocess.Popen:

@@ -67,6 +67,49 @@ def test_a_replay_that_ends_elsewhere_says_so(lab_run, tmp_path, capsys):
     assert "1 of 7 robots ended ELSEWHERE" in capsys.readouterr().out
 
 
+def _one_error_line(capsys) -> str:
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("whsumo: error: "), lines
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "damage, says",
+    [
+        (
+            lambda d: (d / "sumo" / "replay.json").write_text('{"steps": 3'),
+            "replay.json: is damaged",
+        ),
+        (lambda d: (d / "sumo" / "commands.jsonl.gz").write_bytes(b"not gzip"), "cannot be read"),
+    ],
+    ids=["replay-check", "command-log"],
+)
+def test_a_damaged_replay_input_is_bad_input_naming_the_file(
+    lab_run, tmp_path, capsys, damage, says
+):
+    copy = tmp_path / "lab"
+    shutil.copytree(lab_run, copy)
+    damage(copy)
+    assert main(["replay", str(copy)]) == 2
+    assert says in _one_error_line(capsys)
+
+
+def test_replay_from_the_step_after_the_last_is_refused(lab_run, capsys):
+    steps = json.loads((lab_run / "summary.json").read_text())["steps"]
+    assert main(["replay", str(lab_run), "--from", str(steps)]) == 2
+    assert f"0 to {steps - 1}" in _one_error_line(capsys)
+
+
+def test_viewing_a_damaged_trajectory_is_bad_input_and_writes_no_page(lab_run, tmp_path, capsys):
+    copy = tmp_path / "lab"
+    shutil.copytree(lab_run, copy)
+    (copy / "view.html").unlink(missing_ok=True)
+    (copy / "trajectory.npz").write_bytes(b"PK\x03\x04 truncated")
+    assert main(["view", str(copy)]) == 2
+    assert "trajectory.npz: cannot be read" in _one_error_line(capsys)
+    assert not (copy / "view.html").exists()
+
+
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run not installed")
 def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(lab_run, tmp_path):
     data = load_trajectory(lab_run / "trajectory.npz")

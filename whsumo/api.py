@@ -62,6 +62,7 @@ UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
 CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
+RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"
 
 Progress = Callable[[int, dict[str, Any]], None]
 
@@ -194,11 +195,7 @@ def run(
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
-        check_target(
-            target,
-            _is_our_run,
-            "a whsumo run (or holds a sumo/ folder that is not a whsumo export)",
-        )
+        check_target(target, _is_our_run, RUN_FOLDER)
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
@@ -223,7 +220,7 @@ def run(
             ),
         )
         if work is not None:
-            replace_dir(work, target)
+            replace_dir(work, target, _is_our_run, RUN_FOLDER)
     except BaseException:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
@@ -354,7 +351,46 @@ def replay(
     `speed` simulated seconds per wall second (as fast as it can when None), and `snapshot`
     saves the view at `from_step` as a PNG.
     """
-    run_dir = Path(run_dir)
+    sumo_dir, log, expected = _replay_inputs(Path(run_dir), gui, from_step, speed, snapshot)
+    steps = expected["steps"]
+    started = time.perf_counter()
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        SumoSim(sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim,
+    ):
+        tick = None if speed is None else sim.control_step_s / speed  # wall s per step
+        next_at: float | None = None
+
+        def watch(step: int) -> None:
+            """Before each step: the snapshot, and from `from_step` on, the pace (sumo-gui
+            draws every step as it comes)."""
+            nonlocal next_at
+            if step == from_step and snapshot is not None:
+                sim.screenshot(snapshot)
+            if tick is not None and step >= from_step:
+                now = time.perf_counter()
+                if next_at is not None and next_at > now:
+                    time.sleep(next_at - now)
+                next_at = max(now, next_at or now) + tick
+
+        try:
+            sim.replay(read_commands(log), steps, watch if gui else None)
+        except (OSError, EOFError, ValueError) as exc:  # gzip, JSON: a damaged command log
+            raise InputError(str(log), "", f"cannot be read: {exc}") from None
+        final = sim.read_states()
+        lanes = [final.lane_id(r) for r in range(len(final.lane))]
+    same = sum(
+        1
+        for r, lane in enumerate(lanes)
+        if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
+    )
+    return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
+
+
+def _replay_inputs(
+    run_dir: Path, gui: bool, from_step: int, speed: float | None, snapshot: str | Path | None
+) -> tuple[Path, Path, dict[str, Any]]:
+    """(the run's SUMO folder, its command log, its replay check), every option checked."""
     sumo_dir = run_dir / SUMO_DIR
     summary_path = run_dir / "summary.json"
     try:
@@ -380,43 +416,28 @@ def replay(
         )
     if speed is not None and speed <= 0:
         raise InputError("--speed", "", f"must be > 0, got {speed}")
-    if (speed is not None or snapshot is not None) and not gui:
-        raise InputError("--speed", "", "--speed and --snapshot are for --gui")
+    for option, value in (("--speed", speed), ("--snapshot", snapshot)):
+        if value is not None and not gui:
+            raise InputError(option, "", "is for watching in sumo-gui (--gui)")
     if gui:
         require_display()
-    expected = json.loads(check.read_text())
-    steps = int(expected["steps"])
-    if not 0 <= from_step <= steps:
-        raise InputError("--from", "", f"must be a step of the run, 0 to {steps}")
-    started = time.perf_counter()
-    with (
-        tempfile.TemporaryDirectory() as tmp,
-        SumoSim(sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim,
-    ):
-        tick = None if speed is None else sim.control_step_s / speed  # wall s per step
-        next_at: float | None = None
+    expected = _replay_check(check)
+    steps = expected["steps"]
+    if not 0 <= from_step < max(steps, 1):
+        raise InputError("--from", "", f"must be a step of the run, 0 to {steps - 1}")
+    return sumo_dir, log, expected
 
-        def watch(step: int) -> None:
-            """Before each step: the snapshot, and from `from_step` on, the pace (sumo-gui
-            draws every step as it comes)."""
-            nonlocal next_at
-            if step == from_step and snapshot is not None:
-                sim.screenshot(snapshot)
-            if tick is not None and step >= from_step:
-                now = time.perf_counter()
-                if next_at is not None and next_at > now:
-                    time.sleep(next_at - now)
-                next_at = max(now, next_at or now) + tick
 
-        sim.replay(read_commands(log), steps, watch if gui else None)
-        final = sim.read_states()
-        lanes = [final.lane_id(r) for r in range(len(final.lane))]
-    same = sum(
-        1
-        for r, lane in enumerate(lanes)
-        if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
-    )
-    return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
+def _replay_check(path: Path) -> dict[str, Any]:
+    """replay.json: the run's steps and every robot's final lane and position."""
+    try:
+        data = json.loads(path.read_text())
+        data["steps"] = int(data["steps"])
+        if len(data["lanes"]) != len(data["pos"]):
+            raise ValueError("lanes and positions differ in length")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(str(path), "", f"is damaged: {exc}") from None
+    return data
 
 
 def _stall_reason(scenario: Scenario) -> str:

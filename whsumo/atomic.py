@@ -8,7 +8,8 @@
   `.<name>.<pid>-<token>.tmp` (`work_dir`) and swapped in by `replace_dir` only when
   everything is written; until then the target is what it was. A process killed half-way
   leaves its sibling behind; the next `work_dir` for the same target removes the siblings of
-  processes that are gone (`remove_stale`).
+  processes that are gone (`remove_stale`), and puts back a previous result a process
+  killed between the two renames of `replace_dir` left as a `.old` sibling.
 - `safe_name`: a scenario name made safe as one path component (no separators, no leading dot).
 """
 
@@ -87,6 +88,7 @@ def work_dir(target: Path) -> Path:
     folders are created as needed. `InputError` when the place cannot be written."""
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
+        _recover(target)
         remove_stale(target.parent, rf"\.{re.escape(target.name)}\.(\d+)-[0-9a-f]+\.(tmp|old)")
         work = sibling(target, "tmp")
         work.mkdir()  # not mkdtemp: the folder gets the user's usual permissions
@@ -98,8 +100,13 @@ def work_dir(target: Path) -> Path:
     return work
 
 
-def replace_dir(work: Path, target: Path) -> None:
-    """Move the finished `work` folder to `target`, replacing an old one only now."""
+def replace_dir(
+    work: Path, target: Path, is_ours: Callable[[Path], bool] | None = None, what: str = ""
+) -> None:
+    """Move the finished `work` folder to `target`, replacing an old one only now (and, with
+    `is_ours`, only when the target is still one of ours: a run can take hours)."""
+    if is_ours is not None:
+        check_target(target, is_ours, what)
     old = None
     try:
         if target.exists():
@@ -107,11 +114,24 @@ def replace_dir(work: Path, target: Path) -> None:
             os.replace(target, old)
         os.replace(work, target)
     except OSError as exc:
-        if old is not None and not target.exists():
-            os.replace(old, target)
+        if old is not None and old.exists() and not target.exists():
+            os.replace(old, target)  # the previous result goes back where it was
         raise InputError(str(target), "", f"cannot write: {exc.strerror or exc}") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _recover(target: Path) -> None:
+    """A process killed between the two renames of `replace_dir` left the previous result as
+    a hidden `.old` sibling and no target: put it back before anything else."""
+    if target.exists():
+        return
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.(\d+)-[0-9a-f]+\.old")
+    for entry in sorted(target.parent.iterdir()):
+        match = pattern.fullmatch(entry.name)
+        if match and entry.is_dir() and not _alive(int(match.group(1))):
+            os.replace(entry, target)
+            return
 
 
 def remove_stale(folder: Path, pattern: str) -> list[Path]:

@@ -678,6 +678,8 @@ def _parse_tasks(t: _Table) -> TasksConfig:
         fixed.append(TaskSpec(publish, pickup, working))
     if fixed:
         count = len(fixed)
+    elif count < 1:
+        raise t.error("count", "must be at least 1: a run without tasks has nothing to do")
     t.done()
     return TasksConfig(count=count, frequency=frequency, fixed=tuple(fixed))
 

@@ -108,7 +108,7 @@ def _contended_entryway():
     """(scenario, a, b): three robots parked in sector a, each sent at step 1 to a task
     station of the neighbouring sector b by the direct sector route: they contend for one
     entryway."""
-    base = small(robots=3, tasks=0, level=0)
+    base = small(robots=3, tasks=1, level=0)
     layout = build_layout(base)
     working = [s.name for s in layout.stations_of_kind("working")[:3]]
     for a in range(len(layout.sectors)):

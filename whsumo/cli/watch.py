@@ -10,6 +10,7 @@ checks every robot ends where the run left it) or in sumo-gui (`--gui`, from `--
 from __future__ import annotations
 
 import argparse
+import zipfile
 from pathlib import Path
 
 from whsumo.api import replay
@@ -67,7 +68,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not directory.is_dir():
         raise InputError(str(directory), "", "no such folder")
     if (directory / TRAJECTORY_FILE).is_file():
-        page = write_viewer(directory)
+        page = _view(directory)
         print(f"view: {page} (open it in a browser; it needs no network and no server)")
         return 0
     runs = sorted(p.parent for p in (directory / "runs").glob(f"*/{TRAJECTORY_FILE}"))
@@ -79,12 +80,20 @@ def _cmd_view(args: argparse.Namespace) -> int:
             "--no-trajectory, or a sweep without --keep trajectories",
         )
     for run_dir in runs:
-        write_viewer(run_dir)
+        _view(run_dir)
     print(
         f"view: {len(runs)} pages, {runs[0] / 'view.html'} and the rest (whsumo report "
         f"{directory} links them)"
     )
     return 0
+
+
+def _view(run_dir: Path) -> Path:
+    """view.html of one run; a damaged trajectory file is bad input, not a traceback."""
+    try:
+        return write_viewer(run_dir)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(str(run_dir / TRAJECTORY_FILE), "", f"cannot be read: {exc}") from None
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 
 from whsumo.atomic import write_atomic
+from whsumo.config import parse_scenario
 from whsumo.errors import InputError
+from whsumo.layout import build_layout
 
 # The paper's indices plus throughput, in the order the report shows them.
 INDEX_COLUMNS = (
@@ -569,11 +571,11 @@ def _run_report(doc: _Doc, directory: Path) -> str:
 
 def _layout_of(run_dir: Path):
     """The floor of a run, rebuilt from the effective config in its summary.json."""
-    from whsumo.config import parse_scenario
-    from whsumo.layout import build_layout
-
-    summary = _read_json(run_dir / "summary.json")
-    return build_layout(parse_scenario(summary["config"], source=str(run_dir / "summary.json")))
+    path = run_dir / "summary.json"
+    summary = _read_json(path)
+    if not isinstance(summary.get("config"), dict):
+        raise InputError(str(path), "config", "is missing: not a whsumo run's summary")
+    return build_layout(parse_scenario(summary["config"], source=str(path)))
 
 
 def _sector_heat(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:

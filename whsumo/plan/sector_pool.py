@@ -12,8 +12,10 @@ the result is exactly what planning the sectors one after the other gives.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import Future, ProcessPoolExecutor
 
+from whsumo.children import follow_parent
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
 
@@ -69,8 +71,9 @@ def plan_jobs(
     return plans
 
 
-def _init(tables: _Tables) -> None:
+def _init(tables: _Tables, parent: int) -> None:
     global _tables
+    follow_parent(parent)
     _tables = tables
 
 
@@ -90,7 +93,7 @@ class SectorPool:
             max_workers=workers - 1,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(self.tables,),
+            initargs=(self.tables, os.getpid()),
         )
 
     def plan(

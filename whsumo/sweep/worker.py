@@ -14,12 +14,9 @@ only with worker processes; in-process (`--workers 1`) it ends the sweep itself.
 
 from __future__ import annotations
 
-import ctypes
 import os
-import signal
 import socket
 import tempfile
-import threading
 import time
 import traceback
 from pathlib import Path
@@ -27,12 +24,12 @@ from typing import Any
 
 from whsumo.api import run
 from whsumo.atomic import remove_stale
+from whsumo.children import follow_parent
 from whsumo.config import parse_scenario
 from whsumo.metrics.viewer import write_viewer
 
 FAIL_ENV = "WHSUMO_SWEEP_FAIL"
 RUN_TMP_PREFIX = "whsumo-run-"  # + the worker's pid: its private run folders in the temp dir
-PR_SET_PDEATHSIG = 1
 
 
 def execute_run(job: dict[str, Any]) -> dict[str, Any]:
@@ -74,34 +71,10 @@ def error_line(exc: BaseException) -> str:
 
 
 def worker_init(parent: int | None = None) -> None:
-    """Worker-process initializer: Ctrl-C is the sweep process's to handle (it stops the
-    workers), so a worker never dies half-way through writing its answer; and a worker whose
-    sweep process is gone (killed, even with SIGKILL) ends itself at once rather than waiting
-    on a pipe nobody writes to (which also lets multiprocessing's resource tracker end).
-    `parent` is the sweep process's id, passed in: by the time this runs it may be gone."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid() if parent is None else parent
-    armed = _die_with_parent()
-    if os.getppid() != parent:  # the sweep died before this process could ask to follow it
-        os._exit(70)
-    if not armed:
-        threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-
-
-def _die_with_parent() -> bool:
-    """Ask Linux to SIGKILL this process when its parent dies (prctl PR_SET_PDEATHSIG)."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
-
-
-def _watch_parent(parent: int) -> None:
-    """Elsewhere: poll; a process whose parent died is adopted by another one."""
-    while os.getppid() == parent:
-        time.sleep(1.0)
-    os._exit(70)
+    """Worker-process initializer: a helper process of the sweep (see
+    `whsumo.children.follow_parent`: Ctrl-C is the sweep's to handle, and a worker whose sweep
+    process is gone ends at once)."""
+    follow_parent(parent)
 
 
 def _injected_failure(label: str, key: str) -> None:
