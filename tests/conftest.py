@@ -5,28 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-TINY_TOML = """\
-name = "tiny"
-seed = 3
-[layout]
-floor_m = [30.0, 18.0]
-face_cells = 6
-[layout.robot]
-blocks = 2
-block_size = 6
-[layout.task]
-blocks = 6
-block_size = 6
-[layout.working]
-blocks = 2
-block_size = 4
-[fleet]
-robots = 8
-start = "spread"
-[tasks]
-count = 15
-"""
+from tomlhelp import TINY_TOML
 
 
 @pytest.fixture

@@ -37,26 +37,26 @@ GOLDEN = {
         "05b4768a462a2e89",
         "929f2996c1e47a0a",
     ),
-    "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "10ff408157c6332d"),
+    "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "6b2ae9416da24cdb"),
     "lab-L3-sumo": (
         ["lab", "--engine", "sumo", "--level", "3"],
         "a936f8fb75963d89",
-        "33993c836cf93830",
+        "4aa56265177df626",
     ),
     "lab-norolling-sumo": (
         ["lab", "--engine", "sumo", "--no-rolling"],
         "2691ee2f1617ef99",
-        "83d683a019249e17",
+        "c12da6946ba07572",
     ),
     "lab-sumo-controller": (
         ["lab", "--engine", "sumo", "--controller", "sumo"],
         "4ac1e3e9e7455df8",
-        "d039f309c80267bc",
+        "8828b4c45891476a",
     ),
     "paper60-sumo": (
         ["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
         "9b0be0267959ee8b",
-        "7295b7c6d36fa548",
+        "677e73bbbbcc073b",
     ),
 }
 

@@ -20,9 +20,8 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import TINY_TOML
 from rich.console import Console
-from tomlhelp import write_scenario
+from tomlhelp import TINY_TOML, write_scenario
 
 from whsumo.api import run
 from whsumo.atomic import work_dir
@@ -142,6 +141,10 @@ BAD_INPUT = {
     "replay-a-discrete-run": (["replay", "done"], "only SUMO runs"),
     "replay-speed-without-gui": (["replay", "done", "--speed", "2"], "discrete"),
     "view-nothing": (["view", "mine"], "no trajectory.npz"),
+    "sweep-step-length-discrete": (
+        ["sweep", "tiny.toml", "--step-length", "0.5", "--out", "sw"],
+        "needs --engine sumo",
+    ),
     "no-tasks": (["run", "tiny.toml", "--engine", "discrete", "--tasks", "0"], "tasks.count"),
 }
 

@@ -1,4 +1,5 @@
-"""A TOML writer for tests (tomllib only reads): scenario-shaped data to a scenario file."""
+"""A TOML writer for tests (tomllib only reads): scenario-shaped data to a scenario file; and
+the tiny scenario the fixtures use."""
 
 from __future__ import annotations
 
@@ -6,6 +7,29 @@ import json
 import math
 from pathlib import Path
 from typing import Any
+
+# A tiny warehouse (30 m x 18 m, 8 robots, 15 tasks); conftest.py writes it for the fixtures.
+TINY_TOML = """\
+name = "tiny"
+seed = 3
+[layout]
+floor_m = [30.0, 18.0]
+face_cells = 6
+[layout.robot]
+blocks = 2
+block_size = 6
+[layout.task]
+blocks = 6
+block_size = 6
+[layout.working]
+blocks = 2
+block_size = 4
+[fleet]
+robots = 8
+start = "spread"
+[tasks]
+count = 15
+"""
 
 
 def _value(v: Any) -> str:

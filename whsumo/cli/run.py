@@ -246,8 +246,13 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
         f"  controller time    {_ms(summary['ave_cal_time'])} ms/step mean, "
         f"{_ms(summary['p95_cal_time'])} ms p95",
         f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
-        f"deadlocked robots; {summary['safety_stops']} onboard stops (moves the robots' own "
-        "collision avoidance held back)",
+        f"deadlocked robots"
+        + (
+            ""
+            if summary["safety_stops"] is None
+            else f"; {summary['safety_stops']} onboard stops (moves the robots' own "
+            "collision avoidance held back)"
+        ),
     ]
     if "collisions" in summary:
         lines.append(

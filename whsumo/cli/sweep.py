@@ -157,6 +157,8 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError("--workers", "", f"must be at least 1, got {args.workers}")
+    if args.engine == "discrete" and args.step_length is not None:
+        raise InputError("--step-length", "", "is a SUMO step: it needs --engine sumo")
     spec = sweep_spec(args)
     out = Path(args.out or f"sweeps/{Path(spec.scenario).stem}-{spec.engine}-s{root_seed(spec)}")
     if args.dry_run:

@@ -171,7 +171,7 @@ class SumoWorld:
             delayed=delayed,
             blocked_behind=frozenset(self._behind),
             events=tuple(delay_events),
-            safety_stops=events.emergency_stops + events.emergency_brakes,
+            safety_stops=None,  # SUMO's car-following holds robots back without a count
             positions=states.xy,
             headings=states.heading,
         )

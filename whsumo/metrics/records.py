@@ -38,7 +38,7 @@ class StepRecord:
     tasks_in_progress: int
     tasks_finished: int
     moving: int
-    safety_stops: int
+    safety_stops: int | None  # None: the world does not count them (SUMO)
 
 
 def summarise(
@@ -77,7 +77,9 @@ def summarise(
         "tasks_finished": len(finished),
         # tasks delivered per control step of the run (a finished run ends with its last task)
         "throughput": len(finished) / len(steps) if steps else None,
-        "safety_stops": int(sum(s.safety_stops for s in steps)),
+        "safety_stops": None
+        if any(s.safety_stops is None for s in steps)
+        else int(sum(s.safety_stops for s in steps)),
     }
     summary.update(extra)
     return summary

@@ -522,7 +522,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
                 _na(summary.get("emergency_brakes")),
                 summary.get("deadlocks"),
                 summary.get("conflicts"),
-                summary.get("safety_stops"),
+                _na(summary.get("safety_stops")),
                 total - summary.get("tasks_finished", 0),
             ]
         ],
@@ -598,7 +598,7 @@ def _read_steps(path: Path) -> dict[str, np.ndarray]:
         rows = list(csv.DictReader(handle))
     if not rows:
         return {}
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
 
 
 def _group(rows: list[dict], keys: tuple[str, ...]) -> dict[tuple, list[dict]]:

@@ -46,7 +46,10 @@ class Observation:
     """What the controller sees of the fleet (see module doc); arrays indexed by robot id.
 
     `step` is the control step about to be planned (from `World.observe`) or just carried out
-    (from `World.apply`).
+    (from `World.apply`). `safety_stops` counts the moves the robots' own collision avoidance
+    held back this step, None where the world cannot count them (in SUMO that avoidance is its
+    car-following, which reports no such events; its emergency stops and brakes are safety
+    counts of their own).
     """
 
     step: int
@@ -56,7 +59,7 @@ class Observation:
     blocked_behind: frozenset[int] = frozenset()
     authority: Mapping[int, Sequence[int]] = field(default_factory=dict)
     events: tuple[FaultEvent, ...] = ()
-    safety_stops: int = 0
+    safety_stops: int | None = 0
     positions: np.ndarray | None = None  # (n, 2) robot centres, metres
     headings: np.ndarray | None = None  # radians, counter-clockwise from +x
 

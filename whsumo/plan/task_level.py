@@ -47,7 +47,7 @@ class StepStatus:
     tasks_in_progress: int
     tasks_finished: int
     moving: int
-    safety_stops: int
+    safety_stops: int | None
     states: np.ndarray  # per robot: life-cycle state code (whsumo.plan.robots.STATE_CODES)
     tasks: np.ndarray  # per robot: the id of its task, -1 for none
 
