@@ -177,6 +177,23 @@ def test_sweep_json_records_the_spec_and_every_run(tiny, tmp_path):
     assert point["config"]["seed"] == sweep["runs"][0]["seed"]
 
 
+def test_a_folder_is_resumed_only_by_its_own_sweep(tiny, tmp_path, capsys):
+    out = tmp_path / "s"
+    assert _sweep(tiny, out, "--workers", "1", "--seed", "11") == 0
+    before = (out / "results.csv").read_bytes()
+    capsys.readouterr()
+    assert _sweep(tiny, out, "--workers", "1", "--seed", "12") == 2  # another sweep's folder
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sweep.json: root_seed" in err[0] and "other root_seed, seed" in err[0]
+    assert (out / "results.csv").read_bytes() == before  # its results are untouched
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert _sweep(tiny, mine, "--workers", "1") == 2
+    assert "not a whsumo sweep" in capsys.readouterr().err
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
 @pytest.mark.sumo
 def test_a_sweep_in_sumo_records_sumos_safety_counts(tiny, tmp_path):
     # sweep seeds go up to 2**32: SUMO gets its own 31-bit seed derived from each

@@ -5,7 +5,8 @@ sweep.json (the spec and every planned run), runs/<key>/ per run (point.json, th
 with summary.json last, or error.txt) and results.csv, rewritten after every run. A run whose
 summary.json exists is complete and skipped on restart; a failed run is recorded and the others go
 on; on Ctrl-C the workers are stopped, everything finished is kept, and the runs cut short are
-recorded as interrupted.
+recorded as interrupted. A folder is only ever resumed by the same sweep: a user's folder, or a
+sweep of other options (whose results.csv would be overwritten), is refused.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from whsumo.atomic import write_atomic
+from whsumo.atomic import check_target, write_atomic
 from whsumo.errors import InputError
 from whsumo.layout import build_layout, validate_layout
 from whsumo.sweep.executors import make_backend
@@ -78,6 +79,7 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise InputError("--workers", "", f"must be at least 1, got {workers}")
     directory = Path(out_dir)
+    _check_sweep_folder(directory, spec)
     points = plan_runs(spec, directory)
     # The floor is the same at every point: a broken one is bad input, not 130 failed runs.
     scenario = first_scenario(points)
@@ -113,24 +115,48 @@ def run_sweep(
     return outcome
 
 
+def _spec_record(spec: SweepSpec) -> dict[str, Any]:
+    """The spec as sweep.json stores it."""
+    return {
+        "scenario": spec.scenario,
+        "engine": spec.engine,
+        "experiments": list(spec.experiments),
+        "frequencies": list(spec.frequencies),
+        "levels": list(spec.levels),
+        "trials": spec.trials,
+        "seed": spec.seed,
+        "root_seed": root_seed(spec),
+        "baseline": spec.baseline,
+        "options": spec.options,
+    }
+
+
+def _check_sweep_folder(directory: Path, spec: SweepSpec) -> None:
+    """Refuse a non-empty folder that is not a sweep, and a sweep of other options."""
+    marker = directory / "sweep.json"
+    check_target(directory, lambda d: (d / "sweep.json").is_file(), "a whsumo sweep")
+    if not marker.is_file():
+        return
+    try:
+        stored = json.loads(marker.read_text())["spec"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(str(marker), "spec", f"cannot be read: {exc}") from None
+    wanted = json.loads(json.dumps(_spec_record(spec)))
+    changed = sorted(k for k in wanted.keys() | stored.keys() if wanted.get(k) != stored.get(k))
+    if changed:
+        raise InputError(
+            str(marker),
+            changed[0],
+            f"this folder holds a sweep with other {', '.join(changed)} "
+            f"({stored.get(changed[0])!r}, not {wanted.get(changed[0])!r}); resume it with its "
+            "own options or choose another --out",
+        )
+
+
 def _write_sweep_json(directory: Path, spec: SweepSpec, points: list[RunPoint]) -> None:
     _write_json(
         directory / "sweep.json",
-        {
-            "spec": {
-                "scenario": spec.scenario,
-                "engine": spec.engine,
-                "experiments": list(spec.experiments),
-                "frequencies": list(spec.frequencies),
-                "levels": list(spec.levels),
-                "trials": spec.trials,
-                "seed": spec.seed,
-                "root_seed": root_seed(spec),
-                "baseline": spec.baseline,
-                "options": spec.options,
-            },
-            "runs": [p.as_dict() for p in points],
-        },
+        {"spec": _spec_record(spec), "runs": [p.as_dict() for p in points]},
     )
 
 
