@@ -145,7 +145,14 @@ BAD_INPUT = {
         ["sweep", "tiny.toml", "--step-length", "0.5", "--out", "sw"],
         "needs --engine sumo",
     ),
-    "no-tasks": (["run", "tiny.toml", "--engine", "discrete", "--tasks", "0"], "tasks.count"),
+    "no-tasks": (
+        ["run", "tiny.toml", "--engine", "discrete", "--tasks", "0"],
+        "--tasks: tasks.count: must be at least 1",
+    ),
+    "override-named-by-its-flag": (
+        ["run", "tiny.toml", "--engine", "discrete", "--horizon", "0"],
+        "--horizon: planner.horizon",
+    ),
 }
 
 

@@ -301,7 +301,20 @@ def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
                     f"(tasks.fixed, {len(scenario.tasks.fixed)} tasks)",
                 )
     sections = override_sections(options)
-    return scenario.with_overrides(**sections) if sections else scenario
+    if not sections:
+        return scenario
+    try:
+        return scenario.with_overrides(**sections)
+    except InputError as exc:  # name the option the user typed, not the override mechanism
+        raise InputError(_flag_of(exc.key), exc.key, exc.reason) from None
+
+
+def _flag_of(key: str) -> str:
+    """The run option that sets the scenario `key` ("tasks.count" -> "--tasks")."""
+    for option, (section, name) in RUN_OVERRIDES.items():
+        if key == f"{section}.{name}":
+            return "--" + option.replace("_", "-")
+    return "--seed" if key == "seed" else "--override"
 
 
 def config_key(engine: str, config: dict[str, Any]) -> str:

@@ -115,6 +115,22 @@ def test_a_broken_map_is_one_line_exit_2_and_nothing_written(tmp_path, case):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.map"]
 
 
+@pytest.mark.parametrize(
+    "option, value, says",
+    [
+        ("--cell-m", "-1", "--cell-m: layout.cell_m: must be > 0.0"),
+        ("--symbols", "e=table", "--symbols"),
+    ],
+)
+def test_a_bad_import_option_is_named_in_the_error(tmp_path, capsys, option, value, says):
+    (tmp_path / "kiva.map").write_text(KIVA)
+    args = ["import", str(tmp_path / "kiva.map"), "-o", str(tmp_path / "k.toml"), option, value]
+    assert main(args) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], lines
+    assert not (tmp_path / "k.toml").exists()
+
+
 def test_more_robots_than_robot_stations_is_refused(tmp_path, capsys):
     (tmp_path / "kiva.map").write_text(KIVA)
     assert (

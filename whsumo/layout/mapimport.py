@@ -93,6 +93,15 @@ class ImportReport:
         return "\n".join(lines)
 
 
+# layout keys -> the `whsumo import` option that sets them
+IMPORT_FLAGS = {
+    "cell_m": "--cell-m",
+    "lanes_per_cell": "--lanes-per-cell",
+    "robot_stations": "--robot-stations",
+    "symbols": "--symbols",
+}
+
+
 def import_map(
     map_path: str | Path,
     robots: int | None = None,
@@ -133,7 +142,11 @@ def import_map(
         "robot_stations": robot_stations,
         "symbols": dict(symbols or {}),
     }
-    draft = parse_scenario({"name": name, "layout": layout_raw}, source="--symbols")
+    try:
+        draft = parse_scenario({"name": name, "layout": layout_raw}, source="whsumo import")
+    except InputError as exc:  # name the option that set the key
+        flag = IMPORT_FLAGS.get(exc.key.split(".")[1] if "." in exc.key else "", "--symbols")
+        raise InputError(flag, exc.key, exc.reason) from None
     layout = build_map_layout(draft.layout, source=str(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:
