@@ -93,6 +93,18 @@ class LockstepWorld:
         self._link_step = 0  # the step whose link faults have been drawn
         self._link_events: list[FaultEvent] = []
 
+    def _first_move(self, robot: int, plan) -> int:
+        """The cell `plan` moves `robot` to this step: a plan starts where the robot stands and
+        moves along the floor's move graph or waits (anything else is a controller bug)."""
+        here = self.pos[robot]
+        nxt = plan[1] if len(plan) > 1 else plan[0]
+        if plan[0] != here or (nxt != here and not self.layout.graph.has_edge(here, nxt)):
+            raise ValueError(
+                f"robot {robot} at cell {here} got plan {list(plan[:3])}...: a plan must start "
+                "at the robot's cell and its first move follow the move graph"
+            )
+        return nxt
+
     def observe(self) -> Observation:
         step = self.steps_done + 1
         if self._link_step < step:
@@ -129,8 +141,8 @@ class LockstepWorld:
                 if plan is None:
                     nxt = pos[robot]
                 else:
+                    nxt = self._first_move(robot, plan)
                     self.last_plan[robot] = plan
-                    nxt = plan[1] if len(plan) > 1 else plan[0]
             else:
                 nxt = next_move_disconnected(
                     self.last_plan[robot],
