@@ -24,8 +24,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from whsumo.engine.world import World
-from whsumo.plan.contract import Commands, Observation
-from whsumo.plan.task_level import StepStatus
+from whsumo.plan.contract import Commands, Observation, StepStatus
 
 FINISHED = "finished"
 DEADLOCK = "deadlock"

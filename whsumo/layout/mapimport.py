@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import os
 import time
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from whsumo.atomic import safe_name
 from whsumo.config import DEFAULT_SYMBOLS, PlannerConfig, Scenario, SimConfig, parse_scenario
 from whsumo.errors import InputError
 from whsumo.layout.criteria import Check, check_all
@@ -133,7 +135,7 @@ def import_map(
                 "the map has no robot homes: idle robots park in the free cells "
                 'beside the lanes (robot_stations = "free")'
             )
-    name = name or _safe_name(map_path.stem)
+    name = name or safe_name(map_path.stem)
     layout_raw = {
         "generator": "map",
         "map": str(map_path.resolve()),
@@ -220,8 +222,6 @@ def _default_robots(agents: int | None, homes: int, layout: MapLayout, source: s
 
 def _parse_text(text: str, scenario_path, map_path: Path) -> Scenario:
     """The written scenario as `load_scenario` will read it once saved at `scenario_path`."""
-    import tomllib
-
     raw = tomllib.loads(text)
     raw["layout"]["map"] = str(map_path.resolve())  # what the relative path there resolves to
     return parse_scenario(raw, source=str(scenario_path) if scenario_path else "<import>")
@@ -369,8 +369,3 @@ def _num(value: float) -> str:
 def _cells(cells, limit: int = 10) -> str:
     shown = ", ".join(f"{r}:{c}" for r, c in cells[:limit])
     return f"{len(cells)} ({shown}{' ...' if len(cells) > limit else ''})"
-
-
-def _safe_name(stem: str) -> str:
-    cleaned = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in stem).strip(".")
-    return cleaned or "floor"

@@ -16,10 +16,10 @@ import numpy as np
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
-from whsumo.plan.contract import Commands, Observation
+from whsumo.plan.contract import Commands, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.robots import MOVING_STATES
-from whsumo.plan.task_level import StepStatus, TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
 
 class SumoRoutingController(TaskLevelReadout):

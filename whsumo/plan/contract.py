@@ -13,9 +13,13 @@ controller never looks into SUMO, the world never looks at tasks, routes or rese
   watching (trajectories), every robot's centre in floor metres and its heading.
 - `Commands`: per robot the cells planned for it over the horizon (`plans[r][0]` is the cell
   the controller saw it in, `plans[r][1]` where it is to be after this step), the entryway it
-  holds into the next sector, and, for the SUMO-routing baseline only, a station to drive to
-  by the world's own routing. A robot without a command keeps doing what it was last told; a
-  robot whose link is down receives nothing.
+  holds into the next sector (for the record: the plans already keep a robot out of a sector
+  it holds no entryway into, so no world acts on it), and, for the SUMO-routing baseline
+  only, a station to drive to by the world's own routing. A robot without a command keeps
+  doing what it was last told; a robot whose link is down receives nothing.
+- `StepStatus`: what the controller reports of each carried-out step to the loop, whose
+  observers (metrics, trajectory) record it: heat, fault and task counts, every robot's
+  life-cycle state and task.
 """
 
 from __future__ import annotations
@@ -69,5 +73,22 @@ class Commands:
     """What the controller tells the robots this step (see module doc)."""
 
     plans: Mapping[int, Sequence[int]] = field(default_factory=dict)
-    entryways: Mapping[int, int] = field(default_factory=dict)
+    entryways: Mapping[int, int] = field(default_factory=dict)  # robot -> held entryway cell
     park_at: Mapping[int, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class StepStatus:
+    """What the controller reports of one control step (the loop's observers record it)."""
+
+    step: int
+    heat: np.ndarray
+    delayed: int
+    lost: int
+    tasks_waiting: int
+    tasks_in_progress: int
+    tasks_finished: int
+    moving: int
+    safety_stops: int | None
+    states: np.ndarray  # per robot: life-cycle state code (whsumo.plan.robots.STATE_CODES)
+    tasks: np.ndarray  # per robot: the id of its task, -1 for none

@@ -23,13 +23,13 @@ import numpy as np
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
-from whsumo.plan.contract import Commands, Observation
+from whsumo.plan.contract import Commands, Observation, StepStatus
 from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter, SectorRouting
-from whsumo.plan.task_level import StepStatus, TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
 
 class HierarchicalController(TaskLevelReadout):

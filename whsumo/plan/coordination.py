@@ -20,7 +20,7 @@ from typing import Protocol
 
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
-from whsumo.plan.motion import Agent, Reservations
+from whsumo.plan.motion import Agent
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, Fleet
 from whsumo.plan.routing import SectorRouting
@@ -156,16 +156,6 @@ def sector_agents(
         priority = (tier, dist if dist is not None else 1 << 20, robot)
         by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
     return by_sector, leaving
-
-
-def sector_reservations(fleet: Fleet, leaving: list[int]) -> Reservations:
-    """A sector's reservation table before planning: the cells of robots leaving it, kept for
-    them (a robot handed to the next sector may or may not leave: assume it stays)."""
-    reservations = Reservations()
-    for robot in leaving:
-        reservations.vertex[(fleet.pos[robot], 0)] = robot
-        reservations.vertex[(fleet.pos[robot], 1)] = robot
-    return reservations
 
 
 class RollingCoordinator:

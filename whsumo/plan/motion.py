@@ -20,7 +20,7 @@ Pure code over integer cell ids: `succ[c]` lists the cells reachable from c in o
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 CBS_WINDOW = 4  # steps over which CBS makes a group conflict-free
@@ -49,6 +49,16 @@ class Reservations:
     vertex: dict[tuple[int, int], int] = field(default_factory=dict)
     hold: dict[int, tuple[int, int]] = field(default_factory=dict)  # cell -> (from_t, agent)
     horizon: int = 0
+
+    @classmethod
+    def kept(cls, robots_at: Iterable[tuple[int, int]]) -> Reservations:
+        """A table where each (robot, cell) keeps its cell for the first move: the robots
+        leaving a sector, handed to the next one, which may or may not leave (assume they stay)."""
+        reservations = cls()
+        for robot, cell in robots_at:
+            reservations.vertex[(cell, 0)] = robot
+            reservations.vertex[(cell, 1)] = robot
+        return reservations
 
     def owner(self, cell: int, t: int) -> int | None:
         agent = self.vertex.get((cell, t))

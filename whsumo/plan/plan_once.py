@@ -12,7 +12,6 @@ from __future__ import annotations
 from whsumo.plan.coordination import (
     ControllerParts,
     sector_agents,
-    sector_reservations,
 )
 from whsumo.plan.motion import Agent, Reservations
 from whsumo.plan.robots import MOVING_STATES
@@ -67,7 +66,9 @@ class PlanOnceCoordinator:
         )
         plans: dict[int, list[int]] = {}
         for sector in sorted(by_sector):
-            reservations = sector_reservations(parts.fleet, leaving.get(sector, ()))
+            reservations = Reservations.kept(
+                (r, parts.fleet.pos[r]) for r in leaving.get(sector, ())
+            )
             plans.update(self._plan_fixed(by_sector[sector], reservations, closed))
         return plans
 

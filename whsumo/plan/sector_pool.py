@@ -57,11 +57,7 @@ def plan_jobs(
     """Plan each job's sector (as `RollingCoordinator` does, one sector after the other)."""
     plans: dict[int, list[int]] = {}
     for sector, agents, leaving, previous in jobs:
-        reservations = Reservations()
-        for robot, cell in leaving:
-            # A robot handed to the next sector may or may not leave: assume it stays.
-            reservations.vertex[(cell, 0)] = robot
-            reservations.vertex[(cell, 1)] = robot
+        reservations = Reservations.kept(leaving)
         world = SectorWorld(
             tables.succ, tables.road_cells[sector].__contains__, tables.junction_cells, closed
         )

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +23,7 @@ from whsumo.config import Scenario
 from whsumo.layout import start_stations
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
-from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation
+from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.redundancy import KStepRedundancy
@@ -33,23 +32,6 @@ from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
 STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
-
-
-@dataclass(frozen=True)
-class StepStatus:
-    """What the controller reports of one control step (the loop's observers record it)."""
-
-    step: int
-    heat: np.ndarray
-    delayed: int
-    lost: int
-    tasks_waiting: int
-    tasks_in_progress: int
-    tasks_finished: int
-    moving: int
-    safety_stops: int | None
-    states: np.ndarray  # per robot: life-cycle state code (whsumo.plan.robots.STATE_CODES)
-    tasks: np.ndarray  # per robot: the id of its task, -1 for none
 
 
 class TaskLevel:
