@@ -145,6 +145,10 @@ BAD_INPUT = {
         ["sweep", "tiny.toml", "--step-length", "0.5", "--out", "sw"],
         "needs --engine sumo",
     ),
+    "planner-workers-without-rolling": (
+        ["run", "lab", "--engine", "discrete", "--no-rolling", "--planner-workers", "2"],
+        "--planner-workers",
+    ),
     "no-tasks": (
         ["run", "tiny.toml", "--engine", "discrete", "--tasks", "0"],
         "--tasks: tasks.count: must be at least 1",

@@ -209,31 +209,17 @@ def test_the_viewer_draws_a_real_runs_robots_where_its_trajectory_puts_them(lab_
 
 def test_a_sweep_that_keeps_trajectories_gets_a_viewer_per_run_and_links_them(tmp_path):
     out = tmp_path / "sw"
-    code = main(
-        [
-            "sweep",
-            "lab",
-            "--experiments",
-            "B",
-            "--levels",
-            "0,1",
-            "--trials",
-            "1",
-            "--engine",
-            "discrete",
-            "--keep",
-            "trajectories",
-            "--workers",
-            "1",
-            "--quiet",
-            "--out",
-            str(out),
-        ]
-    )
+    sweep = ["sweep", "lab", "--experiments", "B", "--levels", "0,1", "--trials", "1"]
+    sweep += ["--engine", "discrete", "--workers", "1", "--quiet", "--out", str(out)]
+    assert main(sweep) == 0  # first without trajectories
+    assert not list(out.glob("runs/*/trajectory.npz"))
+    tasks = {p.parent.name: p.read_bytes() for p in out.glob("runs/*/tasks.csv")}
+    code = main([*sweep, "--keep", "trajectories"])  # the complete runs run again, watchable
     assert code == 0
     pages = sorted(out.glob("runs/*/view.html"))
     assert len(pages) == 2 and all((p.parent / "trajectory.npz").is_file() for p in pages)
     assert main(["report", str(out)]) == 0
     html = (out / "report.html").read_text()
     assert all(f"runs/{p.parent.name}/view.html" in html for p in pages)
+    assert {p.parent.name: p.read_bytes() for p in out.glob("runs/*/tasks.csv")} == tasks
     assert main(["view", str(out)]) == 0  # pages for a whole sweep folder, again

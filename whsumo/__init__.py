@@ -1,7 +1,8 @@
 """whsumo: robotic warehouses of a thousand robots and more, simulated on SUMO.
 
-The layers are the subpackages, each importing only the ones before it: layout, net, plan,
-sim, engine, metrics, sweep, cli. Scripts and notebooks use the API re-exported here:
+The layers are the subpackages and modules, each importing only the ones before it: errors,
+atomic (and assets, children), config, layout, net, plan, sim, engine, metrics, api, sweep,
+cli. Scripts and notebooks use the API re-exported here:
 `load_scenario`, `run` (-> `RunResult`), `export`; the policy protocols a controller can be
 given are in `whsumo.plan.policies`.
 """

@@ -126,8 +126,7 @@ def simulation(
     when the caller has built and validated it already; `planner_workers` processes plan the
     sectors of a step side by side (the same plans, sooner where there are cores)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
-    if planner_workers < 1:
-        raise InputError("--planner-workers", "", f"must be at least 1, got {planner_workers}")
+    _check_planner_workers(planner_workers, scenario, controller, coordinator)
     if layout is None:
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
@@ -193,6 +192,7 @@ def run(
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    _check_planner_workers(planner_workers, scenario, controller, coordinator)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
@@ -281,6 +281,7 @@ def _run_in(
         "seed": scenario.seed,
         "robots": scenario.fleet.robots,
         "frequency": scenario.tasks.frequency,
+        "faults": scenario.uncertainty.describe(),
         "fm": scenario.uncertainty.rates[0],
         "fc": scenario.uncertainty.rates[1],
         "tasks_total": brain.task_level.stream.count,
@@ -453,6 +454,20 @@ def _stall_reason(scenario: Scenario) -> str:
             '[uncertainty] link_model = "per_robot"'
         )
     return reason
+
+
+def _check_planner_workers(workers: int, scenario: Scenario, controller: str, coordinator) -> None:
+    if workers < 1:
+        raise InputError("--planner-workers", "", f"must be at least 1, got {workers}")
+    if workers > 1 and (
+        controller == "sumo" or not scenario.planner.rolling or coordinator is not None
+    ):
+        raise InputError(
+            "--planner-workers",
+            "",
+            "parallel planning is the rolling coordinator's: it does not apply with "
+            "--no-rolling, --controller sumo or a coordinator of your own",
+        )
 
 
 def _check_choices(

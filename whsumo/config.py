@@ -181,6 +181,24 @@ class UncertaintyConfig:
         base_fm, base_fc = UNCERTAINTY_LEVELS[self.level]
         return (base_fm if self.fm is None else self.fm, base_fc if self.fc is None else self.fc)
 
+    def describe(self) -> str:
+        """The faults in a few words, naming only the parameters the models use."""
+        fm, fc = self.rates
+        if self.model == "paper":
+            delays = f"f_m {fm:g}"
+        else:
+            lasting = (
+                f"{self.delay_min}-{self.delay_max}"
+                if self.delay_duration == "uniform"
+                else f"{self.delay_mean:g}+/-{self.delay_sd:g}"
+            )
+            delays = f"{self.model} delays p {self.delay_p:g} lasting {lasting} steps"
+        if self.link_model == "paper":
+            if self.model == "paper" and fm == 0 and fc >= 1:
+                return "no faults (f_m 0, f_c 1)"
+            return f"{delays}, f_c {fc:g}"
+        return f"{delays}, link loss p {self.link_p:g} per robot, f_c {fc:g}"
+
 
 @dataclass(frozen=True)
 class RobotConfig:

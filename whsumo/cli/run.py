@@ -230,7 +230,7 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
     lines = [
         f"{summary['config']['name']} on {summary['engine']}: {headline(summary)}",
         f"  run                seed {summary['seed']}, {summary['robots']} robots, {tasks}, "
-        f"f_m {summary['fm']:g}, f_c {summary['fc']:g}, {summary['controller']} controller",
+        f"{summary['faults']}, {summary['controller']} controller",
         f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']} "
         f"published",
         f"  makespan           {'n/a' if makespan is None else f'{makespan} steps'} "

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from whsumo.atomic import atomic_open
 from whsumo.layout.model import CellKind
 
 COLOURS = {
@@ -122,8 +123,11 @@ def draw_floor(
     )
     path = Path(path_png)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
-    plt.close(fig)
+    try:
+        with atomic_open(path, "wb") as handle:  # a half-drawn file never looks done
+            fig.savefig(handle, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.1)
+    finally:
+        plt.close(fig)
     return path
 
 

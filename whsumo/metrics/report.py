@@ -484,11 +484,12 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     name = summary.get("config", {}).get("name", directory.name)
     title = f"whsumo run: {name} on {summary.get('engine', '?')}, seed {summary.get('seed')}"
     doc.heading(title, 1)
+    faults = summary.get("faults") or f"f_m {summary.get('fm')}, f_c {summary.get('fc')}"
     doc.para(
         f"Outcome **{summary.get('outcome')}**: {summary.get('tasks_finished')} of "
         f"{summary.get('tasks_published')} published tasks finished; "
         f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
-        f"f_m {summary.get('fm')}, f_c {summary.get('fc')}."
+        f"{faults}."
     )
     if (directory / VIEW_FILE).is_file():
         doc.para(f"Watch the run: [{VIEW_FILE}]({VIEW_FILE}) animates every robot on the floor.")

@@ -22,6 +22,7 @@ from typing import Any
 from whsumo.atomic import check_target, write_atomic
 from whsumo.errors import InputError
 from whsumo.layout import build_layout, validate_layout
+from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.sweep.executors import make_backend
 from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
 from whsumo.sweep.results import read_summary, result_row, write_results
@@ -180,11 +181,13 @@ def _jobs(spec: SweepSpec, points: list[RunPoint]) -> dict[str, dict[str, Any]]:
 def _prepare(
     jobs: dict[str, dict[str, Any]], points: list[RunPoint], runs_dir: Path, outcome: SweepOutcome
 ) -> list[dict[str, Any]]:
-    """The jobs still to run (complete runs are skipped), each with its run folder ready."""
+    """The jobs still to run (complete runs are skipped, unless the sweep keeps trajectories
+    and a run has none: its rerun makes the same decisions), each with its run folder ready."""
     todo = []
     for key, job in jobs.items():
         run_dir = runs_dir / key
-        if read_summary(run_dir) is not None:
+        lacking = "trajectories" in job["keep"] and not (run_dir / TRAJECTORY_FILE).is_file()
+        if read_summary(run_dir) is not None and not lacking:
             outcome.skipped.append(key)
             continue
         run_dir.mkdir(exist_ok=True)
