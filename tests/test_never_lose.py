@@ -57,6 +57,12 @@ def whsumo(*args: str, cwd: Path, timeout: int = 300, **kw) -> subprocess.Comple
     )
 
 
+def run_tiny(folder: Path, out: str | Path, *extra: str) -> int:
+    """`whsumo run` of folder/tiny.toml on the discrete engine, quietly, into `out`."""
+    args = ["run", str(folder / "tiny.toml"), "--engine", "discrete", "--quiet", *extra]
+    return main([*args, "--out", str(out)])
+
+
 @pytest.fixture
 def workdir(tmp_path: Path) -> Path:
     """A folder with a scenario file and a complete previous run of it in `done/`."""
@@ -70,20 +76,7 @@ def workdir(tmp_path: Path) -> Path:
     (tmp_path / "mine" / "summary.json").write_text('{"my": "own file"}')
     (tmp_path / "mine" / "notes.txt").write_text("keep me")
     (tmp_path / "afile").write_text("a file, not a folder")
-    assert (
-        main(
-            [
-                "run",
-                str(tmp_path / "tiny.toml"),
-                "--engine",
-                "discrete",
-                "--quiet",
-                "--out",
-                str(tmp_path / "done"),
-            ]
-        )
-        == 0
-    )
+    assert run_tiny(tmp_path, tmp_path / "done") == 0
     return tmp_path
 
 
@@ -177,20 +170,7 @@ def test_a_failing_run_never_starts_the_simulation(workdir, monkeypatch):
     """The output folder is checked first: the discrete engine used to find out only after
     the whole simulation."""
     monkeypatch.setattr(Loop, "run", lambda self: pytest.fail("the simulation started"))
-    assert (
-        main(
-            [
-                "run",
-                str(workdir / "tiny.toml"),
-                "--engine",
-                "discrete",
-                "--quiet",
-                "--out",
-                "/proc/whsumo-run",
-            ]
-        )
-        == 2
-    )
+    assert run_tiny(workdir, "/proc/whsumo-run") == 2
 
 
 def test_a_run_folder_whose_sumo_folder_is_not_ours_is_not_replaced(workdir):
@@ -423,19 +403,7 @@ def test_an_unsafe_run_says_so_in_its_headline_outcome_and_exit_code(tmp_path, c
 
 def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
     (tmp_path / "tiny.toml").write_text(TINY)
-    code = main(
-        [
-            "run",
-            str(tmp_path / "tiny.toml"),
-            "--engine",
-            "discrete",
-            "--quiet",
-            "--max-steps",
-            "5",
-            "--out",
-            str(tmp_path / "r"),
-        ]
-    )
+    code = run_tiny(tmp_path, tmp_path / "r", "--max-steps", "5")
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     out = capsys.readouterr().out
     assert code == 1 and summary["outcome"] == "max_steps" and summary["tasks_finished"] == 0
@@ -491,20 +459,7 @@ def test_result_files_get_the_usual_permissions(tmp_path):
     old = os.umask(0o022)
     try:
         (tmp_path / "tiny.toml").write_text(TINY)
-        assert (
-            main(
-                [
-                    "run",
-                    str(tmp_path / "tiny.toml"),
-                    "--engine",
-                    "discrete",
-                    "--quiet",
-                    "--out",
-                    str(tmp_path / "r"),
-                ]
-            )
-            == 0
-        )
+        assert run_tiny(tmp_path, tmp_path / "r") == 0
         assert main(["report", str(tmp_path / "r")]) == 0
     finally:
         os.umask(old)
