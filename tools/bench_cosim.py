@@ -15,15 +15,20 @@ alone), the real-time factor (simulated seconds per wall second), the per-step s
 = the controller's plan and update, commands = turning plans into SUMO commands, reads = bulk
 state reads and observation, SUMO = stepping), peak memory; then the cost exponent b of the
 controller's time per step (planning + commands + reads) ~ robots**b, fitted over the sizes.
+With `--profile N`, N more steps per size run under cProfile (after the timed ones, so they do
+not count) and the top functions by own time are printed.
 
     python tools/bench_cosim.py [--steps 600] [--sizes 1008,2016,4032,10080] [--step-length 0.25]
-                                [--planner-workers N]
+                                [--planner-workers N] [--profile N]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import json
+import pstats
 import sys
 import tempfile
 import time
@@ -38,8 +43,9 @@ from whsumo.api import simulation  # noqa: E402
 from whsumo.sim import SumoSim  # noqa: E402
 
 
-def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
-    """One size: the co-simulation, then SUMO alone replaying its commands."""
+def measure(robots: int, steps: int, step_length: float, workers: int, profile: int = 0) -> dict:
+    """One size: the co-simulation, then SUMO alone replaying its commands (and, with
+    `profile`, that many more steps under cProfile)."""
     scenario = scaled(robots).with_overrides(sim={"step_length_s": step_length})
     # (a whsumo from before the world timed itself, or had planning processes, still measures)
     extra = {"planner_workers": workers} if workers > 1 else {}
@@ -60,6 +66,8 @@ def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
             timing = dict(run.world.timing) if timed is None else timed.split(cosim, planning)
             safety = run.world.safety()
             finished = run.controller.board.finished
+            peak = peak_memory_mib()  # before profiling, which keeps its own tables
+            top = _profiled(run, profile) if profile else ""
         with SumoSim(out / "sumo") as alone:
             started = time.perf_counter()
             alone.replay(recording, steps)
@@ -80,12 +88,26 @@ def measure(robots: int, steps: int, step_length: float, workers: int) -> dict:
         "reads_ms": timing["reads"] * per,
         "sumo_ms": timing["sumo"] * per,
         "controller_ms": (planning + timing["commands"] + timing["reads"]) * per,
-        "peak_mib": peak_memory_mib(),
+        "peak_mib": peak,
         "same": same,
         "finished": finished,
         "commands": len(recording),
+        "profile": top,
         **safety,
     }
+
+
+def _profiled(run, steps: int, rows: int = 25) -> str:
+    """`steps` more control steps under cProfile: the top functions by own time."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for _ in range(steps):
+        run.step()
+    profiler.disable()
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).strip_dirs().sort_stats("tottime").print_stats(rows)
+    body = text.getvalue()
+    return f"profile of {steps} steps:" + body[body.find("\n   ncalls") :]
 
 
 class _Timed:
@@ -124,10 +146,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default="1008,4032")
     parser.add_argument("--step-length", type=float, default=0.25)
     parser.add_argument("--planner-workers", type=int, default=1)
+    parser.add_argument("--profile", type=int, default=0, metavar="N")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a size, in this process
     args = parser.parse_args(argv)
     if args.one is not None:
-        print(json.dumps(measure(args.one, args.steps, args.step_length, args.planner_workers)))
+        result = measure(args.one, args.steps, args.step_length, args.planner_workers, args.profile)
+        print(json.dumps(result))
         return 0
     sizes = [int(s) for s in args.sizes.split(",")]
     print(
@@ -147,6 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         str(args.step_length),
         "--planner-workers",
         str(args.planner_workers),
+        "--profile",
+        str(args.profile),
     ]
     for robots in sizes:
         r = in_fresh_process(Path(__file__), robots, extra)
@@ -172,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
             f"cost exponent (controller ms/step ~ robots^b) over {len(rows)} sizes: b = {b:.2f}"
             f" (SUMO stepping: {s:.2f})"
         )
+    for r in rows:
+        if r.get("profile"):
+            print(f"\n{r['robots']} robots, {r['profile']}")
     return 0
 
 
