@@ -31,6 +31,9 @@ def test_the_docs_random_allocator_runs_in_both_worlds():
             assert summary["outcome"] == "finished", (engine, name)
             assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0, (engine, name)
     assert runs["sumo"]["random"]["collisions"] == 0
+    page = (EXAMPLE.parents[1] / "policies.md").read_text()
+    shown = page.split("```console\n", 1)[1].split("```", 1)[0].splitlines()
+    assert shown == example.lines(runs)  # the docs show what the example prints today
 
 
 def test_the_random_allocator_changes_who_gets_what_and_is_reproducible():

@@ -45,8 +45,15 @@ def compare(
     return out
 
 
-if __name__ == "__main__":
+def lines(compared: dict[str, dict[str, dict]]) -> list[str]:
+    """One line per engine and allocator: outcome, tasks, makespan, waiting time, conflicts."""
     keys = ("outcome", "tasks_finished", "makespan", "ave_task_waiting_time", "conflicts")
-    for engine, runs in compare().items():
-        for name, summary in runs.items():
-            print(f"{engine:9} {name:8} " + "  ".join(f"{k} {summary[k]}" for k in keys))
+    return [
+        f"{engine:9} {name:8} " + "  ".join(f"{k} {summary[k]}" for k in keys)
+        for engine, runs in compared.items()
+        for name, summary in runs.items()
+    ]
+
+
+if __name__ == "__main__":
+    print("\n".join(lines(compare())))
