@@ -66,7 +66,6 @@ class TaskLevel:
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
         self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
-        self._home_order: dict[int, list[int]] = {}
         self.set_goal: Callable[[int, int], None] = self._goal_only
         self.link_back: Callable[[int], None] = lambda robot: None
 
@@ -232,18 +231,22 @@ class TaskLevel:
     def _free_robot_station(self, cell: int, taken: set[int]) -> int:
         """The free robot station nearest to `cell` (C5: where a robot that delivered goes).
 
-        Nearest by floor distance (|dx| + |dy|), ordered once per working station with numpy;
-        a road search per delivery cost more than the rest of the step at 1000 robots, and a
+        Nearest by floor distance (|dx| + |dy|), ties to the lowest cell, over all robot
+        stations with numpy each time: a road search per delivery cost more than the rest of the
+        step at 1000 robots, and an order kept per working station held 1.5 GB at 10,000; a
         returning robot is free for the next task anyway, so the choice is not critical.
         """
-        order = self._home_order.get(cell)
-        if order is None:
-            x, y = self.layout.x, self.layout.y
-            stations = self.floor.robot_station_array
-            distance = np.abs(x[stations] - x[cell]) + np.abs(y[stations] - y[cell])
-            order = stations[np.argsort(distance, kind="stable")].tolist()
-            self._home_order[cell] = order
-        return next(station for station in order if station not in taken)
+        x, y = self.layout.x, self.layout.y
+        stations = self.floor.robot_station_array
+        distance = (np.abs(x[stations] - x[cell]) + np.abs(y[stations] - y[cell])).astype(float)
+        if taken:
+            occupied = np.zeros(len(x), dtype=bool)
+            occupied[np.fromiter(taken, dtype=np.int64, count=len(taken))] = True
+            distance[occupied[stations]] = np.inf
+        nearest = int(np.argmin(distance))  # the first of equals: stations are sorted by cell
+        if distance[nearest] == np.inf:
+            raise RuntimeError(f"no free robot station for robot leaving cell {cell}")
+        return int(stations[nearest])
 
     def _deadlocks(self, t: int) -> list[int]:
         fleet = self.fleet

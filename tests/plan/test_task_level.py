@@ -1,0 +1,42 @@
+"""The task level's choice of where a robot that delivered goes (C5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.task_level import TaskLevel
+
+
+def _task_level(lab) -> TaskLevel:
+    scenario, layout = lab
+    return TaskLevel(scenario, layout, FloorIndex(layout), np.random.default_rng(1), None)
+
+
+def _by_hand(level: TaskLevel, cell: int, taken: set[int]) -> int:
+    x, y = level.layout.x, level.layout.y
+    free = [s for s in sorted(level.floor.robot_station_cells) if s not in taken]
+    return min(
+        free, key=lambda s: (abs(int(x[s]) - int(x[cell])) + abs(int(y[s]) - int(y[cell])), s)
+    )
+
+
+def test_a_robot_goes_to_the_nearest_robot_station_that_is_not_taken(lab):
+    level = _task_level(lab)
+    stations = sorted(level.floor.robot_station_cells)
+    cell = stations[0]
+    assert level._free_robot_station(cell, set()) == cell  # its own station, distance 0
+    nearest = level._free_robot_station(cell, {cell})
+    assert nearest == _by_hand(level, cell, {cell}) and nearest != cell
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_the_choice_is_the_nearest_free_station_ties_to_the_lowest_cell(lab, data):
+    level = _task_level(lab)
+    stations = sorted(level.floor.robot_station_cells)
+    cell = data.draw(st.integers(0, len(level.layout.x) - 1), label="from cell")
+    taken = set(data.draw(st.lists(st.sampled_from(stations), max_size=len(stations) - 1)))
+    assert level._free_robot_station(cell, taken) == _by_hand(level, cell, taken)
