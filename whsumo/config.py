@@ -73,20 +73,20 @@ SYMBOL_MEANINGS = ("travel", "blocked", *STATION_KINDS, "east", "west", "north",
 DEFAULT_SYMBOLS: dict[str, str] = {
     ".": "travel",
     "G": "travel",  # MovingAI passable
-    "@": "blocked",
-    "O": "blocked",
-    "T": "blocked",
-    "W": "blocked",  # MovingAI out of bounds,
-    "e": "task",  # Kiva-style endpoint: a pick face beside a pod           trees, water
+    "@": "blocked",  # MovingAI obstacle; Kiva pod
+    "O": "blocked",  # MovingAI out of bounds
+    "T": "blocked",  # MovingAI trees
+    "W": "blocked",  # MovingAI water
+    "e": "task",  # Kiva-style endpoint: a pick face beside a pod
     "r": "robot",  # Kiva-style robot home
     "S": "task",  # competition service point (a pick face)
     "E": "working",  # competition emitter (where goods leave)
-    "t": "task",
-    "w": "working",  # whsumo's own station symbols (r is the robot's)
-    ">": "east",
+    "t": "task",  # whsumo's own station symbols (r is the robot's)
+    "w": "working",
+    ">": "east",  # whsumo's fixed lane directions
     "<": "west",
     "^": "north",
-    "v": "south",  # whsumo's fixed lane directions
+    "v": "south",
 }
 ROBOT_STATION_SOURCES = ("symbols", "free")
 

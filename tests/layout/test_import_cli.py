@@ -182,3 +182,19 @@ def test_a_sweep_and_its_report_take_an_imported_floor(tmp_path):
     assert len(list(out.glob("runs/*/summary.json"))) == 2
     assert main(["report", str(out)]) == 0
     assert list(out.glob("*.png"))  # the figures, the imported floor's heat map among them
+
+
+def test_the_floor_rules_page_shows_what_import_prints_for_its_example(
+    tmp_path, capsys, monkeypatch
+):
+    docs = Path(__file__).resolve().parents[2] / "docs"
+    monkeypatch.chdir(docs / "examples")
+    argv = ["import", "floor-rules.map", "-o", str(tmp_path / "rules.toml"), "--robots", "4"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out.splitlines()
+    page = (docs / "floors.md").read_text()
+    shown = page.split("```console\n", 1)[1].split("```", 1)[0].splitlines()
+    # the page shows every line but the scenario's path, and the read time may differ
+    printed = [line for line in printed if not line.lstrip().startswith("scenario:")]
+    strip_time = [line.split(", read in")[0] for line in shown]
+    assert strip_time == [line.split(", read in")[0] for line in printed]
