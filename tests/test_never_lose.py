@@ -237,7 +237,15 @@ def _start_sumo_run(workdir: Path, out: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # Ctrl-C as in a terminal, even when these tests run in the background (a shell starts
+        # background jobs with SIGINT ignored, and a child keeps that: Python then never
+        # raises KeyboardInterrupt)
+        preexec_fn=_ctrl_c_as_in_a_terminal,
     )
+
+
+def _ctrl_c_as_in_a_terminal() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_until_running(workdir: Path, out: str, process: subprocess.Popen) -> Path:
