@@ -111,14 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"  trajectory.npz {npz.stat().st_size / 1e6:.2f} MB, saved in {saved:.2f} s")
         print(f"  view.html      {page.stat().st_size / 1e6:.2f} MB, written in {written:.2f} s")
-        browser = _browser(Path(tmp) / "profile")
-        if browser is None:
-            print("  no chromium/chromedriver/selenium: browser figures skipped")
-            return 0
-        try:
-            _measure(browser, page, args.loads, args.seconds)
-        finally:
-            browser.quit()
+        _browser_figures(page, Path(tmp) / "profile", args.loads, args.seconds)
     return 0
 
 
@@ -133,15 +126,20 @@ def _real(args) -> int:
     print(f"  trajectory.npz {npz.stat().st_size / 1e6:.2f} MB")
     print(f"  view.html      {page.stat().st_size / 1e6:.2f} MB, written in {written:.2f} s")
     with tempfile.TemporaryDirectory() as tmp:
-        browser = _browser(Path(tmp) / "profile")
-        if browser is None:
-            print("  no chromium/chromedriver/selenium: browser figures skipped")
-            return 0
-        try:
-            _measure(browser, page, args.loads, args.seconds)
-        finally:
-            browser.quit()
+        _browser_figures(page, Path(tmp) / "profile", args.loads, args.seconds)
     return 0
+
+
+def _browser_figures(page: Path, profile: Path, loads: int, seconds: float) -> None:
+    """Load time and frame rate of `page` in headless Chromium, or a line saying why not."""
+    browser = _browser(profile)
+    if browser is None:
+        print("  no chromium/chromedriver/selenium: browser figures skipped")
+        return
+    try:
+        _measure(browser, page, loads, seconds)
+    finally:
+        browser.quit()
 
 
 def _measure(browser, page: Path, loads: int, seconds: float) -> None:
