@@ -6,6 +6,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+from docshelp import console_block
 
 import whsumo
 from whsumo.layout import build_layout
@@ -31,8 +32,7 @@ def test_the_docs_random_allocator_runs_in_both_worlds():
             assert summary["outcome"] == "finished", (engine, name)
             assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0, (engine, name)
     assert runs["sumo"]["random"]["collisions"] == 0
-    page = (EXAMPLE.parents[1] / "policies.md").read_text()
-    shown = page.split("```console\n", 1)[1].split("```", 1)[0].splitlines()
+    shown = console_block(EXAMPLE.parents[1] / "policies.md")
     assert shown == example.lines(runs)  # the docs show what the example prints today
 
 

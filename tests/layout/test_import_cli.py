@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from docshelp import console_block
 from maphelp import KIVA, SORTATION
 
 from whsumo.cli import main
@@ -192,8 +193,7 @@ def test_the_floor_rules_page_shows_what_import_prints_for_its_example(
     argv = ["import", "floor-rules.map", "-o", str(tmp_path / "rules.toml"), "--robots", "4"]
     assert main(argv) == 0
     printed = capsys.readouterr().out.splitlines()
-    page = (docs / "floors.md").read_text()
-    shown = page.split("```console\n", 1)[1].split("```", 1)[0].splitlines()
+    shown = console_block(docs / "floors.md")
     # the page shows every line but the scenario's path, and the read time may differ
     printed = [line for line in printed if not line.lstrip().startswith("scenario:")]
     strip_time = [line.split(", read in")[0] for line in shown]
