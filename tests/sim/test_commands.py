@@ -139,3 +139,44 @@ def test_authority_inside_braking_distance_is_refused_and_the_old_one_kept(strip
         states = sim.read_states()
     assert states.stopped[robot]
     assert states.pos[robot] == pytest.approx(11.0)
+
+
+def test_a_moving_authority_is_the_robots_one_stop_on_the_route_it_was_given(strip, strip_net):
+    """Authorities moved on the robot's edge and onto the next one (where SUMO routes to the
+    stop by itself), while cruising and after the robot halted at one: after every move the
+    robot has the route it was given, from its edge on, and one stop, at the new authority."""
+    from whsumo.sim.backend import api
+
+    robot, route = 2, ["e3", "e1"]
+    line = RouteLine(strip_net, route)
+    with SumoSim(strip[2]) as sim:
+        vid = sim.robot_ids[robot]
+
+        def move_authority(ahead_m: float) -> str:
+            states = sim.read_states()
+            lane = states.lane_id(robot)
+            authority = line.authority(line.distance(lane, states.pos[robot]) + ahead_m)
+            inside = lane[0] == ":"  # inside a junction: its route cannot change
+            edges = list(sim.route(robot)) if inside else route[route.index(lane[:-2]) :]
+            sim.drive(robot, edges, *authority)
+            assert [(s.lane, round(s.endPos, 6)) for s in api.vehicle.getStops(vid)] == [authority]
+            assert sim.route(robot) == tuple(edges)
+            return authority[0]
+
+        lanes = []
+        for _ in range(12):  # cruising: the authority 2 m ahead, renewed every second
+            lanes.append(move_authority(2.0))
+            sim.step()
+        for _ in range(4):  # no renewal: it halts at its stop
+            sim.step()
+        halted = sim.read_states()
+        lanes.append(move_authority(3.0))  # the stop it halted at ends; the new one is ahead
+        for _ in range(5):
+            sim.step()
+        states = sim.read_states()
+    assert "e3_0" in lanes and "e1_0" in lanes
+    assert halted.stopped[robot] and states.stopped[robot]
+    assert line.distance(states.lane_id(robot), states.pos[robot]) == pytest.approx(
+        line.distance(halted.lane_id(robot), halted.pos[robot]) + 3.0
+    )
+    assert sim.totals["collisions"] == 0 and sim.totals["teleports"] == 0

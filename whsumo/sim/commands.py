@@ -41,7 +41,7 @@ def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float)
     previous = (command.authority, command.station)
     _remove_next_stop(vid)
     try:
-        api.vehicle.setStop(vid, edge, float(pos), int(lane.rsplit("_", 1)[1]), LONG_STOP_S)
+        _add_authority(vid, edges, edge, float(pos), int(lane.rsplit("_", 1)[1]))
     except api.TraCIException as exc:
         _restore(sim, robot, *previous, old_route)
         raise SimError(f"{vid}: cannot set authority {lane}@{pos:g}: {exc}") from None
@@ -136,6 +136,23 @@ def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> tuple[str, ...
         raise SimError(f"{vid}: cannot take route {edges}: {exc}") from None
     command.route = edges
     return before
+
+
+def _add_authority(vid: str, edges: Sequence[str], edge: str, pos: float, lane: int) -> None:
+    """Give `vid` its authority stop at `pos` on lane `lane` of `edge` (the last of `edges`).
+
+    `setStop` also files a copy of every stop it is given in the vehicle's parameters, kept for
+    the vehicle's life (about 1 kB each: several GB over a 10,080-robot run); `insertStop` does
+    not, but it routes to the stop by itself, on SUMO's fastest path, and only where that path
+    is `edges` for certain (the stop on the robot's own edge, or on the edge after it) is it
+    used. Robots inside a junction, leaving a bay or crossing more than one junction get
+    `setStop`."""
+    if len(edges) <= 2:
+        lane_now = api.vehicle.getLaneID(vid)
+        if lane_now and lane_now[0] != ":" and edge_of_lane(lane_now) == edges[0]:
+            api.vehicle.insertStop(vid, 0, edge, pos, lane, LONG_STOP_S)
+            return
+    api.vehicle.setStop(vid, edge, pos, lane, LONG_STOP_S)
 
 
 def _remove_next_stop(vid: str) -> None:
