@@ -3,10 +3,15 @@
 A robot always has exactly one pending SUMO stop, with a duration longer than any run, so it can
 never reach the end of its route (SUMO would remove it): either its movement authority (a plain
 stop at a lane position it may not pass) or the parkingArea of a station. Moving the authority
-forward removes that stop (`replaceStop(i, "")`, which keeps the route) and sets the new one with
-`setStop`, which must lie downstream on the current route: the route is replaced first when it
-changed (`setRoute`, starting at the robot's current edge). Removing a parked robot's stop lets
-it leave its bay. `replaceStop` with a new place is not used because it reroutes by itself.
+forward removes that stop (`replaceStop(i, "")`, which keeps the route) and adds the new one,
+which must lie downstream on the current route: the route is replaced first when it changed
+(`setRoute`, starting at the robot's current edge). The new stop is added with `insertStop` where
+SUMO's own route to it is certainly the robot's (see `_add_authority`), else with `setStop`,
+which keeps a copy of the stop for the vehicle's life. Removing a parked robot's stop lets it
+leave its bay. `replaceStop` with a new place is not used because it reroutes by itself. A stop
+the robot has halted at is kept among the vehicle's ended stops once it is removed (about 1 kB
+each: SUMO drops an ended stop only when a new route no longer has its edge, and every route it
+is given keeps the edges already driven).
 A held robot gets speed 0 for one control step and is released (speed -1) after it.
 """
 
