@@ -144,7 +144,7 @@ def _set_route(sim: SumoSim, robot: int, edges: Sequence[str]) -> tuple[str, ...
 
 
 def _add_authority(vid: str, edges: Sequence[str], edge: str, pos: float, lane: int) -> None:
-    """Give `vid` its authority stop at `pos` on lane `lane` of `edge` (the last of `edges`).
+    """Give `vid` its authority stop at `pos` on lane `lane` of `edge`, on route `edges`.
 
     `setStop` also files a copy of every stop it is given in the vehicle's parameters, kept for
     the vehicle's life (about 1 kB each: several GB over a 10,080-robot run); `insertStop` does
@@ -152,7 +152,7 @@ def _add_authority(vid: str, edges: Sequence[str], edge: str, pos: float, lane: 
     is `edges` for certain (the stop on the robot's own edge, or on the edge after it) is it
     used. Robots inside a junction, leaving a bay or crossing more than one junction get
     `setStop`."""
-    if len(edges) <= 2:
+    if len(edges) <= 2 and edges[-1] == edge:
         lane_now = api.vehicle.getLaneID(vid)
         if lane_now and lane_now[0] != ":" and edge_of_lane(lane_now) == edges[0]:
             api.vehicle.insertStop(vid, 0, edge, pos, lane, LONG_STOP_S)
