@@ -25,6 +25,7 @@ from typing import Any
 from whsumo._version import __version__
 from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
 from whsumo.config import Scenario, load_scenario, random_streams, to_dict
+from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, StepInfo
@@ -157,6 +158,7 @@ def simulation(
         stack.callback(brain.close)
         recorder = RunRecorder(len(layout.sectors))
         loop = Loop(brain, world, [recorder, *observers], max_steps=scenario.sim.max_steps)
+        stack.enter_context(quiet_collector())  # everything long-lived exists now
         yield Simulation(loop, layout, recorder)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import gc
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 
 from whsumo.api import run, simulation
 from whsumo.config import load_scenario
+from whsumo.engine.collector_policy import YOUNG_THRESHOLD
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.plan.redundancy import k_step_reach
@@ -272,3 +274,19 @@ def test_sectors_planned_in_parallel_processes_decide_exactly_the_same():
     assert one.tasks == two.tasks
     strip = [{k: v for k, v in vars(s).items() if k != "cal_time"} for s in one.steps]
     assert strip == [{k: v for k, v in vars(s).items() if k != "cal_time"} for s in two.steps]
+
+
+def test_a_run_keeps_the_cyclic_collector_out_of_its_steps_and_gives_it_back():
+    before = gc.get_threshold()
+    with simulation(lab(), "discrete") as sim:
+        # what the run set up (floor, controller) is frozen; young collections wait longer
+        assert gc.get_freeze_count() > 0
+        assert gc.get_threshold()[0] == YOUNG_THRESHOLD > before[0]
+        for _ in range(20):
+            sim.step()
+    assert gc.get_threshold() == before
+    assert gc.get_freeze_count() == 0
+    with pytest.raises(RuntimeError), simulation(lab(), "discrete"):
+        raise RuntimeError("a run that fails half-way")
+    assert gc.get_threshold() == before
+    assert gc.get_freeze_count() == 0
