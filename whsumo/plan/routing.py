@@ -1,17 +1,17 @@
 """Sector-level path planning: A* on the weighted sector graph G (paper, IV.A).
 
-`SectorRouter` holds G as flat arrays (edge tails, heads, centre distances) so the weights of all
-edges are refreshed with one numpy expression per step; `route` is A* with the straight-line
-distance between sector centres as heuristic, which never overestimates because every weight is
-at least the edge's centre distance. Heap entries carry a counter so nodes are never compared.
+`SectorRouter` holds G as flat arrays (edge tails, heads, centre distances, each sector's
+edges as compressed rows) so the weights of all edges are refreshed with one numpy expression
+per step; `route` is A* with the straight-line distance between sector centres as heuristic,
+which never overestimates because every weight is at least the edge's centre distance. Heap
+entries carry a counter so nodes are never compared. The search itself is compiled
+(`whsumo.plan.sector_astar`): on large floors it is the controller's hottest loop.
 `SectorRouter` is the `Router` policy whsumo ships; `SectorRouting` is the controller part that
 keeps every robot's route on it.
 """
 
 from __future__ import annotations
 
-import heapq
-import math
 from typing import Protocol
 
 import networkx as nx
@@ -21,6 +21,7 @@ from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import edge_weights
 from whsumo.plan.robots import MOVING_STATES, Fleet
+from whsumo.plan.sector_astar import astar
 
 
 class Router(Protocol):
@@ -61,12 +62,14 @@ class SectorRouter:
         self.head = np.array([v for _, v in edges], dtype=np.int64)
         self.distance = np.array([graph.edges[e]["distance"] for e in edges], dtype=float)
         self.edge_index = {e: i for i, e in enumerate(edges)}
-        self.out: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
-        for i, (u, v) in enumerate(edges):
-            self.out[u].append((v, i))
+        # Compressed rows (edges are sorted, so each sector's edges are contiguous, by head).
+        self.out_start = np.searchsorted(self.tail, np.arange(self.n + 1)).astype(np.int64)
+        self.out_edge = np.arange(len(edges), dtype=np.int64)
         self.weights = self.distance.copy()
         self._weights_list = self.weights.tolist()
-        self._cx, self._cy = self.centre[:, 0].tolist(), self.centre[:, 1].tolist()
+        self._cx = np.ascontiguousarray(self.centre[:, 0])
+        self._cy = np.ascontiguousarray(self.centre[:, 1])
+        self._every_entry = np.ones(self.n, dtype=np.bool_)
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None:
         """Refresh every edge weight from the current heat and abnormal maps."""
@@ -95,58 +98,29 @@ class SectorRouter:
         if first_hops is None:
             if source == target:
                 return [source]
-            first_hops = [v for v, _ in self.out[source]]
-        cx, cy, out, w = self._cx, self._cy, self.out, self._weights_list
-        tx, ty = cx[target], cy[target]
-        arrived = self.n  # virtual node: `target` entered through an allowed last hop
-        again = self.n + 1  # virtual node: `source` entered a second time
-        entry_ok = None if last_hops is None else set(last_hops)
-        best: dict[int, float] = {}
-        parent: dict[int, int] = {}
-        heap: list[tuple[float, int, float, int]] = []
-        push, pop, hypot, inf = heapq.heappush, heapq.heappop, math.hypot, math.inf
-        counter = 0
-        # A plain A* with two virtual nodes, written out flat: on large floors it is the
-        # controller's hottest loop. Relaxing an edge into `nxt` offers `nxt` (`again` for the
-        # source) and, when `nxt` is the target entered from an allowed sector, `arrived`;
-        # equal keys go by push order.
-        node, here, g = -1, source, 0.0
-        edges = [(nxt, self.edge_index[(source, nxt)]) for nxt in first_hops]
-        closed = set()
-        while True:
-            allowed = entry_ok is None or here in entry_ok
-            for nxt, e in edges:
-                g2 = g + w[e]
-                cand = again if nxt == source else nxt
-                if g2 < best.get(cand, inf):
-                    best[cand] = g2
-                    parent[cand] = node
-                    counter += 1
-                    push(heap, (g2 + hypot(cx[nxt] - tx, cy[nxt] - ty), counter, g2, cand))
-                if nxt == target and allowed and g2 < best.get(arrived, inf):
-                    best[arrived] = g2
-                    parent[arrived] = node
-                    counter += 1
-                    push(heap, (g2 + 0.0, counter, g2, arrived))
-            while heap:  # the next node to expand
-                _, _, g, node = pop(heap)
-                if node == arrived or node not in closed:
-                    break
-            else:
-                raise ValueError(f"no sector path from {source} to {target}")
-            if node == arrived:
-                break
-            closed.add(node)
-            here = source if node == again else node
-            edges = out[here]
-        path = [target]
-        node = parent[arrived]
-        while node != -1:
-            path.append(source if node == again else node)
-            node = parent[node]
-        path.append(source)
-        path.reverse()
-        return path
+            first_hops = self.head[self.out_start[source] : self.out_start[source + 1]].tolist()
+        if last_hops is None:
+            entry_ok = self._every_entry
+        else:
+            entry_ok = np.zeros(self.n, dtype=np.bool_)
+            entry_ok[last_hops] = True
+        edge_index = self.edge_index
+        path = astar(
+            source,
+            target,
+            np.array(first_hops, dtype=np.int64),
+            np.array([edge_index[(source, v)] for v in first_hops], dtype=np.int64),
+            entry_ok,
+            self.out_start,
+            self.head,
+            self.out_edge,
+            self.weights,
+            self._cx,
+            self._cy,
+        )
+        if not len(path):
+            raise ValueError(f"no sector path from {source} to {target}")
+        return path.tolist()
 
 
 class SectorRouting:
