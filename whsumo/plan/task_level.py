@@ -66,6 +66,7 @@ class TaskLevel:
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
         self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
+        self._taken: np.ndarray | None = None  # see `_taken_stations`
         self.set_goal: Callable[[int, int], None] = self._goal_only
         self.link_back: Callable[[int], None] = lambda robot: None
 
@@ -182,6 +183,7 @@ class TaskLevel:
 
     def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
         fleet = self.fleet
+        self._taken = None  # robot stations taken: found at the step's first delivery
         for robot in movers:
             fleet.last_progress[robot] = t
             station = self.vacating.pop(robot, None)
@@ -219,30 +221,43 @@ class TaskLevel:
         self.board.finish(task, t, keep_working=True)
         self.vacating[robot] = task.working
         fleet.set_task(robot, None)
-        # A station is taken when reserved or when a robot still stands in it.
-        taken = {h for h in fleet.home if h is not None}
-        robot_stations = self.floor.robot_station_cells
-        taken.update(p for p in fleet.pos if p in robot_stations)
+        taken = self._taken_stations()
         home = self._free_robot_station(fleet.pos[robot], taken)
+        taken[np.searchsorted(self.floor.robot_station_array, home)] = True
         fleet.home[robot] = home
         fleet.advance(robot, RobotState.RETURNING, t)
         self.set_goal(robot, home)
 
-    def _free_robot_station(self, cell: int, taken: set[int]) -> int:
+    def _taken_stations(self) -> np.ndarray:
+        """Which robot stations are taken, as a mask over `floor.robot_station_array`: reserved,
+        or a robot still stands in it. Found once per step, at its first delivery, and kept up to
+        date as the step's returning robots reserve theirs (nothing else changes within the
+        step: a delivering robot holds no station). Found at every delivery instead, it cost
+        two walks over the fleet per delivery: the fleet's square per step."""
+        if self._taken is None:
+            floor, fleet = self.floor, self.fleet
+            stations = floor.robot_station_array
+            cells = [h for h in fleet.home if h is not None]
+            cells += [p for p in fleet.pos if p in floor.robot_station_cells]
+            cells = np.array(cells, dtype=np.int64)
+            index = np.minimum(np.searchsorted(stations, cells), len(stations) - 1)
+            self._taken = np.zeros(len(stations), dtype=bool)
+            self._taken[index[stations[index] == cells]] = True
+        return self._taken
+
+    def _free_robot_station(self, cell: int, taken: np.ndarray) -> int:
         """The free robot station nearest to `cell` (C5: where a robot that delivered goes).
 
         Nearest by floor distance (|dx| + |dy|), ties to the lowest cell, over all robot
         stations with numpy each time: a road search per delivery cost more than the rest of the
         step at 1000 robots, and an order kept per working station held 1.5 GB at 10,000; a
         returning robot is free for the next task anyway, so the choice is not critical.
+        `taken` masks the stations reserved or occupied.
         """
         x, y = self.layout.x, self.layout.y
         stations = self.floor.robot_station_array
         distance = (np.abs(x[stations] - x[cell]) + np.abs(y[stations] - y[cell])).astype(float)
-        if taken:
-            occupied = np.zeros(len(x), dtype=bool)
-            occupied[np.fromiter(taken, dtype=np.int64, count=len(taken))] = True
-            distance[occupied[stations]] = np.inf
+        distance[taken] = np.inf
         nearest = int(np.argmin(distance))  # the first of equals: stations are sorted by cell
         if distance[nearest] == np.inf:
             raise RuntimeError(f"no free robot station for robot leaving cell {cell}")
