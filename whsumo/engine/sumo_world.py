@@ -453,10 +453,11 @@ class SumoWorld:
         if not shared:
             return cells
         taken = set(cells)
-        for cell in shared:
-            robots = sorted(
-                np.flatnonzero(states.cell == cell).tolist(), key=lambda r: -float(states.pos[r])
-            )
+        # The robots of each shared cell, by robot id (one sort for all: not a scan per cell)
+        by_cell = np.argsort(states.cell, kind="stable")
+        first = np.searchsorted(states.cell[by_cell], shared).tolist()
+        for cell, a, n in zip(shared, first, counts[counts > 1].tolist(), strict=True):
+            robots = sorted(by_cell[a : a + n].tolist(), key=lambda r: -float(states.pos[r]))
             place = self.cells[cell]
             if len(robots) == 2 and place.kind == "lane":
                 behind = self._cell_behind(cell, place, taken)
