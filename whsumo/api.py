@@ -557,7 +557,7 @@ class _ProgressObserver:
 def _versions() -> dict[str, str]:
     """whsumo, Python and SUMO versions: what a result needs to be reproduced."""
     versions = {"whsumo": __version__, "python": platform.python_version()}
-    for package in ("eclipse-sumo", "numpy", "networkx"):
+    for package in ("eclipse-sumo", "numpy", "networkx", "numba"):
         try:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
