@@ -207,3 +207,21 @@ def test_restricted_route_cost_equals_brute_force(data):
     assert path[1] in first and path[-2] in last
     assert all(graph.has_edge(u, v) for u, v in zip(path, path[1:], strict=False))
     assert router.cost(path) == pytest.approx(best)
+
+
+def test_the_heuristic_is_pythons_hypot_to_the_last_bit():
+    """The search is compiled, and compiled code has only the C library's hypot, which rounds
+    some arguments the other way in the last bit than Python's `math.hypot` (the search's
+    heuristic since the start): two keys that tie could then be ordered the other way and
+    another of two equally cheap routes taken. The table the search is given is Python's (with
+    glibc, 15 of these 2000 distances differ in the last bit)."""
+    rng = np.random.default_rng(3)
+    xy = rng.normal(0.0, 300.0, size=(2000, 2))
+    graph = nx.DiGraph()
+    for s, (x, y) in enumerate(xy.tolist()):
+        graph.add_node(s, centre=(x, y))
+    for s in range(len(xy) - 1):
+        graph.add_edge(s, s + 1, distance=1e4)
+    router = SectorRouter(graph, kh=0.0, kl=0.0)
+    x0, y0 = xy[7].tolist()
+    assert router._straight_line(7).tolist() == [math.hypot(x - x0, y - y0) for x, y in xy.tolist()]

@@ -12,6 +12,7 @@ keeps every robot's route on it.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import networkx as nx
@@ -67,9 +68,8 @@ class SectorRouter:
         self.out_edge = np.arange(len(edges), dtype=np.int64)
         self.weights = self.distance.copy()
         self._weights_list = self.weights.tolist()
-        self._cx = np.ascontiguousarray(self.centre[:, 0])
-        self._cy = np.ascontiguousarray(self.centre[:, 1])
         self._every_entry = np.ones(self.n, dtype=np.bool_)
+        self._to_target: dict[int, np.ndarray] = {}
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None:
         """Refresh every edge weight from the current heat and abnormal maps."""
@@ -115,12 +115,23 @@ class SectorRouter:
             self.head,
             self.out_edge,
             self.weights,
-            self._cx,
-            self._cy,
+            self._straight_line(target),
         )
         if not len(path):
             raise ValueError(f"no sector path from {source} to {target}")
         return path.tolist()
+
+    def _straight_line(self, target: int) -> np.ndarray:
+        """Every sector centre's straight-line distance to `target`'s: A*'s heuristic, kept
+        per target. Python's `math.hypot`, as the search has always used: the C library's hypot
+        differs from it in the last bit for about 0.6 % of arguments, which is enough to order
+        two keys that tie the other way and so to pick another of two equally cheap routes."""
+        table = self._to_target.get(target)
+        if table is None:
+            dx = (self.centre[:, 0] - self.centre[target, 0]).tolist()
+            dy = (self.centre[:, 1] - self.centre[target, 1]).tolist()
+            table = self._to_target[target] = np.array(list(map(math.hypot, dx, dy)))
+        return table
 
 
 class SectorRouting:

@@ -6,7 +6,10 @@ straight-line heuristic lets the search spread over a sixth of the floor. Writte
 that loop cost 0.75 ms per search and grew with the floor (0.08 ms at 1008 robots), the one
 part of the controller growing faster than the fleet. Here it is the same A*, step for step
 (the same keys in the same heap order, so the same route among equally cheap ones), compiled
-by numba on first use and cached on disk.
+by numba on first use and cached on disk. The heuristic comes in as a table computed with
+Python's own `math.hypot` (`SectorRouter`): the C library's hypot, all compiled code has,
+rounds about 0.6 % of arguments the other way in the last bit, and a co-simulation of 10,080
+robots took other routes with it.
 
 The graph is given in compressed rows: the edges leaving sector u are `out_edge[out_start[u]:
 out_start[u + 1]]`, heading to `out_head[...]`, in ascending head order. Two virtual nodes
@@ -17,7 +20,6 @@ source entered a second time: a route may leave its sector and come back).
 from __future__ import annotations
 
 import heapq
-import math
 
 import numpy as np
 from numba import njit
@@ -34,18 +36,17 @@ def astar(  # noqa: C901 - one search, kept flat as in the paper's pseudo-code
     out_head: np.ndarray,
     out_edge: np.ndarray,
     weights: np.ndarray,
-    cx: np.ndarray,
-    cy: np.ndarray,
+    to_target: np.ndarray,
 ) -> np.ndarray:
     """Cheapest sector path from `source` to `target` (both included; empty: none).
 
     The first move goes to one of `first_head` (over `first_edge`); `target` counts as reached
-    only when entered from a sector with `entry_ok` set. Keys are (g + straight-line distance
-    to the target, push counter): equal keys go by push order.
+    only when entered from a sector with `entry_ok` set. Keys are (g + `to_target`, the
+    straight-line distance from each sector's centre to the target's, push counter): equal keys
+    go by push order.
     """
-    n = cx.shape[0]
+    n = to_target.shape[0]
     arrived, again = n, n + 1
-    tx, ty = cx[target], cy[target]
     best = np.full(n + 2, np.inf)
     parent = np.full(n + 2, -2, dtype=np.int64)
     closed = np.zeros(n + 2, dtype=np.bool_)
@@ -64,9 +65,7 @@ def astar(  # noqa: C901 - one search, kept flat as in the paper's pseudo-code
                 best[cand] = g2
                 parent[cand] = node
                 counter += 1
-                heapq.heappush(
-                    heap, (g2 + math.hypot(cx[nxt] - tx, cy[nxt] - ty), counter, g2, cand)
-                )
+                heapq.heappush(heap, (g2 + to_target[nxt], counter, g2, cand))
             if nxt == target and allowed and g2 < best[arrived]:
                 best[arrived] = g2
                 parent[arrived] = node
