@@ -7,9 +7,9 @@ that loop cost 0.75 ms per search and grew with the floor (0.08 ms at 1008 robot
 part of the controller growing faster than the fleet. Here it is the same A*, step for step
 (the same keys in the same heap order, so the same route among equally cheap ones), compiled
 by numba on first use and cached on disk. The heuristic comes in as a table computed with
-Python's own `math.hypot` (`SectorRouter`): the C library's hypot, all compiled code has,
-rounds about 0.6 % of arguments the other way in the last bit, and a co-simulation of 10,080
-robots took other routes with it.
+Python's own `math.hypot` (`SectorRouter`): the C library's hypot, which is what compiled code
+has, rounds about 0.6 % of arguments the other way in the last bit, and a co-simulation of
+10,080 robots took other routes with it.
 
 The graph is given in compressed rows: the edges leaving sector u are `out_edge[out_start[u]:
 out_start[u + 1]]`, heading to `out_head[...]`, in ascending head order. Two virtual nodes
@@ -26,7 +26,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def astar(  # noqa: C901 - one search, kept flat as in the paper's pseudo-code
+def astar(  # noqa: C901 - one search, kept flat: the controller's hottest loop
     source: int,
     target: int,
     first_head: np.ndarray,
