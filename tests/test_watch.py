@@ -16,6 +16,7 @@ from whsumo.api import replay, run
 from whsumo.cli import main
 from whsumo.config import load_scenario
 from whsumo.metrics.trajectory import load_trajectory
+from whsumo.sim import COMMANDS_FILE, SumoSim, read_commands
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "metrics"))
 from browserhelp import (  # noqa: E402
@@ -223,3 +224,19 @@ def test_a_sweep_that_keeps_trajectories_gets_a_viewer_per_run_and_links_them(tm
     assert all(f"runs/{p.parent.name}/view.html" in html for p in pages)
     assert {p.parent.name: p.read_bytes() for p in out.glob("runs/*/tasks.csv")} == tasks
     assert main(["view", str(out)]) == 0  # pages for a whole sweep folder, again
+
+
+def test_a_replay_reads_the_fleet_as_the_run_did_and_ends_where_it_did(lab_run):
+    """SUMO's getters are not always free of effects on what it does next (a 10,080-robot run
+    replayed without the reads ended elsewhere), so `whsumo replay` reads the fleet before the
+    first step and after every step, as the run did."""
+    expected = json.loads((lab_run / "sumo" / "replay.json").read_text())
+    with SumoSim(lab_run / "sumo") as sim:
+        reads = []
+        read = sim.read_states
+        sim.read_states = lambda: reads.append(sim.control_steps) or read()
+        sim.replay(read_commands(lab_run / "sumo" / COMMANDS_FILE), expected["steps"], reads=True)
+        final = read()
+    assert reads == list(range(expected["steps"] + 1))
+    assert [final.lane_id(r) for r in range(len(final.lane))] == expected["lanes"]
+    assert np.allclose(final.pos, expected["pos"], atol=1e-3)

@@ -8,7 +8,9 @@ process:
    wall time measured, every command SUMO received recorded;
 2. replay: a fresh SUMO on the same export, given the recorded commands at the same steps and
    nothing else (no planning, no state reads): SUMO alone moving the same fleet along the same
-   routes and authorities. The final positions are compared, so the replay is the same motion.
+   routes and authorities. The final positions are compared (`same`): SUMO's getters are not
+   always free of effects on what it does next, so now and then a replay without the reads
+   ends elsewhere (once so far, at 10,080 robots); `whsumo replay` reads as the run did.
 
 Printed per size: both wall times, their ratio (controller overhead = co-simulation / SUMO
 alone), the real-time factor (simulated seconds per wall second), the per-step split (planning

@@ -377,7 +377,7 @@ def replay(
                 next_at = max(now, next_at or now) + tick
 
         try:
-            sim.replay(read_commands(log), steps, watch if gui else None)
+            sim.replay(read_commands(log), steps, watch if gui else None, reads=True)
         except (OSError, EOFError, ValueError) as exc:  # gzip, JSON: a damaged command log
             raise InputError(str(log), "", f"cannot be read: {exc}") from None
         final = sim.read_states()

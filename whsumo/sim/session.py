@@ -392,13 +392,21 @@ class SumoSim:
         recording: Iterable[tuple[int, str, tuple]],
         steps: int,
         on_step: Callable[[int], None] | None = None,
+        reads: bool = False,
     ) -> None:
         """Run `steps` control steps issuing `recording`'s commands (in step order) at the
         steps they were first given (commands SUMO refused then are refused again, silently);
-        `on_step(step)` is called before each step's commands."""
+        `on_step(step)` is called before each step's commands.
+
+        With `reads`, the fleet is also read before the first step and after every step, as a
+        run reads it: SUMO's getters are not always free of effects on what it does next (a
+        10,080-robot run's commands replayed without the reads ended elsewhere, with them at
+        every step where the run was), so a replay that must be the run reads like it."""
         self._require_open()
         commands_in = iter(recording)
         pending = next(commands_in, None)
+        if reads:
+            self.read_states()
         for step in range(steps):
             if on_step is not None:
                 on_step(step)
@@ -406,10 +414,12 @@ class SumoSim:
                 _, name, args = pending
                 pending = next(commands_in, None)
                 try:
-                    getattr(commands, name)(self, *args)
+                    getattr(self, name)(*args)  # what the run called (its bookkeeping too)
                 except SimError:
                     pass
             self.step()
+            if reads:
+                self.read_states()
 
     # -- watching (sumo-gui only) ---------------------------------------------------------
 
