@@ -6,7 +6,7 @@ criterion and raises a `CriterionError` naming the first that fails. Pure Python
 
 from __future__ import annotations
 
-from whsumo.config import Scenario
+from whsumo.config import MapLayoutConfig, Scenario
 from whsumo.errors import CriterionError, InputError
 from whsumo.layout.criteria import CRITERIA, Check, check_all
 from whsumo.layout.floor import Layout
@@ -34,7 +34,7 @@ __all__ = [
 def check_floor_size(scenario: Scenario) -> None:
     """Refuse, before building anything, a generated floor too large for this machine."""
     config = scenario.layout
-    if config.generator != "grid":
+    if isinstance(config, MapLayoutConfig):
         return  # a map's size is checked when its file is read (whsumo.layout.mapfloor)
     width = config.floor_m[0] / config.cell_m
     height = config.floor_m[1] / config.cell_m
@@ -51,10 +51,12 @@ def build_layout(scenario: Scenario) -> Layout:
     """The floor of `scenario`, with station names checked against the fleet and task list:
     `generator = "grid"` draws one, `generator = "map"` reads a grid map (a `MapLayout`)."""
     check_floor_size(scenario)
-    if scenario.layout.generator == "map":
-        layout = build_map_layout(scenario.layout, source=scenario.source, name=scenario.name)
+    config = scenario.layout
+    layout: Layout
+    if isinstance(config, MapLayoutConfig):
+        layout = build_map_layout(config, source=scenario.source, name=scenario.name)
     else:
-        layout = build_grid(scenario.layout, source=scenario.source, name=scenario.name)
+        layout = build_grid(config, source=scenario.source, name=scenario.name)
     _check_names(layout, scenario)
     return layout
 

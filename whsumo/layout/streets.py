@@ -24,7 +24,8 @@ Pure code over `(row, col)` tuples; errors are `InputError`s naming map line and
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from collections.abc import Set
+from dataclasses import dataclass, field
 
 import networkx as nx
 
@@ -89,7 +90,7 @@ def plan_streets(
     region_of = {p: i for i, region in enumerate(regions) for p in region}
     wants = _station_wants(stations, through, drivable, open_cells, region_of, passages)
     lines = {
-        i: _initial_lines(region, passages, wants.get(i, {}), pitch)
+        i: _initial_lines(region, passages, wants.get(i, _StationWants()), pitch)
         for i, region in enumerate(regions)
     }
     edges, fixed = _edges(grid, drivable, arrows, open_cells, region_of, lines)
@@ -199,7 +200,7 @@ def _station_runs(stations: dict[Pos, str], taken: set[Pos]):
 
 def _path_to(start: Pos, stations: dict[Pos, str], drivable: set[Pos]) -> list[Pos] | None:
     """Station cells from a neighbour of `start` to a cell beside `drivable` (BFS)."""
-    parent: dict[Pos, Pos | None] = {start: None}
+    parent: dict[Pos, Pos] = {start: start}  # the BFS tree; the start is its own root
     queue = deque([start])
     while queue:
         here = queue.popleft()
@@ -271,7 +272,7 @@ def _regions(open_cells: set[Pos]) -> list[set[Pos]]:
 
 
 def _initial_lines(
-    region: set[Pos], passages: set[Pos], wants: dict[str, set[int]], pitch: int
+    region: set[Pos], passages: set[Pos], wants: _StationWants, pitch: int
 ) -> tuple[list[int], list[int]]:
     """Lane rows and columns of an open region: where aisles meet it, where its stations want
     a lane beside them, on its outer rows and columns, and every `pitch` in between (avoiding
@@ -289,20 +290,20 @@ def _initial_lines(
         max(rows),
         rows_req,
         pitch,
-        wants.get("rows", set()),
-        wants.get("not_rows", set()),
+        wants.rows,
+        wants.not_rows,
     )
     road_cols = choose_lines(
         min(cols),
         max(cols),
         cols_req,
         pitch,
-        wants.get("cols", set()),
-        wants.get("not_cols", set()),
+        wants.cols,
+        wants.not_cols,
     )
     # A lane beside a station must reach a crossing both ways, or it is a dead end: where the
     # lanes across it stop short of the region's edge, the edge gets one.
-    for n, along_row in wants.get("cells", ()):
+    for n, along_row in wants.cells:
         axis = 1 if along_row else 0
         across = road_cols if along_row else road_rows
         lo, hi = _run(region, n, axis)
@@ -325,6 +326,17 @@ def _run(region: set[Pos], p: Pos, axis: int) -> tuple[int, int]:
     return lo[axis], hi[axis]
 
 
+@dataclass
+class _StationWants:
+    """The lane lines a region's stations want beside them, and the ones they want clear."""
+
+    rows: set[int] = field(default_factory=set)
+    cols: set[int] = field(default_factory=set)
+    not_rows: set[int] = field(default_factory=set)
+    not_cols: set[int] = field(default_factory=set)
+    cells: list[tuple[Pos, bool]] = field(default_factory=list)  # (station, lane along its row)
+
+
 def _station_wants(
     stations: dict[Pos, str],
     through: set[Pos],
@@ -332,7 +344,7 @@ def _station_wants(
     open_cells: set[Pos],
     region_of: dict[Pos, int],
     passages: set[Pos],
-) -> dict[int, dict[str, set[int]]]:
+) -> dict[int, _StationWants]:
     """Per open region, the lane rows and columns its stations want, and the ones they want
     clear. A station served from open floor wants a lane through one neighbour, along its
     side (a row for a neighbour above or below it, a column for one beside it), and no lane
@@ -348,7 +360,7 @@ def _station_wants(
             options[s] = sorted(found, key=lambda o: (not o[1], o[0]))
     want: dict[tuple[int, bool], set[int]] = {}  # (region, lines are rows) -> lines wanted
     clear: dict[tuple[int, bool], set[int]] = {}
-    out: dict[int, dict[str, set[int]]] = {}
+    out: dict[int, _StationWants] = {}
     for s in sorted(options, key=lambda s: (len(options[s]), s)):
 
         def conflicts(option: tuple[Pos, bool]) -> int:
@@ -364,13 +376,10 @@ def _station_wants(
         line, cross = (n[0], n[1]) if along_row else (n[1], n[0])
         want.setdefault((region, along_row), set()).add(line)
         clear.setdefault((region, not along_row), set()).add(cross)
-        wants = out.setdefault(
-            region,
-            {"rows": set(), "cols": set(), "not_rows": set(), "not_cols": set(), "cells": []},
-        )
-        wants["rows" if along_row else "cols"].add(line)
-        wants["not_cols" if along_row else "not_rows"].add(cross)
-        wants["cells"].append((n, along_row))
+        wants = out.setdefault(region, _StationWants())
+        (wants.rows if along_row else wants.cols).add(line)
+        (wants.not_cols if along_row else wants.not_rows).add(cross)
+        wants.cells.append((n, along_row))
     return out
 
 
@@ -399,8 +408,8 @@ def choose_lines(
     hi: int,
     required: set[int],
     pitch: int,
-    wanted: set[int] = frozenset(),
-    clear: set[int] = frozenset(),
+    wanted: Set[int] = frozenset(),
+    clear: Set[int] = frozenset(),
 ) -> list[int]:
     """Lane rows (or columns) from `lo` to `hi`: the required and wanted ones, the outer ones
     unless a chosen line is near them, and more wherever the gap is wider than `pitch`. Added

@@ -125,33 +125,33 @@ def cell_map(layout: Layout, net) -> CellMap:
                     f"{end - start:.3f} m of its lane {lane.getID()}: the net's "
                     "junction shape does not match the floor",
                 )
-            places[cell] = CellPlace(
-                cell, "lane", lane.getID(), round(start, 4), round(end, 4), **_xy(layout, cell)
+            places[cell] = _place(
+                layout, cell, "lane", lane.getID(), round(start, 4), round(end, 4)
             )
     for junction in layout.junctions:
         for cell in junction.cells:
-            places[cell] = CellPlace(
-                cell, "junction", junction=node_id(junction.id), **_xy(layout, cell)
-            )
+            places[cell] = _place(layout, cell, "junction", junction=node_id(junction.id))
     for station in layout.stations:
         access = places[station.access]
-        places[station.cell] = CellPlace(
+        assert access is not None, "a station's access cell is a lane cell"
+        places[station.cell] = _place(
+            layout,
             station.cell,
             "bay",
             access.lane,
             access.start,
             access.end,
             parking_area=station.sumo_id,
-            **_xy(layout, station.cell),
         )
-    missing = [i for i, p in enumerate(places) if p is None]
-    if missing:
+    found = [p for p in places if p is not None]
+    if len(found) < len(places):
+        missing = [i for i, p in enumerate(places) if p is None]
         raise InputError(
             layout.name,
             "layout",
             f"{len(missing)} cells (first {missing[0]}) are on no link, junction or station",
         )
-    return CellMap(tuple(places))
+    return CellMap(tuple(found))
 
 
 def write_cell_map(cells: CellMap, path: Path) -> None:
@@ -197,8 +197,19 @@ def read_cell_map(path: str | Path) -> CellMap:
     return CellMap(tuple(places))
 
 
-def _xy(layout: Layout, cell: int) -> dict[str, int]:
-    return {"x": int(layout.x[cell]), "y": int(layout.y[cell])}
+def _place(
+    layout: Layout,
+    cell: int,
+    kind: str,
+    lane: str = "",
+    start: float = 0.0,
+    end: float = 0.0,
+    junction: str = "",
+    parking_area: str = "",
+) -> CellPlace:
+    """The place of `cell`, with its grid column and row on the floor."""
+    x, y = int(layout.x[cell]), int(layout.y[cell])
+    return CellPlace(cell, kind, lane, start, end, junction, parking_area, x, y)
 
 
 def _fmt(value: float) -> str:

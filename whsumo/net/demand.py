@@ -27,6 +27,8 @@ def robot_vtype(scenario: Scenario, cell_m: float) -> ET.Element:
     """The robots' <vType>: the shipped template with the scenario's body, drive and step."""
     root = template(VTYPE_TEMPLATE)
     vtype = root.find("vType")
+    if vtype is None:
+        raise FileNotFoundError(f"{VTYPE_TEMPLATE} has no <vType>")
     robot = scenario.robot
     vtype.set("id", VTYPE_ID)
     vtype.set("length", num(robot.length_m))

@@ -51,9 +51,11 @@ class SumoRoutingController(TaskLevelReadout):
         fleet = self.fleet
         return Commands(
             park_at={
-                r: fleet.goal[r]
+                r: goal
                 for r in range(fleet.n)
-                if fleet.connected[r] and fleet.state[r] in MOVING_STATES
+                if fleet.connected[r]
+                and fleet.state[r] in MOVING_STATES
+                and (goal := fleet.goal[r]) is not None
             }
         )
 

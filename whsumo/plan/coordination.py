@@ -92,17 +92,17 @@ def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     for robot, cells in parts.redundancy.closures.items():
         # A disconnected robot may still drive into a junction on its last plan.
         if junction_of_cell.get(fleet.pos[robot]) is None:
-            heading = {junction_of_cell.get(c) for c in cells} - {None}
+            heading = {junction_of_cell[c] for c in cells if c in junction_of_cell}
             for junction in heading:
                 inside[junction] += 1
-    barred = {}
+    barred: dict[int, frozenset[int]] = {}
     junctions = floor.layout.junctions
     for junction, robots in waiting.items():
-        cells = junctions[junction].cells
+        junction_cells = frozenset(junctions[junction].cells)
         room = max(0, floor.junction_room[junction] - inside[junction])
         robots.sort(key=lambda r: (fleet.last_progress[r], r))
         for robot in robots[room:]:
-            barred[robot] = frozenset(cells)
+            barred[robot] = junction_cells
     return barred
 
 
@@ -168,11 +168,12 @@ class RollingCoordinator:
     fast; on the lock-step floor robots are where their plans put them or have not moved.
     """
 
+    parts: ControllerParts  # given by attach(), before the first step
+
     def __init__(self, horizon: int, reanchor_plans: bool = False, workers: int = 1) -> None:
         self.horizon = horizon
         self.reanchor_plans = reanchor_plans
         self.workers = workers
-        self.parts: ControllerParts | None = None
         self.pool: SectorPool | None = None
 
     def attach(self, parts: ControllerParts) -> None:

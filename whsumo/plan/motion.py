@@ -439,6 +439,8 @@ def _follow_route(  # noqa: C901 - the walk most robots are planned by, kept fla
     cell = agent.start
     here_to_goal = _moves_to_goal(world, cell, dist)
     while cell != goal and len(route) <= horizon:
+        if here_to_goal is None:
+            return None  # the goal cannot be reached from here
         options = [
             c
             for c in world.succ[cell]
@@ -587,7 +589,10 @@ def cbs(
             return None
         paths[a.id], costs[a.id] = solved
     counter = 0
-    heap = [(sum(costs.values()), counter, {a.id: frozenset() for a in group}, paths, costs)]
+    none: dict[int, frozenset] = {a.id: frozenset() for a in group}
+    # (cost, tie-break, constraints per member, paths, costs): the counter keeps dicts uncompared
+    heap: list[tuple[float, int, dict[int, frozenset], dict[int, list[int]], dict[int, float]]]
+    heap = [(sum(costs.values()), counter, none, paths, costs)]
     by_id = {a.id: a for a in group}
     while heap and budget > 0:
         budget -= 1

@@ -20,9 +20,10 @@ from whsumo.plan.robots import MOVING_STATES
 class PlanOnceCoordinator:
     """Fixed paths per leg (`fixed_path`: robot -> cells), followed with waits."""
 
+    parts: ControllerParts  # given by attach(), before the first step
+
     def __init__(self, horizon: int) -> None:
         self.horizon = horizon
-        self.parts: ControllerParts | None = None
         self.fixed_path: list[list[int]] = []
 
     def attach(self, parts: ControllerParts) -> None:
@@ -86,12 +87,10 @@ class PlanOnceCoordinator:
         fleet, floor = parts.fleet, parts.floor
         path = [fleet.pos[robot]]
         route = fleet.route[robot]
+        last = fleet.goal[robot]
+        assert last is not None, "a leg's path is planned only towards a goal"
         for i, sector in enumerate(route):
-            goal = (
-                fleet.goal[robot]
-                if i + 1 == len(route)
-                else floor.crossing[(sector, route[i + 1])][0]
-            )
+            goal = last if i + 1 == len(route) else floor.crossing[(sector, route[i + 1])][0]
             dist = floor.dist(goal)
             cell = path[-1]
             while cell != goal:

@@ -176,6 +176,7 @@ class SectorRouting:
         reach (one towards a sector in `only`, when that is possible)."""
         fleet, floor = self.fleet, self.floor
         goal = fleet.goal[robot]
+        assert goal is not None, "a robot is routed only towards a goal"
         probe = self.probe(robot)
         sector = floor.sector_of[probe]
         if floor.sector_of[goal] == sector and probe in floor.dist(goal):
@@ -255,13 +256,15 @@ class SectorRouting:
             else:
                 self.reroute(robot)
             route = fleet.route[robot]
+        goal = fleet.goal[robot]
         if len(route) == 1:
-            if self.probe(robot) in floor.dist(fleet.goal[robot]):
-                return fleet.goal[robot]
+            assert goal is not None, "a robot heads for its station only with a goal"
+            if self.probe(robot) in floor.dist(goal):
+                return goal
             self.reroute(robot)
             route = fleet.route[robot]
             if len(route) == 1:
-                return fleet.goal[robot]
+                return goal
         exit_cell = floor.crossing[(sector, route[1])][0]
         if self.probe(robot) not in floor.dist(exit_cell):
             # It cannot get there from where it is (in SUMO a robot committed to a junction
@@ -269,10 +272,9 @@ class SectorRouting:
             self.reroute(robot)
             route = fleet.route[robot]
             if len(route) == 1 or route[0] != sector:
-                return (
-                    fleet.goal[robot]
-                    if len(route) == 1
-                    else floor.crossing[(route[0], route[1])][0]
-                )
+                if len(route) > 1:
+                    return floor.crossing[(route[0], route[1])][0]
+                assert goal is not None, "a robot heads for its station only with a goal"
+                return goal
             exit_cell = floor.crossing[(sector, route[1])][0]
         return exit_cell

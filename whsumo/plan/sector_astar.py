@@ -86,10 +86,10 @@ def astar(  # noqa: C901 - one search, kept flat: the controller's hottest loop
         heads = out_head[out_start[here] : out_start[here + 1]]
         edges = out_edge[out_start[here] : out_start[here + 1]]
     hops = [target]
-    node = parent[arrived]
+    node = int(parent[arrived])
     while node != -1:
         hops.append(source if node == again else node)
-        node = parent[node]
+        node = int(parent[node])
     hops.append(source)
     path = np.empty(len(hops), dtype=np.int64)
     for i in range(len(hops)):

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+from collections.abc import Container, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Protocol
 
 from whsumo.children import follow_parent
 from whsumo.plan.floor_index import FloorIndex
@@ -23,6 +25,19 @@ from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
 SectorJob = tuple[int, list[Agent], list[tuple[int, int]], dict[int, list[int]]]
 
 _tables: _Tables | None = None  # a worker process's floor
+
+
+class SectorTables(Protocol):
+    """What planning a sector reads of the floor: a `FloorIndex`, or a worker's copy of it."""
+
+    @property
+    def succ(self) -> Sequence[Sequence[int]]: ...
+    @property
+    def road_cells(self) -> Sequence[Container[int]]: ...
+    @property
+    def junction_cells(self) -> frozenset[int]: ...
+
+    def dist(self, goal: int) -> dict[int, int]: ...
 
 
 class _Tables:
@@ -52,7 +67,7 @@ class _Tables:
 
 
 def plan_jobs(
-    tables: _Tables, jobs: list[SectorJob], closed: frozenset[int], horizon: int
+    tables: SectorTables, jobs: list[SectorJob], closed: frozenset[int], horizon: int
 ) -> dict[int, list[int]]:
     """Plan each job's sector (as `RollingCoordinator` does, one sector after the other)."""
     plans: dict[int, list[int]] = {}
@@ -76,6 +91,7 @@ def _init(tables: _Tables, parent: int) -> None:
 def _plan_in_worker(
     jobs: list[SectorJob], closed: frozenset[int], horizon: int
 ) -> dict[int, list[int]]:
+    assert _tables is not None, "a planning process gets its floor when it starts"
     return plan_jobs(_tables, jobs, closed, horizon)
 
 

@@ -60,7 +60,7 @@ class TaskStream:
         self.task_stations = [i for i, s in enumerate(layout.stations) if s.kind == "task"]
         self.working_stations = [i for i, s in enumerate(layout.stations) if s.kind == "working"]
         index = {s.name: i for i, s in enumerate(layout.stations)}
-        self.fixed = []
+        self.fixed: list[tuple[int, int, int | None, str | None]] = []
         working_areas = {s.area for s in layout.stations if s.kind == "working"}
         for spec in config.fixed:
             if spec.working in working_areas:
@@ -112,7 +112,7 @@ class TaskBoard:
         self.busy_stations: set[int] = set()
         self.assigned = 0  # tasks ever assigned, and ever finished: in progress = the difference
         self.finished = 0
-        self.area_stations = {}
+        self.area_stations: dict[str, list[int]] = {}
         for i, s in enumerate(layout.stations):
             if s.kind == "working":
                 self.area_stations.setdefault(s.area, []).append(i)

@@ -17,6 +17,7 @@ import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -155,9 +156,9 @@ class SumoSim:
         # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
         self.recording = None  # anything with append((step, name, args)): a list, a CommandLog
         self._settled: set[int] = set()  # parked, not commanded since (see `state`)
-        self._log = None  # SUMO's message log, read as it grows
+        self._log: TextIO | None = None  # SUMO's message log, read as it grows
         self._last_states: RobotStates | None = None
-        self._last_stop = None
+        self._last_stop: np.ndarray | None = None
         self.control_steps = 0
 
     # -- life cycle -------------------------------------------------------------------------

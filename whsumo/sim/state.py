@@ -14,7 +14,7 @@ SUMO's own position and angle only inside a junction, and from its bay for a par
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -74,7 +74,7 @@ def read_states(sim: SumoSim) -> RobotStates:
     parked_s = np.full(n, -1.0)
     junction = [""] * n
     on_road = np.ones(n, dtype=bool)
-    inside = {}  # robot -> (x, y, SUMO angle) of robots inside a junction
+    inside: dict[int, tuple[float, float, float]] = {}  # robots inside a junction: x, y, angle
     try:
         _read_all(
             sim, now, lanes, pos, speed, stop_state, cell, parked_s, junction, on_road, inside
@@ -117,6 +117,7 @@ def _centres(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Every robot's centre and heading (module doc), vectorised over the fleet."""
     geometry = sim.lane_geometry
+    assert geometry is not None, "the lanes are read when the session starts"
     start, direction = geometry.start[lanes], geometry.direction[lanes]
     back = np.maximum(pos - 0.5 * sim.places.robot_length, 0.0)
     xy = start + direction * back[:, None]
@@ -150,12 +151,17 @@ def _read_all(
     get_lane, get_pos = vehicle.getLaneID, vehicle.getLanePosition
     get_speed, get_stop = vehicle.getSpeed, vehicle.getStopState
     places, lane_index = sim.places, sim.lane_index
-    last, last_stop, settled = sim._last_states, sim._last_stop, sim._settled
+    settled = sim._settled
+    # a robot is settled only after a read that found it parked: the last read is there then
+    last = cast(RobotStates, sim._last_states)
+    last_stop = cast(np.ndarray, sim._last_stop)
     for i, vid in enumerate(sim.robot_ids):
         if i in settled:  # parked and not commanded since: nothing about it has changed
             lanes[i], pos[i], speed[i] = last.lane[i], last.pos[i], 0.0
             stop_state[i], cell[i], on_road[i] = last_stop[i], last.cell[i], False
-            parked_s[i] = now - sim._commands[i].parked_since
+            since = sim._commands[i].parked_since
+            assert since is not None, "a settled robot parked at a known time"
+            parked_s[i] = now - since
             continue
         lane = get_lane(vid)
         front = get_pos(vid)
