@@ -1,4 +1,4 @@
-"""The architecture as facts: the layer contract, SUMO only in sim/, no cycles, lint clean.
+"""The architecture as facts: layer contract, SUMO only in sim/, no cycles, lint and types clean.
 
 The contracts live in pyproject.toml (`[tool.importlinter]`); this runs them, and ruff, on the
 repository the tests run from, so a change that breaks the layer order fails here and in CI.
@@ -34,6 +34,18 @@ def test_import_contracts_are_kept():
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
     kept = [line for line in done.stdout.splitlines() if line.endswith(" KEPT")]
     assert len(kept) == 4, done.stdout
+
+
+def test_mypy_finds_no_type_error_in_the_package():
+    done = subprocess.run(
+        [str(_tool("mypy")), "--no-incremental"],  # the files and settings: pyproject.toml
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stdout[-5000:] + done.stderr[-2000:]
+    assert "Success: no issues found" in done.stdout, done.stdout[-3000:]
 
 
 def test_the_code_is_ruff_formatted():
