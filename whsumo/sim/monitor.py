@@ -1,0 +1,83 @@
+"""The independent collision monitor: robots closer than their length, seen from positions.
+
+SUMO's own collision check compares vehicles that follow each other on one lane or cross at a
+junction; two robots that meet head-on on opposite edges, or in the interiors of two junction
+links SUMO does not see as foes, are not reported. This monitor asks nothing of SUMO's models:
+after every SUMO step it reads each robot's centre (front bumper minus half a length along its
+heading) and counts a contact for every pair of robots whose centres are closer than a robot's
+length, on any lanes, in bays or inside junctions. A contact is counted once when it begins,
+as SUMO counts its collisions: a pair that stays too close over several steps is one contact.
+
+The pairs are found with a k-d tree (scipy), so a sample of 10,000 robots costs a few
+milliseconds rather than the 50 million distances of a full comparison.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from whsumo.sim.backend import api
+
+# A pair is in contact when its centres are nearer than this share of the robot's length: the
+# small margin keeps two robots that touch exactly (bumper to bumper, standing) out of the count.
+CONTACT_SHARE = 1.0 - 1e-6
+
+
+@dataclass
+class ContactCount:
+    """Contacts found so far, and the pairs in contact at the last sample."""
+
+    contacts: int = 0
+    samples: int = 0
+    touching: frozenset[tuple[int, int]] = frozenset()
+    first: list[tuple[float, int, int, float]] = field(default_factory=list)  # time, a, b, m
+
+
+def close_pairs(centres: np.ndarray, distance: float) -> set[tuple[int, int]]:
+    """Index pairs (i < j) of the rows of `centres` (n x 2, metres) nearer than `distance`."""
+    if len(centres) < 2:
+        return set()
+    pairs = cKDTree(centres).query_pairs(distance * CONTACT_SHARE, output_type="ndarray")
+    return {(int(a), int(b)) for a, b in pairs}
+
+
+def robot_centres(robot_ids: Sequence[str], length_m: float) -> np.ndarray:
+    """Every robot's centre from SUMO (the front bumper less half a length along its heading)."""
+    vehicle = api.vehicle
+    get_position, get_angle = vehicle.getPosition, vehicle.getAngle
+    front = np.array([get_position(vid) for vid in robot_ids], dtype=float).reshape(-1, 2)
+    theta = np.radians(np.array([get_angle(vid) for vid in robot_ids], dtype=float))
+    heading = np.column_stack((np.sin(theta), np.cos(theta)))  # SUMO: clockwise from north
+    return front - 0.5 * length_m * heading
+
+
+class CollisionMonitor:
+    """Counts contacts between robots from their positions, one sample per SUMO step."""
+
+    def __init__(self, robot_ids: Sequence[str], length_m: float, keep_first: int = 10) -> None:
+        self.robot_ids = tuple(robot_ids)
+        self.length_m = length_m
+        self.keep_first = keep_first
+        self.count = ContactCount()
+
+    def sample(self, time: float) -> int:
+        """Read the fleet once; the contacts that began since the last sample."""
+        centres = robot_centres(self.robot_ids, self.length_m)
+        return self.take(time, centres)
+
+    def take(self, time: float, centres: np.ndarray) -> int:
+        """Count the contacts of one sample of the fleet's centres (n x 2, metres)."""
+        count = self.count
+        touching = frozenset(close_pairs(centres, self.length_m))
+        began = sorted(touching - count.touching)
+        for a, b in began[: max(0, self.keep_first - len(count.first))]:
+            gap = float(np.hypot(*(centres[a] - centres[b])))
+            count.first.append((time, a, b, round(gap, 3)))
+        count.contacts += len(began)
+        count.samples += 1
+        count.touching = touching
+        return len(began)
