@@ -152,3 +152,11 @@ def test_two_robots_meeting_head_on_are_counted_where_sumo_sees_nothing(tmp_path
     assert monitor.count.contacts == 1
     time, a, b, gap = monitor.count.first[0]
     assert (a, b) == (0, 1) and 13.0 < time < 16.0 and gap < 0.8
+
+
+def test_a_robot_without_a_position_is_in_no_contact():
+    monitor = CollisionMonitor(["a", "b", "c"], length_m=0.8)
+    centres = np.array([[0.0, 0.0], [np.nan, np.nan], [np.nan, np.nan]])
+    assert monitor.take(0.0, centres) == 0
+    centres[2] = (0.2, 0.0)
+    assert monitor.take(1.0, centres) == 1 and monitor.count.first == [(1.0, 0, 2, 0.2)]

@@ -14,7 +14,7 @@ milliseconds rather than the 50 million distances of a full comparison.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Container, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +25,7 @@ from whsumo.sim.backend import api
 # A pair is in contact when its centres are nearer than this share of the robot's length: the
 # small margin keeps two robots that touch exactly (bumper to bumper, standing) out of the count.
 CONTACT_SHARE = 1.0 - 1e-6
+_NO_POSITION = -1e9  # SUMO's INVALID_DOUBLE_VALUE is -2**30
 
 
 @dataclass
@@ -46,13 +47,17 @@ def close_pairs(centres: np.ndarray, distance: float) -> set[tuple[int, int]]:
 
 
 def robot_centres(robot_ids: Sequence[str], length_m: float) -> np.ndarray:
-    """Every robot's centre from SUMO (the front bumper less half a length along its heading)."""
+    """The centres of `robot_ids` from SUMO (the front bumper less half a length along the
+    heading); NaN for a robot SUMO gives no position (off its lane, waiting in its bay to
+    re-enter: it stands in the bay, beside the lane, where no other robot drives)."""
     vehicle = api.vehicle
     get_position, get_angle = vehicle.getPosition, vehicle.getAngle
     front = np.array([get_position(vid) for vid in robot_ids], dtype=float).reshape(-1, 2)
     theta = np.radians(np.array([get_angle(vid) for vid in robot_ids], dtype=float))
     heading = np.column_stack((np.sin(theta), np.cos(theta)))  # SUMO: clockwise from north
-    return front - 0.5 * length_m * heading
+    centres = front - 0.5 * length_m * heading
+    centres[(front < _NO_POSITION).any(axis=1)] = np.nan
+    return centres
 
 
 class CollisionMonitor:
@@ -63,16 +68,29 @@ class CollisionMonitor:
         self.length_m = length_m
         self.keep_first = keep_first
         self.count = ContactCount()
+        self.centres = np.full((len(self.robot_ids), 2), np.nan)
+        self._read_all = True
 
-    def sample(self, time: float) -> int:
-        """Read the fleet once; the contacts that began since the last sample."""
-        centres = robot_centres(self.robot_ids, self.length_m)
-        return self.take(time, centres)
+    def sample(self, time: float, still: Container[int] = ()) -> int:
+        """Read the fleet and count the contacts that began since the last sample. Robots in
+        `still` (parked and not commanded since their last sample) keep their last centres."""
+        if self._read_all:
+            moving = list(range(len(self.robot_ids)))
+            self._read_all = False
+        else:
+            moving = [i for i in range(len(self.robot_ids)) if i not in still]
+        if moving:
+            ids = [self.robot_ids[i] for i in moving]
+            self.centres[moving] = robot_centres(ids, self.length_m)
+        return self.take(time, self.centres)
 
     def take(self, time: float, centres: np.ndarray) -> int:
-        """Count the contacts of one sample of the fleet's centres (n x 2, metres)."""
+        """Count the contacts of one sample of the fleet's centres (n x 2 metres, NaN: none)."""
         count = self.count
-        touching = frozenset(close_pairs(centres, self.length_m))
+        known = np.flatnonzero(~np.isnan(centres).any(axis=1))
+        touching = frozenset(
+            (int(known[a]), int(known[b])) for a, b in close_pairs(centres[known], self.length_m)
+        )
         began = sorted(touching - count.touching)
         for a, b in began[: max(0, self.keep_first - len(count.first))]:
             gap = float(np.hypot(*(centres[a] - centres[b])))
