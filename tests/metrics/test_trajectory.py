@@ -245,3 +245,16 @@ def test_the_documented_numpy_recipe_runs(saved):
     namespace: dict = {}
     exec(compile(recipe, str(DOC), "exec"), namespace)  # noqa: S102 - our own documentation
     assert namespace["xy"].shape == (8, 2)
+
+
+def test_the_documented_pandas_recipe_runs(saved):
+    pd = pytest.importorskip("pandas")  # the analysis extra (the test extra brings it too)
+    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
+    assert len(blocks) >= 2, "docs/trajectory.md has no pandas example"
+    recipe = "\n".join(blocks[:2]).replace('"run/trajectory.npz"', repr(str(saved[2])))
+    namespace: dict = {}
+    exec(compile(recipe, str(DOC), "exec"), namespace)  # noqa: S102 - our own documentation
+    frames, steps, robots = namespace["frames"], namespace["T"], namespace["N"]
+    assert isinstance(frames, pd.DataFrame) and len(frames) == steps * robots
+    assert set(frames["state"].cat.categories) == set(namespace["t"]["state_names"])
+    assert len(namespace["counters"]) == steps and len(namespace["tasks"]) > 0
