@@ -5,7 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from sumoguard import pytest_configure, pytest_runtest_call, pytest_runtest_setup
 from tomlhelp import TINY_TOML
+
+__all__ = ["pytest_configure", "pytest_runtest_call", "pytest_runtest_setup"]  # hooks of sumoguard
 
 
 @pytest.fixture
