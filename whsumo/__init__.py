@@ -5,11 +5,34 @@ atomic (and assets, children), config, layout, net, plan, sim, engine, metrics, 
 cli. Scripts and notebooks use the API re-exported here:
 `load_scenario`, `run` (-> `RunResult`), `export`; the policy protocols a controller can be
 given are in `whsumo.plan.policies`.
+
+The API is loaded on first use (PEP 562), not by `import whsumo`: it brings SUMO, numba and
+networkx with it, which `whsumo --help` and a script that only reads results do not need.
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from whsumo._version import __version__
-from whsumo.api import RunResult, export, load_scenario, run
+
+if TYPE_CHECKING:
+    from whsumo.api import RunResult, export, load_scenario, run
 
 __all__ = ["RunResult", "__version__", "export", "load_scenario", "run"]
+
+_FROM_API = {"RunResult", "export", "load_scenario", "run"}
+
+
+def __getattr__(name: str) -> Any:
+    """`whsumo.run` and the rest of the API, imported from `whsumo.api` when first asked for."""
+    if name in _FROM_API:
+        value = getattr(importlib.import_module("whsumo.api"), name)
+        globals()[name] = value  # later lookups find it without coming here
+        return value
+    raise AttributeError(f"module 'whsumo' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | _FROM_API)

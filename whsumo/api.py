@@ -24,7 +24,14 @@ from typing import Any
 
 from whsumo._version import __version__
 from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
-from whsumo.config import Scenario, load_scenario, random_streams, to_dict
+from whsumo.config import (
+    CONTROLLERS,
+    ENGINES,
+    Scenario,
+    load_scenario,
+    random_streams,
+    to_dict,
+)
 from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
@@ -57,10 +64,8 @@ __all__ = [
     "simulation",
 ]
 
-ENGINES = ("sumo", "discrete")
 UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
 UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
-CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
 RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"

@@ -279,6 +279,8 @@ RUN_OVERRIDES: dict[str, tuple[str, str]] = {
     "step_length": ("sim", "step_length_s"),
 }
 RUN_OPTION_NAMES = (*RUN_OVERRIDES, "no_rolling", "seed")
+ENGINES = ("sumo", "discrete")  # what moves the robots: SUMO, or the lock-step world
+CONTROLLERS = ("whsumo", "sumo")  # who commands them: whsumo's, or SUMO's own routing
 
 
 def override_sections(options: dict[str, Any]) -> dict[str, Any]:

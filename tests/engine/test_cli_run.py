@@ -10,7 +10,7 @@ import sys
 import pytest
 import traci
 
-import whsumo.cli.run
+import whsumo.api
 from whsumo.api import run
 from whsumo.cli import main
 from whsumo.cli.run import print_summary
@@ -203,7 +203,7 @@ def test_sumo_gui_closed_mid_run_is_one_line_and_exit_1(tmp_path, capsys, monkey
     def closed(*args, **kwargs):
         raise traci.exceptions.FatalTraCIError("Connection closed by SUMO.")
 
-    monkeypatch.setattr(whsumo.cli.run, "run", closed)
+    monkeypatch.setattr(whsumo.api, "run", closed)
     assert main(["run", "lab", "--quiet", "--out", str(tmp_path / "x")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["whsumo: SUMO error: FatalTraCIError: Connection closed by SUMO."]

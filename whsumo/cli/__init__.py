@@ -5,6 +5,8 @@ Every subcommand returns an exit code: 0 on success, 2 for bad input (one line o
 file, key and reason, never a traceback), 1 when a run ends without finishing its tasks, 130 on
 Ctrl-C. CLI code lives only in this package: `floor` (validate, export, import), `run`,
 `sweep` (sweep, report), `watch` (view, replay); `common` holds what they share.
+The handlers import the API they call when they run, not when the parser is built, so
+`whsumo --help` loads neither SUMO nor numba nor networkx.
 """
 
 from __future__ import annotations

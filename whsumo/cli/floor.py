@@ -8,15 +8,10 @@ import json
 import sys
 from pathlib import Path
 
-from whsumo.api import export
 from whsumo.atomic import write_atomic
 from whsumo.cli.common import add_scenario
 from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
-from whsumo.layout import build_layout
-from whsumo.layout.criteria import check_all
-from whsumo.layout.mapimport import import_map, symbols_option
-from whsumo.layout.picture import draw_floor
 
 
 def add_parsers(sub) -> None:
@@ -93,6 +88,10 @@ def add_parsers(sub) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from whsumo.layout import build_layout
+    from whsumo.layout.criteria import check_all
+    from whsumo.layout.picture import draw_floor
+
     scenario = load_scenario(resolve_scenario(args.scenario))
     layout = build_layout(scenario)
     if args.picture:
@@ -151,6 +150,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
+    from whsumo.layout.mapimport import import_map, symbols_option
+    from whsumo.layout.picture import draw_floor
+
     out = Path(args.out)
     if out.exists() and not args.force:
         raise InputError(str(out), "", "exists: choose another file or pass --force")
@@ -190,6 +192,8 @@ def _check_picture(path: str) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from whsumo.api import export
+
     scenario = load_scenario(resolve_scenario(args.scenario))
     result = export(scenario, args.out)
     print(

@@ -16,10 +16,17 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from whsumo.api import CONTROLLERS, ENGINES, run
 from whsumo.atomic import safe_name
 from whsumo.cli.common import add_run_options, add_scenario, run_options
-from whsumo.config import apply_overrides, config_key, load_scenario, resolve_scenario, to_dict
+from whsumo.config import (
+    CONTROLLERS,
+    ENGINES,
+    apply_overrides,
+    config_key,
+    load_scenario,
+    resolve_scenario,
+    to_dict,
+)
 from whsumo.errors import InputError
 
 
@@ -84,6 +91,8 @@ NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from whsumo.api import run
+
     if args.engine == "discrete" and (args.gui or args.sumo_output or args.step_length is not None):
         raise InputError(
             "--engine", "engine", "--gui, --sumo-output and --step-length need --engine sumo"

@@ -22,11 +22,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from whsumo.api import ENGINES
 from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.config import ENGINES
 from whsumo.errors import InputError
-from whsumo.metrics.report import write_report
-from whsumo.sweep import plan_runs, run_sweep
 from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, root_seed
 
 SWEEP_HELP = """\
@@ -155,6 +153,8 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from whsumo.sweep import plan_runs, run_sweep
+
     if args.workers < 1:
         raise InputError("--workers", "", f"must be at least 1, got {args.workers}")
     if args.engine == "discrete" and args.step_length is not None:
@@ -251,6 +251,8 @@ def _progress_bar(quiet: bool):
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from whsumo.metrics.report import write_report
+
     result = write_report(args.directory)
     print(f"report: {result.markdown} and {result.html} ({len(result.figures)} figures)")
     for note in result.notes:

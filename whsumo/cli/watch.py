@@ -13,10 +13,7 @@ import argparse
 import zipfile
 from pathlib import Path
 
-from whsumo.api import replay
 from whsumo.errors import InputError
-from whsumo.metrics.trajectory import TRAJECTORY_FILE
-from whsumo.metrics.viewer import write_viewer
 
 
 def add_parsers(sub) -> None:
@@ -64,6 +61,8 @@ def add_parsers(sub) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    from whsumo.metrics.trajectory import TRAJECTORY_FILE
+
     directory = Path(args.directory)
     if not directory.is_dir():
         raise InputError(str(directory), "", "no such folder")
@@ -90,6 +89,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def _view(run_dir: Path) -> Path:
     """view.html of one run; a damaged trajectory file is bad input, not a traceback."""
+    from whsumo.metrics.trajectory import TRAJECTORY_FILE
+    from whsumo.metrics.viewer import write_viewer
+
     try:
         return write_viewer(run_dir)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
@@ -97,6 +99,8 @@ def _view(run_dir: Path) -> Path:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from whsumo.api import replay
+
     result = replay(
         args.directory,
         gui=args.gui,
