@@ -48,5 +48,5 @@ def test_help_loads_no_simulator_no_compiler_no_graphs():
 
 def test_the_api_still_loads_them_when_it_is_used():
     """The probe sees these modules when they are imported: the tests above could fail."""
-    loaded = _heavy_after("import whsumo; whsumo.run; from whsumo import export")
+    loaded = _heavy_after("import whsumo; whsumo.api.replay; from whsumo import export, run")
     assert loaded == sorted(HEAVY)

@@ -13,6 +13,7 @@ networkx with it, which `whsumo --help` and a script that only reads results do 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 from whsumo._version import __version__
@@ -26,11 +27,14 @@ _FROM_API = {"RunResult", "export", "load_scenario", "run"}
 
 
 def __getattr__(name: str) -> Any:
-    """`whsumo.run` and the rest of the API, imported from `whsumo.api` when first asked for."""
+    """`whsumo.run` and the rest of the API, imported from `whsumo.api` when first asked for;
+    a subpackage or module (`whsumo.api`, `whsumo.plan`, ...) likewise."""
     if name in _FROM_API:
         value = getattr(importlib.import_module("whsumo.api"), name)
         globals()[name] = value  # later lookups find it without coming here
         return value
+    if not name.startswith("_") and importlib.util.find_spec(f"whsumo.{name}") is not None:
+        return importlib.import_module(f"whsumo.{name}")  # the import binds it here too
     raise AttributeError(f"module 'whsumo' has no attribute {name!r}")
 
 
