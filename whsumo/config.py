@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import hashlib
+import io
 import json
 import math
 import re
@@ -24,6 +25,7 @@ import numpy as np
 
 from whsumo.assets import asset_dir
 from whsumo.errors import InputError
+from whsumo.inputs import read_text_file, shown_path, whole_number
 
 # The paper's uncertainty levels (f_m, f_c). The paper prints level 2's f_m as 0.05, which breaks
 # its own sequence 0.01, ?, 0.02, 0.025, 0.03; we ship 0.015 (docs/design.md).
@@ -621,20 +623,20 @@ def _beside(source: str, path: str) -> str:
     return str((Path(source).parent / path).resolve())
 
 
-_ROW_COL = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*$")
+# ASCII digits (\d takes others, which int() reads), no more than a position can have
+_ROW_COL = re.compile(r"^\s*([0-9]{1,18})\s*:\s*([0-9]{1,18})\s*$")
+MAX_TASK_FILE_BYTES = 64 * 1024 * 1024
 
 
 def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
     """Fixed tasks from a CSV file `publish,pickup,working` (a header line of those names is
     optional): pickup and working are station names, a working area, or a map position
     `row:col` (written back as "row:col", the name of a map floor's station there)."""
-    source = str(path)
+    source = shown_path(path)
+    text = read_text_file(path, "task file", MAX_TASK_FILE_BYTES)
     try:
-        with Path(path).open(newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read task file: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, csv.Error) as exc:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
         raise InputError(source, "", f"not a CSV task file: {exc}") from None
     tasks = []
     for line, row in enumerate(rows, start=1):
@@ -650,7 +652,7 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
                 f"expected 3 fields publish,pickup,working, got {len(cells)}",
             )
         publish, pickup, working = cells
-        if not publish.isdigit():
+        if whole_number(publish) is None:
             raise InputError(
                 source,
                 f"line {line}:col 1",
@@ -659,7 +661,7 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
         for col, value in ((2, pickup), (3, working)):
             if not value:
                 raise InputError(source, f"line {line}:col {col}", "empty station")
-        tasks.append(TaskSpec(int(publish), _station_ref(pickup), _station_ref(working)))
+        tasks.append(TaskSpec(whole_number(publish), _station_ref(pickup), _station_ref(working)))
     if not tasks:
         raise InputError(source, "", "the task file holds no tasks")
     return tuple(tasks)

@@ -3,6 +3,7 @@ relative to the scenario file, round trips through `with_overrides`, and bad val
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -109,6 +110,9 @@ def test_task_file(tmp_path: Path) -> None:
         ("publish,pickup,working\n1,a\n", "line 2", "expected 3 fields"),
         ("x,a,b\n", "line 1:col 1", "publish must be a whole number"),
         ("1,,b\n", "line 1:col 2", "empty station"),
+        ("²,a,b\n", "line 1:col 1", "publish must be a whole number"),
+        ("1,a,b\n٣,a,b\n", "line 2:col 1", "publish must be a whole number"),
+        ("9" * 5000 + ",a,b\n", "line 1:col 1", "publish must be a whole number"),
         ("publish,pickup,working\n", "", "holds no tasks"),
     ],
 )
@@ -129,3 +133,17 @@ def test_task_file_and_fixed_list_exclude_each_other(tmp_path: Path) -> None:
                 '[tasks]\nfile = "t.csv"\nfixed = [{ publish = 1, pickup = "a", working = "b" }]\n',
             )
         )
+
+
+def test_a_task_file_is_a_regular_file_of_ascii_positions(tmp_path: Path) -> None:
+    fifo = tmp_path / "t.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="a FIFO"):
+        read_task_file(fifo)
+    if Path("/dev/zero").exists():
+        with pytest.raises(InputError, match="a character device") as info:
+            load_scenario(write(tmp_path / "s.toml", '[tasks]\nfile = "/dev/zero"\n'))
+        assert info.value.source == "/dev/zero"
+    # only ASCII row:col is a map position; "٣:٤" stays a (so far unknown) station name
+    tasks = read_task_file(write(tmp_path / "u.csv", "1,٣:٤,07:1\n"))
+    assert tasks == (TaskSpec(1, "٣:٤", "7:1"),)
