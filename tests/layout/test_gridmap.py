@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -85,9 +86,42 @@ def test_read_map_file(tmp_path: Path) -> None:
         read_map(path)
 
 
-def test_file_too_large_is_refused_before_reading(tmp_path: Path, monkeypatch) -> None:
+def test_file_too_large_is_refused_while_reading(tmp_path: Path, monkeypatch) -> None:
     path = tmp_path / "big.map"
     path.write_text("\n".join(GRID) + "\n", encoding="utf-8")
     monkeypatch.setattr(gridmap, "MAX_FILE_BYTES", 8)
     with pytest.raises(InputError, match="too large for memory"):
         read_map(path)
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("type octile\nheight ²\nwidth 4\nmap\n" + "\n".join(GRID), "line 2:col 8"),
+        ("type octile\nheight 4\nwidth ٤\nmap\n" + "\n".join(GRID), "line 3:col 7"),
+        ("type octile\nheight " + "9" * 5000 + "\nwidth 4\nmap\n", "line 2:col 8"),
+        ("4,4\n²\n2\n5000\n" + "\n".join(GRID), "line 2:col 1"),
+        ("4,4\n1\n2\n٥\n" + "\n".join(GRID), "line 4:col 1"),
+        ("9" * 5000 + ",4\n1\n2\n5\n" + "\n".join(GRID), "line 1:col 1"),
+    ],
+)
+def test_header_numbers_are_ascii_digits(text: str, key: str) -> None:
+    with pytest.raises(InputError) as info:  # int() would take "٤" or fail on "²"
+        parse_map(text, "bad.map")
+    assert (info.value.source, info.value.key) == ("bad.map", key)
+
+
+def test_hash_rows_are_rows_when_hash_is_a_symbol() -> None:
+    text = "####\n#..#\n#e.#\n####\n"
+    assert parse_map(text, "b.map", comments=False).rows == tuple(text.split())
+    with pytest.raises(InputError, match="the map has no grid rows"):
+        parse_map(text, "b.map")  # as comments, every line goes
+
+
+def test_only_regular_files_are_read_as_maps(tmp_path: Path) -> None:
+    fifo = tmp_path / "f.map"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="a FIFO"):
+        read_map(fifo)
+    with pytest.raises(InputError, match="a folder"):
+        read_map(tmp_path)

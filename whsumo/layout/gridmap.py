@@ -6,7 +6,7 @@ Formats, told apart by their first line:
   of W characters;
 - Kiva-style: `rows,cols`, then three count lines (endpoints, agents, max steps), then the rows;
 - bare: the rows alone (a floor drawn by hand); lines starting with `#` before the first row are
-  comments.
+  comments, unless `#` is a map symbol.
 This module reads characters only; what each symbol means is the scenario's `[layout.symbols]`
 (`whsumo.layout.mapfloor`). Map positions are `row:col`, 0-based, row 0 the first grid line (as
 in MovingAI and RHCR); error messages name the file's own line and column (1-based). Bad files
@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from whsumo.errors import InputError
+from whsumo.inputs import read_text_file, shown_path, whole_number
 
-# Refuse before reading: a whsumo cell costs about a kilobyte in the floor model and its graph.
+# Refuse what memory cannot hold: a whsumo cell costs about a kilobyte in the floor model and
+# its graph.
 MAX_MAP_CELLS = 4_000_000
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
-_KIVA_HEADER = re.compile(r"^\s*(\d+)\s*,\s*(\d+)\s*$")
+_KIVA_HEADER = re.compile(r"^\s*([0-9]+)\s*,\s*([0-9]+)\s*$")  # ASCII digits: \d takes others
 _MOVINGAI_KEYS = ("type", "height", "width")
 
 
@@ -59,36 +61,31 @@ class GridMap:
         """Where map position row:col is, for a message: `r:c (line L, col C)`."""
         return f"{row}:{col} (line {self.first_line + row}, col {col + 1})"
 
+    def at(self, row: int, col: int) -> str:
+        """Map position row:col as an error message names it: `line L:col C` of the file."""
+        return f"line {self.first_line + row}:col {col + 1}"
+
+    def cells_text(self, cells, limit: int = 8) -> str:
+        """Map positions as an error message names them (`at`), at most `limit` of them."""
+        cells = list(cells)
+        shown = ", ".join(self.at(*p) for p in cells[:limit])
+        return shown + (f" and {len(cells) - limit} more" if len(cells) > limit else "")
+
     def error(self, row: int, col: int, reason: str) -> InputError:
-        return InputError(self.source, f"line {self.first_line + row}:col {col + 1}", reason)
+        """An error at map position row:col; `reason` names other cells with `at` too."""
+        return InputError(self.source, self.at(row, col), reason)
 
 
-def read_map(path: str | Path) -> GridMap:
-    """Read a map file in any of the three formats (see the module docstring)."""
-    path = Path(path)
-    source = str(path)
-    try:
-        size = path.stat().st_size
-    except OSError:
-        raise InputError(source, "", "no such map file") from None
-    if size > MAX_FILE_BYTES:
-        raise InputError(
-            source,
-            "",
-            f"map file of {size / 2**20:.0f} MiB is too large for "
-            f"memory (at most {MAX_FILE_BYTES // 2**20} MiB)",
-        )
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(source, "", f"not a text map: byte {exc.start} is not UTF-8") from None
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read map file: {exc.strerror or exc}") from None
-    return parse_map(text, source)
+def read_map(path: str | Path, comments: bool = True) -> GridMap:
+    """Read a map file in any of the three formats (see the module docstring); `comments`
+    False when `#` is a map symbol, so a bare map's first row is a row, not a comment."""
+    text = read_text_file(path, "map file", MAX_FILE_BYTES)
+    return parse_map(text, shown_path(path), comments)
 
 
-def parse_map(text: str, source: str = "<memory>") -> GridMap:
-    """A `GridMap` from the text of a map file (`source` names it in errors)."""
+def parse_map(text: str, source: str = "<memory>", comments: bool = True) -> GridMap:
+    """A `GridMap` from the text of a map file (`source` names it in errors; `comments` as
+    for `read_map`)."""
     lines = [line.rstrip("\r") for line in text.split("\n")]
     first = next((i for i, line in enumerate(lines) if line.strip()), None)
     if first is None:
@@ -98,7 +95,7 @@ def parse_map(text: str, source: str = "<memory>") -> GridMap:
         return _movingai(lines, first, source)
     if _KIVA_HEADER.match(head):
         return _kiva(lines, first, source)
-    return _bare(lines, source)
+    return _bare(lines, source, comments)
 
 
 def _movingai(lines: list[str], first: int, source: str) -> GridMap:
@@ -121,13 +118,14 @@ def _movingai(lines: list[str], first: int, source: str) -> GridMap:
                 f"'width' or 'map' in the MovingAI header, got {lines[i].strip()!r}",
             )
         if key != "type":
-            if not words[1].isdigit() or int(words[1]) < 1:
+            value = whole_number(words[1])
+            if value is None or value < 1:
                 raise InputError(
                     source,
                     f"line {i + 1}:col {len(words[0]) + 2}",
-                    f"{key} must be a positive integer, got {words[1]!r}",
+                    f"{key} must be a positive integer (digits 0-9), got {words[1]!r}",
                 )
-            header[key] = int(words[1])
+            header[key] = value
             where[key] = i + 1
         i += 1
     else:
@@ -144,28 +142,34 @@ def _movingai(lines: list[str], first: int, source: str) -> GridMap:
 
 
 def _kiva(lines: list[str], first: int, source: str) -> GridMap:
-    rows, cols = (int(v) for v in _KIVA_HEADER.match(lines[first]).groups())
+    rows, cols = (whole_number(v) for v in _KIVA_HEADER.match(lines[first]).groups())
+    if rows is None or cols is None:  # more digits than any map has
+        raise InputError(source, f"line {first + 1}:col 1", "rows,cols too large for memory")
     _check_size(source, rows, cols, f"line {first + 1}:col 1")
     header = {"height": rows, "width": cols}
     i = first + 1
     for name in ("endpoints", "agents", "maxtime"):
-        if i >= len(lines) or not lines[i].strip().isdigit():
+        count = whole_number(lines[i]) if i < len(lines) else None
+        if count is None:
             got = lines[i].strip() if i < len(lines) else "the end of the file"
             raise InputError(
                 source,
                 f"line {i + 1}:col 1",
-                f"the Kiva header needs a count of {name} here (one integer), got {got!r}",
+                f"the Kiva header needs a count of {name} here (one whole number, digits "
+                f"0-9), got {got!r}",
             )
-        header[name] = int(lines[i])
+        header[name] = count
         i += 1
     grid = _grid(lines, i, source)
     _check_header(grid, rows, cols, first + 1, first + 1)
     return GridMap(source, "kiva", grid.rows, grid.first_line, header)
 
 
-def _bare(lines: list[str], source: str) -> GridMap:
+def _bare(lines: list[str], source: str, comments: bool) -> GridMap:
     start = 0
-    while start < len(lines) and (not lines[start].strip() or lines[start].startswith("#")):
+    while start < len(lines) and (
+        not lines[start].strip() or (comments and lines[start].startswith("#"))
+    ):
         start += 1
     grid = _grid(lines, start, source)
     _check_size(source, grid.height, grid.width, f"line {grid.first_line}:col 1")
@@ -226,3 +230,8 @@ def _check_size(source: str, height: int, width: int, key: str) -> None:
             f"a {height} x {width} map ({height * width} cells) is too "
             f"large for memory (at most {MAX_MAP_CELLS} cells)",
         )
+
+
+def symbol_list(symbols) -> str:
+    """Map symbols as a message lists them: `'E', 'w'` (sorted, each quoted), "" for none."""
+    return ", ".join(repr(s) for s in sorted(symbols))

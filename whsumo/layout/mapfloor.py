@@ -101,7 +101,7 @@ def build_map_layout(
     config: MapLayoutConfig, source: str = "<memory>", name: str = "floor"
 ) -> MapLayout:
     """The floor of the map `config.map` (see the module docstring)."""
-    grid = read_map(config.map)
+    grid = read_map(config.map, comments="#" not in config.symbols)
     n = config.lanes_per_cell
     check_cells(
         grid.height * grid.width * n * n,

@@ -123,9 +123,9 @@ def import_map(
     """
     started = time.perf_counter()
     map_path = Path(map_path)
-    grid = read_map(map_path)
     table = dict(DEFAULT_SYMBOLS)
     table.update(symbols or {})
+    grid = read_map(map_path, comments="#" not in table)
     notes = []
     has_homes = any(table.get(ch) == "robot" for ch in grid.symbols())
     if robot_stations is None:
