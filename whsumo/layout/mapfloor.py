@@ -309,22 +309,35 @@ def _drop_short_links(oriented: list[Chain], streets: Streets) -> tuple[list[Cha
 
 def _open_junctions(junctions: set[Pos], moves: set[tuple[Pos, Pos]]) -> set[tuple[Pos, Pos]]:
     """Reverse moves inside junctions whose entries do not all reach all their exits (a pair
-    of crossings between two one-way lanes each way): robots turn round there."""
+    of crossings between two one-way lanes each way): robots turn round there.
+
+    One pass over the moves sorts each into its junction's inner moves, entries and exits
+    (in the moves' order, so the junction graphs and the result are built as by a scan per
+    junction); each entry's reach is searched once, within its junction."""
     group = _groups(junctions, list(moves))
     members: dict[int, list[Pos]] = defaultdict(list)
     for p, g in group.items():
         members[g].append(p)
+    inner: dict[int, list[tuple[Pos, Pos]]] = defaultdict(list)
+    entries: dict[int, set[Pos]] = defaultdict(set)
+    exits: dict[int, set[Pos]] = defaultdict(set)
+    for a, b in moves:
+        group_a, group_b = group.get(a), group.get(b)
+        if group_a is not None and group_a == group_b:
+            inner[group_a].append((a, b))
+            continue
+        if group_b is not None:
+            entries[group_b].add(b)
+        if group_a is not None:
+            exits[group_a].add(a)
     extra = set()
-    for cells in members.values():
+    for g, cells in members.items():
         if len(cells) < 2:
             continue
-        inside = set(cells)
         graph = nx.DiGraph()
         graph.add_nodes_from(cells)
-        graph.add_edges_from((a, b) for a, b in moves if a in inside and b in inside)
-        entries = {b for a, b in moves if b in inside and a not in inside}
-        exits = {a for a, b in moves if a in inside and b not in inside}
-        if all(x in nx.descendants(graph, e) | {e} for e in entries for x in exits):
+        graph.add_edges_from(inner[g])
+        if all(exits[g] <= nx.descendants(graph, e) | {e} for e in entries[g]):
             continue
         extra |= {(b, a) for a, b in graph.edges}
     return extra

@@ -83,3 +83,23 @@ def floor_map(layout) -> str:
             else:
                 grid[row][x] = "."
     return "\n".join("".join(row) for row in grid) + "\n"
+
+
+def aisle_map(height: int, width: int, block: int = 4, aisle: int = 2) -> str:
+    """A warehouse of square pods between aisles two cells wide (MovingAI format): `block` x
+    `block` pods (`@`) with pick faces on their upper and lower sides, aisles of `aisle`
+    cells between them (where two cross, a junction of several cells). The pick faces of the
+    leftmost pods are working stations `w`, of the rightmost robot homes `r`, of all others
+    task stations `e`. A pod that would not fit whole before the walls is left out."""
+    period = block + aisle
+    pods_h, pods_w = (height - 2 - aisle) // period, (width - 2 - aisle) // period
+    grid = [["@"] * width for _ in range(height)]
+    for r in range(1, height - 1):
+        for c in range(1, width - 1):
+            (pod_r, i), (pod_c, j) = divmod(r - 1 - aisle, period), divmod(c - 1 - aisle, period)
+            if not (0 <= pod_r < pods_h and 0 <= pod_c < pods_w and i < block and j < block):
+                grid[r][c] = "."
+            elif i in (0, block - 1) and 0 < j < block - 1:
+                grid[r][c] = "w" if pod_c == 0 else "r" if pod_c == pods_w - 1 else "e"
+    lines = ["".join(row) for row in grid]
+    return "\n".join(["type octile", f"height {height}", f"width {width}", "map", *lines]) + "\n"
