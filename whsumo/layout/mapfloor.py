@@ -35,7 +35,7 @@ import networkx as nx
 from whsumo.config import MapLayoutConfig
 from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
-from whsumo.layout.gridmap import GridMap, read_map
+from whsumo.layout.gridmap import GridMap, read_map, symbol_list
 from whsumo.layout.limits import check_cells
 from whsumo.layout.model import CellKind, Junction, Link, Station
 from whsumo.layout.orient import Chain, OrientationError, chains, line_directions, orient
@@ -254,9 +254,7 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
         oriented = orient(streets.edges, prefer, streets.fixed)
     except OrientationError as exc:
         r, c = exc.cells[0]
-        raise grid.error(
-            r, c, f"{exc.reason}: {', '.join(f'{a}:{b}' for a, b in exc.cells[:8])}"
-        ) from None
+        raise grid.error(r, c, f"{exc.reason}: {grid.cells_text(exc.cells)}") from None
     oriented, spare = _drop_short_links(oriented, streets)
     degree: dict[Pos, int] = defaultdict(int)
     for chain in oriented:
@@ -359,7 +357,7 @@ def _match(slots: dict[Pos, list], grid: GridMap) -> dict[Pos, object]:
         if slot is None:
             raise grid.error(
                 *p,
-                f"station {p[0]}:{p[1]} lies on a way through and no blocked "
+                "this station lies on a way through and no blocked "
                 "cell beside it is free for its bay (a robot parks beside the lane, "
                 "in the pod it serves)",
             )
@@ -547,9 +545,7 @@ class _Floor:
         """A bay for `station` at the (access cell, bay position) option whose access cell has
         the fewest bays so far."""
         if not options:
-            raise self.grid.error(
-                *station, f"{kind} station {station[0]}:{station[1]} is beside no lane cell"
-            )
+            raise self.grid.error(*station, f"this {kind} station is beside no lane cell")
         access, bay_xy = min(options, key=lambda o: (self.bays_at[o[0]], options.index(o)))
         self.bays_at[access] += 1
         cell = len(self.xy)
@@ -613,14 +609,22 @@ class _Floor:
             raise AssertionError(f"lane cells on no link, first at {self.map_pos[stray[0]]}")
         stations = self._stations()
         if not any(s.kind == "robot" for s in stations):
-            declared = "".join(sorted(s for s, m in self.config.symbols.items() if m == "robot"))
+            declared = symbol_list(s for s, m in self.config.symbols.items() if m == "robot")
+            found = f"no cell is one of the symbols declared robot ({declared or 'none'})"
+            if self.config.robot_stations == "free":
+                advice = (
+                    f'{found} and, with robot_stations = "free", no free cell lies beside a '
+                    "lane; declare a symbol a robot station ([layout.symbols]; when "
+                    "importing, --symbols X=robot)"
+                )
+            else:
+                advice = (
+                    f"{found}; park idle robots in the free cells beside the lanes with "
+                    'robot_stations = "free" (when importing, --robot-stations free) or '
+                    "declare a symbol a robot station"
+                )
             raise InputError(
-                source,
-                "layout.robot_stations",
-                f"the map has no robot station "
-                f"(no cell is one of {declared or 'the symbols declared robot'}); "
-                'set robot_stations = "free" to park idle robots in the free cells '
-                "beside the lanes, or declare a symbol a robot station",
+                source, "layout.robot_stations", f"the map has no robot station: {advice}"
             )
         return {
             "cell_m": cell_m,

@@ -30,7 +30,7 @@ import networkx as nx
 
 from whsumo.config import STATION_KINDS
 from whsumo.errors import InputError
-from whsumo.layout.gridmap import GridMap
+from whsumo.layout.gridmap import GridMap, symbol_list
 
 Pos = tuple[int, int]
 STEPS: dict[str, Pos] = {"north": (-1, 0), "south": (1, 0), "west": (0, -1), "east": (0, 1)}
@@ -69,7 +69,7 @@ def plan_streets(
     stations = {p: m for p, m in meaning.items() if m in STATION_KINDS}
     for kind in ("task", "working"):
         if kind not in stations.values():
-            declared = "".join(sorted(s for s, m in symbols.items() if m == kind)) or "none"
+            declared = symbol_list(s for s, m in symbols.items() if m == kind) or "none"
             raise InputError(
                 grid.source,
                 "layout.symbols",
@@ -132,7 +132,8 @@ def _meanings(grid: GridMap, symbols: dict[str, str]) -> tuple[dict[Pos, str], d
                     r,
                     c,
                     f"unknown symbol {ch!r} ({count} cells); declare it in "
-                    "[layout.symbols] as travel, blocked or a station kind",
+                    "[layout.symbols] (whsumo import: --symbols) as travel, blocked or a "
+                    "station kind",
                 )
             if m == "blocked":
                 continue
@@ -172,8 +173,8 @@ def _ways_through(grid: GridMap, stations: dict[Pos, str], travel: set[Pos]) -> 
         if path is None:
             raise grid.error(
                 *p,
-                f"station {p[0]}:{p[1]} has no travel cell beside it and no "
-                "way through other stations to one",
+                "this station has no travel cell beside it and no way through other "
+                "stations to one",
             )
         through.update(path)
         drivable.update(path)
@@ -240,8 +241,8 @@ def _main_part(
             raise grid.error(
                 *s,
                 f"the floor falls apart into {len(parts)} unconnected parts: "
-                f"station {s[0]}:{s[1]} lies in a part of {len(other)} cells "
-                f"around {_at(min(other))} that no way joins to the main floor",
+                f"this station lies in a part of {len(other)} cells "
+                f"around {grid.at(*min(other))} that no way joins to the main floor",
             )
     lost = sorted(p for i, part in enumerate(parts) if i != main for p in part)
     warnings.append(
@@ -475,7 +476,7 @@ def _arrow_edge(grid: GridMap, a: Pos, b: Pos, arrows: dict[Pos, Pos]) -> tuple[
         return arrows.get(x) in (None, step) and arrows.get(y) != back
 
     if arrows.get(a) == (b[0] - a[0], b[1] - a[1]) and arrows.get(b) == (a[0] - b[0], a[1] - b[1]):
-        raise grid.error(*a, f"arrows at {_at(a)} and {_at(b)} point at each other")
+        raise grid.error(*a, f"the arrows here and at {grid.at(*b)} point at each other")
     if way(a, b):
         return (a, b)
     if way(b, a):
@@ -527,7 +528,7 @@ def _check_served(streets: Streets, one_way: bool) -> None:
         else:
             near = [n for n in _around(p) if n in streets.dropped]
             if near:
-                reason = f"can only be reached over {_list(near)}, which " + (
+                reason = f"can only be reached over {grid.cells_text(near)}, which " + (
                     "one-way lanes cannot serve (a dead end or the only way "
                     "through); try lanes_per_cell = 2"
                     if one_way
@@ -538,7 +539,7 @@ def _check_served(streets: Streets, one_way: bool) -> None:
             else:
                 reason = "is beside no lane"
         kind = streets.stations[p]
-        raise grid.error(*p, f"{kind} station {p[0]}:{p[1]} {reason}")
+        raise grid.error(*p, f"this {kind} station {reason}")
 
 
 def _at(p: Pos) -> str:
