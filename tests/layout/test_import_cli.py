@@ -5,6 +5,7 @@ written."""
 from __future__ import annotations
 
 import json
+import os
 import struct
 import subprocess
 import sys
@@ -198,3 +199,134 @@ def test_the_floor_rules_page_shows_what_import_prints_for_its_example(
     printed = [line for line in printed if not line.lstrip().startswith("scenario:")]
     strip_time = [line.split(", read in")[0] for line in shown]
     assert strip_time == [line.split(", read in")[0] for line in printed]
+
+
+def whsumo(tmp_path: Path, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    """`whsumo ARGS` in its own process, in `tmp_path`, with a strict UTF-8 stdout."""
+    return subprocess.run(
+        [sys.executable, "-m", "whsumo.cli", *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,  # a map that blocks the reader fails here instead of hanging the suite
+        env={**os.environ, "PYTHONIOENCODING": "utf-8", **(env or {})},
+    )
+
+
+def one_error_line(done: subprocess.CompletedProcess, *says: str) -> str:
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert all(s in lines[0] for s in says), lines[0]
+    return lines[0]
+
+
+HOSTILE = {  # name -> (how to make it in a folder, what the error says)
+    "fifo": (lambda d: os.mkfifo(d / "bad.map"), "not a regular file (a FIFO)"),
+    "superscript-height": (
+        lambda d: (d / "bad.map").write_text("type octile\nheight ²\nwidth 4\nmap\n@@@@\n"),
+        "line 2:col 8",
+    ),
+    "kiva-count": (
+        lambda d: (d / "bad.map").write_text("3,4\n²\n1\n5\n@@@@\n@..@\n@@@@\n"),
+        "line 2:col 1",
+    ),
+    "folder": (lambda d: (d / "bad.map").mkdir(), "a folder"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_a_hostile_map_is_one_line_and_nothing_written(tmp_path, case):
+    make, says = HOSTILE[case]
+    make(tmp_path)
+    done = whsumo(tmp_path, "import", "bad.map", "-o", "bad.toml")
+    one_error_line(done, "bad.map", says)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.map"]
+
+
+@pytest.mark.skipif(not Path("/dev/zero").exists(), reason="no /dev/zero here")
+def test_a_device_as_a_map_is_refused_unread(tmp_path):
+    done = whsumo(tmp_path, "import", "/dev/zero", "-o", "z.toml")
+    one_error_line(done, "/dev/zero", "a character device")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_name_that_is_not_utf8(tmp_path):
+    folder = tmp_path / os.fsdecode(b"maps\xff")
+    folder.mkdir()
+    (folder / "kiva.map").write_text(KIVA)
+    # a scenario elsewhere would have to name the folder, which TOML (UTF-8) cannot hold
+    done = whsumo(tmp_path, "import", os.path.join(folder, "kiva.map"), "-o", "kiva.toml")
+    one_error_line(done, "maps\\xff/kiva.map", "not UTF-8")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [folder.name]
+    # beside the map it names the map by its file name; the report prints the folder
+    scenario = folder / "kiva.toml"
+    done = whsumo(tmp_path, "import", os.path.join(folder, "kiva.map"), "-o", str(scenario))
+    assert done.returncode == 0, done.stderr
+    assert "maps\\xff/kiva.toml" in done.stdout
+    assert 'map = "kiva.map"' in scenario.read_text(encoding="utf-8")
+    done = whsumo(tmp_path, "validate", str(scenario))
+    assert done.returncode == 0, done.stderr
+
+
+def test_the_map_is_never_overwritten(tmp_path, capsys):
+    (tmp_path / "m.toml").write_text(SORTATION)  # a map named like a scenario
+    (tmp_path / "kiva.map").write_text(KIVA)
+    os.symlink("kiva.map", tmp_path / "kiva.png")  # the map under a picture's name
+    m, kiva, picture = (str(tmp_path / name) for name in ("m.toml", "kiva.map", "kiva.png"))
+    assert main(["import", m, "-o", m, "--force", "--robot-stations", "free"]) == 2
+    assert "m.toml: -o: is " in capsys.readouterr().err
+    out = str(tmp_path / "s.toml")
+    assert main(["import", kiva, "-o", out, "--picture", picture, "--force"]) == 2
+    assert "kiva.png: --picture: is " in capsys.readouterr().err
+    assert (tmp_path / "m.toml").read_text() == SORTATION
+    assert (tmp_path / "kiva.map").read_text() == KIVA
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kiva.map", "kiva.png", "m.toml"]
+
+
+def test_a_picture_is_not_replaced_without_force(tmp_path, capsys):
+    (tmp_path / "kiva.map").write_text(KIVA)
+    picture = tmp_path / "floor.png"
+    picture.write_bytes(b"mine")
+    scenario = tmp_path / "kiva.toml"
+    argv = ["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--picture", str(picture)]
+    assert main(argv) == 2
+    assert "floor.png: --picture: exists" in capsys.readouterr().err
+    assert picture.read_bytes() == b"mine" and not scenario.exists()
+    assert main([*argv, "--force"]) == 0
+    assert png_size(picture)[0] > 300 and scenario.is_file()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # nothing aside left
+    picture.write_bytes(b"mine")
+    assert main(["validate", str(scenario), "--picture", str(picture)]) == 2
+    assert picture.read_bytes() == b"mine"
+    assert main(["validate", str(scenario), "--picture", str(scenario), "--force"]) == 2
+    assert 'generator = "map"' in scenario.read_text()
+    assert main(["validate", str(scenario), "--picture", str(picture), "--force"]) == 0
+    assert png_size(picture)[0] > 300
+
+
+def test_a_hash_symbol_keeps_the_first_row(tmp_path, capsys):
+    (tmp_path / "hash.map").write_text(KIVA.split("\n", 4)[4].replace("@", "#"))
+    argv = ["import", str(tmp_path / "hash.map"), "-o", str(tmp_path / "h.toml")]
+    assert main([*argv, "--symbols", "#=blocked"]) == 0
+    rows = len(KIVA.splitlines()) - 4
+    assert f"bare map, {rows} x " in capsys.readouterr().out
+
+
+def test_the_robot_station_error_says_what_was_asked(tmp_path, capsys):
+    # every free cell is a lane: no free parking, and no robot homes drawn
+    (tmp_path / "loop.map").write_text("@@@@@@@@@\n@.......@\n@.@ew@@.@\n@.......@\n@@@@@@@@@\n")
+    argv = ["import", str(tmp_path / "loop.map"), "-o", str(tmp_path / "l.toml")]
+    assert main([*argv, "--robot-stations", "free", "--symbols", "E=robot,R=robot"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "('E', 'R', 'r')" in err and "--symbols X=robot" in err
+    assert "--robot-stations free" not in err and 'set robot_stations = "free"' not in err
+    assert main([*argv, "--robot-stations", "symbols"]) == 2
+    assert "--robot-stations free" in capsys.readouterr().err
+    assert not (tmp_path / "l.toml").exists()
+
+
+def test_a_station_error_names_cells_one_way(tmp_path):
+    (tmp_path / "bad.map").write_text("@@@@@@@\n@.....@\n@.@@@.@\n@w...e@\n@@@@@@@\n")
+    line = one_error_line(whsumo(tmp_path, "import", "bad.map", "-o", "b.toml"), "bad.map")
+    assert "line 4:col 2: this working station can only be reached over line 3:col 2, " in line
+    assert " 3:1" not in line  # no 0-based row:col beside the file's line:col

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from whsumo.atomic import write_atomic
 from whsumo.cli.common import add_scenario
 from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
+from whsumo.inputs import shown_path
 from whsumo.layout import build_layout
 from whsumo.layout.criteria import check_all
 from whsumo.layout.mapimport import import_map, symbols_option
@@ -34,6 +36,7 @@ def add_parsers(sub) -> None:
         help="draw the floor: lanes with direction arrows, stations by kind, "
         "sector outlines, dropped map cells",
     )
+    validate.add_argument("--force", action="store_true", help="replace an existing picture")
     validate.set_defaults(handler=_cmd_validate)
 
     exporter = sub.add_parser(
@@ -58,7 +61,7 @@ def add_parsers(sub) -> None:
         "--out",
         required=True,
         metavar="SCENARIO.toml",
-        help="the scenario file to write (not replaced without --force)",
+        help="the scenario file to write (not replaced without --force; never the map)",
     )
     importer.add_argument(
         "--robots",
@@ -88,7 +91,9 @@ def add_parsers(sub) -> None:
     )
     importer.add_argument("--cell-m", type=float, default=1.0, help="a map cell's size (m)")
     importer.add_argument("--picture", metavar="FILE.png", help="also draw the floor")
-    importer.add_argument("--force", action="store_true", help="replace an existing file")
+    importer.add_argument(
+        "--force", action="store_true", help="replace an existing scenario or picture"
+    )
     importer.set_defaults(handler=_cmd_import)
 
 
@@ -96,7 +101,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     scenario = load_scenario(resolve_scenario(args.scenario))
     layout = build_layout(scenario)
     if args.picture:
-        _check_picture(args.picture)
+        _check_picture(args.picture, args.force, inputs=[scenario.source, *_map_of(scenario)])
     checks = check_all(layout, scenario.fleet.robots)
     counts = {kind: len(layout.stations_of_kind(kind)) for kind in ("robot", "task", "working")}
     entryways = sum(len(s.entryways) for s in layout.sectors)
@@ -152,12 +157,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _cmd_import(args: argparse.Namespace) -> int:
     out = Path(args.out)
-    if out.exists() and not args.force:
-        raise InputError(str(out), "", "exists: choose another file or pass --force")
     if out.suffix != ".toml":
-        raise InputError(str(out), "", "a scenario file ends in .toml")
+        raise InputError(shown_path(out), "", "a scenario file ends in .toml")
+    _check_output(out, "-o", args.force, inputs=[args.map])
     if args.picture:
-        _check_picture(args.picture)
+        _check_picture(args.picture, args.force, inputs=[args.map, out])
     report = import_map(
         args.map,
         robots=args.robots,
@@ -170,23 +174,78 @@ def _cmd_import(args: argparse.Namespace) -> int:
     print(report.summary())
     failed = [c for c in report.criteria if not c.ok]
     if failed:  # a scenario that cannot run is not written
-        raise InputError(args.map, failed[0].name, f"{failed[0].reason}; {out} not written")
+        raise InputError(
+            shown_path(args.map),
+            failed[0].name,
+            f"{failed[0].reason}; {shown_path(out)} not written",
+        )
+    # The picture is drawn aside first and put in place after the scenario: a failure of
+    # either leaves neither behind.
+    drawn = _draw_aside(report.layout, args.picture) if args.picture else None
     try:
-        write_atomic(out, report.scenario_toml)
-    except OSError as exc:
-        raise InputError(str(out), "", f"cannot write: {exc.strerror or exc}") from None
-    print(f"  scenario: {out} (whsumo validate {out}; whsumo run {out})")
+        try:
+            write_atomic(out, report.scenario_toml)
+        except OSError as exc:
+            raise InputError(shown_path(out), "", f"cannot write: {exc.strerror or exc}") from None
+        if drawn:
+            os.replace(drawn, args.picture)
+    finally:
+        if drawn:
+            drawn.unlink(missing_ok=True)
+    shown = shown_path(out)
+    print(f"  scenario: {shown} (whsumo validate {shown}; whsumo run {shown})")
     if args.picture:
-        draw_floor(report.layout, args.picture)
-        print(f"  picture: {args.picture}")
+        print(f"  picture: {shown_path(args.picture)}")
     return 0
 
 
-def _check_picture(path: str) -> None:
+def _check_output(path: Path, option: str, force: bool, inputs: list) -> None:
+    """Refuse to write `path` over one of the command's `inputs`, ever, or over any existing
+    file without --force."""
+    for source in inputs:
+        if _same_file(path, Path(source)):
+            raise InputError(
+                shown_path(path), option, f"is {shown_path(source)}, an input of this command"
+            )
+    if path.exists() and not force:
+        raise InputError(shown_path(path), option, "exists: choose another file or pass --force")
+    if path.is_dir():
+        raise InputError(shown_path(path), option, "is a folder")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet): compare where they would be
+        return a.absolute() == b.absolute()
+
+
+def _check_picture(path: str, force: bool, inputs: list) -> None:
     if not path.endswith(".png"):
-        raise InputError(path, "--picture", "the picture is a PNG file (FILE.png)")
+        raise InputError(shown_path(path), "--picture", "the picture is a PNG file (FILE.png)")
     if not Path(path).absolute().parent.is_dir():
-        raise InputError(path, "--picture", "its folder does not exist")
+        raise InputError(shown_path(path), "--picture", "its folder does not exist")
+    _check_output(Path(path), "--picture", force, inputs)
+
+
+def _draw_aside(layout, path: str) -> Path:
+    """Draw the floor into a hidden file beside `path` (moved into place by the caller)."""
+    target = Path(path)
+    aside = target.with_name(f".{target.name}.{os.getpid()}.png")
+    try:
+        draw_floor(layout, aside)
+    except OSError as exc:
+        aside.unlink(missing_ok=True)
+        raise InputError(
+            shown_path(path), "--picture", f"cannot write: {exc.strerror or exc}"
+        ) from None
+    return aside
+
+
+def _map_of(scenario) -> list[str]:
+    """The map file a scenario reads, if any."""
+    path = getattr(scenario.layout, "map", None)
+    return [path] if path else []
 
 
 def _cmd_export(args: argparse.Namespace) -> int:

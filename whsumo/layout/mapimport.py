@@ -20,6 +20,7 @@ from pathlib import Path
 from whsumo.atomic import safe_name
 from whsumo.config import DEFAULT_SYMBOLS, PlannerConfig, Scenario, SimConfig, parse_scenario
 from whsumo.errors import InputError
+from whsumo.inputs import shown_path
 from whsumo.layout.criteria import Check, check_all
 from whsumo.layout.gridmap import read_map
 from whsumo.layout.mapfloor import MapLayout, build_map_layout
@@ -78,7 +79,7 @@ class ImportReport:
         per = "one one-way lane" if lay.lanes_per_cell == 1 else "a lane each way"
         s = self.stations
         lines = [
-            f"{self.map_path}: {self.map_format} map, {rows} x {cols} cells, read in "
+            f"{shown_path(self.map_path)}: {self.map_format} map, {rows} x {cols} cells, read in "
             f"{self.seconds:.2f} s",
             f"  floor: {width:g} m x {height:g} m, {self.cells} cells of {lay.cell_m:g} m "
             f"({per} per map cell)",
@@ -149,7 +150,7 @@ def import_map(
     except InputError as exc:  # name the option that set the key
         flag = IMPORT_FLAGS.get(exc.key.split(".")[1] if "." in exc.key else "", "--symbols")
         raise InputError(flag, exc.key, exc.reason) from None
-    layout = build_map_layout(draft.layout, source=str(map_path), name=name)
+    layout = build_map_layout(draft.layout, source=shown_path(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:
         robots = _default_robots(grid.header.get("agents"), homes, layout, robot_stations)
@@ -164,6 +165,14 @@ def import_map(
     written_map = (
         os.path.relpath(map_path.resolve(), scenario_dir) if scenario_dir else str(map_path)
     )
+    if not _is_utf8(written_map):
+        raise InputError(
+            shown_path(map_path),
+            "",
+            f"the scenario would name the map as {shown_path(written_map)!r}, which is not "
+            "UTF-8 text and so cannot stand in a TOML file; rename the folder or write the "
+            "scenario beside the map",
+        )
     used = {ch: table[ch] for ch in sorted(grid.symbols()) if ch in table}
     text = scenario_toml(
         name,
@@ -209,6 +218,14 @@ def symbols_option(text: str, source: str = "--symbols") -> dict[str, str]:
             )
         out[symbol] = meaning.strip()
     return out
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # file-name bytes that are not UTF-8, held as surrogates
+        return False
+    return True
 
 
 def _default_robots(agents: int | None, homes: int, layout: MapLayout, source: str) -> int:
