@@ -3,6 +3,7 @@ in both engines, with one one-way lane per map cell and, for comparison, two (a 
 
     python tools/bench_floors.py [--floors kiva100,kiva200,open1000] [--engines discrete,sumo]
                                  [--lanes 1,2] [--tasks-per-robot 5] [--out DIR]
+                                 [--aisles 64,124,248]
 
 Floors: a 33 x 46 Kiva-style fulfilment floor (pods with pick faces on both sides, one-cell
 aisles, robot homes at the sides, working stations in the side walls) with 100 and 200 robots,
@@ -13,18 +14,23 @@ throughput is the floor's. For each floor it prints what `whsumo import` reports
 import time), writes the floor picture and the imported scenario into `--out`, and then a table
 per run: outcome, makespan, throughput (tasks per step, and goals reached per step: pickup and
 delivery each count), conflicts, collisions, teleports, emergency brakes, deadlocks, wall time.
+
+First, the cost of importing a map as it grows: `whsumo import` of square aisle maps (pods
+between aisles two cells wide, so aisles cross in junctions of four cells) of each `--aisles`
+size, wall and CPU seconds; four times the cells should cost about four times the time.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import sys
 import time
 from pathlib import Path
 
 from whsumo.api import run
 from whsumo.layout import build_layout, validate_layout
-from whsumo.layout.mapgen import kiva_map, sortation_map
+from whsumo.layout.mapgen import aisle_map, kiva_map, sortation_map
 from whsumo.layout.mapimport import import_map
 from whsumo.layout.picture import draw_floor
 
@@ -58,7 +64,9 @@ COLUMNS = (
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--floors", default="kiva100,kiva200,open1000")
+    parser.add_argument(
+        "--floors", default="kiva100,kiva200,open1000", help="floors to run ('' for none)"
+    )
     parser.add_argument("--engines", default="discrete,sumo")
     parser.add_argument("--lanes", default="1,2", help="lanes per map cell to run (1 and/or 2)")
     parser.add_argument("--tasks-per-robot", type=float, default=5.0)
@@ -74,11 +82,18 @@ def main(argv: list[str] | None = None) -> int:
         default="bench-floors",
         help="folder for maps, scenarios, pictures (default ./bench-floors)",
     )
+    parser.add_argument(
+        "--aisles",
+        default="64,124,248",
+        help="sizes of the square aisle maps whose import is timed ('' for none)",
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.aisles:
+        _import_costs([int(n) for n in args.aisles.split(",")], out)
     rows = []
-    for key in args.floors.split(","):
+    for key in filter(None, args.floors.split(",")):
         map_name, draw, robots = FLOORS[key]
         map_path = out / f"{map_name}.map"
         map_path.write_text(draw(), encoding="utf-8")
@@ -111,6 +126,29 @@ def main(argv: list[str] | None = None) -> int:
     print()
     _table(rows)
     return 0 if all(r["outcome"] == "finished" and r["deadlocks"] == 0 for r in rows) else 1
+
+
+def _import_costs(sizes: list[int], out: Path) -> None:
+    """Import aisle maps of growing size; print wall and CPU seconds per size."""
+    print("| aisle map | cells | junctions | import wall s | import CPU s | CPU s per 1000 cells |")
+    print("|---|---|---|---|---|---|")
+    for n in sizes:
+        map_path = out / f"aisles-{n}x{n}.map"
+        map_path.write_text(aisle_map(n, n), encoding="utf-8")
+        started, cpu = time.perf_counter(), _cpu_seconds()
+        report = import_map(map_path, robots=4)
+        wall, cpu = time.perf_counter() - started, _cpu_seconds() - cpu
+        print(
+            f"| {n} x {n} | {report.cells} | {report.junctions} | {wall:.2f} | {cpu:.2f} | "
+            f"{1000 * cpu / report.cells:.3f} |",
+            flush=True,
+        )
+    print()
+
+
+def _cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _run(key: str, lanes: int, engine: str, scenario) -> dict:
