@@ -266,6 +266,10 @@ def test_a_folder_name_that_is_not_utf8(tmp_path):
     assert 'map = "kiva.map"' in scenario.read_text(encoding="utf-8")
     done = whsumo(tmp_path, "validate", str(scenario))
     assert done.returncode == 0, done.stderr
+    run = ["run", str(scenario), "--engine", "discrete", "--tasks", "2", "--quiet"]
+    done = whsumo(tmp_path, *run, "--out", str(folder / "run"))
+    assert done.returncode == 0, done.stderr
+    assert "maps\\udcff/run" in done.stdout  # the summary prints the folder, escaped
 
 
 def test_the_map_is_never_overwritten(tmp_path, capsys):

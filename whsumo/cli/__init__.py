@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `whsumo` command; returns the exit code."""
+    _printable_paths()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -55,6 +56,14 @@ def main(argv: list[str] | None = None) -> int:
         # e.g. sumo-gui closed during a --gui run: traci's connection is gone
         print(f"whsumo: SUMO error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+
+
+def _printable_paths() -> None:
+    """A file name that is not UTF-8 (held as surrogates) prints as escapes on a strict UTF-8
+    terminal instead of ending the command with a traceback."""
+    for stream in (sys.stdout, sys.stderr):
+        if getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
 
 
 def _from_sumo_client(exc: BaseException) -> bool:
