@@ -169,7 +169,7 @@ def import_map(
         raise InputError(
             shown_path(map_path),
             "",
-            f"the scenario would name the map as {shown_path(written_map)!r}, which is not "
+            f"the scenario would name the map as {shown_path(written_map)}, which is not "
             "UTF-8 text and so cannot stand in a TOML file; rename the folder or write the "
             "scenario beside the map",
         )
