@@ -423,8 +423,8 @@ def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
 def test_onboard_stops_are_not_unsafe_and_the_readme_says_so():
     scenario = parse_scenario({**_tiny_dict(), "uncertainty": {"level": 3}})
     summary = run(scenario, engine="discrete").summary
-    assert summary["safety_stops"] > 0 and summary["conflicts"] == 0
-    assert summary["ok"] and summary["outcome"] == "finished"
+    assert summary.safety_stops > 0 and summary.conflicts == 0
+    assert summary.ok and summary.outcome == "finished"
     readme = (ROOT / "README.md").read_text()
     assert "onboard stops" in readme and "not collisions" in readme
 
@@ -456,11 +456,11 @@ def test_a_fleet_mostly_offline_is_reported_as_a_stall_with_its_reason():
         "tasks": {"count": 20, "frequency": 0.5},
     }
     summary = run(parse_scenario(few), engine="discrete").summary
-    assert summary["outcome"] == "stall" and summary["steps"] < 1000
-    assert "link_model" in summary["stall_reason"] and "about 10 robots" in summary["stall_reason"]
+    assert summary.outcome == "stall" and summary.steps < 1000
+    assert "link_model" in summary.stall_reason and "about 10 robots" in summary.stall_reason
     few["uncertainty"] = {"level": 5, "link_model": "per_robot", "link_p": 0.002}
     summary = run(parse_scenario(few), engine="discrete").summary
-    assert summary["outcome"] == "finished" and summary["tasks_finished"] == 20
+    assert summary.outcome == "finished" and summary.tasks_finished == 20
 
 
 def test_result_files_get_the_usual_permissions(tmp_path):

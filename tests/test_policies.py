@@ -29,9 +29,9 @@ def test_the_docs_random_allocator_runs_in_both_worlds():
     assert set(runs) == {"discrete", "sumo"}
     for engine, pair in runs.items():
         for name, summary in pair.items():
-            assert summary["outcome"] == "finished", (engine, name)
-            assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0, (engine, name)
-    assert runs["sumo"]["random"]["collisions"] == 0
+            assert summary.outcome == "finished", (engine, name)
+            assert summary.tasks_finished == 12 and summary.conflicts == 0, (engine, name)
+    assert runs["sumo"]["random"].collisions == 0
     shown = console_block(EXAMPLE.parents[1] / "policies.md")
     assert shown == example.lines(runs)  # the docs show what the example prints today
 

@@ -52,9 +52,9 @@ def test_headless_replay_of_the_lab_ends_where_the_run_did(lab_run, capsys):
 def test_headless_replay_of_a_paper_run_ends_where_the_run_did(tmp_path):
     scenario = load_scenario("paper").with_overrides(tasks={"count": 300})
     summary = run(scenario, engine="sumo", out_dir=tmp_path / "p").summary
-    assert summary["outcome"] == "finished"
+    assert summary.outcome == "finished"
     result = replay(tmp_path / "p")
-    assert (result.robots, result.same, result.steps) == (1008, 1008, summary["steps"])
+    assert (result.robots, result.same, result.steps) == (1008, 1008, summary.steps)
 
 
 def test_a_replay_that_ends_elsewhere_says_so(lab_run, tmp_path, capsys):

@@ -117,7 +117,7 @@ def _run(key: str, lanes: int, engine: str, scenario) -> dict:
     started = time.perf_counter()
     result = run(scenario, engine=engine)
     s = result.summary
-    steps = max(1, s["makespan"] or len(result.steps))
+    steps = max(1, s.makespan or len(result.steps))
     goals = sum(1 for t in result.tasks if t.get("picked") not in (None, "")) + sum(
         1 for t in result.tasks if t.get("finished") not in (None, "")
     )
@@ -127,15 +127,15 @@ def _run(key: str, lanes: int, engine: str, scenario) -> dict:
         "engine": engine,
         "robots": scenario.fleet.robots,
         "tasks": scenario.tasks.count,
-        "outcome": s["outcome"],
-        "makespan": s["makespan"],
-        "tasks/step": s["tasks_finished"] / steps,
+        "outcome": s.outcome,
+        "makespan": s.makespan,
+        "tasks/step": s.tasks_finished / steps,
         "goals/step": goals / steps,
-        "conflicts": s["conflicts"],
-        "collisions": s.get("collisions", "-"),
-        "teleports": s.get("teleports", "-"),
-        "brakes": s.get("emergency_brakes", "-"),
-        "deadlocks": s["deadlocks"],
+        "conflicts": s.conflicts,
+        "collisions": "-" if s.collisions is None else s.collisions,
+        "teleports": "-" if s.teleports is None else s.teleports,
+        "brakes": "-" if s.emergency_brakes is None else s.emergency_brakes,
+        "deadlocks": s.deadlocks,
         "wall s": time.perf_counter() - started,
     }
 

@@ -24,7 +24,7 @@ from typing import Any
 
 from whsumo._version import __version__
 from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
-from whsumo.config import Scenario, load_scenario, random_streams, to_dict
+from whsumo.config import MapLayoutConfig, Scenario, load_scenario, random_streams, to_dict
 from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
@@ -35,6 +35,7 @@ from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
+from whsumo.metrics.runfiles import InputFile, Summary, read_summary, sha256_file
 from whsumo.net import export_scenario
 from whsumo.net.export import is_export_dir
 from whsumo.plan.allocation import Allocator
@@ -50,6 +51,7 @@ __all__ = [
     "ReplayResult",
     "RunResult",
     "Scenario",
+    "Summary",
     "export",
     "load_scenario",
     "replay",
@@ -64,6 +66,8 @@ CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
 RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"
+# The copies a run folder keeps of the files its scenario read (summary.json's `inputs`).
+INPUT_COPIES = {"map": "input-map", "tasks": "input-tasks"}
 
 Progress = Callable[[int, dict[str, Any]], None]
 
@@ -72,7 +76,7 @@ Progress = Callable[[int, dict[str, Any]], None]
 class RunResult:
     """A finished run: summary.json's content, tasks.csv's rows and steps.csv's records."""
 
-    summary: dict[str, Any]
+    summary: Summary
     tasks: list[dict[str, Any]]
     steps: list[StepRecord]
 
@@ -198,6 +202,7 @@ def run(
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
+    inputs = input_files(scenario)  # before the floor is read from its map
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
@@ -207,6 +212,7 @@ def run(
         result = _run_in(
             scenario,
             layout,
+            inputs,
             progress,
             work,
             trajectory and work is not None,
@@ -233,6 +239,7 @@ def run(
 def _run_in(
     scenario: Scenario,
     layout: Layout,
+    inputs: dict[str, InputFile],
     progress: Progress | None,
     out_dir: Path | None,
     trajectory: bool,
@@ -269,7 +276,7 @@ def _run_in(
     unsafe = {k: v for k, v in safety.items() if k in UNSAFE_COUNTS and v}
     if outcome == FINISHED and unsafe:
         outcome = UNSAFE  # every task done, but not safely: never "finished"
-    extra = {
+    run_facts = {
         "engine": engine,
         "controller": controller,
         "outcome": outcome,
@@ -291,16 +298,56 @@ def _run_in(
         **({"sumo": world.diagnostics()} if engine == "sumo" else {}),
         "versions": _versions(),
         "config": to_dict(scenario),
+        "inputs": inputs,
     }
     summary = summarise(
-        recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, extra
+        recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, **run_facts
     )
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
     if out_dir is not None:
+        keep_inputs(inputs, out_dir)
         if trajectory:
             observers[-1].save(out_dir, brain.tasks)
         write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(), recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
+
+
+def input_files(scenario: Scenario) -> dict[str, InputFile]:
+    """The files `scenario` reads (its map, its task file), each with its SHA-256 and the name
+    of the copy a run folder keeps (`INPUT_COPIES`)."""
+    files = {}
+    if isinstance(scenario.layout, MapLayoutConfig):
+        path = Path(scenario.layout.map)
+        try:
+            digest = sha256_file(path)
+        except OSError as exc:
+            reason = f"cannot read map file: {exc.strerror or exc}"
+            raise InputError(str(path), "", reason) from None
+        files["map"] = InputFile(
+            path=str(path), sha256=digest, copy=INPUT_COPIES["map"] + path.suffix
+        )
+    tasks = scenario.tasks
+    if tasks.file:
+        files["tasks"] = InputFile(
+            path=tasks.file,
+            sha256=tasks.sha256,
+            copy=INPUT_COPIES["tasks"] + Path(tasks.file).suffix,
+            count=len(tasks.fixed),
+        )
+    return files
+
+
+def keep_inputs(inputs: dict[str, InputFile], run_dir: Path) -> None:
+    """Copy every input file into the run folder, checking that the copy has the digest the
+    run recorded (a file replaced while the run read it is not the run's input)."""
+    for name, source in sorted(inputs.items()):
+        copy = run_dir / source.copy
+        try:
+            shutil.copyfile(source.path, copy)
+        except OSError as exc:
+            raise InputError(source.path, "", f"cannot copy the {name} file: {exc}") from None
+        if sha256_file(copy) != source.sha256:
+            raise InputError(source.path, "", f"the {name} file changed during the run")
 
 
 def _is_our_run(folder: Path) -> bool:
@@ -396,17 +443,14 @@ def _replay_inputs(
     """(the run's SUMO folder, its command log, its replay check), every option checked."""
     sumo_dir = run_dir / SUMO_DIR
     summary_path = run_dir / "summary.json"
-    try:
-        summary = json.loads(summary_path.read_text())
-    except (OSError, ValueError):
-        raise InputError(
-            str(run_dir), "", "is not a finished whsumo run (no summary.json)"
-        ) from None
-    if summary.get("engine") != "sumo":
+    if not summary_path.is_file():
+        raise InputError(str(run_dir), "", "is not a finished whsumo run (no summary.json)")
+    summary = read_summary(summary_path)
+    if summary.engine != "sumo":
         raise InputError(
             str(run_dir),
             "engine",
-            f"is a {summary.get('engine')} run: only SUMO "
+            f"is a {summary.engine} run: only SUMO "
             "runs have SUMO commands to replay; watch it with whsumo view",
         )
     log, check = sumo_dir / COMMANDS_FILE, sumo_dir / REPLAY_FILE

@@ -131,11 +131,15 @@ class TaskSpec:
 
 @dataclass(frozen=True)
 class TasksConfig:
-    """The online task stream: `count` random tasks at `frequency` per step, or a fixed list."""
+    """The online task stream: `count` random tasks at `frequency` per step, or a fixed list;
+    `file` is the resolved task file the fixed list was read from ("" for none) and `sha256`
+    its digest (the effective configuration names the file by both, not by every task)."""
 
     count: int = 3000
     frequency: float = 5.0
     fixed: tuple[TaskSpec, ...] = ()
+    file: str = ""
+    sha256: str = ""
 
 
 @dataclass(frozen=True)
@@ -367,7 +371,11 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
         return value
 
     raw = plain(scenario)
-    raw["tasks"]["fixed"] = [dict(t) for t in raw["tasks"]["fixed"]]
+    if scenario.tasks.file:  # the file by path, digest and count (a task list may be huge)
+        raw["tasks"] = {k: v for k, v in raw["tasks"].items() if k != "fixed"}
+    else:
+        raw["tasks"] = {k: v for k, v in raw["tasks"].items() if k not in ("file", "sha256")}
+        raw["tasks"]["fixed"] = [dict(t) for t in raw["tasks"]["fixed"]]
     # None means "from the level": leave it out so the dict round-trips through TOML/JSON.
     raw["uncertainty"] = {k: v for k, v in raw["uncertainty"].items() if v is not None}
     return raw
@@ -695,9 +703,15 @@ def _parse_tasks(t: _Table) -> TasksConfig:
     frequency = t.number("frequency", d.frequency, 0.0, low_open=True)
     fixed_raw = t.get("fixed", list, [])
     task_file = t.get("file", str, "")
+    expected = t.get("sha256", str, "")
     if task_file and fixed_raw:
         raise t.error("file", "give the tasks either in a file or as a fixed list, not both")
-    fixed = list(read_task_file(_beside(t.source, task_file))) if task_file else []
+    if expected and not task_file:
+        raise t.error("sha256", "is the digest of a task file: give the file too")
+    if task_file:
+        task_file = _beside(t.source, task_file)
+        digest = _task_file_digest(task_file, expected)
+    fixed = list(read_task_file(task_file)) if task_file else []
     for i, item in enumerate(fixed_raw):
         sub = _Table(item, t.source, f"{t.key('fixed')}[{i}]")
         publish = sub.integer("publish", 0, 0)
@@ -712,7 +726,33 @@ def _parse_tasks(t: _Table) -> TasksConfig:
     elif count < 1:
         raise t.error("count", "must be at least 1: a run without tasks has nothing to do")
     t.done()
-    return TasksConfig(count=count, frequency=frequency, fixed=tuple(fixed))
+    return TasksConfig(
+        count=count,
+        frequency=frequency,
+        fixed=tuple(fixed),
+        file=task_file,
+        sha256=digest if task_file else "",
+    )
+
+
+def _task_file_digest(path: str, expected: str) -> str:
+    """The task file's SHA-256; `InputError` when it is not the `expected` one (a run's
+    configuration names its task file by digest: a file changed since is not that run's)."""
+    digest = hashlib.sha256()
+    try:
+        with Path(path).open("rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as exc:
+        raise InputError(path, "", f"cannot read task file: {exc.strerror or exc}") from None
+    if expected and digest.hexdigest() != expected:
+        raise InputError(
+            path,
+            "",
+            f"has changed: its SHA-256 is {digest.hexdigest()[:12]}..., the configuration's "
+            f"task file had {expected[:12]}...",
+        )
+    return digest.hexdigest()
 
 
 def _parse_planner(t: _Table) -> PlannerConfig:

@@ -34,10 +34,10 @@ class RandomFreeRobot:
 
 def compare(
     scenario_name: str = "lab", engines: tuple[str, ...] = ("discrete", "sumo")
-) -> dict[str, dict[str, dict]]:
+) -> dict[str, dict[str, whsumo.Summary]]:
     """Nearest-free-robot vs random allocation on `scenario_name`, in each engine."""
     scenario = whsumo.load_scenario(scenario_name)
-    out: dict[str, dict[str, dict]] = {}
+    out: dict[str, dict[str, whsumo.Summary]] = {}
     for engine in engines:
         nearest = whsumo.run(scenario, engine=engine).summary
         drawn = whsumo.run(scenario, engine=engine, allocator=RandomFreeRobot(seed=7)).summary
@@ -45,11 +45,11 @@ def compare(
     return out
 
 
-def lines(compared: dict[str, dict[str, dict]]) -> list[str]:
+def lines(compared: dict[str, dict[str, whsumo.Summary]]) -> list[str]:
     """One line per engine and allocator: outcome, tasks, makespan, waiting time, conflicts."""
     keys = ("outcome", "tasks_finished", "makespan", "ave_task_waiting_time", "conflicts")
     return [
-        f"{engine:9} {name:8} " + "  ".join(f"{k} {summary[k]}" for k in keys)
+        f"{engine:9} {name:8} " + "  ".join(f"{k} {getattr(summary, k)}" for k in keys)
         for engine, runs in compared.items()
         for name, summary in runs.items()
     ]

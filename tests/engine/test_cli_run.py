@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 
+import msgspec
 import pytest
 import traci
 
@@ -173,7 +174,8 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
 
 def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, capsys):
     summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
-    summary.update(
+    summary = msgspec.structs.replace(
+        summary,
         outcome="deadlock",
         deadlocks=1,
         deadlocked_robots=[4],

@@ -203,8 +203,8 @@ def test_delayed_robot_is_held_for_its_step(tmp_path):
 def test_lab_finishes_all_twelve_tasks_without_collisions(tmp_path):
     result = run(load_scenario(shipped_scenario("lab")), engine="sumo", out_dir=tmp_path)
     summary = result.summary
-    assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12
-    assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
+    assert summary.outcome == "finished" and summary.tasks_finished == 12
+    assert (summary.collisions, summary.teleports, summary.deadlocks) == (0, 0, 0)
     assert (tmp_path / "sumo" / "lab.sumocfg").is_file()  # the SUMO files of the run
 
 
@@ -221,15 +221,16 @@ def test_sumo_controller_baseline_dispatches_the_same_tasks(tmp_path):
     scenario = strip_scenario(robots=6, tasks=8, seed=5)
     ours = run(scenario, engine="sumo")
     theirs = run(scenario, engine="sumo", controller="sumo")
-    assert theirs.summary["controller"] == "sumo"
+    assert theirs.summary.controller == "sumo"
     assert [t["pickup"] for t in theirs.tasks] == [t["pickup"] for t in ours.tasks]
     # the first tasks go out while both fleets still stand where they started: the same
     # nearest robots get them (later ones depend on where each controller drove them)
     first = [(t["assigned"], t["robot"]) for t in ours.tasks[:3]]
     assert [(t["assigned"], t["robot"]) for t in theirs.tasks[:3]] == first
     # six robots on an empty floor: SUMO alone gets every task done, and its counts are there
-    assert theirs.summary["outcome"] == "finished" and theirs.summary["tasks_finished"] == 8
-    assert {"collisions", "teleports", "emergency_brakes"} <= set(theirs.summary)
+    assert theirs.summary.outcome == "finished" and theirs.summary.tasks_finished == 8
+    counts = (theirs.summary.collisions, theirs.summary.teleports, theirs.summary.emergency_brakes)
+    assert None not in counts
 
 
 def test_guard_invariant_on_a_busy_floor(tmp_path):
@@ -259,17 +260,17 @@ def test_random_small_warehouses_finish_in_sumo_without_collisions(
 ):
     scenario = small(robots=robots, tasks=15, level=level, seed=seed, face_cells=face)
     summary = run(scenario.with_overrides(tasks={"frequency": frequency}), engine="sumo").summary
-    assert summary["outcome"] == "finished" and summary["tasks_finished"] == 15
-    assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
-    assert summary["emergency_brakes"] == 0
+    assert summary.outcome == "finished" and summary.tasks_finished == 15
+    assert (summary.collisions, summary.teleports, summary.deadlocks) == (0, 0, 0)
+    assert summary.emergency_brakes == 0
 
 
 def test_discrete_baselines_run_in_sumo_too(tmp_path):
     lab = load_scenario(shipped_scenario("lab"))
     for planner in ({"rolling": False}, {"kh": 0.0, "kl": 0.0}):
         summary = run(lab.with_overrides(planner=planner), engine="sumo").summary
-        assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12, planner
-        assert (summary["collisions"], summary["teleports"]) == (0, 0)
+        assert summary.outcome == "finished" and summary.tasks_finished == 12, planner
+        assert (summary.collisions, summary.teleports) == (0, 0)
 
 
 def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):

@@ -28,10 +28,10 @@ def lab():
 def test_lab_finishes_all_twelve_tasks_safely():
     result = run(lab(), engine="discrete")
     summary = result.summary
-    assert summary["outcome"] == "finished"
-    assert summary["tasks_finished"] == summary["tasks_published"] == 12
-    assert summary["conflicts"] == 0
-    assert summary["deadlocks"] == 0
+    assert summary.outcome == "finished"
+    assert summary.tasks_finished == summary.tasks_published == 12
+    assert summary.conflicts == 0
+    assert summary.deadlocks == 0
     # every task assigned exactly once, to one robot, after it was published
     assert all(row["robot"] != "" for row in result.tasks)
     for row in result.tasks:
@@ -194,10 +194,10 @@ def test_random_small_warehouses_finish_every_task_without_conflict(
     scenario = scenario.with_overrides(tasks={"frequency": frequency})
     result = run(scenario, engine="discrete")
     summary = result.summary
-    assert summary["conflicts"] == 0
-    assert summary["deadlocks"] == 0
-    assert summary["outcome"] == "finished"
-    assert summary["tasks_finished"] == 15
+    assert summary.conflicts == 0
+    assert summary.deadlocks == 0
+    assert summary.outcome == "finished"
+    assert summary.tasks_finished == 15
     assert sorted(row["task"] for row in result.tasks) == list(range(15))
     assert all(row["assigned"] != "" and row["robot"] != "" for row in result.tasks)
 

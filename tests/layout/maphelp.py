@@ -7,7 +7,7 @@ from pathlib import Path
 
 import networkx as nx
 
-from whsumo.api import run
+from whsumo.api import Summary, run
 from whsumo.config import Scenario, parse_scenario
 from whsumo.layout import CellKind, Layout
 from whsumo.layout.mapgen import kiva_map, sortation_map
@@ -101,6 +101,6 @@ def assert_floor_model(layout: Layout) -> None:
     assert nx.is_strongly_connected(layout.road_graph())
 
 
-def run_floor(scenario: Scenario, engine: str) -> dict:
+def run_floor(scenario: Scenario, engine: str) -> Summary:
     """Run `scenario` on `engine` and return its summary."""
     return run(scenario, engine=engine).summary

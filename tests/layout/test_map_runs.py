@@ -16,6 +16,7 @@ from maphelp import (
     write_map,
 )
 
+from whsumo.api import Summary
 from whsumo.layout import build_layout, validate_layout
 from whsumo.layout.mapgen import floor_map
 
@@ -38,12 +39,11 @@ def scenario_for(tmp_path: Path, name: str, small_grid=None):
     )
 
 
-def assert_clean(summary: dict) -> None:
-    assert summary["outcome"] == "finished", summary.get("deadlock_detail")
-    assert summary["tasks_finished"] == summary["tasks_published"] == 10
-    assert summary["conflicts"] == 0 and summary["deadlocks"] == 0
-    for key in ("collisions", "teleports"):
-        assert summary.get(key, 0) == 0, key
+def assert_clean(summary: Summary) -> None:
+    assert summary.outcome == "finished", summary.deadlock_detail
+    assert summary.tasks_finished == summary.tasks_published == 10
+    assert summary.conflicts == 0 and summary.deadlocks == 0
+    assert summary.collisions in (0, None) and summary.teleports in (0, None)
 
 
 @pytest.mark.parametrize("name", [*FLOORS, "generated"])

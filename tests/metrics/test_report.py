@@ -14,6 +14,7 @@ from whsumo.config import load_scenario
 from whsumo.layout import build_layout
 from whsumo.metrics import plots
 from whsumo.metrics.report import write_report
+from whsumo.metrics.runfiles import read_results
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -164,17 +165,15 @@ def test_cal_time_is_in_milliseconds_and_every_index_header_has_its_unit(sweep_d
     assert all("(" in h for h in header[1:])  # every number column names its unit
     column = header.index("ave_cal_time (ms/step)")
     rows = [r for r in table[1:] if r[0] == "heat-aware"]
-    from whsumo.metrics.report import read_results_csv
-
     results = [
         r
-        for r in read_results_csv(copy / "results.csv")
-        if r["experiment"] == "A"
-        and r["variant"] == "heat"
-        and r["frequency"] == float(rows[0][1])
-        and r["level"] == int(rows[0][2])
+        for r in read_results(copy / "results.csv")
+        if r.experiment == "A"
+        and r.variant == "heat"
+        and r.frequency == float(rows[0][1])
+        and r.level == int(rows[0][2])
     ]
-    mean_ms = 1000 * np.mean([r["ave_cal_time"] for r in results])
+    mean_ms = 1000 * np.mean([r.ave_cal_time for r in results])
     shown = float(rows[0][column].split(" ± ")[0])
     assert shown == pytest.approx(mean_ms, rel=1e-3)
     safety = _table_after(text, "## Safety per run")[0]
@@ -204,17 +203,15 @@ def test_wide_tables_scroll_in_their_own_box(sweep_dir, tmp_path):
 def test_sweep_report_links_the_runs_that_have_a_view(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
-    from whsumo.metrics.report import read_results_csv
-
-    rows = read_results_csv(copy / "results.csv")
+    rows = read_results(copy / "results.csv")
     watched, unwatched = rows[0], rows[1]
-    (copy / "runs" / watched["key"] / "view.html").write_text("<!DOCTYPE html>")
+    (copy / "runs" / watched.key / "view.html").write_text("<!DOCTYPE html>")
     report = write_report(copy)
     text, page = report.markdown.read_text(), report.html.read_text()
-    href = f"runs/{watched['key']}/view.html"
-    assert f"| [{watched['label']}]({href}) |" in text
-    assert f'<a href="{href}">{watched["label"]}</a>' in page
-    assert f"runs/{unwatched['key']}/view.html" not in text  # no view, no link
+    href = f"runs/{watched.key}/view.html"
+    assert f"| [{watched.label}]({href}) |" in text
+    assert f'<a href="{href}">{watched.label}</a>' in page
+    assert f"runs/{unwatched.key}/view.html" not in text  # no view, no link
     assert "1 run can be watched" in text
     assert "<script" not in page and "http" not in page
 

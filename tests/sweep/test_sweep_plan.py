@@ -9,7 +9,7 @@ import pytest
 
 from whsumo.cli import main
 from whsumo.errors import InputError
-from whsumo.sweep import SweepSpec, plan_runs, run_seed
+from whsumo.sweep import TIMING_COLUMNS, SweepSpec, plan_runs, run_seed
 from whsumo.sweep.plan import config_key
 
 
@@ -106,7 +106,7 @@ def test_recorded_command_reruns_a_point_alone_with_the_same_numbers(tiny, tmp_p
     words[words.index("--out") + 1] = str(alone)
     assert main(words[1:]) == 0
     rerun = json.loads((alone / "summary.json").read_text())
-    timing = {"ave_cal_time", "p95_cal_time", "wall_time_s"}
+    timing = set(TIMING_COLUMNS)  # the measured seconds
     assert {k: v for k, v in rerun.items() if k not in timing} == {
         k: v for k, v in swept.items() if k not in timing
     }

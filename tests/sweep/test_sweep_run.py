@@ -73,14 +73,12 @@ def test_results_csv_has_one_typed_row_per_run(tiny, tmp_path):
     assert _sweep(tiny, out, "--workers", "1", "--baseline") == 0
     rows = read_results(out / "results.csv")
     assert len(rows) == 16
-    assert {r["variant"] for r in rows} == {"heat", "shortest"}
+    assert {r.variant for r in rows} == {"heat", "shortest"}
     for row in rows:
-        assert isinstance(row["makespan"], int) and isinstance(row["throughput"], float)
-        assert row["tasks_unfinished"] == 0 and row["conflicts"] == 0
-        assert row["collisions"] is None and row["teleports"] is None  # n.a. in discrete
-        assert row["label"] == (
-            f"grid-f{row['frequency']:g}-l{row['level']}-t{row['trial']}-{row['variant']}"
-        )
+        assert isinstance(row.makespan, int) and isinstance(row.throughput, float)
+        assert row.tasks_unfinished == 0 and row.conflicts == 0
+        assert row.collisions is None and row.teleports is None  # n.a. in discrete
+        assert row.label == (f"grid-f{row.frequency:g}-l{row.level}-t{row.trial}-{row.variant}")
 
 
 def test_resume_skips_complete_runs_and_reruns_an_incomplete_one(tiny, tmp_path, capsys):
@@ -108,12 +106,12 @@ def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, c
     err = capsys.readouterr().err
     assert "FAILED grid-f3-l0-t2-heat" in err and "injected failure" in err
     rows = read_results(out / "results.csv")
-    failed = [r for r in rows if r["outcome"] == "error"]
-    assert [r["label"] for r in failed] == ["grid-f3-l0-t2-heat"]
-    assert "RuntimeError: injected failure" in failed[0]["error"]
+    failed = [r for r in rows if r.outcome == "error"]
+    assert [r.label for r in failed] == ["grid-f3-l0-t2-heat"]
+    assert "RuntimeError: injected failure" in failed[0].error
     error_txt = (out / "runs" / failed[0]["key"] / "error.txt").read_text()
     assert "Traceback" in error_txt
-    assert sum(r["outcome"] == "finished" for r in rows) == 7
+    assert sum(r.outcome == "finished" for r in rows) == 7
     # Fixed, the same command runs only the failed point.
     monkeypatch.delenv(FAIL_ENV)
     assert _sweep(tiny, out, "--workers", "1") == 0
@@ -128,9 +126,9 @@ def test_a_killed_worker_is_blamed_on_its_run_only(tiny, tmp_path, capsys, monke
     assert _sweep(tiny, out, "--workers", "2") == 1
     assert "FAILED grid-f1-l2-t1-heat" in capsys.readouterr().err
     rows = read_results(out / "results.csv")
-    assert [r["label"] for r in rows if r["outcome"] == "error"] == ["grid-f1-l2-t1-heat"]
-    assert sum(r["outcome"] == "finished" for r in rows) == 7
-    assert "worker process" in next(r["error"] for r in rows if r["outcome"] == "error")
+    assert [r.label for r in rows if r.outcome == "error"] == ["grid-f1-l2-t1-heat"]
+    assert sum(r.outcome == "finished" for r in rows) == 7
+    assert "worker process" in next(r.error for r in rows if r.outcome == "error")
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -147,15 +145,15 @@ def test_interrupt_keeps_finished_runs_and_resumes(tiny, tmp_path, workers):
     outcome = run_sweep(spec, out, workers=workers, progress=ctrl_c_after_three)
     assert outcome.cancelled and outcome.exit_code == 130
     rows = read_results(out / "results.csv")
-    finished = [r for r in rows if r["outcome"] == "finished"]
+    finished = [r for r in rows if r.outcome == "finished"]
     assert len(finished) == 3 and len(rows) == 8
-    assert {r["outcome"] for r in rows} <= {"finished", "interrupted", "pending"}
+    assert {r.outcome for r in rows} <= {"finished", "interrupted", "pending"}
     for row in rows:
-        complete = (out / "runs" / row["key"] / "summary.json").is_file()
-        assert complete == (row["outcome"] == "finished")
+        complete = (out / "runs" / row.key / "summary.json").is_file()
+        assert complete == (row.outcome == "finished")
     again = run_sweep(spec, out, workers=1)
     assert again.exit_code == 0 and len(again.skipped) == 3 and len(again.ran) == 5
-    assert all(r["outcome"] == "finished" for r in read_results(out / "results.csv"))
+    assert all(r.outcome == "finished" for r in read_results(out / "results.csv"))
 
 
 def test_dask_without_the_extra_is_one_line_naming_it(tiny, tmp_path, capsys, monkeypatch):
@@ -221,9 +219,9 @@ def test_a_sweep_in_sumo_records_sumos_safety_counts(tiny, tmp_path):
         == 0
     )
     rows = read_results(out / "results.csv")
-    assert len(rows) == 2 and {r["engine"] for r in rows} == {"sumo"}
+    assert len(rows) == 2 and {r.engine for r in rows} == {"sumo"}
     for row in rows:
-        assert row["outcome"] == "finished" and row["tasks_unfinished"] == 0
-        assert (row["collisions"], row["teleports"], row["emergency_brakes"]) == (0, 0, 0)
+        assert row.outcome == "finished" and row.tasks_unfinished == 0
+        assert (row.collisions, row.teleports, row.emergency_brakes) == (0, 0, 0)
         # a sweep keeps each run's results, not its SUMO files (its command remakes them)
-        assert not (out / "runs" / row["key"] / "sumo").exists()
+        assert not (out / "runs" / row.key / "sumo").exists()

@@ -21,6 +21,7 @@ from whsumo.atomic import safe_name
 from whsumo.cli.common import add_run_options, add_scenario, run_options
 from whsumo.config import apply_overrides, config_key, load_scenario, resolve_scenario, to_dict
 from whsumo.errors import InputError
+from whsumo.metrics.runfiles import Summary
 
 
 def add_parser(sub) -> None:
@@ -117,7 +118,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         close()
     print_summary(result.summary, out)
-    return 0 if result.summary["ok"] else 1
+    return 0 if result.summary.ok else 1
 
 
 def default_run_dir(scenario, engine: str, controller: str) -> Path:
@@ -186,22 +187,21 @@ def _n(value: Any, digits: int = 1, unit: str = "") -> str:
     return f"{value:.{digits}f}{unit}"
 
 
-def headline(summary: dict[str, Any]) -> str:
+def headline(summary: Summary) -> str:
     """What happened, in words that agree with the exit code."""
-    outcome = summary["outcome"]
-    finished, total = summary["tasks_finished"], summary.get("tasks_total", "?")
+    outcome = summary.outcome
+    finished, total = summary.tasks_finished, summary.tasks_total
     counts = [
-        f"{summary[k]} {label}"
-        for k, label in (
-            ("collisions", "collisions"),
-            ("conflicts", "conflicts"),
-            ("teleports", "teleports"),
-            ("emergency_brakes", "emergency brakes"),
+        f"{value} {label}"
+        for value, label in (
+            (summary.collisions, "collisions"),
+            # in SUMO a conflict is a collision: say it once
+            (None if summary.collisions is not None else summary.conflicts, "conflicts"),
+            (summary.teleports, "teleports"),
+            (summary.emergency_brakes, "emergency brakes"),
         )
-        if summary.get(k)
+        if value
     ]
-    if "collisions" in summary:  # in SUMO a conflict is a collision: say it once
-        counts = [c for c in counts if not c.endswith(" conflicts")]
     unsafe = f", UNSAFE: {', '.join(counts)}" if counts else ""
     if outcome == "finished":
         return f"finished: all {total} tasks, safely"
@@ -210,59 +210,51 @@ def headline(summary: dict[str, Any]) -> str:
     if outcome == "deadlock":
         return f"DEADLOCK after {finished} of {total} tasks{unsafe}"
     if outcome == "stall":
-        return f"STALLED after {finished} of {total} tasks: {summary['stall_reason']}{unsafe}"
+        return f"STALLED after {finished} of {total} tasks: {summary.stall_reason}{unsafe}"
     if outcome == "max_steps":
         return (
-            f"STOPPED at max_steps ({summary['steps']} steps) after {finished} of "
+            f"STOPPED at max_steps ({summary.steps} steps) after {finished} of "
             f"{total} tasks{unsafe}"
         )
     return f"{outcome}{unsafe}"
 
 
-def print_summary(summary: dict[str, Any], out: Path | None) -> None:
+def print_summary(summary: Summary, out: Path | None) -> None:
     """The one-screen end-of-run summary."""
-    throughput = summary["throughput"]
-    makespan = summary["makespan"]
-    fixed = summary["config"]["tasks"]["fixed"]
-    tasks = (
-        f"{len(fixed)} fixed tasks" if fixed else f"frequency {summary['frequency']:g} tasks/step"
-    )
+    s = summary
+    fixed = "tasks" in s.inputs or bool(s.config.get("tasks", {}).get("fixed"))
+    tasks = f"{s.tasks_total} fixed tasks" if fixed else f"frequency {s.frequency:g} tasks/step"
     lines = [
-        f"{summary['config']['name']} on {summary['engine']}: {headline(summary)}",
-        f"  run                seed {summary['seed']}, {summary['robots']} robots, {tasks}, "
-        f"{summary['faults']}, {summary['controller']} controller",
-        f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']} "
-        f"published",
-        f"  makespan           {'n/a' if makespan is None else f'{makespan} steps'} "
-        f"(throughput {_n(throughput, 2)} tasks/step over {summary['steps']} steps)",
-        f"  task waiting time  {_n(summary['ave_task_waiting_time'], unit=' steps')} "
-        "(publish -> pickup)",
-        f"  task finish time   {_n(summary['ave_task_finish_time'], unit=' steps')} "
-        "(publish -> delivered)",
-        f"  heat max/ave-max/ave {_n(summary['max_max_heat'], 3)} / "
-        f"{_n(summary['ave_max_heat'], 3)} / {_n(summary['ave_ave_heat'], 3)}",
-        f"  delayed / lost     {_n(summary['ave_delay'])} / {_n(summary['ave_lost'])} "
-        "robots per step",
-        f"  controller time    {_ms(summary['ave_cal_time'])} ms/step mean, "
-        f"{_ms(summary['p95_cal_time'])} ms p95",
-        f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
-        f"deadlocked robots"
+        f"{s.name} on {s.engine}: {headline(s)}",
+        f"  run                seed {s.seed}, {s.robots} robots, {tasks}, "
+        f"{s.faults}, {s.controller} controller",
+        f"  tasks finished     {s.tasks_finished} / {s.tasks_published} published",
+        f"  makespan           {'n/a' if s.makespan is None else f'{s.makespan} steps'} "
+        f"(throughput {_n(s.throughput, 2)} tasks/step over {s.steps} steps)",
+        f"  task waiting time  {_n(s.ave_task_waiting_time, unit=' steps')} (publish -> pickup)",
+        f"  task finish time   {_n(s.ave_task_finish_time, unit=' steps')} (publish -> delivered)",
+        f"  heat max/ave-max/ave {_n(s.max_max_heat, 3)} / "
+        f"{_n(s.ave_max_heat, 3)} / {_n(s.ave_ave_heat, 3)}",
+        f"  delayed / lost     {_n(s.ave_delay)} / {_n(s.ave_lost)} robots per step",
+        f"  controller time    {_ms(s.ave_cal_time)} ms/step mean, "
+        f"{_ms(s.p95_cal_time)} ms p95 (after {s.warmup_steps} warm-up steps: "
+        f"{_ms(s.warmup_cal_time)} ms/step)",
+        f"  safety             {s.conflicts} conflicts, {s.deadlocks} deadlocked robots"
         + (
             ""
-            if summary["safety_stops"] is None
-            else f"; {summary['safety_stops']} onboard stops (moves the robots' own "
+            if s.safety_stops is None
+            else f"; {s.safety_stops} onboard stops (moves the robots' own "
             "collision avoidance held back)"
         ),
     ]
-    if "collisions" in summary:
+    if s.collisions is not None:
         lines.append(
-            f"  in SUMO            {summary['collisions']} collisions, "
-            f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
-            f"emergency brakes"
+            f"  in SUMO            {s.collisions} collisions, {s.teleports} teleports, "
+            f"{s.emergency_brakes} emergency brakes"
         )
-    if summary["deadlocks"]:
-        lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")
-        for d in summary.get("deadlock_detail", [])[:5]:
+    if s.deadlocks:
+        lines.append(f"  deadlocked robots: {s.deadlocked_robots}")
+        for d in s.deadlock_detail[:5]:
             where = f" on {d['lane']} at {d['pos']} m" if "lane" in d else ""
             lines.append(
                 f"    robot {d['robot']} ({d['state']}) at cell {d['cell']} "

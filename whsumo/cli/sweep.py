@@ -196,9 +196,9 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
         f"{len(outcome.skipped)} skipped (complete), {len(outcome.failed)} failed, "
         f"{len(outcome.interrupted)} interrupted; {outcome.seconds:.1f} s {where}"
     )
-    finished = [r for r in outcome.rows if r["outcome"] == "finished"]
+    finished = [r for r in outcome.rows if r.outcome == "finished"]
     if finished:
-        makespans = [r["makespan"] for r in finished]
+        makespans = [r.makespan for r in finished]
         print(
             f"  finished runs      {len(finished)}; makespan {min(makespans)}-"
             f"{max(makespans)} steps"
@@ -213,10 +213,9 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
             file=sys.stderr,
         )
     for row in outcome.unsafe:
-        label = labels[row["key"]]
         print(
-            f"  UNSAFE {label}: {row['outcome']}, {row['conflicts']} conflicts, "
-            f"{row['deadlocks']} deadlocks, {row['tasks_unfinished']} tasks unfinished",
+            f"  UNSAFE {labels[row.key]}: {row.outcome}, {row.conflicts} conflicts, "
+            f"{row.deadlocks} deadlocks, {row.tasks_unfinished} tasks unfinished",
             file=sys.stderr,
         )
     if outcome.cancelled:

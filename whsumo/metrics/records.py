@@ -1,8 +1,9 @@
 """Per-step and per-task records, the paper's indices, and the run folder's files.
 
-An engine returns one `StepRecord` per control step; `summarise` computes the indices the
-paper defines (Makespan, AveCalTime, AveDelay, AveLost, AveTaskWaitingTime, AveTaskFinishTime,
-MaxMaxHeatValue, AveMaxHeatValue, AveAveHeatValue) plus throughput and safety counts.
+An engine returns one `StepRecord` per control step; `summarise` computes the run's `Summary`
+(whsumo.metrics.runfiles) with the indices the paper defines (Makespan, AveCalTime, AveDelay,
+AveLost, AveTaskWaitingTime, AveTaskFinishTime, MaxMaxHeatValue, AveMaxHeatValue,
+AveAveHeatValue) plus throughput and safety counts.
 `write_run` writes summary.json, tasks.csv and steps.csv atomically: each file is written to a
 temporary name and renamed, so a half-written file never looks whole.
 """
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from whsumo.atomic import atomic_open
+from whsumo.metrics.runfiles import SUMMARY_FILE, WARMUP_STEPS, Summary, summary_json
 from whsumo.plan.contract import FaultEvent
 
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup", "working")
@@ -42,14 +44,16 @@ class StepRecord:
 
 
 def summarise(
-    steps: list[StepRecord], tasks: list, published: int, total: int, extra: dict[str, Any]
-) -> dict[str, Any]:
-    """The run's indices as one flat dict (the core of summary.json).
+    steps: list[StepRecord], tasks: list, published: int, total: int, **run: Any
+) -> Summary:
+    """The run's indices, and `run`'s other fields of `Summary` (engine, outcome, safety
+    counts, provenance): summary.json's content.
 
     An index with nothing to measure is None (null in summary.json, "n/a" on the terminal),
     never 0: the makespan of a run that did not finish its `total` tasks, the waiting time
     when no task was picked up, the finish time when none was delivered, anything per step
-    of a run of no steps.
+    of a run of no steps. AveCalTime leaves out the first `WARMUP_STEPS` steps (their mean
+    is `warmup_cal_time`): their one-off compilation is not the controller's cost per step.
     """
     finished = [t for t in tasks if t.finished is not None]
     picked = [t for t in tasks if t.picked is not None]
@@ -57,32 +61,34 @@ def summarise(
     def mean(values: list[float]) -> float | None:
         return float(np.mean(values)) if values else None
 
-    def stat(name: str, how) -> float | None:
-        return float(how(np.array([getattr(s, name) for s in steps]))) if steps else None
+    def stat(name: str, how, over: list[StepRecord] = steps) -> float | None:
+        return float(how(np.array([getattr(s, name) for s in over]))) if over else None
 
+    warmup, timed = steps[:WARMUP_STEPS], steps[WARMUP_STEPS:]
     complete = len(finished) == total
-    summary = {
-        "makespan": max(t.finished for t in finished) if complete and finished else None,
-        "steps": len(steps),
-        "ave_cal_time": stat("cal_time", np.mean),
-        "p95_cal_time": stat("cal_time", lambda a: np.percentile(a, 95)),
-        "ave_delay": stat("delayed", np.mean),
-        "ave_lost": stat("lost", np.mean),
-        "ave_task_waiting_time": mean([t.picked - t.published for t in picked]),
-        "ave_task_finish_time": mean([t.finished - t.published for t in finished]),
-        "max_max_heat": stat("max_heat", np.max),
-        "ave_max_heat": stat("max_heat", np.mean),
-        "ave_ave_heat": stat("mean_heat", np.mean),
-        "tasks_published": int(published),
-        "tasks_finished": len(finished),
+    return Summary(
+        makespan=max(t.finished for t in finished) if complete and finished else None,
+        steps=len(steps),
+        warmup_steps=len(warmup),
+        warmup_cal_time=stat("cal_time", np.mean, warmup),
+        ave_cal_time=stat("cal_time", np.mean, timed),
+        p95_cal_time=stat("cal_time", lambda a: np.percentile(a, 95), timed),
+        ave_delay=stat("delayed", np.mean),
+        ave_lost=stat("lost", np.mean),
+        ave_task_waiting_time=mean([t.picked - t.published for t in picked]),
+        ave_task_finish_time=mean([t.finished - t.published for t in finished]),
+        max_max_heat=stat("max_heat", np.max),
+        ave_max_heat=stat("max_heat", np.mean),
+        ave_ave_heat=stat("mean_heat", np.mean),
+        tasks_published=int(published),
+        tasks_finished=len(finished),
         # tasks delivered per control step of the run (a finished run ends with its last task)
-        "throughput": len(finished) / len(steps) if steps else None,
-        "safety_stops": None
+        throughput=len(finished) / len(steps) if steps else None,
+        safety_stops=None
         if any(s.safety_stops is None for s in steps)
         else int(sum(s.safety_stops for s in steps)),
-    }
-    summary.update(extra)
-    return summary
+        **run,
+    )
 
 
 def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
@@ -111,7 +117,7 @@ def _atomic_write(path: Path, write) -> None:
 
 def write_run(
     out_dir: Path,
-    summary: dict[str, Any],
+    summary: Summary,
     tasks: list[dict[str, Any]],
     steps: list[StepRecord],
     sector_heat: tuple[np.ndarray, np.ndarray] | None = None,
@@ -122,12 +128,12 @@ def write_run(
     `out_dir`, and the marker that makes it a run folder; summary.json goes last, so a folder
     with a summary.json holds a complete run."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "summary.json").unlink(missing_ok=True)
+    (out_dir / SUMMARY_FILE).unlink(missing_ok=True)
     marker = {
         "whsumo_run": 1,
-        "whsumo": summary.get("versions", {}).get("whsumo"),
-        "engine": summary.get("engine"),
-        "controller": summary.get("controller"),
+        "whsumo": summary.versions.get("whsumo"),
+        "engine": summary.engine,
+        "controller": summary.controller,
     }
     _atomic_write(out_dir / RUN_MARKER, lambda h: h.write(json.dumps(marker) + "\n"))
 
@@ -165,10 +171,7 @@ def write_run(
         _atomic_write(out_dir / "sector_heat.csv", write_heat)
     if faults is not None:
         _atomic_write(out_dir / "faults.csv", write_faults)
-    _atomic_write(
-        out_dir / "summary.json",
-        lambda h: h.write(json.dumps(summary, indent=2, sort_keys=True) + "\n"),
-    )
+    _atomic_write(out_dir / SUMMARY_FILE, lambda h: h.write(summary_json(summary)))
 
 
 def is_run_dir(path: Path) -> bool:

@@ -18,7 +18,9 @@ import csv
 import html
 import json
 import math
+import os
 import re
+import shutil
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,26 +28,20 @@ from typing import Any
 
 import numpy as np
 
-from whsumo.atomic import write_atomic
+from whsumo.atomic import remove_stale, sibling, write_atomic
 from whsumo.config import parse_scenario
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
-
-# The paper's indices plus throughput, in the order the report shows them.
-INDEX_COLUMNS = (
-    "makespan",
-    "ave_cal_time",
-    "ave_delay",
-    "ave_lost",
-    "ave_task_waiting_time",
-    "ave_task_finish_time",
-    "max_max_heat",
-    "ave_max_heat",
-    "ave_ave_heat",
-    "throughput",
+from whsumo.metrics.runfiles import (
+    INDEX_COLUMNS,
+    RESULTS_FILE,
+    SUMMARY_FILE,
+    ResultRow,
+    read_results,
+    read_summary,
+    sha256_file,
 )
-TEXT_COLUMNS = ("experiment", "variant", "key", "label", "outcome", "error", "engine", "command")
-NOT_COMPLETE = ("error", "interrupted", "pending")
+
 VARIANT_NAMES = {"heat": "heat-aware", "shortest": "shortest-path baseline"}
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
 COLOURS = (
@@ -67,10 +63,11 @@ VARIANT_COLOURS = {
     "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a"),
 }
 # Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
-SCALE = {"ave_cal_time": 1000.0}
+SCALE = {"ave_cal_time": 1000.0, "warmup_cal_time": 1000.0}
 UNITS = {
     "makespan": "steps",
     "ave_cal_time": "ms/step",
+    "warmup_cal_time": "ms/step",
     "ave_delay": "robots/step",
     "ave_lost": "robots/step",
     "ave_task_waiting_time": "steps",
@@ -99,8 +96,9 @@ class Report:
 class _Doc:
     """The report as a list of blocks, rendered to both Markdown and HTML."""
 
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directory: Path, out: Path) -> None:
         self.directory = directory
+        self.out = out  # where the figures are drawn first (see write_report)
         self.blocks: list[tuple] = []
         self.figures: list[Path] = []
         self.notes: list[str] = []
@@ -191,31 +189,66 @@ _CSS = (
 
 
 def write_report(directory: str | Path) -> Report:
-    """Write report.md and report.html (and fig_*.png) into a sweep or run folder."""
+    """Write report.md and report.html (and fig_*.png) into a sweep or run folder.
+
+    Everything is drawn in a hidden folder inside `directory` first and moved into place only
+    when the whole report is there: a report that fails (a damaged file, a floor that cannot
+    be rebuilt) leaves the folder as it was. Bad input is an `InputError`."""
     directory = Path(directory)
-    doc = _Doc(directory)
-    if (directory / "summary.json").is_file():
-        title = _run_report(doc, directory)
-    elif (directory / "results.csv").is_file():
-        title = _sweep_report(doc, directory)
+    if (directory / SUMMARY_FILE).is_file():
+        build = _run_report
+    elif (directory / RESULTS_FILE).is_file():
+        build = _sweep_report
     else:
         raise InputError(
             str(directory),
             "",
             "neither a run folder (summary.json) nor a sweep folder (results.csv)",
         )
-    markdown = _write_text(directory / "report.md", doc.markdown())
-    page = _write_text(directory / "report.html", doc.html(title))
-    return Report(markdown, page, doc.figures, doc.notes)
+    stage = _stage_dir(directory)
+    try:
+        doc = _Doc(directory, stage)
+        title = build(doc, directory)
+        _write_text(stage / "report.md", doc.markdown())
+        _write_text(stage / "report.html", doc.html(title))
+        _publish(stage, directory)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    figures = [directory / path.name for path in doc.figures]
+    return Report(directory / "report.md", directory / "report.html", figures, doc.notes)
 
 
-def read_results_csv(path: Path) -> list[dict[str, Any]]:
-    """A sweep's results.csv as dicts, numbers parsed, empty cells None."""
-    with path.open(newline="") as handle:
-        return [
-            {k: v if k in TEXT_COLUMNS else _number(v) for k, v in row.items()}
-            for row in csv.DictReader(handle)
-        ]
+def _stage_dir(directory: Path) -> Path:
+    """A fresh hidden folder in `directory` to draw the report in (those of killed reports
+    go first); `InputError` when the folder cannot be written."""
+    target = directory / "report"
+    remove_stale(directory, r"\.report\.(\d+)-[0-9a-f]+\.tmp")
+    stage = sibling(target, "tmp")
+    try:
+        stage.mkdir()
+        (stage / ".write-test").write_bytes(b"")
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        reason = exc.strerror or str(exc)
+        raise InputError(str(directory), "", f"cannot write the report here: {reason}") from None
+    (stage / ".write-test").unlink()
+    return stage
+
+
+def _publish(stage: Path, directory: Path) -> None:
+    """Move the finished report's files from `stage` into `directory` (same file system:
+    renames), after checking that each can go there; report.html last."""
+    names = sorted(p.name for p in stage.iterdir())
+    names.sort(key=lambda name: name == "report.html")
+    for name in names:
+        if (directory / name).is_dir():
+            raise InputError(str(directory / name), "", "is a folder: cannot write the report")
+    for name in names:
+        try:
+            os.replace(stage / name, directory / name)
+        except OSError as exc:
+            reason = exc.strerror or str(exc)
+            raise InputError(str(directory / name), "", f"cannot write: {reason}") from None
 
 
 # --- a sweep ------------------------------------------------------------------------------
@@ -224,16 +257,16 @@ def read_results_csv(path: Path) -> list[dict[str, Any]]:
 def _sweep_report(doc: _Doc, directory: Path) -> str:
     from whsumo.metrics import plots
 
-    rows = read_results_csv(directory / "results.csv")
+    rows = read_results(directory / RESULTS_FILE)
     # Indices of a run that did not finish its tasks (deadlock, max_steps, error) are not
     # comparable with finished ones: such runs appear in the safety table, not in the means.
-    complete = [r for r in rows if r["outcome"] == "finished" and r["makespan"] is not None]
+    complete = [r for r in rows if r.outcome == "finished" and r.makespan is not None]
     spec = _read_json(directory / "sweep.json").get("spec", {})
     name = Path(str(spec.get("scenario", directory.name))).stem
     title = f"whsumo sweep: {name}"
     doc.heading(title, 1)
     failed = [r for r in rows if r not in complete]
-    engines = sorted({r["engine"] for r in rows if r["engine"]})
+    engines = sorted({r.engine for r in rows if r.engine})
     trials, runs = _count(spec.get("trials"), "trial"), _count(len(rows), "run")
     doc.para(
         f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
@@ -242,16 +275,16 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
         "(see the safety table). Means and bands are over the trials of a point that "
         "finished every task; bands are +/- one standard deviation."
     )
-    views = [r for r in rows if (directory / "runs" / str(r["key"]) / VIEW_FILE).is_file()]
+    views = [r for r in rows if (directory / "runs" / r.key / VIEW_FILE).is_file()]
     if views:
         doc.para(
             f"{_count(len(views), 'run')} can be watched: the run column of the safety "
             "table links each run's `view.html` (the robots animated on the floor)."
         )
-    layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
-    experiments = list(dict.fromkeys(r["experiment"] for r in rows))
+    layout = _layout_of(directory / "runs" / complete[0].key) if complete else None
+    experiments = list(dict.fromkeys(r.experiment for r in rows))
     for experiment in experiments:
-        runs = [r for r in complete if r["experiment"] == experiment]
+        runs = [r for r in complete if r.experiment == experiment]
         if not runs:
             doc.heading(f"Experiment {experiment}")
             doc.para("No complete run.")
@@ -262,17 +295,17 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
         doc.heading("Reproducing a run")
         doc.para(
             "Every row of `results.csv` has the run's seed and the `whsumo run` command "
-            f"that reproduces it alone, e.g. `{rows[0]['command']}`."
+            f"that reproduces it alone, e.g. `{rows[0].command}`."
         )
     return title
 
 
 def _experiment_section(
-    doc: _Doc, directory: Path, experiment: str, runs: list[dict], layout, plots
+    doc: _Doc, directory: Path, experiment: str, runs: list[ResultRow], layout, plots
 ) -> None:
-    frequencies = sorted({r["frequency"] for r in runs})
-    levels = sorted({r["level"] for r in runs})
-    variants = [v for v in VARIANT_NAMES if any(r["variant"] == v for r in runs)]
+    frequencies = sorted({r.frequency for r in runs})
+    levels = sorted({r.level for r in runs})
+    variants = [v for v in VARIANT_NAMES if any(r.variant == v for r in runs)]
     what = {
         "A": f"indices vs task frequency at uncertainty level {_join(levels)}",
         "B": f"indices vs uncertainty level at task frequency {_join(frequencies)}",
@@ -310,7 +343,7 @@ def _experiment_section(
                     label = f"{other} {value:g}" + (f", {label}" if label else "")
                 for index in INDEX_COLUMNS:
                     mean, std = zip(
-                        *(_mean_std([r[index] for r in g]) for _, g in points), strict=True
+                        *(_mean_std([getattr(r, index) for r in g]) for _, g in points), strict=True
                     )
                     scale = SCALE.get(index, 1.0)
                     series[index].append(
@@ -324,7 +357,7 @@ def _experiment_section(
                         )
                     )
         path = plots.index_panels(
-            directory / f"fig_{experiment}_vs_{axis}.png",
+            doc.out / f"fig_{experiment}_vs_{axis}.png",
             INDEX_COLUMNS,
             series,
             AXIS_NAMES[axis],
@@ -347,7 +380,7 @@ def _experiment_section(
     for (variant, frequency, level), g in groups.items():
         table.append(
             [VARIANT_NAMES.get(variant, variant), frequency, level, len(g)]
-            + [_pm(*_mean_std([_shown(i, r[i]) for r in g])) for i in INDEX_COLUMNS]
+            + [_pm(*_mean_std([_shown(i, getattr(r, i)) for r in g])) for i in INDEX_COLUMNS]
         )
     doc.table(headers, table)
     if len(variants) > 1:
@@ -373,8 +406,8 @@ def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
             continue
         cells = []
         for index in INDEX_COLUMNS:
-            h = _mean_std([_shown(index, r[index]) for r in heat])[0]
-            s = _mean_std([_shown(index, r[index]) for r in short])[0]
+            h = _mean_std([_shown(index, getattr(r, index)) for r in heat])[0]
+            s = _mean_std([_shown(index, getattr(r, index)) for r in short])[0]
             change = f" ({100 * (h - s) / s:+.0f}%)" if s else ""
             cells.append(f"{_num(h)} / {_num(s)}{change}")
         table.append([frequency, level, *cells])
@@ -382,23 +415,26 @@ def _baseline_table(doc: _Doc, experiment: str, groups: dict) -> None:
 
 
 def _heat_section(
-    doc: _Doc, directory: Path, experiment: str, runs: list[dict], variants: list[str], layout
+    doc: _Doc,
+    directory: Path,
+    experiment: str,
+    runs: list[ResultRow],
+    variants: list[str],
+    layout,
 ) -> None:
     from whsumo.metrics import plots
 
     if layout is None:
         return
     # The most loaded point shows the most: highest frequency, then highest level.
-    frequency, level = max((r["frequency"], r["level"]) for r in runs)
+    frequency, level = max((r.frequency, r.level) for r in runs)
     panels = []
     missing = 0
     for variant in variants:
         chosen = [
-            r
-            for r in runs
-            if (r["variant"], r["frequency"], r["level"]) == (variant, frequency, level)
+            r for r in runs if (r.variant, r.frequency, r.level) == (variant, frequency, level)
         ]
-        heats = [_sector_heat(directory / "runs" / r["key"]) for r in chosen]
+        heats = [_sector_heat(directory / "runs" / r.key) for r in chosen]
         missing += sum(h is None for h in heats)
         heats = [h for h in heats if h is not None]
         name = VARIANT_NAMES[variant]
@@ -413,7 +449,7 @@ def _heat_section(
             panels.append((f"{name}: floor and stations (no sector heat)", None))
     where = f"task frequency {frequency:g}, uncertainty level {level}"
     path = plots.floor_heat(
-        directory / f"fig_{experiment}_floor_heat.png",
+        doc.out / f"fig_{experiment}_floor_heat.png",
         layout,
         panels,
         columns=2,
@@ -432,7 +468,7 @@ def _heat_section(
         )
 
 
-def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
+def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
     doc.heading("Safety per run")
     doc.para(
         "Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
@@ -441,21 +477,19 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
     )
     table = []
     for r in rows:
-        view = Path("runs") / str(r["key"]) / VIEW_FILE
-        label = (
-            Link(str(r["label"]), view.as_posix()) if (directory / view).is_file() else r["label"]
-        )
+        view = Path("runs") / r.key / VIEW_FILE
+        label = Link(str(r.label), view.as_posix()) if (directory / view).is_file() else r.label
         table.append(
             [
                 label,
-                r["outcome"],
-                _na(r["collisions"]),
-                _na(r["teleports"]),
-                _na(r.get("emergency_brakes")),
-                _na(r["deadlocks"]),
-                _na(r["conflicts"]),
-                _na(r["tasks_unfinished"]),
-                r["error"] or "",
+                r.outcome,
+                _na(r.collisions),
+                _na(r.teleports),
+                _na(r.emergency_brakes),
+                _na(r.deadlocks),
+                _na(r.conflicts),
+                _na(r.tasks_unfinished),
+                r.error or "",
             ]
         )
     doc.table(
@@ -480,15 +514,15 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
 def _run_report(doc: _Doc, directory: Path) -> str:
     from whsumo.metrics import plots
 
-    summary = _read_json(directory / "summary.json")
-    name = summary.get("config", {}).get("name", directory.name)
-    title = f"whsumo run: {name} on {summary.get('engine', '?')}, seed {summary.get('seed')}"
+    summary = read_summary(directory / SUMMARY_FILE)
+    name = summary.name or directory.name
+    title = f"whsumo run: {name} on {summary.engine}, seed {summary.seed}"
     doc.heading(title, 1)
-    faults = summary.get("faults") or f"f_m {summary.get('fm')}, f_c {summary.get('fc')}"
+    faults = summary.faults or f"f_m {summary.fm}, f_c {summary.fc}"
     doc.para(
-        f"Outcome **{summary.get('outcome')}**: {summary.get('tasks_finished')} of "
-        f"{summary.get('tasks_published')} published tasks finished; "
-        f"{summary.get('robots')} robots, task frequency {summary.get('frequency')}, "
+        f"Outcome **{summary.outcome}**: {summary.tasks_finished} of "
+        f"{summary.tasks_published} published tasks finished; "
+        f"{summary.robots} robots, task frequency {summary.frequency}, "
         f"{faults}."
     )
     if (directory / VIEW_FILE).is_file():
@@ -496,16 +530,24 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.heading("Indices")
     doc.table(
         ["index", "value", "unit"],
-        [[i, _shown(i, summary.get(i)), UNITS.get(i, "")] for i in INDEX_COLUMNS],
+        [
+            [i, _shown(i, getattr(summary, i)), UNITS.get(i, "")]
+            for i in (*INDEX_COLUMNS, "warmup_cal_time")
+        ],
     )
+    if summary.warmup_steps:
+        doc.para(
+            f"ave_cal_time is the mean over the steps after the first {summary.warmup_steps}; "
+            f"warmup_cal_time is the mean of those first steps (steps 1 to "
+            f"{summary.warmup_steps}: compilation and SUMO's first insertions)."
+        )
     doc.heading("Safety")
-    if summary.get("controller") == "sumo":
+    if summary.controller == "sumo":
         doc.para(
             "Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
             "conflicts on its own, without whsumo's sectors, reservations or junction "
             "guard; its collisions and deadlocks are the baseline's result."
         )
-    total = summary.get("tasks_total", summary.get("tasks_published", 0))
     doc.table(
         [
             "collisions (count)",
@@ -518,13 +560,13 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         ],
         [
             [
-                _na(summary.get("collisions")),
-                _na(summary.get("teleports")),
-                _na(summary.get("emergency_brakes")),
-                summary.get("deadlocks"),
-                summary.get("conflicts"),
-                _na(summary.get("safety_stops")),
-                total - summary.get("tasks_finished", 0),
+                _na(summary.collisions),
+                _na(summary.teleports),
+                _na(summary.emergency_brakes),
+                summary.deadlocks,
+                summary.conflicts,
+                _na(summary.safety_stops),
+                summary.tasks_unfinished,
             ]
         ],
     )
@@ -532,7 +574,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.heading("Time series")
     if steps:
         path = plots.time_series(
-            directory / "fig_time_series.png", steps["step"], steps, f"{name}: per control step"
+            doc.out / "fig_time_series.png", steps["step"], steps, f"{name}: per control step"
         )
         doc.figure(
             path,
@@ -541,7 +583,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         )
     else:
         doc.note("steps.csv is missing or empty: no time series.")
-    layout = _layout_of(directory)
+    layout = _layout_of(directory, doc)
     heat = _sector_heat(directory)
     doc.heading("Heat map")
     if heat is None:
@@ -553,7 +595,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     else:
         panels = [("mean heat per sector", heat[0]), ("peak heat per sector", heat[1])]
     path = plots.floor_heat(
-        directory / "fig_floor_heat.png",
+        doc.out / "fig_floor_heat.png",
         layout,
         panels,
         columns=2,
@@ -570,13 +612,37 @@ def _run_report(doc: _Doc, directory: Path) -> str:
 # --- helpers ------------------------------------------------------------------------------
 
 
-def _layout_of(run_dir: Path):
-    """The floor of a run, rebuilt from the effective config in its summary.json."""
-    path = run_dir / "summary.json"
-    summary = _read_json(path)
-    if not isinstance(summary.get("config"), dict):
-        raise InputError(str(path), "config", "is missing: not a whsumo run's summary")
-    return build_layout(parse_scenario(summary["config"], source=str(path)))
+def _layout_of(run_dir: Path, doc: _Doc | None = None):
+    """The floor of a run, rebuilt from the effective config in its summary.json and, for a
+    map floor, from the copy of the map the run folder keeps (checked against the digest the
+    run recorded; the map's first place serves when the copy is gone and it is unchanged)."""
+    path = run_dir / SUMMARY_FILE
+    summary = read_summary(path)
+    # The floor needs the layout section only: the task file may be elsewhere by now.
+    config = {k: v for k, v in summary.config.items() if k != "tasks"}
+    floor_map = summary.inputs.get("map")
+    if floor_map is not None:
+        config["layout"] = {**config.get("layout", {}), "map": str(_map_of(run_dir, floor_map))}
+    elif config.get("layout", {}).get("generator") == "map" and doc is not None:
+        doc.note(
+            "this run folder keeps no copy of its map (an earlier whsumo made it): the floor is "
+            "drawn from the map file as it is now."
+        )
+    return build_layout(parse_scenario(config, source=str(path)))
+
+
+def _map_of(run_dir: Path, floor_map) -> Path:
+    """The run's map file: the folder's copy, else the original, whichever has the run's
+    digest; `InputError` when neither has."""
+    for candidate in (run_dir / floor_map.copy, Path(floor_map.path)):
+        if candidate.is_file() and sha256_file(candidate) == floor_map.sha256:
+            return candidate.resolve()
+    raise InputError(
+        str(run_dir / floor_map.copy),
+        "",
+        f"is missing or changed, and so is {floor_map.path}: neither is the map this run "
+        "read (its SHA-256 differs), so its floor cannot be drawn",
+    )
 
 
 def _sector_heat(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
@@ -584,31 +650,53 @@ def _sector_heat(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
     path = run_dir / "sector_heat.csv"
     if not path.is_file():
         return None
-    with path.open(newline="") as handle:
-        rows = sorted(csv.DictReader(handle), key=lambda r: int(r["sector"]))
-    return (
-        np.array([float(r["mean_heat"]) for r in rows]),
-        np.array([float(r["peak_heat"]) for r in rows]),
-    )
+    table = _read_csv(path, ("sector", "mean_heat", "peak_heat"))
+    order = np.argsort(table["sector"], kind="stable")
+    return table["mean_heat"][order], table["peak_heat"][order]
 
 
 def _read_steps(path: Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         return {}
-    with path.open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    return _read_csv(path, ("step",))
+
+
+def _read_csv(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """A numeric CSV file as one array per column (empty cells NaN; no rows: {});
+    `InputError` naming the file, the line and the reason when it is damaged."""
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            rows = []
+            for row in reader:
+                if len(row) != len(header):
+                    raise InputError(
+                        str(path),
+                        f"line {reader.line_num}",
+                        f"has {len(row)} cells, the header {len(header)}",
+                    )
+                rows.append([float(c) if c != "" else math.nan for c in row])
+    except ValueError as exc:
+        raise InputError(str(path), f"line {reader.line_num}", f"not a number: {exc}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(str(path), "", f"cannot be read: {exc}") from None
+    if header is None:
+        raise InputError(str(path), "", "is empty (no header line)")
+    missing = [c for c in needed if c not in header]
+    if missing:
+        raise InputError(str(path), "line 1", f"has no {missing[0]} column")
     if not rows:
         return {}
-    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
+    columns = np.array(rows, dtype=float).T
+    return dict(zip(header, columns, strict=True))
 
 
-def _group(rows: list[dict], keys: tuple[str, ...]) -> dict[tuple, list[dict]]:
-    groups: dict[tuple, list[dict]] = defaultdict(list)
+def _group(rows: list[ResultRow], keys: tuple[str, ...]) -> dict[tuple, list[ResultRow]]:
+    groups: dict[tuple, list[ResultRow]] = defaultdict(list)
     order = {v: i for i, v in enumerate(VARIANT_NAMES)}
-    for row in sorted(
-        rows, key=lambda r: (order.get(r["variant"], 9), r["frequency"], r["level"], r["trial"])
-    ):
-        groups[tuple(row[k] for k in keys)].append(row)
+    for row in sorted(rows, key=lambda r: (order.get(r.variant, 9), r.frequency, r.level, r.trial)):
+        groups[tuple(getattr(row, k) for k in keys)].append(row)
     return dict(groups)
 
 
@@ -700,17 +788,6 @@ def _inline_html(text: str) -> str:
 
 
 _LINK = re.compile(r"\[([^\]]+)\]\(([^)\s\"]+)\)")
-
-
-def _number(text: str | None) -> Any:
-    if text is None or text == "":
-        return None
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
 
 
 def _read_json(path: Path) -> dict[str, Any]:

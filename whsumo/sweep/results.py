@@ -1,60 +1,40 @@
 """A sweep's machine-readable results: DIR/results.csv, one row per run, readable by pandas.
 
-A row holds the run's coordinates (experiment, variant, frequency, level, trial), its seed and
-key, every index of summary.json, the safety counts, the outcome and the error. It is built from
-the run folder alone (summary.json, or error.txt for a failed run), so results.csv can always be
-rebuilt from DIR/runs/. Timing columns (`TIMING_COLUMNS`) are the only ones that differ between
-two sweeps of the same spec.
+A row (`whsumo.metrics.runfiles.ResultRow`, whose fields are the file's columns) holds the
+run's coordinates (experiment, variant, frequency, level, trial), its seed and key, every index
+of summary.json, the safety counts, the outcome and the error. It is built from the run folder
+alone (summary.json, or error.txt for a failed run), so results.csv can always be rebuilt from
+DIR/runs/. Timing columns (`TIMING_COLUMNS`) are the only ones that differ between two sweeps
+of the same spec.
 """
 
 from __future__ import annotations
 
-import csv
-import json
 from pathlib import Path
-from typing import Any
 
-from whsumo.atomic import atomic_open
-from whsumo.metrics.report import INDEX_COLUMNS, NOT_COMPLETE, read_results_csv
+from whsumo.errors import InputError
+from whsumo.metrics.runfiles import (
+    INDEX_COLUMNS,
+    NOT_COMPLETE,
+    RESULT_COLUMNS,
+    SAFETY_COLUMNS,
+    SUMMARY_FILE,
+    TIMING_COLUMNS,
+    ResultRow,
+    Summary,
+    read_results,
+    write_results,
+)
+from whsumo.metrics.runfiles import read_summary as _read_summary
 from whsumo.sweep.plan import RunPoint
 
-SAFETY_COLUMNS = (
-    "collisions",
-    "teleports",
-    "emergency_brakes",
-    "deadlocks",
-    "conflicts",
-    "safety_stops",
-    "tasks_unfinished",
-)
-RESULT_COLUMNS = (
-    "experiment",
-    "variant",
-    "frequency",
-    "level",
-    "trial",
-    "seed",
-    "key",
-    "label",
-    *INDEX_COLUMNS,
-    "p95_cal_time",
-    "tasks_published",
-    "tasks_finished",
-    "tasks_total",
-    *SAFETY_COLUMNS,
-    "steps",
-    "outcome",
-    "error",
-    "engine",
-    "wall_time_s",
-    "command",
-)
-TIMING_COLUMNS = ("ave_cal_time", "p95_cal_time", "wall_time_s")
 __all__ = [
     "INDEX_COLUMNS",
     "NOT_COMPLETE",
     "RESULT_COLUMNS",
+    "SAFETY_COLUMNS",
     "TIMING_COLUMNS",
+    "ResultRow",
     "read_results",
     "read_summary",
     "result_row",
@@ -62,10 +42,10 @@ __all__ = [
 ]
 
 
-def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dict[str, Any]:
+def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> ResultRow:
     """The row of one run: from its summary.json when complete, else `status` (error,
     interrupted, pending) and the first line of its error.txt."""
-    row: dict[str, Any] = {
+    where = {
         "experiment": point.experiment,
         "variant": point.variant,
         "frequency": point.frequency,
@@ -80,50 +60,38 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dic
     summary = read_summary(run_dir)
     if summary is None:
         error = run_dir / "error.txt"
-        row["outcome"] = status or ("error" if error.is_file() else "pending")
-        if error.is_file():
-            lines = error.read_text().splitlines()
-            row["error"] = lines[0] if lines else ""
-        return {c: row.get(c, "") for c in RESULT_COLUMNS}
-    for column in (
-        *INDEX_COLUMNS,
-        "p95_cal_time",
-        "tasks_published",
-        "tasks_finished",
-        "conflicts",
-        "deadlocks",
-        "safety_stops",
-        "steps",
-        "outcome",
-        "wall_time_s",
-    ):
-        row[column] = summary.get(column, "")
-    total = summary.get("tasks_total", summary.get("tasks_published", 0))
-    row["tasks_total"] = total
-    row["tasks_unfinished"] = total - summary.get("tasks_finished", 0)
-    # The discrete engine has neither (its moves are checked cell by cell): empty = n.a.
-    row["collisions"] = summary.get("collisions", "")
-    row["teleports"] = summary.get("teleports", "")
-    row["emergency_brakes"] = summary.get("emergency_brakes", "")
-    return {c: row.get(c, "") for c in RESULT_COLUMNS}
+        lines = error.read_text().splitlines() if error.is_file() else []
+        return ResultRow(
+            **where,
+            outcome=status or ("error" if error.is_file() else "pending"),
+            error=lines[0] if lines else "",
+        )
+    s = summary
+    return ResultRow(
+        **where,
+        **{index: getattr(s, index) for index in INDEX_COLUMNS},
+        p95_cal_time=s.p95_cal_time,
+        warmup_cal_time=s.warmup_cal_time,
+        tasks_published=s.tasks_published,
+        tasks_finished=s.tasks_finished,
+        tasks_total=s.tasks_total,
+        # The discrete engine has neither (its moves are checked cell by cell): None = n.a.
+        collisions=s.collisions,
+        teleports=s.teleports,
+        emergency_brakes=s.emergency_brakes,
+        deadlocks=s.deadlocks,
+        conflicts=s.conflicts,
+        safety_stops=s.safety_stops,
+        tasks_unfinished=s.tasks_unfinished,
+        steps=s.steps,
+        outcome=s.outcome,
+        wall_time_s=s.wall_time_s,
+    )
 
 
-def read_summary(run_dir: Path) -> dict[str, Any] | None:
+def read_summary(run_dir: Path) -> Summary | None:
     """A complete run's summary.json, or None (missing or unreadable: the run is not done)."""
     try:
-        return json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError):
+        return _read_summary(run_dir / SUMMARY_FILE)
+    except InputError:
         return None
-
-
-def write_results(path: Path, rows: list[dict[str, Any]]) -> None:
-    """Write results.csv atomically (temporary name, then rename)."""
-    with atomic_open(path, "w") as handle:
-        writer = csv.DictWriter(handle, fieldnames=RESULT_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-
-
-def read_results(path: Path) -> list[dict[str, Any]]:
-    """results.csv as dicts with numbers parsed (empty cells are None)."""
-    return read_results_csv(Path(path))

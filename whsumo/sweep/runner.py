@@ -25,7 +25,7 @@ from whsumo.layout import build_layout, validate_layout
 from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.sweep.executors import make_backend
 from whsumo.sweep.plan import RunPoint, SweepSpec, first_scenario, plan_runs, root_seed
-from whsumo.sweep.results import read_summary, result_row, write_results
+from whsumo.sweep.results import NOT_COMPLETE, ResultRow, read_summary, result_row, write_results
 
 Progress = Callable[[int, int, str], None]
 
@@ -37,7 +37,7 @@ class SweepOutcome:
 
     directory: Path
     points: list[RunPoint]
-    rows: list[dict[str, Any]]
+    rows: list[ResultRow]
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
@@ -46,13 +46,13 @@ class SweepOutcome:
     seconds: float = 0.0
 
     @property
-    def unsafe(self) -> list[dict[str, Any]]:
+    def unsafe(self) -> list[ResultRow]:
         """Complete runs that did not finish every task safely."""
         return [
             r
             for r in self.rows
-            if r["outcome"] not in ("error", "interrupted", "pending")
-            and (r["outcome"] != "finished" or r["conflicts"] or r["deadlocks"])
+            if r.outcome not in NOT_COMPLETE
+            and (r.outcome != "finished" or r.conflicts or r.deadlocks)
         ]
 
     @property

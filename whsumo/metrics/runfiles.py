@@ -1,0 +1,253 @@
+"""The typed files of a run folder and of a sweep: summary.json and results.csv.
+
+`Summary` is summary.json, field by field: the paper's indices, the run's outcome and safety
+counts, and what reproduces it (seed, versions, the effective configuration, the `inputs` the
+folder keeps a copy of). `ResultRow` is one row of a sweep's results.csv; its fields, in order,
+are the file's columns (`RESULT_COLUMNS`), declared here once. Both are `msgspec.Struct`s:
+reading one checks every field's type, so a damaged file is one `InputError` naming the file,
+the field (or line) and the reason, never a `KeyError` later on. Fields with a default are
+left out of summary.json while they hold it (a discrete run has no SUMO collision counts), so
+the file keeps the keys it always had.
+
+AveCalTime (`ave_cal_time`) and `p95_cal_time` are taken over the steps after the first
+`warmup_steps` (`WARMUP_STEPS`, steps 1 to 5): numba compiles the sector search when the
+first task is planned and SUMO inserts the fleet, which takes seconds once, not per step. The
+mean of those steps is `warmup_cal_time`. A summary without `warmup_steps` (an earlier whsumo)
+set no step apart: its `ave_cal_time` is over every step.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from whsumo.atomic import atomic_open
+from whsumo.errors import InputError
+
+WARMUP_STEPS = 5  # control steps 1-5: set apart from AveCalTime (see module doc)
+SUMMARY_FILE = "summary.json"
+RESULTS_FILE = "results.csv"
+# The paper's indices plus throughput, in the order reports show them.
+INDEX_COLUMNS = (
+    "makespan",
+    "ave_cal_time",
+    "ave_delay",
+    "ave_lost",
+    "ave_task_waiting_time",
+    "ave_task_finish_time",
+    "max_max_heat",
+    "ave_max_heat",
+    "ave_ave_heat",
+    "throughput",
+)
+NOT_COMPLETE = ("error", "interrupted", "pending")  # outcomes of a run with no summary.json
+
+
+class InputFile(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
+    """A file a run read (its map, its task file): where it was, its SHA-256, and the name of
+    the copy the run folder keeps; `count` is the task file's number of tasks."""
+
+    path: str
+    sha256: str
+    copy: str
+    count: int | None = None
+
+
+class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
+    """summary.json: one run's indices, outcome, safety counts and provenance."""
+
+    # The paper's indices (None: nothing to measure, e.g. the makespan of an unfinished run).
+    makespan: int | None
+    steps: int
+    warmup_steps: int = 0
+    warmup_cal_time: float | None = None  # seconds per step, mean of the warm-up steps
+    ave_cal_time: float | None  # seconds per step, after the warm-up steps
+    p95_cal_time: float | None
+    ave_delay: float | None
+    ave_lost: float | None
+    ave_task_waiting_time: float | None
+    ave_task_finish_time: float | None
+    max_max_heat: float | None
+    ave_max_heat: float | None
+    ave_ave_heat: float | None
+    tasks_published: int
+    tasks_finished: int
+    throughput: float | None  # tasks delivered per control step of the run
+    safety_stops: int | None  # None: the world does not count them (SUMO)
+    # How the run ended.
+    engine: str
+    controller: str
+    outcome: str
+    safe: bool
+    ok: bool
+    stall_reason: str | None = None
+    conflicts: int
+    collisions: int | None = None  # SUMO's counts; a discrete run has none
+    teleports: int | None = None
+    emergency_brakes: int | None = None
+    emergency_stops: int | None = None
+    deadlocks: int
+    deadlocked_robots: list[int]
+    deadlock_detail: list[dict[str, Any]]
+    # What was run, and what reproduces it.
+    seed: int
+    robots: int
+    frequency: float
+    faults: str
+    fm: float
+    fc: float
+    tasks_total: int
+    wall_time_s: float
+    sumo: dict[str, Any] | None = None  # SUMO's diagnostics (SUMO engine only)
+    versions: dict[str, str]
+    config: dict[str, Any]  # the effective scenario (a task file by path, digest and count)
+    inputs: dict[str, InputFile] = msgspec.field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return str(self.config.get("name", ""))
+
+    @property
+    def tasks_unfinished(self) -> int:
+        return self.tasks_total - self.tasks_finished
+
+
+class ResultRow(msgspec.Struct, kw_only=True):
+    """One run of a sweep: its coordinates, seed and key, its indices and safety counts, its
+    outcome and error. An index is None (an empty cell) when the run has none."""
+
+    experiment: str
+    variant: str
+    frequency: float
+    level: int
+    trial: int
+    seed: int
+    key: str
+    label: str
+    makespan: int | None = None
+    ave_cal_time: float | None = None
+    ave_delay: float | None = None
+    ave_lost: float | None = None
+    ave_task_waiting_time: float | None = None
+    ave_task_finish_time: float | None = None
+    max_max_heat: float | None = None
+    ave_max_heat: float | None = None
+    ave_ave_heat: float | None = None
+    throughput: float | None = None
+    p95_cal_time: float | None = None
+    warmup_cal_time: float | None = None
+    tasks_published: int | None = None
+    tasks_finished: int | None = None
+    tasks_total: int | None = None
+    collisions: int | None = None  # SUMO's counts: None (n.a.) in a discrete run
+    teleports: int | None = None
+    emergency_brakes: int | None = None
+    deadlocks: int | None = None
+    conflicts: int | None = None
+    safety_stops: int | None = None
+    tasks_unfinished: int | None = None
+    steps: int | None = None
+    outcome: str = "pending"
+    error: str = ""
+    engine: str = ""
+    wall_time_s: float | None = None
+    command: str = ""
+
+
+RESULT_COLUMNS = ResultRow.__struct_fields__
+SAFETY_COLUMNS = (
+    "collisions",
+    "teleports",
+    "emergency_brakes",
+    "deadlocks",
+    "conflicts",
+    "safety_stops",
+    "tasks_unfinished",
+)
+# Columns that differ between two sweeps of the same spec (wall-clock measurements).
+TIMING_COLUMNS = ("ave_cal_time", "p95_cal_time", "warmup_cal_time", "wall_time_s")
+_TEXT_COLUMNS = frozenset(f.name for f in msgspec.structs.fields(ResultRow) if f.type is str)
+
+
+def summary_json(summary: Summary) -> str:
+    """summary.json's text: sorted keys, two-space indent, the stdlib's float text."""
+    return json.dumps(msgspec.to_builtins(summary), indent=2, sort_keys=True) + "\n"
+
+
+def read_summary(path: str | Path) -> Summary:
+    """A summary.json, checked field by field; `InputError` naming the file and the field."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(str(path), "", f"cannot read: {exc.strerror or exc}") from None
+    try:
+        return msgspec.json.decode(data, type=Summary)
+    except msgspec.ValidationError as exc:
+        field, reason = _where(exc)
+        raise InputError(str(path), field, f"not a whsumo run's summary: {reason}") from None
+    except msgspec.DecodeError as exc:
+        raise InputError(str(path), "", f"is not JSON: {exc}") from None
+
+
+def read_results(path: str | Path) -> list[ResultRow]:
+    """A sweep's results.csv, one `ResultRow` per line (empty cells are None); a damaged file
+    is an `InputError` naming the file, the line and the reason."""
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            rows = []
+            for row in reader:
+                rows.append(_result_row(path, reader.line_num, row))
+    except OSError as exc:
+        raise InputError(str(path), "", f"cannot read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(str(path), "", f"is not a CSV file: {exc}") from None
+    if reader.fieldnames is None or "outcome" not in reader.fieldnames:
+        raise InputError(str(path), "line 1", "has no results.csv header (no outcome column)")
+    return rows
+
+
+def _result_row(path: Path, line: int, row: dict[str | None, Any]) -> ResultRow:
+    if None in row or None in row.values():
+        raise InputError(str(path), f"line {line}", "has not as many cells as the header")
+    cells = {k: v if k in _TEXT_COLUMNS or v != "" else None for k, v in row.items()}
+    try:
+        return msgspec.convert(cells, ResultRow, strict=False)
+    except msgspec.ValidationError as exc:
+        field, reason = _where(exc)
+        reason = f"column {field}: {reason}" if field else reason
+        raise InputError(str(path), f"line {line}", reason) from None
+
+
+def write_results(path: str | Path, rows: list[ResultRow]) -> None:
+    """Write results.csv atomically (temporary name, then rename); None is an empty cell."""
+    with atomic_open(path, "w") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(RESULT_COLUMNS)
+        for row in rows:
+            writer.writerow("" if v is None else v for v in msgspec.structs.astuple(row))
+
+
+def sha256_file(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes, in hex."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _where(exc: msgspec.ValidationError) -> tuple[str, str]:
+    """(the field a msgspec error points at, the reason): "Expected `int`, got `str` - at
+    `$.steps`" is ("steps", "Expected `int`, got `str`")."""
+    text = str(exc)
+    reason, _, where = text.partition(" - at `$.")
+    return where.rstrip("`").split("[")[0], reason
