@@ -23,8 +23,6 @@ from typing import Any
 import numpy as np
 
 from whsumo.atomic import write_atomic
-from whsumo.errors import InputError
-from whsumo.metrics.runfiles import SUMMARY_FILE, Summary, read_summary
 from whsumo.metrics.trajectory import COUNTERS, TASK_KEYS, TRAJECTORY_FILE, load_trajectory
 
 VIEW_FILE = "view.html"
@@ -39,7 +37,7 @@ def write_viewer(run_dir: str | Path, out: str | Path | None = None) -> Path:
     if not source.is_file():
         raise FileNotFoundError(f"{source}: no trajectory file in this run folder")
     trajectory = load_trajectory(source)
-    summary = _summary(run_dir / SUMMARY_FILE)
+    summary = _read_json(run_dir / "summary.json")
     page = render_page(
         trajectory,
         title=_title(trajectory, summary, run_dir),
@@ -170,15 +168,19 @@ def _asset(name: str) -> str:
     return resources.files("whsumo.metrics").joinpath(ASSETS, name).read_text(encoding="utf-8")
 
 
-def _title(trajectory: dict[str, Any], summary: Summary | None, run_dir: Path) -> str:
-    fallback = str(trajectory.get("name") or run_dir.name)
-    if summary is None:
-        return f"whsumo run: {fallback}"
-    return f"whsumo run: {summary.name or fallback} on {summary.engine}, seed {summary.seed}"
+def _title(trajectory: dict[str, Any], summary: dict[str, Any], run_dir: Path) -> str:
+    name = summary.get("config", {}).get("name") or str(trajectory.get("name") or run_dir.name)
+    if summary:
+        bits = [
+            f"on {summary['engine']}" if summary.get("engine") else "",
+            f"seed {summary['seed']}" if summary.get("seed") is not None else "",
+        ]
+        return f"whsumo run: {name} " + ", ".join(b for b in bits if b)
+    return f"whsumo run: {name}"
 
 
-def _robot_m(trajectory: dict[str, Any], summary: Summary | None) -> tuple[float, float] | None:
-    robot = {} if summary is None else summary.config.get("robot", {})
+def _robot_m(trajectory: dict[str, Any], summary: dict[str, Any]) -> tuple[float, float] | None:
+    robot = summary.get("config", {}).get("robot", {})
     if "length_m" in robot and "width_m" in robot:
         return float(robot["length_m"]), float(robot["width_m"])
     if "robot_m" in trajectory:
@@ -186,10 +188,8 @@ def _robot_m(trajectory: dict[str, Any], summary: Summary | None) -> tuple[float
     return None
 
 
-def _summary(path: Path) -> Summary | None:
-    """The run's summary, or None when the folder has none (or a damaged one: the page still
-    plays the trajectory, under the folder's name)."""
+def _read_json(path: Path) -> dict[str, Any]:
     try:
-        return read_summary(path) if path.is_file() else None
-    except InputError:
-        return None
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
