@@ -87,6 +87,21 @@ def test_report_on_a_copied_run_works_after_its_map_moved(map_run, tmp_path, cap
     assert "keeps no copy of its map" not in (copy / "report.md").read_text()
 
 
+def test_report_draws_the_folders_copy_when_the_map_was_replaced(map_run, tmp_path):
+    first = _copy(map_run, tmp_path / "a")
+    assert main(["report", str(first)]) == 0
+    original = map_run.parent / "kiva.map"
+    text = original.read_text()
+    try:
+        original.write_text(kiva_map(pod_rows=2, left=4, right=4, home_blocks=1))
+        second = _copy(map_run, tmp_path / "b")
+        assert main(["report", str(second)]) == 0
+    finally:
+        original.write_text(text)
+    floor = "fig_floor_heat.png"
+    assert (second / floor).read_bytes() == (first / floor).read_bytes()
+
+
 def test_report_refuses_a_replaced_map_and_writes_nothing(map_run, tmp_path, capsys):
     """The folder's copy gone and the map's first place holding another map: not this run's
     floor. Nothing of the report is written (the floor is drawn after the time series)."""
