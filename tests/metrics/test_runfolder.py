@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -168,15 +171,34 @@ def test_report_into_a_folder_it_cannot_write_leaves_it_as_it_was(map_run, tmp_p
     assert sorted(p.name for p in copy.iterdir()) == before
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_report_into_a_read_only_folder_is_one_line_and_exit_2(map_run, tmp_path, capsys):
+    """A folder on a read-only mount (root writes through permission bits, so as root the test
+    mounts the copy read-only in a mount namespace of its own; elsewhere chmod does)."""
     copy = _copy(map_run, tmp_path)
-    copy.chmod(0o555)
-    try:
-        assert main(["report", str(copy)]) == 2
-    finally:
-        copy.chmod(0o755)
-    assert "cannot write the report here" in _one_error_line(capsys)
+    if os.geteuid() != 0:
+        copy.chmod(0o555)
+        try:
+            assert main(["report", str(copy)]) == 2
+        finally:
+            copy.chmod(0o755)
+        assert "cannot write the report here" in _one_error_line(capsys)
+        return
+    if shutil.which("unshare") is None:
+        pytest.skip("needs unshare(1) to mount a folder read-only")
+    mount = tmp_path / "read-only"
+    mount.mkdir()
+    script = (
+        f"mount --bind {shlex.quote(str(copy))} {shlex.quote(str(mount))} && "
+        f"mount -o remount,bind,ro {shlex.quote(str(mount))} || exit 99; "
+        f"exec {shlex.quote(sys.executable)} -m whsumo.cli report {shlex.quote(str(mount))}"
+    )
+    done = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True)
+    if done.returncode == 99:
+        pytest.skip(f"cannot mount read-only here: {done.stderr.strip()}")
+    err = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(err) == 1, done.stderr
+    assert "cannot write the report here: Read-only file system" in err[0]
+    assert not [p for p in copy.iterdir() if p.name.startswith(("fig_", "report", ".report"))]
 
 
 def test_a_damaged_results_csv_is_one_line_and_exit_2(sweep_dir, tmp_path, capsys):
