@@ -318,3 +318,8 @@ def test_a_task_file_is_recorded_by_path_digest_and_count_not_task_by_task(tmp_p
     (tmp_path / "lab-table1.csv").write_text("\n".join(many[:-1]) + "\n")
     with pytest.raises(InputError, match="has changed"):
         parse_scenario(summary.config)
+
+
+def test_a_task_digest_needs_its_file(tmp_path):
+    with pytest.raises(InputError, match="tasks.sha256: is the digest of a task file"):
+        parse_scenario({"name": "x", "tasks": {"sha256": "0" * 64}})
