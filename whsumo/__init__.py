@@ -3,8 +3,8 @@
 The layers are the subpackages and modules, each importing only the ones before it: errors,
 atomic (and assets, children), config, layout, net, plan, sim, engine, metrics, api, sweep,
 cli. Scripts and notebooks use the API re-exported here:
-`load_scenario`, `run` (-> `RunResult`), `export`; the policy protocols a controller can be
-given are in `whsumo.plan.policies`.
+`load_scenario`, `run` (-> `RunResult`, whose `summary` is a typed `Summary`), `export`; the
+policy protocols a controller can be given are in `whsumo.plan.policies`.
 
 The API is loaded on first use (PEP 562), not by `import whsumo`: it brings SUMO, numba and
 networkx with it, which `whsumo --help` and a script that only reads results do not need.
@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING, Any
 from whsumo._version import __version__
 
 if TYPE_CHECKING:
-    from whsumo.api import RunResult, export, load_scenario, run
+    from whsumo.api import RunResult, Summary, export, load_scenario, run
 
-__all__ = ["RunResult", "__version__", "export", "load_scenario", "run"]
+__all__ = ["RunResult", "Summary", "__version__", "export", "load_scenario", "run"]
 
-_FROM_API = {"RunResult", "export", "load_scenario", "run"}
+_FROM_API = {"RunResult", "Summary", "export", "load_scenario", "run"}
 
 
 def __getattr__(name: str) -> Any:
