@@ -133,6 +133,12 @@ BAD_FILES = [
     ("zero-speed", with_key("robot.max_speed", 0.0), "robot.max_speed", "> 0"),
     ("negative-step", with_key("sim.control_step_s", -1.0), "sim.control_step_s", "> 0"),
     ("step-over-control", with_key("sim.step_length_s", 2.0), "sim.step_length_s", "<= 1.0"),
+    (
+        "output-interval-below-step",
+        with_key("sim.output_interval_s", 0.1),
+        "sim.output_interval_s",
+        ">= 0.25",
+    ),
     ("level-range", with_key("uncertainty.level", 6), "uncertainty.level", "<= 5"),
     ("fm-range", with_key("uncertainty.fm", 1.5), "uncertainty.fm", "[0, 1]"),
     (

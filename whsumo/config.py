@@ -213,12 +213,14 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Timing: control step (one cell at nominal speed), SUMO step length, station service time."""
+    """Timing: control step (one cell at nominal speed), SUMO step length, station service time;
+    `output_interval_s` is the interval of SUMO's edgeData and laneData (`--sumo-output`)."""
 
     control_step_s: float = 1.0
     step_length_s: float = 0.25
     service_s: float = 2.0
     max_steps: int = 20000
+    output_interval_s: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -800,6 +802,8 @@ def _parse_sim(t: _Table) -> SimConfig:
         step_length_s=step,
         service_s=t.number("service_s", d.service_s, 0.0),
         max_steps=t.integer("max_steps", d.max_steps, 1, MAX_STEPS),
+        # at least one SUMO step: a shorter interval would measure nothing
+        output_interval_s=t.number("output_interval_s", d.output_interval_s, step),
     )
     t.done()
     return out
