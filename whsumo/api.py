@@ -15,7 +15,7 @@ import platform
 import shutil
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from importlib import metadata
@@ -35,8 +35,16 @@ from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
+from whsumo.metrics.tripinfo import write_tripinfo
 from whsumo.net import export_scenario
 from whsumo.net.export import is_export_dir
+from whsumo.net.outputs import (
+    TRIPINFO_FILE,
+    as_arguments,
+    output_options,
+    sumo_options,
+    write_output_additional,
+)
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
@@ -114,6 +122,7 @@ def simulation(
     coordinator: Coordinator | None = None,
     gui: bool = False,
     sumo_output: bool = False,
+    sumo_option: Sequence[str] = (),
     observers: tuple = (),
     faults: FaultInjector | None = None,
     layout: Layout | None = None,
@@ -125,8 +134,10 @@ def simulation(
     closed on every way out of it. `faults` replaces the fault models the scenario's
     `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
     when the caller has built and validated it already; `planner_workers` processes plan the
-    sectors of a step side by side (the same plans, sooner where there are cores)."""
+    sectors of a step side by side (the same plans, sooner where there are cores);
+    `sumo_option` are "KEY=VALUE" options for sumo (see `run`)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    passed = _check_sumo_options(engine, sumo_option)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
     if layout is None:
         layout = build_layout(scenario)
@@ -140,7 +151,7 @@ def simulation(
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
-            sim = _open_sumo(scenario, layout, out_dir, sumo_output, gui, stack)
+            sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack)
             world = SumoWorld(scenario, layout, start_cells, sim, faults)
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
@@ -173,6 +184,7 @@ def run(
     seed: int | None = None,
     gui: bool = False,
     sumo_output: bool = False,
+    sumo_option: Sequence[str] = (),
     progress: Progress | None = None,
     out_dir: str | Path | None = None,
     trajectory: bool = True,
@@ -184,7 +196,10 @@ def run(
     policies may be replaced by any object implementing the protocols of
     `whsumo.plan.policies`) or "sumo" (the SUMO-routing baseline, SUMO engine only). `seed`
     replaces the scenario's root seed. `gui` watches the run in sumo-gui (needs a display),
-    `sumo_output` keeps SUMO's statistics, summary and tripinfo files in the run folder.
+    `sumo_output` keeps SUMO's own outputs in the run folder's sumo/ (FCD, edgeData and
+    laneData, collisions, summary, statistics, and a tripinfo per leg: see docs/sumo-outputs.md);
+    `sumo_option` are "KEY=VALUE" options passed to sumo (refused where they would break the
+    run).
     `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
     gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
     SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
@@ -195,6 +210,7 @@ def run(
         scenario = scenario.with_overrides(seed=seed)
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
+    _check_sumo_options(engine, sumo_option)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
@@ -218,6 +234,7 @@ def run(
                 coordinator=coordinator,
                 gui=gui,
                 sumo_output=sumo_output,
+                sumo_option=sumo_option,
                 planner_workers=planner_workers,
             ),
         )
@@ -260,6 +277,9 @@ def _run_in(
         brain, world = sim.controller, sim.world
         if log is not None:
             _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index, world.states)
+        trips = world.sim.trips if engine == "sumo" else None
+        if trips is not None:
+            trips.finish(world.sim.robot_ids)  # SUMO is still open: the legs still under way
         deadlock_detail = [
             {**brain.describe(r, sim.loop.step_index), **world.describe(r)}
             for r in brain.deadlocked[:10]
@@ -296,6 +316,9 @@ def _run_in(
         recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, extra
     )
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
+    if out_dir is not None and trips is not None:
+        step_s = scenario.sim.control_step_s
+        write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)
     if out_dir is not None:
         if trajectory:
             observers[-1].save(out_dir, brain.tasks)
@@ -505,34 +528,38 @@ def _check_choices(
         require_display()
 
 
+def _check_sumo_options(engine: str, pairs: Sequence[str]) -> dict[str, str]:
+    """The user's sumo options, checked (see `whsumo.net.outputs.sumo_options`)."""
+    if pairs and engine != "sumo":
+        raise InputError("--sumo-option", "engine", "needs --engine sumo")
+    return sumo_options(pairs)
+
+
 def _open_sumo(
     scenario: Scenario,
     layout,
     out_dir: str | Path | None,
     sumo_output: bool,
+    passed: dict[str, str],
     gui: bool,
     stack: ExitStack,
 ) -> SumoSim:
-    """Export the scenario (into the run folder, or a temporary one) and open SUMO on it;
-    `stack` closes SUMO and removes temporary files on every exit path."""
+    """Export the scenario (into the run folder, or a temporary one) and open SUMO on it, with
+    SUMO's outputs if `sumo_output` and the user's options `passed` (which win over whsumo's
+    output settings: the checks refused those that would break the run); `stack` closes SUMO
+    and removes temporary files on every exit path."""
     if out_dir is None:
         export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
     else:
         export_dir = Path(out_dir) / SUMO_DIR
-    export_scenario(scenario, export_dir, layout=layout)
-    extra_args = []
+    export = export_scenario(scenario, export_dir, layout=layout)
+    options: dict[str, str] = {}
     if sumo_output:
-        extra_args += [
-            "--statistic-output",
-            str(export_dir / "statistics.xml"),
-            "--summary-output",
-            str(export_dir / "summary.xml"),
-            "--tripinfo-output",
-            str(export_dir / "tripinfo.xml"),
-            "--tripinfo-output.write-unfinished",
-            "true",
-        ]
-    return stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=gui))
+        write_output_additional(export_dir, scenario.sim.output_interval_s)
+        options = output_options(export.sumocfg, scenario.sim.control_step_s)
+    options |= passed
+    sim = SumoSim(export_dir, extra_args=as_arguments(options), gui=gui, trips=sumo_output)
+    return stack.enter_context(sim)
 
 
 class _ProgressObserver:

@@ -47,7 +47,16 @@ def add_parser(sub) -> None:
     sumo.add_argument(
         "--sumo-output",
         action="store_true",
-        help="keep SUMO's statistics, summary and tripinfo files in the run folder's sumo/",
+        help="keep SUMO's own outputs in the run folder's sumo/: FCD, edgeData and laneData "
+        "(every sim.output_interval_s), tripinfo per task leg, collisions, summary, statistics",
+    )
+    sumo.add_argument(
+        "--sumo-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="pass an option to sumo, e.g. fcd-output.acceleration=true (repeatable; options "
+        "that would break the run are refused)",
     )
     sumo.add_argument(
         "--controller",
@@ -84,9 +93,12 @@ NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    if args.engine == "discrete" and (args.gui or args.sumo_output or args.step_length is not None):
+    sumo_only = args.gui or args.sumo_output or args.sumo_option or args.step_length is not None
+    if args.engine == "discrete" and sumo_only:
         raise InputError(
-            "--engine", "engine", "--gui, --sumo-output and --step-length need --engine sumo"
+            "--engine",
+            "engine",
+            "--gui, --sumo-output, --sumo-option and --step-length need --engine sumo",
         )
     options = run_options(args)
     if args.controller == "sumo":
@@ -109,6 +121,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             controller=args.controller,
             gui=args.gui,
             sumo_output=args.sumo_output,
+            sumo_option=args.sumo_option,
             progress=progress,
             out_dir=out,
             trajectory=not args.no_trajectory,

@@ -50,6 +50,8 @@ def drive(sim: SumoSim, robot: int, edges: Sequence[str], lane: str, pos: float)
     except api.TraCIException as exc:
         _restore(sim, robot, *previous, old_route)
         raise SimError(f"{vid}: cannot set authority {lane}@{pos:g}: {exc}") from None
+    if command.parked_since is not None and sim.trips is not None:
+        sim.trips.depart(robot, vid, command.bay)  # it leaves the station it parked at
     command.authority = authority
     command.station = ""
     command.parked_since = None
@@ -76,6 +78,8 @@ def park_at(
     except api.TraCIException as exc:
         _restore(sim, robot, *previous, old_route)
         raise SimError(f"{vid}: cannot park at {station}: {exc}") from None
+    if command.parked_since is not None and sim.trips is not None:
+        sim.trips.depart(robot, vid, command.bay)  # straight from one station to the next
     command.station = station  # `bay` follows when it has parked there (state read)
     command.authority = None
     command.service_s = service_s

@@ -12,6 +12,7 @@ contact lasts, likewise an emergency stop per robot.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from collections.abc import Callable, Iterable, Sequence
@@ -28,6 +29,7 @@ from whsumo.sim import backend, commands
 from whsumo.sim.backend import api
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.state import RobotStates, read_states
+from whsumo.sim.trips import TripLog
 
 # Steps allowed for the fleet to be inserted and to park at start (it takes two).
 _STARTUP_STEPS = 20
@@ -119,8 +121,10 @@ class SumoSim:
     """A libsumo session over the export in `export_dir` (a context manager).
 
     `seed`, `step_length_s` and `control_step_s` default to the exported scenario's; `extra_args`
-    go to sumo as they are (e.g. ["--log", "sumo.log"]). Robots are numbered as in the export
-    (robot i is vehicle `robot<i>`).
+    go to sumo as they are (e.g. ["--log", "sumo.log"]); sumo runs in the export folder, so
+    relative paths in them name files there. Robots are numbered as in the export (robot i is
+    vehicle `robot<i>`). With `trips`, `trips` keeps every robot's trips (see `TripLog`; it
+    needs `--device.tripinfo.probability 1` among `extra_args`).
     """
 
     def __init__(
@@ -133,6 +137,7 @@ class SumoSim:
         extra_args: Sequence[str] = (),
         gui: bool = False,
         log_file: str | Path | None = None,
+        trips: bool = False,
     ) -> None:
         self.gui = gui
         self.places = ExportPlaces(export_dir)
@@ -151,6 +156,7 @@ class SumoSim:
         self._counters = _Counters()
         self._held: set[int] = set()
         self._open = False
+        self.trips: TripLog | None = TripLog() if trips else None
         # When a list, every command is appended to it as (control step, name, args): the
         # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
         self.recording = None  # anything with append((step, name, args)): a list, a CommandLog
@@ -170,14 +176,15 @@ class SumoSim:
         self.close()
 
     def command_line(self) -> list[str]:
-        """The sumo command line this session starts libsumo with."""
+        """The sumo command line this session starts libsumo with (in the export folder: files
+        there are named relative to it, as SUMO's output headers then name them too)."""
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         gui_args = ["--start", "--quit-on-end"] if self.gui else []
         return [
             str(binary),
             *gui_args,
             "-c",
-            str(self.places.sumocfg),
+            self.places.sumocfg.name,
             "--seed",
             str(self.seed),
             "--time-to-teleport",
@@ -194,7 +201,7 @@ class SumoSim:
             "--no-warnings",
             "true",
             "--error-log",
-            str(self.log_file),
+            self._relative(self.log_file),
             *self.extra_args,
         ]
 
@@ -213,7 +220,9 @@ class SumoSim:
         try:
             log = self.log_file
             log.unlink(missing_ok=True)
-            api.start(self.command_line())
+            # SUMO opens every file it reads or writes at start: relative to the export
+            with contextlib.chdir(self.places.directory):
+                api.start(self.command_line())
             self._open = True
             self._log = log.open(encoding="utf-8", errors="replace") if log.exists() else None
             self.lanes = tuple(sorted(api.lane.getIDList()))
@@ -223,6 +232,13 @@ class SumoSim:
         except BaseException:
             self.close()
             raise
+
+    def _relative(self, path: Path) -> str:
+        """`path` relative to the export folder when inside it, else absolute."""
+        try:
+            return str(path.absolute().relative_to(self.places.directory))
+        except ValueError:
+            return str(path.absolute())
 
     def _wait_for_fleet(self) -> None:
         for _ in range(_STARTUP_STEPS):
@@ -242,11 +258,14 @@ class SumoSim:
             stop = api.vehicle.getStops(vid, 1)[0]
             command.station = command.bay = stop.stoppingPlaceID
             command.route = tuple(api.vehicle.getRoute(vid))
+            command.parked_since = stop.arrival
 
     def close(self) -> None:
         """Close libsumo (idempotent; safe after a failed start)."""
         global _active
         try:
+            if self._open and self.trips is not None:
+                self.trips.finish(self.robot_ids)
             if self._open or (_active is self and api.isLoaded()):
                 api.close()
             self._scan_log()

@@ -176,6 +176,8 @@ def _read_all(
             if state & _PARKING:
                 if command.parked_since is None:
                     command.parked_since = vehicle.getStops(vid, 1)[0].arrival
+                    if sim.trips is not None:
+                        sim.trips.arrive(i, vid, command.station, command.parked_since)
                 parked_s[i] = now - command.parked_since
                 settled.add(i)
             continue
