@@ -30,6 +30,7 @@ from whsumo.atomic import write_atomic
 from whsumo.config import parse_scenario
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
+from whsumo.metrics import edgedata
 
 # The paper's indices plus throughput, in the order the report shows them.
 INDEX_COLUMNS = (
@@ -564,6 +565,11 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         "The floor to scale: sectors coloured by their mean and peak heat over the "
         "run (robots in the sector over its capacity), stations marked by kind.",
     )
+    traffic = edgedata.floor_traffic(
+        directory / "fig_floor_traffic.png", directory / "sumo", layout.floor_m, name
+    )
+    if traffic is not None:  # a run made with --sumo-output
+        doc.figure(traffic, edgedata.CAPTION)
     return title
 
 
