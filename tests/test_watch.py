@@ -3,6 +3,7 @@ sumo-gui under Xvfb), the browser viewer on a real run, and view pages for a swe
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 import subprocess
@@ -11,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rich.console import Console
 
 from whsumo.api import replay, run
 from whsumo.cli import main
+from whsumo.cli.watch import replay_bar
 from whsumo.config import load_scenario
 from whsumo.metrics.trajectory import load_trajectory
 from whsumo.sim import COMMANDS_FILE, SumoSim, read_commands
@@ -95,10 +98,61 @@ def test_a_damaged_replay_input_is_bad_input_naming_the_file(
     assert says in _one_error_line(capsys)
 
 
-def test_replay_from_the_step_after_the_last_is_refused(lab_run, capsys):
+def test_replay_from_the_step_after_the_last_is_refused(lab_run, capsys, monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":404")  # checked before sumo-gui would start
     steps = json.loads((lab_run / "summary.json").read_text())["steps"]
-    assert main(["replay", str(lab_run), "--from", str(steps)]) == 2
+    assert main(["replay", str(lab_run), "--gui", "--from", str(steps)]) == 2
     assert f"0 to {steps - 1}" in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize(
+    "options, says",
+    [
+        (["--from", "5"], "--from: is for watching in sumo-gui (--gui)"),
+        (["--gui", "--speed", "1e-300"], "--speed: must be at least 0.01"),
+        (["--gui", "--speed", "nan"], "--speed: must be at least 0.01"),
+        (
+            ["--gui", "--from", "5", "--snapshot", "/nonexistent/x.png"],
+            "--snapshot: /nonexistent is not a folder",
+        ),
+        (["--gui", "--snapshot", "x.jpg"], "--snapshot: must be a .png file"),
+        (
+            ["--gui", "--snapshot", "x.png", "--snapshot-size", "100x100"],
+            "--snapshot-size: must be 200x150 to 8000x8000 pixels",
+        ),
+        (["--gui", "--snapshot-size", "800x600"], "--snapshot-size: is the size of"),
+    ],
+)
+def test_bad_replay_options_are_one_line_each(lab_run, capsys, monkeypatch, options, says):
+    monkeypatch.setenv("DISPLAY", ":404")  # every check comes before sumo-gui would start
+    assert main(["replay", str(lab_run), *options]) == 2
+    assert says in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize("robots", [6, 8])
+def test_a_replay_check_for_another_fleet_is_bad_input(lab_run, tmp_path, capsys, robots):
+    copy = tmp_path / "lab"
+    shutil.copytree(lab_run, copy)
+    check = copy / "sumo" / "replay.json"
+    data = json.loads(check.read_text())
+    data["lanes"] = (data["lanes"] * 2)[:robots]
+    data["pos"] = (data["pos"] * 2)[:robots]
+    check.write_text(json.dumps(data))
+    assert main(["replay", str(copy)]) == 2
+    assert f"it lists {robots} robots, the run has 7" in _one_error_line(capsys)
+
+
+def test_a_headless_replay_shows_its_progress(lab_run):
+    calls = []
+    result = replay(lab_run, progress=lambda step, steps: calls.append((step, steps)))
+    assert result.identical
+    assert calls == [(s, result.steps) for s in range(1, result.steps + 1)]
+    console = Console(file=io.StringIO(), force_terminal=True, width=100)
+    update, close = replay_bar(False, console)
+    update(3, 107)
+    close()
+    assert "3/107" in console.file.getvalue()
+    assert replay_bar(True, console)[0] is None  # --quiet
 
 
 def test_viewing_a_damaged_trajectory_is_bad_input_and_writes_no_page(lab_run, tmp_path, capsys):
@@ -144,15 +198,19 @@ def test_sumo_gui_replays_the_lab_and_draws_the_robots_where_the_run_had_them(la
             "1000",
             "--snapshot",
             str(picture),
+            "--snapshot-size",
+            "1200x800",
         ],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    assert "every robot ended where the run left it" in done.stdout
+    # the replay stops at the picture, and traci's connection retries are not shown
+    assert done.stdout.strip() == f"replay: step {step} of {lab_run} in sumo-gui saved to {picture}"
     from PIL import Image
 
+    assert Image.open(picture).size == (1200, 800)
     image = np.asarray(Image.open(picture).convert("RGB")).astype(int)
     here = xy[step]
     still = np.flatnonzero(moved[step] < 0.01)

@@ -11,6 +11,8 @@ summary.json, tasks.csv and steps.csv hold.
 from __future__ import annotations
 
 import json
+import math
+import os
 import platform
 import shutil
 import tempfile
@@ -30,7 +32,7 @@ from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
-from whsumo.errors import InputError
+from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
@@ -50,7 +52,14 @@ from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.coordination import Coordinator
 from whsumo.plan.routing import Router
-from whsumo.sim import COMMANDS_FILE, CommandLog, SumoSim, read_commands, require_display
+from whsumo.sim import (
+    COMMANDS_FILE,
+    CommandLog,
+    SumoSim,
+    fit_picture,
+    read_commands,
+    require_display,
+)
 
 __all__ = [
     "CONTROLLERS",
@@ -350,71 +359,114 @@ def _write_replay_check(path: Path, steps: int, states) -> None:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """A replay: how many steps, and how many robots ended where the run left them."""
+    """A replay: how many steps, and how many robots ended where the run left it; for a
+    snapshot, the picture (the replay stops once it is taken: robots are not checked)."""
 
     steps: int
     robots: int
     same: int
     seconds: float
+    snapshot: Path | None = None
 
     @property
     def identical(self) -> bool:
         return self.same == self.robots
 
 
+SNAPSHOT_SIZE = (1600, 1000)  # pixels: the floor large enough to see a robot, on any screen
+MIN_SPEED = 0.01  # simulated seconds per wall second: a 1 s control step every 100 s
+ReplayProgress = Callable[[int, int], None]
+
+
 def replay(
     run_dir: str | Path,
     *,
     gui: bool = False,
-    from_step: int = 0,
+    from_step: int | None = None,
     speed: float | None = None,
     snapshot: str | Path | None = None,
+    snapshot_size: tuple[int, int] | None = None,
+    progress: ReplayProgress | None = None,
 ) -> ReplayResult:
     """Drive SUMO through a finished SUMO run again, from the commands it gave (the run
     folder's sumo/), and check that every robot ends where the run left it.
 
     With `gui`, in sumo-gui: steps before `from_step` go by as fast as SUMO can, the rest at
-    `speed` simulated seconds per wall second (as fast as it can when None), and `snapshot`
-    saves the view at `from_step` as a PNG.
+    `speed` simulated seconds per wall second (as fast as it can when None); `snapshot` saves
+    the view at `from_step` as a PNG of `snapshot_size` (width, height) pixels and ends the
+    replay there. `progress(step, steps)` is called after every step.
     """
-    sumo_dir, log, expected = _replay_inputs(Path(run_dir), gui, from_step, speed, snapshot)
-    steps = expected["steps"]
+    run_dir = Path(run_dir)
+    sumo_dir, log, expected = _replay_inputs(run_dir, gui, from_step, speed, snapshot)
+    size = _snapshot_size(snapshot_size, snapshot)
+    start_at = from_step or 0
+    steps = start_at + 1 if snapshot is not None else expected["steps"]
     started = time.perf_counter()
     with (
         tempfile.TemporaryDirectory() as tmp,
-        SumoSim(sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim,
+        SumoSim(
+            sumo_dir,
+            gui=gui,
+            log_file=Path(tmp) / "replay-messages.log",
+            window=size if gui else None,
+        ) as sim,
     ):
         tick = None if speed is None else sim.control_step_s / speed  # wall s per step
         next_at: float | None = None
 
         def watch(step: int) -> None:
-            """Before each step: the snapshot, and from `from_step` on, the pace (sumo-gui
-            draws every step as it comes)."""
+            """Before each step: progress so far, the snapshot, and from `from_step` on, the
+            pace (sumo-gui draws every step as it comes)."""
             nonlocal next_at
-            if step == from_step and snapshot is not None:
+            if progress is not None and step > 0:
+                progress(step, steps)
+            if step == start_at and snapshot is not None:
                 sim.screenshot(snapshot)
-            if tick is not None and step >= from_step:
+            if tick is not None and step >= start_at:
                 now = time.perf_counter()
                 if next_at is not None and next_at > now:
                     time.sleep(next_at - now)
                 next_at = max(now, next_at or now) + tick
 
         try:
-            sim.replay(read_commands(log), steps, watch if gui else None, reads=True)
+            sim.replay(read_commands(log), steps, watch, reads=True)
         except (OSError, EOFError, ValueError) as exc:  # gzip, JSON: a damaged command log
             raise InputError(str(log), "", f"cannot be read: {exc}") from None
+        if progress is not None:
+            progress(steps, steps)
         final = sim.read_states()
         lanes = [final.lane_id(r) for r in range(len(final.lane))]
+    seconds = time.perf_counter() - started
+    if snapshot is not None:
+        picture = Path(snapshot)
+        if not picture.is_file():
+            raise SimError(f"sumo-gui saved no picture at {picture}")
+        fit_picture(picture, size)
+        return ReplayResult(steps, len(lanes), 0, seconds, snapshot=picture)
     same = sum(
         1
         for r, lane in enumerate(lanes)
         if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
     )
-    return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
+    return ReplayResult(steps, len(lanes), same, seconds)
+
+
+def _snapshot_size(size: tuple[int, int] | None, snapshot) -> tuple[int, int]:
+    """The picture's size, checked: from 200 x 150 to 8000 x 8000 pixels."""
+    if size is None:
+        return SNAPSHOT_SIZE
+    if snapshot is None:
+        raise InputError("--snapshot-size", "", "is the size of the --snapshot picture")
+    width, height = size
+    if not (200 <= width <= 8000 and 150 <= height <= 8000):
+        raise InputError(
+            "--snapshot-size", "", f"must be 200x150 to 8000x8000 pixels, got {width}x{height}"
+        )
+    return width, height
 
 
 def _replay_inputs(
-    run_dir: Path, gui: bool, from_step: int, speed: float | None, snapshot: str | Path | None
+    run_dir: Path, gui: bool, from_step: int | None, speed: float | None, snapshot
 ) -> tuple[Path, Path, dict[str, Any]]:
     """(the run's SUMO folder, its command log, its replay check), every option checked."""
     sumo_dir = run_dir / SUMO_DIR
@@ -440,27 +492,49 @@ def _replay_inputs(
             f"has no {SUMO_DIR}/{COMMANDS_FILE} (a run made by "
             "an earlier whsumo, or without a run folder): run it again",
         )
-    if speed is not None and speed <= 0:
-        raise InputError("--speed", "", f"must be > 0, got {speed}")
-    for option, value in (("--speed", speed), ("--snapshot", snapshot)):
+    for option, value in (("--from", from_step), ("--speed", speed), ("--snapshot", snapshot)):
         if value is not None and not gui:
             raise InputError(option, "", "is for watching in sumo-gui (--gui)")
+    if speed is not None and not (math.isfinite(speed) and speed >= MIN_SPEED):
+        raise InputError(
+            "--speed",
+            "",
+            f"must be at least {MIN_SPEED:g} simulated seconds per wall second (finite), "
+            f"got {speed}",
+        )
+    if snapshot is not None:
+        _check_picture_target(Path(snapshot))
     if gui:
         require_display()
-    expected = _replay_check(check)
+    expected = _replay_check(check, summary.get("robots"))
     steps = expected["steps"]
-    if not 0 <= from_step < max(steps, 1):
+    if from_step is not None and not 0 <= from_step < max(steps, 1):
         raise InputError("--from", "", f"must be a step of the run, 0 to {steps - 1}")
     return sumo_dir, log, expected
 
 
-def _replay_check(path: Path) -> dict[str, Any]:
-    """replay.json: the run's steps and every robot's final lane and position."""
+def _check_picture_target(path: Path) -> None:
+    """A PNG in a folder that exists and can be written to."""
+    if path.suffix.lower() != ".png":
+        raise InputError("--snapshot", "", f"must be a .png file, got {path.name!r}")
+    folder = path.absolute().parent
+    if not folder.is_dir():
+        raise InputError("--snapshot", "", f"{folder} is not a folder")
+    if not os.access(folder, os.W_OK):
+        raise InputError("--snapshot", "", f"{folder} cannot be written to")
+
+
+def _replay_check(path: Path, robots) -> dict[str, Any]:
+    """replay.json: the run's steps and every robot's final lane and position, one per robot
+    of the run (`robots`, from its summary)."""
     try:
         data = json.loads(path.read_text())
         data["steps"] = int(data["steps"])
         if len(data["lanes"]) != len(data["pos"]):
             raise ValueError("lanes and positions differ in length")
+        if robots is not None and len(data["lanes"]) != int(robots):
+            raise ValueError(f"it lists {len(data['lanes'])} robots, the run has {robots}")
+        data["pos"] = [float(p) for p in data["pos"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(str(path), "", f"is damaged: {exc}") from None
     return data

@@ -4,16 +4,20 @@
 trajectory.npz in a browser (a sweep folder: a page for every run that kept its trajectory).
 `replay RUN_DIR` drives SUMO through a SUMO run again from the commands it gave, headless (and
 checks every robot ends where the run left it) or in sumo-gui (`--gui`, from `--from` on, at
-`--speed`).
+`--speed`; `--snapshot` saves one picture and stops there), with a progress bar on a terminal.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import zipfile
 from pathlib import Path
 
-from whsumo.api import replay
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from whsumo.api import SNAPSHOT_SIZE, replay
 from whsumo.errors import InputError
 from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.metrics.viewer import write_viewer
@@ -45,7 +49,6 @@ def add_parsers(sub) -> None:
         "--from",
         dest="from_step",
         type=int,
-        default=0,
         metavar="T",
         help="with --gui: go as fast as SUMO can up to control step T, watch from there",
     )
@@ -58,9 +61,47 @@ def add_parsers(sub) -> None:
     play.add_argument(
         "--snapshot",
         metavar="FILE.png",
-        help="with --gui: save sumo-gui's view at step T as a picture",
+        help="with --gui: save sumo-gui's view at step T as a picture, and stop there",
     )
+    play.add_argument(
+        "--snapshot-size",
+        type=_size,
+        metavar="WxH",
+        help=f"the picture's size in pixels (default {SNAPSHOT_SIZE[0]}x{SNAPSHOT_SIZE[1]})",
+    )
+    play.add_argument("--quiet", action="store_true", help="no progress bar")
     play.set_defaults(handler=_cmd_replay)
+
+
+def _size(text: str) -> tuple[int, int]:
+    """ "1600x1000" -> (1600, 1000); argparse reports anything else in one line."""
+    width, sep, height = text.lower().partition("x")
+    if not (sep and width.isdigit() and height.isdigit()):
+        raise argparse.ArgumentTypeError(f"must be WIDTHxHEIGHT in pixels, got {text!r}")
+    return int(width), int(height)
+
+
+def replay_bar(quiet: bool, console: Console | None = None):
+    """(update, close): a progress bar over the replay's steps on a terminal (or `console`),
+    nothing elsewhere."""
+    if quiet or (console is None and not sys.stderr.isatty()):
+        return None, lambda: None
+    bar = Progress(
+        TextColumn("[bold]replay"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("steps"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )
+    bar.start()
+    task = bar.add_task("replay", total=None)
+
+    def update(step: int, steps: int) -> None:
+        bar.update(task, completed=step, total=steps)
+
+    return update, bar.stop
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -97,13 +138,25 @@ def _view(run_dir: Path) -> Path:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    result = replay(
-        args.directory,
-        gui=args.gui,
-        from_step=args.from_step,
-        speed=args.speed,
-        snapshot=args.snapshot,
-    )
+    update, close = replay_bar(args.quiet)
+    try:
+        result = replay(
+            args.directory,
+            gui=args.gui,
+            from_step=args.from_step,
+            speed=args.speed,
+            snapshot=args.snapshot,
+            snapshot_size=args.snapshot_size,
+            progress=update,
+        )
+    finally:
+        close()
+    if result.snapshot is not None:
+        print(
+            f"replay: step {result.steps - 1} of {args.directory} in sumo-gui saved to "
+            f"{result.snapshot}"
+        )
+        return 0
     verdict = (
         "every robot ended where the run left it"
         if result.identical

@@ -13,7 +13,7 @@ from whsumo.errors import SimError
 from whsumo.sim.command_log import COMMANDS_FILE, CommandLog, read_commands
 from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflicts
 from whsumo.sim.places import ExportPlaces
-from whsumo.sim.session import StepEvents, SumoSim, require_display
+from whsumo.sim.session import StepEvents, SumoSim, fit_picture, require_display
 from whsumo.sim.state import RobotStates
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "SimError",
     "StepEvents",
     "SumoSim",
+    "fit_picture",
     "junction_conflicts",
     "read_commands",
     "require_display",

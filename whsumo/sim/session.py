@@ -13,13 +13,16 @@ contact lasts, likewise an emergency stop per robot.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import re
+import subprocess
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
@@ -38,6 +41,9 @@ _active: SumoSim | None = None
 
 SUMO_LOG = "sumo-messages.log"  # SUMO's warnings and errors, in the export folder
 GUI_VIEW = "View #0"  # sumo-gui's main view
+# sumo-gui's window around its view (menus, toolbars, status bar), in pixels, as measured
+# under Xvfb: the window is made this much larger than the picture wanted.
+GUI_CHROME = (10, 186)
 
 
 @dataclass(frozen=True)
@@ -111,10 +117,24 @@ def require_display() -> None:
         raise InputError(
             "--gui",
             "gui",
-            "no display here (DISPLAY is not set): run without "
-            "--gui, or open the run folder's sumo/*.sumocfg in sumo-gui on a "
-            "desktop",
+            "no display here (DISPLAY is not set): sumo-gui needs one (a desktop, or "
+            "xvfb-run); there, whsumo replay --gui RUN_DIR watches a finished SUMO run (its "
+            "sumo/*.sumocfg alone only parks the robots)",
         )
+
+
+def fit_picture(path: str | Path, size: tuple[int, int]) -> None:
+    """Crop or pad (white, centred) sumo-gui's picture at `path` to exactly `size` pixels:
+    its view is the window less its chrome, which varies by a few pixels with how the
+    toolbars wrap. The floor's scale is kept."""
+    with Image.open(path) as shot:
+        picture = shot.convert("RGB")
+    if picture.size == tuple(size):
+        return
+    canvas = Image.new("RGB", tuple(size), "white")
+    dx, dy = (size[0] - picture.size[0]) // 2, (size[1] - picture.size[1]) // 2
+    canvas.paste(picture, (dx, dy))
+    canvas.save(path)
 
 
 class SumoSim:
@@ -124,7 +144,8 @@ class SumoSim:
     go to sumo as they are (e.g. ["--log", "sumo.log"]); sumo runs in the export folder, so
     relative paths in them name files there. Robots are numbered as in the export (robot i is
     vehicle `robot<i>`). With `trips`, `trips` keeps every robot's trips (see `TripLog`; it
-    needs `--device.tripinfo.probability 1` among `extra_args`).
+    needs `--device.tripinfo.probability 1` among `extra_args`). `window` (width, height) is
+    the size of sumo-gui's view in pixels (its window is made larger by GUI_CHROME).
     """
 
     def __init__(
@@ -138,8 +159,10 @@ class SumoSim:
         gui: bool = False,
         log_file: str | Path | None = None,
         trips: bool = False,
+        window: tuple[int, int] | None = None,
     ) -> None:
         self.gui = gui
+        self.window = window
         self.places = ExportPlaces(export_dir)
         self.seed = sumo_seed(self.places.seed if seed is None else int(seed))
         self.step_length_s = step_length_s or self.places.step_length_s
@@ -180,6 +203,9 @@ class SumoSim:
         there are named relative to it, as SUMO's output headers then name them too)."""
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         gui_args = ["--start", "--quit-on-end"] if self.gui else []
+        if self.gui and self.window is not None:
+            size = (self.window[0] + GUI_CHROME[0], self.window[1] + GUI_CHROME[1])
+            gui_args += ["--window-size", f"{size[0]},{size[1]}"]
         return [
             str(binary),
             *gui_args,
@@ -222,7 +248,11 @@ class SumoSim:
             log.unlink(missing_ok=True)
             # SUMO opens every file it reads or writes at start: relative to the export
             with contextlib.chdir(self.places.directory):
-                api.start(self.command_line())
+                if self.gui:  # traci prints "Could not connect ... Retrying" while sumo-gui loads
+                    with contextlib.redirect_stdout(io.StringIO()):
+                        api.start(self.command_line(), stdout=subprocess.DEVNULL)
+                else:
+                    api.start(self.command_line())
             self._open = True
             self._log = log.open(encoding="utf-8", errors="replace") if log.exists() else None
             self.lanes = tuple(sorted(api.lane.getIDList()))
