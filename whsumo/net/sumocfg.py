@@ -70,7 +70,12 @@ def write_sumocfg(
         section = ET.SubElement(root, name)
         for option, value in options:
             ET.SubElement(section, option, value=value)
-    write_xml(root, path, f"whsumo {scenario.name}: sumo -c {path.name} (or sumo-gui)")
+    write_xml(
+        root,
+        path,
+        f"whsumo {scenario.name}: sumo-gui -c {path.name} shows the floor and the fleet parked "
+        "at its start stations; whsumo replay RUN_DIR plays a run in sumo-gui",
+    )
 
 
 def fit_zoom(layout: Layout) -> float:
