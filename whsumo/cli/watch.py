@@ -74,7 +74,7 @@ def add_parsers(sub) -> None:
 
 
 def _size(text: str) -> tuple[int, int]:
-    """ "1600x1000" -> (1600, 1000); argparse reports anything else in one line."""
+    """WIDTHxHEIGHT in pixels, e.g. 1600x1000; argparse reports anything else in one line."""
     width, sep, height = text.lower().partition("x")
     if not (sep and width.isdigit() and height.isdigit()):
         raise argparse.ArgumentTypeError(f"must be WIDTHxHEIGHT in pixels, got {text!r}")
