@@ -135,6 +135,7 @@ def test_sumo_outputs_leave_the_run_as_it_was(lab_out, tmp_path):
         ("--seed=3", "seed: cannot be changed"),
         ("e=100", "e: cannot be changed"),
         ("fcd-output=x.xml", "fcd-output: cannot be changed"),
+        ("device.tripinfo.probability=0", "legs read every robot's tripinfo device"),
         ("no-such-option=1", "sumo refuses it: On processing option '--no-such-option'"),
         ("fcd-output.geo=maybe", "'maybe' is not a valid bool"),
         ("fcd-output.geo", "must be KEY=VALUE"),

@@ -64,6 +64,7 @@ REFUSED = {
     "statistic-output": f"--sumo-output writes {STATISTICS_FILE}",
     "collision-output": f"--sumo-output writes {COLLISIONS_FILE}",
     "tripinfo-output": f"whsumo writes {TRIPINFO_FILE} (one record per leg)",
+    "device.tripinfo.probability": f"{TRIPINFO_FILE}'s legs read every robot's tripinfo device",
     "save-configuration": "sumo would only save its configuration and not run",
     "save-template": "sumo would only save a template and not run",
 }
