@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from PIL import Image
 from simhelp import RouteLine
 
 from whsumo.layout import start_stations
-from whsumo.sim import SimError, SumoSim, junction_conflicts
+from whsumo.sim import SimError, SumoSim, fit_picture, junction_conflicts
 
 pytestmark = pytest.mark.sumo
 
@@ -112,3 +113,13 @@ def test_sumo_seed_is_derived_from_the_scenario_seed_and_fits_sumo(strip):
     assert sumo_seed(3795707230) == sumo_seed(3795707230)
     sim = SumoSim(strip[2], seed=3795707230)
     assert sim.command_line()[sim.command_line().index("--seed") + 1] == str(seeds[2])
+
+
+def test_a_gui_picture_is_cropped_or_padded_to_the_size_asked_at_its_scale(tmp_path):
+    path = tmp_path / "shot.png"
+    Image.new("RGB", (300, 200), "red").save(path)
+    fit_picture(path, (400, 150))  # wider (padded white), lower (cropped)
+    with Image.open(path) as picture:
+        assert picture.size == (400, 150)
+        assert picture.getpixel((10, 75)) == (255, 255, 255)
+        assert picture.getpixel((200, 0)) == picture.getpixel((349, 149)) == (255, 0, 0)

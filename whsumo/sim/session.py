@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from whsumo.atomic import atomic_open
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
@@ -134,7 +135,8 @@ def fit_picture(path: str | Path, size: tuple[int, int]) -> None:
     canvas = Image.new("RGB", tuple(size), "white")
     dx, dy = (size[0] - picture.size[0]) // 2, (size[1] - picture.size[1]) // 2
     canvas.paste(picture, (dx, dy))
-    canvas.save(path)
+    with atomic_open(path, "wb") as handle:
+        canvas.save(handle, format="PNG")
 
 
 class SumoSim:
