@@ -172,7 +172,7 @@ class SumoSim:
         self.extra_args = tuple(extra_args)
         # SUMO's warnings: the export's sumo-messages.log, or elsewhere (a replay keeps the
         # run's own log as it was)
-        self.log_file = Path(log_file) if log_file else self.places.directory / SUMO_LOG
+        self.log_file = Path(log_file).absolute() if log_file else self.places.directory / SUMO_LOG
         self.robot_ids: tuple[str, ...] = tuple(vehicle_id(i) for i in range(self.places.robots))
         self.lanes: tuple[str, ...] = ()
         self.lane_index: dict[str, int] = {}
