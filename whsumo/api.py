@@ -11,11 +11,13 @@ summary.json, tasks.csv and steps.csv hold.
 from __future__ import annotations
 
 import json
+import math
+import os
 import platform
 import shutil
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from importlib import metadata
@@ -27,6 +29,7 @@ from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
 from whsumo.config import (
     CONTROLLERS,
     ENGINES,
+    SNAPSHOT_SIZE,
     MapLayoutConfig,
     Scenario,
     load_scenario,
@@ -38,20 +41,35 @@ from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
-from whsumo.errors import InputError
+from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
 from whsumo.metrics.runfiles import InputFile, Summary, read_summary, sha256_file
+from whsumo.metrics.tripinfo import write_tripinfo
 from whsumo.net import export_scenario
 from whsumo.net.export import is_export_dir
+from whsumo.net.outputs import (
+    TRIPINFO_FILE,
+    as_arguments,
+    output_options,
+    sumo_options,
+    write_output_additional,
+)
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.coordination import Coordinator
 from whsumo.plan.routing import Router
-from whsumo.sim import COMMANDS_FILE, CommandLog, SumoSim, read_commands, require_display
+from whsumo.sim import (
+    COMMANDS_FILE,
+    CommandLog,
+    SumoSim,
+    fit_picture,
+    read_commands,
+    require_display,
+)
 
 __all__ = [
     "CONTROLLERS",
@@ -124,6 +142,7 @@ def simulation(
     coordinator: Coordinator | None = None,
     gui: bool = False,
     sumo_output: bool = False,
+    sumo_option: Sequence[str] = (),
     observers: tuple = (),
     faults: FaultInjector | None = None,
     layout: Layout | None = None,
@@ -135,8 +154,10 @@ def simulation(
     closed on every way out of it. `faults` replaces the fault models the scenario's
     `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
     when the caller has built and validated it already; `planner_workers` processes plan the
-    sectors of a step side by side (the same plans, sooner where there are cores)."""
+    sectors of a step side by side (the same plans, sooner where there are cores);
+    `sumo_option` are "KEY=VALUE" options for sumo (see `run`)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    passed = _check_sumo_options(engine, sumo_option)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
     if layout is None:
         layout = build_layout(scenario)
@@ -150,7 +171,7 @@ def simulation(
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
-            sim = _open_sumo(scenario, layout, out_dir, sumo_output, gui, stack)
+            sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack)
             world = SumoWorld(scenario, layout, start_cells, sim, faults)
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
@@ -183,6 +204,7 @@ def run(
     seed: int | None = None,
     gui: bool = False,
     sumo_output: bool = False,
+    sumo_option: Sequence[str] = (),
     progress: Progress | None = None,
     out_dir: str | Path | None = None,
     trajectory: bool = True,
@@ -194,7 +216,10 @@ def run(
     policies may be replaced by any object implementing the protocols of
     `whsumo.plan.policies`) or "sumo" (the SUMO-routing baseline, SUMO engine only). `seed`
     replaces the scenario's root seed. `gui` watches the run in sumo-gui (needs a display),
-    `sumo_output` keeps SUMO's statistics, summary and tripinfo files in the run folder.
+    `sumo_output` keeps SUMO's own outputs in the run folder's sumo/ (FCD, edgeData and
+    laneData, collisions, summary, statistics, and a tripinfo per leg: see docs/sumo-outputs.md);
+    `sumo_option` are "KEY=VALUE" options passed to sumo (refused where they would break the
+    run).
     `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
     gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
     SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
@@ -205,6 +230,7 @@ def run(
         scenario = scenario.with_overrides(seed=seed)
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
+    _check_sumo_options(engine, sumo_option)
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
@@ -230,6 +256,7 @@ def run(
                 coordinator=coordinator,
                 gui=gui,
                 sumo_output=sumo_output,
+                sumo_option=sumo_option,
                 planner_workers=planner_workers,
             ),
         )
@@ -273,6 +300,9 @@ def _run_in(
         brain, world = sim.controller, sim.world
         if log is not None:
             _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index, world.states)
+        trips = world.sim.trips if engine == "sumo" else None
+        if trips is not None:
+            trips.finish(world.sim.robot_ids)  # SUMO is still open: the legs still under way
         deadlock_detail = [
             {**brain.describe(r, sim.loop.step_index), **world.describe(r)}
             for r in brain.deadlocked[:10]
@@ -310,6 +340,9 @@ def _run_in(
         recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, **run_facts
     )
     tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
+    if out_dir is not None and trips is not None:
+        step_s = scenario.sim.control_step_s
+        write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)
     if out_dir is not None:
         keep_inputs(inputs, out_dir)
         if trajectory:
@@ -380,71 +413,113 @@ def _write_replay_check(path: Path, steps: int, states) -> None:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """A replay: how many steps, and how many robots ended where the run left them."""
+    """A replay: how many steps, and how many robots ended where the run left it; for a
+    snapshot, the picture (the replay stops once it is taken: robots are not checked)."""
 
     steps: int
     robots: int
     same: int
     seconds: float
+    snapshot: Path | None = None
 
     @property
     def identical(self) -> bool:
         return self.same == self.robots
 
 
+MIN_SPEED = 0.01  # simulated seconds per wall second: a 1 s control step every 100 s
+ReplayProgress = Callable[[int, int], None]
+
+
 def replay(
     run_dir: str | Path,
     *,
     gui: bool = False,
-    from_step: int = 0,
+    from_step: int | None = None,
     speed: float | None = None,
     snapshot: str | Path | None = None,
+    snapshot_size: tuple[int, int] | None = None,
+    progress: ReplayProgress | None = None,
 ) -> ReplayResult:
     """Drive SUMO through a finished SUMO run again, from the commands it gave (the run
     folder's sumo/), and check that every robot ends where the run left it.
 
     With `gui`, in sumo-gui: steps before `from_step` go by as fast as SUMO can, the rest at
-    `speed` simulated seconds per wall second (as fast as it can when None), and `snapshot`
-    saves the view at `from_step` as a PNG.
+    `speed` simulated seconds per wall second (as fast as it can when None); `snapshot` saves
+    the view at `from_step` as a PNG of `snapshot_size` (width, height) pixels and ends the
+    replay there. `progress(step, steps)` is called after every step.
     """
-    sumo_dir, log, expected = _replay_inputs(Path(run_dir), gui, from_step, speed, snapshot)
-    steps = expected["steps"]
+    run_dir = Path(run_dir)
+    sumo_dir, log, expected = _replay_inputs(run_dir, gui, from_step, speed, snapshot)
+    size = _snapshot_size(snapshot_size, snapshot)
+    start_at = from_step or 0
+    steps = start_at + 1 if snapshot is not None else expected["steps"]
     started = time.perf_counter()
     with (
         tempfile.TemporaryDirectory() as tmp,
-        SumoSim(sumo_dir, gui=gui, log_file=Path(tmp) / "replay-messages.log") as sim,
+        SumoSim(
+            sumo_dir,
+            gui=gui,
+            log_file=Path(tmp) / "replay-messages.log",
+            window=size if gui else None,
+        ) as sim,
     ):
         tick = None if speed is None else sim.control_step_s / speed  # wall s per step
         next_at: float | None = None
 
         def watch(step: int) -> None:
-            """Before each step: the snapshot, and from `from_step` on, the pace (sumo-gui
-            draws every step as it comes)."""
+            """Before each step: progress so far, the snapshot, and from `from_step` on, the
+            pace (sumo-gui draws every step as it comes)."""
             nonlocal next_at
-            if step == from_step and snapshot is not None:
+            if progress is not None and step > 0:
+                progress(step, steps)
+            if step == start_at and snapshot is not None:
                 sim.screenshot(snapshot)
-            if tick is not None and step >= from_step:
+            if tick is not None and step >= start_at:
                 now = time.perf_counter()
                 if next_at is not None and next_at > now:
                     time.sleep(next_at - now)
                 next_at = max(now, next_at or now) + tick
 
         try:
-            sim.replay(read_commands(log), steps, watch if gui else None, reads=True)
+            sim.replay(read_commands(log), steps, watch, reads=True)
         except (OSError, EOFError, ValueError) as exc:  # gzip, JSON: a damaged command log
             raise InputError(str(log), "", f"cannot be read: {exc}") from None
+        if progress is not None:
+            progress(steps, steps)
         final = sim.read_states()
         lanes = [final.lane_id(r) for r in range(len(final.lane))]
+    seconds = time.perf_counter() - started
+    if snapshot is not None:
+        picture = Path(snapshot)
+        if not picture.is_file():
+            raise SimError(f"sumo-gui saved no picture at {picture}")
+        fit_picture(picture, size)
+        return ReplayResult(steps, len(lanes), 0, seconds, snapshot=picture)
     same = sum(
         1
         for r, lane in enumerate(lanes)
         if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
     )
-    return ReplayResult(steps, len(lanes), same, time.perf_counter() - started)
+    return ReplayResult(steps, len(lanes), same, seconds)
+
+
+def _snapshot_size(size: tuple[int, int] | None, snapshot) -> tuple[int, int]:
+    """The picture's size, checked: from 200 x 150 to 8000 x 8000 pixels."""
+    if size is None:
+        return SNAPSHOT_SIZE
+    if snapshot is None:
+        raise InputError("--snapshot-size", "", "is the size of the --snapshot picture")
+    width, height = size
+    if not (200 <= width <= 8000 and 150 <= height <= 8000):
+        raise InputError(
+            "--snapshot-size", "", f"must be 200x150 to 8000x8000 pixels, got {width}x{height}"
+        )
+    return width, height
 
 
 def _replay_inputs(
-    run_dir: Path, gui: bool, from_step: int, speed: float | None, snapshot: str | Path | None
+    run_dir: Path, gui: bool, from_step: int | None, speed: float | None, snapshot
 ) -> tuple[Path, Path, dict[str, Any]]:
     """(the run's SUMO folder, its command log, its replay check), every option checked."""
     sumo_dir = run_dir / SUMO_DIR
@@ -467,27 +542,49 @@ def _replay_inputs(
             f"has no {SUMO_DIR}/{COMMANDS_FILE} (a run made by "
             "an earlier whsumo, or without a run folder): run it again",
         )
-    if speed is not None and speed <= 0:
-        raise InputError("--speed", "", f"must be > 0, got {speed}")
-    for option, value in (("--speed", speed), ("--snapshot", snapshot)):
+    for option, value in (("--from", from_step), ("--speed", speed), ("--snapshot", snapshot)):
         if value is not None and not gui:
             raise InputError(option, "", "is for watching in sumo-gui (--gui)")
+    if speed is not None and not (math.isfinite(speed) and speed >= MIN_SPEED):
+        raise InputError(
+            "--speed",
+            "",
+            f"must be at least {MIN_SPEED:g} simulated seconds per wall second (finite), "
+            f"got {speed}",
+        )
+    if snapshot is not None:
+        _check_picture_target(Path(snapshot))
     if gui:
         require_display()
-    expected = _replay_check(check)
+    expected = _replay_check(check, summary.get("robots"))
     steps = expected["steps"]
-    if not 0 <= from_step < max(steps, 1):
+    if from_step is not None and not 0 <= from_step < max(steps, 1):
         raise InputError("--from", "", f"must be a step of the run, 0 to {steps - 1}")
     return sumo_dir, log, expected
 
 
-def _replay_check(path: Path) -> dict[str, Any]:
-    """replay.json: the run's steps and every robot's final lane and position."""
+def _check_picture_target(path: Path) -> None:
+    """A PNG in a folder that exists and can be written to."""
+    if path.suffix.lower() != ".png":
+        raise InputError("--snapshot", "", f"must be a .png file, got {path.name!r}")
+    folder = path.absolute().parent
+    if not folder.is_dir():
+        raise InputError("--snapshot", "", f"{folder} is not a folder")
+    if not os.access(folder, os.W_OK):
+        raise InputError("--snapshot", "", f"{folder} cannot be written to")
+
+
+def _replay_check(path: Path, robots) -> dict[str, Any]:
+    """replay.json: the run's steps and every robot's final lane and position, one per robot
+    of the run (`robots`, from its summary)."""
     try:
         data = json.loads(path.read_text())
         data["steps"] = int(data["steps"])
         if len(data["lanes"]) != len(data["pos"]):
             raise ValueError("lanes and positions differ in length")
+        if robots is not None and len(data["lanes"]) != int(robots):
+            raise ValueError(f"it lists {len(data['lanes'])} robots, the run has {robots}")
+        data["pos"] = [float(p) for p in data["pos"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(str(path), "", f"is damaged: {exc}") from None
     return data
@@ -555,34 +652,38 @@ def _check_choices(
         require_display()
 
 
+def _check_sumo_options(engine: str, pairs: Sequence[str]) -> dict[str, str]:
+    """The user's sumo options, checked (see `whsumo.net.outputs.sumo_options`)."""
+    if pairs and engine != "sumo":
+        raise InputError("--sumo-option", "engine", "needs --engine sumo")
+    return sumo_options(pairs)
+
+
 def _open_sumo(
     scenario: Scenario,
     layout,
     out_dir: str | Path | None,
     sumo_output: bool,
+    passed: dict[str, str],
     gui: bool,
     stack: ExitStack,
 ) -> SumoSim:
-    """Export the scenario (into the run folder, or a temporary one) and open SUMO on it;
-    `stack` closes SUMO and removes temporary files on every exit path."""
+    """Export the scenario (into the run folder, or a temporary one) and open SUMO on it, with
+    SUMO's outputs if `sumo_output` and the user's options `passed` (which win over whsumo's
+    output settings: the checks refused those that would break the run); `stack` closes SUMO
+    and removes temporary files on every exit path."""
     if out_dir is None:
         export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
     else:
         export_dir = Path(out_dir) / SUMO_DIR
-    export_scenario(scenario, export_dir, layout=layout)
-    extra_args = []
+    export = export_scenario(scenario, export_dir, layout=layout)
+    options: dict[str, str] = {}
     if sumo_output:
-        extra_args += [
-            "--statistic-output",
-            str(export_dir / "statistics.xml"),
-            "--summary-output",
-            str(export_dir / "summary.xml"),
-            "--tripinfo-output",
-            str(export_dir / "tripinfo.xml"),
-            "--tripinfo-output.write-unfinished",
-            "true",
-        ]
-    return stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=gui))
+        write_output_additional(export_dir, scenario.sim.output_interval_s)
+        options = output_options(export.sumocfg, scenario.sim.control_step_s)
+    options |= passed
+    sim = SumoSim(export_dir, extra_args=as_arguments(options), gui=gui, trips=sumo_output)
+    return stack.enter_context(sim)
 
 
 class _ProgressObserver:

@@ -12,15 +12,20 @@ contact lasts, likewise an emergency stop per robot.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import re
+import subprocess
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
 import numpy as np
+from PIL import Image
 
+from whsumo.atomic import atomic_open
 from whsumo.errors import InputError, SimError
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.ids import vehicle_id
@@ -29,6 +34,7 @@ from whsumo.sim import backend, commands
 from whsumo.sim.backend import api
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.state import RobotStates, read_states
+from whsumo.sim.trips import TripLog
 
 # Steps allowed for the fleet to be inserted and to park at start (it takes two).
 _STARTUP_STEPS = 20
@@ -37,6 +43,9 @@ _active: SumoSim | None = None
 
 SUMO_LOG = "sumo-messages.log"  # SUMO's warnings and errors, in the export folder
 GUI_VIEW = "View #0"  # sumo-gui's main view
+# sumo-gui's window around its view (menus, toolbars, status bar), in pixels, as measured
+# under Xvfb: the window is made this much larger than the picture wanted.
+GUI_CHROME = (10, 186)
 
 
 @dataclass(frozen=True)
@@ -110,18 +119,36 @@ def require_display() -> None:
         raise InputError(
             "--gui",
             "gui",
-            "no display here (DISPLAY is not set): run without "
-            "--gui, or open the run folder's sumo/*.sumocfg in sumo-gui on a "
-            "desktop",
+            "no display here (DISPLAY is not set): sumo-gui needs one (a desktop, or "
+            "xvfb-run); there, whsumo replay --gui RUN_DIR watches a finished SUMO run (its "
+            "sumo/*.sumocfg alone only parks the robots)",
         )
+
+
+def fit_picture(path: str | Path, size: tuple[int, int]) -> None:
+    """Crop or pad (white, centred) sumo-gui's picture at `path` to exactly `size` pixels:
+    its view is the window less its chrome, which varies by a few pixels with how the
+    toolbars wrap. The floor's scale is kept."""
+    with Image.open(path) as shot:
+        picture = shot.convert("RGB")
+    if picture.size == tuple(size):
+        return
+    canvas = Image.new("RGB", tuple(size), "white")
+    dx, dy = (size[0] - picture.size[0]) // 2, (size[1] - picture.size[1]) // 2
+    canvas.paste(picture, (dx, dy))
+    with atomic_open(path, "wb") as handle:
+        canvas.save(handle, format="PNG")
 
 
 class SumoSim:
     """A libsumo session over the export in `export_dir` (a context manager).
 
     `seed`, `step_length_s` and `control_step_s` default to the exported scenario's; `extra_args`
-    go to sumo as they are (e.g. ["--log", "sumo.log"]). Robots are numbered as in the export
-    (robot i is vehicle `robot<i>`).
+    go to sumo as they are (e.g. ["--log", "sumo.log"]); sumo runs in the export folder, so
+    relative paths in them name files there. Robots are numbered as in the export (robot i is
+    vehicle `robot<i>`). With `trips`, `trips` keeps every robot's trips (see `TripLog`; it
+    needs `--device.tripinfo.probability 1` among `extra_args`). `window` (width, height) is
+    the size of sumo-gui's view in pixels (its window is made larger by GUI_CHROME).
     """
 
     def __init__(
@@ -134,8 +161,11 @@ class SumoSim:
         extra_args: Sequence[str] = (),
         gui: bool = False,
         log_file: str | Path | None = None,
+        trips: bool = False,
+        window: tuple[int, int] | None = None,
     ) -> None:
         self.gui = gui
+        self.window = window
         self.places = ExportPlaces(export_dir)
         self.seed = sumo_seed(self.places.seed if seed is None else int(seed))
         self.step_length_s = step_length_s or self.places.step_length_s
@@ -143,7 +173,7 @@ class SumoSim:
         self.extra_args = tuple(extra_args)
         # SUMO's warnings: the export's sumo-messages.log, or elsewhere (a replay keeps the
         # run's own log as it was)
-        self.log_file = Path(log_file) if log_file else self.places.directory / SUMO_LOG
+        self.log_file = Path(log_file).absolute() if log_file else self.places.directory / SUMO_LOG
         self.robot_ids: tuple[str, ...] = tuple(vehicle_id(i) for i in range(self.places.robots))
         self.lanes: tuple[str, ...] = ()
         self.lane_index: dict[str, int] = {}
@@ -152,6 +182,7 @@ class SumoSim:
         self._counters = _Counters()
         self._held: set[int] = set()
         self._open = False
+        self.trips: TripLog | None = TripLog() if trips else None
         # When a list, every command is appended to it as (control step, name, args): the
         # benchmark replays them into a fresh SUMO to time SUMO alone on the same motion.
         self.recording = None  # anything with append((step, name, args)): a list, a CommandLog
@@ -171,14 +202,18 @@ class SumoSim:
         self.close()
 
     def command_line(self) -> list[str]:
-        """The sumo command line this session starts libsumo with."""
+        """The sumo command line this session starts libsumo with (in the export folder: files
+        there are named relative to it, as SUMO's output headers then name them too)."""
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         gui_args = ["--start", "--quit-on-end"] if self.gui else []
+        if self.gui and self.window is not None:
+            size = (self.window[0] + GUI_CHROME[0], self.window[1] + GUI_CHROME[1])
+            gui_args += ["--window-size", f"{size[0]},{size[1]}"]
         return [
             str(binary),
             *gui_args,
             "-c",
-            str(self.places.sumocfg),
+            self.places.sumocfg.name,
             "--seed",
             str(self.seed),
             "--time-to-teleport",
@@ -195,7 +230,7 @@ class SumoSim:
             "--no-warnings",
             "true",
             "--error-log",
-            str(self.log_file),
+            self._relative(self.log_file),
             *self.extra_args,
         ]
 
@@ -214,7 +249,13 @@ class SumoSim:
         try:
             log = self.log_file
             log.unlink(missing_ok=True)
-            api.start(self.command_line())
+            # SUMO opens every file it reads or writes at start: relative to the export
+            with contextlib.chdir(self.places.directory):
+                if self.gui:  # traci prints "Could not connect ... Retrying" while sumo-gui loads
+                    with contextlib.redirect_stdout(io.StringIO()):
+                        api.start(self.command_line(), stdout=subprocess.DEVNULL)
+                else:
+                    api.start(self.command_line())
             self._open = True
             self._log = log.open(encoding="utf-8", errors="replace") if log.exists() else None
             self.lanes = tuple(sorted(api.lane.getIDList()))
@@ -224,6 +265,13 @@ class SumoSim:
         except BaseException:
             self.close()
             raise
+
+    def _relative(self, path: Path) -> str:
+        """`path` relative to the export folder when inside it, else absolute."""
+        try:
+            return str(path.absolute().relative_to(self.places.directory))
+        except ValueError:
+            return str(path.absolute())
 
     def _wait_for_fleet(self) -> None:
         for _ in range(_STARTUP_STEPS):
@@ -243,11 +291,14 @@ class SumoSim:
             stop = api.vehicle.getStops(vid, 1)[0]
             command.station = command.bay = stop.stoppingPlaceID
             command.route = tuple(api.vehicle.getRoute(vid))
+            command.parked_since = stop.arrival
 
     def close(self) -> None:
         """Close libsumo (idempotent; safe after a failed start)."""
         global _active
         try:
+            if self._open and self.trips is not None:
+                self.trips.finish(self.robot_ids)
             if self._open or (_active is self and api.isLoaded()):
                 api.close()
             self._scan_log()
