@@ -126,7 +126,10 @@ class PlanOnceCoordinator:
             ):
                 nxt = agent.start
             # The rest of the fixed path as the plan (the K-step closure reads only its first K
-            # moves; the SUMO world needs to see a junction crossing through to its exit).
-            plans[agent.id] = [agent.start, nxt] + path[i + 2 : i + 1 + self.horizon]
+            # moves; the SUMO world needs to see a junction crossing through to its exit). A
+            # robot that waits still has its next cell ahead: the plan goes on from there, not
+            # one cell further (that would be a jump, which the world refuses).
+            ahead = i + 1 if nxt == agent.start else i + 2
+            plans[agent.id] = [agent.start, nxt] + path[ahead : i + 1 + self.horizon]
             reservations.vertex[(nxt, 1)] = agent.id
         return plans
