@@ -58,8 +58,9 @@ __all__ = [
 ]
 
 ENGINES = ("sumo", "discrete")
-UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
-UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
+UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts, emergency braking
+# or planner errors (commands the world refused as illegal on the floor)
+UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes", "planner_errors")
 CONTROLLERS = ("whsumo", "sumo")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
@@ -277,6 +278,7 @@ def _run_in(
         "ok": outcome == FINISHED,
         **({"stall_reason": _stall_reason(scenario)} if outcome == STALL else {}),
         **safety,
+        "planner_error_detail": world.planner_errors(),
         "deadlocks": len(brain.deadlocked),
         "deadlocked_robots": brain.deadlocked[:50],
         "deadlock_detail": deadlock_detail,

@@ -1,8 +1,10 @@
 """The one error type users see: bad input, reported as a single line naming file, key and reason.
 
 Everything that rejects user input (scenario files, CLI overrides, layouts that break a criterion)
-raises `InputError`; the CLI turns it into one line on stderr and exit code 2. `SimError` is the
-sim layer's (SUMO's) refusal; one line, exit 1.
+raises `InputError`; the CLI turns it into one line on stderr and exit code 2. A policy of the
+user's own (allocator, router, coordinator) whose answer cannot be carried out at all raises
+`PolicyError`, an `InputError` naming the policy, what it returned and what was expected.
+`SimError` is the sim layer's (SUMO's) refusal; one line, exit 1.
 """
 
 from __future__ import annotations
@@ -28,6 +30,22 @@ class CriterionError(InputError):
     def __init__(self, source: str, criterion: str, reason: str) -> None:
         self.criterion = criterion
         super().__init__(source, criterion, reason)
+
+
+class PolicyError(InputError):
+    """A policy's answer that cannot be carried out at all (None, a wrong type, a robot, task,
+    cell or station that does not exist, one task or robot given twice): `policy` is the
+    policy object, `method` the call that answered, `answer` what it returned and `expected`
+    what it should have. One line: "policy MyAllocator.allocate: returned ...: expected ..."."""
+
+    def __init__(self, policy: object, method: str, answer: str, expected: str) -> None:
+        self.policy = type(policy).__name__
+        self.method = method
+        self.answer = answer
+        self.expected = expected
+        super().__init__(
+            f"policy {self.policy}.{method}", "", f"returned {answer}: expected {expected}"
+        )
 
 
 class SimError(RuntimeError):

@@ -197,6 +197,7 @@ def headline(summary: dict[str, Any]) -> str:
             ("conflicts", "conflicts"),
             ("teleports", "teleports"),
             ("emergency_brakes", "emergency brakes"),
+            ("planner_errors", "planner errors"),
         )
         if summary.get(k)
     ]
@@ -245,7 +246,8 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
         "robots per step",
         f"  controller time    {_ms(summary['ave_cal_time'])} ms/step mean, "
         f"{_ms(summary['p95_cal_time'])} ms p95",
-        f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
+        f"  safety             {summary['conflicts']} conflicts, "
+        f"{summary.get('planner_errors', 0)} planner errors, {summary['deadlocks']} "
         f"deadlocked robots"
         + (
             ""
@@ -259,6 +261,12 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
             f"  in SUMO            {summary['collisions']} collisions, "
             f"{summary['teleports']} teleports, {summary['emergency_brakes']} "
             f"emergency brakes"
+        )
+    for e in summary.get("planner_error_detail", [])[:5]:
+        other = f" (with robot {e['with']})" if "with" in e else ""
+        lines.append(
+            f"    planner error at step {e['step']}: robot {e['robot']}, {e['what']}{other}, "
+            f"cells {e['cells']}"
         )
     if summary["deadlocks"]:
         lines.append(f"  deadlocked robots: {summary['deadlocked_robots']}")

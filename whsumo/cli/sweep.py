@@ -216,6 +216,7 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
         label = labels[row["key"]]
         print(
             f"  UNSAFE {label}: {row['outcome']}, {row['conflicts']} conflicts, "
+            f"{row.get('planner_errors') or 0} planner errors, "
             f"{row['deadlocks']} deadlocks, {row['tasks_unfinished']} tasks unfinished",
             file=sys.stderr,
         )

@@ -3,11 +3,16 @@
 Each control step every robot either follows its command (the next cell of its plan), or,
 with its radio link down, the last plan it received for at most K moves, stopping early at
 its sector's exit-way (K-step redundancy on the robot's side), or, held by a motion delay,
-stays. The robots' onboard collision avoidance is `resolve_moves`: a robot moves into a cell
-only if the cell is free or its occupant leaves it in the same step (chains and full rotations
-move together); two robots heading for one cell, or a swap, stop. `count_conflicts` checks
-the result after every step: vertex conflicts (two robots in one cell) and swaps, which must
-never happen. This module never imports SUMO.
+stays. Every command and every offline move is checked against the floor first
+(`whsumo.engine.move_check`): an illegal one (a plan that starts elsewhere, a move that is not
+an edge, two robots committed to one cell, a swap) is a planner error, and the robot stays.
+The robots' onboard collision avoidance is `resolve_moves`: a robot moves into a cell only if
+the cell is free or its occupant leaves it in the same step (chains and full rotations move
+together); two robots heading for one cell, or a swap, stop (`safety_stops`: at level 0 they
+are planner bugs too, since nothing delays a robot). `count_conflicts` checks the result
+after every step: vertex conflicts (two robots in one cell) and swaps, which the avoidance
+makes impossible (a count that cannot fail; planner errors and safety stops are the ones that
+can). This module never imports SUMO.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from whsumo.engine.faults import FaultInjector
+from whsumo.engine.move_check import NOT_AN_EDGE, MoveCheck
 from whsumo.layout.floor import Layout
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
 from whsumo.plan.redundancy import next_move_disconnected
@@ -84,6 +90,7 @@ class LockstepWorld:
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
         self.sector_of = layout.sector_of.tolist()
         self.conflicts = 0
+        self.check = MoveCheck(layout.graph)
         self.steps_done = 0
         self.centres = np.stack(
             [(layout.x + 0.5) * layout.cell_m, (layout.y + 0.5) * layout.cell_m], axis=1
@@ -92,18 +99,6 @@ class LockstepWorld:
         self._delayed = np.zeros(n, dtype=bool)
         self._link_step = 0  # the step whose link faults have been drawn
         self._link_events: list[FaultEvent] = []
-
-    def _first_move(self, robot: int, plan) -> int:
-        """The cell `plan` moves `robot` to this step: a plan starts where the robot stands and
-        moves along the floor's move graph or waits (anything else is a controller bug)."""
-        here = self.pos[robot]
-        nxt = plan[1] if len(plan) > 1 else plan[0]
-        if plan[0] != here or (nxt != here and not self.layout.graph.has_edge(here, nxt)):
-            raise ValueError(
-                f"robot {robot} at cell {here} got plan {list(plan[:3])}...: a plan must start "
-                "at the robot's cell and its first move follow the move graph"
-            )
-        return nxt
 
     def observe(self) -> Observation:
         step = self.steps_done + 1
@@ -134,14 +129,21 @@ class LockstepWorld:
         connected = self.faults.connected
         delayed, delay_events = self.faults.delays(step)
         pos = self.pos
+        plans = commands.plans
+        refused = self.check.refuse_commands(
+            step, pos, {r: plans[r] for r in sorted(plans) if connected[r]}
+        )
         target = {}
         for robot in range(len(pos)):
             if connected[robot]:
-                plan = commands.plans.get(robot)
+                plan = plans.get(robot)
                 if plan is None:
                     nxt = pos[robot]
+                elif robot in refused:
+                    nxt = pos[robot]  # an illegal command is not carried out, nor followed later
+                    self.last_plan[robot] = [pos[robot]]
                 else:
-                    nxt = self._first_move(robot, plan)
+                    nxt = plan[1] if len(plan) > 1 else plan[0]
                     self.last_plan[robot] = plan
             else:
                 nxt = next_move_disconnected(
@@ -151,6 +153,11 @@ class LockstepWorld:
                     self.k,
                     self.exitways[self.sector_of[pos[robot]]],
                 )
+                if not self.check.legal(pos[robot], nxt):
+                    # Offline, it follows its last plan, which jumps here: it stops instead.
+                    self.check.record(step, robot, NOT_AN_EDGE, [pos[robot], nxt])
+                    self.last_plan[robot] = [pos[robot]]
+                    nxt = pos[robot]
             if delayed[robot]:
                 nxt = pos[robot]
             if nxt != pos[robot]:
@@ -180,7 +187,11 @@ class LockstepWorld:
         )
 
     def safety(self) -> dict[str, int]:
-        return {"conflicts": self.conflicts}
+        return {"conflicts": self.conflicts, "planner_errors": self.check.count}
+
+    def planner_errors(self) -> list[dict]:
+        """The first planner errors (`whsumo.engine.move_check`), described."""
+        return list(self.check.first)
 
     def describe(self, robot: int) -> dict:
         return {}

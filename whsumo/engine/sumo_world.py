@@ -6,6 +6,11 @@ fleet for one control step, and reads back where every robot got to. The faults 
 (`FaultInjector`) hold delayed robots; robots whose link is down get no commands.
 
 Commands (docs/design.md, "Two worlds, one controller"):
+- every command is checked against the floor before it becomes a SUMO route or stop
+  (`whsumo.engine.move_check`): a plan that starts elsewhere than the robot, a first move that
+  is not an edge, two robots committed to one cell or a swap is refused (the robot holds at
+  its cell), and an authority is cut before a move that is not an edge; each is a planner
+  error. A disconnected robot drives only to an authority so checked;
 - a movement authority at the end of the farthest cell the plan reaches without waiting in the
   next `LOOKAHEAD_STEPS` steps (at most K; two cells keep a robot cruising, one would make it
   brake at every cell), with the route up to it;
@@ -44,6 +49,7 @@ import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.engine.faults import FaultInjector
+from whsumo.engine.move_check import MoveCheck
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
@@ -90,6 +96,7 @@ class SumoWorld:
         self.passage: dict[int, tuple[str, str, str, int]] = {}
         self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
         self.collision_pairs: list[tuple[int, str, str]] = []
+        self.check = MoveCheck(layout.graph)
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
@@ -148,7 +155,7 @@ class SumoWorld:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
         if commands.plans:
             self._issue_commands(
-                [r for r in sorted(commands.plans) if connected[r]], delayed, commands.plans
+                step, [r for r in sorted(commands.plans) if connected[r]], delayed, commands.plans
             )
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
@@ -191,7 +198,11 @@ class SumoWorld:
     # -- plan -> commands --------------------------------------------------------------------
 
     def _issue_commands(
-        self, robots: list[int], delayed: np.ndarray, plans: Mapping[int, Sequence[int]]
+        self,
+        step: int,
+        robots: list[int],
+        delayed: np.ndarray,
+        plans: Mapping[int, Sequence[int]],
     ) -> None:
         """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
 
@@ -213,9 +224,21 @@ class SumoWorld:
             lane = states.lane_id(robot)
             leader[lane] = max(leader.get(lane, 0.0), float(states.pos[robot]))
         self._lane_leader = leader
+        # The system's check before anything becomes a SUMO route or stop: an illegal command
+        # is refused (the robot holds at its cell), an authority is cut before a move that is
+        # not an edge of the floor.
+        refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
         wants = {}
         for robot in robots:
-            wants[robot] = self._want(robot, plans[robot])
+            plan = plans[robot]
+            if robot in refused:
+                wants[robot] = []
+                continue
+            want = self._want(robot, plan)
+            if robot in self.passage and self.passage[robot][3] not in plan:
+                wants[robot] = want  # the crossing it is in: the world's own cells
+            else:
+                wants[robot] = self.check.legal_prefix(step, robot, plan[0], want)
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -526,7 +549,12 @@ class SumoWorld:
             "teleports": totals["teleports"],
             "emergency_brakes": totals["emergency_brakes"],
             "emergency_stops": totals["emergency_stops"],
+            "planner_errors": self.check.count,
         }
+
+    def planner_errors(self) -> list[dict]:
+        """The first planner errors (`whsumo.engine.move_check`), described."""
+        return list(self.check.first)
 
 
 def _guard_foes(table) -> np.ndarray:

@@ -6,7 +6,9 @@ regained) have happened, and asking twice changes nothing. `apply(commands)` car
 step (motion delays hold some robots; the rest follow their commands, or their last ones when
 their link is down) and returns the fleet after it. `safety()` is the world's own count of what
 must never happen (conflicts on the lock-step floor; collisions, teleports and emergency
-braking in SUMO), `describe(robot)` what it can say of one robot for a report. Worlds:
+braking in SUMO; planner errors, the commands it refused as illegal on the floor, in both),
+`planner_errors()` the first of those refusals described, `describe(robot)` what it can say of
+one robot for a report. Worlds:
 `LockstepWorld` (the paper's model) and `SumoWorld` (SUMO through the sim layer).
 """
 
@@ -27,5 +29,7 @@ class World(Protocol):
     def apply(self, commands: Commands) -> Observation: ...
 
     def safety(self) -> dict[str, int]: ...
+
+    def planner_errors(self) -> list[dict]: ...
 
     def describe(self, robot: int) -> dict: ...

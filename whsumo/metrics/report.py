@@ -454,6 +454,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
                 _na(r.get("emergency_brakes")),
                 _na(r["deadlocks"]),
                 _na(r["conflicts"]),
+                _na(r.get("planner_errors")),
                 _na(r["tasks_unfinished"]),
                 r["error"] or "",
             ]
@@ -467,6 +468,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
             "emergency brakes (count)",
             "deadlocks (robots)",
             "conflicts (count)",
+            "planner errors (count)",
             "tasks unfinished (tasks)",
             "error",
         ],
@@ -513,6 +515,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
             "emergency brakes (count)",
             "deadlocks (robots)",
             "conflicts (count)",
+            "planner errors (count)",
             "onboard safety stops (count)",
             "tasks unfinished (tasks)",
         ],
@@ -523,11 +526,22 @@ def _run_report(doc: _Doc, directory: Path) -> str:
                 _na(summary.get("emergency_brakes")),
                 summary.get("deadlocks"),
                 summary.get("conflicts"),
+                _na(summary.get("planner_errors")),
                 _na(summary.get("safety_stops")),
                 total - summary.get("tasks_finished", 0),
             ]
         ],
     )
+    errors = summary.get("planner_error_detail") or []
+    if errors:
+        doc.para(
+            f"The world refused {summary.get('planner_errors')} of the planner's commands as "
+            "illegal on the floor (the robot stayed where it was); the first of them:"
+        )
+        doc.table(
+            ["step", "robot", "what", "cells", "with robot"],
+            [[e["step"], e["robot"], e["what"], e["cells"], e.get("with", "")] for e in errors],
+        )
     steps = _read_steps(directory / "steps.csv")
     doc.heading("Time series")
     if steps:

@@ -23,6 +23,7 @@ import numpy as np
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
+from whsumo.plan.answers import check_entryway, check_plans
 from whsumo.plan.contract import Commands, Observation, StepStatus
 from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
 from whsumo.plan.entryways import EntrywayReservations
@@ -94,8 +95,13 @@ class HierarchicalController(TaskLevelReadout):
         self.coordinator.prepare(step)
         closed = task_level.redundancy.closed_cells()
         self.entryways.release(self.fleet.pos)
-        self.entryways.grant(self.fleet, closed, self.coordinator.wanted_entryway)
-        plans = self.coordinator.plan(step, closed, observation.blocked_behind)
+        self.entryways.grant(self.fleet, closed, self._wanted_entryway)
+        plans = check_plans(
+            self.coordinator,
+            self.coordinator.plan(step, closed, observation.blocked_behind),
+            self.fleet.n,
+            self.floor.layout.n_cells,
+        )
         last_plan = self.fleet.last_plan
         for robot, path in plans.items():
             last_plan[robot] = path
@@ -110,6 +116,11 @@ class HierarchicalController(TaskLevelReadout):
         close = getattr(self.coordinator, "close", None)
         if close is not None:
             close()
+
+    def _wanted_entryway(self, robot: int, cell: int, sector: int) -> int | None:
+        """The coordinator's `wanted_entryway`, checked (None or an entryway cell)."""
+        entry = self.coordinator.wanted_entryway(robot, cell, sector)
+        return check_entryway(self.coordinator, entry, robot, self.floor.exit_of_entry)
 
     def _set_goal(self, robot: int, goal: int) -> None:
         self.fleet.goal[robot] = goal

@@ -18,6 +18,7 @@ from typing import Protocol
 import networkx as nx
 import numpy as np
 
+from whsumo.plan.answers import check_cost, check_route
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import edge_weights
@@ -195,11 +196,23 @@ class SectorRouting:
                 for p in floor.predecessors[target]
                 if floor.crossing[(p, target)][1] in reach_goal
             ]
-            route = self.router.route(sector, target, hops, entries)
+            route = check_route(
+                self.router,
+                self.router.route(sector, target, hops, entries),
+                sector,
+                target,
+                floor.neighbours,
+                hops,
+                entries,
+            )
         fleet.route[robot] = route
         fleet.route_cost[robot] = [
-            self.router.cost([a, b]) for a, b in zip(route, route[1:], strict=False)
+            self._cost([a, b]) for a, b in zip(route, route[1:], strict=False)
         ]
+
+    def _cost(self, path: list[int]) -> float:
+        """The router's cost of `path`, checked (a number)."""
+        return check_cost(self.router, self.router.cost(path), path)
 
     def unjam(self, t: int) -> None:
         """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
@@ -250,7 +263,7 @@ class SectorRouting:
                 fleet.route_cost[robot].pop(0)
                 if len(route) > 1:
                     planned = sum(fleet.route_cost[robot])
-                    if self.router.cost(route) > (1.0 + self.reroute_threshold) * planned:
+                    if self._cost(route) > (1.0 + self.reroute_threshold) * planned:
                         self.reroute(robot)
             else:
                 self.reroute(robot)

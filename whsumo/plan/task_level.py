@@ -23,6 +23,7 @@ from whsumo.config import Scenario
 from whsumo.layout import start_stations
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
+from whsumo.plan.answers import checked_allocations
 from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
@@ -121,13 +122,17 @@ class TaskLevel:
         """Give the tasks C3 allows to free robots, as the allocation policy decides."""
         fleet = self.fleet
         free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
-        for task, working, robot in self.allocator.allocate(
-            self.board.eligible(), free_at, self.floor
+        offered: dict[int, tuple[Task, int]] = {}
+
+        def offers():
+            for task, working in self.board.eligible():
+                offered[task.id] = (task, working)
+                yield task, working
+
+        answer = self.allocator.allocate(offers(), free_at, self.floor)
+        for task, working, robot in checked_allocations(
+            self.allocator, answer, offered, fleet.n, fleet.is_free
         ):
-            if not fleet.is_free(robot):
-                raise RuntimeError(
-                    f"the allocator gave task {task.id} to robot {robot}, which is not free"
-                )
             self.board.assign(task, working, robot, step)
             fleet.home[robot] = None  # leaves (or gives up) its robot station
             fleet.set_task(robot, task)

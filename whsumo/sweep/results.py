@@ -24,6 +24,7 @@ SAFETY_COLUMNS = (
     "emergency_brakes",
     "deadlocks",
     "conflicts",
+    "planner_errors",
     "safety_stops",
     "tasks_unfinished",
 )
@@ -91,6 +92,7 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> dic
         "tasks_published",
         "tasks_finished",
         "conflicts",
+        "planner_errors",
         "deadlocks",
         "safety_stops",
         "steps",

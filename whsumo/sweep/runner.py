@@ -52,7 +52,12 @@ class SweepOutcome:
             r
             for r in self.rows
             if r["outcome"] not in ("error", "interrupted", "pending")
-            and (r["outcome"] != "finished" or r["conflicts"] or r["deadlocks"])
+            and (
+                r["outcome"] != "finished"
+                or r["conflicts"]
+                or r.get("planner_errors")
+                or r["deadlocks"]
+            )
         ]
 
     @property

@@ -1,0 +1,110 @@
+"""The system's check of every commanded move against the floor: planner errors.
+
+A controller's plan is carried out only where it is legal on the floor. `MoveCheck` refuses,
+and counts as planner errors (`count`, the first `KEEP` described in `first`: step, robot,
+what, cells):
+
+- a plan that does not start at the robot's cell (`starts elsewhere`);
+- a move that is not an edge of the floor's move graph (`not an edge`), whether it is a
+  connected robot's next move, a cell of the movement authority SUMO is given, or the next
+  move of a robot that lost its link and follows the last plan it received;
+- two robots committed to one cell in the same step (`one cell`: the committed next cells of
+  the robots commanded this step, a robot that stays committed to its own cell), and two
+  robots committed to trade cells (`swap`).
+
+A refused robot does not make the illegal move: it stays where it is (a legal prefix of an
+authority is kept). These are apart from `safety_stops` (moves the robots' own collision
+avoidance held back, e.g. behind a delayed robot) and from the collision monitor: a planner
+error is the planner's fault, seen on its commands, never a fault of the world's making.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+
+import networkx as nx
+
+KEEP = 10  # planner errors described in the summary
+
+STARTS_ELSEWHERE = "starts elsewhere"
+NOT_AN_EDGE = "not an edge"
+ONE_CELL = "one cell"
+SWAP = "swap"
+
+
+class MoveCheck:
+    """Planner errors on one floor's move graph (see module doc)."""
+
+    def __init__(self, graph: nx.DiGraph) -> None:
+        self.has_edge = graph.has_edge
+        self.count = 0
+        self.first: list[dict] = []
+
+    def legal(self, here: int, there: int) -> bool:
+        """A robot may go from `here` to `there` in one step: it waits or follows an edge."""
+        return here == there or self.has_edge(here, there)
+
+    def record(
+        self, step: int, robot: int, what: str, cells: Sequence[int], other: int | None = None
+    ) -> None:
+        """Count one planner error (and describe it, if it is among the first `KEEP`): `cells`
+        are the robot's cell and the cell(s) it was sent to, `other` the robot it conflicts
+        with."""
+        self.count += 1
+        if len(self.first) < KEEP:
+            error = {"step": step, "robot": robot, "what": what, "cells": [int(c) for c in cells]}
+            if other is not None:
+                error["with"] = other
+            self.first.append(error)
+
+    def refuse_commands(
+        self, step: int, pos: Sequence[int], plans: Mapping[int, Sequence[int]]
+    ) -> set[int]:
+        """The commanded robots (`plans`: robot -> its plan, connected robots only) whose
+        command this step is illegal, each recorded: a plan that starts elsewhere, a first move
+        that is not an edge, two robots committed to one cell, a swap. Every robot committed to
+        a shared cell is refused except one that stays there; both robots of a swap are."""
+        refused: set[int] = set()
+        nxt: dict[int, int] = {}
+        for robot in sorted(plans):
+            plan = plans[robot]
+            here = pos[robot]
+            to = plan[1] if len(plan) > 1 else plan[0]
+            if plan[0] != here:
+                self.record(step, robot, STARTS_ELSEWHERE, [here, *plan[:2]])
+                refused.add(robot)
+            elif not self.legal(here, to):
+                self.record(step, robot, NOT_AN_EDGE, [here, to])
+                refused.add(robot)
+            else:
+                nxt[robot] = to
+        into: dict[int, list[int]] = defaultdict(list)
+        for robot, cell in nxt.items():
+            into[cell].append(robot)
+        for cell, robots in into.items():
+            if len(robots) < 2:
+                continue
+            for robot in robots:
+                if pos[robot] != cell:
+                    other = min(r for r in robots if r != robot)
+                    self.record(step, robot, ONE_CELL, [pos[robot], cell], other)
+                    refused.add(robot)
+        at = {pos[robot]: robot for robot in nxt}
+        for robot, cell in nxt.items():
+            other = at.get(cell)
+            if other is not None and other != robot and nxt.get(other) == pos[robot]:
+                self.record(step, robot, SWAP, [pos[robot], cell], other)
+                refused.add(robot)
+        return refused
+
+    def legal_prefix(self, step: int, robot: int, start: int, cells: list[int]) -> list[int]:
+        """`cells` (where `robot` at `start` is to drive, in order) up to the first move that is
+        not an edge; a cut is recorded."""
+        here = start
+        for i, cell in enumerate(cells):
+            if not self.legal(here, cell):
+                self.record(step, robot, NOT_AN_EDGE, [here, cell])
+                return cells[:i]
+            here = cell
+        return cells
