@@ -423,7 +423,7 @@ def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
 def test_onboard_stops_are_not_unsafe_and_the_readme_says_so():
     scenario = parse_scenario({**_tiny_dict(), "uncertainty": {"level": 3}})
     summary = run(scenario, engine="discrete").summary
-    assert summary["safety_stops"] > 0 and summary["conflicts"] == 0
+    assert summary["safety_stops"] > 0 and summary["planner_errors"] == 0
     assert summary["ok"] and summary["outcome"] == "finished"
     readme = (ROOT / "README.md").read_text()
     assert "onboard stops" in readme and "not collisions" in readme

@@ -46,8 +46,9 @@ def compare(
 
 
 def lines(compared: dict[str, dict[str, dict]]) -> list[str]:
-    """One line per engine and allocator: outcome, tasks, makespan, waiting time, conflicts."""
-    keys = ("outcome", "tasks_finished", "makespan", "ave_task_waiting_time", "conflicts")
+    """One line per engine and allocator: outcome, tasks, makespan, waiting time, planner
+    errors (commands the world refused as illegal on the floor)."""
+    keys = ("outcome", "tasks_finished", "makespan", "ave_task_waiting_time", "planner_errors")
     return [
         f"{engine:9} {name:8} " + "  ".join(f"{k} {summary[k]}" for k in keys)
         for engine, runs in compared.items()

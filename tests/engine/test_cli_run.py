@@ -21,7 +21,8 @@ def test_run_lab_writes_the_run_folder(tmp_path, capsys):
     out = tmp_path / "lab"
     assert main(["run", "lab", "--engine", "discrete", "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0
+    assert summary["tasks_finished"] == 12
+    assert summary["planner_errors"] == 0 and summary["safety_stops"] == 0  # level 0
     assert summary["config"]["name"] == "lab" and summary["seed"] == 1
     assert {"whsumo", "python", "eclipse-sumo"} <= set(summary["versions"])
     header = (out / "tasks.csv").read_text().splitlines()[0]
@@ -29,7 +30,7 @@ def test_run_lab_writes_the_run_folder(tmp_path, capsys):
     steps = (out / "steps.csv").read_text().splitlines()
     assert len(steps) == summary["steps"] + 1
     text = capsys.readouterr().out
-    assert "tasks finished     12 / 12" in text and "0 conflicts" in text
+    assert "tasks finished     12 / 12" in text and "0 planner errors" in text
 
 
 def test_options_override_the_scenario(tmp_path):

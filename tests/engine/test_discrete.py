@@ -30,7 +30,7 @@ def test_lab_finishes_all_twelve_tasks_safely():
     summary = result.summary
     assert summary["outcome"] == "finished"
     assert summary["tasks_finished"] == summary["tasks_published"] == 12
-    assert summary["conflicts"] == 0
+    assert summary["planner_errors"] == 0 and summary["safety_stops"] == 0  # level 0
     assert summary["deadlocks"] == 0
     # every task assigned exactly once, to one robot, after it was published
     assert all(row["robot"] != "" for row in result.tasks)
@@ -103,7 +103,7 @@ def test_disconnected_robot_moves_at_most_k_cells_then_resumes():
             assert sim.loop.step_index < 800
         assert 0 not in sim.controller.task_level.redundancy.closures
         assert sim.controller.tasks[0].finished is not None
-        assert sim.world.safety() == {"conflicts": 0}
+        assert sim.world.safety()["planner_errors"] == 0
 
 
 def _contended_entryway():
@@ -161,7 +161,7 @@ def test_entryway_is_held_by_one_robot_at_a_time_and_all_pass():
             arrived |= {r for r in range(3) if fleet.state[r] is RobotState.PICKING}
             if len(arrived) == 3:
                 break
-        assert sim.world.safety() == {"conflicts": 0}
+        assert sim.world.safety()["planner_errors"] == 0
     assert arrived == {0, 1, 2}
     grants = [h for i, h in enumerate(holders) if h is not None and (i == 0 or holders[i - 1] != h)]
     assert sorted(grants) == [0, 1, 2]  # each robot was granted the entryway exactly once
@@ -194,7 +194,9 @@ def test_random_small_warehouses_finish_every_task_without_conflict(
     scenario = scenario.with_overrides(tasks={"frequency": frequency})
     result = run(scenario, engine="discrete")
     summary = result.summary
-    assert summary["conflicts"] == 0
+    assert summary["planner_errors"] == 0
+    if level == 0:
+        assert summary["safety_stops"] == 0  # nothing delays a robot: a stop is a planner bug
     assert summary["deadlocks"] == 0
     assert summary["outcome"] == "finished"
     assert summary["tasks_finished"] == 15

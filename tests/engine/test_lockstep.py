@@ -2,13 +2,7 @@
 
 from __future__ import annotations
 
-import pytest
-from cosimhelp import scripted_faults
-
-from whsumo.config import load_scenario
-from whsumo.engine.lockstep import LockstepWorld, count_conflicts, resolve_moves
-from whsumo.layout import build_layout, start_stations
-from whsumo.plan.contract import Commands
+from whsumo.engine.lockstep import count_conflicts, resolve_moves
 
 
 def test_a_chain_follows_its_leader():
@@ -41,25 +35,3 @@ def test_count_conflicts_sees_vertex_and_swap():
     assert count_conflicts([0, 1], [1, 1]) == 1
     assert count_conflicts([0, 1], [1, 0]) == 1
     assert count_conflicts([0, 1, 2], [1, 2, 0]) == 0  # a rotation is no swap
-
-
-def _lab_world() -> tuple[LockstepWorld, list[int]]:
-    scenario = load_scenario("lab")
-    layout = build_layout(scenario)
-    cells = [s.cell for s in start_stations(layout, scenario)][: scenario.fleet.robots]
-    faults, _, _ = scripted_faults(len(cells))
-    return LockstepWorld(layout, cells, scenario.planner.k, faults), cells
-
-
-def test_a_plan_that_jumps_or_starts_elsewhere_is_a_controller_bug_not_a_move():
-    world, cells = _lab_world()
-    here = cells[0]
-    graph = world.layout.graph
-    step = next(iter(graph.successors(here)))
-    far = next(c for c in range(world.layout.n_cells) if c != here and not graph.has_edge(here, c))
-    for plan in ([here, far], [step, step]):
-        with pytest.raises(ValueError, match="robot 0"):
-            world.apply(Commands(plans={0: plan}))
-    assert world.pos == cells and world.steps_done == 0  # nothing moved
-    world.apply(Commands(plans={0: [here, step]}))
-    assert world.pos[0] == step

@@ -67,7 +67,7 @@ def test_import_writes_a_scenario_that_every_command_takes(tmp_path, capsys):
         == 0
     )
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["tasks_finished"] == 12 and summary["conflicts"] == 0
+    assert summary["tasks_finished"] == 12 and summary["planner_errors"] == 0
     assert main(["report", str(tmp_path / "run")]) == 0
     assert (tmp_path / "run" / "report.html").is_file()
 

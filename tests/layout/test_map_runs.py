@@ -41,7 +41,7 @@ def scenario_for(tmp_path: Path, name: str, small_grid=None):
 def assert_clean(summary: dict) -> None:
     assert summary["outcome"] == "finished", summary.get("deadlock_detail")
     assert summary["tasks_finished"] == summary["tasks_published"] == 10
-    assert summary["conflicts"] == 0 and summary["deadlocks"] == 0
+    assert summary["planner_errors"] == 0 and summary["deadlocks"] == 0
     for key in ("collisions", "teleports"):
         assert summary.get(key, 0) == 0, key
 

@@ -1,0 +1,216 @@
+"""Planner errors: every command and every offline move is checked against the floor, in both
+worlds. An illegal one is refused (the robot stays) and counted; legal plans are carried out
+as before, and the shipped planners make none."""
+
+from __future__ import annotations
+
+import networkx as nx
+import pytest
+from cosimhelp import scripted_faults
+
+import whsumo
+from whsumo.api import simulation
+from whsumo.config import load_scenario
+from whsumo.engine.lockstep import LockstepWorld
+from whsumo.engine.move_check import NOT_AN_EDGE, ONE_CELL, STARTS_ELSEWHERE, SWAP
+from whsumo.layout import build_layout
+from whsumo.plan.contract import Commands
+from whsumo.plan.policies import RollingCoordinator
+
+
+def _world(cells: list[int]):
+    """The lab floor's lock-step world with robots in `cells`, faults as scripted."""
+    scenario = load_scenario("lab")
+    layout = build_layout(scenario)
+    faults, links, delays = scripted_faults(len(cells))
+    return LockstepWorld(layout, cells, scenario.planner.k, faults), links, delays
+
+
+def _lab_graph() -> nx.DiGraph:
+    return build_layout(load_scenario("lab")).graph
+
+
+def test_a_plan_that_starts_elsewhere_or_jumps_is_refused_and_counted():
+    graph = _lab_graph()
+    here = next(c for c in sorted(graph) if graph.out_degree(c))
+    step = min(graph.successors(here))
+    far = next(c for c in sorted(graph) if c != here and not graph.has_edge(here, c))
+    world, _, _ = _world([here])
+    world.apply(Commands(plans={0: [step, step]}))
+    world.apply(Commands(plans={0: [here, far]}))
+    assert world.pos == [here] and world.steps_done == 2  # refused: it stayed
+    assert world.safety()["planner_errors"] == 2
+    assert [(e["step"], e["robot"], e["what"]) for e in world.planner_errors()] == [
+        (1, 0, STARTS_ELSEWHERE),
+        (2, 0, NOT_AN_EDGE),
+    ]
+    assert world.planner_errors()[1]["cells"] == [here, far]
+    world.apply(Commands(plans={0: [here, step]}))
+    assert world.pos == [step] and world.safety()["planner_errors"] == 2  # a legal one moves
+
+
+def test_two_robots_committed_to_one_cell_are_both_refused():
+    graph = _lab_graph()
+    cell = next(c for c in sorted(graph) if graph.in_degree(c) >= 2)
+    a, b = sorted(graph.predecessors(cell))[:2]
+    world, _, _ = _world([a, b])
+    world.apply(Commands(plans={0: [a, cell], 1: [b, cell]}))
+    assert world.pos == [a, b]
+    assert world.safety() == {"conflicts": 0, "planner_errors": 2}
+    assert [(e["robot"], e["what"], e["with"]) for e in world.planner_errors()] == [
+        (0, ONE_CELL, 1),
+        (1, ONE_CELL, 0),
+    ]
+
+
+def test_a_move_into_a_robot_committed_to_stay_is_refused_but_not_the_one_staying():
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if u != v)
+    world, _, _ = _world([a, b])
+    world.apply(Commands(plans={0: [a, b], 1: [b, b]}))
+    assert world.pos == [a, b]
+    assert [(e["robot"], e["what"]) for e in world.planner_errors()] == [(0, ONE_CELL)]
+
+
+def test_a_swap_is_refused_for_both_robots():
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if graph.has_edge(v, u))
+    world, _, _ = _world([a, b])
+    world.apply(Commands(plans={0: [a, b], 1: [b, a]}))
+    assert world.pos == [a, b]
+    assert [(e["robot"], e["what"]) for e in world.planner_errors()] == [(0, SWAP), (1, SWAP)]
+
+
+def test_a_delayed_leader_is_a_safety_stop_not_a_planner_error():
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if graph.out_degree(v))
+    c = next(c for c in sorted(graph.successors(b)) if c != a)
+    world, _, delays = _world([a, b])
+    delays.delays[1] = [1]
+    outcome = world.apply(Commands(plans={0: [a, b], 1: [b, c]}))  # a legal chain
+    assert world.pos == [a, b] and outcome.safety_stops == 1
+    assert world.safety()["planner_errors"] == 0
+
+
+def test_an_offline_robot_is_checked_too_its_last_plan_jumping_stops_it():
+    graph = _lab_graph()
+    here = next(c for c in sorted(graph) if graph.out_degree(c))
+    step = min(graph.successors(here))
+    far = next(c for c in sorted(graph) if c != step and not graph.has_edge(step, c))
+    world, links, _ = _world([here])
+    links.downs[2] = [0]
+    world.apply(Commands(plans={0: [here, step, far]}))  # its first move is legal
+    assert world.pos == [step] and world.safety()["planner_errors"] == 0
+    for _ in range(3):  # offline: it follows the rest of that plan, which jumps
+        world.apply(Commands())
+    assert world.pos == [step]
+    assert world.safety()["planner_errors"] == 1  # refused once: it follows that plan no more
+    assert world.planner_errors() == [
+        {"step": 2, "robot": 0, "what": NOT_AN_EDGE, "cells": [step, far]}
+    ]
+
+
+# -- a coordinator whose plans are valid for the first move and then jump -------------------
+
+
+class Jumping(RollingCoordinator):
+    """whsumo's rolling coordinator, whose plans jump after their first move to a cell that
+    is no neighbour of it."""
+
+    def __init__(self, graph: nx.DiGraph) -> None:
+        super().__init__(horizon=10, reanchor_plans=True)
+        self.graph = graph
+        self.cells = graph.number_of_nodes()
+
+    def plan(self, step, closed, blocked_behind):
+        plans = super().plan(step, closed, blocked_behind)
+        for robot, plan in plans.items():
+            if len(plan) > 2 and plan[2] != plan[1]:
+                far = next(
+                    (plan[1] + d) % self.cells
+                    for d in range(self.cells // 2, self.cells)
+                    if not self.graph.has_edge(plan[1], (plan[1] + d) % self.cells)
+                )
+                plans[robot] = [plan[0], plan[1], far]
+        return plans
+
+
+class CellLog:
+    """Every robot's cell before the first step and after every step."""
+
+    def __init__(self) -> None:
+        self.cells: list[list[int]] = []
+
+    def on_step(self, info) -> None:
+        if not self.cells:
+            self.cells.append(list(info.observation.cells))
+        self.cells.append(list(info.outcome.cells))
+
+
+def _jumping_run(engine: str, level: int):
+    lab = load_scenario("lab").with_overrides(uncertainty={"level": level}, sim={"max_steps": 300})
+    graph = build_layout(lab).graph
+    log = CellLog()
+    with simulation(lab, engine, coordinator=Jumping(graph), observers=(log,)) as sim:
+        sim.loop.run()
+        errors = sim.world.planner_errors()
+        count = sim.world.safety()["planner_errors"]
+    return graph, log.cells, count, errors
+
+
+def _moves(cells: list[list[int]]):
+    for before, after in zip(cells, cells[1:], strict=False):
+        for robot, (a, b) in enumerate(zip(before, after, strict=True)):
+            if a != b:
+                yield robot, a, b
+
+
+def test_a_jumping_coordinator_in_the_lockstep_world_never_jumps_a_robot():
+    graph, cells, count, errors = _jumping_run("discrete", level=3)
+    assert count > 0 and errors and {e["what"] for e in errors} == {NOT_AN_EDGE}
+    assert len(cells) > 50
+    moves = list(_moves(cells))
+    assert moves and all(graph.has_edge(a, b) for _, a, b in moves)
+
+
+@pytest.mark.sumo
+def test_a_jumping_coordinator_in_sumo_never_drives_a_robot_through_a_non_edge():
+    graph, cells, count, errors = _jumping_run("sumo", level=0)
+    assert count > 0 and {e["what"] for e in errors} == {NOT_AN_EDGE}
+    assert all(not graph.has_edge(*e["cells"]) for e in errors)
+    moves = list(_moves(cells))
+    # A SUMO robot may cover a little more than a cell in a step, never a jump.
+    assert moves and all(nx.shortest_path_length(graph, a, b) <= 2 for _, a, b in moves)
+
+
+# -- the shipped planners make no planner errors ---------------------------------------------
+
+
+@pytest.mark.parametrize("rolling", [True, False])
+def test_shipped_planners_at_level_0_make_no_planner_errors_and_no_safety_stops(rolling):
+    lab = load_scenario("lab").with_overrides(planner={"rolling": rolling})
+    summary = whsumo.run(lab, engine="discrete").summary
+    assert summary["outcome"] == "finished"
+    assert summary["planner_errors"] == 0 and summary["planner_error_detail"] == []
+    assert summary["safety_stops"] == 0  # nothing delays a robot: every stop is a planner bug
+
+
+@pytest.mark.parametrize("rolling", [True, False])
+@pytest.mark.parametrize("level", [1, 5])
+def test_shipped_planners_under_faults_make_no_planner_errors(rolling, level):
+    lab = load_scenario("lab").with_overrides(
+        planner={"rolling": rolling}, uncertainty={"level": level}, sim={"max_steps": 600}
+    )
+    summary = whsumo.run(lab, engine="discrete").summary
+    assert summary["steps"] > 100  # faults struck and were planned around
+    assert summary["planner_errors"] == 0
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("level", [0, 1, 5])
+def test_shipped_planner_in_sumo_makes_no_planner_errors(level):
+    lab = load_scenario("lab").with_overrides(uncertainty={"level": level})
+    summary = whsumo.run(lab, engine="sumo").summary
+    assert summary["outcome"] == "finished" and summary["collisions"] == 0
+    assert summary["planner_errors"] == 0
+    assert summary["safety_stops"] is None  # SUMO's car-following does not count its stops
