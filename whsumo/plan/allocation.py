@@ -73,7 +73,10 @@ class Allocator(Protocol):
     `free_at`, the free robots (idle or returning, connected) by the cell they are in (cell ->
     robot; the allocator may change this dict, it is its own copy), and the floor
     (`FloorIndex`: moves, stations, sectors). It yields (task, working station, robot) for every
-    task it gives to a robot, each robot at most once; tasks it does not yield wait.
+    task it gives to a robot, with the working station offered with the task, each task and
+    each robot at most once; tasks it does not yield wait. An answer that cannot be carried
+    out (not a free robot, a task not offered, ...) stops the run with a `PolicyError`
+    (`whsumo.plan.answers`).
     """
 
     def allocate(

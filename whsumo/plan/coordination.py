@@ -52,7 +52,11 @@ class Coordinator(Protocol):
     where `closed` are cells reserved for disconnected robots and `blocked_behind` robots that
     cannot move before the robot just ahead of them. The committed first moves must never put
     two robots in one cell or swap two. `goal_set(robot)` and `link_back(robot)` tell it a robot
-    got a new goal or its radio link back.
+    got a new goal or its radio link back. An answer of the wrong shape (not a dict of robot
+    ids to non-empty lists of cell ids, an entryway that is none) is a `PolicyError`; a plan the
+    floor does not allow (a move that is not an edge, a plan that starts elsewhere than the
+    robot, two robots committed to one cell, a swap) is refused by the world and counted as a
+    planner error.
     """
 
     def attach(self, parts: ControllerParts) -> None: ...

@@ -35,7 +35,8 @@ class Router(Protocol):
     cost of a sector path, to decide when a route has become too dear and is planned again).
     `route` must honour `first_hops` (the neighbours the robot can leave its sector towards)
     and `last_hops` (the sectors `target` may be entered from, where its station is reachable)
-    and raise ValueError when no path exists.
+    and raise ValueError when no path exists. A route that breaks these rules (or a cost that
+    is not a number) is a `PolicyError` (`whsumo.plan.answers`).
     """
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None: ...
