@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import reprlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from itertools import chain
 from numbers import Integral, Real
 
 from whsumo.errors import PolicyError
@@ -161,6 +162,8 @@ def check_plans(
     cell ids. Whether the plans are legal on the floor is the world's check."""
     if not isinstance(plans, Mapping):
         raise PolicyError(policy, "plan", shown(plans), "a dict robot -> planned cells")
+    if _plain_plans(plans, robots, cells):
+        return plans
     for robot, plan in plans.items():
         if not is_id(robot, robots):
             raise PolicyError(
@@ -174,7 +177,7 @@ def check_plans(
                 "a non-empty list of cells (plan[0] its cell)",
             )
         for cell in plan:
-            if (type(cell) is not int or not 0 <= cell < cells) and not is_id(cell, cells):
+            if not is_id(cell, cells):
                 raise PolicyError(
                     policy,
                     "plan",
@@ -182,6 +185,20 @@ def check_plans(
                     f"cell ids 0..{cells - 1}",
                 )
     return plans
+
+
+def _plain_plans(plans: Mapping, robots: int, cells: int) -> bool:
+    """The common answer, checked at C speed: lists of Python ints, robots and cells in range
+    (anything else is looked at plan by plan, cell by cell)."""
+    if not plans:
+        return True
+    if set(map(type, plans)) != {int} or min(plans) < 0 or max(plans) >= robots:
+        return False
+    values = plans.values()
+    if set(map(type, values)) != {list} or min(map(len, values)) == 0:
+        return False
+    every = list(chain.from_iterable(values))
+    return set(map(type, every)) == {int} and min(every) >= 0 and max(every) < cells
 
 
 def check_entryway(
