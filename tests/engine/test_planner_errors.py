@@ -183,6 +183,34 @@ def test_a_jumping_coordinator_in_sumo_never_drives_a_robot_through_a_non_edge()
     assert moves and all(nx.shortest_path_length(graph, a, b) <= 2 for _, a, b in moves)
 
 
+class RobotZeroElsewhere(RollingCoordinator):
+    """whsumo's rolling coordinator, whose every plan for robot 0 that moves it starts at the
+    cell it is to move to, not at the robot's cell."""
+
+    def __init__(self) -> None:
+        super().__init__(horizon=10, reanchor_plans=True)
+
+    def plan(self, step, closed, blocked_behind):
+        plans = super().plan(step, closed, blocked_behind)
+        plan = plans.get(0)
+        if plan is not None and len(plan) > 1 and plan[1] != plan[0]:
+            plans[0] = plan[1:]
+        return plans
+
+
+@pytest.mark.parametrize("engine", ["discrete", pytest.param("sumo", marks=pytest.mark.sumo)])
+def test_a_plan_that_starts_elsewhere_is_never_carried_out_in_either_world(engine):
+    lab = load_scenario("lab").with_overrides(sim={"max_steps": 60})
+    log = CellLog()
+    with simulation(lab, engine, coordinator=RobotZeroElsewhere(), observers=(log,)) as sim:
+        sim.loop.run()
+        count = sim.world.safety()["planner_errors"]
+        errors = sim.world.planner_errors()
+    assert count > 0 and {(e["robot"], e["what"]) for e in errors} == {(0, STARTS_ELSEWHERE)}
+    assert len(log.cells) > 50 and {cells[0] for cells in log.cells} == {log.cells[0][0]}
+    assert any(cells[1:] != log.cells[0][1:] for cells in log.cells)  # the others moved
+
+
 # -- the shipped planners make no planner errors ---------------------------------------------
 
 
