@@ -10,10 +10,12 @@ from cosimhelp import scripted_faults
 
 import whsumo
 from whsumo.api import simulation
+from whsumo.cli.run import print_summary
 from whsumo.config import load_scenario
 from whsumo.engine.lockstep import LockstepWorld
-from whsumo.engine.move_check import NOT_AN_EDGE, ONE_CELL, STARTS_ELSEWHERE, SWAP
+from whsumo.engine.move_check import KEEP, NOT_AN_EDGE, ONE_CELL, STARTS_ELSEWHERE, SWAP
 from whsumo.layout import build_layout
+from whsumo.metrics.report import write_report
 from whsumo.plan.contract import Commands
 from whsumo.plan.policies import RollingCoordinator
 
@@ -242,3 +244,22 @@ def test_shipped_planner_in_sumo_makes_no_planner_errors(level):
     assert summary["outcome"] == "finished" and summary["collisions"] == 0
     assert summary["planner_errors"] == 0
     assert summary["safety_stops"] is None  # SUMO's car-following does not count its stops
+
+
+def test_planner_errors_make_a_run_unsafe_and_are_described_in_summary_and_report(tmp_path, capsys):
+    lab = load_scenario("lab").with_overrides(uncertainty={"level": 3}, sim={"max_steps": 200})
+    jumping = Jumping(build_layout(lab).graph)
+    summary = whsumo.run(lab, engine="discrete", coordinator=jumping, out_dir=tmp_path).summary
+    count, detail = summary["planner_errors"], summary["planner_error_detail"]
+    assert count > KEEP and len(detail) == KEEP  # counted in full, the first few described
+    assert summary["outcome"] in ("unsafe", "max_steps", "deadlock") and not summary["safe"]
+    assert set(detail[0]) == {"step", "robot", "what", "cells"}
+    print_summary(summary, None)
+    text = capsys.readouterr().out
+    assert f"{count} planner errors" in text
+    first = detail[0]
+    assert f"planner error at step {first['step']}: robot {first['robot']}, not an edge" in text
+    write_report(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert f"The world refused {count} of the planner's commands" in report
+    assert "planner errors (count)" in report
