@@ -42,6 +42,7 @@ def _run_to_end(sim, watch=None, limit=400):
             watch(sim)
     safety = sim.world.safety()
     assert (safety["collisions"], safety["teleports"], safety["emergency_brakes"]) == (0, 0, 0)
+    assert safety["planner_errors"] == 0, sim.world.planner_errors()
 
 
 def test_one_robot_does_one_task_end_to_end(tmp_path):
@@ -262,6 +263,7 @@ def test_random_small_warehouses_finish_in_sumo_without_collisions(
     assert summary["outcome"] == "finished" and summary["tasks_finished"] == 15
     assert (summary["collisions"], summary["teleports"], summary["deadlocks"]) == (0, 0, 0)
     assert summary["emergency_brakes"] == 0
+    assert summary["planner_errors"] == 0, summary["planner_error_detail"]
 
 
 def test_discrete_baselines_run_in_sumo_too(tmp_path):
@@ -270,6 +272,7 @@ def test_discrete_baselines_run_in_sumo_too(tmp_path):
         summary = run(lab.with_overrides(planner=planner), engine="sumo").summary
         assert summary["outcome"] == "finished" and summary["tasks_finished"] == 12, planner
         assert (summary["collisions"], summary["teleports"]) == (0, 0)
+        assert summary["planner_errors"] == 0, planner
 
 
 def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
