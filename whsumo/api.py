@@ -85,8 +85,9 @@ __all__ = [
     "simulation",
 ]
 
-UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts or emergency braking
-UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes")
+UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts, emergency braking
+# or planner errors (commands the world refused as illegal on the floor)
+UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes", "planner_errors")
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
 RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"
@@ -320,6 +321,7 @@ def _run_in(
         "ok": outcome == FINISHED,
         **({"stall_reason": _stall_reason(scenario)} if outcome == STALL else {}),
         **safety,
+        "planner_error_detail": world.planner_errors(),
         "deadlocks": len(brain.deadlocked),
         "deadlocked_robots": brain.deadlocked[:50],
         "deadlock_detail": deadlock_detail,
@@ -556,7 +558,7 @@ def _replay_inputs(
         _check_picture_target(Path(snapshot))
     if gui:
         require_display()
-    expected = _replay_check(check, summary.get("robots"))
+    expected = _replay_check(check, summary.robots)
     steps = expected["steps"]
     if from_step is not None and not 0 <= from_step < max(steps, 1):
         raise InputError("--from", "", f"must be a step of the run, 0 to {steps - 1}")

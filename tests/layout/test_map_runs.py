@@ -42,7 +42,7 @@ def scenario_for(tmp_path: Path, name: str, small_grid=None):
 def assert_clean(summary: Summary) -> None:
     assert summary.outcome == "finished", summary.deadlock_detail
     assert summary.tasks_finished == summary.tasks_published == 10
-    assert summary.conflicts == 0 and summary.deadlocks == 0
+    assert summary.planner_errors == 0 and summary.deadlocks == 0
     assert summary.collisions in (0, None) and summary.teleports in (0, None)
 
 

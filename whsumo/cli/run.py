@@ -221,6 +221,7 @@ def headline(summary: Summary) -> str:
             (None if summary.collisions is not None else summary.conflicts, "conflicts"),
             (summary.teleports, "teleports"),
             (summary.emergency_brakes, "emergency brakes"),
+            (summary.planner_errors, "planner errors"),
         )
         if value
     ]
@@ -261,7 +262,8 @@ def print_summary(summary: Summary, out: Path | None) -> None:
         f"  controller time    {_ms(s.ave_cal_time)} ms/step mean, "
         f"{_ms(s.p95_cal_time)} ms p95 (after {s.warmup_steps} warm-up steps: "
         f"{_ms(s.warmup_cal_time)} ms/step)",
-        f"  safety             {s.conflicts} conflicts, {s.deadlocks} deadlocked robots"
+        f"  safety             {s.conflicts} conflicts, {s.planner_errors} planner errors, "
+        f"{s.deadlocks} deadlocked robots"
         + (
             ""
             if s.safety_stops is None
@@ -273,6 +275,12 @@ def print_summary(summary: Summary, out: Path | None) -> None:
         lines.append(
             f"  in SUMO            {s.collisions} collisions, {s.teleports} teleports, "
             f"{s.emergency_brakes} emergency brakes"
+        )
+    for e in s.planner_error_detail[:5]:
+        other = f" (with robot {e['with']})" if "with" in e else ""
+        lines.append(
+            f"    planner error at step {e['step']}: robot {e['robot']}, {e['what']}{other}, "
+            f"cells {e['cells']}"
         )
     if s.deadlocks:
         lines.append(f"  deadlocked robots: {s.deadlocked_robots}")

@@ -215,6 +215,7 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
     for row in outcome.unsafe:
         print(
             f"  UNSAFE {labels[row.key]}: {row.outcome}, {row.conflicts} conflicts, "
+            f"{row.planner_errors or 0} planner errors, "
             f"{row.deadlocks} deadlocks, {row.tasks_unfinished} tasks unfinished",
             file=sys.stderr,
         )

@@ -489,6 +489,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
                 _na(r.emergency_brakes),
                 _na(r.deadlocks),
                 _na(r.conflicts),
+                _na(r.planner_errors),
                 _na(r.tasks_unfinished),
                 r.error or "",
             ]
@@ -502,6 +503,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
             "emergency brakes (count)",
             "deadlocks (robots)",
             "conflicts (count)",
+            "planner errors (count)",
             "tasks unfinished (tasks)",
             "error",
         ],
@@ -556,6 +558,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
             "emergency brakes (count)",
             "deadlocks (robots)",
             "conflicts (count)",
+            "planner errors (count)",
             "onboard safety stops (count)",
             "tasks unfinished (tasks)",
         ],
@@ -566,11 +569,22 @@ def _run_report(doc: _Doc, directory: Path) -> str:
                 _na(summary.emergency_brakes),
                 summary.deadlocks,
                 summary.conflicts,
+                _na(summary.planner_errors),
                 _na(summary.safety_stops),
                 summary.tasks_unfinished,
             ]
         ],
     )
+    errors = summary.planner_error_detail
+    if errors:
+        doc.para(
+            f"The world refused {summary.planner_errors} of the planner's commands as "
+            "illegal on the floor (the robot stayed where it was); the first of them:"
+        )
+        doc.table(
+            ["step", "robot", "what", "cells", "with robot"],
+            [[e["step"], e["robot"], e["what"], e["cells"], e.get("with", "")] for e in errors],
+        )
     steps = _read_steps(directory / "steps.csv")
     doc.heading("Time series")
     if steps:

@@ -87,6 +87,8 @@ class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
     ok: bool
     stall_reason: str | None = None
     conflicts: int
+    planner_errors: int  # commands the world refused as illegal on the floor
+    planner_error_detail: list[dict[str, Any]] = msgspec.field(default_factory=list)  # first 10
     collisions: int | None = None  # SUMO's counts; a discrete run has none
     teleports: int | None = None
     emergency_brakes: int | None = None
@@ -150,6 +152,7 @@ class ResultRow(msgspec.Struct, kw_only=True):
     emergency_brakes: int | None = None
     deadlocks: int | None = None
     conflicts: int | None = None
+    planner_errors: int | None = None
     safety_stops: int | None = None
     tasks_unfinished: int | None = None
     steps: int | None = None
@@ -167,6 +170,7 @@ SAFETY_COLUMNS = (
     "emergency_brakes",
     "deadlocks",
     "conflicts",
+    "planner_errors",
     "safety_stops",
     "tasks_unfinished",
 )

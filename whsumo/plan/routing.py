@@ -18,6 +18,7 @@ from typing import Protocol
 import networkx as nx
 import numpy as np
 
+from whsumo.plan.answers import check_cost, check_route
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import edge_weights
@@ -34,7 +35,8 @@ class Router(Protocol):
     cost of a sector path, to decide when a route has become too dear and is planned again).
     `route` must honour `first_hops` (the neighbours the robot can leave its sector towards)
     and `last_hops` (the sectors `target` may be entered from, where its station is reachable)
-    and raise ValueError when no path exists.
+    and raise ValueError when no path exists. A route that breaks these rules (or a cost that
+    is not a number) is a `PolicyError` (`whsumo.plan.answers`).
     """
 
     def update(self, heat: np.ndarray, lost: np.ndarray) -> None: ...
@@ -196,11 +198,23 @@ class SectorRouting:
                 for p in floor.predecessors[target]
                 if floor.crossing[(p, target)][1] in reach_goal
             ]
-            route = self.router.route(sector, target, hops, entries)
+            route = check_route(
+                self.router,
+                self.router.route(sector, target, hops, entries),
+                sector,
+                target,
+                floor.neighbours,
+                hops,
+                entries,
+            )
         fleet.route[robot] = route
         fleet.route_cost[robot] = [
-            self.router.cost([a, b]) for a, b in zip(route, route[1:], strict=False)
+            self._cost([a, b]) for a, b in zip(route, route[1:], strict=False)
         ]
+
+    def _cost(self, path: list[int]) -> float:
+        """The router's cost of `path`, checked (a number)."""
+        return check_cost(self.router, self.router.cost(path), path)
 
     def unjam(self, t: int) -> None:
         """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
@@ -251,7 +265,7 @@ class SectorRouting:
                 fleet.route_cost[robot].pop(0)
                 if len(route) > 1:
                     planned = sum(fleet.route_cost[robot])
-                    if self.router.cost(route) > (1.0 + self.reroute_threshold) * planned:
+                    if self._cost(route) > (1.0 + self.reroute_threshold) * planned:
                         self.reroute(robot)
             else:
                 self.reroute(robot)

@@ -81,6 +81,7 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> Res
         emergency_brakes=s.emergency_brakes,
         deadlocks=s.deadlocks,
         conflicts=s.conflicts,
+        planner_errors=s.planner_errors,
         safety_stops=s.safety_stops,
         tasks_unfinished=s.tasks_unfinished,
         steps=s.steps,

@@ -52,7 +52,7 @@ class SweepOutcome:
             r
             for r in self.rows
             if r.outcome not in NOT_COMPLETE
-            and (r.outcome != "finished" or r.conflicts or r.deadlocks)
+            and (r.outcome != "finished" or r.conflicts or r.planner_errors or r.deadlocks)
         ]
 
     @property
