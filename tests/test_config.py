@@ -134,7 +134,7 @@ BAD_FILES = [
     ("negative-step", with_key("sim.control_step_s", -1.0), "sim.control_step_s", "> 0"),
     ("step-over-control", with_key("sim.step_length_s", 2.0), "sim.step_length_s", "<= 1.0"),
     ("level-range", with_key("uncertainty.level", 6), "uncertainty.level", "<= 5"),
-    ("fm-range", with_key("uncertainty.fm", 1.5), "uncertainty.fm", "[0, 1]"),
+    ("fm-range", with_key("uncertainty.fm", 1.5), "uncertainty.fm", ">= 0.0 and <= 1.0"),
     (
         "unknown-generator",
         with_key("layout.generator", "hex"),

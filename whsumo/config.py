@@ -1,10 +1,14 @@
 """Scenario files: TOML read with tomllib into frozen, validated dataclasses.
 
 A scenario names the floor (layout generator and its parameters), the fleet, the task stream, the
-planner's coefficients, the uncertainty level and the simulation timing. Every key has a named
-default here, in one place; unknown keys, wrong types and out-of-range values raise `InputError`
-naming the file, the dotted key and the reason. Loaded configs are never mutated: overrides (from
-the CLI or a sweep) build a new one with `with_overrides`.
+planner's coefficients, the uncertainty level and the simulation timing. Every key is declared
+once, here, as a field whose type carries its default, bounds, unit and meaning (`whsumo.knobs`);
+pydantic validates the dataclasses against those declarations, the rules between keys follow
+(`_cross_checked`), and the `whsumo run` flags, the JSON Schema, the docs' key table and the
+`whsumo import` template are generated from the same declarations. Unknown keys, wrong types and
+out-of-range values raise `InputError` naming the file, the dotted key and the reason. Loaded
+configs are never mutated: overrides (from the CLI or a sweep) build a new one with
+`with_overrides`.
 """
 
 from __future__ import annotations
@@ -16,14 +20,28 @@ import json
 import math
 import re
 import tomllib
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import (
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    Tag,
+    TypeAdapter,
+    ValidationError,
+)
+from pydantic.json_schema import SkipJsonSchema
 
 from whsumo.assets import asset_dir
 from whsumo.errors import InputError
+from whsumo.knobs import Knob, fail, input_error, knob, knobs
 
 # The paper's uncertainty levels (f_m, f_c). The paper prints level 2's f_m as 0.05, which breaks
 # its own sequence 0.01, ?, 0.02, 0.025, 0.03; we ship 0.015 (docs/design.md).
@@ -37,35 +55,125 @@ UNCERTAINTY_LEVELS: dict[int, tuple[float, float]] = {
 }
 
 STATION_KINDS = ("robot", "task", "working")
+# What a number may ask for: bounds that keep every run inside what a machine can build and run
+# (a 1e300 m cell or a billion robots is refused before any work starts).
 MAX_STEPS = 10_000_000  # control steps: ~116 days of 1 s steps, far inside SUMO's clock
+MAX_ROBOTS = 1_000_000
+MAX_TASKS = 10_000_000
+MAX_FLOOR_M = 10_000.0  # a side of a generated floor (10 km)
+MAX_FLOOR_CELLS = 10_000_000  # cells of a generated floor (60x the paper's floor at 10x)
+MAX_CELL_M = 100.0
+MAX_WEIGHT = 1_000_000.0
+MAX_BODY = 100.0  # metres, m/s, m/s^2 of a robot's body and drive
+MAX_SECONDS = 86_400.0
+
+# Every config table rejects unknown keys and non-finite numbers.
+_TABLE = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+def _as_floor(value: Any) -> tuple[float, float]:
+    """layout.floor_m: [width, height], both finite, > 0 and at most MAX_FLOOR_M."""
+    if not isinstance(value, list | tuple):
+        raise fail(f"must be a list, got {type(value).__name__}")
+    if len(value) != 2 or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in value
+    ):
+        raise fail("must be [width, height] in metres")
+    if not all(math.isfinite(v) and 0 < v <= MAX_FLOOR_M for v in value):
+        raise fail(f"width and height must be finite, > 0 and <= {MAX_FLOOR_M}, got {list(value)}")
+    return (float(value[0]), float(value[1]))
+
+
+def _as_start(value: Any) -> str | tuple[str, ...]:
+    """fleet.start: "spread", or distinct station names."""
+    if isinstance(value, list | tuple):
+        if not all(isinstance(s, str) for s in value) or len(set(value)) != len(value):
+            raise fail("must be distinct station names")
+        return tuple(value)
+    if value != "spread":
+        got = repr(value) if isinstance(value, str) else type(value).__name__
+        raise fail(f'must be "spread" or a list of robot station names, got {got}')
+    return value
 
 
 @dataclass(frozen=True)
 class BlockSpec:
     """Station blocks of one kind: how many blocks, stations per block, optional area names."""
 
-    blocks: int
-    block_size: int
-    areas: tuple[str, ...] = ()
+    __pydantic_config__ = _TABLE
+
+    blocks: Annotated[StrictInt, knob("blocks of this kind", "blocks", ge=1, le=100_000)]
+    block_size: Annotated[StrictInt, knob("stations per block", "stations", ge=1, le=1000)]
+    areas: Annotated[
+        tuple[str, ...],
+        knob("area names, one per block (tasks may name an area)"),
+    ] = ()
+
+
+# The paper's station blocks: each kind's defaults when its table gives only some keys.
+_ROBOT_BLOCKS = BlockSpec(84, 12)
+_TASK_BLOCKS = BlockSpec(294, 12)
+_WORKING_BLOCKS = BlockSpec(54, 8)
+
+
+def _filled_from(default: BlockSpec) -> BeforeValidator:
+    """A station-block table's missing keys taken from its kind's `default`."""
+
+    def fill(value: Any) -> Any:
+        if not isinstance(value, dict):
+            return value
+        return {"blocks": default.blocks, "block_size": default.block_size, **value}
+
+    return BeforeValidator(fill)
 
 
 @dataclass(frozen=True)
 class LayoutConfig:
     """Parameters of the grid floor generator (see whsumo.layout.grid)."""
 
-    floor_m: tuple[float, float] = (160.0, 100.0)
-    cell_m: float = 1.0
-    face_cells: int = 12
-    split_blocks: bool = False
-    robot: BlockSpec = BlockSpec(84, 12)
-    task: BlockSpec = BlockSpec(294, 12)
-    working: BlockSpec = BlockSpec(54, 8)
-    generator: str = "grid"
+    __pydantic_config__ = _TABLE
+
+    floor_m: Annotated[
+        tuple[float, float],
+        BeforeValidator(_as_floor),
+        knob("[width, height] of the floor", "m"),
+    ] = (160.0, 100.0)
+    cell_m: Annotated[
+        StrictFloat, knob("size of a floor cell (one station)", "m", gt=0.0, le=MAX_CELL_M)
+    ] = 1.0
+    face_cells: Annotated[
+        StrictInt,
+        knob("bays along a street face between two intersections", "cells", ge=2, le=1000),
+    ] = 12
+    split_blocks: Annotated[
+        StrictBool, knob("let a block continue on the next face (small floors)")
+    ] = False
+    robot: Annotated[
+        BlockSpec,
+        _filled_from(_ROBOT_BLOCKS),
+        knob("robot stations: where idle robots park"),
+    ] = _ROBOT_BLOCKS
+    task: Annotated[
+        BlockSpec,
+        _filled_from(_TASK_BLOCKS),
+        knob("task pickup stations (inventory pods)"),
+    ] = _TASK_BLOCKS
+    working: Annotated[
+        BlockSpec,
+        _filled_from(_WORKING_BLOCKS),
+        knob("working stations, where tasks end"),
+    ] = _WORKING_BLOCKS
+    generator: Annotated[
+        Literal["grid"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
+    ] = "grid"
 
 
 # What a map symbol can mean ([layout.symbols]): a station of a kind, travel (optionally with a
 # fixed lane direction), or blocked.
-SYMBOL_MEANINGS = ("travel", "blocked", *STATION_KINDS, "east", "west", "north", "south")
+SymbolMeaning = Literal[
+    "travel", "blocked", "robot", "task", "working", "east", "west", "north", "south"
+]
+SYMBOL_MEANINGS: tuple[str, ...] = typing.get_args(SymbolMeaning)
 
 # The conventions of the maps the field shares, plus whsumo's own (r/t/w, arrows); a scenario's
 # [layout.symbols] adds to or overrides these. MovingAI game maps use S for swamp (passable):
@@ -88,7 +196,8 @@ DEFAULT_SYMBOLS: dict[str, str] = {
     "^": "north",
     "v": "south",
 }
-ROBOT_STATION_SOURCES = ("symbols", "free")
+RobotStations = Literal["symbols", "free"]
+ROBOT_STATION_SOURCES: tuple[str, ...] = typing.get_args(RobotStations)
 
 
 @dataclass(frozen=True)
@@ -103,58 +212,177 @@ class MapLayoutConfig:
     lanes robot stations too; `symbols` is the full symbol table (defaults plus the scenario's).
     """
 
-    map: str = ""
-    cell_m: float = 1.0
-    lanes_per_cell: int = 1
-    open_pitch: int = 3
-    robot_stations: str = "symbols"
-    symbols: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_SYMBOLS))
-    generator: str = "map"
+    __pydantic_config__ = _TABLE
+
+    map: Annotated[str, knob("the grid map file, relative to the scenario file's folder")] = ""
+    cell_m: Annotated[StrictFloat, knob("size of a map cell", "m", gt=0.0, le=MAX_CELL_M)] = 1.0
+    lanes_per_cell: Annotated[
+        StrictInt,
+        knob("1: a one-way lane per map cell; 2: 2 x 2 cells, a lane each way", ge=1, le=2),
+    ] = 1
+    open_pitch: Annotated[
+        StrictInt,
+        knob("map cells between the lanes laid through open floor", "cells", ge=2, le=100),
+    ] = 3
+    robot_stations: Annotated[
+        RobotStations,
+        knob('"symbols": robot homes drawn on the map; "free": also the free cells by lanes'),
+    ] = "symbols"
+    symbols: Annotated[
+        dict[str, SymbolMeaning],
+        knob("what a map symbol means (adds to the defaults)"),
+    ] = field(default_factory=lambda: dict(DEFAULT_SYMBOLS))
+    generator: Annotated[
+        Literal["map"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
+    ] = "map"
+
+
+def _generator(raw: Any) -> str:
+    """The layout table's generator tag ("grid" when not given, or not a table)."""
+    if isinstance(raw, dict):
+        return raw.get("generator", "grid")
+    return getattr(raw, "generator", "grid")
+
+
+Layout = Annotated[
+    Annotated[LayoutConfig, Tag("grid")] | Annotated[MapLayoutConfig, Tag("map")],
+    Discriminator(_generator),
+]
 
 
 @dataclass(frozen=True)
 class FleetConfig:
     """How many robots, and where they start: "spread" over all robot stations or named ones."""
 
-    robots: int = 1008
-    start: tuple[str, ...] | str = "spread"
+    __pydantic_config__ = _TABLE
+
+    robots: Annotated[
+        StrictInt, knob("fleet size", "robots", ge=1, le=MAX_ROBOTS, option="robots")
+    ] = 1008
+    start: Annotated[
+        str | tuple[str, ...],
+        BeforeValidator(_as_start),
+        knob('"spread" over the robot stations, or one station name per robot'),
+    ] = "spread"
 
 
 @dataclass(frozen=True)
 class TaskSpec:
     """One fixed task: publish time in control steps, pickup station name, working station/area."""
 
-    publish: int
-    pickup: str
-    working: str
+    __pydantic_config__ = _TABLE
+
+    publish: Annotated[
+        StrictInt, knob("when the task is published", "steps", ge=0, le=MAX_STEPS)
+    ] = 0
+    pickup: Annotated[str, knob("pickup station (a name or row:col)", min_length=1)] = ""
+    working: Annotated[str, knob("working station or area", min_length=1)] = ""
 
 
 @dataclass(frozen=True)
 class TasksConfig:
     """The online task stream: `count` random tasks at `frequency` per step, or a fixed list."""
 
-    count: int = 3000
-    frequency: float = 5.0
-    fixed: tuple[TaskSpec, ...] = ()
+    __pydantic_config__ = _TABLE
+
+    count: Annotated[
+        StrictInt,
+        knob(
+            "online tasks (random pickup and working stations)",
+            "tasks",
+            ge=0,
+            le=MAX_TASKS,
+            option="tasks",
+        ),
+    ] = 3000
+    frequency: Annotated[
+        StrictFloat,
+        knob(
+            "tasks published per control step",
+            "tasks/step",
+            gt=0.0,
+            le=10_000.0,
+            option="frequency",
+        ),
+    ] = 5.0
+    fixed: Annotated[
+        tuple[TaskSpec, ...],
+        knob("a fixed task list instead of the online stream (publish, pickup, working)"),
+    ] = ()
+    # Read into `fixed` on load; not part of the scenario's identity (to_dict leaves it out).
+    file: Annotated[
+        str,
+        knob("a CSV task file (publish,pickup,working lines), relative to the scenario file"),
+    ] = field(default="", compare=False)
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
     """Coefficients of the method: K-step redundancy, heat and abnormality weights, horizon."""
 
-    k: int = 3
-    kh: float = 10.0
-    kl: float = 50.0
-    horizon: int = 16
-    rolling: bool = True
-    reroute_threshold: float = 0.25
-    deadlock_steps: int = 300
-    unjam_steps: int = 20
+    __pydantic_config__ = _TABLE
+
+    k: Annotated[
+        StrictInt,
+        knob("K-step redundancy for disconnected robots", "steps", ge=1, le=100, option="k"),
+    ] = 3
+    kh: Annotated[
+        StrictFloat,
+        knob(
+            "weight of sector heat in the sector-graph edge cost (0 with kl 0: shortest path)",
+            ge=0.0,
+            le=MAX_WEIGHT,
+            option="kh",
+        ),
+    ] = 10.0
+    kl: Annotated[
+        StrictFloat,
+        knob(
+            "weight of abnormal (delayed or disconnected) robots",
+            ge=0.0,
+            le=MAX_WEIGHT,
+            option="kl",
+        ),
+    ] = 50.0
+    horizon: Annotated[
+        StrictInt, knob("space-time planning window", "steps", ge=2, le=1000, option="horizon")
+    ] = 16
+    rolling: Annotated[
+        StrictBool,
+        knob(
+            "replan every robot every step (false: plan each leg once, wait on conflict)",
+            option="no-rolling",
+        ),
+    ] = True
+    reroute_threshold: Annotated[
+        StrictFloat,
+        knob(
+            "relative change of a sector-path cost that triggers rerouting", ge=0.0, le=MAX_WEIGHT
+        ),
+    ] = 0.25
+    deadlock_steps: Annotated[
+        StrictInt,
+        knob(
+            "a robot with a task that has not advanced this long is a deadlock",
+            "steps",
+            ge=10,
+            le=MAX_STEPS,
+        ),
+    ] = 300
+    unjam_steps: Annotated[
+        StrictInt,
+        knob(
+            "a robot stuck this long takes another exit of its sector", "steps", ge=1, le=MAX_STEPS
+        ),
+    ] = 20
 
 
-DELAY_MODELS = ("paper", "bernoulli", "poisson")
-DELAY_DURATIONS = ("uniform", "gaussian")
-LINK_MODELS = ("paper", "per_robot")
+DelayModel = Literal["paper", "bernoulli", "poisson"]
+DelayDuration = Literal["uniform", "gaussian"]
+LinkModel = Literal["paper", "per_robot"]
+DELAY_MODELS: tuple[str, ...] = typing.get_args(DelayModel)
+DELAY_DURATIONS: tuple[str, ...] = typing.get_args(DelayDuration)
+LINK_MODELS: tuple[str, ...] = typing.get_args(LinkModel)
 
 
 @dataclass(frozen=True)
@@ -162,18 +390,81 @@ class UncertaintyConfig:
     """Fault injection: a paper level (0 = none) or explicit f_m / f_c that override it; the
     delay and link-loss models (see whsumo.engine.faults) and their parameters."""
 
-    level: int = 1
-    fm: float | None = None
-    fc: float | None = None
-    model: str = "paper"
-    delay_p: float = 0.01
-    delay_duration: str = "uniform"
-    delay_min: int = 1
-    delay_max: int = 5
-    delay_mean: float = 3.0
-    delay_sd: float = 1.0
-    link_model: str = "paper"
-    link_p: float = 0.001
+    __pydantic_config__ = _TABLE
+
+    level: Annotated[
+        StrictInt,
+        knob(
+            "the paper's uncertainty level 1-5 (0 = no faults); sets f_m and f_c",
+            ge=0,
+            le=5,
+            option="level",
+        ),
+    ] = 1
+    fm: (
+        Annotated[
+            StrictFloat,
+            knob(
+                "f_m: fraction of robots delayed each step (unset: from the level)",
+                ge=0.0,
+                le=1.0,
+                option="fm",
+            ),
+        ]
+        | None
+    ) = None
+    fc: (
+        Annotated[
+            StrictFloat,
+            knob(
+                "f_c: probability a disconnected robot reconnects each step (unset: from the "
+                "level)",
+                gt=0.0,
+                le=1.0,
+                option="fc",
+            ),
+        ]
+        | None
+    ) = None
+    model: Annotated[
+        DelayModel,
+        knob(
+            'delays: "paper" (f_m of the robots each step), "bernoulli" or "poisson" '
+            "(per robot, lasting delay_duration)"
+        ),
+    ] = "paper"
+    delay_p: Annotated[
+        StrictFloat,
+        knob(
+            "per-robot delay probability (bernoulli, <= 1) or rate (poisson) per step",
+            ge=0.0,
+            le=50.0,
+        ),
+    ] = 0.01
+    delay_duration: Annotated[
+        DelayDuration,
+        knob('how long a delay lasts: "uniform" in delay_min..delay_max, or "gaussian"'),
+    ] = "uniform"
+    delay_min: Annotated[
+        StrictInt, knob("shortest delay (uniform)", "steps", ge=1, le=MAX_STEPS)
+    ] = 1
+    delay_max: Annotated[
+        StrictInt, knob("longest delay (uniform), >= delay_min", "steps", ge=1, le=MAX_STEPS)
+    ] = 5
+    delay_mean: Annotated[
+        StrictFloat, knob("mean delay (gaussian)", "steps", ge=0.0, le=float(MAX_STEPS))
+    ] = 3.0
+    delay_sd: Annotated[
+        StrictFloat,
+        knob("standard deviation of a delay (gaussian)", "steps", ge=0.0, le=float(MAX_STEPS)),
+    ] = 1.0
+    link_model: Annotated[
+        LinkModel,
+        knob('link loss: "paper" (one robot a step) or "per_robot" (each with link_p)'),
+    ] = "paper"
+    link_p: Annotated[
+        StrictFloat, knob("per-robot link-loss probability per step (per_robot)", ge=0.0, le=1.0)
+    ] = 0.001
 
     @property
     def rates(self) -> tuple[float, float]:
@@ -204,38 +495,69 @@ class UncertaintyConfig:
 class RobotConfig:
     """The robot's body and drive, used for the SUMO vType (sizes in metres, speeds in m/s)."""
 
-    length_m: float = 0.8
-    width_m: float = 0.6
-    max_speed: float = 1.0
-    accel: float = 1.0
-    decel: float = 1.5
+    __pydantic_config__ = _TABLE
+
+    length_m: Annotated[StrictFloat, knob("body length", "m", gt=0.0, le=MAX_BODY)] = 0.8
+    width_m: Annotated[StrictFloat, knob("body width", "m", gt=0.0, le=MAX_BODY)] = 0.6
+    max_speed: Annotated[StrictFloat, knob("nominal speed", "m/s", gt=0.0, le=MAX_BODY)] = 1.0
+    accel: Annotated[StrictFloat, knob("acceleration", "m/s^2", gt=0.0, le=MAX_BODY)] = 1.0
+    decel: Annotated[StrictFloat, knob("braking deceleration", "m/s^2", gt=0.0, le=MAX_BODY)] = 1.5
 
 
 @dataclass(frozen=True)
 class SimConfig:
     """Timing: control step (one cell at nominal speed), SUMO step length, station service time."""
 
-    control_step_s: float = 1.0
-    step_length_s: float = 0.25
-    service_s: float = 2.0
-    max_steps: int = 20000
+    __pydantic_config__ = _TABLE
+
+    control_step_s: Annotated[
+        StrictFloat, knob("control step: one cell at nominal speed", "s", gt=0.0, le=3600.0)
+    ] = 1.0
+    step_length_s: Annotated[
+        StrictFloat,
+        knob(
+            "SUMO step length; whole SUMO steps make one control step",
+            "s",
+            gt=0.0,
+            le=3600.0,
+            option="step-length",
+        ),
+    ] = 0.25
+    service_s: Annotated[
+        StrictFloat, knob("time parked at a station to pick or drop", "s", ge=0.0, le=MAX_SECONDS)
+    ] = 2.0
+    max_steps: Annotated[
+        StrictInt,
+        knob(
+            "stop a run that has not finished by then",
+            "steps",
+            ge=1,
+            le=MAX_STEPS,
+            option="max-steps",
+        ),
+    ] = 20000
 
 
 @dataclass(frozen=True)
 class Scenario:
     """A whole, validated scenario. `source` is the file it came from (for error messages)."""
 
-    name: str
-    seed: int = 1
-    description: str = ""
-    layout: LayoutConfig | MapLayoutConfig = LayoutConfig()
-    fleet: FleetConfig = FleetConfig()
-    tasks: TasksConfig = TasksConfig()
-    planner: PlannerConfig = PlannerConfig()
-    uncertainty: UncertaintyConfig = UncertaintyConfig()
-    robot: RobotConfig = RobotConfig()
-    sim: SimConfig = SimConfig()
-    source: str = field(default="<memory>", compare=False)
+    __pydantic_config__ = _TABLE
+
+    name: Annotated[str, knob("the scenario's name (default: the file's stem)")] = "scenario"
+    seed: Annotated[
+        StrictInt, knob("root seed of every random draw", ge=0, le=2**63 - 1, option="seed")
+    ] = 1
+    description: Annotated[str, knob("what the scenario is, in a line")] = ""
+    layout: Annotated[Layout, knob("the floor")] = LayoutConfig()
+    fleet: Annotated[FleetConfig, knob("the robots")] = FleetConfig()
+    tasks: Annotated[TasksConfig, knob("the task stream")] = TasksConfig()
+    planner: Annotated[PlannerConfig, knob("the method's coefficients")] = PlannerConfig()
+    uncertainty: Annotated[UncertaintyConfig, knob("fault injection")] = UncertaintyConfig()
+    robot: Annotated[RobotConfig, knob("the robot's body and drive")] = RobotConfig()
+    sim: Annotated[SimConfig, knob("timing")] = SimConfig()
+    # Where it came from: no key of the file (init=False keeps it out of validation and schema).
+    source: SkipJsonSchema[str] = field(default="<memory>", compare=False, init=False)
 
     def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
         """A new scenario with some keys replaced, e.g. `with_overrides(fleet={"robots": 250})`.
@@ -244,7 +566,13 @@ class Scenario:
         """
         raw = _merged(to_dict(self), sections)
         # The file was valid before, so a problem now is the override's; the result keeps the file.
-        return dataclasses.replace(parse_scenario(raw, source="--override"), source=self.source)
+        return _from(parse_scenario(raw, source="--override"), self.source)
+
+
+def _from(scenario: Scenario, source: str) -> Scenario:
+    """`scenario` marked as read from `source` (set once, right after validation)."""
+    object.__setattr__(scenario, "source", source)
+    return scenario
 
 
 @dataclass(frozen=True)
@@ -263,44 +591,43 @@ def random_streams(seed: int) -> RandomStreams:
     return RandomStreams(tasks=tasks, delays=delays, links=links)
 
 
-# Flat run options (what `whsumo run` and sweeps take) -> the scenario key each one replaces.
-RUN_OVERRIDES: dict[str, tuple[str, str]] = {
-    "robots": ("fleet", "robots"),
-    "tasks": ("tasks", "count"),
-    "frequency": ("tasks", "frequency"),
-    "level": ("uncertainty", "level"),
-    "fm": ("uncertainty", "fm"),
-    "fc": ("uncertainty", "fc"),
-    "k": ("planner", "k"),
-    "kh": ("planner", "kh"),
-    "kl": ("planner", "kl"),
-    "horizon": ("planner", "horizon"),
-    "max_steps": ("sim", "max_steps"),
-    "step_length": ("sim", "step_length_s"),
-}
-RUN_OPTION_NAMES = (*RUN_OVERRIDES, "no_rolling", "seed")
+# The knobs `whsumo run` and sweeps take as flags (declared with `option=`), in declaration order.
+RUN_KNOBS: tuple[Knob, ...] = tuple(k for k in knobs(Scenario) if k.option)
+
+
+def option_dest(knob: Knob) -> str:
+    """The run option's name (argparse dest) of a knob: "--max-steps" -> "max_steps"."""
+    return knob.option.removeprefix("--").replace("-", "_")
+
+
+# Flat run options -> the scenario key each one replaces (a boolean's flag sets the opposite of
+# its default: --no-rolling makes planner.rolling false).
+RUN_OVERRIDES: dict[str, tuple[str, ...]] = {option_dest(k): k.path for k in RUN_KNOBS}
+RUN_OPTION_NAMES = tuple(RUN_OVERRIDES)
 
 
 def override_sections(options: dict[str, Any]) -> dict[str, Any]:
     """The scenario sections a dict of flat run options replaces (None and False: unset).
 
-    `robots` also spreads the fleet over the robot stations; `no_rolling` turns rolling
-    planning off; `seed` replaces the root seed.
+    `robots` also spreads the fleet over the robot stations.
     """
     unknown = sorted(set(options) - set(RUN_OPTION_NAMES))
     if unknown:
         raise InputError("--override", unknown[0], "unknown run option")
     sections: dict[str, Any] = {}
-    for option, (section, key) in RUN_OVERRIDES.items():
-        value = options.get(option)
-        if value is not None:
-            sections.setdefault(section, {})[key] = value
+    for declared in RUN_KNOBS:
+        value = options.get(option_dest(declared))
+        if value is None or value is False:
+            continue
+        if declared.kind is bool:
+            value = not declared.default
+        *tables, key = declared.path
+        node = sections
+        for table in tables:
+            node = node.setdefault(table, {})
+        node[key] = value
     if options.get("robots") is not None:
         sections["fleet"]["start"] = "spread"
-    if options.get("no_rolling"):
-        sections.setdefault("planner", {})["rolling"] = False
-    if options.get("seed") is not None:
-        sections["seed"] = options["seed"]
     return sections
 
 
@@ -324,15 +651,11 @@ def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
     try:
         return scenario.with_overrides(**sections)
     except InputError as exc:  # name the option the user typed, not the override mechanism
-        raise InputError(_flag_of(exc.key), exc.key, exc.reason) from None
+        raise InputError(_FLAGS.get(exc.key, "--override"), exc.key, exc.reason) from None
 
 
-def _flag_of(key: str) -> str:
-    """The run option that sets the scenario `key` ("tasks.count" -> "--tasks")."""
-    for option, (section, name) in RUN_OVERRIDES.items():
-        if key == f"{section}.{name}":
-            return "--" + option.replace("_", "-")
-    return "--seed" if key == "seed" else "--override"
+# scenario key -> the run option that sets it ("tasks.count" -> "--tasks")
+_FLAGS = {k.key: k.option for k in RUN_KNOBS}
 
 
 def config_key(engine: str, config: dict[str, Any]) -> str:
@@ -357,10 +680,12 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
 
     def plain(value: Any) -> Any:
         if dataclasses.is_dataclass(value):
+            # compare=False fields (the source, the task file read into tasks.fixed) are not
+            # part of what the scenario is
             return {
                 f.name: plain(getattr(value, f.name))
                 for f in dataclasses.fields(value)
-                if f.name != "source"
+                if f.compare
             }
         if isinstance(value, tuple):
             return [plain(v) for v in value]
@@ -420,197 +745,142 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(raw, source=source)
 
 
-class _Table:
-    """Reads one TOML table, checking keys and types; `done()` rejects any key left unread."""
-
-    def __init__(self, raw: Any, source: str, prefix: str) -> None:
-        if not isinstance(raw, dict):
-            raise InputError(source, prefix, f"must be a table, got {type(raw).__name__}")
-        self.raw = raw
-        self.source = source
-        self.prefix = prefix
-        self.seen: set[str] = set()
-
-    def key(self, name: str) -> str:
-        return f"{self.prefix}.{name}" if self.prefix else name
-
-    def error(self, name: str, reason: str) -> InputError:
-        return InputError(self.source, self.key(name), reason)
-
-    def get(self, name: str, kind: type | tuple[type, ...], default: Any) -> Any:
-        self.seen.add(name)
-        if name not in self.raw:
-            return default
-        value = self.raw[name]
-        kinds = kind if isinstance(kind, tuple) else (kind,)
-        # bool is an int in Python; never accept it where a number is meant.
-        if isinstance(value, bool) and bool not in kinds:
-            raise self.error(name, f"must be {_kind_name(kinds)}, got a boolean")
-        if float in kinds and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, kinds):
-            raise self.error(name, f"must be {_kind_name(kinds)}, got {type(value).__name__}")
-        return value
-
-    def number(
-        self,
-        name: str,
-        default: float,
-        low: float,
-        high: float = float("inf"),
-        low_open: bool = False,
-    ) -> float:
-        value = self.get(name, float, default)
-        # TOML allows nan and inf; neither is a usable size, rate or weight.
-        if not math.isfinite(value) or (value <= low if low_open else value < low) or value > high:
-            bound = f"> {low}" if low_open else f">= {low}"
-            upper = "" if high == float("inf") else f" and <= {high}"
-            raise self.error(name, f"must be {bound}{upper}, got {value}")
-        return value
-
-    def integer(self, name: str, default: int, low: int, high: int | None = None) -> int:
-        value = self.get(name, int, default)
-        if value < low or (high is not None and value > high):
-            upper = "" if high is None else f" and <= {high}"
-            raise self.error(name, f"must be an integer >= {low}{upper}, got {value}")
-        return value
-
-    def table(self, name: str) -> _Table:
-        self.seen.add(name)
-        return _Table(self.raw.get(name, {}), self.source, self.key(name))
-
-    def done(self) -> None:
-        unknown = sorted(set(self.raw) - self.seen)
-        if unknown:
-            raise self.error(unknown[0], "unknown key")
-
-
-def _kind_name(kinds: tuple[type, ...]) -> str:
-    names = {
-        int: "an integer",
-        float: "a number",
-        str: "a string",
-        bool: "a boolean",
-        list: "a list",
-        dict: "a table",
-    }
-    return " or ".join(names.get(k, k.__name__) for k in kinds)
-
-
 def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
-    """Validate TOML-shaped data into a `Scenario` (the file loader and overrides both use this)."""
-    top = _Table(raw, source, "")
-    name = top.get("name", str, "scenario")
-    seed = top.integer("seed", 1, 0, 2**63 - 1)
-    description = top.get("description", str, "")
-    layout = _parse_layout(top.table("layout"))
-    fleet = _parse_fleet(top.table("fleet"))
-    tasks = _parse_tasks(top.table("tasks"))
-    planner = _parse_planner(top.table("planner"))
-    uncertainty = _parse_uncertainty(top.table("uncertainty"))
-    robot = _parse_robot(top.table("robot"))
-    sim = _parse_sim(top.table("sim"))
-    top.done()
-    return Scenario(
-        name=name,
-        seed=seed,
-        description=description,
-        layout=layout,
-        fleet=fleet,
-        tasks=tasks,
-        planner=planner,
-        uncertainty=uncertainty,
-        robot=robot,
-        sim=sim,
-        source=source,
-    )
+    """Validate TOML-shaped data into a `Scenario` (the file loader and overrides both use this):
+    first the declared types and bounds of every key, then the rules that tie keys together."""
+    if not isinstance(raw, dict):
+        raise InputError(source, "", f"must be a table, got {type(raw).__name__}")
+    try:
+        scenario = _SCENARIO.validate_python(raw)
+    except ValidationError as exc:
+        raise input_error(exc, source, Scenario) from None
+    return _from(_cross_checked(scenario, source), source)
 
 
-def _parse_layout(t: _Table) -> LayoutConfig | MapLayoutConfig:
-    d = LayoutConfig()
-    generator = t.get("generator", str, d.generator)
-    if generator == "map":
-        return _parse_map_layout(t)
-    if generator != "grid":
-        raise t.error("generator", f"unknown generator {generator!r} (known: grid, map)")
-    floor = t.get("floor_m", list, list(d.floor_m))
-    if len(floor) != 2 or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in floor
-    ):
-        raise t.error("floor_m", "must be [width, height] in metres")
-    if not all(v > 0 and math.isfinite(v) for v in floor):
-        raise t.error("floor_m", f"width and height must be finite and > 0, got {floor}")
-    cell = t.number("cell_m", d.cell_m, 0.0, low_open=True)
-    face = t.integer("face_cells", d.face_cells, 2, 1000)
-    split = t.get("split_blocks", bool, d.split_blocks)
-    specs = {}
-    for kind in STATION_KINDS:
-        sub = t.table(kind)
-        default = getattr(d, kind)
-        blocks = sub.integer("blocks", default.blocks, 1 if kind != "working" else 1)
-        size = sub.integer("block_size", default.block_size, 1)
-        areas = sub.get("areas", list, [])
-        if areas and (len(areas) != blocks or not all(isinstance(a, str) and a for a in areas)):
-            raise sub.error("areas", f"must list {blocks} non-empty names, one per block")
-        if len(set(areas)) != len(areas):
-            raise sub.error("areas", "names must be unique")
-        if size > face and not split:
-            raise sub.error(
-                "block_size",
-                f"{size} stations do not fit a street face of "
-                f"{face} cells (layout.face_cells); set layout.split_blocks = true",
-            )
-        sub.done()
-        specs[kind] = BlockSpec(blocks, size, tuple(areas))
-    all_areas = [a for s in specs.values() for a in s.areas]
-    if len(set(all_areas)) != len(all_areas):
-        raise t.error("areas", "area names must be unique across station kinds")
-    t.done()
-    return LayoutConfig(
-        floor_m=(float(floor[0]), float(floor[1])),
-        cell_m=cell,
-        face_cells=face,
-        split_blocks=split,
-        generator=generator,
-        **specs,
-    )
+_SCENARIO = TypeAdapter(Scenario)
 
 
-def _parse_map_layout(t: _Table) -> MapLayoutConfig:
-    d = MapLayoutConfig()
-    path = t.get("map", str, "")
-    if not path:
-        raise t.error("map", 'is required with generator = "map" (the grid map file)')
-    lanes = t.integer("lanes_per_cell", d.lanes_per_cell, 1, 2)
-    out = MapLayoutConfig(
-        map=_beside(t.source, path),
-        cell_m=t.number("cell_m", d.cell_m, 0.0, low_open=True),
-        lanes_per_cell=lanes,
-        open_pitch=t.integer("open_pitch", d.open_pitch, 2, 100),
-        robot_stations=t.get("robot_stations", str, d.robot_stations),
-        symbols=_parse_symbols(t.table("symbols")),
-    )
-    if out.robot_stations not in ROBOT_STATION_SOURCES:
-        raise t.error(
-            "robot_stations",
-            f'must be "symbols" (robot homes drawn on the map) or '
-            f'"free" (free cells beside lanes), got {out.robot_stations!r}',
+def _cross_checked(s: Scenario, source: str) -> Scenario:
+    """The rules between keys (each error names the key to change); resolves the map and task
+    file paths against the scenario file and completes the symbol table."""
+    if isinstance(s.layout, MapLayoutConfig):
+        layout: LayoutConfig | MapLayoutConfig = _checked_map_layout(s.layout, source)
+    else:
+        layout = _checked_grid_layout(s.layout, source)
+    _check_fleet(s.fleet, source)
+    tasks = _checked_tasks(s.tasks, source)
+    _check_uncertainty(s.uncertainty, source)
+    _check_sim(s.sim, source)
+    return dataclasses.replace(s, layout=layout, tasks=tasks)
+
+
+def _checked_grid_layout(layout: LayoutConfig, source: str) -> LayoutConfig:
+    cells = (layout.floor_m[0] / layout.cell_m) * (layout.floor_m[1] / layout.cell_m)
+    if cells > MAX_FLOOR_CELLS:
+        raise InputError(
+            source,
+            "layout.cell_m",
+            f"a {layout.floor_m[0]:g} m x {layout.floor_m[1]:g} m floor of {layout.cell_m:g} m "
+            f"cells has {cells:.3g} cells, more than {MAX_FLOOR_CELLS}",
         )
-    t.done()
-    return out
+    for kind in STATION_KINDS:
+        spec: BlockSpec = getattr(layout, kind)
+        key = f"layout.{kind}"
+        if spec.areas and (len(spec.areas) != spec.blocks or not all(spec.areas)):
+            raise InputError(
+                source, f"{key}.areas", f"must list {spec.blocks} non-empty names, one per block"
+            )
+        if len(set(spec.areas)) != len(spec.areas):
+            raise InputError(source, f"{key}.areas", "names must be unique")
+        if spec.block_size > layout.face_cells and not layout.split_blocks:
+            raise InputError(
+                source,
+                f"{key}.block_size",
+                f"{spec.block_size} stations do not fit a street face of "
+                f"{layout.face_cells} cells (layout.face_cells); set layout.split_blocks = true",
+            )
+    all_areas = [a for kind in STATION_KINDS for a in getattr(layout, kind).areas]
+    if len(set(all_areas)) != len(all_areas):
+        raise InputError(source, "layout.areas", "area names must be unique across station kinds")
+    return layout
 
 
-def _parse_symbols(t: _Table) -> dict[str, str]:
-    symbols = dict(DEFAULT_SYMBOLS)
-    for symbol in t.raw:
-        meaning = t.get(symbol, str, "")
+def _checked_map_layout(layout: MapLayoutConfig, source: str) -> MapLayoutConfig:
+    if not layout.map:
+        raise InputError(
+            source, "layout.map", 'is required with generator = "map" (the grid map file)'
+        )
+    for symbol in layout.symbols:
         if len(symbol) != 1 or symbol.isspace() or not symbol.isprintable():
-            raise t.error(symbol, "a map symbol is one printable, non-blank character")
-        if meaning not in SYMBOL_MEANINGS:
-            raise t.error(symbol, f"must be one of {', '.join(SYMBOL_MEANINGS)}, got {meaning!r}")
-        symbols[symbol] = meaning
-    t.done()
-    return symbols
+            raise InputError(
+                source,
+                f"layout.symbols.{symbol}",
+                "a map symbol is one printable, non-blank character",
+            )
+    return dataclasses.replace(
+        layout, map=_beside(source, layout.map), symbols={**DEFAULT_SYMBOLS, **layout.symbols}
+    )
+
+
+def _check_fleet(fleet: FleetConfig, source: str) -> None:
+    if isinstance(fleet.start, tuple) and len(fleet.start) != fleet.robots:
+        raise InputError(
+            source, "fleet.start", f"lists {len(fleet.start)} stations for {fleet.robots} robots"
+        )
+
+
+def _checked_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
+    if tasks.file and tasks.fixed:
+        raise InputError(
+            source, "tasks.file", "give the tasks either in a file or as a fixed list, not both"
+        )
+    for i, task in enumerate(tasks.fixed):
+        for name in ("pickup", "working"):
+            if not getattr(task, name):
+                raise InputError(source, f"tasks.fixed[{i}].{name}", "is required")
+    fixed = tasks.fixed
+    path = _beside(source, tasks.file) if tasks.file else ""
+    if path:
+        fixed = read_task_file(path)
+    if fixed:
+        return TasksConfig(count=len(fixed), frequency=tasks.frequency, fixed=fixed, file=path)
+    if tasks.count < 1:
+        raise InputError(
+            source, "tasks.count", "must be at least 1: a run without tasks has nothing to do"
+        )
+    return tasks
+
+
+def _check_uncertainty(u: UncertaintyConfig, source: str) -> None:
+    if u.delay_max < u.delay_min:
+        raise InputError(
+            source,
+            "uncertainty.delay_max",
+            f"must be >= delay_min ({u.delay_min}), got {u.delay_max}",
+        )
+    if u.model == "bernoulli" and u.delay_p > 1.0:
+        raise InputError(
+            source,
+            "uncertainty.delay_p",
+            f'is a probability with model = "bernoulli": must be <= 1.0, got {u.delay_p}',
+        )
+
+
+def _check_sim(sim: SimConfig, source: str) -> None:
+    control, step = sim.control_step_s, sim.step_length_s
+    if step > control:
+        raise InputError(
+            source,
+            "sim.step_length_s",
+            f"must be <= {control} (sim.control_step_s), got {step}",
+        )
+    substeps = control / step
+    if abs(substeps - round(substeps)) > 1e-6:
+        raise InputError(
+            source,
+            "sim.step_length_s",
+            f"must divide control_step_s ({control:g} s) into whole SUMO steps, got {step:g} s",
+        )
 
 
 def _beside(source: str, path: str) -> str:
@@ -668,138 +938,3 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
 def _station_ref(text: str) -> str:
     match = _ROW_COL.match(text)
     return f"{int(match.group(1))}:{int(match.group(2))}" if match else text
-
-
-def _parse_fleet(t: _Table) -> FleetConfig:
-    d = FleetConfig()
-    robots = t.integer("robots", d.robots, 1)
-    start = t.get("start", (str, list), d.start)
-    if isinstance(start, str):
-        if start != "spread":
-            raise t.error(
-                "start", f'must be "spread" or a list of robot station names, got {start!r}'
-            )
-    else:
-        if len(start) != robots:
-            raise t.error("start", f"lists {len(start)} stations for {robots} robots")
-        if not all(isinstance(s, str) for s in start) or len(set(start)) != len(start):
-            raise t.error("start", "must be distinct station names")
-        start = tuple(start)
-    t.done()
-    return FleetConfig(robots=robots, start=start)
-
-
-def _parse_tasks(t: _Table) -> TasksConfig:
-    d = TasksConfig()
-    count = t.integer("count", d.count, 0)
-    frequency = t.number("frequency", d.frequency, 0.0, low_open=True)
-    fixed_raw = t.get("fixed", list, [])
-    task_file = t.get("file", str, "")
-    if task_file and fixed_raw:
-        raise t.error("file", "give the tasks either in a file or as a fixed list, not both")
-    fixed = list(read_task_file(_beside(t.source, task_file))) if task_file else []
-    for i, item in enumerate(fixed_raw):
-        sub = _Table(item, t.source, f"{t.key('fixed')}[{i}]")
-        publish = sub.integer("publish", 0, 0)
-        pickup = sub.get("pickup", str, "")
-        working = sub.get("working", str, "")
-        if not pickup or not working:
-            raise sub.error("pickup" if not pickup else "working", "is required")
-        sub.done()
-        fixed.append(TaskSpec(publish, pickup, working))
-    if fixed:
-        count = len(fixed)
-    elif count < 1:
-        raise t.error("count", "must be at least 1: a run without tasks has nothing to do")
-    t.done()
-    return TasksConfig(count=count, frequency=frequency, fixed=tuple(fixed))
-
-
-def _parse_planner(t: _Table) -> PlannerConfig:
-    d = PlannerConfig()
-    out = PlannerConfig(
-        k=t.integer("k", d.k, 1, 100),
-        kh=t.number("kh", d.kh, 0.0),
-        kl=t.number("kl", d.kl, 0.0),
-        horizon=t.integer("horizon", d.horizon, 2, 1000),
-        rolling=t.get("rolling", bool, d.rolling),
-        reroute_threshold=t.number("reroute_threshold", d.reroute_threshold, 0.0),
-        deadlock_steps=t.integer("deadlock_steps", d.deadlock_steps, 10),
-        unjam_steps=t.integer("unjam_steps", d.unjam_steps, 1),
-    )
-    t.done()
-    return out
-
-
-def _parse_uncertainty(t: _Table) -> UncertaintyConfig:
-    d = UncertaintyConfig()
-    level = t.integer("level", 1, 0, 5)
-    fm = t.get("fm", float, None)
-    fc = t.get("fc", float, None)
-    if fm is not None and not 0.0 <= fm <= 1.0:
-        raise t.error("fm", f"must be a fraction in [0, 1], got {fm}")
-    if fc is not None and not 0.0 < fc <= 1.0:
-        raise t.error("fc", f"must be a probability in (0, 1], got {fc}")
-    model = _choice(t, "model", DELAY_MODELS, d.model)
-    duration = _choice(t, "delay_duration", DELAY_DURATIONS, d.delay_duration)
-    link_model = _choice(t, "link_model", LINK_MODELS, d.link_model)
-    delay_min = t.integer("delay_min", d.delay_min, 1)
-    delay_max = t.integer("delay_max", d.delay_max, 1)
-    if delay_max < delay_min:
-        raise t.error("delay_max", f"must be >= delay_min ({delay_min}), got {delay_max}")
-    out = UncertaintyConfig(
-        level=level,
-        fm=fm,
-        fc=fc,
-        model=model,
-        delay_p=t.number("delay_p", d.delay_p, 0.0, high=1.0 if model == "bernoulli" else 50.0),
-        delay_duration=duration,
-        delay_min=delay_min,
-        delay_max=delay_max,
-        delay_mean=t.number("delay_mean", d.delay_mean, 0.0),
-        delay_sd=t.number("delay_sd", d.delay_sd, 0.0),
-        link_model=link_model,
-        link_p=t.number("link_p", d.link_p, 0.0, high=1.0),
-    )
-    t.done()
-    return out
-
-
-def _choice(t: _Table, name: str, choices: tuple[str, ...], default: str) -> str:
-    value = t.get(name, str, default)
-    if value not in choices:
-        raise t.error(name, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
-    return value
-
-
-def _parse_robot(t: _Table) -> RobotConfig:
-    d = RobotConfig()
-    out = RobotConfig(
-        length_m=t.number("length_m", d.length_m, 0.0, low_open=True),
-        width_m=t.number("width_m", d.width_m, 0.0, low_open=True),
-        max_speed=t.number("max_speed", d.max_speed, 0.0, low_open=True),
-        accel=t.number("accel", d.accel, 0.0, low_open=True),
-        decel=t.number("decel", d.decel, 0.0, low_open=True),
-    )
-    t.done()
-    return out
-
-
-def _parse_sim(t: _Table) -> SimConfig:
-    d = SimConfig()
-    control = t.number("control_step_s", d.control_step_s, 0.0, low_open=True)
-    step = t.number("step_length_s", d.step_length_s, 0.0, high=control, low_open=True)
-    substeps = control / step
-    if abs(substeps - round(substeps)) > 1e-6:
-        raise t.error(
-            "step_length_s",
-            f"must divide control_step_s ({control:g} s) into whole SUMO steps, got {step:g} s",
-        )
-    out = SimConfig(
-        control_step_s=control,
-        step_length_s=step,
-        service_s=t.number("service_s", d.service_s, 0.0),
-        max_steps=t.integer("max_steps", d.max_steps, 1, MAX_STEPS),
-    )
-    t.done()
-    return out
