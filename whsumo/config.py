@@ -604,6 +604,8 @@ def option_dest(knob: Knob) -> str:
 # its default: --no-rolling makes planner.rolling false).
 RUN_OVERRIDES: dict[str, tuple[str, ...]] = {option_dest(k): k.path for k in RUN_KNOBS}
 RUN_OPTION_NAMES = tuple(RUN_OVERRIDES)
+# What a run option does beyond replacing its key (said in its --help).
+OVERRIDE_NOTES = {"robots": "the fleet starts spread over the robot stations"}
 
 
 def override_sections(options: dict[str, Any]) -> dict[str, Any]:

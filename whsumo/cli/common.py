@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from whsumo.config import RUN_OPTION_NAMES
+from whsumo.config import OVERRIDE_NOTES, RUN_KNOBS, RUN_OPTION_NAMES, option_dest
+from whsumo.knobs import Knob
 
 DEFAULT_SCENARIO = "paper"
 
@@ -24,48 +25,32 @@ def add_scenario(parser: argparse.ArgumentParser, optional: bool = False) -> Non
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
-    """The scenario overrides every run accepts (also every run of a sweep)."""
+    """The scenario overrides every run accepts (also every run of a sweep): one flag per knob
+    declared with `option=` in whsumo.config, its help made from the declaration."""
     group = parser.add_argument_group("scenario overrides")
-    group.add_argument(
-        "--robots", type=int, help="fleet size (robots start spread over the robot stations)"
-    )
-    group.add_argument("--tasks", type=int, help="number of online tasks")
-    group.add_argument("--frequency", type=float, help="tasks published per control step")
-    group.add_argument(
-        "--level",
-        type=int,
-        choices=range(0, 6),
-        metavar="L",
-        help="uncertainty level 1-5 of the paper (0 = no faults)",
-    )
-    group.add_argument(
-        "--fm", type=float, help="fraction of robots delayed each step (overrides the level)"
-    )
-    group.add_argument(
-        "--fc",
-        type=float,
-        help="probability a disconnected robot reconnects each step (overrides the level)",
-    )
-    group.add_argument("--k", type=int, help="K-step redundancy")
-    group.add_argument(
-        "--kh", type=float, help="heat weight k_h (0 with --kl 0: shortest-path baseline)"
-    )
-    group.add_argument("--kl", type=float, help="abnormal-robot weight k_l")
-    group.add_argument("--horizon", type=int, help="space-time planning window (steps)")
-    group.add_argument(
-        "--no-rolling",
-        action="store_true",
-        help="baseline: plan each leg once and wait on conflict, no rolling replanning",
-    )
-    group.add_argument("--max-steps", type=int, help="stop a run that has not finished by then")
-    group.add_argument(
-        "--step-length",
-        type=float,
-        metavar="S",
-        help="SUMO step length in seconds (default: the scenario's sim."
-        "step_length_s); several SUMO steps make one control step",
-    )
-    group.add_argument("--seed", type=int, help="root seed of every random draw")
+    for knob in RUN_KNOBS:
+        dest = option_dest(knob)
+        if knob.kind is bool:
+            group.add_argument(knob.option, dest=dest, action="store_true", help=_help(knob))
+        else:
+            group.add_argument(
+                knob.option,
+                dest=dest,
+                type=int if knob.kind is int else float,
+                metavar="N" if knob.kind is int else "X",
+                help=_help(knob),
+            )
+
+
+def _help(knob: Knob) -> str:
+    """A flag's help from its knob: meaning, unit and range, and the key it replaces."""
+    if knob.kind is bool:
+        text = f"set {knob.key} = {str(not knob.default).lower()} ({knob.key}: {knob.description})"
+    else:
+        limits = ", ".join(filter(None, (knob.unit, knob.range_text())))
+        text = f"{knob.description} ({limits}; replaces {knob.key})"
+    note = OVERRIDE_NOTES.get(option_dest(knob))
+    return (f"{text}; {note}" if note else text).replace("%", "%%")
 
 
 def run_options(args: argparse.Namespace) -> dict[str, Any]:

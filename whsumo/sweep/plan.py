@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 
 from whsumo.config import (
+    RUN_KNOBS,
     Scenario,
     apply_overrides,
     config_key,
     load_scenario,
+    option_dest,
     parse_scenario,
     resolve_scenario,
     to_dict,
@@ -43,22 +45,7 @@ PAPER_FREQUENCY = 5.0
 VARIANTS = ("heat", "shortest")
 
 # `whsumo run` options in the order the recorded command line lists them (argparse dest, flag).
-RUN_FLAGS = (
-    ("robots", "--robots"),
-    ("tasks", "--tasks"),
-    ("frequency", "--frequency"),
-    ("level", "--level"),
-    ("fm", "--fm"),
-    ("fc", "--fc"),
-    ("k", "--k"),
-    ("kh", "--kh"),
-    ("kl", "--kl"),
-    ("horizon", "--horizon"),
-    ("no_rolling", "--no-rolling"),
-    ("max_steps", "--max-steps"),
-    ("step_length", "--step-length"),
-    ("seed", "--seed"),
-)
+RUN_FLAGS = tuple((option_dest(k), k.option) for k in RUN_KNOBS)
 RUN_OPTIONS = tuple(dest for dest, _ in RUN_FLAGS)
 
 
