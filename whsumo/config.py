@@ -80,7 +80,9 @@ def _as_floor(value: Any) -> tuple[float, float]:
     ):
         raise fail("must be [width, height] in metres")
     if not all(math.isfinite(v) and 0 < v <= MAX_FLOOR_M for v in value):
-        raise fail(f"width and height must be finite, > 0 and <= {MAX_FLOOR_M}, got {list(value)}")
+        raise fail(
+            f"width and height must be finite, > 0 and <= {MAX_FLOOR_M:g}, got {list(value)}"
+        )
     return (float(value[0]), float(value[1]))
 
 
@@ -133,10 +135,13 @@ class LayoutConfig:
 
     __pydantic_config__ = _TABLE
 
+    generator: Annotated[
+        Literal["grid"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
+    ] = "grid"
     floor_m: Annotated[
         tuple[float, float],
         BeforeValidator(_as_floor),
-        knob("[width, height] of the floor", "m"),
+        knob("[width, height] of the floor, each > 0 and <= 10000", "m"),
     ] = (160.0, 100.0)
     cell_m: Annotated[
         StrictFloat, knob("size of a floor cell (one station)", "m", gt=0.0, le=MAX_CELL_M)
@@ -163,9 +168,6 @@ class LayoutConfig:
         _filled_from(_WORKING_BLOCKS),
         knob("working stations, where tasks end"),
     ] = _WORKING_BLOCKS
-    generator: Annotated[
-        Literal["grid"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
-    ] = "grid"
 
 
 # What a map symbol can mean ([layout.symbols]): a station of a kind, travel (optionally with a
@@ -214,6 +216,9 @@ class MapLayoutConfig:
 
     __pydantic_config__ = _TABLE
 
+    generator: Annotated[
+        Literal["map"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
+    ] = "map"
     map: Annotated[str, knob("the grid map file, relative to the scenario file's folder")] = ""
     cell_m: Annotated[StrictFloat, knob("size of a map cell", "m", gt=0.0, le=MAX_CELL_M)] = 1.0
     lanes_per_cell: Annotated[
@@ -232,9 +237,6 @@ class MapLayoutConfig:
         dict[str, SymbolMeaning],
         knob("what a map symbol means (adds to the defaults)"),
     ] = field(default_factory=lambda: dict(DEFAULT_SYMBOLS))
-    generator: Annotated[
-        Literal["map"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
-    ] = "map"
 
 
 def _generator(raw: Any) -> str:
@@ -753,13 +755,14 @@ def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
     if not isinstance(raw, dict):
         raise InputError(source, "", f"must be a table, got {type(raw).__name__}")
     try:
-        scenario = _SCENARIO.validate_python(raw)
+        scenario = SCENARIO_TYPE.validate_python(raw)
     except ValidationError as exc:
         raise input_error(exc, source, Scenario) from None
     return _from(_cross_checked(scenario, source), source)
 
 
-_SCENARIO = TypeAdapter(Scenario)
+# The validator of a whole scenario, built from the declarations (also its JSON Schema).
+SCENARIO_TYPE = TypeAdapter(Scenario)
 
 
 def _cross_checked(s: Scenario, source: str) -> Scenario:

@@ -120,6 +120,8 @@ class Knob:
 def type_text(kind: Any) -> str:
     """A type in a user's words (for the docs and error messages)."""
     origin = typing.get_origin(kind)
+    if origin is Literal and len(typing.get_args(kind)) == 1:
+        return f'"{typing.get_args(kind)[0]}"'
     if origin is Literal:
         return "one of " + ", ".join(f'"{v}"' for v in typing.get_args(kind))
     if origin in (typing.Union, types.UnionType):
@@ -178,6 +180,29 @@ def knobs(root: type, default: Any = None) -> list[Knob]:
     """Every declared key under the dataclass `root`, in declaration order; tables recurse
     (a table's keys take their defaults from the table's default, e.g. layout.robot.blocks)."""
     return list(_walk(root, root() if default is None else default, (), ""))
+
+
+def tables(root: type) -> dict[tuple[str, tuple[str, ...]], str]:
+    """{(variant, path): description} of every table under `root`, e.g. ("", ("layout", "robot")):
+    "robot stations: ..." (the layout's variants under ("grid", ("layout",)) and so on)."""
+    out: dict[tuple[str, tuple[str, ...]], str] = {}
+
+    def walk(cls: type, prefix: tuple[str, ...], variant: str) -> None:
+        for f in dataclasses.fields(cls):
+            hint, info, _ = _unwrap(_hints(cls)[f.name])
+            description = info.description if info and info.description else ""
+            tagged = variants(hint)
+            path = (*prefix, f.name)
+            if tagged is not None:
+                for tag, member in tagged.items():
+                    out[(tag, path)] = description
+                    walk(member, path, tag)
+            elif dataclasses.is_dataclass(hint):
+                out[(variant, path)] = description
+                walk(hint, path, variant)
+
+    walk(root, (), "")
+    return out
 
 
 def _walk(cls: type, default: Any, prefix: tuple[str, ...], variant: str) -> Iterator[Knob]:

@@ -3,6 +3,7 @@ counts what the floor holds, and bad maps or symbols are one-line errors."""
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -49,7 +50,7 @@ def test_import_with_symbols_and_two_lanes(tmp_path: Path) -> None:
         write_map(tmp_path, KIVA), symbols={"e": "working", "w": "task"}, lanes_per_cell=2, robots=4
     )
     assert report.stations["working"] == KIVA.count("e")
-    assert '"e" = "working"' in report.scenario_toml
+    assert tomllib.loads(report.scenario_toml)["layout"]["symbols"]["e"] == "working"
     assert report.scenario.layout.lanes_per_cell == 2
     assert report.scenario.robot.length_m == pytest.approx(0.4)
 

@@ -1,10 +1,10 @@
 """Layer 7, the command line: `whsumo validate | export | import | run | sweep | report | view |
-replay`, a thin shell over the Python API.
+replay | schema`, a thin shell over the Python API.
 
 Every subcommand returns an exit code: 0 on success, 2 for bad input (one line on stderr naming
 file, key and reason, never a traceback), 1 when a run ends without finishing its tasks, 130 on
 Ctrl-C. CLI code lives only in this package: `floor` (validate, export, import), `run`,
-`sweep` (sweep, report), `watch` (view, replay); `common` holds what they share.
+`sweep` (sweep, report), `watch` (view, replay), `schema`; `common` holds what they share.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import argparse
 import os
 import sys
 
-from whsumo.cli import floor, run, sweep, watch
+from whsumo.cli import floor, run, schema, sweep, watch
 from whsumo.errors import InputError, SimError
 
 
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_parser(sub)
     sweep.add_parsers(sub)
     watch.add_parsers(sub)
+    schema.add_parser(sub)
     return parser
 
 

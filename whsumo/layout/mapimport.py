@@ -18,11 +18,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from whsumo.atomic import safe_name
-from whsumo.config import DEFAULT_SYMBOLS, PlannerConfig, Scenario, SimConfig, parse_scenario
+from whsumo.config import (
+    DEFAULT_SYMBOLS,
+    MAX_STEPS,
+    MAX_TASKS,
+    Scenario,
+    SimConfig,
+    parse_scenario,
+    to_dict,
+)
 from whsumo.errors import InputError
 from whsumo.layout.criteria import Check, check_all
 from whsumo.layout.gridmap import read_map
 from whsumo.layout.mapfloor import MapLayout, build_map_layout
+from whsumo.schema import scenario_toml
 
 PAPER_RATE = 5.0 / 1008  # the paper's tasks per control step per robot
 LANE_CELLS_PER_ROBOT = 8  # default fleet on free parking: light traffic
@@ -95,12 +104,13 @@ class ImportReport:
         return "\n".join(lines)
 
 
-# layout keys -> the `whsumo import` option that sets them
+# scenario keys -> the `whsumo import` option that sets them
 IMPORT_FLAGS = {
-    "cell_m": "--cell-m",
-    "lanes_per_cell": "--lanes-per-cell",
-    "robot_stations": "--robot-stations",
-    "symbols": "--symbols",
+    "layout.cell_m": "--cell-m",
+    "layout.lanes_per_cell": "--lanes-per-cell",
+    "layout.robot_stations": "--robot-stations",
+    "layout.symbols": "--symbols",
+    "fleet.robots": "--robots",
 }
 
 
@@ -123,6 +133,8 @@ def import_map(
     """
     started = time.perf_counter()
     map_path = Path(map_path)
+    options = {"cell_m": cell_m, "lanes_per_cell": lanes_per_cell, "symbols": symbols or {}}
+    _draft({"layout": {"generator": "map", "map": str(map_path), **options}}, robots)
     grid = read_map(map_path)
     table = dict(DEFAULT_SYMBOLS)
     table.update(symbols or {})
@@ -144,11 +156,8 @@ def import_map(
         "robot_stations": robot_stations,
         "symbols": dict(symbols or {}),
     }
-    try:
-        draft = parse_scenario({"name": name, "layout": layout_raw}, source="whsumo import")
-    except InputError as exc:  # name the option that set the key
-        flag = IMPORT_FLAGS.get(exc.key.split(".")[1] if "." in exc.key else "", "--symbols")
-        raise InputError(flag, exc.key, exc.reason) from None
+    # Every option is checked against its declaration before the floor is built.
+    draft = _draft({"name": name, "layout": layout_raw}, robots)
     layout = build_map_layout(draft.layout, source=str(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:
@@ -158,25 +167,24 @@ def import_map(
                 f"the map header asks for {grid.header['agents']} agents, the floor "
                 f"has {homes} robot stations: fleet.robots = {robots}"
             )
-    if robots < 1:
-        raise InputError("--robots", "robots", f"must be at least 1, got {robots}")
     scenario_dir = Path(scenario_path).resolve().parent if scenario_path else None
     written_map = (
         os.path.relpath(map_path.resolve(), scenario_dir) if scenario_dir else str(map_path)
     )
     used = {ch: table[ch] for ch in sorted(grid.symbols()) if ch in table}
+    counts = {k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")}
+    data = _scenario_data(name, layout_raw, robots, cell_m / lanes_per_cell, map_path.name)
+    data["layout"].update(map=written_map, symbols=used)
     text = scenario_toml(
-        name,
-        map_text=written_map,
-        grid_format=grid.format,
-        size=(grid.height, grid.width),
-        cell_m=cell_m,
-        lanes_per_cell=lanes_per_cell,
-        robot_stations=robot_stations,
-        symbols=used,
-        overrides=dict(symbols or {}),
-        robots=robots,
-        counts={k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")},
+        data,
+        header=[
+            f"whsumo scenario for a {grid.format} map of {grid.height} x {grid.width} cells, "
+            "written by `whsumo import`.",
+            "Every key below is a knob; removing one gives its default (docs/scenario-keys.md).",
+            f"Found: {counts['robot']} robot, {counts['task']} task, {counts['working']} "
+            "working stations.",
+        ],
+        notes=_notes(used, overrides=dict(symbols or {})),
     )
     scenario = _parse_text(text, scenario_path, map_path)
     checks = tuple(check_all(layout, robots))
@@ -227,105 +235,50 @@ def _parse_text(text: str, scenario_path, map_path: Path) -> Scenario:
     return parse_scenario(raw, source=str(scenario_path) if scenario_path else "<import>")
 
 
-def scenario_toml(
-    name: str,
-    *,
-    map_text: str,
-    grid_format: str,
-    size: tuple[int, int],
-    cell_m: float,
-    lanes_per_cell: int,
-    robot_stations: str,
-    symbols: dict[str, str],
-    overrides: dict[str, str],
-    robots: int,
-    counts: dict[str, int],
-) -> str:
-    """The commented scenario file for a map (every knob written out)."""
-    cell = cell_m / lanes_per_cell
-    planner, sim = PlannerConfig(), SimConfig()
-    frequency = round(max(0.05, robots * PAPER_RATE), 2)
-    tasks = max(100, 3 * robots)
-    lines = [
-        f"# whsumo scenario for the {grid_format} map {map_text} ({size[0]} x {size[1]} cells),",
-        "# written by `whsumo import`. Every key below is a knob; removing one gives its default.",
-        f"# Found: {counts['robot']} robot, {counts['task']} task, {counts['working']} working "
-        "stations.",
-        f"name = {_q(name)}",
-        "seed = 1",
-        f"description = {_q(f'imported from {Path(map_text).name}')}",
-        "",
-        "[layout]",
-        _kv("generator", _q("map"), "a grid map file (MovingAI, Kiva-style or bare)"),
-        _kv("map", _q(map_text), "relative to this file's folder"),
-        _kv("cell_m", repr(float(cell_m)), "metres per map cell"),
-        _kv(
-            "lanes_per_cell",
-            str(lanes_per_cell),
-            "1: a one-way lane per map cell; 2: 2 x 2 cells, a lane each way",
-        ),
-        _kv("open_pitch", "3", "map cells between the lanes laid through open floor"),
-        _kv(
-            "robot_stations",
-            _q(robot_stations),
-            '"symbols": robot homes on the map; "free": free cells by lanes',
-        ),
-        "",
-        _kv("[layout.symbols]", None, "what a map symbol means: travel, blocked, robot, task,"),
-        _kv("", None, "working, or a lane direction east/west/north/south"),
-    ]
-    for ch, meaning in symbols.items():
+def _draft(raw: dict, robots: int | None) -> Scenario:
+    """The scenario the options ask for, before the floor is read: a bad option is named."""
+    if robots is not None:
+        raw = {**raw, "fleet": {"robots": robots}}
+    try:
+        return parse_scenario(raw, source="whsumo import")
+    except InputError as exc:  # name the option that set the key
+        raise InputError(IMPORT_FLAGS.get(exc.key, "--symbols"), exc.key, exc.reason) from None
+
+
+def _scenario_data(name: str, layout: dict, robots: int, cell: float, map_name: str) -> dict:
+    """The imported scenario as data: the map's own values, every other key its default."""
+    tasks = min(MAX_TASKS, max(100, 3 * robots))
+    raw = {
+        "name": name,
+        "description": f"imported from {map_name}",
+        "layout": layout,
+        "fleet": {"robots": robots},
+        "tasks": {"count": tasks, "frequency": round(max(0.05, robots * PAPER_RATE), 2)},
+        # sized to a floor cell: one cell per control step
+        "robot": {
+            "length_m": _num(0.8 * cell),
+            "width_m": _num(0.6 * cell),
+            "max_speed": _num(cell),
+            "accel": _num(cell),
+            "decel": _num(1.5 * cell),
+        },
+        "sim": {"max_steps": min(MAX_STEPS, max(SimConfig().max_steps, 20 * tasks))},
+    }
+    return to_dict(_draft(raw, robots))
+
+
+def _notes(used: dict[str, str], overrides: dict[str, str]) -> dict[str, str]:
+    """Comments of the written scenario beyond the knobs' own: what each map symbol is."""
+    notes = {
+        "layout.map": "the grid map file, relative to this file's folder",
+        "layout.symbols": "what a map symbol means: travel, blocked, robot, task, working, or "
+        "a lane direction east/west/north/south",
+        "robot": "the robot's body and drive, sized to a floor cell: one cell per control step",
+    }
+    for ch, meaning in used.items():
         note = _SYMBOL_NOTES.get((ch, meaning), "")
-        lines.append(
-            _kv(_q(ch), _q(meaning), note if ch in overrides else f"(default) {note}".strip())
-        )
-    lines += [
-        "",
-        "[fleet]",
-        f"robots = {robots}",
-        _kv(
-            "start", _q("spread"), '"spread" over the robot stations, or station names ("row:col")'
-        ),
-        "",
-        "[tasks]",
-        _kv("count", str(tasks), "online tasks: random task station -> random working station"),
-        _kv("frequency", repr(frequency), "tasks per control step (the paper's rate per robot)"),
-        _kv("# file", _q("orders.csv"), "or replay a task file: publish,pickup,working lines"),
-        _kv("", None, "(station names, areas or map positions row:col)"),
-        "",
-        "[planner]",
-        _kv("k", str(planner.k), "K-step redundancy for disconnected robots"),
-        _kv("kh", repr(planner.kh), "weight of sector heat in the sector-graph edge cost"),
-        _kv("kl", repr(planner.kl), "weight of abnormal (delayed/disconnected) robots"),
-        _kv("horizon", str(planner.horizon), "space-time planning window, control steps"),
-        _kv("rolling", "true", "replan every robot every step"),
-        _kv(
-            "reroute_threshold",
-            repr(planner.reroute_threshold),
-            "path-cost change that triggers rerouting",
-        ),
-        _kv("deadlock_steps", str(planner.deadlock_steps), "no progress this long: deadlock"),
-        _kv("unjam_steps", str(planner.unjam_steps), "stuck this long: take another exit"),
-        "",
-        "[uncertainty]",
-        _kv("level", "1", "paper levels 1-5, 0 = none"),
-        _kv("# fm", "0.01", "fraction of robots that ignore their command each step"),
-        _kv("# fc", "0.3", "probability a disconnected robot reconnects each step"),
-        "",
-        _kv("[robot]", None, "sized to a floor cell: one cell per control step"),
-        f"length_m = {_num(0.8 * cell)}",
-        f"width_m = {_num(0.6 * cell)}",
-        f"max_speed = {_num(cell)}",
-        f"accel = {_num(cell)}",
-        f"decel = {_num(1.5 * cell)}",
-        "",
-        "[sim]",
-        _kv("control_step_s", repr(sim.control_step_s), "one cell at nominal speed"),
-        _kv("step_length_s", repr(sim.step_length_s), "SUMO's step"),
-        _kv("service_s", repr(sim.service_s), "parked at a station to pick or drop"),
-        f"max_steps = {max(sim.max_steps, 20 * tasks)}",
-    ]
-    return "\n".join(lines) + "\n"
+        notes[f"layout.symbols.{ch}"] = note if ch in overrides else f"(default) {note}".strip()
+    return notes
 
 
 _SYMBOL_NOTES = {
@@ -348,22 +301,9 @@ _SYMBOL_NOTES = {
 }
 
 
-def _kv(key: str, value: str | None, comment: str) -> str:
-    """`key = value` (or a bare header) with its comment in column 27."""
-    head = key if value is None else f"{key} = {value}"
-    return f"{head:<25} # {comment}"
-
-
-def _q(text: str) -> str:
-    return f'"{_toml_escape(text)}"'
-
-
-def _toml_escape(text: str) -> str:
-    return text.replace("\\", "\\\\").replace('"', '\\"')
-
-
-def _num(value: float) -> str:
-    return f"{value:.6g}" if "." in f"{value:.6g}" else f"{value:.1f}"
+def _num(value: float) -> float:
+    """A robot dimension to 6 significant digits (0.8 * 0.3 is 0.24, not 0.24000000000000002)."""
+    return float(f"{value:.6g}")
 
 
 def _cells(cells, limit: int = 10) -> str:
