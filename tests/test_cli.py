@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from whsumo.cli import main
+from whsumo.config import RUN_KNOBS
 from whsumo.layout import CRITERIA
 
 REPO = Path(__file__).resolve().parents[1]
@@ -173,3 +174,21 @@ def test_console_script_has_no_traceback(tmp_path, content) -> None:
     )
     assert done.returncode == 2
     assert one_line(done.stderr).startswith(f"whsumo: error: {path}: ")
+
+
+def test_run_flags_are_the_declared_knobs_and_are_bounded(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help
+    for knob in RUN_KNOBS:
+        assert f"{knob.option} " in text
+        said = f"set {knob.key} = false" if knob.kind is bool else f"replaces {knob.key})"
+        assert said in text, knob.key
+    out = tmp_path / "run"
+    args = ["run", "lab", "--engine", "discrete", "--quiet", "--out", str(out), "--level", "9"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "whsumo: error: --level: uncertainty.level: must be an integer >= 0 and <= 5, got 9"
+    ]
+    assert not out.exists()

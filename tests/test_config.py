@@ -16,9 +16,12 @@ import pytest
 from tomlhelp import toml_text
 
 from whsumo.config import (
+    RUN_KNOBS,
     UNCERTAINTY_LEVELS,
     Scenario,
+    apply_overrides,
     load_scenario,
+    option_dest,
     parse_scenario,
     shipped_scenario,
     to_dict,
@@ -204,6 +207,25 @@ BAD_FILES = [
         "is required",
     ),
     ("more-robots-than-stations", with_key("fleet.robots", 9), "C1", "9 robots (fleet.robots)"),
+    # every number is bounded before any work starts
+    ("huge-cell", with_key("layout.cell_m", 1e300), "layout.cell_m", "<= 100.0, got 1e+300"),
+    ("huge-fleet", with_key("fleet.robots", 10**9), "fleet.robots", "<= 1000000"),
+    ("huge-floor", with_key("layout.floor_m", [1e9, 40.0]), "layout.floor_m", "<= 10000"),
+    (
+        "too-many-cells",
+        with_key("layout.cell_m", 0.001),
+        "layout.cell_m",
+        "has 1.6e+09 cells, more than 10000000",
+    ),
+    ("huge-weight", with_key("planner.kh", 1e30), "planner.kh", "<= 1000000.0"),
+    ("inf-speed", with_key("robot.max_speed", math.inf), "robot.max_speed", "a finite number"),
+    ("source-is-no-key", with_key("source", "elsewhere.toml"), "source", "unknown key"),
+    (
+        "bernoulli-rate",
+        with_key("uncertainty", {"model": "bernoulli", "delay_p": 2.0}),
+        "uncertainty.delay_p",
+        "<= 1.0",
+    ),
 ]
 
 
@@ -433,3 +455,37 @@ def test_lab_scenario_numbers() -> None:
         f"w{n}" for n in (4, 2, 3, 1, 1, 4, 4, 2, 1, 3, 2, 1)
     ]
     assert s.tasks.count == 12
+
+
+# --- the run options generated from the knobs ---------------------------------------------------
+
+
+@pytest.mark.parametrize("declared", RUN_KNOBS, ids=lambda k: k.option)
+def test_every_run_option_replaces_its_key(declared) -> None:
+    scenario = parse_scenario(SMALL, source="small.toml")
+    dest = option_dest(declared)
+    if declared.kind is bool:
+        value, expected = True, not declared.default
+    else:
+        low = declared.bounds.get("ge", declared.bounds.get("gt", 0))
+        expected = value = declared.kind(low + 1) if declared.kind is int else 0.5
+        if dest == "step_length":
+            expected = value = 0.5
+    changed = apply_overrides(scenario, {dest: value})
+    node: Any = changed
+    for part in declared.path:
+        node = getattr(node, part)
+    assert node == expected
+    assert to_dict(scenario) == to_dict(parse_scenario(SMALL, source="small.toml"))
+
+
+def test_a_bad_run_option_names_its_flag_and_key() -> None:
+    scenario = parse_scenario(SMALL, source="small.toml")
+    with pytest.raises(InputError) as info:
+        apply_overrides(scenario, {"max_steps": 10**12})
+    assert str(info.value) == (
+        "--max-steps: sim.max_steps: must be an integer >= 1 and <= 10000000, got 1000000000000"
+    )
+    with pytest.raises(InputError) as info:
+        apply_overrides(scenario, {"fc": math.inf})
+    assert str(info.value) == "--fc: uncertainty.fc: must be a finite number, got inf"

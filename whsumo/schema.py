@@ -25,6 +25,7 @@ def json_schema() -> dict[str, Any]:
     # A station-block table may give only some keys: the rest come from its kind's defaults (the
     # property's "default"), so neither key is required on its own.
     schema["$defs"]["BlockSpec"].pop("required", None)
+    _without_null(schema)
     return {
         "$schema": SCHEMA_DIALECT,
         "title": "whsumo scenario",
@@ -32,6 +33,25 @@ def json_schema() -> dict[str, Any]:
         "a default. Generated from whsumo's declarations by `whsumo schema`.",
         **{k: v for k, v in schema.items() if k not in ("title", "description")},
     }
+
+
+def _without_null(node: Any) -> None:
+    """TOML has no null: an optional key (`X | None`, unset when left out) is just an X."""
+    if isinstance(node, list):
+        for item in node:
+            _without_null(item)
+    if not isinstance(node, dict):
+        return
+    members = node.get("anyOf", [])
+    if {"type": "null"} in members and len(members) == 2:
+        del node["anyOf"]
+        node.update(next(m for m in members if m != {"type": "null"}))
+        if node.get("default", 0) is None:
+            del node["default"]
+    if isinstance(node.get("default"), dict):  # a table's default: its unset keys left out
+        node["default"] = {k: v for k, v in node["default"].items() if v is not None}
+    for value in node.values():
+        _without_null(value)
 
 
 def toml_value(value: Any) -> str:
@@ -51,7 +71,8 @@ def toml_key(key: str) -> str:
 
 
 def _comment(text: str) -> str:
-    return " ".join(text.split())  # one line, whatever the text held
+    """`text` fit for a TOML comment: one line, no control characters, whatever it held."""
+    return " ".join("".join(ch if ch.isprintable() else " " for ch in text).split())
 
 
 def _line(head: str, comment: str) -> str:

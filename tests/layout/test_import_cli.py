@@ -8,6 +8,7 @@ import json
 import struct
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,9 @@ from docshelp import console_block
 from maphelp import KIVA, SORTATION
 
 from whsumo.cli import main
+from whsumo.config import Scenario, load_scenario
+from whsumo.knobs import knobs
+from whsumo.layout.mapimport import import_map
 
 
 def png_size(path: Path) -> tuple[int, int]:
@@ -120,6 +124,17 @@ def test_a_broken_map_is_one_line_exit_2_and_nothing_written(tmp_path, case):
     "option, value, says",
     [
         ("--cell-m", "-1", "--cell-m: layout.cell_m: must be > 0.0"),
+        # bounded before any work starts: a 1e300 m cell would keep netconvert busy for ever
+        ("--cell-m", "1e300", "--cell-m: layout.cell_m: must be > 0.0 and <= 100.0, got 1e+300"),
+        ("--cell-m", "inf", "--cell-m: layout.cell_m: must be a finite number, got inf"),
+        ("--cell-m", "nan", "--cell-m: layout.cell_m: must be a finite number, got nan"),
+        # the key the user gave and why, not a key derived from it (sim.max_steps)
+        (
+            "--robots",
+            "1000000000",
+            "--robots: fleet.robots: must be an integer >= 1 and <= 1000000, got 1000000000",
+        ),
+        ("--robots", "0", "--robots: fleet.robots: must be an integer >= 1"),
         ("--symbols", "e=table", "--symbols"),
     ],
 )
@@ -198,3 +213,73 @@ def test_the_floor_rules_page_shows_what_import_prints_for_its_example(
     printed = [line for line in printed if not line.lstrip().startswith("scenario:")]
     strip_time = [line.split(", read in")[0] for line in shown]
     assert strip_time == [line.split(", read in")[0] for line in printed]
+
+
+# What `whsumo import` takes from the map and its options; every other key is written with its
+# default.
+FROM_THE_MAP = {
+    "name",
+    "description",
+    "layout.map",
+    "layout.robot_stations",
+    "layout.symbols",
+    "fleet.robots",
+    "tasks.count",
+    "tasks.frequency",
+    "robot.length_m",
+    "robot.width_m",
+    "robot.max_speed",
+    "robot.accel",
+    "robot.decel",
+    "sim.max_steps",
+}
+UNCERTAINTY_MODEL_KEYS = (
+    "model",
+    "delay_p",
+    "delay_duration",
+    "delay_min",
+    "delay_max",
+    "delay_mean",
+    "delay_sd",
+    "link_model",
+    "link_p",
+)
+
+
+def test_an_imported_scenario_holds_every_key_with_its_default(tmp_path):
+    (tmp_path / "kiva.map").write_text(KIVA)
+    out = tmp_path / "kiva.toml"
+    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(out), "--robots", "6"]) == 0
+    raw = tomllib.loads(out.read_text())
+    assert set(UNCERTAINTY_MODEL_KEYS) <= set(raw["uncertainty"])
+    for knob in knobs(Scenario):
+        if knob.variant == "grid" or knob.default is None or knob.key == "tasks.file":
+            continue  # another floor's keys; unset rates and the task file are comments
+        node = raw
+        for part in knob.path:
+            assert part in node, f"{knob.key} is not written"
+            node = node[part]
+        if knob.key not in FROM_THE_MAP:
+            expected = list(knob.default) if isinstance(knob.default, tuple) else knob.default
+            assert node == expected, knob.key
+    assert "# fm = " in out.read_text() and "# fc = " in out.read_text()
+    report = import_map(tmp_path / "kiva.map", robots=6, scenario_path=out)
+    assert load_scenario(out) == report.scenario
+    assert raw["fleet"]["robots"] == 6 and raw["layout"]["map"] == "kiva.map"
+
+
+@pytest.mark.parametrize("odd", ['say "hi"', "back\\slash", "new\nline", "tab\tend'"])
+def test_any_map_name_round_trips(tmp_path, odd):
+    folder = tmp_path / f"floors {odd}"
+    folder.mkdir()
+    map_file = folder / f"{odd}.map"
+    map_file.write_text(KIVA)
+    out = tmp_path / "odd.toml"
+    assert main(["import", str(map_file), "-o", str(out), "--robots", "6"]) == 0
+    scenario = load_scenario(out)
+    assert scenario.layout.map == str(map_file.resolve())
+    assert scenario.description == f"imported from {odd}.map"
+    report = import_map(map_file, robots=6, scenario_path=out, name=odd)
+    out.write_text(report.scenario_toml, encoding="utf-8")
+    assert load_scenario(out).name == odd
+    assert load_scenario(out) == report.scenario
