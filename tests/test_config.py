@@ -212,10 +212,10 @@ BAD_FILES = [
     ("huge-fleet", with_key("fleet.robots", 10**9), "fleet.robots", "<= 1000000"),
     ("huge-floor", with_key("layout.floor_m", [1e9, 40.0]), "layout.floor_m", "<= 10000"),
     (
-        "too-many-cells",
+        "too-many-cells",  # the floor's cells: refused by the layout's memory limit
         with_key("layout.cell_m", 0.001),
-        "layout.cell_m",
-        "has 1.6e+09 cells, more than 10000000",
+        "layout.floor_m",
+        "(1.6e+09 cells) is more than the limit",
     ),
     ("huge-weight", with_key("planner.kh", 1e30), "planner.kh", "<= 1000000.0"),
     ("inf-speed", with_key("robot.max_speed", math.inf), "robot.max_speed", "a finite number"),

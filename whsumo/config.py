@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -60,8 +61,7 @@ STATION_KINDS = ("robot", "task", "working")
 MAX_STEPS = 10_000_000  # control steps: ~116 days of 1 s steps, far inside SUMO's clock
 MAX_ROBOTS = 1_000_000
 MAX_TASKS = 10_000_000
-MAX_FLOOR_M = 10_000.0  # a side of a generated floor (10 km)
-MAX_FLOOR_CELLS = 10_000_000  # cells of a generated floor (60x the paper's floor at 10x)
+MAX_FLOOR_M = 10_000.0  # a side of a generated floor (10 km); its cells: whsumo.layout.limits
 MAX_CELL_M = 100.0
 MAX_WEIGHT = 1_000_000.0
 MAX_BODY = 100.0  # metres, m/s, m/s^2 of a robot's body and drive
@@ -755,14 +755,17 @@ def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
     if not isinstance(raw, dict):
         raise InputError(source, "", f"must be a table, got {type(raw).__name__}")
     try:
-        scenario = SCENARIO_TYPE.validate_python(raw)
+        scenario = scenario_type().validate_python(raw)
     except ValidationError as exc:
         raise input_error(exc, source, Scenario) from None
     return _from(_cross_checked(scenario, source), source)
 
 
-# The validator of a whole scenario, built from the declarations (also its JSON Schema).
-SCENARIO_TYPE = TypeAdapter(Scenario)
+@functools.cache
+def scenario_type() -> TypeAdapter:
+    """The validator of a whole scenario, built from the declarations on first use (a few
+    hundred ms: commands that read no scenario skip it); it also gives the JSON Schema."""
+    return TypeAdapter(Scenario)
 
 
 def _cross_checked(s: Scenario, source: str) -> Scenario:
@@ -780,14 +783,6 @@ def _cross_checked(s: Scenario, source: str) -> Scenario:
 
 
 def _checked_grid_layout(layout: LayoutConfig, source: str) -> LayoutConfig:
-    cells = (layout.floor_m[0] / layout.cell_m) * (layout.floor_m[1] / layout.cell_m)
-    if cells > MAX_FLOOR_CELLS:
-        raise InputError(
-            source,
-            "layout.cell_m",
-            f"a {layout.floor_m[0]:g} m x {layout.floor_m[1]:g} m floor of {layout.cell_m:g} m "
-            f"cells has {cells:.3g} cells, more than {MAX_FLOOR_CELLS}",
-        )
     for kind in STATION_KINDS:
         spec: BlockSpec = getattr(layout, kind)
         key = f"layout.{kind}"

@@ -12,7 +12,7 @@ from typing import Any
 
 import tomli_w
 
-from whsumo.config import SCENARIO_TYPE, Scenario
+from whsumo.config import Scenario, scenario_type
 from whsumo.knobs import Knob, knobs, tables
 
 SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
@@ -21,7 +21,7 @@ COMMENT_COLUMN = 25
 
 def json_schema() -> dict[str, Any]:
     """The JSON Schema of a scenario file (TOML read as JSON-shaped data)."""
-    schema = SCENARIO_TYPE.json_schema()
+    schema = scenario_type().json_schema()
     # A station-block table may give only some keys: the rest come from its kind's defaults (the
     # property's "default"), so neither key is required on its own.
     schema["$defs"]["BlockSpec"].pop("required", None)
