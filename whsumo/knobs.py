@@ -20,7 +20,6 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-import annotated_types
 from pydantic import Field, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
@@ -99,9 +98,9 @@ class Knob:
     def bounds(self) -> dict[str, Any]:
         """The declared bounds by name: ge, gt, le, lt."""
         out: dict[str, Any] = {}
-        for item in self.info.metadata:
+        for item in self.info.metadata:  # annotated_types' Ge(ge=1), Le(le=100), ...
             for name in ("ge", "gt", "le", "lt"):
-                if hasattr(item, name) and isinstance(item, annotated_types.BaseMetadata):
+                if getattr(item, name, None) is not None:
                     out[name] = getattr(item, name)
         return out
 
