@@ -558,8 +558,8 @@ class Scenario:
     uncertainty: Annotated[UncertaintyConfig, knob("fault injection")] = UncertaintyConfig()
     robot: Annotated[RobotConfig, knob("the robot's body and drive")] = RobotConfig()
     sim: Annotated[SimConfig, knob("timing")] = SimConfig()
-    # Where it came from: no key of the file (init=False keeps it out of validation and schema).
-    source: SkipJsonSchema[str] = field(default="<memory>", compare=False, init=False)
+    # Where it came from: no key of a file (parse_scenario refuses it; no knob, not in the schema).
+    source: SkipJsonSchema[str] = field(default="<memory>", compare=False)
 
     def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
         """A new scenario with some keys replaced, e.g. `with_overrides(fleet={"robots": 250})`.
@@ -572,9 +572,8 @@ class Scenario:
 
 
 def _from(scenario: Scenario, source: str) -> Scenario:
-    """`scenario` marked as read from `source` (set once, right after validation)."""
-    object.__setattr__(scenario, "source", source)
-    return scenario
+    """`scenario` marked as read from `source`."""
+    return dataclasses.replace(scenario, source=source)
 
 
 @dataclass(frozen=True)
@@ -754,6 +753,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<memory>") -> Scenario:
     first the declared types and bounds of every key, then the rules that tie keys together."""
     if not isinstance(raw, dict):
         raise InputError(source, "", f"must be a table, got {type(raw).__name__}")
+    if "source" in raw:  # a field of Scenario, but where it was read from, not a key
+        raise InputError(source, "source", "unknown key")
     try:
         scenario = scenario_type().validate_python(raw)
     except ValidationError as exc:

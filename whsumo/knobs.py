@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 from pydantic.fields import FieldInfo
+from pydantic.json_schema import SkipJsonSchema
 from pydantic_core import PydanticCustomError
 
 from whsumo.errors import InputError
@@ -188,6 +189,8 @@ def tables(root: type) -> dict[tuple[str, tuple[str, ...]], str]:
 
     def walk(cls: type, prefix: tuple[str, ...], variant: str) -> None:
         for f in dataclasses.fields(cls):
+            if _skipped(_hints(cls)[f.name]):
+                continue
             hint, info, _ = _unwrap(_hints(cls)[f.name])
             description = info.description if info and info.description else ""
             tagged = variants(hint)
@@ -204,9 +207,15 @@ def tables(root: type) -> dict[tuple[str, tuple[str, ...]], str]:
     return out
 
 
+def _skipped(hint: Any) -> bool:
+    """A field that is no knob: kept out of the JSON Schema (Scenario.source)."""
+    metadata = typing.get_args(hint)[1:] if typing.get_origin(hint) is Annotated else ()
+    return any(isinstance(m, SkipJsonSchema) for m in metadata)
+
+
 def _walk(cls: type, default: Any, prefix: tuple[str, ...], variant: str) -> Iterator[Knob]:
     for f in dataclasses.fields(cls):
-        if not f.init:
+        if _skipped(_hints(cls)[f.name]):
             continue
         hint, info, optional = _unwrap(_hints(cls)[f.name])
         value = getattr(default, f.name)
