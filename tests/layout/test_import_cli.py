@@ -389,8 +389,10 @@ def test_an_imported_scenario_holds_every_key_with_its_default(tmp_path):
     raw = tomllib.loads(out.read_text())
     assert set(UNCERTAINTY_MODEL_KEYS) <= set(raw["uncertainty"])
     for knob in knobs(Scenario):
-        if knob.variant == "grid" or knob.default is None or knob.key == "tasks.file":
+        if knob.variant == "grid" or knob.default is None or knob.key.startswith("tasks.file"):
             continue  # another floor's keys; unset rates and the task file are comments
+        if knob.key == "tasks.sha256":
+            continue  # the task file's digest, a comment with it
         node = raw
         for part in knob.path:
             assert part in node, f"{knob.key} is not written"
