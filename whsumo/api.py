@@ -243,7 +243,9 @@ def _run_in(
     observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
-        observers.append(TrajectoryObserver(layout, scenario.fleet.robots, robot_m))
+        observers.append(
+            TrajectoryObserver(layout, scenario.fleet.robots, robot_m, scenario.sim.control_step_s)
+        )
     with simulation(
         scenario, observers=tuple(observers), layout=layout, out_dir=out_dir, **choices
     ) as sim:

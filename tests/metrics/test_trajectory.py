@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import math
 import re
+import tracemalloc
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from whsumo.config import load_scenario
+from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.layout.model import CellKind
 from whsumo.metrics.synthetic import synthetic_run
@@ -76,9 +79,11 @@ def test_plain_np_load_reads_every_key_without_pickle(saved, layout):
         "task_finished",
         "state_names",
         "xy_unit_m",
+        "control_step_s",
     } <= keys
     t, n = 121, 8
-    assert int(arrays["format"]) == 1
+    assert int(arrays["format"]) == 2
+    assert float(arrays["control_step_s"]) == 1.0
     assert arrays["steps"].dtype == np.int32 and list(arrays["steps"]) == list(range(t))
     for key, dtype in (
         ("x_cm", np.uint16),
@@ -152,17 +157,19 @@ def test_values_are_packed_as_documented(layout, tmp_path):
         np.array([0, 1, 2, 6]),
         np.array([-1, 0, 3, -1]),
         heat,
-        _counters(tasks_waiting=4, tasks_in_progress=2, tasks_finished=1, delayed=1, offline=1),
+        _counters(
+            tasks_waiting=4, tasks_in_progress=2, tasks_finished=1, delayed=1, disconnected=1
+        ),
     )
     path = recorder.save(
         tmp_path / "t.npz",
         tasks={
-            "task_pickup": [2, 3],
-            "task_working": [5, -1],
-            "task_published": [0, 1],
-            "task_assigned": [0, -1],
-            "task_picked": [-1, -1],
-            "task_finished": [-1, -1],
+            "task_pickup": [2, 3, 1, 0],
+            "task_working": [5, -1, 4, 4],
+            "task_published": [0, 1, 0, 0],
+            "task_assigned": [0, -1, -1, 0],
+            "task_picked": [-1, -1, -1, -1],
+            "task_finished": [-1, -1, -1, -1],
         },
     )
     data = load_trajectory(path)
@@ -174,7 +181,7 @@ def test_values_are_packed_as_documented(layout, tmp_path):
     assert list(data["flags"][0]) == [0, 1, 2, 6]
     assert list(data["task"][0]) == [-1, 0, 3, -1]
     assert [int(data[k][0]) for k in COUNTERS] == [4, 2, 1, 1, 1]
-    assert list(data["task_working"]) == [5, -1]
+    assert list(data["task_working"]) == [5, -1, 4, 4]
 
 
 def test_task_objects_become_arrays_with_minus_one_for_not_happened(saved):
@@ -198,7 +205,7 @@ def test_counters_and_flags_of_the_synthetic_run_agree(saved):
     held = (data["flags"] & FLAG_HELD) != 0
     assert held.any() and not held.all()
     assert np.array_equal(data["delayed"], ((data["flags"] & 2) != 0).sum(axis=1))
-    assert np.array_equal(data["offline"], ((data["flags"] & 4) != 0).sum(axis=1))
+    assert np.array_equal(data["disconnected"], ((data["flags"] & 4) != 0).sum(axis=1))
     assert np.all(np.diff(data["tasks_finished"]) >= 0)
 
 
@@ -233,8 +240,96 @@ def test_recorder_refuses_wrong_shapes_and_steps(layout):
 
 def test_a_file_of_another_format_is_refused(tmp_path):
     path = tmp_path / "t.npz"
-    np.savez(path, format=np.int32(2), steps=np.zeros(0))
-    with pytest.raises(ValueError, match="format 2"):
+    np.savez(path, format=np.int32(3), steps=np.zeros(0))
+    with pytest.raises(InputError, match="format 3"):
+        load_trajectory(path)
+
+
+def _arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def test_a_format_1_file_reads_with_the_counter_renamed(saved, tmp_path):
+    arrays = _arrays(saved[2])
+    arrays["format"] = np.int32(1)
+    arrays["offline"] = arrays.pop("disconnected")
+    del arrays["control_step_s"]
+    np.savez_compressed(tmp_path / "old.npz", **arrays)
+    data = load_trajectory(tmp_path / "old.npz")
+    assert np.array_equal(data["disconnected"], arrays["offline"])
+    assert data["control_step_s"] is None
+
+
+@pytest.mark.parametrize(
+    "damage, says",
+    [
+        (lambda a: a.update(y_cm=a["y_cm"][:, :-1]), "y_cm: has shape"),
+        (lambda a: a.update(x_cm=a["x_cm"][:, :, None]), "x_cm: has shape"),
+        (lambda a: a.update(sector_heat=a["sector_heat"][:, :1]), "sector_heat: has shape"),
+        (lambda a: a.update(cell_xy=a["cell_xy"][:, :1]), "cell_xy: has shape"),
+        (lambda a: a.update(steps=a["steps"].astype(float)), "steps: has dtype float64"),
+        (lambda a: a.update(state=a["state"] + 7), "state: has values outside 0..5"),
+        (lambda a: a.update(station_cell=a["station_cell"] + 10**6), "station_cell: has values"),
+        (lambda a: a.update(task=a["task"] + 10**6), "task: has values outside"),
+        (lambda a: a.update(control_step_s=np.float64(-1)), "control_step_s: must be positive"),
+        (lambda a: a.pop("moves"), "moves: is missing"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_an_inconsistent_file_is_refused_naming_the_key(saved, tmp_path, damage, says):
+    arrays = _arrays(saved[2])
+    damage(arrays)
+    np.savez_compressed(tmp_path / "bad.npz", **arrays)
+    with pytest.raises(InputError, match=re.escape(says)):
+        load_trajectory(tmp_path / "bad.npz")
+
+
+def test_declared_sizes_are_checked_before_anything_is_inflated(saved, tmp_path):
+    """A few hundred kB of zeros declaring 200 MB: refused from the headers alone, in one
+    line, without the memory the arrays would take."""
+    arrays = _arrays(saved[2])
+    t, n = 5_000, 10_000
+    for key in ("x_cm", "y_cm"):
+        arrays[key] = np.zeros((t, n), np.uint16)
+    path = tmp_path / "bomb.npz"
+    np.savez_compressed(path, **arrays)
+    assert path.stat().st_size < 2**20
+    tracemalloc.start()
+    try:
+        with pytest.raises(InputError, match=r"x_cm: the arrays would take 19\d MB"):
+            load_trajectory(path, max_bytes=64 * 2**20)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 * 2**20
+
+
+def test_an_entry_smaller_than_its_header_declares_is_refused(saved, tmp_path):
+    """A forged .npy header claiming 10**9 rows over a few bytes: numpy would allocate them."""
+    arrays = _arrays(saved[2])
+    path = tmp_path / "forged.npz"
+    np.savez_compressed(path, **arrays)
+    with zipfile.ZipFile(path) as archive:
+        entries = {i.filename: archive.read(i) for i in archive.infolist()}
+    header = entries["steps.npy"][:128].decode("latin1")
+    entries["steps.npy"] = (
+        header.replace(
+            f"({len(arrays['steps'])},)", "(1000000000,)".ljust(len(f"({len(arrays['steps'])},)"))
+        ).encode("latin1")[:128]
+        + entries["steps.npy"][128:]
+    )
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    with pytest.raises(InputError, match="steps: declares int32 .1000000000,. .4,000,000,000"):
+        load_trajectory(path)
+
+
+def test_a_truncated_file_is_refused(saved, tmp_path):
+    path = tmp_path / "cut.npz"
+    path.write_bytes(saved[2].read_bytes()[:5000])
+    with pytest.raises(InputError, match="cut.npz: cannot be read"):
         load_trajectory(path)
 
 

@@ -20,8 +20,8 @@ from whsumo.metrics.records import StepRecord
 from whsumo.metrics.trajectory import (
     COUNTERS,
     FLAG_DELAYED,
+    FLAG_DISCONNECTED,
     FLAG_HELD,
-    FLAG_OFFLINE,
     TRAJECTORY_FILE,
     TrajectoryRecorder,
 )
@@ -69,8 +69,16 @@ class TrajectoryObserver:
     """Every robot's place, heading, state, flags and task after every step, for
     trajectory.npz (`whsumo.metrics.trajectory`); frame 0 is the fleet before the first step."""
 
-    def __init__(self, layout: Layout, robots: int, robot_m: tuple[float, float]) -> None:
-        self.recorder = TrajectoryRecorder(layout, robots, robot_m=robot_m)
+    def __init__(
+        self,
+        layout: Layout,
+        robots: int,
+        robot_m: tuple[float, float],
+        control_step_s: float = 1.0,
+    ) -> None:
+        self.recorder = TrajectoryRecorder(
+            layout, robots, robot_m=robot_m, control_step_s=control_step_s
+        )
         self.robots = robots
         self.layout = layout
 
@@ -95,13 +103,13 @@ class TrajectoryObserver:
         ]
         flags[held] |= FLAG_HELD
         flags[after.delayed] |= FLAG_DELAYED
-        flags[~np.asarray(after.connected, dtype=bool)] |= FLAG_OFFLINE
+        flags[~np.asarray(after.connected, dtype=bool)] |= FLAG_DISCONNECTED
         counters = {
             "tasks_waiting": status.tasks_waiting,
             "tasks_in_progress": status.tasks_in_progress,
             "tasks_finished": status.tasks_finished,
             "delayed": status.delayed,
-            "offline": status.lost,
+            "disconnected": status.lost,
         }
         self.recorder.add(
             status.step,

@@ -19,7 +19,7 @@ import numpy as np
 
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
-from whsumo.metrics.trajectory import FLAG_DELAYED, FLAG_HELD, FLAG_OFFLINE, TrajectoryRecorder
+from whsumo.metrics.trajectory import FLAG_DELAYED, FLAG_DISCONNECTED, FLAG_HELD, TrajectoryRecorder
 
 # (state, low, high): how many steps each life-cycle phase lasts, drawn uniformly.
 PHASES = ((0, 2, 20), (1, 10, 60), (2, 2, 4), (3, 10, 60), (4, 2, 4), (5, 10, 40))
@@ -80,7 +80,7 @@ def synthetic_run(
 
     def record(step: int) -> None:
         state = np.array([PHASES[p][0] for p in phase], dtype=np.uint8)
-        flags = (held * FLAG_HELD) | (delayed * FLAG_DELAYED) | (offline * FLAG_OFFLINE)
+        flags = (held * FLAG_HELD) | (delayed * FLAG_DELAYED) | (offline * FLAG_DISCONNECTED)
         sectors = sector_of[cell]
         moving = state != 0
         heat = np.bincount(sectors[moving & (sectors >= 0)], minlength=len(capacity)) / capacity
@@ -143,7 +143,7 @@ def synthetic_run(
             {
                 **{key: int(v[k]) for key, v in counted.items()},
                 "delayed": n_delayed,
-                "offline": n_offline,
+                "disconnected": n_offline,
             },
         )
     return recorder, tasks

@@ -7,12 +7,17 @@ before the first control step) and `save(path, tasks=...)` writes the file with
 pandas takes any array through numpy. Positions are uint16 multiples of `xy_unit_m` (0.01 m up
 to a 655 m floor), headings uint8 in 256ths of a turn, heat uint8 in 255ths of
 `heat_full_scale`; docs/trajectory.md describes every key. `load_trajectory(path)` reads a file
-back into a plain dict, checking the format number and the shapes.
+back into a plain dict. It trusts nothing in the file: before it inflates an array it reads the
+array's declared dtype and shape from its header and refuses a file whose arrays disagree with
+their zip entries or together exceed `max_bytes` (a 1 MB file can declare gigabytes of zeros);
+after loading it checks every shape and every index against the others, so a reader (the viewer)
+never indexes out of range. A bad file is an `InputError` naming the file, the key and why.
 """
 
 from __future__ import annotations
 
 import math
+import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,14 +25,18 @@ from typing import Any
 import numpy as np
 
 from whsumo.atomic import atomic_open
+from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
 
-FORMAT = 1
+# 2: the counter `offline` became `disconnected` and the file gained `control_step_s`. Format 1
+# files are still read (the counter renamed, the control step unknown).
+FORMAT = 2
+READS = (1, 2)
 TRAJECTORY_FILE = "trajectory.npz"
 STATE_NAMES = ("idle", "to_pickup", "picking", "to_working", "dropping", "returning")
 STATION_KINDS = ("robot", "task", "working")
-FLAG_HELD, FLAG_DELAYED, FLAG_OFFLINE = 1, 2, 4
-COUNTERS = ("tasks_waiting", "tasks_in_progress", "tasks_finished", "delayed", "offline")
+FLAG_HELD, FLAG_DELAYED, FLAG_DISCONNECTED = 1, 2, 4
+COUNTERS = ("tasks_waiting", "tasks_in_progress", "tasks_finished", "delayed", "disconnected")
 TASK_KEYS = (
     "task_pickup",
     "task_working",
@@ -39,6 +48,8 @@ TASK_KEYS = (
 HEAT_FULL_SCALE = 1.0  # heat is robots / capacity (one robot per cell): 1.0 is a full sector
 PER_ROBOT = ("x_cm", "y_cm", "heading", "state", "flags", "task")
 UINT16_MAX = 65535
+# What `load_trajectory` inflates at most by default: ~100x a 1008-robot, 3000-step run.
+MAX_BYTES = 4 * 2**30
 
 
 def xy_unit_for(floor_m: tuple[float, float]) -> float:
@@ -80,8 +91,10 @@ class TrajectoryRecorder:
         *,
         name: str = "",
         robot_m: tuple[float, float] | None = None,
+        control_step_s: float = 1.0,
     ) -> None:
         self.layout = layout
+        self.control_step_s = float(control_step_s)
         self.robots = int(robots)
         self.name = name or layout.name
         # The body (length, width) in metres, for a viewer drawing robots to scale; without one,
@@ -163,6 +176,7 @@ class TrajectoryRecorder:
             "station_kinds": np.array(STATION_KINDS, dtype=np.str_),
             "heat_full_scale": np.float64(HEAT_FULL_SCALE),
             "robot_m": np.array(self.robot_m, dtype=np.float64),
+            "control_step_s": np.float64(self.control_step_s),
         }
         dtypes = {
             "x_cm": np.uint16,
@@ -221,22 +235,191 @@ def task_arrays(tasks: Sequence[Any] | Mapping[str, Sequence[int]]) -> dict[str,
     }
 
 
-def load_trajectory(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a trajectory file into a dict of arrays (scalars as numpy scalars)."""
+def load_trajectory(path: str | Path, max_bytes: int | None = MAX_BYTES) -> dict[str, np.ndarray]:
+    """Read a trajectory file into a dict of arrays (scalars as numpy scalars), refusing with an
+    `InputError` a file that is damaged, inconsistent or declares more than `max_bytes` of
+    arrays (None: no bound). `control_step_s` is None in a format-1 file."""
     path = Path(path)
-    with np.load(path, allow_pickle=False) as data:
-        out = {key: data[key] for key in data.files}
-    version = int(out.get("format", -1))
-    if version != FORMAT:
-        raise ValueError(f"{path}: trajectory format {version}, this whsumo reads {FORMAT}")
-    t = len(out["steps"])
-    n = out["x_cm"].shape[1] if out["x_cm"].ndim == 2 else 0
-    for key in PER_ROBOT:
-        if out[key].shape != (t, n):
-            raise ValueError(f"{path}: {key} has shape {out[key].shape}, expected {(t, n)}")
-    for key in ("format", "cell_m", "xy_unit_m", "heat_full_scale", "name"):
-        out[key] = out[key][()]
+    declared = _declared_arrays(path)
+    total = sum(nbytes for _, _, nbytes in declared.values())
+    if max_bytes is not None and total > max_bytes:
+        key = max(declared, key=lambda k: declared[k][2])
+        shape, dtype, _ = declared[key]
+        raise InputError(
+            str(path),
+            key,
+            f"the arrays would take {total / 2**20:,.0f} MB in memory ({key} alone is "
+            f"{dtype} {shape}), more than the {max_bytes / 2**20:,.0f} MB this reads",
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            out = {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(str(path), "", f"cannot be read: {exc}") from None
+    _check_arrays(path, out)
     return out
+
+
+def _declared_arrays(path: Path) -> dict[str, tuple[tuple[int, ...], str, int]]:
+    """key -> (shape, dtype, bytes) as each array's .npy header declares it, read without
+    inflating the arrays; an entry whose size disagrees with its header is refused."""
+    out: dict[str, tuple[tuple[int, ...], str, int]] = {}
+    try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                key = info.filename.removesuffix(".npy")
+                if not info.filename.endswith(".npy"):
+                    raise InputError(str(path), info.filename, "is not an array (.npy)")
+                with archive.open(info) as member:
+                    version = np.lib.format.read_magic(member)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+                    elif version == (2, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+                    else:
+                        raise ValueError(f"array format {version} is not numpy's 1.0 or 2.0")
+                    header = member.tell()
+                if dtype.hasobject:
+                    raise InputError(str(path), key, "holds Python objects, not plain arrays")
+                nbytes = math.prod(shape) * dtype.itemsize
+                if header + nbytes != info.file_size:
+                    raise InputError(
+                        str(path),
+                        key,
+                        f"declares {dtype} {shape} ({nbytes:,} bytes) but its entry holds "
+                        f"{info.file_size - header:,}: a damaged or forged file",
+                    )
+                out[key] = (tuple(shape), dtype.name, nbytes)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(str(path), "", f"cannot be read: {exc}") from None
+    return out
+
+
+FLOOR_KEYS = ("cell_m", "floor_m", "cell_xy", "cell_kind", "cell_sector", "moves")
+STATION_KEYS = ("station_cell", "station_kind", "station_name")
+SCALARS = ("format", "cell_m", "xy_unit_m", "heat_full_scale", "name")
+
+
+def _check_arrays(path: Path, out: dict[str, np.ndarray]) -> None:
+    """Shapes, dtypes and index ranges of a loaded file, in place: scalars unwrapped, a format-1
+    file brought to format 2. Raises InputError naming the first key that is wrong."""
+    check = _Checker(path, out)
+    check.version()
+    missing = [k for k in REQUIRED if k not in out]
+    if missing:
+        raise check.bad(missing[0], f"is missing ({len(missing)} keys missing in all)")
+    check.scalars()
+    check.shapes()
+    for key in SCALARS:
+        out[key] = out[key][()]
+    if out["control_step_s"] is not None:
+        out["control_step_s"] = out["control_step_s"][()]
+
+
+REQUIRED = (
+    "steps",
+    "xy_unit_m",
+    "state_names",
+    "heat_full_scale",
+    "name",
+    "sector_heat",
+    "sector_capacity",
+    *PER_ROBOT,
+    *COUNTERS,
+    *FLOOR_KEYS,
+    *STATION_KEYS,
+    *TASK_KEYS,
+)
+_KIND_NAMES = {"iu": "integers", "f": "floats", "U": "text"}
+
+
+class _Checker:
+    """The checks of `_check_arrays` over one loaded file."""
+
+    def __init__(self, path: Path, out: dict[str, np.ndarray]) -> None:
+        self.path = path
+        self.out = out
+
+    def bad(self, key: str, reason: str) -> InputError:
+        return InputError(str(self.path), key, reason)
+
+    def version(self) -> None:
+        out = self.out
+        if "format" not in out or out["format"].shape != () or out["format"].dtype.kind not in "iu":
+            raise self.bad("format", "is missing: not a whsumo trajectory file")
+        version = int(out["format"])
+        if version not in READS:
+            raise self.bad("format", f"trajectory format {version}, this whsumo reads {FORMAT}")
+        if version == 1:
+            if "offline" in out:
+                out["disconnected"] = out.pop("offline")
+            out.setdefault("control_step_s", None)
+
+    def shaped(self, key: str, shape: tuple[int | None, ...], kinds: str = "iu") -> tuple:
+        """The array's shape, after checking it against `shape` (None: any) and its dtype."""
+        value = self.out[key]
+        fits = len(value.shape) == len(shape) and all(
+            want is None or got == want for got, want in zip(value.shape, shape, strict=True)
+        )
+        if not fits:
+            wanted = "(" + ", ".join("any" if d is None else str(d) for d in shape) + ")"
+            raise self.bad(key, f"has shape {value.shape}, expected {wanted}")
+        if value.dtype.kind not in kinds:
+            raise self.bad(key, f"has dtype {value.dtype}, expected {_KIND_NAMES[kinds]}")
+        return value.shape
+
+    def within(self, key: str, low: int, high: int) -> None:
+        value = self.out[key]
+        if value.size and (value.min() < low or value.max() >= high):
+            raise self.bad(key, f"has values outside {low}..{high - 1}")
+
+    def scalars(self) -> None:
+        keys = ["xy_unit_m", "heat_full_scale", "cell_m"]
+        if self.out["control_step_s"] is not None:
+            keys.append("control_step_s")
+        for key in keys:
+            self.shaped(key, (), "f")
+            if not float(self.out[key]) > 0:
+                raise self.bad(key, f"must be positive, got {self.out[key]}")
+        self.shaped("name", (), "U")
+        if "robot_m" in self.out:
+            self.shaped("robot_m", (2,), "f")
+
+    def shapes(self) -> None:
+        (t,) = self.shaped("steps", (None,))
+        t, n = self.shaped("x_cm", (t, None))
+        for key in PER_ROBOT:
+            self.shaped(key, (t, n))
+        for key in COUNTERS:
+            self.shaped(key, (t,))
+        (states,) = self.shaped("state_names", (None,), "U")
+        if states > len(STATE_NAMES):
+            raise self.bad("state_names", f"has {states} names, whsumo knows {len(STATE_NAMES)}")
+        self.within("state", 0, states)
+        self.within("heading", 0, 256)
+        self.within("x_cm", 0, UINT16_MAX + 1)
+        self.within("y_cm", 0, UINT16_MAX + 1)
+        (c,) = self.shaped("cell_kind", (None,))
+        self.within("cell_kind", 0, 3)
+        self.shaped("floor_m", (2,), "f")
+        self.shaped("cell_xy", (c, 2))
+        self.shaped("cell_sector", (c,))
+        (s,) = self.shaped("sector_capacity", (None,))
+        self.shaped("sector_heat", (t, s))
+        self.within("cell_sector", -1, s)
+        self.shaped("moves", (None, 2))
+        self.within("moves", 0, c)
+        (p,) = self.shaped("station_cell", (None,))
+        self.shaped("station_kind", (p,))
+        self.shaped("station_name", (p,), "U")
+        self.within("station_cell", 0, c)
+        self.within("station_kind", 0, len(STATION_KINDS))
+        (k,) = self.shaped("task_pickup", (None,))
+        for key in TASK_KEYS:
+            self.shaped(key, (k,))
+        self.within("task", -1, k)
+        self.within("task_pickup", -1, p)
+        self.within("task_working", -1, p)
 
 
 def positions_m(trajectory: Mapping[str, np.ndarray], frame: int) -> np.ndarray:
