@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 import zlib
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -23,11 +25,13 @@ from browserhelp import (
     wait_ready,
 )
 
+from whsumo.cli import main
 from whsumo.config import load_scenario
 from whsumo.layout import build_layout
+from whsumo.metrics import viewer
 from whsumo.metrics.synthetic import synthetic_run
 from whsumo.metrics.trajectory import COUNTERS, load_trajectory
-from whsumo.metrics.viewer import pack, write_viewer
+from whsumo.metrics.viewer import pack, start_frame, write_viewer
 
 ROBOTS, STEPS = 24, 160
 
@@ -196,7 +200,8 @@ def test_the_slider_changes_the_frame_and_the_picture(page):
     assert frame["frame"] == pytest.approx(0.75 * STEPS, abs=0.06 * STEPS)
     assert int(slider.get_attribute("value")) == frame["frame"]
     label = page.find_element(By.ID, "steplabel").text
-    assert label == f"step {frame['step']}"
+    minutes, seconds = divmod(frame["step"], 60)  # the synthetic run's control step is 1 s
+    assert label == f"step {frame['step']} ({minutes}:{seconds:02d})"
     page.execute_script("return new Promise(r => requestAnimationFrame(() => r()));")
     assert np.any(screenshot(page) != before)
 
@@ -308,3 +313,220 @@ def test_heat_overlay_tints_a_hot_sector(page, run):
     page.find_element("id", "heat").click()
     assert plain[0] == plain[1] == plain[2]  # a grey lane before
     assert tinted[0] > tinted[1] + 20 and tinted[0] > tinted[2] + 20  # red-tinted after
+
+
+PAYLOAD = '<img src=x onerror="window.pwned=1">'
+
+
+@contextmanager
+def _fresh(path, tmp_path):
+    """A new browser session on `path`, for tests that need the page as it opens."""
+    if isinstance(found, str):
+        pytest.skip(found)
+    session = open_chromium(*found, profile=tmp_path / "profile")
+    try:
+        session.get(path.as_uri())
+        wait_ready(session)
+        yield session
+    finally:
+        session.quit()
+
+
+@browser
+def test_names_from_the_run_show_as_text_and_run_nothing(run, tmp_path):
+    data = dict(run[2])
+    data["station_name"] = np.array([f"{PAYLOAD}{i}" for i in range(len(data["station_name"]))])
+    states = list(data["state_names"])
+    data["state_names"] = np.array([states[0], f"<b>{PAYLOAD}</b>", *states[2:]])
+    folder = tmp_path / "run"
+    folder.mkdir()
+    np.savez_compressed(folder / "trajectory.npz", **data)
+    name = "{{JS}}" + PAYLOAD
+    (folder / "summary.json").write_text(json.dumps({"config": {"name": name}}))
+    page = write_viewer(folder)
+    frame, robot = next(
+        (k, r) for k in range(1, STEPS) for r in range(ROBOTS) if data["task"][k, r] >= 0
+    )
+    task = int(data["task"][frame, robot])
+    with _fresh(page, tmp_path) as session:
+        session.execute_script(f"window.whsumoViewer.seekFrame({frame});")
+        session.execute_script(f"window.whsumoViewer.select({robot});")
+        shown = session.execute_script(
+            """return {
+                images: document.querySelectorAll("img, b").length,
+                pwned: window.pwned === undefined ? null : window.pwned,
+                title: document.title, bar: document.getElementById("title").textContent,
+                legend: document.getElementById("legend").textContent,
+                pickup: document.getElementById("r-pickup").textContent,
+                working: document.getElementById("r-working").textContent,
+            };"""
+        )
+        session.execute_script("window.whsumoViewer.select(-1);")
+        prompt = session.find_element("id", "robot").text
+    assert shown["images"] == 0 and shown["pwned"] is None
+    assert shown["title"] == shown["bar"] == f"whsumo run: {name}"
+    assert f"<b>{PAYLOAD}</b>" in shown["legend"]
+    assert shown["pickup"] == f"{PAYLOAD}{data['task_pickup'][task]}"
+    assert prompt.startswith("Click a robot, or")
+
+
+@browser
+def test_the_page_opens_where_robots_move_not_on_the_parked_fleet(run, tmp_path):
+    data = run[2]
+    expected = start_frame(data)
+    moved = (data["x_cm"][expected] != data["x_cm"][expected - 1]) | (
+        data["y_cm"][expected] != data["y_cm"][expected - 1]
+    )
+    assert expected > 0 and moved.any()
+    with _fresh(run[1], tmp_path) as session:
+        opened = session.execute_script("return window.whsumoViewer.frame();")
+        label = session.find_element("id", "steplabel").text
+    assert opened["frame"] == expected and not opened["playing"]
+    assert label.startswith(f"step {data['steps'][expected]} (")
+
+
+def _luma(rgb) -> float:
+    return 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
+
+
+def _parked(data, frame: int) -> list[int]:
+    """Robots standing alone on a station bay at `frame`."""
+    bays = {tuple(data["cell_xy"][c]) for c in data["station_cell"]}
+    cell_cm = 100 * float(data["cell_m"])
+    return [
+        r
+        for r in range(data["x_cm"].shape[1])
+        if (int(data["x_cm"][frame, r] // cell_cm), int(data["y_cm"][frame, r] // cell_cm)) in bays
+        and isolated(data, frame, r, 2 * float(data["cell_m"]))
+    ]
+
+
+@browser
+def test_a_robot_on_a_station_is_outlined_so_it_never_melts_into_it(run_dir, tmp_path):
+    """In a real run, between a parked robot's state colour and the station bay under it
+    there is a dark outline (a blue robot on a blue robot station was lost at 5 x 4 px)."""
+    data = load_trajectory(run_dir / "trajectory.npz")
+    frame = max(range(len(data["steps"])), key=lambda k: len(_parked(data, k)))
+    with _fresh(write_viewer(run_dir, tmp_path / "view.html"), tmp_path) as page:
+        page.execute_script(f"window.whsumoViewer.seekFrame({frame});")
+        _assert_outlined(page, data, frame)
+
+
+def _assert_outlined(page, data, frame: int) -> None:
+    view = page.execute_script("return window.whsumoViewer.transform();")
+    image = screenshot(page)
+    palette = [hex_rgb(c) for c in page.execute_script("return window.whsumoViewer.colours;")]
+    codes = expected_codes(data, frame)
+    reach = max(6, float(data["robot_m"][1]) * view["scale"]) / 2 + 4  # beyond the body
+    checked = 0
+    for robot in _parked(data, frame):
+        if codes[robot] == 8:
+            continue  # a black body needs no outline
+        where = page.execute_script(f"return window.whsumoViewer.robotPixel({robot});")
+        heading = int(data["heading"][frame, robot]) * 2 * np.pi / 256
+        # walk from the centre across the robot's side, out beyond its body onto the bay
+        normal = np.array([np.sin(heading), np.cos(heading)])
+        line = [
+            pixel(image, view["dpr"], where["x"] + d * normal[0], where["y"] + d * normal[1])
+            for d in np.arange(0, reach, 0.5)
+        ]
+        assert close_to(line[0], palette[codes[robot]])
+        body, outside = _luma(line[0]), _luma(line[-1])
+        edge = min(_luma(p) for p in line)
+        assert edge < 0.75 * body and edge < 0.5 * outside, (robot, line)
+        checked += 1
+    assert checked >= 2
+
+
+@browser
+def test_the_heat_overlay_has_a_colour_scale_that_matches_it(page, run):
+    from selenium.webdriver.common.by import By
+
+    data = run[2]
+    frame = int(np.argmax(data["sector_heat"].max(axis=1)))
+    heat = data["sector_heat"][frame]
+    page.execute_script(f"window.whsumoViewer.seekFrame({frame});")
+    assert not page.find_element(By.ID, "heatscale").is_displayed()
+    page.execute_script("window.whsumoViewer.setHeat(true);")
+    page.execute_script("return new Promise(r => requestAnimationFrame(() => r()));")
+    scale = page.find_element(By.ID, "heatscale")
+    assert scale.is_displayed()
+    assert [page.find_element(By.ID, k).text for k in ("heat-lo", "heat-mid", "heat-hi")] == [
+        "0",
+        "0.5",
+        "1 (full)",
+    ]
+    view = page.execute_script("return window.whsumoViewer.transform();")
+    bar = page.execute_script(
+        "const r = document.getElementById('heatbar').getBoundingClientRect();"
+        "return [r.left, r.top, r.width, r.height];"
+    )
+    image = screenshot(page)
+    cell_m = float(data["cell_m"])
+    taken = {
+        (int(x), int(y))
+        for x, y in zip(
+            data["x_cm"][frame] // (100 * cell_m),
+            data["y_cm"][frame] // (100 * cell_m),
+            strict=True,
+        )
+    }
+    compared = set()
+    for cell in np.flatnonzero(data["cell_kind"] == 0):
+        sector = data["cell_sector"][cell]
+        if sector < 0 or tuple(data["cell_xy"][cell]) in taken or heat[sector] in compared:
+            continue
+        cx, cy = (data["cell_xy"][cell] + 0.2) * cell_m  # off the lane's direction arrow
+        on_floor = pixel(
+            image,
+            view["dpr"],
+            view["ox"] + cx * view["scale"],
+            view["oy"] + (view["floorH"] - cy) * view["scale"],
+        )
+        x = bar[0] + 1 + (bar[2] - 3) * int(heat[sector]) / 255
+        on_scale = pixel(image, view["dpr"], x, bar[1] + bar[3] / 2)
+        assert close_to(on_floor, on_scale, 8), (heat[sector], on_floor, on_scale)
+        compared.add(heat[sector])
+    page.execute_script("window.whsumoViewer.setHeat(false);")
+    assert len(compared) >= 3  # several heat values, light to dark
+
+
+def test_view_says_a_page_cannot_be_written_not_that_the_run_cannot_be_read(run, tmp_path, capsys):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "trajectory.npz").write_bytes((run[0] / "trajectory.npz").read_bytes())
+    (folder / "view.html").mkdir()  # in the way of the page, as a read-only folder would be
+    assert main(["view", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "view.html: cannot be written" in err[0], err
+    assert "--out" in err[0] and "cannot be read" not in err[0]
+    out = tmp_path / "elsewhere.html"
+    assert main(["view", str(folder), "--out", str(out)]) == 0
+    assert "whsumo-data" in out.read_text()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_view_in_a_read_only_folder_is_one_line(run, tmp_path, capsys):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "trajectory.npz").write_bytes((run[0] / "trajectory.npz").read_bytes())
+    folder.chmod(0o555)
+    try:
+        assert main(["view", str(folder)]) == 2
+    finally:
+        folder.chmod(0o755)
+    assert "view.html: cannot be written" in capsys.readouterr().err
+
+
+def test_view_refuses_a_trajectory_too_large_for_a_page_in_one_line(
+    run, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setattr(viewer, "MAX_ROBOT_FRAMES", ROBOTS * STEPS)  # one frame too few
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "trajectory.npz").write_bytes((run[0] / "trajectory.npz").read_bytes())
+    assert main(["view", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert f"x_cm: {ROBOTS} robots x {STEPS + 1} frames is more than a page plays" in err[0]
+    assert not (folder / "view.html").exists()

@@ -16,7 +16,7 @@ from pathlib import Path
 from whsumo.api import replay
 from whsumo.errors import InputError
 from whsumo.metrics.trajectory import TRAJECTORY_FILE
-from whsumo.metrics.viewer import write_viewer
+from whsumo.metrics.viewer import VIEW_FILE, read_for_viewer, write_viewer
 
 
 def add_parsers(sub) -> None:
@@ -30,6 +30,12 @@ def add_parsers(sub) -> None:
         "trajectories).",
     )
     view.add_argument("directory", help="a `whsumo run` folder (or a sweep folder)")
+    view.add_argument(
+        "--out",
+        metavar="FILE.html",
+        help="write the page here instead of DIRECTORY/view.html (for a run folder one "
+        "cannot write into)",
+    )
     view.set_defaults(handler=_cmd_view)
 
     play = sub.add_parser(
@@ -68,7 +74,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not directory.is_dir():
         raise InputError(str(directory), "", "no such folder")
     if (directory / TRAJECTORY_FILE).is_file():
-        page = _view(directory)
+        page = _view(directory, args.out)
         print(f"view: {page} (open it in a browser; it needs no network and no server)")
         return 0
     runs = sorted(p.parent for p in (directory / "runs").glob(f"*/{TRAJECTORY_FILE}"))
@@ -79,6 +85,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
             f"has no {TRAJECTORY_FILE}: a run made with "
             "--no-trajectory, or a sweep without --keep trajectories",
         )
+    if args.out is not None:
+        raise InputError("--out", "", "names one page: give it with a run folder, not a sweep")
     for run_dir in runs:
         _view(run_dir)
     print(
@@ -88,12 +96,24 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-def _view(run_dir: Path) -> Path:
-    """view.html of one run; a damaged trajectory file is bad input, not a traceback."""
+def _view(run_dir: Path, out: str | None = None) -> Path:
+    """view.html of one run; a damaged trajectory file or a folder the page cannot be written
+    into is bad input, each said as what it is, not a traceback."""
+    page = Path(out) if out is not None else run_dir / VIEW_FILE
+    source = run_dir / TRAJECTORY_FILE
     try:
-        return write_viewer(run_dir)
+        trajectory = read_for_viewer(source)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise InputError(str(run_dir / TRAJECTORY_FILE), "", f"cannot be read: {exc}") from None
+        raise InputError(str(source), "", f"cannot be read: {exc}") from None
+    try:
+        return write_viewer(run_dir, page, trajectory=trajectory)
+    except OSError as exc:
+        raise InputError(
+            str(page),
+            "",
+            f"cannot be written ({exc.strerror or exc}): write the page elsewhere with "
+            "--out FILE.html",
+        ) from None
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

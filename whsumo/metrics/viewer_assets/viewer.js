@@ -2,15 +2,22 @@
 // layout), draws the floor once into an offscreen canvas and, per animation frame, that image,
 // the heat overlay, the selected robot's trail and every robot as a rotated rectangle batched by
 // colour (one path per colour keeps 1000+ robots cheap). window.whsumoViewer is the test hook.
+// Names from the run (stations, states) reach the page only through textContent, never as HTML.
 "use strict";
 (() => {
   const STATE_COLOURS = ["#7f7f7f", "#1f77b4", "#17becf", "#ff7f0e", "#2ca02c", "#9467bd"];
-  const HELD = "#e6b800", DELAYED = "#d62728", OFFLINE = "#000000";
-  const COLOURS = [...STATE_COLOURS, HELD, DELAYED, OFFLINE];  // colour code 0-8
-  const STATION_COLOURS = ["#a6cee3", "#fdd49e", "#b8e186"];  // robot, task, working
+  const HELD = "#e6b800", DELAYED = "#d62728", DISCONNECTED = "#000000";
+  const COLOURS = [...STATE_COLOURS, HELD, DELAYED, DISCONNECTED];  // colour code 0-8
+  // Stations in pale tints of their kind: a robot's saturated state colour and its dark outline
+  // stand out on any of them (a blue robot on a blue robot station was lost at 5 x 4 px).
+  const STATION_COLOURS = ["#dde8f2", "#f6e7d2", "#e2efd4"];  // robot, task, working
   const STATION_EDGE = ["#3a78b0", "#d08a2c", "#5a9a1c"];
   const LANE = "#dcdcdc", JUNCTION = "#c4c4c4", SECTOR = "#3c78d8";
-  const MIN_LENGTH_PX = 5, MIN_WIDTH_PX = 4;  // robots stay visible on a whole 500 m floor
+  const OUTLINE = "#1a1a1a";
+  // On the paper's 160 m floor a 0.8 x 0.6 m robot is ~5 x 4 px: draw it at least 8 x 6, outlined.
+  const MIN_LENGTH_PX = 8, MIN_WIDTH_PX = 6;
+  const HEAT_RGB = [230, 40, 20];
+  const heatAlpha = (h) => (h > 0 ? 0.08 + 0.6 * h / 255 : 0);  // h: the file's 0-255 heat
   const TRAIL_FRAMES = 300;
 
   const hook = { ready: false, error: null, loadMs: null };
@@ -70,7 +77,7 @@
     const bg = document.createElement("canvas"), bgCtx = bg.getContext("2d", { alpha: false });
     let dpr = 1, cssW = 1, cssH = 1, fit = 1, zoom = 1, panX = 0, panY = 0;
     let scale = 1, ox = 0, oy = 0;  // CSS px = (ox + x * scale, oy + (floorH - y) * scale)
-    let t = 0, playing = false, selected = -1, showHeat = false, dirty = true, last = null;
+    let t = Math.min(T - 1, meta.start_frame || 0), playing = false, selected = -1, showHeat = false, dirty = true, last = null;
     let shownFrame = -1;
     let draws = 0, drawMs = 0;
     const stepsPerFrame = T > 1 ? Math.max(1, (a.steps[T - 1] - a.steps[0]) / (T - 1)) : 1;
@@ -210,7 +217,7 @@
         for (let s = 0; s < nSectors; s++) {
           const h = a.sector_heat[k * nSectors + s];
           if (h === 0) continue;
-          ctx.fillStyle = `rgba(230, 40, 20, ${(0.08 + 0.6 * h / 255).toFixed(3)})`;
+          ctx.fillStyle = `rgba(${HEAT_RGB.join(", ")}, ${heatAlpha(h).toFixed(3)})`;
           ctx.fill(sectorPaths[s]);
         }
       }
@@ -218,7 +225,8 @@
       const L = lengthPx(), W = widthPx();
       const codes = new Uint8Array(N);
       for (let i = 0; i < N; i++) codes[i] = colourCode(i, k);
-      const front = L >= 8;
+      const front = L >= 14;
+      ctx.strokeStyle = OUTLINE; ctx.lineWidth = 1; ctx.lineJoin = "miter";
       for (let code = 0; code < COLOURS.length; code++) {
         ctx.beginPath();
         let any = false;
@@ -232,7 +240,7 @@
           ctx.lineTo(cx - ux - vx, cy - uy - vy); ctx.lineTo(cx - ux + vx, cy - uy + vy);
           ctx.closePath();
         }
-        if (any) { ctx.fillStyle = COLOURS[code]; ctx.fill(); }
+        if (any) { ctx.fillStyle = COLOURS[code]; ctx.fill(); ctx.stroke(); }
       }
       if (front) {  // a pale band at the front shows the heading; the centre keeps its colour
         ctx.beginPath();
@@ -286,14 +294,25 @@
       }
     }
 
-    const flagText = (f) => [f & 1 ? "held" : "", f & 2 ? "delayed" : "", f & 4 ? "offline" : ""]
+    const flagText = (f) => [f & 1 ? "held" : "", f & 2 ? "delayed" : "", f & 4 ? "disconnected" : ""]
       .filter(Boolean).join(", ") || "none";
     const stationName = (s) => (s >= 0 ? meta.station_names[s] : "?");
-    const when = (v) => (v >= 0 ? String(v) : "-");
+    const when = (v) => (v >= 0 ? stepText(v) : "-");
+
+    // Seconds where a person reads a time: "step 120 (2:00)" when the control step is known.
+    const stepS = meta.control_step_s;
+    function clock(step) {
+      if (stepS === null || stepS === undefined || step < 0) return "";
+      const s = step * stepS, m = Math.floor(s / 60), rest = s - 60 * m;
+      const secs = Number.isInteger(rest) ? String(rest) : rest.toFixed(1);
+      return m > 0 ? `${m}:${secs.padStart(Number.isInteger(rest) ? 2 : 4, "0")}` : `${secs} s`;
+    }
+    const stepText = (step) => { const c = clock(step); return c ? `${step} (${c})` : String(step); };
 
     function showCounters(k) {
-      $("steplabel").textContent = "step " + a.steps[k];
+      $("steplabel").textContent = "step " + stepText(a.steps[k]);
       $("c-step").textContent = String(a.steps[k]);
+      $("c-time").textContent = clock(a.steps[k]) || "-";
       meta.counters.forEach((name, j) => { $("c-" + name).textContent = String(a.counters[j * T + k]); });
       if (!playing) slider.value = String(k);
       showRobot(k);
@@ -315,16 +334,22 @@
                   ["published", when(a.task_published[task])], ["assigned", when(a.task_assigned[task])],
                   ["picked", when(a.task_picked[task])], ["finished", when(a.task_finished[task])]);
       }
-      box.innerHTML = "<table>" + rows.map(([n, v]) =>
-        `<tr><td>${n}</td><td class="mono" id="r-${n}">${v}</td></tr>`).join("") +
-        "</table><button id=\"unpick\" type=\"button\">clear</button>";
-      $("unpick").onclick = () => select(-1);
+      const table = document.createElement("table");
+      for (const [n, v] of rows) {
+        const row = table.insertRow(), name = row.insertCell(), value = row.insertCell();
+        name.textContent = n; value.textContent = v; value.className = "mono"; value.id = "r-" + n;
+      }
+      const clear = document.createElement("button");
+      clear.id = "unpick"; clear.type = "button"; clear.textContent = "clear";
+      clear.onclick = () => select(-1);
+      box.replaceChildren(table, clear);
     }
 
+    const pickPrompt = $("robot").cloneNode(true);  // "Click a robot, or pick id [ ]"
     function select(i) {
       selected = i >= 0 && i < N ? i : -1;
       if (selected < 0) {
-        $("robot").innerHTML = 'Click a robot, or <label>pick id <input id="pick" type="number" min="0" step="1"></label>';
+        $("robot").replaceWith(pickPrompt.cloneNode(true));
         bindPick();
       } else {
         showRobot(Math.min(T - 1, Math.floor(t)));  // at once: the panel answers the click
@@ -346,7 +371,7 @@
     function setPlaying(on) {
       playing = on && T > 1;
       if (playing && t >= T - 1) t = 0;
-      $("play").innerHTML = playing ? "&#10074;&#10074;" : "&#9654;";
+      $("play").textContent = playing ? "\u275a\u275a" : "\u25b6";
       last = null; dirty = true;
     }
     const speed = () => parseFloat($("speed").value) / stepsPerFrame;  // frames per second
@@ -366,7 +391,7 @@
     // Controls.
     $("play").onclick = () => setPlaying(!playing);
     slider.oninput = () => { setPlaying(false); seekFrame(parseInt(slider.value, 10)); };
-    $("heat").onchange = () => { showHeat = $("heat").checked; dirty = true; };
+    $("heat").onchange = () => { showHeat = $("heat").checked; showScale(); dirty = true; };
     $("speed").onchange = () => { dirty = true; };
     window.addEventListener("keydown", (e) => {
       if (e.target.tagName === "INPUT" && e.target.type === "number") return;
@@ -421,19 +446,46 @@
     function buildLegend() {
       const items = meta.state_names.map((n, i) => [STATE_COLOURS[i], n.replace("_", " ")]);
       items.push([HELD, "held (waits this step)"], [DELAYED, "delayed (motion fault)"],
-                 [OFFLINE, "offline (link lost)"]);
+                 [DISCONNECTED, "disconnected (no radio link)"]);
       ["robot", "task", "working"].forEach((n, i) => items.push([STATION_COLOURS[i], n + " station"]));
-      items.push(["rgba(230, 40, 20, 0.5)", "sector heat (toggle)"]);
-      $("legend").innerHTML = items.map(([c, n]) => `<li><i style="background:${c}"></i>${n}</li>`).join("");
+      $("legend").replaceChildren(...items.map(([colour, name]) => {
+        const li = document.createElement("li"), swatch = document.createElement("i");
+        swatch.style.background = colour;
+        li.append(swatch, document.createTextNode(name));
+        return li;
+      }));
+    }
+
+    // The heat overlay's colour scale: the overlay itself drawn over a lane, 0 to full scale.
+    function drawScale() {
+      const bar = $("heatbar"), g = bar.getContext("2d", { alpha: false });
+      const w = bar.clientWidth, h = bar.clientHeight, r = window.devicePixelRatio || 1;
+      bar.width = Math.round(w * r); bar.height = Math.round(h * r);
+      g.setTransform(r, 0, 0, r, 0, 0);
+      g.fillStyle = LANE; g.fillRect(0, 0, w, h);
+      for (let x = 0; x < w; x++) {
+        const value = Math.round(255 * x / Math.max(1, w - 1));
+        g.fillStyle = `rgba(${HEAT_RGB.join(", ")}, ${heatAlpha(value).toFixed(3)})`;
+        g.fillRect(x, 0, 1, h);
+      }
+      const full = meta.heat_full_scale;
+      $("heat-lo").textContent = "0";
+      $("heat-mid").textContent = String(+(full / 2).toFixed(2));
+      $("heat-hi").textContent = String(+full.toFixed(2)) + (full === 1 ? " (full)" : "");
+    }
+    function showScale() {
+      $("heatscale").hidden = !showHeat;
+      if (showHeat) drawScale();
     }
 
     Object.assign(hook, {
       frames: T, robots: N, steps: Array.from(a.steps), colours: COLOURS.slice(),
+      startFrame: Math.min(T - 1, meta.start_frame || 0), heatRgb: HEAT_RGB.slice(),
       seek(step) { setPlaying(false); seekFrame(frameOfStep(step)); draw(); dirty = false; return hook.frame(); },
       seekFrame(k) { setPlaying(false); seekFrame(k); draw(); dirty = false; return hook.frame(); },
       frame() { const k = Math.min(T - 1, Math.floor(t)); return { frame: k, step: a.steps[k], time: t, playing }; },
       play() { setPlaying(true); }, pause() { setPlaying(false); },
-      setHeat(on) { $("heat").checked = !!on; showHeat = !!on; dirty = true; },
+      setHeat(on) { $("heat").checked = !!on; showHeat = !!on; showScale(); dirty = true; },
       setSpeed(stepsPerSecond) { $("speed").value = String(stepsPerSecond); },
       select(i) { select(i); draw(); dirty = false; },
       selected() { return selected; },
