@@ -447,13 +447,13 @@ def _replay_check(path: Path) -> dict[str, Any]:
 
 def _stall_reason(scenario: Scenario) -> str:
     steps = scenario.planner.deadlock_steps
-    reason = f"the whole fleet was offline in 90 % or more of the last {steps} steps"
+    reason = f"the whole fleet was disconnected in 90 % or more of the last {steps} steps"
     uncertainty = scenario.uncertainty
     if uncertainty.link_model == "paper":
         fc = uncertainty.rates[1]
         reason += (
             f": the paper's link model takes one link per step and gives each back with "
-            f"f_c = {fc:g}, so about {1 / fc:.0f} robots are offline whatever the fleet "
+            f"f_c = {fc:g}, so about {1 / fc:.0f} robots are disconnected whatever the fleet "
             f"size, and this fleet has {scenario.fleet.robots}; for small fleets use "
             '[uncertainty] link_model = "per_robot"'
         )

@@ -207,3 +207,20 @@ def test_sumo_gui_closed_mid_run_is_one_line_and_exit_1(tmp_path, capsys, monkey
     assert main(["run", "lab", "--quiet", "--out", str(tmp_path / "x")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["whsumo: SUMO error: FatalTraCIError: Connection closed by SUMO."]
+
+
+def test_the_summary_keeps_one_column_and_gives_times_in_seconds(capsys):
+    summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
+    print_summary(summary, None)
+    lines = capsys.readouterr().out.splitlines()[1:]
+    assert len(lines) >= 8
+    for line in lines:  # "  label              value": every value starts in column 21
+        assert line[:2] == "  " and line[2] != " " and line[20] == " " and line[21] != " ", line
+    text = "\n".join(lines)
+    step_s = summary["config"]["sim"]["control_step_s"]
+    makespan = summary["makespan"]
+    whole = round(makespan * step_s)
+    shown = f"{whole} s" if whole < 60 else f"{whole // 60} min {whole % 60:02d} s"
+    assert f"makespan           {makespan} steps ({shown});" in text
+    assert "disconnected robots per step" in text and "lost" not in text
+    assert "n.a." not in text

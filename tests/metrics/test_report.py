@@ -8,12 +8,15 @@ import shutil
 
 import numpy as np
 import pytest
+from browserhelp import find_chromium, open_chromium
 
 from whsumo.cli import main
 from whsumo.config import load_scenario
 from whsumo.layout import build_layout
 from whsumo.metrics import plots
 from whsumo.metrics.report import write_report
+
+found = find_chromium()
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -53,7 +56,7 @@ def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, c
         line for line in safety.splitlines() if line.startswith("| A-") or line.startswith("| B-")
     ]
     assert len(rows) == 16  # 2 points x 2 trials x 2 variants x 2 experiments
-    assert all("| finished | n.a. | n.a. | n.a. | 0 | 0 | 0 |" in row for row in rows)
+    assert all("| finished | n/a | n/a | n/a | 0 | 0 | 0 |" in row for row in rows)
     assert not report.notes  # every run has its sector_heat.csv
 
 
@@ -137,9 +140,9 @@ def test_baseline_lines_differ_in_colour_not_only_in_dashes(sweep_dir, monkeypat
     captured = []
     real = plots.index_panels
 
-    def spy(path, indices, series, x_label, title):
+    def spy(path, indices, series, x_label, title, **kwargs):
         captured.append(series)
-        return real(path, indices, series, x_label, title)
+        return real(path, indices, series, x_label, title, **kwargs)
 
     monkeypatch.setattr(plots, "index_panels", spy)
     copy = tmp_path / "sweep"
@@ -192,13 +195,13 @@ def test_one_trial_is_singular(sweep_dir, tmp_path):
     assert "2 trials" not in text
 
 
-def test_wide_tables_scroll_in_their_own_box(sweep_dir, tmp_path):
+def test_wide_tables_have_their_own_box(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
     page = write_report(copy).html.read_text()
     assert page.count("<table>") == page.count('<div class="table"><table>') > 0
-    assert "div.table{max-width:100%;overflow-x:auto" in page
-    assert "overflow-wrap:anywhere" in page  # long header names wrap
+    assert "overflow-wrap:anywhere" not in page  # headers never break inside a word
+    assert "ave_<wbr>task_<wbr>waiting_<wbr>time" in page  # but after an underscore
 
 
 def test_sweep_report_links_the_runs_that_have_a_view(sweep_dir, tmp_path):
@@ -227,8 +230,84 @@ def test_run_report_links_its_view_and_gives_index_units(run_dir, tmp_path):
     assert '<a href="view.html">view.html</a>' in report.html.read_text()
     text = report.markdown.read_text()
     indices = _table_after(text, "## Indices")
-    assert indices[0] == ["index", "value", "unit"]
+    assert indices[0] == ["index", "value", "unit", "in seconds"]
     cal = next(r for r in indices if r[0] == "ave_cal_time")
     summary = json.loads((copy / "summary.json").read_text())
-    assert cal[2] == "ms/step"
+    assert cal[2] == "ms/step" and cal[3] == ""
     assert float(cal[1]) == pytest.approx(1000 * summary["ave_cal_time"], rel=1e-3)
+    # times in steps are also given in seconds, at the run's control step
+    step_s = summary["config"]["sim"]["control_step_s"]
+    finish = next(r for r in indices if r[0] == "ave_task_finish_time")
+    assert finish[2] == "steps"
+    assert float(finish[3].removesuffix(" s")) == pytest.approx(float(finish[1]) * step_s, rel=1e-3)
+    lost = next(r for r in indices if r[0] == "ave_lost")
+    assert lost[2] == "disconnected robots/step"
+    assert f"One control step is {step_s:g} s" in text
+
+
+BROKEN_WORDS = """
+const broken = [];
+for (const cell of document.querySelectorAll("th, td")) {
+  const walker = document.createTreeWalker(cell, NodeFilter.SHOW_TEXT);
+  for (let node = walker.nextNode(); node; node = walker.nextNode()) {
+    for (const m of node.data.matchAll(/\\S+/g)) {
+      const range = document.createRange();
+      range.setStart(node, m.index);
+      range.setEnd(node, m.index + m[0].length);
+      const lines = new Set([...range.getClientRects()].map((r) => Math.round(r.top)));
+      if (lines.size > 1) broken.push(m[0]);
+    }
+  }
+}
+return broken;
+"""
+
+
+@pytest.mark.browser
+def test_the_sweep_tables_fit_the_window_and_no_word_breaks(sweep_dir, tmp_path):
+    """In real Chromium at 1280 px: no table scrolls sideways and no header or value is
+    split inside a word (headers wrap between words and after underscores)."""
+    if isinstance(found, str):
+        pytest.skip(found)
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep_dir, copy)
+    page = write_report(copy).html
+    session = open_chromium(*found, profile=tmp_path / "profile")
+    try:
+        session.get(page.as_uri())
+        boxes = session.execute_script(
+            "return [...document.querySelectorAll('div.table')]"
+            ".map((d) => [d.scrollWidth, d.clientWidth, d.querySelectorAll('th').length]);"
+        )
+        page_width = session.execute_script(
+            "return [document.documentElement.scrollWidth, window.innerWidth];"
+        )
+        broken = session.execute_script(BROKEN_WORDS)
+        headers = session.execute_script(
+            "return [...document.querySelectorAll('th')].map((th) => th.textContent);"
+        )
+    finally:
+        session.quit()
+    assert max(columns for _, _, columns in boxes) >= 14  # the widest table is there
+    assert all(scroll <= client + 1 for scroll, client, _ in boxes), boxes
+    assert page_width[0] <= page_width[1]
+    assert broken == []
+    assert "ave_lost (disconnected robots/step)" in headers
+
+
+def test_fault_counts_are_drawn_as_a_moving_mean(tmp_path):
+    noisy = np.tile([0.0, 4.0], 300)  # a count that jumps every step
+    window = plots.smoothing_window(len(noisy))
+    assert window == 20
+    smooth = plots.moving_mean(noisy, window)
+    assert smooth.shape == noisy.shape
+    assert np.allclose(smooth[window:-window], 2.0)  # the trend, not the noise
+    assert np.allclose(plots.moving_mean(np.full(50, 3.0), 7), 3.0)  # ends are not pulled down
+    path = plots.time_series(
+        tmp_path / "t.png",
+        np.arange(len(noisy)),
+        {"delayed": noisy, "lost": noisy[::-1]},
+        "t",
+        control_step_s=0.5,
+    )
+    assert path.read_bytes()[:8] == PNG_SIGNATURE

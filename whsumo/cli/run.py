@@ -139,7 +139,7 @@ def progress_bar(name: str, quiet: bool, console: Console | None = None):
         MofNCompleteColumn(),
         TextColumn(
             "step {task.fields[step]} waiting {task.fields[waiting]} "
-            "lost {task.fields[lost]}{task.fields[safety]}"
+            "disconnected {task.fields[lost]}{task.fields[safety]}"
         ),
         TimeElapsedColumn(),
         console=console,
@@ -220,7 +220,15 @@ def headline(summary: dict[str, Any]) -> str:
 
 
 def print_summary(summary: dict[str, Any], out: Path | None) -> None:
-    """The one-screen end-of-run summary."""
+    """The one-screen end-of-run summary: every value starts in one column; times in steps
+    also in simulated seconds."""
+    step_s = float(summary["config"]["sim"]["control_step_s"])
+
+    def steps(value: Any) -> str:
+        if value is None:
+            return "n/a"
+        return f"{value:.1f} steps ({_duration(value * step_s)})"
+
     throughput = summary["throughput"]
     makespan = summary["makespan"]
     fixed = summary["config"]["tasks"]["fixed"]
@@ -233,16 +241,15 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
         f"{summary['faults']}, {summary['controller']} controller",
         f"  tasks finished     {summary['tasks_finished']} / {summary['tasks_published']} "
         f"published",
-        f"  makespan           {'n/a' if makespan is None else f'{makespan} steps'} "
-        f"(throughput {_n(throughput, 2)} tasks/step over {summary['steps']} steps)",
-        f"  task waiting time  {_n(summary['ave_task_waiting_time'], unit=' steps')} "
-        "(publish -> pickup)",
-        f"  task finish time   {_n(summary['ave_task_finish_time'], unit=' steps')} "
-        "(publish -> delivered)",
-        f"  heat max/ave-max/ave {_n(summary['max_max_heat'], 3)} / "
-        f"{_n(summary['ave_max_heat'], 3)} / {_n(summary['ave_ave_heat'], 3)}",
-        f"  delayed / lost     {_n(summary['ave_delay'])} / {_n(summary['ave_lost'])} "
-        "robots per step",
+        f"  makespan           "
+        f"{'n/a' if makespan is None else f'{makespan} steps ({_duration(makespan * step_s)})'}; "
+        f"throughput {_n(throughput, 2)} tasks/step over {summary['steps']} steps",
+        f"  task waiting time  {steps(summary['ave_task_waiting_time'])}, publish -> pickup",
+        f"  task finish time   {steps(summary['ave_task_finish_time'])}, publish -> delivered",
+        f"  sector heat        max {_n(summary['max_max_heat'], 3)}, ave-max "
+        f"{_n(summary['ave_max_heat'], 3)}, ave {_n(summary['ave_ave_heat'], 3)} robots/cell",
+        f"  faults             {_n(summary['ave_delay'])} delayed, "
+        f"{_n(summary['ave_lost'])} disconnected robots per step",
         f"  controller time    {_ms(summary['ave_cal_time'])} ms/step mean, "
         f"{_ms(summary['p95_cal_time'])} ms p95",
         f"  safety             {summary['conflicts']} conflicts, {summary['deadlocks']} "
@@ -272,6 +279,16 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
     print("\n".join(lines))
+
+
+def _duration(seconds: float) -> str:
+    """Simulated time as a person reads it: "42 s", "10 min 43 s", "2 h 05 min"."""
+    whole = round(seconds)
+    if whole < 60:
+        return f"{seconds:.3g} s" if seconds < 10 else f"{whole} s"
+    if whole < 3600:
+        return f"{whole // 60} min {whole % 60:02d} s"
+    return f"{whole // 3600} h {whole % 3600 // 60:02d} min"
 
 
 def _ms(seconds: float | None) -> str:

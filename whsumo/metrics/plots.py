@@ -3,8 +3,11 @@
 Each function takes plain data (numbers, arrays, a Layout) and writes one PNG atomically: index
 panels against a swept parameter with a +/- one standard deviation band (the paper's Fig. 5 and
 6), the floor to scale with sectors coloured by heat and stations marked by kind (Fig. 7 in
-spirit), and a single run's time series. No pyplot: figures are `matplotlib.figure.Figure`
-objects, so nothing touches global backend state of the process (notebooks, other threads).
+spirit), and a single run's time series (fault counts as a moving mean over the faint raw
+counts, which jump every step; a second axis in seconds when the control step is known). Index
+panels are titled as the caller names the indices (the report: as its tables do). No pyplot:
+figures are `matplotlib.figure.Figure` objects, so nothing touches global backend state of the
+process (notebooks, other threads).
 """
 
 from __future__ import annotations
@@ -20,18 +23,6 @@ from matplotlib.lines import Line2D
 
 from whsumo.atomic import atomic_open
 
-INDEX_TITLES = {
-    "makespan": "Makespan (steps)",
-    "ave_cal_time": "AveCalTime (ms/step)",  # the report passes milliseconds
-    "ave_delay": "AveDelay (robots/step)",
-    "ave_lost": "AveLost (robots/step)",
-    "ave_task_waiting_time": "AveTaskWaitingTime (steps)",
-    "ave_task_finish_time": "AveTaskFinishTime (steps)",
-    "max_max_heat": "MaxMaxHeatValue",
-    "ave_max_heat": "AveMaxHeatValue",
-    "ave_ave_heat": "AveAveHeatValue",
-    "throughput": "Throughput (tasks/step)",
-}
 STATION_STYLE = {
     "robot": ("s", "#1f4e9c", "robot station"),
     "task": ("o", "#555555", "task station"),
@@ -53,12 +44,18 @@ class Series:
 
 
 def index_panels(
-    path: Path, indices: Sequence[str], series: dict[str, list[Series]], x_label: str, title: str
+    path: Path,
+    indices: Sequence[str],
+    series: dict[str, list[Series]],
+    x_label: str,
+    title: str,
+    titles: dict[str, str] | None = None,
 ) -> Path:
     """A grid of small panels, one per index, each with every series and its +/- 1 sd band.
 
-    `series[index]` lists the lines of one panel.
+    `series[index]` lists the lines of one panel; `titles[index]` names it (default: the index).
     """
+    titles = titles or {}
     columns = 5 if len(indices) > 6 else min(3, len(indices))
     rows = -(-len(indices) // columns)
     fig = Figure(figsize=(3.2 * columns, 2.6 * rows + 0.6), layout="constrained")
@@ -86,7 +83,7 @@ def index_panels(
         ticks = sorted({float(x) for line in series[index] for x in line.x})
         if 0 < len(ticks) <= 12:  # the swept values themselves, not 0.25 steps of a level
             ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-        ax.set_title(INDEX_TITLES.get(index, index), fontsize=9)
+        ax.set_title(titles.get(index, index), fontsize=9)
         ax.set_xlabel(x_label, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -200,25 +197,72 @@ def floor_heat(
     return _save(fig, path, dpi)
 
 
-def time_series(path: Path, step: np.ndarray, columns: dict[str, np.ndarray], title: str) -> Path:
+def smoothing_window(steps: int) -> int:
+    """Steps of the moving mean the time series draws fault counts with: ~1/30 of the run,
+    1 to 50 (a 650-step run: 21; from 1500 steps on: 50)."""
+    return max(1, min(50, steps // 30))
+
+
+def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """The centred mean over `window` steps; at the ends over the steps there are."""
+    values = np.nan_to_num(np.asarray(values, dtype=float))
+    if window <= 1 or len(values) < 2:
+        return values
+    kernel = np.ones(window)
+    return np.convolve(values, kernel, "same") / np.convolve(np.ones(len(values)), kernel, "same")
+
+
+def time_series(
+    path: Path,
+    step: np.ndarray,
+    columns: dict[str, np.ndarray],
+    title: str,
+    control_step_s: float | None = None,
+) -> Path:
     """A single run per control step: tasks (waiting, in progress, finished), heat (max,
-    mean), robots delayed and lost."""
+    mean), robots delayed and disconnected (steps.csv's `lost`) as moving means."""
     groups = [
-        ("tasks", ("tasks_waiting", "tasks_in_progress", "tasks_finished")),
-        ("heat", ("max_heat", "mean_heat")),
-        ("robots", ("delayed", "lost")),
+        (
+            "tasks",
+            (
+                ("tasks_waiting", "tasks waiting"),
+                ("tasks_in_progress", "tasks in progress"),
+                ("tasks_finished", "tasks finished"),
+            ),
+        ),
+        ("heat (robots/cell)", (("max_heat", "max heat"), ("mean_heat", "mean heat"))),
+        ("robots", (("delayed", "delayed"), ("lost", "disconnected"))),
     ]
+    window = smoothing_window(len(step))
     fig = Figure(figsize=(10, 7.5), layout="constrained")
     axes = fig.subplots(len(groups), 1, sharex=True)
     for ax, (ylabel, names) in zip(axes, groups, strict=True):
-        for name in names:
-            if name in columns:
-                ax.plot(step, columns[name], linewidth=1, label=name.replace("_", " "))
+        for name, label in names:
+            if name not in columns:
+                continue
+            if ylabel == "robots" and window > 1:  # per-step counts jump: show their trend
+                (raw,) = ax.plot(step, columns[name], linewidth=0.5, alpha=0.3)
+                ax.plot(
+                    step,
+                    moving_mean(columns[name], window),
+                    linewidth=1.6,
+                    color=raw.get_color(),
+                    label=f"{label} (mean over {window} steps)",
+                )
+            else:
+                ax.plot(step, columns[name], linewidth=1, label=label)
         ax.set_ylabel(ylabel, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper right")
         ax.tick_params(labelsize=8)
     axes[-1].set_xlabel("control step", fontsize=9)
+    if control_step_s:
+        top = axes[0].secondary_xaxis(
+            "top", functions=(lambda s: s * control_step_s, lambda t: t / control_step_s)
+        )
+        top.set_xlabel(f"simulated time (s; one step is {control_step_s:g} s)", fontsize=9)
+        top.tick_params(labelsize=8)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 

@@ -9,7 +9,8 @@ folder (summary.json, from `whsumo run`) gets its indices, its time series from 
 heat map. Heat maps need the run's sector_heat.csv; without one the floor is drawn with its
 stations only and the report says so. The HTML needs nothing but the PNGs beside it, which it
 references by relative path, and links a run's view.html (the animated run) where one exists.
-Every table header names its unit; AveCalTime is shown in milliseconds.
+Every table header and figure title names the index as summary.json and results.csv do, with its
+unit; ave_cal_time is shown in milliseconds, and a run's times in steps also in seconds.
 """
 
 from __future__ import annotations
@@ -71,8 +72,8 @@ SCALE = {"ave_cal_time": 1000.0}
 UNITS = {
     "makespan": "steps",
     "ave_cal_time": "ms/step",
-    "ave_delay": "robots/step",
-    "ave_lost": "robots/step",
+    "ave_delay": "delayed robots/step",
+    "ave_lost": "disconnected robots/step",  # the paper's AveLost: robots without radio link
     "ave_task_waiting_time": "steps",
     "ave_task_finish_time": "steps",
     "max_max_heat": "robots/cell",
@@ -153,12 +154,12 @@ class _Doc:
             elif block[0] == "p":
                 body.append(f"<p>{_inline_html(block[1])}</p>")
             elif block[0] == "table":
-                head = "".join(f"<th>{html.escape(h)}</th>" for h in block[1])
+                head = "".join(f"<th>{_html_header(h)}</th>" for h in block[1])
                 rows = "".join(
                     "<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in row) + "</tr>"
                     for row in block[2]
                 )
-                # A wide table scrolls inside its own box instead of widening the page.
+                # A wide table may use the whole window (see _CSS), not only the text column.
                 body.append(
                     f'<div class="table"><table><thead><tr>{head}</tr></thead>'
                     f"<tbody>{rows}</tbody></table></div>"
@@ -177,13 +178,17 @@ class _Doc:
         )
 
 
+# Text stays in a readable column; a table may take the whole window width, so the sweep's
+# 14 columns fit a 1280 px window without a scrollbar. Headers wrap only between words and
+# after the underscores of index names (<wbr>), never inside a word; "mean ± sd" wraps before ±.
 _CSS = (
-    "body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;"
-    "color:#222}div.table{max-width:100%;overflow-x:auto;margin:1em 0}"
-    "table{border-collapse:collapse;font-size:13px}"
-    "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}"
-    "th{background:#f0f0f0;white-space:normal;overflow-wrap:anywhere;min-width:5em;"
-    "vertical-align:bottom}td{white-space:nowrap}"
+    "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
+    "color:#222}div.table{width:calc(100vw - 2em);max-width:max-content;margin:1em 0;"
+    "position:relative;left:50%;transform:translateX(-50%);overflow-x:auto}"
+    "table{border-collapse:collapse;font-size:12.5px}"
+    "th,td{border:1px solid #ccc;padding:3px 6px;text-align:right}"
+    "th{background:#f0f0f0;white-space:normal;overflow-wrap:normal;word-break:normal;"
+    "hyphens:manual;vertical-align:bottom}td{white-space:normal}.w,td a{white-space:nowrap}"
     "td:first-child,th:first-child{text-align:left}img{max-width:100%}"
     "figure{margin:1.5em 0}figcaption{color:#555;font-size:13px}"
     "code{background:#f4f4f4;padding:1px 4px}"
@@ -329,6 +334,7 @@ def _experiment_section(
             series,
             AXIS_NAMES[axis],
             f"Experiment {experiment}: indices vs {AXIS_NAMES[axis]}",
+            titles={index: _header(index) for index in INDEX_COLUMNS},
         )
         doc.figure(
             path,
@@ -436,7 +442,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[dict]) -> None:
     doc.heading("Safety per run")
     doc.para(
         "Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
-        "engine has none of them (n.a.): it moves robots cell by cell and counts "
+        "engine has none of them (n/a): it moves robots cell by cell and counts "
         "conflicts instead."
     )
     table = []
@@ -494,10 +500,16 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     if (directory / VIEW_FILE).is_file():
         doc.para(f"Watch the run: [{VIEW_FILE}]({VIEW_FILE}) animates every robot on the floor.")
     doc.heading("Indices")
+    step_s = _control_step_s(summary)
     doc.table(
-        ["index", "value", "unit"],
-        [[i, _shown(i, summary.get(i)), UNITS.get(i, "")] for i in INDEX_COLUMNS],
+        ["index", "value", "unit", "in seconds"],
+        [
+            [i, _shown(i, summary.get(i)), UNITS.get(i, ""), _seconds(i, summary.get(i), step_s)]
+            for i in INDEX_COLUMNS
+        ],
     )
+    if step_s is not None:
+        doc.para(f"One control step is {step_s:g} s of simulated time.")
     doc.heading("Safety")
     if summary.get("controller") == "sumo":
         doc.para(
@@ -532,12 +544,23 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.heading("Time series")
     if steps:
         path = plots.time_series(
-            directory / "fig_time_series.png", steps["step"], steps, f"{name}: per control step"
+            directory / "fig_time_series.png",
+            steps["step"],
+            steps,
+            f"{name}: per control step",
+            control_step_s=step_s,
         )
+        window = plots.smoothing_window(len(steps["step"]))
         doc.figure(
             path,
             "Tasks waiting, in progress and finished; max and mean sector heat; "
-            "robots delayed and lost (disconnected), per control step.",
+            "robots delayed and disconnected (no radio link), per control step"
+            + (
+                f", as a moving mean over {window} steps over the faint raw counts"
+                if window > 1
+                else ""
+            )
+            + ".",
         )
     else:
         doc.note("steps.csv is missing or empty: no time series.")
@@ -637,7 +660,14 @@ def _md_cell(cell: str | Link) -> str:
 def _html_cell(cell: str | Link) -> str:
     if isinstance(cell, Link):
         return f'<a href="{html.escape(cell.href, quote=True)}">{html.escape(cell.text)}</a>'
-    return html.escape(cell)
+    # A cell breaks only between its words (and before " ± sd"), never inside a number.
+    words = html.escape(cell).replace(" ± ", " ±\u00a0").split(" ")
+    return " ".join(f'<span class="w">{w}</span>' if "-" in w else w for w in words)
+
+
+def _html_header(text: str) -> str:
+    """A header that may wrap after an underscore or a slash, besides between words."""
+    return html.escape(text).replace("_", "_<wbr>").replace("/", "/<wbr>")
 
 
 def _header(name: str) -> str:
@@ -653,6 +683,19 @@ def _shown(index: str, value: Any) -> Any:
     return float(value) * SCALE[index]
 
 
+def _control_step_s(summary: dict[str, Any]) -> float | None:
+    """Seconds per control step from a run's effective config, None when it does not say."""
+    value = summary.get("config", {}).get("sim", {}).get("control_step_s")
+    return float(value) if isinstance(value, int | float) and value > 0 else None
+
+
+def _seconds(index: str, value: Any, step_s: float | None) -> str:
+    """A time in steps as seconds ("" for what is not a time in steps)."""
+    if UNITS.get(index) != "steps" or step_s is None or value is None:
+        return ""
+    return f"{_num(float(value) * step_s)} s"
+
+
 def _count(n: Any, noun: str) -> str:
     """ "1 trial", "3 trials", "? trials" when unknown."""
     if n is None or n == "?":
@@ -666,7 +709,7 @@ def _pm(mean: float, std: float) -> str:
 
 def _num(value: float, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "n.a."
+        return "n/a"
     return f"{value:.{digits}g}"
 
 
@@ -679,7 +722,7 @@ def _cell(value: Any) -> str:
 
 
 def _na(value: Any) -> str:
-    return "n.a." if value is None or value == "" else str(value)
+    return "n/a" if value is None or value == "" else str(value)
 
 
 def _join(values: list) -> str:
