@@ -50,6 +50,7 @@ def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, c
     }
     text = report.markdown.read_text()
     assert "heat-aware vs shortest-path baseline" in text
+    assert "one control step is 1 s of simulated time" in text
     assert text.count("Experiment A") >= 2 and "Safety per run" in text
     safety = text[text.index("## Safety per run") :]
     rows = [

@@ -254,6 +254,13 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
             "table links each run's `view.html` (the robots animated on the floor)."
         )
     layout = _layout_of(directory / "runs" / complete[0]["key"]) if complete else None
+    step_s = (
+        _control_step_s(_read_json(directory / "runs" / complete[0]["key"] / "summary.json"))
+        if complete
+        else None
+    )
+    if step_s is not None:
+        doc.para(f"Times are in control steps; one control step is {step_s:g} s of simulated time.")
     experiments = list(dict.fromkeys(r["experiment"] for r in rows))
     for experiment in experiments:
         runs = [r for r in complete if r["experiment"] == experiment]
