@@ -530,3 +530,22 @@ def test_view_refuses_a_trajectory_too_large_for_a_page_in_one_line(
     assert len(err) == 1, err
     assert f"x_cm: {ROBOTS} robots x {STEPS + 1} frames is more than a page plays" in err[0]
     assert not (folder / "view.html").exists()
+
+
+def test_a_sweep_run_too_long_for_a_page_keeps_its_trajectory(tiny_file, monkeypatch):
+    """The page limit refuses a page, never the run: the sweep keeps the run's results and
+    trajectory.npz, and `whsumo view` on it later says why there is no page."""
+    from whsumo.config import to_dict
+    from whsumo.sweep.worker import execute_run
+
+    monkeypatch.setattr(viewer, "MAX_ROBOT_FRAMES", 1)
+    job = {
+        "key": "k",
+        "label": "A-f1-l0-t1-heat",
+        "engine": "discrete",
+        "config": to_dict(load_scenario(tiny_file)),
+        "keep": ("trajectories",),
+    }
+    answer = execute_run(job)
+    assert "error" not in answer, answer.get("error")
+    assert "trajectory.npz" in answer["files"] and "view.html" not in answer["files"]

@@ -26,6 +26,7 @@ from whsumo.api import run
 from whsumo.atomic import remove_stale
 from whsumo.children import follow_parent
 from whsumo.config import parse_scenario
+from whsumo.errors import InputError
 from whsumo.metrics.viewer import write_viewer
 
 FAIL_ENV = "WHSUMO_SWEEP_FAIL"
@@ -47,7 +48,10 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
             keep = job.get("keep", ())
             run(scenario, engine=job["engine"], out_dir=folder, trajectory="trajectories" in keep)
             if "trajectories" in keep:
-                write_viewer(folder)
+                try:
+                    write_viewer(folder)
+                except InputError:  # too long for a page: the run and its trajectory stand,
+                    pass  # and `whsumo view` on it says why there is no page
             files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     except Exception as exc:  # the sweep records it and goes on with the other runs
         return {
