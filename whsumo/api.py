@@ -284,7 +284,9 @@ def _run_in(
     observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
-        observers.append(TrajectoryObserver(layout, scenario.fleet.robots, robot_m))
+        observers.append(
+            TrajectoryObserver(layout, scenario.fleet.robots, robot_m, scenario.sim.control_step_s)
+        )
     with simulation(
         scenario, observers=tuple(observers), layout=layout, out_dir=out_dir, **choices
     ) as sim:
@@ -594,13 +596,13 @@ def _replay_check(path: Path, robots) -> dict[str, Any]:
 
 def _stall_reason(scenario: Scenario) -> str:
     steps = scenario.planner.deadlock_steps
-    reason = f"the whole fleet was offline in 90 % or more of the last {steps} steps"
+    reason = f"the whole fleet was disconnected in 90 % or more of the last {steps} steps"
     uncertainty = scenario.uncertainty
     if uncertainty.link_model == "paper":
         fc = uncertainty.rates[1]
         reason += (
             f": the paper's link model takes one link per step and gives each back with "
-            f"f_c = {fc:g}, so about {1 / fc:.0f} robots are offline whatever the fleet "
+            f"f_c = {fc:g}, so about {1 / fc:.0f} robots are disconnected whatever the fleet "
             f"size, and this fleet has {scenario.fleet.robots}; for small fleets use "
             '[uncertainty] link_model = "per_robot"'
         )

@@ -162,7 +162,7 @@ def progress_bar(name: str, quiet: bool, console: Console | None = None):
         MofNCompleteColumn(),
         TextColumn(
             "step {task.fields[step]} waiting {task.fields[waiting]} "
-            "lost {task.fields[lost]}{task.fields[safety]}"
+            "disconnected {task.fields[lost]}{task.fields[safety]}"
         ),
         TimeElapsedColumn(),
         console=console,
@@ -243,25 +243,36 @@ def headline(summary: Summary) -> str:
 
 
 def print_summary(summary: Summary, out: Path | None) -> None:
-    """The one-screen end-of-run summary."""
+    """The one-screen end-of-run summary: every value starts in one column; times in steps
+    also in simulated seconds."""
     s = summary
+    step_s = float(s.config["sim"]["control_step_s"])
+
+    def steps(value: float | None) -> str:
+        if value is None:
+            return "n/a"
+        return f"{value:.1f} steps ({_duration(value * step_s)})"
+
     fixed = "tasks" in s.inputs or bool(s.config.get("tasks", {}).get("fixed"))
     tasks = f"{s.tasks_total} fixed tasks" if fixed else f"frequency {s.frequency:g} tasks/step"
+    makespan = (
+        "n/a" if s.makespan is None else f"{s.makespan} steps ({_duration(s.makespan * step_s)})"
+    )
     lines = [
         f"{s.name} on {s.engine}: {headline(s)}",
         f"  run                seed {s.seed}, {s.robots} robots, {tasks}, "
         f"{s.faults}, {s.controller} controller",
         f"  tasks finished     {s.tasks_finished} / {s.tasks_published} published",
-        f"  makespan           {'n/a' if s.makespan is None else f'{s.makespan} steps'} "
-        f"(throughput {_n(s.throughput, 2)} tasks/step over {s.steps} steps)",
-        f"  task waiting time  {_n(s.ave_task_waiting_time, unit=' steps')} (publish -> pickup)",
-        f"  task finish time   {_n(s.ave_task_finish_time, unit=' steps')} (publish -> delivered)",
-        f"  heat max/ave-max/ave {_n(s.max_max_heat, 3)} / "
-        f"{_n(s.ave_max_heat, 3)} / {_n(s.ave_ave_heat, 3)}",
-        f"  delayed / lost     {_n(s.ave_delay)} / {_n(s.ave_lost)} robots per step",
-        f"  controller time    {_ms(s.ave_cal_time)} ms/step mean, "
-        f"{_ms(s.p95_cal_time)} ms p95 (after {s.warmup_steps} warm-up steps: "
-        f"{_ms(s.warmup_cal_time)} ms/step)",
+        f"  makespan           {makespan}; "
+        f"throughput {_n(s.throughput, 2)} tasks/step over {s.steps} steps",
+        f"  task waiting time  {steps(s.ave_task_waiting_time)}, publish -> pickup",
+        f"  task finish time   {steps(s.ave_task_finish_time)}, publish -> delivered",
+        f"  sector heat        max {_n(s.max_max_heat, 3)}, ave-max "
+        f"{_n(s.ave_max_heat, 3)}, ave {_n(s.ave_ave_heat, 3)} robots/cell",
+        f"  faults             {_n(s.ave_delay)} delayed, "
+        f"{_n(s.ave_lost)} disconnected robots per step",
+        f"  controller time    {_ms(s.ave_cal_time)} ms/step mean, {_ms(s.p95_cal_time)} ms p95; "
+        f"the first {s.warmup_steps} steps (warm-up) {_ms(s.warmup_cal_time)} ms/step",
         f"  safety             {s.conflicts} conflicts, {s.planner_errors} planner errors, "
         f"{s.deadlocks} deadlocked robots"
         + (
@@ -294,6 +305,16 @@ def print_summary(summary: Summary, out: Path | None) -> None:
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
     print("\n".join(lines))
+
+
+def _duration(seconds: float) -> str:
+    """Simulated time as a person reads it: "42 s", "10 min 43 s", "2 h 05 min"."""
+    whole = round(seconds)
+    if whole < 60:
+        return f"{seconds:.3g} s" if seconds < 10 else f"{whole} s"
+    if whole < 3600:
+        return f"{whole // 60} min {whole % 60:02d} s"
+    return f"{whole // 3600} h {whole % 3600 // 60:02d} min"
 
 
 def _ms(seconds: float | None) -> str:
