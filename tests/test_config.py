@@ -266,7 +266,7 @@ def test_missing_file(tmp_path: Path) -> None:
     path = tmp_path / "nowhere.toml"
     with pytest.raises(InputError) as info:
         load_scenario(path)
-    assert str(info.value) == f"{path}: no such file"
+    assert str(info.value) == f"{path}: no such scenario file"
 
 
 def test_folder_is_not_a_scenario(tmp_path: Path) -> None:

@@ -92,3 +92,17 @@ def test_a_path_that_is_not_utf8_prints(tmp_path: Path) -> None:
     (folder / "m.map").write_text("@\n", encoding="utf-8")
     assert read_text_file(folder / "m.map", "map file", 10) == "@\n"
     assert refusal(folder / "none.map").source == f"{tmp_path}/d\\xff/none.map"
+
+
+def test_a_scenario_that_is_not_a_regular_file_is_refused_unread(tmp_path):
+    from whsumo.config import load_scenario
+
+    fifo = tmp_path / "s.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="not a regular file \\(a FIFO\\); a scenario file is one"):
+        load_scenario(fifo)
+    with pytest.raises(InputError, match="no such scenario file"):
+        load_scenario(tmp_path / "missing.toml")
+    if Path("/dev/zero").exists():
+        with pytest.raises(InputError, match="a character device"):
+            load_scenario("/dev/zero")

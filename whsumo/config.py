@@ -749,18 +749,15 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name: "paper", "lab");
     every problem is an `InputError` naming file and key."""
     path = resolve_scenario(path) if isinstance(path, str) else Path(path)
-    source = str(path)
+    source = shown_path(path)
     if path.is_dir():
         raise InputError(source, "", "is a folder, not a scenario file (give the .toml file)")
-    if not path.is_file():
-        raise InputError(source, "", "no such file")
+    # the guarded reader: a FIFO, a device or a huge file is refused, never waited on or read
+    text = read_text_file(path, "scenario file", MAX_SCENARIO_BYTES)
     try:
-        with path.open("rb") as handle:
-            raw = tomllib.load(handle)
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(source, "", f"malformed TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, "", f"cannot read file: {exc}") from None
     if not raw:
         raise InputError(
             source,
@@ -949,6 +946,7 @@ def _beside(source: str, path: str) -> str:
 
 _ROW_COL = re.compile(r"^\s*([0-9]{1,18})\s*:\s*([0-9]{1,18})\s*$")
 MAX_TASK_FILE_BYTES = 64 * 1024 * 1024
+MAX_SCENARIO_BYTES = 16 * 1024 * 1024  # a scenario is a few kB; its tasks may be inline
 
 
 def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
