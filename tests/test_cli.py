@@ -119,7 +119,7 @@ def test_small_scenario_validates(capsys, tmp_path) -> None:
 @pytest.mark.parametrize(
     ("content", "expected"),
     [
-        (None, "no such file"),
+        (None, "no such scenario file"),
         ('name = "x"\n[layout\n', "malformed TOML"),
         ("[fleet]\nrobots = true\n", "fleet.robots: must be an integer, got a boolean"),
         ("[layout.robot]\ncolour = 1\n", "layout.robot.colour: unknown key"),
