@@ -5,10 +5,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sumoguard import pytest_configure, pytest_runtest_call, pytest_runtest_setup
+from sumoguard import (
+    pytest_configure,
+    pytest_fixture_setup,
+    pytest_runtest_call,
+    pytest_runtest_setup,
+)
 from tomlhelp import TINY_TOML
 
-__all__ = ["pytest_configure", "pytest_runtest_call", "pytest_runtest_setup"]  # hooks of sumoguard
+__all__ = [  # the hooks of sumoguard
+    "pytest_configure",
+    "pytest_fixture_setup",
+    "pytest_runtest_call",
+    "pytest_runtest_setup",
+]
 
 
 @pytest.fixture
@@ -25,3 +35,11 @@ def tiny_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
     path.write_text(TINY_TOML)
     return path
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A test that starts SUMO or a browser takes seconds: it is `slow` too, out of the fast
+    lane (`pytest -m "not slow"`)."""
+    for item in items:
+        if item.get_closest_marker("sumo") or item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.slow)

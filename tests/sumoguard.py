@@ -4,8 +4,10 @@
 plugin watches the two ways a test starts SUMO in its own process: libsumo's or traci's
 `start`, and a `sumo`, `sumo-gui` or `netconvert` process (seen through Python's audit hook
 for `subprocess.Popen`). A test whose setup or body did either without the marker fails,
-naming what it started. SUMO started by a child Python process (`python -m whsumo.cli run`)
-is not seen; such tests are marked by hand. tests/conftest.py installs the hooks.
+naming what it started; so does a test using a fixture whose setup started SUMO, even when
+an earlier test set that fixture up. SUMO started by a child Python process (`python -m
+whsumo.cli run`) is not seen; such tests are marked by hand. tests/conftest.py installs the
+hooks.
 """
 
 from __future__ import annotations
@@ -60,12 +62,27 @@ def pytest_configure(config) -> None:
         _watching = True
 
 
+_sumo_fixtures: set[str] = set()  # fixtures whose setup started SUMO (module-scoped ones too)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_fixture_setup(fixturedef, request):
+    before = len(_started)
+    try:
+        return (yield)
+    finally:
+        if len(_started) > before:
+            _sumo_fixtures.add(fixturedef.argname)
+
+
 def _phase(item: pytest.Item):
     _started.clear()
     try:
         return (yield)
     finally:
         started, _started[:] = list(_started), []
+        # a test on a module-scoped SUMO fixture needs SUMO even when another set it up
+        started += [f"fixture {name}" for name in sorted(_sumo_fixtures & set(item.fixturenames))]
         if started and item.get_closest_marker("sumo") is None:
             pytest.fail(
                 f"{item.nodeid} started SUMO ({', '.join(sorted(set(started)))}) without the "

@@ -153,6 +153,7 @@ BAD_INPUT = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(BAD_INPUT))
 def test_bad_input_is_one_line_exit_2_and_changes_nothing(workdir, case):
     args, says = BAD_INPUT[case]
@@ -173,6 +174,7 @@ def test_a_failing_run_never_starts_the_simulation(workdir, monkeypatch):
     assert run_tiny(workdir, "/proc/whsumo-run") == 2
 
 
+@pytest.mark.slow
 def test_a_run_folder_whose_sumo_folder_is_not_ours_is_not_replaced(workdir):
     (workdir / "done" / "sumo").mkdir()
     (workdir / "done" / "sumo" / "mine.txt").write_text("a user's file")
@@ -184,6 +186,7 @@ def test_a_run_folder_whose_sumo_folder_is_not_ours_is_not_replaced(workdir):
     assert tree(workdir) == before
 
 
+@pytest.mark.slow
 def test_a_rerun_replaces_a_run_only_when_it_is_complete(workdir):
     before = json.loads((workdir / "done" / "summary.json").read_text())
     done = whsumo(
@@ -326,6 +329,7 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     process = subprocess.Popen(
@@ -362,6 +366,7 @@ def test_killing_a_sweep_ends_its_workers_and_keeps_finished_runs(workdir):
     assert len(kept) <= skipped < 8
 
 
+@pytest.mark.slow
 def test_default_run_folders_differ_by_configuration_and_stay_under_runs(workdir):
     for tasks in ("5", "3"):
         done = whsumo(
@@ -381,6 +386,7 @@ def test_default_run_folders_differ_by_configuration_and_stay_under_runs(workdir
     assert len(escaped) == 1 and escaped[0].parent == workdir / "runs"
 
 
+@pytest.mark.sumo
 def test_sweep_seeds_beyond_sumos_int_reach_the_sumocfg_derived(tmp_path):
     seed = 2**32 + 5
     scenario = load_scenario("lab").with_overrides(seed=seed)

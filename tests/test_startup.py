@@ -7,6 +7,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 HEAVY = ("numba", "libsumo", "traci", "networkx")
 
 PROBE = """
@@ -46,6 +48,7 @@ def test_help_loads_no_simulator_no_compiler_no_graphs():
     assert _heavy_after(HELP.format(argvs=argvs)) == []
 
 
+@pytest.mark.slow
 def test_the_api_still_loads_them_when_it_is_used():
     """The probe sees these modules when they are imported: the tests above could fail."""
     loaded = _heavy_after("import whsumo; whsumo.api.replay; from whsumo import export, run")

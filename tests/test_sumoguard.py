@@ -8,6 +8,7 @@ import sys
 import types
 from pathlib import Path
 
+import pytest
 import sumoguard
 
 INNER = """
@@ -33,6 +34,7 @@ def test_unmarked_starts_python():
 """
 
 
+@pytest.mark.slow
 def test_an_unmarked_test_that_starts_a_sumo_program_fails(tmp_path):
     fake = tmp_path / "bin" / "netconvert"  # a stand-in: the guard goes by the program's name
     fake.parent.mkdir()

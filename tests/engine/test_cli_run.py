@@ -17,6 +17,7 @@ from whsumo.cli.run import print_summary
 from whsumo.config import load_scenario, shipped_scenario
 
 
+@pytest.mark.slow
 def test_run_lab_writes_the_run_folder(tmp_path, capsys):
     out = tmp_path / "lab"
     assert main(["run", "lab", "--engine", "discrete", "--out", str(out), "--quiet"]) == 0
@@ -32,6 +33,7 @@ def test_run_lab_writes_the_run_folder(tmp_path, capsys):
     assert "tasks finished     12 / 12" in text and "0 conflicts" in text
 
 
+@pytest.mark.sumo
 def test_options_override_the_scenario(tmp_path):
     out = tmp_path / "small"
     code = main(
@@ -85,6 +87,7 @@ def test_too_many_robots_fails_c1(tmp_path, capsys):
 # -- the SUMO engine's own options -----------------------------------------------------------
 
 
+@pytest.mark.sumo
 def test_sumo_output_keeps_sumo_files_in_the_run_folder(tmp_path, capsys):
     out = tmp_path / "lab"
     assert (
@@ -134,6 +137,7 @@ def test_sumo_options_need_the_sumo_engine(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.sumo
 def test_controller_sumo_runs_the_baseline(tmp_path, capsys):
     out = tmp_path / "base"
     code = main(["run", "lab", "--controller", "sumo", "--out", str(out), "--quiet"])

@@ -57,6 +57,7 @@ def _read(path: Path, drop: tuple[str, ...] = ()) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(handle)]
 
 
+@pytest.mark.slow
 def test_same_seed_same_results(tmp_path):
     scenario = small(robots=8, tasks=30, level=3)
     run(scenario, out_dir=tmp_path / "a", engine="discrete")
@@ -183,6 +184,7 @@ def test_unknown_engine_is_bad_input():
         run(lab(), engine="warp")
 
 
+@pytest.mark.slow
 @settings(
     max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None
 )
@@ -267,6 +269,7 @@ def test_a_robot_that_waited_longer_than_unjam_steps_is_planned_first():
         assert agents[old].priority[0] != 2
 
 
+@pytest.mark.slow
 def test_sectors_planned_in_parallel_processes_decide_exactly_the_same():
     scenario = small(robots=10, tasks=20, level=2, seed=5)
     one = run(scenario, engine="discrete")

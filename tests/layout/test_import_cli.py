@@ -23,6 +23,7 @@ def png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
+@pytest.mark.sumo
 def test_import_writes_a_scenario_that_every_command_takes(tmp_path, capsys):
     (tmp_path / "kiva.map").write_text(KIVA)
     scenario = tmp_path / "kiva.toml"
@@ -151,6 +152,7 @@ def test_more_robots_than_robot_stations_is_refused(tmp_path, capsys):
     assert not (tmp_path / "k.toml").exists()
 
 
+@pytest.mark.slow
 def test_a_sweep_and_its_report_take_an_imported_floor(tmp_path):
     (tmp_path / "kiva.map").write_text(KIVA)
     scenario = tmp_path / "kiva.toml"

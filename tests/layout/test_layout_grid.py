@@ -81,6 +81,7 @@ def test_paper_working_stations_are_near_the_walls(paper) -> None:
     assert min(working) > sum(task) / len(task)
 
 
+@pytest.mark.slow
 def test_paper_x4_counts(paper_x4) -> None:
     scenario, layout = paper_x4
     assert layout.floor_m == (320.0, 200.0)
@@ -92,6 +93,7 @@ def test_paper_x4_counts(paper_x4) -> None:
     assert all(c.ok for c in validate_layout(layout, scenario))
 
 
+@pytest.mark.slow
 def test_paper_x4_bays(paper_x4) -> None:
     assert_bays(paper_x4[1])
 
@@ -191,6 +193,7 @@ def grid_scenarios(draw) -> dict:
 
 
 # No example database: tests write nothing outside tmp_path.
+@pytest.mark.slow
 @settings(
     max_examples=30, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
 )

@@ -116,6 +116,7 @@ def test_pick_faces_on_the_only_way_through_stay_drivable(tmp_path: Path) -> Non
     assert all(c.ok for c in check_all(layout, 4))
 
 
+@pytest.mark.slow
 def test_paper_floor_written_as_a_map_reads_back_the_same(tmp_path: Path, paper) -> None:
     scenario, generated = paper
     path = write_map(tmp_path, floor_map(generated), "paper.map")
@@ -252,6 +253,7 @@ def test_arrows_need_one_lane_per_cell(tmp_path: Path) -> None:
     assert info.value.key == "layout.lanes_per_cell"
 
 
+@pytest.mark.slow
 def test_generated_floors_are_unchanged(paper, lab) -> None:
     # the map builder must not change what the grid generator makes (golden same-seed runs)
     for scenario, layout in (paper, lab):

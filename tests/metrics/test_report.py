@@ -34,6 +34,7 @@ def _assert_figures(directory, report) -> list[str]:
     return images
 
 
+@pytest.mark.slow
 def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, capsys):
     assert main(["report", str(sweep_dir)]) == 0
     assert "report.html" in capsys.readouterr().out
@@ -57,6 +58,7 @@ def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, c
     assert not report.notes  # every run has its sector_heat.csv
 
 
+@pytest.mark.slow
 def test_sweep_report_names_failed_runs(sweep_dir, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(sweep_dir, copy)
@@ -78,6 +80,7 @@ def test_sweep_report_names_failed_runs(sweep_dir, tmp_path):
     assert "| deadlock |" in text  # still listed in the safety table
 
 
+@pytest.mark.sumo
 def test_single_run_report_has_time_series_and_heat_map(run_dir):
     assert main(["report", str(run_dir)]) == 0
     report = write_report(run_dir)
@@ -89,6 +92,7 @@ def test_single_run_report_has_time_series_and_heat_map(run_dir):
     assert not report.notes
 
 
+@pytest.mark.sumo
 def test_run_without_sector_heat_draws_the_floor_and_says_so(run_dir, tmp_path):
     copy = tmp_path / "run"
     shutil.copytree(run_dir, copy)
@@ -133,6 +137,7 @@ def _table_after(text: str, marker: str) -> list[list[str]]:
     return [rows[0], *rows[2:]]
 
 
+@pytest.mark.slow
 def test_baseline_lines_differ_in_colour_not_only_in_dashes(sweep_dir, monkeypatch, tmp_path):
     captured = []
     real = plots.index_panels
@@ -153,6 +158,7 @@ def test_baseline_lines_differ_in_colour_not_only_in_dashes(sweep_dir, monkeypat
         assert heat and base and not heat & base
 
 
+@pytest.mark.slow
 def test_cal_time_is_in_milliseconds_and_every_index_header_has_its_unit(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
@@ -181,6 +187,7 @@ def test_cal_time_is_in_milliseconds_and_every_index_header_has_its_unit(sweep_d
     assert "collisions (count)" in safety and "deadlocks (robots)" in safety
 
 
+@pytest.mark.slow
 def test_one_trial_is_singular(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
@@ -192,6 +199,7 @@ def test_one_trial_is_singular(sweep_dir, tmp_path):
     assert "2 trials" not in text
 
 
+@pytest.mark.slow
 def test_wide_tables_scroll_in_their_own_box(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
@@ -201,6 +209,7 @@ def test_wide_tables_scroll_in_their_own_box(sweep_dir, tmp_path):
     assert "overflow-wrap:anywhere" in page  # long header names wrap
 
 
+@pytest.mark.slow
 def test_sweep_report_links_the_runs_that_have_a_view(sweep_dir, tmp_path):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
@@ -219,6 +228,8 @@ def test_sweep_report_links_the_runs_that_have_a_view(sweep_dir, tmp_path):
     assert "<script" not in page and "http" not in page
 
 
+@pytest.mark.sumo
+@pytest.mark.slow
 def test_run_report_links_its_view_and_gives_index_units(run_dir, tmp_path):
     copy = tmp_path / "run"
     shutil.copytree(run_dir, copy)

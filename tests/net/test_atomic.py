@@ -37,6 +37,7 @@ def _break_netconvert(monkeypatch, how: str) -> None:
         )
 
 
+@pytest.mark.sumo
 @pytest.mark.parametrize("how", ["missing binary", "invalid option"])
 def test_failed_export_leaves_no_folder(lab_scenario, tmp_path, monkeypatch, how):
     _break_netconvert(monkeypatch, how)
@@ -48,6 +49,7 @@ def test_failed_export_leaves_no_folder(lab_scenario, tmp_path, monkeypatch, how
     assert _no_leftovers(tmp_path)
 
 
+@pytest.mark.sumo
 def test_failed_export_keeps_the_previous_export(lab_scenario, tmp_path, monkeypatch):
     target = tmp_path / "out"
     export_scenario(lab_scenario, target)
@@ -59,6 +61,7 @@ def test_failed_export_keeps_the_previous_export(lab_scenario, tmp_path, monkeyp
     assert _no_leftovers(tmp_path)
 
 
+@pytest.mark.sumo
 def test_successful_export_replaces_a_previous_one(lab_scenario, tmp_path):
     target = tmp_path / "out"
     export_scenario(lab_scenario, target)
@@ -79,12 +82,14 @@ def test_refuses_a_users_folder(lab_scenario, tmp_path):
     assert sorted(p.name for p in target.iterdir()) == ["thesis.tex"]
 
 
+@pytest.mark.sumo
 def test_an_empty_folder_is_fine(lab_scenario, tmp_path):
     target = tmp_path / "empty"
     target.mkdir()
     assert export_scenario(lab_scenario, target).edges > 0
 
 
+@pytest.mark.sumo
 def test_cli_exit_code_2_with_one_line(tmp_path, monkeypatch, capsys):
     _break_netconvert(monkeypatch, "missing binary")
     assert main(["export", LAB, "-o", str(tmp_path / "out")]) == 2
@@ -102,6 +107,7 @@ def test_cli_unwritable_target(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
 
 
+@pytest.mark.sumo
 def test_cli_success(tmp_path, capsys):
     assert main(["export", LAB, "-o", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out

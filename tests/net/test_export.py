@@ -37,6 +37,7 @@ def _additional(result):
     return ET.parse(result.sumocfg.with_suffix("").with_suffix(".add.xml")).getroot()
 
 
+@pytest.mark.sumo
 def test_one_edge_per_link_and_one_junction_per_layout_junction(exported, exported_net):
     _, layout, result = exported
     net = exported_net
@@ -53,6 +54,7 @@ def test_one_edge_per_link_and_one_junction_per_layout_junction(exported, export
         assert net.getNode(node_id(junction.id)).getCoord() == pytest.approx(junction.centre)
 
 
+@pytest.mark.sumo
 def test_lanes_cover_exactly_their_cells(exported, exported_net):
     """netconvert cuts each lane at the junction's edge: the lane is its cells, end to end."""
     _, layout, _ = exported
@@ -74,6 +76,7 @@ def test_lanes_cover_exactly_their_cells(exported, exported_net):
         assert abs(end[0] - last[0]) + abs(end[1] - last[1]) == pytest.approx(c / 2, abs=1e-3)
 
 
+@pytest.mark.sumo
 def test_junction_shape_is_its_two_by_two_cells(exported, exported_net):
     _, layout, _ = exported
     c = layout.cell_m
@@ -85,6 +88,7 @@ def test_junction_shape_is_its_two_by_two_cells(exported, exported_net):
         assert (min(ys), max(ys)) == pytest.approx((cy - c, cy + c), abs=1e-3)
 
 
+@pytest.mark.sumo
 def test_every_turn_and_the_u_turn_exist(exported, exported_net):
     _, layout, _ = exported
     for link in layout.links:
@@ -99,10 +103,12 @@ def test_every_turn_and_the_u_turn_exist(exported, exported_net):
         )  # the U-turn back along the street
 
 
+@pytest.mark.sumo
 def test_netconvert_reports_no_warnings(exported):
     assert exported[2].netconvert_warnings == ()
 
 
+@pytest.mark.sumo
 def test_every_station_is_an_off_road_parking_area_at_its_access_cell(exported, exported_net):
     from sumolib.geomhelper import polygonOffsetWithMinimumDistanceToPoint
 
@@ -124,6 +130,7 @@ def test_every_station_is_an_off_road_parking_area_at_its_access_cell(exported, 
         assert abs(centre - expected) <= layout.cell_m / 2
 
 
+@pytest.mark.sumo
 def test_sector_polygons_outline_their_cells(exported):
     _, layout, result = exported
     polys = {p.get("id"): p for p in _additional(result).iter("poly") if p.get("type") == "sector"}
@@ -139,6 +146,7 @@ def test_sector_polygons_outline_their_cells(exported):
         assert area == pytest.approx(len(sector.cells) * layout.cell_m**2)
 
 
+@pytest.mark.sumo
 def test_every_bay_has_a_square_in_its_kinds_colour(exported):
     _, layout, result = exported
     polys = {p.get("id"): p for p in _additional(result).iter("poly")}
@@ -171,6 +179,7 @@ def test_cell_outline_of_an_l_shape():
     assert sorted(set(ring)) == sorted({(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)})
 
 
+@pytest.mark.sumo
 def test_cell_map_file_matches_the_function_and_lookups(exported, exported_net):
     _, layout, result = exported
     import sumolib
@@ -209,6 +218,7 @@ def test_start_stations_spread_and_named(lab_scenario):
     ]
 
 
+@pytest.mark.sumo
 def test_routes_park_one_vehicle_per_robot(exported):
     scenario, layout, result = exported
     routes = ET.parse(result.sumocfg.with_suffix("").with_suffix(".rou.xml")).getroot()
@@ -222,6 +232,7 @@ def test_routes_park_one_vehicle_per_robot(exported):
         assert float(stop.get("until")) > scenario.sim.max_steps * scenario.sim.control_step_s
 
 
+@pytest.mark.sumo
 def test_sumocfg_keeps_the_rules(exported):
     scenario, _, result = exported
     root = ET.parse(result.sumocfg).getroot()
@@ -242,6 +253,7 @@ def test_sumocfg_keeps_the_rules(exported):
     assert manifest["edges"] == result.edges and manifest["scenario"] == scenario.name
 
 
+@pytest.mark.sumo
 def test_vtype_follows_the_scenario(exported):
     scenario, layout, result = exported
     vtype = ET.parse(result.sumocfg.with_suffix("").with_suffix(".vtype.xml")).find("vType")

@@ -32,6 +32,7 @@ def _sweep(tiny, out, *extra: str) -> int:
     return main(["sweep", str(tiny), "--out", str(out), *SMALL_GRID, "--quiet", *extra])
 
 
+@pytest.mark.slow
 def test_serial_processes_and_dask_give_identical_results(tiny, tmp_path):
     distributed = pytest.importorskip("distributed")
     assert _sweep(tiny, tmp_path / "serial", "--workers", "1") == 0
@@ -68,6 +69,7 @@ def test_serial_processes_and_dask_give_identical_results(tiny, tmp_path):
         assert (tmp_path / "procs" / "runs" / row["key"] / "tasks.csv").read_text() == tasks
 
 
+@pytest.mark.slow
 def test_results_csv_has_one_typed_row_per_run(tiny, tmp_path):
     out = tmp_path / "s"
     assert _sweep(tiny, out, "--workers", "1", "--baseline") == 0
@@ -83,6 +85,7 @@ def test_results_csv_has_one_typed_row_per_run(tiny, tmp_path):
         )
 
 
+@pytest.mark.slow
 def test_resume_skips_complete_runs_and_reruns_an_incomplete_one(tiny, tmp_path, capsys):
     out = tmp_path / "s"
     assert _sweep(tiny, out, "--workers", "1") == 0
@@ -101,6 +104,7 @@ def test_resume_skips_complete_runs_and_reruns_an_incomplete_one(tiny, tmp_path,
     assert _rows(out) == rows
 
 
+@pytest.mark.slow
 def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, capsys, monkeypatch):
     out = tmp_path / "s"
     monkeypatch.setenv(FAIL_ENV, "grid-f3-l0-t2-heat")
@@ -121,6 +125,7 @@ def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, c
     assert not (out / "runs" / failed[0]["key"] / "error.txt").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="os._exit of a pool worker")
 def test_a_killed_worker_is_blamed_on_its_run_only(tiny, tmp_path, capsys, monkeypatch):
     out = tmp_path / "s"
@@ -133,6 +138,7 @@ def test_a_killed_worker_is_blamed_on_its_run_only(tiny, tmp_path, capsys, monke
     assert "worker process" in next(r["error"] for r in rows if r["outcome"] == "error")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_interrupt_keeps_finished_runs_and_resumes(tiny, tmp_path, workers):
     out = tmp_path / "s"
@@ -167,6 +173,7 @@ def test_dask_without_the_extra_is_one_line_naming_it(tiny, tmp_path, capsys, mo
     assert len(err) == 1 and "cluster" in err[0] and "pip install" in err[0]
 
 
+@pytest.mark.slow
 def test_sweep_json_records_the_spec_and_every_run(tiny, tmp_path):
     out = tmp_path / "s"
     assert _sweep(tiny, out, "--workers", "1", "--seed", "11") == 0
@@ -177,6 +184,7 @@ def test_sweep_json_records_the_spec_and_every_run(tiny, tmp_path):
     assert point["config"]["seed"] == sweep["runs"][0]["seed"]
 
 
+@pytest.mark.slow
 def test_a_folder_is_resumed_only_by_its_own_sweep(tiny, tmp_path, capsys):
     out = tmp_path / "s"
     assert _sweep(tiny, out, "--workers", "1", "--seed", "11") == 0
