@@ -224,8 +224,8 @@ def test_the_summary_keeps_one_column_and_gives_times_in_seconds(capsys):
     for line in lines:  # "  label              value": every value starts in column 21
         assert line[:2] == "  " and line[2] != " " and line[20] == " " and line[21] != " ", line
     text = "\n".join(lines)
-    step_s = summary["config"]["sim"]["control_step_s"]
-    makespan = summary["makespan"]
+    step_s = summary.config["sim"]["control_step_s"]
+    makespan = summary.makespan
     whole = round(makespan * step_s)
     shown = f"{whole} s" if whole < 60 else f"{whole // 60} min {whole % 60:02d} s"
     assert f"makespan           {makespan} steps ({shown});" in text
