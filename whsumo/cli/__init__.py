@@ -9,36 +9,54 @@ Ctrl-C. CLI code lives only in this package: `floor` (validate, export, import),
 
 from __future__ import annotations
 
-import argparse
 import os
+import platform
 import sys
+from importlib import metadata
 
+from whsumo._version import __version__
 from whsumo.cli import floor, run, sweep, watch
+from whsumo.cli.common import Parser, print_error
 from whsumo.errors import InputError, SimError
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def version() -> str:
+    """What `whsumo --version` prints: whsumo's version, and the SUMO and Python it runs on."""
+    try:
+        sumo = metadata.version("eclipse-sumo")
+    except metadata.PackageNotFoundError:
+        sumo = "not installed"
+    return f"whsumo {__version__} (SUMO {sumo}, Python {platform.python_version()})"
+
+
+def build_parser() -> Parser:
+    """The `whsumo` parser, its subcommands in `commands`."""
+    parser = Parser(
         prog="whsumo",
         description="Simulate a robotic warehouse in SUMO, coordinated by the hierarchical "
-        "planner of Liu et al. 2018.",
+        "planner of Liu et al. 2018. `whsumo COMMAND --help` tells what a command takes.",
     )
+    parser.add_argument("--version", action="version", version=version())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     floor.add_parsers(sub)
     run.add_parser(sub)
     sweep.add_parsers(sub)
     watch.add_parsers(sub)
+    parser.commands = sub.choices
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `whsumo` command; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # argparse would blame the top level; the subcommand's options are meant
+        command = parser.commands[args.command]
+        command.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return int(args.handler(args) or 0)
     except InputError as exc:
-        print(f"whsumo: error: {exc.one_line()}", file=sys.stderr)
+        print_error(exc.one_line())
         return 2
     except KeyboardInterrupt:
         print("whsumo: interrupted", file=sys.stderr)

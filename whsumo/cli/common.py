@@ -1,26 +1,62 @@
-"""What the subcommands share: the scenario argument and the scenario overrides."""
+"""What the subcommands share: the parser that reports a mistake in one line, the scenario
+argument and the scenario overrides, and how a shipped scenario is named in messages."""
 
 from __future__ import annotations
 
 import argparse
-from typing import Any
+import sys
+from typing import Any, NoReturn
 
+from whsumo.assets import asset_dir
 from whsumo.config import RUN_OPTION_NAMES
 
 DEFAULT_SCENARIO = "paper"
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose mistakes are one line naming the option and the reason, exit
+    code 2, e.g. `whsumo run: error: --robots: invalid int value: 'abc'; see whsumo run --help`;
+    argparse's own prints the whole usage block first. `commands`: the subcommands' parsers
+    by name (the top-level parser's)."""
+
+    commands: dict[str, argparse.ArgumentParser] = {}  # noqa: RUF012 - set once, per parser
+
+    def error(self, message: str) -> NoReturn:
+        message = message.removeprefix("argument ")
+        self.exit(2, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+
+def shipped_names() -> list[str]:
+    """The scenarios shipped with whsumo, by name (paper first: the default)."""
+    names = sorted(p.stem for p in asset_dir("scenarios").glob("*.toml"))
+    return sorted(names, key=lambda n: n != DEFAULT_SCENARIO)
+
+
+def shipped_labels(text: str) -> str:
+    """`text` with the file of a shipped scenario named as the user named it: "lab (shipped)",
+    not the path inside the installed package."""
+    for path in sorted(asset_dir("scenarios").glob("*.toml"), key=lambda p: -len(str(p))):
+        text = text.replace(str(path), f"{path.stem} (shipped)")
+    return text
+
+
+def print_error(line: str) -> None:
+    """One error line on stderr, as every command reports bad input."""
+    print(f"whsumo: error: {shipped_labels(line)}", file=sys.stderr)
+
+
 def add_scenario(parser: argparse.ArgumentParser, optional: bool = False) -> None:
     """The positional scenario argument (a file, or a shipped name)."""
+    names = ", ".join(shipped_names())
     if optional:
         parser.add_argument(
             "scenario",
             nargs="?",
             default=DEFAULT_SCENARIO,
-            help=f"scenario file, or a shipped name: paper, lab (default: {DEFAULT_SCENARIO})",
+            help=f"scenario file, or a shipped name: {names} (default: {DEFAULT_SCENARIO})",
         )
     else:
-        parser.add_argument("scenario", help="scenario file, or a shipped name: paper, lab")
+        parser.add_argument("scenario", help=f"scenario file, or a shipped name: {names}")
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:

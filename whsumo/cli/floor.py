@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from whsumo.api import export
 from whsumo.atomic import write_atomic
-from whsumo.cli.common import add_scenario
+from whsumo.cli.common import add_scenario, print_error
 from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
@@ -25,6 +24,10 @@ def add_parsers(sub) -> None:
         "validate",
         help="check a scenario and its floor against the "
         "criteria C1, C2 and the three sector criteria",
+        description="Load a scenario, build its floor and check it against the paper's "
+        "criteria (C1 robot stations >= robots, C2 station paths) and the three sector "
+        "criteria; print what the floor holds. Exit 0 when every criterion holds, 2 otherwise "
+        "(one line naming the first that fails).",
     )
     add_scenario(validate)
     validate.add_argument("--json", action="store_true", help="print one JSON object")
@@ -40,6 +43,10 @@ def add_parsers(sub) -> None:
         "export",
         help="write a self-contained SUMO scenario "
         "(.net.xml, stations, sectors, vTypes, routes, .sumocfg)",
+        description="Write the scenario's floor as a SUMO scenario that opens in sumo-gui and "
+        "netedit: the .net.xml (built by netconvert), stations, sector polygons, vTypes, "
+        "routes and a .sumocfg (`sumo-gui -c OUT/<name>.sumocfg`). The folder is replaced "
+        "only when everything is written.",
     )
     add_scenario(exporter)
     exporter.add_argument("-o", "--out", required=True, help="output folder")
@@ -142,10 +149,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"  picture: {args.picture}")
     if failed:
-        print(
-            f"whsumo: error: {scenario.source}: {failed[0].name}: {failed[0].reason}",
-            file=sys.stderr,
-        )
+        print_error(f"{scenario.source}: {failed[0].name}: {failed[0].reason}")
         return 2
     return 0
 
