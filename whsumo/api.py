@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo._version import __version__
-from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
+from whsumo.atomic import WRITE_ERRNOS, check_target, replace_dir, work_dir, write_atomic
 from whsumo.config import Scenario, load_scenario, random_streams, to_dict
 from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
@@ -223,9 +223,14 @@ def run(
         )
         if work is not None:
             replace_dir(work, target, _is_our_run, RUN_FOLDER)
-    except BaseException:
+    except BaseException as exc:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
+            if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:  # e.g. the disk filled
+                kept = "the earlier run there is kept" if target.exists() else "nothing written"
+                raise InputError(
+                    str(target), "", f"cannot write the run: {exc.strerror}; {kept}"
+                ) from None
         raise
     return result
 

@@ -10,11 +10,14 @@
   leaves its sibling behind; the next `work_dir` for the same target removes the siblings of
   processes that are gone (`remove_stale`), and puts back a previous result a process
   killed between the two renames of `replace_dir` left as a `.old` sibling.
+- A write that fails (a full disk, a read-only folder) raises `OSError` naming the target, not
+  its temporary name; `check_writable` refuses a folder that cannot take files before any work.
 - `safe_name`: a scenario name made safe as one path component (no separators, no leading dot).
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import secrets
@@ -35,21 +38,50 @@ def _umask() -> int:
 
 
 FILE_MODE = 0o666 & ~_umask()  # what open() would have given a new file
+# A place that cannot take what is written: full, over quota or a file-size limit, read-only.
+WRITE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM}
+)
 
 
 @contextmanager
 def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO]:
     """Open `path` for writing ("w" text with newline="" as csv wants, or "wb") atomically."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise _naming(exc, path) from None
     try:
         os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, mode, **({} if "b" in mode else {"newline": ""})) as handle:
             yield handle
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _naming(exc, path) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    """`exc` as the failure to write `path` (the user's name, not the temporary file's)."""
+    if exc.errno is None:
+        return exc
+    return OSError(exc.errno, exc.strerror, str(path))
+
+
+def check_writable(folder: str | Path, option: str = "") -> None:
+    """Create `folder` (and its parents) and check a file can be made in it; `InputError`
+    (naming `option`, if any) when it cannot, before anything is computed."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder, prefix=".write-test."):
+            pass
+    except OSError as exc:
+        raise InputError(str(folder), option, f"cannot write here: {exc.strerror or exc}") from None
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:

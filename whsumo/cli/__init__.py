@@ -1,10 +1,12 @@
 """Layer 7, the command line: `whsumo validate | export | import | run | sweep | report | view |
 replay`, a thin shell over the Python API.
 
-Every subcommand returns an exit code: 0 on success, 2 for bad input (one line on stderr naming
-file, key and reason, never a traceback), 1 when a run ends without finishing its tasks, 130 on
-Ctrl-C. CLI code lives only in this package: `floor` (validate, export, import), `run`,
-`sweep` (sweep, report), `watch` (view, replay); `common` holds what they share.
+Every subcommand returns an exit code: 0 on success, 2 for bad input or a place that cannot be
+written (one line on stderr naming file, key and reason, never a traceback), 1 when a run ends
+without finishing its tasks, 130 on Ctrl-C. A command writes its files before it prints, so a
+reader that leaves early (`| head`) never costs a file. CLI code lives only in this package:
+`floor` (validate, export, import), `run`, `sweep` (sweep, report), `watch` (view, replay);
+`common` holds what they share.
 """
 
 from __future__ import annotations
@@ -67,6 +69,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `whsumo run | head`: the reader left, nothing is wrong
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0
+    except OSError as exc:  # a place that cannot be written (full, read-only) or read
+        print_error(f"{exc.filename or 'whsumo'}: {exc.strerror or exc}")
+        return 2
     except Exception as exc:
         if not _from_sumo_client(exc):
             raise

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from whsumo.api import export
-from whsumo.atomic import write_atomic
+from whsumo.atomic import check_writable, write_atomic
 from whsumo.cli.common import add_scenario, print_error
 from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
@@ -108,6 +108,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     counts = {kind: len(layout.stations_of_kind(kind)) for kind in ("robot", "task", "working")}
     entryways = sum(len(s.entryways) for s in layout.sectors)
     failed = [c for c in checks if not c.ok]
+    if args.picture:  # before the report: a reader that leaves early must not cost the file
+        draw_floor(layout, args.picture)
     if args.json:
         print(
             json.dumps(
@@ -144,10 +146,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         for check in checks:
             mark = "ok  " if check.ok else "FAIL"
             print(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
-    if args.picture:
-        draw_floor(layout, args.picture)
-        if not args.json:
-            print(f"  picture: {args.picture}")
+    if args.picture and not args.json:
+        print(f"  picture: {args.picture}")
     if failed:
         print_error(f"{scenario.source}: {failed[0].name}: {failed[0].reason}")
         return 2
@@ -171,17 +171,20 @@ def _cmd_import(args: argparse.Namespace) -> int:
         robot_stations=args.robot_stations,
         cell_m=args.cell_m,
     )
-    print(report.summary())
     failed = [c for c in report.criteria if not c.ok]
     if failed:  # a scenario that cannot run is not written
+        print(report.summary())
         raise InputError(args.map, failed[0].name, f"{failed[0].reason}; {out} not written")
+    # The files first, the report after: `whsumo import ... | head -3` closes the pipe early.
     try:
         write_atomic(out, report.scenario_toml)
     except OSError as exc:
         raise InputError(str(out), "", f"cannot write: {exc.strerror or exc}") from None
-    print(f"  scenario: {out} (whsumo validate {out}; whsumo run {out})")
     if args.picture:
         draw_floor(report.layout, args.picture)
+    print(report.summary())
+    print(f"  scenario: {out} (whsumo validate {out}; whsumo run {out})")
+    if args.picture:
         print(f"  picture: {args.picture}")
     return 0
 
@@ -189,8 +192,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
 def _check_picture(path: str) -> None:
     if not path.endswith(".png"):
         raise InputError(path, "--picture", "the picture is a PNG file (FILE.png)")
-    if not Path(path).absolute().parent.is_dir():
+    folder = Path(path).absolute().parent
+    if not folder.is_dir():
         raise InputError(path, "--picture", "its folder does not exist")
+    check_writable(folder, "--picture")
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
