@@ -341,6 +341,19 @@ def config_key(engine: str, config: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def seeded_config_keys(engine: str, config: dict[str, Any], seeds: list[int]) -> list[str]:
+    """`config_key(engine, {**config, "seed": s})` for every seed `s`, with the configuration
+    encoded once (a sweep's trials differ only in their seed)."""
+    marker = "\x00seed\x00"
+    text = json.dumps(
+        {"engine": engine, "config": {**config, "seed": marker}},
+        sort_keys=True,
+        separators=(",", ":"),
+    )
+    head, tail = text.split(json.dumps(marker))
+    return [hashlib.sha256(f"{head}{int(s)}{tail}".encode()).hexdigest()[:16] for s in seeds]
+
+
 def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     """`base` with `changes` merged in, nested tables (layout.robot) key by key; a new dict."""
     out = dict(base)

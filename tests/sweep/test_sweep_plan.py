@@ -8,9 +8,12 @@ import shlex
 import pytest
 
 from whsumo.cli import main
+from whsumo.config import apply_overrides, config_key, load_scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.sweep import SweepSpec, plan_runs, run_seed
-from whsumo.sweep.plan import config_key
+from whsumo.sweep.plan import run_command
+
+SEED_A_F5_L1_T1 = 4325491229150133183  # pinned: every process and release derives this one
 
 
 def test_default_spec_is_the_papers_two_experiments(tmp_path):
@@ -29,7 +32,7 @@ def test_default_spec_is_the_papers_two_experiments(tmp_path):
 
 def test_seeds_are_stable_numbers_not_python_hash():
     # Pinned: the same root and coordinates give this seed in every process and release.
-    assert run_seed(1, "A", 5.0, 1, 1) == run_seed(1, "A", 5, 1, 1) == 651442015
+    assert run_seed(1, "A", 5.0, 1, 1) == run_seed(1, "A", 5, 1, 1) == SEED_A_F5_L1_T1
     assert run_seed(1, "A", 5.0, 1, 2) != run_seed(1, "A", 5.0, 1, 1)
     assert run_seed(2, "A", 5.0, 1, 1) != run_seed(1, "A", 5.0, 1, 1)
     assert run_seed(1, "B", 5.0, 1, 1) != run_seed(1, "A", 5.0, 1, 1)
@@ -184,3 +187,42 @@ def test_dry_run_lists_runs_and_commands(tiny, tmp_path, capsys):
     assert len(lines) == 17 and lines[-1].startswith("16 runs (16 distinct)")
     assert lines[0].startswith("grid-f1-l0-t1-heat") and "whsumo run" in lines[0]
     assert not out.exists()
+
+
+def test_seeds_of_many_trials_are_distinct_and_in_a_scenario_seeds_range():
+    seeds = [run_seed(1, "A", 5.0, 1, trial) for trial in range(1, 100_001)]
+    assert len(set(seeds)) == len(seeds)  # 32-bit seeds gave 99,998 distinct here
+    assert all(0 <= s < 2**63 for s in seeds)
+
+
+def test_trials_share_the_validated_point_and_differ_in_seed_only(tiny, tmp_path):
+    spec = SweepSpec(scenario=str(tiny), experiments=("B",), levels=(0, 2), trials=3)
+    points = plan_runs(spec, tmp_path)
+    base = load_scenario(tiny)
+    for point in points:  # what every point would be if it were built alone
+        options = {"level": point.level, "frequency": point.frequency, "seed": point.seed}
+        config = to_dict(apply_overrides(base, options))
+        assert point.config == config
+        assert point.key == config_key("discrete", config)
+        out = tmp_path.resolve() / "runs" / point.key
+        assert point.command == run_command(str(tiny.resolve()), "discrete", options, out)
+
+
+def test_too_many_runs_are_refused_before_any_is_built(tiny, tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["sweep", str(tiny), "--out", str(out), "--trials", str(10**12)]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line == (
+        "whsumo: error: --trials: 1,000,000,000,000 trials make 13,000,000,000,000 runs; a sweep "
+        "holds at most 100,000 (split it into sweeps with fewer trials, frequencies or levels)"
+    )
+    assert not out.exists()
+
+
+def test_a_scenario_with_a_fixed_task_list_sweeps_experiment_b_by_default(tmp_path, capsys):
+    assert main(["sweep", "lab", "--out", str(tmp_path / "s"), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [line.split()[0] for line in lines[:-1]] == [
+        f"B-f1-l{level}-t{trial}-heat" for level in range(1, 6) for trial in range(1, 6)
+    ]
+    assert lines[-1].startswith("25 runs (25 distinct)")

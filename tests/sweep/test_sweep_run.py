@@ -184,7 +184,8 @@ def test_a_folder_is_resumed_only_by_its_own_sweep(tiny, tmp_path, capsys):
     capsys.readouterr()
     assert _sweep(tiny, out, "--workers", "1", "--seed", "12") == 2  # another sweep's folder
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "sweep.json: root_seed" in err[0] and "other root_seed, seed" in err[0]
+    assert len(err) == 1 and "sweep.json: holds a sweep made with other options: " in err[0]
+    assert "--seed 11 there, 12 asked;" in err[0]
     assert (out / "results.csv").read_bytes() == before  # its results are untouched
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -196,7 +197,7 @@ def test_a_folder_is_resumed_only_by_its_own_sweep(tiny, tmp_path, capsys):
 
 @pytest.mark.sumo
 def test_a_sweep_in_sumo_records_sumos_safety_counts(tiny, tmp_path):
-    # sweep seeds go up to 2**32: SUMO gets its own 31-bit seed derived from each
+    # sweep seeds go up to 2**63: SUMO gets its own 31-bit seed derived from each
     out = tmp_path / "s"
     assert (
         main(

@@ -27,10 +27,11 @@ from whsumo.cli.common import add_run_options, add_scenario, run_options
 from whsumo.errors import InputError
 from whsumo.metrics.report import write_report
 from whsumo.sweep import plan_runs, run_sweep
-from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, root_seed
+from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, default_experiments, root_seed
 
 SWEEP_HELP = """\
-Experiments (--experiments, default A,B: the paper's two):
+Experiments (--experiments, default A,B: the paper's two; B alone when the scenario has a
+fixed task list, as lab has):
   A     indices vs task frequency (--frequencies) at one uncertainty level (--level, default 1)
   B     indices vs uncertainty level (--levels) at one task frequency (--frequency, default 5)
   grid  every frequency x every level
@@ -64,9 +65,9 @@ def add_parsers(sub) -> None:
     )
     sweep.add_argument(
         "--experiments",
-        default="A,B",
         metavar="LIST",
-        help="comma list of A, B, grid (default: A,B)",
+        help="comma list of A, B, grid (default: A,B; B alone for a scenario with a fixed "
+        "task list, e.g. lab)",
     )
     sweep.add_argument(
         "--frequencies",
@@ -143,7 +144,11 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
     return SweepSpec(
         scenario=args.scenario,
         engine=args.engine,
-        experiments=tuple(_words(args.experiments)),
+        experiments=(
+            tuple(_words(args.experiments))
+            if args.experiments is not None
+            else default_experiments(args.scenario)
+        ),
         frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
         levels=tuple(_numbers("--levels", args.levels, int)),
         trials=args.trials,
@@ -164,7 +169,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.dry_run:
         points = plan_runs(spec, out)
         for point in points:
-            print(f"{point.label:<24} seed {point.seed:<10} {point.command}")
+            print(f"{point.label:<24} seed {point.seed:<19} {point.command}")
         print(f"{len(points)} runs ({len({p.key for p in points})} distinct) into {out}/")
         return 0
     progress, close = _progress_bar(args.quiet)

@@ -4,8 +4,8 @@ A `SweepSpec` names the scenario, the `whsumo run` options every run shares, and
 A (indices vs task frequency at one uncertainty level), B (indices vs uncertainty level at one
 frequency) and grid (every frequency x every level). `plan_runs` expands it into `RunPoint`s, one
 per (experiment, frequency, level, trial, variant). A run's seed comes from the root seed and the
-point's coordinates through `numpy.random.SeedSequence`, keyed by a stable hash (never Python's
-`hash()`), so a point can be rerun alone with its recorded `whsumo run` command. The heat-aware run
+point's coordinates through a stable hash (never Python's `hash()`), so a point can be rerun
+alone with its recorded `whsumo run` command. The heat-aware run
 and its shortest-path baseline share a seed on purpose: same task stream, same fault draws, a
 paired comparison. A run's key is a hash of its engine and effective configuration, which names
 its folder `runs/<key>/` and makes a sweep resumable.
@@ -19,15 +19,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from whsumo.config import (
     Scenario,
     apply_overrides,
-    config_key,
     load_scenario,
     parse_scenario,
     resolve_scenario,
+    seeded_config_keys,
     to_dict,
 )
 from whsumo.errors import InputError
@@ -41,6 +39,9 @@ DEFAULT_TRIALS = 5
 PAPER_LEVEL = 1
 PAPER_FREQUENCY = 5.0
 VARIANTS = ("heat", "shortest")
+# At most this many runs per sweep: checked before anything is planned (10^5 plan in seconds
+# and record in ~100 MB; 10^6 would take gigabytes before the first run).
+MAX_RUNS = 100_000
 
 # `whsumo run` options in the order the recorded command line lists them (argparse dest, flag).
 RUN_FLAGS = (
@@ -122,16 +123,21 @@ class RunPoint:
 
 
 def run_seed(root: int, experiment: str, frequency: float, level: int, trial: int) -> int:
-    """The seed of one point: SeedSequence(root) keyed by a stable hash of its coordinates."""
-    text = f"{experiment}|{float(frequency)!r}|{int(level)}|{int(trial)}".encode()
-    digest = hashlib.blake2b(text, digest_size=16).digest()
-    spawn_key = tuple(int.from_bytes(digest[i : i + 4], "big") for i in range(0, 16, 4))
-    state = np.random.SeedSequence(root, spawn_key=spawn_key).generate_state(1, np.uint32)
-    return int(state[0])
+    """The seed of one point: a stable hash (BLAKE2b, never Python's `hash()`) of the root seed
+    and the point's coordinates, 63 bits (a scenario seed's range): 10^5 trials share no seed
+    (32 bits made two pairs collide) and cost microseconds."""
+    text = f"{int(root)}|{experiment}|{float(frequency)!r}|{int(level)}|{int(trial)}".encode()
+    return int.from_bytes(hashlib.blake2b(text, digest_size=8).digest(), "big") >> 1
 
 
 def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir: Path) -> str:
     """The `whsumo run` command line that reproduces one run of the sweep."""
+    head = _command_head(scenario_arg, engine, {k: v for k, v in options.items() if k != "seed"})
+    return _command(head, options.get("seed"), str(out_dir))
+
+
+def _command_head(scenario_arg: str, engine: str, options: dict[str, Any]) -> str:
+    """The command line up to its seed (the last run option): shared by a point's trials."""
     words = ["whsumo", "run", scenario_arg, "--engine", engine]
     for dest, flag in RUN_FLAGS:
         value = options.get(dest)
@@ -141,8 +147,12 @@ def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir
             words.append(flag)
         else:
             words += [flag, repr(float(value)) if isinstance(value, float) else str(value)]
-    words += ["--out", str(out_dir), "--quiet"]
     return shlex.join(words)
+
+
+def _command(head: str, seed: int | None, out_dir: str) -> str:
+    seed_words = "" if seed is None else f" --seed {int(seed)}"
+    return f"{head}{seed_words} --out {shlex.quote(out_dir)} --quiet"
 
 
 def scenario_argument(scenario: str) -> tuple[str, Path]:
@@ -177,17 +187,20 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
         coordinates = _coordinates(experiment, spec, fixed_level, fixed_frequency)
         for variant in variants:
             for frequency, level in coordinates:
-                for trial in range(1, spec.trials + 1):
-                    seed = run_seed(root, experiment, frequency, level, trial)
-                    options = dict(shared, level=int(level), seed=seed)
-                    if not base.tasks.fixed:
-                        options["frequency"] = float(frequency)
-                    if variant == "shortest":
-                        options.update(kh=0.0, kl=0.0)
-                    scenario = apply_overrides(base, options)
-                    config = to_dict(scenario)
-                    key = config_key(spec.engine, config)
-                    command = run_command(scenario_arg, spec.engine, options, runs_dir / key)
+                point_options = dict(shared, level=int(level))
+                if not base.tasks.fixed:
+                    point_options["frequency"] = float(frequency)
+                if variant == "shortest":
+                    point_options.update(kh=0.0, kl=0.0)
+                # Trials differ only in the seed: validate and encode the point once.
+                point_config = to_dict(apply_overrides(base, point_options))
+                head = _command_head(scenario_arg, spec.engine, point_options)
+                trials = range(1, spec.trials + 1)
+                seeds = [run_seed(root, experiment, frequency, level, t) for t in trials]
+                keys = seeded_config_keys(spec.engine, point_config, seeds)
+                for trial, seed, key in zip(trials, seeds, keys, strict=True):
+                    config = {**point_config, "seed": seed}
+                    command = _command(head, seed, f"{runs_dir}/{key}")
                     points.append(
                         RunPoint(
                             experiment,
@@ -203,6 +216,26 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
                         )
                     )
     return points
+
+
+def default_experiments(scenario: str) -> tuple[str, ...]:
+    """The experiments a sweep of `scenario` runs unless told: the paper's two (A, B), or B
+    alone for a scenario with a fixed task list (no task frequency to vary, e.g. lab)."""
+    base = load_scenario(scenario_argument(scenario)[1])
+    return ("B",) if base.tasks.fixed else ("A", "B")
+
+
+def run_count(spec: SweepSpec) -> int:
+    """How many runs `spec` plans (points x trials x variants), counted before any is built."""
+    points = 0
+    for experiment in spec.experiments:
+        if experiment == "A":
+            points += len(spec.frequencies)
+        elif experiment == "B":
+            points += len(spec.levels)
+        else:
+            points += len(spec.frequencies) * len(spec.levels)
+    return points * spec.trials * (len(VARIANTS) if spec.baseline else 1)
 
 
 def root_seed(spec: SweepSpec) -> int:
@@ -269,6 +302,19 @@ def _check_spec(spec: SweepSpec) -> None:
         raise InputError("--levels", "", "lists a level twice")
     if spec.trials < 1:
         raise InputError("--trials", "", f"must be >= 1, got {spec.trials}")
+    _check_size(spec)
     for item in spec.keep:
         if item not in KEEPABLE:
             raise InputError("--keep", "", f"unknown {item!r} (known: {', '.join(KEEPABLE)})")
+
+
+def _check_size(spec: SweepSpec) -> None:
+    """Refuse a sweep too big to plan before a single run is built."""
+    runs = run_count(spec)
+    if runs > MAX_RUNS:
+        raise InputError(
+            "--trials",
+            "",
+            f"{spec.trials:,} trials make {runs:,} runs; a sweep holds at most {MAX_RUNS:,} "
+            "(split it into sweeps with fewer trials, frequencies or levels)",
+        )

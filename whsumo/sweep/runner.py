@@ -2,11 +2,12 @@
 
 `run_sweep(spec, out_dir, ...)` is the API behind `whsumo sweep`. The sweep folder holds
 sweep.json (the spec and every planned run), runs/<key>/ per run (point.json, then the run's files
-with summary.json last, or error.txt) and results.csv, rewritten after every run. A run whose
-summary.json exists is complete and skipped on restart; a failed run is recorded and the others go
-on; on Ctrl-C the workers are stopped, everything finished is kept, and the runs cut short are
-recorded as interrupted. A folder is only ever resumed by the same sweep: a user's folder, or a
-sweep of other options (whose results.csv would be overwritten), is refused.
+with summary.json last, or error.txt) and results.csv, rewritten as runs finish and at the end. A
+run whose summary.json exists is complete and skipped on restart; a failed run is recorded and the
+others go on; on Ctrl-C the workers are stopped, everything finished is kept, and the runs cut
+short are recorded as interrupted. A folder is only ever resumed by the same sweep: a user's folder,
+or a sweep of other options (whose results.csv would be overwritten, named option by option), is
+refused.
 """
 
 from __future__ import annotations
@@ -89,13 +90,26 @@ def run_sweep(
     runs_dir.mkdir(parents=True, exist_ok=True)
     _write_sweep_json(directory, spec, points)
     jobs = _jobs(spec, points)
+    by_key: dict[str, list[int]] = {}
+    for index, point in enumerate(points):
+        by_key.setdefault(point.key, []).append(index)
     outcome = SweepOutcome(directory, points, [])
-    todo = _prepare(jobs, points, runs_dir, outcome)
+    todo = _prepare(jobs, points, by_key, runs_dir, outcome)
     status: dict[str, str] = {}
+    outcome.rows = [result_row(p, runs_dir / p.key) for p in points]
+    last_write = {"at": float("-inf"), "took": 0.0}
 
-    def refresh() -> None:
-        outcome.rows = [result_row(p, runs_dir / p.key, status.get(p.key)) for p in points]
-        write_results(directory / "results.csv", outcome.rows)
+    def refresh(keys: list[str] | None = None, force: bool = True) -> None:
+        """Rebuild the rows of `keys` (all when None); rewrite results.csv, after a run only
+        when it costs at most ~5 % of the time (10^5 rows take a while to write)."""
+        for key in by_key if keys is None else keys:
+            for index in by_key[key]:
+                point = points[index]
+                outcome.rows[index] = result_row(point, runs_dir / key, status.get(key))
+        now = time.perf_counter()
+        if force or now - last_write["at"] >= 20 * last_write["took"]:
+            write_results(directory / "results.csv", outcome.rows)
+            last_write.update(at=time.perf_counter(), took=time.perf_counter() - now)
 
     started = time.perf_counter()
     if progress is not None:
@@ -143,15 +157,61 @@ def _check_sweep_folder(directory: Path, spec: SweepSpec) -> None:
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(str(marker), "spec", f"cannot be read: {exc}") from None
     wanted = json.loads(json.dumps(_spec_record(spec)))
-    changed = sorted(k for k in wanted.keys() | stored.keys() if wanted.get(k) != stored.get(k))
+    changed = spec_differences(stored, wanted)
     if changed:
         raise InputError(
             str(marker),
-            changed[0],
-            f"this folder holds a sweep with other {', '.join(changed)} "
-            f"({stored.get(changed[0])!r}, not {wanted.get(changed[0])!r}); resume it with its "
-            "own options or choose another --out",
+            "",
+            f"holds a sweep made with other options: {'; '.join(changed)}; resume it with "
+            "its own options or choose another --out",
         )
+
+
+# How sweep.json's spec entries are typed on the command line.
+SPEC_FLAGS = {
+    "engine": "--engine",
+    "experiments": "--experiments",
+    "frequencies": "--frequencies",
+    "levels": "--levels",
+    "trials": "--trials",
+    "seed": "--seed",
+    "baseline": "--baseline",
+}
+
+
+def spec_differences(stored: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    """Each option in which two sweep specs differ, named as typed and with both values, e.g.
+    "--trials 5 there, 1 asked" or "--no-rolling on there, off asked"."""
+
+    def shown(value: Any, other: Any) -> str:
+        if value is None:
+            return "off" if isinstance(other, bool) else "unset"
+        if isinstance(value, bool):
+            return "on" if value else "off"
+        if isinstance(value, list):
+            return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+        return f"{value:g}" if isinstance(value, float) else str(value)
+
+    def flat(spec: dict[str, Any]) -> dict[str, Any]:
+        entries = {k: v for k, v in spec.items() if k not in ("options", "root_seed")}
+        for name, value in (spec.get("options") or {}).items():
+            if value is not None and value is not False:
+                entries["--" + name.replace("_", "-")] = value
+        return entries
+
+    there, asked = flat(stored), flat(wanted)
+    lines = []
+    for name in sorted(there.keys() | asked.keys(), key=lambda n: (n.startswith("--"), n)):
+        if there.get(name) != asked.get(name):
+            flag = SPEC_FLAGS.get(name, name)
+            one, two = there.get(name), asked.get(name)
+            lines.append(f"{flag} {shown(one, two)} there, {shown(two, one)} asked")
+    if not lines and stored.get("root_seed") != wanted.get("root_seed"):
+        lines.append(
+            f"root seed {stored.get('root_seed')} there, {wanted.get('root_seed')} asked "
+            "(the scenario's seed changed)"
+        )
+    return lines
 
 
 def _write_sweep_json(directory: Path, spec: SweepSpec, points: list[RunPoint]) -> None:
@@ -179,7 +239,11 @@ def _jobs(spec: SweepSpec, points: list[RunPoint]) -> dict[str, dict[str, Any]]:
 
 
 def _prepare(
-    jobs: dict[str, dict[str, Any]], points: list[RunPoint], runs_dir: Path, outcome: SweepOutcome
+    jobs: dict[str, dict[str, Any]],
+    points: list[RunPoint],
+    by_key: dict[str, list[int]],
+    runs_dir: Path,
+    outcome: SweepOutcome,
 ) -> list[dict[str, Any]]:
     """The jobs still to run (complete runs are skipped, unless the sweep keeps trajectories
     and a run has none: its rerun makes the same decisions), each with its run folder ready."""
@@ -194,7 +258,7 @@ def _prepare(
         (run_dir / "error.txt").unlink(missing_ok=True)  # a failure of an earlier attempt
         _write_json(
             run_dir / "point.json",
-            {"runs": [p.as_dict() for p in points if p.key == key], "config": job["config"]},
+            {"runs": [points[i].as_dict() for i in by_key[key]], "config": job["config"]},
         )
         todo.append(job)
     return todo
@@ -220,7 +284,7 @@ def _dispatch(
             _store_run(run_dir, answer["files"])
         outcome.ran.append(job["key"])
         done += 1
-        refresh()
+        refresh([job["key"]], force=False)
         if progress is not None:
             progress(done, total, job["label"])
 
