@@ -26,7 +26,7 @@ from tomlhelp import TINY_TOML, write_scenario
 from whsumo.api import run
 from whsumo.atomic import work_dir
 from whsumo.cli import main
-from whsumo.cli.run import progress_bar
+from whsumo.cli.progress import run_progress
 from whsumo.config import load_scenario, parse_scenario, to_dict
 from whsumo.engine.loop import Loop
 from whsumo.net.sumocfg import sumo_seed
@@ -437,12 +437,10 @@ def _tiny_dict() -> dict:
 
 def test_the_progress_bar_ends_on_the_final_counts():
     buffer = io.StringIO()
-    update, close = progress_bar(
-        "tiny", False, Console(file=buffer, force_terminal=True, width=120)
-    )
+    display = run_progress("tiny", console=Console(file=buffer, force_terminal=True, width=120))
     for step in range(1, 52):  # the last update is at step 51, not a multiple of 5
-        update(step, {"finished": step - 10, "total": 50, "waiting": 1, "lost": 0})
-    close()
+        display.step(step, {"finished": step - 10, "total": 50, "waiting": 1, "lost": 0})
+    display.close()
     frames = re.findall(r"(\d+)/50", buffer.getvalue())
     assert frames and frames[-1] == "41"  # what the summary will say, not step 50's 40
 

@@ -66,6 +66,7 @@ REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot posi
 RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"
 
 Progress = Callable[[int, dict[str, Any]], None]
+Stage = Callable[[str], None]  # told what a run is doing before its first step
 
 
 @dataclass
@@ -119,16 +120,20 @@ def simulation(
     layout: Layout | None = None,
     out_dir: str | Path | None = None,
     planner_workers: int = 1,
+    stage: Stage | None = None,
 ) -> Iterator[Simulation]:
     """A run ready to step: the loop over one controller and one world (see `run`), with a
     `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
     closed on every way out of it. `faults` replaces the fault models the scenario's
     `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
     when the caller has built and validated it already; `planner_workers` processes plan the
-    sectors of a step side by side (the same plans, sooner where there are cores)."""
+    sectors of a step side by side (the same plans, sooner where there are cores); `stage(text)`
+    is told what is being set up (the floor, the SUMO export, SUMO's start, the controller)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
+    stage = stage or _no_stage
     if layout is None:
+        stage("building the floor")
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
     streams = random_streams(scenario.seed)
@@ -140,8 +145,9 @@ def simulation(
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
-            sim = _open_sumo(scenario, layout, out_dir, sumo_output, gui, stack)
+            sim = _open_sumo(scenario, layout, out_dir, sumo_output, gui, stack, stage)
             world = SumoWorld(scenario, layout, start_cells, sim, faults)
+        stage("setting up the controller")
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         else:
@@ -177,6 +183,7 @@ def run(
     out_dir: str | Path | None = None,
     trajectory: bool = True,
     planner_workers: int = 1,
+    stage: Stage | None = None,
 ) -> RunResult:
     """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
 
@@ -185,9 +192,11 @@ def run(
     `whsumo.plan.policies`) or "sumo" (the SUMO-routing baseline, SUMO engine only). `seed`
     replaces the scenario's root seed. `gui` watches the run in sumo-gui (needs a display),
     `sumo_output` keeps SUMO's statistics, summary and tripinfo files in the run folder.
-    `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
-    gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
-    SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
+    `progress(step, counts)` is called after every step, `stage(text)` before the first one
+    with what is being done (building the floor, exporting to SUMO, starting SUMO, ...). With
+    `out_dir`, the run folder also gets trajectory.npz (every robot at every step;
+    `trajectory=False` skips it) and, for the SUMO engine, the commands SUMO was given (what
+    `whsumo replay` re-drives SUMO with).
     `planner_workers` > 1 plans the sectors of each step in that many processes (the same
     decisions).
     """
@@ -198,6 +207,8 @@ def run(
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
+    stage = stage or _no_stage
+    stage("building and checking the floor")
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
@@ -219,6 +230,7 @@ def run(
                 gui=gui,
                 sumo_output=sumo_output,
                 planner_workers=planner_workers,
+                stage=stage,
             ),
         )
         if work is not None:
@@ -255,6 +267,7 @@ def _run_in(
         log = None
         if engine == "sumo" and out_dir is not None:  # kept for `whsumo replay`
             log = sim.world.sim.recording = CommandLog(out_dir / SUMO_DIR / COMMANDS_FILE)
+        choices["stage"]("first control step")
         started = time.perf_counter()
         try:
             outcome = sim.loop.run()
@@ -517,6 +530,7 @@ def _open_sumo(
     sumo_output: bool,
     gui: bool,
     stack: ExitStack,
+    stage: Stage,
 ) -> SumoSim:
     """Export the scenario (into the run folder, or a temporary one) and open SUMO on it;
     `stack` closes SUMO and removes temporary files on every exit path."""
@@ -524,6 +538,7 @@ def _open_sumo(
         export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
     else:
         export_dir = Path(out_dir) / SUMO_DIR
+    stage("exporting the SUMO network")
     export_scenario(scenario, export_dir, layout=layout)
     extra_args = []
     if sumo_output:
@@ -537,7 +552,12 @@ def _open_sumo(
             "--tripinfo-output.write-unfinished",
             "true",
         ]
+    stage("starting SUMO")
     return stack.enter_context(SumoSim(export_dir, extra_args=extra_args, gui=gui))
+
+
+def _no_stage(text: str) -> None:
+    """Nobody is told what a run is setting up."""
 
 
 class _ProgressObserver:

@@ -1,4 +1,5 @@
-"""The `whsumo run` subcommand: options, progress, and the end summary.
+"""The `whsumo run` subcommand: options, progress (see `whsumo.cli.progress`), and the end
+summary.
 
 Options override the scenario file by building a new scenario (`whsumo.config.apply_overrides`
 from a plain dict); the run folder gets summary.json, tasks.csv, steps.csv and the rest (see
@@ -9,16 +10,13 @@ when the run ended otherwise, 2 for bad input.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
-
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from whsumo.api import CONTROLLERS, ENGINES, run
 from whsumo.atomic import safe_name
 from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.cli.progress import run_progress
 from whsumo.config import apply_overrides, config_key, load_scenario, resolve_scenario, to_dict
 from whsumo.errors import InputError
 
@@ -61,7 +59,16 @@ def add_parser(sub) -> None:
         help="run folder (default: runs/<scenario>-<engine>-s<seed>-"
         "<key>, the key a hash of the effective configuration)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress (a bar on a terminal, else lines)"
+    )
+    parser.add_argument(
+        "--progress-every",
+        type=int,
+        metavar="N",
+        help="a plain progress line every N control steps (default: on a terminal a bar; "
+        "elsewhere, e.g. piped or in a log, a line about every 20 s of work)",
+    )
     parser.add_argument(
         "--planner-workers",
         type=int,
@@ -101,7 +108,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 )
     scenario = apply_overrides(load_scenario(resolve_scenario(args.scenario)), options)
     out = Path(args.out) if args.out else default_run_dir(scenario, args.engine, args.controller)
-    progress, close = progress_bar(scenario.name, args.quiet)
+    if args.progress_every is not None and args.progress_every < 1:
+        raise InputError("--progress-every", "", f"must be at least 1, got {args.progress_every}")
+    display = run_progress(scenario.name, args.quiet, args.progress_every)
     try:
         result = run(
             scenario,
@@ -109,13 +118,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
             controller=args.controller,
             gui=args.gui,
             sumo_output=args.sumo_output,
-            progress=progress,
+            progress=display.step,
+            stage=display.stage,
             out_dir=out,
             trajectory=not args.no_trajectory,
             planner_workers=args.planner_workers,
         )
     finally:
-        close()
+        display.close()
     print_summary(result.summary, out)
     return 0 if result.summary["ok"] else 1
 
@@ -126,57 +136,6 @@ def default_run_dir(scenario, engine: str, controller: str) -> Path:
     label = engine if controller == "whsumo" else f"{engine}-{controller}"
     key = config_key(f"{engine}/{controller}", to_dict(scenario))[:8]
     return Path("runs") / f"{safe_name(scenario.name)}-{label}-s{scenario.seed}-{key}"
-
-
-def progress_bar(name: str, quiet: bool, console: Console | None = None):
-    """(update, close): a rich progress bar over finished tasks on a terminal (or `console`),
-    nothing elsewhere. `close` shows the last counts before the bar goes."""
-    if quiet or (console is None and not sys.stderr.isatty()):
-        return None, lambda: None
-    bar = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn(
-            "step {task.fields[step]} waiting {task.fields[waiting]} "
-            "lost {task.fields[lost]}{task.fields[safety]}"
-        ),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    )
-    bar.start()
-    task = bar.add_task(name, total=None, step=0, waiting=0, lost=0, safety="")
-    last: dict[str, Any] = {}
-
-    def show(step: int, counts: dict[str, Any]) -> None:
-        safety = (
-            f" collisions {counts['collisions']} e-brakes {counts['emergency_brakes']}"
-            if "collisions" in counts
-            else ""
-        )
-        bar.update(
-            task,
-            completed=counts["finished"],
-            total=counts["total"],
-            step=step,
-            waiting=counts["waiting"],
-            lost=counts["lost"],
-            safety=safety,
-        )
-
-    def update(step: int, counts: dict[str, Any]) -> None:
-        last.update(step=step, counts=counts)
-        if step % 5 == 0 or counts["finished"] == counts["total"]:
-            show(step, counts)
-
-    def close() -> None:
-        if last:  # the final counts, not those of the last multiple of 5 steps
-            show(last["step"], last["counts"])
-            bar.refresh()
-        bar.stop()
-
-    return update, close
 
 
 def _n(value: Any, digits: int = 1, unit: str = "") -> str:

@@ -1,9 +1,10 @@
 """`whsumo sweep` and `whsumo report`: thin shells over whsumo.sweep and whsumo.metrics.report.
 
 `sweep` takes every `whsumo run` option (shared by all runs), the lists to sweep and where to run;
-it prints a progress bar on a terminal and a short end summary, and exits 0 when every run
-finished its tasks safely, 1 when a run failed or ended otherwise (naming it), 130 on Ctrl-C and
-2 for bad input. `report` writes report.md and report.html beside a sweep's or a run's files.
+it prints a progress bar on a terminal (a line per finished run elsewhere) and a short end
+summary, and exits 0 when every run finished its tasks safely, 1 when a run failed or ended
+otherwise (naming it), 130 on Ctrl-C and 2 for bad input. `report` writes report.md and
+report.html beside a sweep's or a run's files.
 """
 
 from __future__ import annotations
@@ -13,17 +14,9 @@ import os
 import sys
 from pathlib import Path
 
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
 from whsumo.api import ENGINES
 from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.cli.progress import sweep_progress
 from whsumo.errors import InputError
 from whsumo.metrics.report import write_report
 from whsumo.sweep import plan_runs, run_sweep
@@ -122,7 +115,11 @@ def add_parsers(sub) -> None:
     sweep.add_argument(
         "--dry-run", action="store_true", help="list the runs and their commands; run nothing"
     )
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (a bar on a terminal; elsewhere, e.g. piped, a line per finished run)",
+    )
     add_run_options(sweep)
     sweep.set_defaults(handler=_cmd_sweep)
 
@@ -172,7 +169,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             print(f"{point.label:<24} seed {point.seed:<19} {point.command}")
         print(f"{len(points)} runs ({len({p.key for p in points})} distinct) into {out}/")
         return 0
-    progress, close = _progress_bar(args.quiet)
+    display = sweep_progress(args.quiet)
     try:
         outcome = run_sweep(
             spec,
@@ -180,10 +177,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             executor=args.executor,
             workers=args.workers,
             scheduler=args.scheduler,
-            progress=progress,
+            progress=display.run_done,
         )
     finally:
-        close()
+        display.close()
     _print_summary(outcome, args)
     return outcome.exit_code
 
@@ -231,28 +228,6 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
             "Run the same command again to resume.",
             file=sys.stderr,
         )
-
-
-def _progress_bar(quiet: bool):
-    """A rich progress bar over runs on a terminal; nothing elsewhere."""
-    if quiet or not sys.stderr.isatty():
-        return None, lambda: None
-    bar = Progress(
-        TextColumn("[bold]sweep"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[last]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        transient=True,
-    )
-    bar.start()
-    task = bar.add_task("runs", total=None, last="")
-
-    def update(done: int, total: int, label: str) -> None:
-        bar.update(task, completed=done, total=total, last=label)
-
-    return update, bar.stop
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
