@@ -113,3 +113,22 @@ def test_validate_piped_into_head_draws_the_picture(tmp_path):
     done = run_with_closed_stdout(["validate", "lab", "--picture", "lab.png"], tmp_path)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "lab.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_rerun_keeps_the_files_a_user_added_and_says_so(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["run", "lab", "--engine", "discrete", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    assert main(["view", str(out)]) == 0
+    (out / "notes.txt").write_text("why this run")
+    (out / "analysis").mkdir()
+    (out / "analysis" / "plot.py").write_text("print(1)")
+    capsys.readouterr()
+    assert main([*argv, "--seed", "2", "--no-trajectory"]) == 0
+    printed = capsys.readouterr().out
+    assert f"  kept in {out}/: analysis, notes.txt (not whsumo's" in printed
+    assert (out / "notes.txt").read_text() == "why this run"
+    assert (out / "analysis" / "plot.py").read_text() == "print(1)"
+    assert json.loads((out / "summary.json").read_text())["seed"] == 2
+    # what whsumo wrote for the earlier run goes: it would show that run, not this one
+    assert not (out / "view.html").exists() and not (out / "trajectory.npz").exists()

@@ -10,6 +10,7 @@ summary.json, tasks.csv and steps.csv hold.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import shutil
@@ -34,7 +35,15 @@ from whsumo.errors import InputError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
-from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
+from whsumo.metrics.records import (
+    RUN_MARKER,
+    StepRecord,
+    is_run_dir,
+    summarise,
+    task_rows,
+    write_run,
+)
+from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.net import export_scenario
 from whsumo.net.export import is_export_dir
 from whsumo.plan.allocation import Allocator
@@ -76,6 +85,7 @@ class RunResult:
     summary: dict[str, Any]
     tasks: list[dict[str, Any]]
     steps: list[StepRecord]
+    kept: tuple[str, ...] = ()  # files of the user's that a rerun carried into its folder
 
 
 def export(scenario: Scenario, out_dir: str | Path):
@@ -234,7 +244,8 @@ def run(
             ),
         )
         if work is not None:
-            replace_dir(work, target, _is_our_run, RUN_FOLDER)
+            kept = replace_dir(work, target, _is_our_run, RUN_FOLDER, keep=_users_file)
+            result = dataclasses.replace(result, kept=tuple(kept))
     except BaseException as exc:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
@@ -319,6 +330,34 @@ def _run_in(
             observers[-1].save(out_dir, brain.tasks)
         write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(), recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
+
+
+# Every name whsumo writes in a run folder: the run's files (some only with some options: a
+# rerun without them must not keep the old ones), and what `whsumo view` and `whsumo report`
+# made from the earlier run (they would show the old run). Every other entry is the user's and
+# moves into the new folder.
+WHSUMO_FILES = frozenset(
+    {
+        "summary.json",
+        "tasks.csv",
+        "steps.csv",
+        "sector_heat.csv",
+        "faults.csv",
+        RUN_MARKER,
+        TRAJECTORY_FILE,
+        SUMO_DIR,
+        "view.html",
+        "report.md",
+        "report.html",
+    }
+)
+
+
+def _users_file(name: str) -> bool:
+    """A run folder's entry that neither a run nor view/report wrote (nor a write cut short)."""
+    figure = name.startswith("fig_") and name.endswith(".png")
+    leftover = name.startswith(".") and name.endswith(".tmp")
+    return name not in WHSUMO_FILES and not figure and not leftover
 
 
 def _is_our_run(folder: Path) -> bool:

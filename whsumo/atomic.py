@@ -133,14 +133,26 @@ def work_dir(target: Path) -> Path:
 
 
 def replace_dir(
-    work: Path, target: Path, is_ours: Callable[[Path], bool] | None = None, what: str = ""
-) -> None:
+    work: Path,
+    target: Path,
+    is_ours: Callable[[Path], bool] | None = None,
+    what: str = "",
+    keep: Callable[[str], bool] | None = None,
+) -> list[str]:
     """Move the finished `work` folder to `target`, replacing an old one only now (and, with
-    `is_ours`, only when the target is still one of ours: a run can take hours)."""
+    `is_ours`, only when the target is still one of ours: a run can take hours). The old
+    folder's entries that `work` lacks and `keep(name)` accepts (files a user added) move into
+    the new folder; returns their names, so the caller can say so."""
     if is_ours is not None:
         check_target(target, is_ours, what)
     old = None
+    kept: list[str] = []
     try:
+        if keep is not None and target.is_dir():
+            for entry in sorted(target.iterdir()):
+                if keep(entry.name) and not (work / entry.name).exists():
+                    os.replace(entry, work / entry.name)
+                    kept.append(entry.name)
         if target.exists():
             old = sibling(target, "old")
             os.replace(target, old)
@@ -148,9 +160,13 @@ def replace_dir(
     except OSError as exc:
         if old is not None and old.exists() and not target.exists():
             os.replace(old, target)  # the previous result goes back where it was
+        for name in kept:
+            if (work / name).exists() and target.is_dir():
+                os.replace(work / name, target / name)
         raise InputError(str(target), "", f"cannot write: {exc.strerror or exc}") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+    return kept
 
 
 def _recover(target: Path) -> None:

@@ -126,7 +126,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     finally:
         display.close()
-    print_summary(result.summary, out)
+    print_summary(result.summary, out, result.kept)
     return 0 if result.summary["ok"] else 1
 
 
@@ -178,8 +178,8 @@ def headline(summary: dict[str, Any]) -> str:
     return f"{outcome}{unsafe}"
 
 
-def print_summary(summary: dict[str, Any], out: Path | None) -> None:
-    """The one-screen end-of-run summary."""
+def print_summary(summary: dict[str, Any], out: Path | None, kept: tuple[str, ...] = ()) -> None:
+    """The one-screen end-of-run summary (`kept`: the user's files the rerun carried over)."""
     throughput = summary["throughput"]
     makespan = summary["makespan"]
     fixed = summary["config"]["tasks"]["fixed"]
@@ -230,6 +230,11 @@ def print_summary(summary: dict[str, Any], out: Path | None) -> None:
             )
     if out is not None:
         lines.append(f"  results in {out}/ (summary.json, tasks.csv, steps.csv)")
+    if kept:
+        lines.append(
+            f"  kept in {out}/: {', '.join(kept)} (not whsumo's: carried over from the earlier "
+            "run's folder)"
+        )
     print("\n".join(lines))
 
 
