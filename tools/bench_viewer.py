@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whsumo.config import load_scenario, shipped_scenario
+from whsumo.config import load_scenario, resolve_scenario
 from whsumo.layout import build_layout
 from whsumo.metrics.synthetic import synthetic_run
 from whsumo.metrics.viewer import write_viewer
@@ -90,8 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.run is not None:
         return _real(args)
-    path = Path(args.scenario)
-    scenario = load_scenario(path if path.suffix == ".toml" else shipped_scenario(args.scenario))
+    scenario = load_scenario(resolve_scenario(args.scenario))
     layout = build_layout(scenario)
     started = time.perf_counter()
     recorder, tasks = synthetic_run(layout, args.robots, args.steps, seed=1, jitter_m=args.jitter)
@@ -116,10 +115,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _real(args) -> int:
-    """The figures of a real run folder."""
-    npz = args.run / "trajectory.npz"
+    """The figures of a real run folder (a relative path too: the browser gets a file URI)."""
+    run_dir = args.run.resolve()
+    npz = run_dir / "trajectory.npz"
+    if not npz.is_file():
+        print(
+            f"bench_viewer: error: {args.run}: no trajectory.npz (not a run folder?)",
+            file=sys.stderr,
+        )
+        return 2
     started = time.perf_counter()
-    page = write_viewer(args.run)
+    page = write_viewer(run_dir)
     written = time.perf_counter() - started
     frames = np.load(npz)["x_cm"].shape
     print(f"{args.run}: {frames[1]} robots x {frames[0] - 1} steps (a real run)")
@@ -149,7 +155,7 @@ def _measure(browser, page: Path, loads: int, seconds: float) -> None:
     for _ in range(loads):
         browser.get("about:blank")
         started = time.perf_counter()
-        browser.get(page.as_uri())
+        browser.get(page.resolve().as_uri())
         WebDriverWait(browser, 120, poll_frequency=0.02).until(
             lambda s: s.execute_script(
                 "const v = window.whsumoViewer; return v && (v.ready || v.error !== null);"
