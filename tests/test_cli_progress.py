@@ -19,10 +19,9 @@ def test_a_run_not_on_a_terminal_prints_a_line_every_n_steps(tmp_path, capsys):
     assert main([*argv, "--progress-every", "20"]) == 0
     out, err = capsys.readouterr()
     lines = err.splitlines()
-    assert [line.split(" (")[0] for line in lines[:3]] == [
-        "lab: building and checking the floor",
-        "lab: setting up the controller",
-        "lab: first control step",
+    assert [line.split(" (")[0] for line in lines[:2]] == [
+        "lab: building and checking the floor: done",
+        "lab: setting up the controller: done",
     ]
     told = [int(m.group(1)) for m in re.finditer(r"^lab: step (\d+): ", err, re.M)]
     steps = int(re.search(r"over (\d+) steps", out).group(1))
@@ -36,16 +35,20 @@ def test_the_line_interval_is_chosen_from_the_first_seconds_of_stepping():
     now = [0.0]
     display = RunLines("paper", stream, clock=lambda: now[0])
     display.stage("building and checking the floor")
+    now[0] = 2.0
+    display.stage("first control step")
     for step in range(1, 1201):
         now[0] += 0.05  # 20 steps/s: a line about every 20 s is every 500 steps (25 s)
         display.step(step, COUNTS)
     display.close()
     lines = stream.getvalue().splitlines()
-    assert lines[0] == "paper: building and checking the floor (0.0 s)"
+    assert lines[0] == "paper: building and checking the floor: done (2.0 s)"
+    assert lines[1].startswith("paper: step 1: ")
     assert [line.split(" (")[0] for line in lines if "a line every" in line] == [
         "paper: a line every 500 steps"
     ]
-    told = [int(m.group(1)) for m in re.finditer(r"^paper: step (\d+):", stream.getvalue(), re.M)]
+    text = stream.getvalue()
+    told = [int(m.group(1)) for m in re.finditer(r"^paper: step (\d+):", text, re.M)]
     assert told == [1, 500, 1000, 1200]
 
 
@@ -70,6 +73,7 @@ class ClosedPipe(io.StringIO):
 def test_a_reader_that_leaves_ends_the_lines_not_the_run():
     display = RunLines("lab", ClosedPipe(), every=1)
     display.stage("building and checking the floor")
+    display.stage("setting up the controller")
     for step in range(1, 5):
         display.step(step, COUNTS)
     display.close()
@@ -95,4 +99,12 @@ def test_a_sweep_not_on_a_terminal_prints_a_line_per_run(tiny, tmp_path, capsys)
         "sweep: 2 runs, 0 complete already",
         "sweep: 1/2 runs done, last B-f5-l0-t1-heat",
         "sweep: 2/2 runs done, last B-f5-l1-t1-heat",
+    ]
+
+
+def test_a_stage_that_fails_prints_no_line_before_the_error(tmp_path, capsys):
+    argv = ["run", "lab", "--engine", "discrete", "--robots", "50", "--out", str(tmp_path / "r")]
+    assert main(argv) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "whsumo: error: lab (shipped): C1: 50 robots (fleet.robots) but only 12 robot stations"
     ]

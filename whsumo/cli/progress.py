@@ -2,10 +2,11 @@
 
 On a terminal, a rich progress bar: a run's over finished tasks, saying what it is doing before
 the first step (building the floor, exporting to SUMO, starting SUMO, the first step); a sweep's
-over runs. Elsewhere (a pipe, a log file, CI) a plain line now and then: a run prints what it
-sets up, then a line every N control steps, N chosen after the first 10 s of stepping so a line
-comes about every 20 s (`--progress-every N` fixes it), and the final counts; a sweep prints a
-line per finished run. A reader that leaves (a closed pipe) ends the lines, never the run.
+over runs. Elsewhere (a pipe, a log file, CI) a plain line now and then: a run prints each stage
+of its set-up once done, then a line every N control steps, N chosen after the first 10 s of
+stepping so a line comes about every 20 s (`--progress-every N` fixes it), and the final counts;
+a sweep prints a line per finished run. A reader that leaves (a closed pipe) ends the lines,
+never the run.
 """
 
 from __future__ import annotations
@@ -181,16 +182,25 @@ class RunLines(_Lines):
         self.every = every
         self.stepping_since: float | None = None
         self.first_step = 0
+        self.doing: str | None = None
         self.last: tuple[int, dict[str, Any]] | None = None
         self.told = -1
 
     def stage(self, text: str) -> None:
-        self.say(f"{self.name}: {text}")
+        # Told when done: a stage that fails leaves the error as the only line (bad input).
+        self._stage_done()
+        self.doing = text
+
+    def _stage_done(self) -> None:
+        if self.doing is not None:
+            self.say(f"{self.name}: {self.doing}: done")
+            self.doing = None
 
     def step(self, step: int, counts: dict[str, Any]) -> None:
         self.last = (step, counts)
         now = self.clock()
         if self.stepping_since is None:
+            self.doing = None  # "first control step": the step's own line says it
             self.stepping_since, self.first_step = now, step
             self._tell(step, counts)
             return
