@@ -3,6 +3,7 @@ one line naming the option and the reason, exit code 2."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -101,3 +102,21 @@ def test_console_script_mistake_is_one_line(tmp_path):
     assert done.stderr.splitlines() == [
         "whsumo run: error: --robots: invalid int value: 'abc'; see whsumo run --help"
     ]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "lab", "--engine", "discrete", "--planner-workers", "1000000"],
+        ["sweep", "lab", "--workers", "1000000"],
+        ["sweep", "lab", "--workers", "0"],
+    ],
+    ids=["planner-workers", "sweep-workers", "no-workers"],
+)
+def test_process_counts_are_bounded_before_any_work(capsys, tmp_path, argv):
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    line = error_line(capsys)
+    option = "--planner-workers" if "--planner-workers" in argv else "--workers"
+    most = 4 * (os.cpu_count() or 1)
+    assert line.startswith(f"whsumo: error: {option}: must be 1 to {most} (4 per core here), got ")
+    assert not (tmp_path / "out").exists()

@@ -4,11 +4,13 @@ argument and the scenario overrides, and how a shipped scenario is named in mess
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any, NoReturn
 
 from whsumo.assets import asset_dir
 from whsumo.config import RUN_OPTION_NAMES
+from whsumo.errors import InputError
 
 DEFAULT_SCENARIO = "paper"
 
@@ -43,6 +45,14 @@ def shipped_labels(text: str) -> str:
 def print_error(line: str) -> None:
     """One error line on stderr, as every command reports bad input."""
     print(f"whsumo: error: {shipped_labels(line)}", file=sys.stderr)
+
+
+def check_processes(option: str, count: int) -> None:
+    """A process count the machine can hold: at least 1, at most 4 per core (each is a Python
+    with the floor in memory; 10^6 of them would take the machine down before the first step)."""
+    most = 4 * (os.cpu_count() or 1)
+    if not 1 <= count <= most:
+        raise InputError(option, "", f"must be 1 to {most} (4 per core here), got {count}")
 
 
 def add_scenario(parser: argparse.ArgumentParser, optional: bool = False) -> None:

@@ -15,7 +15,7 @@ from typing import Any
 
 from whsumo.api import CONTROLLERS, ENGINES, run
 from whsumo.atomic import safe_name
-from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.cli.common import add_run_options, add_scenario, check_processes, run_options
 from whsumo.cli.progress import run_progress
 from whsumo.config import apply_overrides, config_key, load_scenario, resolve_scenario, to_dict
 from whsumo.errors import InputError
@@ -95,6 +95,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise InputError(
             "--engine", "engine", "--gui, --sumo-output and --step-length need --engine sumo"
         )
+    check_processes("--planner-workers", args.planner_workers)
     options = run_options(args)
     if args.controller == "sumo":
         for name in NOT_FOR_BASELINE:

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from whsumo.api import ENGINES
-from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.cli.common import add_run_options, add_scenario, check_processes, run_options
 from whsumo.cli.progress import sweep_progress
 from whsumo.errors import InputError
 from whsumo.metrics.report import write_report
@@ -157,8 +157,7 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    if args.workers < 1:
-        raise InputError("--workers", "", f"must be at least 1, got {args.workers}")
+    check_processes("--workers", args.workers)
     if args.engine == "discrete" and args.step_length is not None:
         raise InputError("--step-length", "", "is a SUMO step: it needs --engine sumo")
     spec = sweep_spec(args)
