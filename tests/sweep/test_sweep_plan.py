@@ -226,3 +226,12 @@ def test_a_scenario_with_a_fixed_task_list_sweeps_experiment_b_by_default(tmp_pa
         f"B-f1-l{level}-t{trial}-heat" for level in range(1, 6) for trial in range(1, 6)
     ]
     assert lines[-1].startswith("25 runs (25 distinct)")
+
+
+def test_frequencies_for_a_fixed_task_list_are_refused_not_ignored(tmp_path, capsys):
+    assert main(["sweep", "lab", "--frequencies", "1,2", "--out", str(tmp_path / "s")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "whsumo: error: --frequencies: does not apply: lab has a fixed task list (tasks.fixed), "
+        "so its sweep varies the uncertainty level only (experiment B)"
+    )
+    assert not (tmp_path / "s").exists()

@@ -20,7 +20,13 @@ from whsumo.cli.progress import sweep_progress
 from whsumo.errors import InputError
 from whsumo.metrics.report import write_report
 from whsumo.sweep import plan_runs, run_sweep
-from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, default_experiments, root_seed
+from whsumo.sweep.plan import (
+    DEFAULT_FREQUENCIES,
+    DEFAULT_TRIALS,
+    SweepSpec,
+    default_experiments,
+    root_seed,
+)
 
 SWEEP_HELP = """\
 Experiments (--experiments, default A,B: the paper's two; B alone when the scenario has a
@@ -64,7 +70,6 @@ def add_parsers(sub) -> None:
     )
     sweep.add_argument(
         "--frequencies",
-        default="1,2,3,4,5,6,7,8",
         metavar="LIST",
         help="task frequencies of experiments A and grid (default: 1,2,3,4,5,6,7,8)",
     )
@@ -138,15 +143,27 @@ def add_parsers(sub) -> None:
 def sweep_spec(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the parsed options describe."""
     options = {k: v for k, v in run_options(args).items() if k != "seed"}
+    if args.experiments is not None:
+        experiments = tuple(_words(args.experiments))
+    else:
+        experiments = default_experiments(args.scenario)
+        if "A" not in experiments and args.frequencies is not None:
+            raise InputError(
+                "--frequencies",
+                "",
+                f"does not apply: {args.scenario} has a fixed task list (tasks.fixed), so its "
+                "sweep varies the uncertainty level only (experiment B)",
+            )
+    frequencies = (
+        DEFAULT_FREQUENCIES
+        if args.frequencies is None
+        else tuple(_numbers("--frequencies", args.frequencies, float))
+    )
     return SweepSpec(
         scenario=args.scenario,
         engine=args.engine,
-        experiments=(
-            tuple(_words(args.experiments))
-            if args.experiments is not None
-            else default_experiments(args.scenario)
-        ),
-        frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
+        experiments=experiments,
+        frequencies=frequencies,
         levels=tuple(_numbers("--levels", args.levels, int)),
         trials=args.trials,
         seed=args.seed,
