@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from diskhelp import fill, read_only_folder, small_disk
 
 from whsumo.cli import main
@@ -132,3 +133,24 @@ def test_a_rerun_keeps_the_files_a_user_added_and_says_so(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["seed"] == 2
     # what whsumo wrote for the earlier run goes: it would show that run, not this one
     assert not (out / "view.html").exists() and not (out / "trajectory.npz").exists()
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("leave_kib", [8, 40, 120])
+def test_a_disk_that_fills_during_a_sumo_run_is_one_line(tmp_path, capsys, leave_kib):
+    # The disk fills at another file each time: the export's XML, netconvert's network (which
+    # netconvert leaves cut short and still exits 0), the run's own files.
+    with small_disk(tmp_path, 2048) as disk:
+        out = disk / "run"
+        argv = ["run", "lab", "--quiet", "--out", str(out)]
+        assert main(argv) == 0
+        before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+        capsys.readouterr()
+        fill(disk, leave_kib=leave_kib)
+        assert main([*argv, "--seed", "2"]) == 2
+        line = one_line(capsys)
+        assert line.startswith("whsumo: error: ") and (
+            "No space left on device" in line or "is the disk full?" in line
+        ), line
+        assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+        assert sorted(p.name for p in disk.iterdir()) == ["filler", "run"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+import xml.sax
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -151,7 +152,15 @@ def _write_all(
         raise InputError(str(work), "", f"cannot write: {exc.strerror or exc}") from None
     stderr = run_netconvert(work / files.netccfg)
     warnings = [line.strip() for line in stderr.splitlines() if line.startswith("Warning")]
-    net = sumolib.net.readNet(str(work / files.net))
+    try:
+        net = sumolib.net.readNet(str(work / files.net))
+    except xml.sax.SAXParseException as exc:  # netconvert exits 0 when its disk fills up
+        raise InputError(
+            files.net,
+            "",
+            f"netconvert wrote an incomplete network ({exc.getMessage()} at line "
+            f"{exc.getLineNumber()}): is the disk full?",
+        ) from None
     counts = {"edges": len(net.getEdges()), "junctions": len(net.getNodes())}
     cells = cell_map(layout, net)
     write_cell_map(cells, work / CELLMAP_FILE)
