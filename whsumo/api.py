@@ -10,6 +10,7 @@ summary.json, tasks.csv and steps.csv hold.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo._version import __version__
-from whsumo.atomic import check_target, replace_dir, work_dir, write_atomic
+from whsumo.atomic import WRITE_ERRNOS, check_target, replace_dir, work_dir, write_atomic
 from whsumo.config import (
     CONTROLLERS,
     ENGINES,
@@ -45,8 +46,16 @@ from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, start_stations, validate_layout
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
-from whsumo.metrics.records import StepRecord, is_run_dir, summarise, task_rows, write_run
+from whsumo.metrics.records import (
+    RUN_MARKER,
+    StepRecord,
+    is_run_dir,
+    summarise,
+    task_rows,
+    write_run,
+)
 from whsumo.metrics.runfiles import InputFile, Summary, read_summary, sha256_file
+from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.metrics.tripinfo import write_tripinfo
 from whsumo.net import export_scenario
 from whsumo.net.export import is_export_dir
@@ -95,6 +104,7 @@ RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)
 INPUT_COPIES = {"map": "input-map", "tasks": "input-tasks"}
 
 Progress = Callable[[int, dict[str, Any]], None]
+Stage = Callable[[str], None]  # told what a run is doing before its first step
 
 
 @dataclass
@@ -104,6 +114,7 @@ class RunResult:
     summary: Summary
     tasks: list[dict[str, Any]]
     steps: list[StepRecord]
+    kept: tuple[str, ...] = ()  # files of the user's that a rerun carried into its folder
 
 
 def export(scenario: Scenario, out_dir: str | Path):
@@ -149,6 +160,7 @@ def simulation(
     layout: Layout | None = None,
     out_dir: str | Path | None = None,
     planner_workers: int = 1,
+    stage: Stage | None = None,
 ) -> Iterator[Simulation]:
     """A run ready to step: the loop over one controller and one world (see `run`), with a
     `RunRecorder` among its observers; SUMO, if any, is open inside the `with` block and
@@ -156,11 +168,14 @@ def simulation(
     `[uncertainty]` selects (e.g. a scripted one, in tests); `layout` is the scenario's floor
     when the caller has built and validated it already; `planner_workers` processes plan the
     sectors of a step side by side (the same plans, sooner where there are cores);
-    `sumo_option` are "KEY=VALUE" options for sumo (see `run`)."""
+    `sumo_option` are "KEY=VALUE" options for sumo (see `run`); `stage(text)` is told what is
+    being set up (the floor, the SUMO export, SUMO's start, the controller)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     passed = _check_sumo_options(engine, sumo_option)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
+    stage = stage or _no_stage
     if layout is None:
+        stage("building the floor")
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
     streams = random_streams(scenario.seed)
@@ -172,8 +187,9 @@ def simulation(
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
-            sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack)
+            sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack, stage)
             world = SumoWorld(scenario, layout, start_cells, sim, faults)
+        stage("setting up the controller")
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         else:
@@ -210,6 +226,7 @@ def run(
     out_dir: str | Path | None = None,
     trajectory: bool = True,
     planner_workers: int = 1,
+    stage: Stage | None = None,
 ) -> RunResult:
     """Run `scenario` on `engine` ("sumo" or "discrete"); write the run folder if `out_dir`.
 
@@ -221,9 +238,11 @@ def run(
     laneData, collisions, summary, statistics, and a tripinfo per leg: see docs/sumo-outputs.md);
     `sumo_option` are "KEY=VALUE" options passed to sumo (refused where they would break the
     run).
-    `progress(step, counts)` is called after every step. With `out_dir`, the run folder also
-    gets trajectory.npz (every robot at every step; `trajectory=False` skips it) and, for the
-    SUMO engine, the commands SUMO was given (what `whsumo replay` re-drives SUMO with).
+    `progress(step, counts)` is called after every step, `stage(text)` before the first one
+    with what is being done (building the floor, exporting to SUMO, starting SUMO, ...). With
+    `out_dir`, the run folder also gets trajectory.npz (every robot at every step;
+    `trajectory=False` skips it) and, for the SUMO engine, the commands SUMO was given (what
+    `whsumo replay` re-drives SUMO with).
     `planner_workers` > 1 plans the sectors of each step in that many processes (the same
     decisions).
     """
@@ -235,7 +254,9 @@ def run(
     target = None if out_dir is None else Path(out_dir).absolute()
     if target is not None:
         check_target(target, _is_our_run, RUN_FOLDER)
+    stage = stage or _no_stage
     inputs = input_files(scenario)  # before the floor is read from its map
+    stage("building and checking the floor")
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     # Everything is checked: the run is built beside its folder, which it replaces only
@@ -259,13 +280,20 @@ def run(
                 sumo_output=sumo_output,
                 sumo_option=sumo_option,
                 planner_workers=planner_workers,
+                stage=stage,
             ),
         )
         if work is not None:
-            replace_dir(work, target, _is_our_run, RUN_FOLDER)
-    except BaseException:
+            kept = replace_dir(work, target, _is_our_run, RUN_FOLDER, keep=_users_file)
+            result = dataclasses.replace(result, kept=tuple(kept))
+    except BaseException as exc:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
+            if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:  # e.g. the disk filled
+                kept = "the earlier run there is kept" if target.exists() else "nothing written"
+                raise InputError(
+                    str(target), "", f"cannot write the run: {exc.strerror}; {kept}"
+                ) from None
         raise
     return result
 
@@ -293,6 +321,7 @@ def _run_in(
         log = None
         if engine == "sumo" and out_dir is not None:  # kept for `whsumo replay`
             log = sim.world.sim.recording = CommandLog(out_dir / SUMO_DIR / COMMANDS_FILE)
+        choices["stage"]("first control step")
         started = time.perf_counter()
         try:
             outcome = sim.loop.run()
@@ -391,6 +420,36 @@ def keep_inputs(inputs: dict[str, InputFile], run_dir: Path) -> None:
             raise InputError(source.path, "", f"cannot copy the {name} file: {exc}") from None
         if sha256_file(copy) != source.sha256:
             raise InputError(source.path, "", f"the {name} file changed during the run")
+
+
+# Every name whsumo writes in a run folder: the run's files (some only with some options: a
+# rerun without them must not keep the old ones), the copies of its inputs, and what `whsumo
+# view` and `whsumo report` made from the earlier run (they would show the old run). Every
+# other entry is the user's and moves into the new folder.
+WHSUMO_FILES = frozenset(
+    {
+        "summary.json",
+        "tasks.csv",
+        "steps.csv",
+        "sector_heat.csv",
+        "faults.csv",
+        RUN_MARKER,
+        TRAJECTORY_FILE,
+        SUMO_DIR,
+        "view.html",
+        "report.md",
+        "report.html",
+    }
+)
+
+
+def _users_file(name: str) -> bool:
+    """A run folder's entry that neither a run nor view/report wrote (nor a write cut short)."""
+    figure = name.startswith("fig_") and name.endswith(".png")
+    if any(name.startswith(f"{copy}.") for copy in INPUT_COPIES.values()):
+        return False  # the earlier run's copy of its map or task file
+    leftover = name.startswith(".") and name.endswith(".tmp")
+    return name not in WHSUMO_FILES and not figure and not leftover
 
 
 def _is_our_run(folder: Path) -> bool:
@@ -671,6 +730,7 @@ def _open_sumo(
     passed: dict[str, str],
     gui: bool,
     stack: ExitStack,
+    stage: Stage,
 ) -> SumoSim:
     """Export the scenario (into the run folder, or a temporary one) and open SUMO on it, with
     SUMO's outputs if `sumo_output` and the user's options `passed` (which win over whsumo's
@@ -680,14 +740,20 @@ def _open_sumo(
         export_dir = Path(stack.enter_context(tempfile.TemporaryDirectory())) / SUMO_DIR
     else:
         export_dir = Path(out_dir) / SUMO_DIR
+    stage("exporting the SUMO network")
     export = export_scenario(scenario, export_dir, layout=layout)
     options: dict[str, str] = {}
     if sumo_output:
         write_output_additional(export_dir, scenario.sim.output_interval_s)
         options = output_options(export.sumocfg, scenario.sim.control_step_s)
     options |= passed
+    stage("starting SUMO")
     sim = SumoSim(export_dir, extra_args=as_arguments(options), gui=gui, trips=sumo_output)
     return stack.enter_context(sim)
+
+
+def _no_stage(text: str) -> None:
+    """Nobody is told what a run is setting up."""
 
 
 class _ProgressObserver:

@@ -10,11 +10,14 @@
   leaves its sibling behind; the next `work_dir` for the same target removes the siblings of
   processes that are gone (`remove_stale`), and puts back a previous result a process
   killed between the two renames of `replace_dir` left as a `.old` sibling.
+- A write that fails (a full disk, a read-only folder) raises `OSError` naming the target, not
+  its temporary name; `check_writable` refuses a folder that cannot take files before any work.
 - `safe_name`: a scenario name made safe as one path component (no separators, no leading dot).
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import secrets
@@ -35,21 +38,50 @@ def _umask() -> int:
 
 
 FILE_MODE = 0o666 & ~_umask()  # what open() would have given a new file
+# A place that cannot take what is written: full, over quota or a file-size limit, read-only.
+WRITE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM}
+)
 
 
 @contextmanager
 def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO]:
     """Open `path` for writing ("w" text with newline="" as csv wants, or "wb") atomically."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise _naming(exc, path) from None
     try:
         os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, mode, **({} if "b" in mode else {"newline": ""})) as handle:
             yield handle
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _naming(exc, path) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    """`exc` as the failure to write `path` (the user's name, not the temporary file's)."""
+    if exc.errno is None:
+        return exc
+    return OSError(exc.errno, exc.strerror, str(path))
+
+
+def check_writable(folder: str | Path, option: str = "") -> None:
+    """Create `folder` (and its parents) and check a file can be made in it; `InputError`
+    (naming `option`, if any) when it cannot, before anything is computed."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder, prefix=".write-test."):
+            pass
+    except OSError as exc:
+        raise InputError(str(folder), option, f"cannot write here: {exc.strerror or exc}") from None
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
@@ -101,14 +133,26 @@ def work_dir(target: Path) -> Path:
 
 
 def replace_dir(
-    work: Path, target: Path, is_ours: Callable[[Path], bool] | None = None, what: str = ""
-) -> None:
+    work: Path,
+    target: Path,
+    is_ours: Callable[[Path], bool] | None = None,
+    what: str = "",
+    keep: Callable[[str], bool] | None = None,
+) -> list[str]:
     """Move the finished `work` folder to `target`, replacing an old one only now (and, with
-    `is_ours`, only when the target is still one of ours: a run can take hours)."""
+    `is_ours`, only when the target is still one of ours: a run can take hours). The old
+    folder's entries that `work` lacks and `keep(name)` accepts (files a user added) move into
+    the new folder; returns their names, so the caller can say so."""
     if is_ours is not None:
         check_target(target, is_ours, what)
     old = None
+    kept: list[str] = []
     try:
+        if keep is not None and target.is_dir():
+            for entry in sorted(target.iterdir()):
+                if keep(entry.name) and not (work / entry.name).exists():
+                    os.replace(entry, work / entry.name)
+                    kept.append(entry.name)
         if target.exists():
             old = sibling(target, "old")
             os.replace(target, old)
@@ -116,9 +160,13 @@ def replace_dir(
     except OSError as exc:
         if old is not None and old.exists() and not target.exists():
             os.replace(old, target)  # the previous result goes back where it was
+        for name in kept:
+            if (work / name).exists() and target.is_dir():
+                os.replace(work / name, target / name)
         raise InputError(str(target), "", f"cannot write: {exc.strerror or exc}") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+    return kept
 
 
 def _recover(target: Path) -> None:

@@ -6,11 +6,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 
-from whsumo.atomic import write_atomic
-from whsumo.cli.common import add_scenario
+from whsumo.atomic import check_writable, write_atomic
+from whsumo.cli.common import add_scenario, print_error
 from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
 from whsumo.inputs import shown_path
@@ -22,6 +21,10 @@ def add_parsers(sub) -> None:
         "validate",
         help="check a scenario and its floor against the "
         "criteria C1, C2 and the three sector criteria",
+        description="Load a scenario, build its floor and check it against the paper's "
+        "criteria (C1 robot stations >= robots, C2 station paths) and the three sector "
+        "criteria; print what the floor holds. Exit 0 when every criterion holds, 2 otherwise "
+        "(one line naming the first that fails).",
     )
     add_scenario(validate)
     validate.add_argument("--json", action="store_true", help="print one JSON object")
@@ -38,6 +41,10 @@ def add_parsers(sub) -> None:
         "export",
         help="write a self-contained SUMO scenario "
         "(.net.xml, stations, sectors, vTypes, routes, .sumocfg)",
+        description="Write the scenario's floor as a SUMO scenario that opens in sumo-gui and "
+        "netedit: the .net.xml (built by netconvert), stations, sector polygons, vTypes, "
+        "routes and a .sumocfg (`sumo-gui -c OUT/<name>.sumocfg`). The folder is replaced "
+        "only when everything is written.",
     )
     add_scenario(exporter)
     exporter.add_argument("-o", "--out", required=True, help="output folder")
@@ -105,6 +112,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     counts = {kind: len(layout.stations_of_kind(kind)) for kind in ("robot", "task", "working")}
     entryways = sum(len(s.entryways) for s in layout.sectors)
     failed = [c for c in checks if not c.ok]
+    if args.picture:  # before the report: a reader that leaves early must not cost the file
+        draw_floor(layout, args.picture)
     if args.json:
         print(
             json.dumps(
@@ -141,15 +150,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         for check in checks:
             mark = "ok  " if check.ok else "FAIL"
             print(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
-    if args.picture:
-        draw_floor(layout, args.picture)
-        if not args.json:
-            print(f"  picture: {args.picture}")
+    if args.picture and not args.json:
+        print(f"  picture: {args.picture}")
     if failed:
-        print(
-            f"whsumo: error: {scenario.source}: {failed[0].name}: {failed[0].reason}",
-            file=sys.stderr,
-        )
+        print_error(f"{scenario.source}: {failed[0].name}: {failed[0].reason}")
         return 2
     return 0
 
@@ -172,14 +176,15 @@ def _cmd_import(args: argparse.Namespace) -> int:
         robot_stations=args.robot_stations,
         cell_m=args.cell_m,
     )
-    print(report.summary())
     failed = [c for c in report.criteria if not c.ok]
     if failed:  # a scenario that cannot run is not written
+        print(report.summary())
         raise InputError(
             shown_path(args.map),
             failed[0].name,
             f"{failed[0].reason}; {shown_path(out)} not written",
         )
+    # The files first, the report after: `whsumo import ... | head -3` closes the pipe early.
     # The picture is drawn aside first and put in place after the scenario: a failure of
     # either leaves neither behind.
     drawn = _draw_aside(report.layout, args.picture) if args.picture else None
@@ -193,6 +198,7 @@ def _cmd_import(args: argparse.Namespace) -> int:
     finally:
         if drawn:
             drawn.unlink(missing_ok=True)
+    print(report.summary())
     shown = shown_path(out)
     print(f"  scenario: {shown} (whsumo validate {shown}; whsumo run {shown})")
     if args.picture:
@@ -224,8 +230,10 @@ def _same_file(a: Path, b: Path) -> bool:
 def _check_picture(path: str, force: bool, inputs: list) -> None:
     if not path.endswith(".png"):
         raise InputError(shown_path(path), "--picture", "the picture is a PNG file (FILE.png)")
-    if not Path(path).absolute().parent.is_dir():
+    folder = Path(path).absolute().parent
+    if not folder.is_dir():
         raise InputError(shown_path(path), "--picture", "its folder does not exist")
+    check_writable(folder, "--picture")
     _check_output(Path(path), "--picture", force, inputs)
 
 

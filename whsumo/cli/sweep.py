@@ -1,9 +1,10 @@
 """`whsumo sweep` and `whsumo report`: thin shells over whsumo.sweep and whsumo.metrics.report.
 
 `sweep` takes every `whsumo run` option (shared by all runs), the lists to sweep and where to run;
-it prints a progress bar on a terminal and a short end summary, and exits 0 when every run
-finished its tasks safely, 1 when a run failed or ended otherwise (naming it), 130 on Ctrl-C and
-2 for bad input. `report` writes report.md and report.html beside a sweep's or a run's files.
+it prints a progress bar on a terminal (a line per finished run elsewhere) and a short end
+summary, and exits 0 when every run finished its tasks safely, 1 when a run failed or ended
+otherwise (naming it), 130 on Ctrl-C and 2 for bad input. `report` writes report.md and
+report.html beside a sweep's or a run's files.
 """
 
 from __future__ import annotations
@@ -13,22 +14,21 @@ import os
 import sys
 from pathlib import Path
 
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
-from whsumo.cli.common import add_run_options, add_scenario, run_options
+from whsumo.cli.common import add_run_options, add_scenario, check_processes, run_options
+from whsumo.cli.progress import sweep_progress
 from whsumo.config import ENGINES
 from whsumo.errors import InputError
-from whsumo.sweep.plan import DEFAULT_TRIALS, SweepSpec, root_seed
+from whsumo.sweep.plan import (
+    DEFAULT_FREQUENCIES,
+    DEFAULT_TRIALS,
+    SweepSpec,
+    default_experiments,
+    root_seed,
+)
 
 SWEEP_HELP = """\
-Experiments (--experiments, default A,B: the paper's two):
+Experiments (--experiments, default A,B: the paper's two; B alone when the scenario has a
+fixed task list, as lab has):
   A     indices vs task frequency (--frequencies) at one uncertainty level (--level, default 1)
   B     indices vs uncertainty level (--levels) at one task frequency (--frequency, default 5)
   grid  every frequency x every level
@@ -62,13 +62,12 @@ def add_parsers(sub) -> None:
     )
     sweep.add_argument(
         "--experiments",
-        default="A,B",
         metavar="LIST",
-        help="comma list of A, B, grid (default: A,B)",
+        help="comma list of A, B, grid (default: A,B; B alone for a scenario with a fixed "
+        "task list, e.g. lab)",
     )
     sweep.add_argument(
         "--frequencies",
-        default="1,2,3,4,5,6,7,8",
         metavar="LIST",
         help="task frequencies of experiments A and grid (default: 1,2,3,4,5,6,7,8)",
     )
@@ -119,7 +118,11 @@ def add_parsers(sub) -> None:
     sweep.add_argument(
         "--dry-run", action="store_true", help="list the runs and their commands; run nothing"
     )
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (a bar on a terminal; elsewhere, e.g. piped, a line per finished run)",
+    )
     add_run_options(sweep)
     sweep.set_defaults(handler=_cmd_sweep)
 
@@ -138,11 +141,27 @@ def add_parsers(sub) -> None:
 def sweep_spec(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the parsed options describe."""
     options = {k: v for k, v in run_options(args).items() if k != "seed"}
+    if args.experiments is not None:
+        experiments = tuple(_words(args.experiments))
+    else:
+        experiments = default_experiments(args.scenario)
+        if "A" not in experiments and args.frequencies is not None:
+            raise InputError(
+                "--frequencies",
+                "",
+                f"does not apply: {args.scenario} has a fixed task list (tasks.fixed), so its "
+                "sweep varies the uncertainty level only (experiment B)",
+            )
+    frequencies = (
+        DEFAULT_FREQUENCIES
+        if args.frequencies is None
+        else tuple(_numbers("--frequencies", args.frequencies, float))
+    )
     return SweepSpec(
         scenario=args.scenario,
         engine=args.engine,
-        experiments=tuple(_words(args.experiments)),
-        frequencies=tuple(_numbers("--frequencies", args.frequencies, float)),
+        experiments=experiments,
+        frequencies=frequencies,
         levels=tuple(_numbers("--levels", args.levels, int)),
         trials=args.trials,
         seed=args.seed,
@@ -155,8 +174,7 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from whsumo.sweep import plan_runs, run_sweep
 
-    if args.workers < 1:
-        raise InputError("--workers", "", f"must be at least 1, got {args.workers}")
+    check_processes("--workers", args.workers)
     if args.engine == "discrete" and args.step_length is not None:
         raise InputError("--step-length", "", "is a SUMO step: it needs --engine sumo")
     spec = sweep_spec(args)
@@ -164,10 +182,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.dry_run:
         points = plan_runs(spec, out)
         for point in points:
-            print(f"{point.label:<24} seed {point.seed:<10} {point.command}")
+            print(f"{point.label:<24} seed {point.seed:<19} {point.command}")
         print(f"{len(points)} runs ({len({p.key for p in points})} distinct) into {out}/")
         return 0
-    progress, close = _progress_bar(args.quiet)
+    display = sweep_progress(args.quiet)
     try:
         outcome = run_sweep(
             spec,
@@ -175,10 +193,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             executor=args.executor,
             workers=args.workers,
             scheduler=args.scheduler,
-            progress=progress,
+            progress=display.run_done,
         )
     finally:
-        close()
+        display.close()
     _print_summary(outcome, args)
     return outcome.exit_code
 
@@ -226,28 +244,6 @@ def _print_summary(outcome, args: argparse.Namespace) -> None:
             "Run the same command again to resume.",
             file=sys.stderr,
         )
-
-
-def _progress_bar(quiet: bool):
-    """A rich progress bar over runs on a terminal; nothing elsewhere."""
-    if quiet or not sys.stderr.isatty():
-        return None, lambda: None
-    bar = Progress(
-        TextColumn("[bold]sweep"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[last]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        transient=True,
-    )
-    bar.start()
-    task = bar.add_task("runs", total=None, last="")
-
-    def update(done: int, total: int, label: str) -> None:
-        bar.update(task, completed=done, total=total, last=label)
-
-    return update, bar.stop
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
