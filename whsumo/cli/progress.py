@@ -90,7 +90,7 @@ def _counts_text(step: int, counts: dict[str, Any]) -> str:
     )
     return (
         f"step {step}: {counts['finished']}/{counts['total']} tasks finished, "
-        f"{counts['waiting']} waiting, {counts['lost']} lost{safety}"
+        f"{counts['waiting']} waiting, {counts['lost']} disconnected{safety}"
     )
 
 
@@ -104,7 +104,7 @@ class RunBar(NoProgress):
             MofNCompleteColumn(),
             TextColumn(
                 "{task.fields[doing]}step {task.fields[step]} waiting {task.fields[waiting]} "
-                "lost {task.fields[lost]}{task.fields[safety]}"
+                "disconnected {task.fields[lost]}{task.fields[safety]}"
             ),
             TimeElapsedColumn(),
             console=console,
