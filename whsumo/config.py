@@ -587,6 +587,8 @@ class Scenario:
         Values are validated like file values; the source of an error is "--override".
         """
         raw = _merged(to_dict(self), sections)
+        if "fixed" in sections.get("tasks", {}):  # a task list of its own replaces the file
+            raw["tasks"] = {k: v for k, v in raw["tasks"].items() if k not in ("file", "sha256")}
         # The file was valid before, so a problem now is the override's; the result keeps the file.
         return _from(parse_scenario(raw, source="--override"), self.source)
 
@@ -762,9 +764,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name: "paper", "lab");
     every problem is an `InputError` naming file and key."""
     path = resolve_scenario(path) if isinstance(path, str) else Path(path)
-    source = shown_path(path)
+    source = str(path)  # the file's own name: relative paths inside it are found from it
     if path.is_dir():
-        raise InputError(source, "", "is a folder, not a scenario file (give the .toml file)")
+        raise InputError(
+            shown_path(path), "", "is a folder, not a scenario file (give the .toml file)"
+        )
     # the guarded reader: a FIFO, a device or a huge file is refused, never waited on or read
     text = read_text_file(path, "scenario file", MAX_SCENARIO_BYTES)
     try:

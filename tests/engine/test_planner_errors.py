@@ -220,9 +220,9 @@ def test_a_plan_that_starts_elsewhere_is_never_carried_out_in_either_world(engin
 def test_shipped_planners_at_level_0_make_no_planner_errors_and_no_safety_stops(rolling):
     lab = load_scenario("lab").with_overrides(planner={"rolling": rolling})
     summary = whsumo.run(lab, engine="discrete").summary
-    assert summary["outcome"] == "finished"
-    assert summary["planner_errors"] == 0 and summary["planner_error_detail"] == []
-    assert summary["safety_stops"] == 0  # nothing delays a robot: every stop is a planner bug
+    assert summary.outcome == "finished"
+    assert summary.planner_errors == 0 and summary.planner_error_detail == []
+    assert summary.safety_stops == 0  # nothing delays a robot: every stop is a planner bug
 
 
 @pytest.mark.parametrize("rolling", [True, False])
@@ -232,8 +232,8 @@ def test_shipped_planners_under_faults_make_no_planner_errors(rolling, level):
         planner={"rolling": rolling}, uncertainty={"level": level}, sim={"max_steps": 600}
     )
     summary = whsumo.run(lab, engine="discrete").summary
-    assert summary["steps"] > 100  # faults struck and were planned around
-    assert summary["planner_errors"] == 0
+    assert summary.steps > 100  # faults struck and were planned around
+    assert summary.planner_errors == 0
 
 
 @pytest.mark.sumo
@@ -241,18 +241,18 @@ def test_shipped_planners_under_faults_make_no_planner_errors(rolling, level):
 def test_shipped_planner_in_sumo_makes_no_planner_errors(level):
     lab = load_scenario("lab").with_overrides(uncertainty={"level": level})
     summary = whsumo.run(lab, engine="sumo").summary
-    assert summary["outcome"] == "finished" and summary["collisions"] == 0
-    assert summary["planner_errors"] == 0
-    assert summary["safety_stops"] is None  # SUMO's car-following does not count its stops
+    assert summary.outcome == "finished" and summary.collisions == 0
+    assert summary.planner_errors == 0
+    assert summary.safety_stops is None  # SUMO's car-following does not count its stops
 
 
 def test_planner_errors_make_a_run_unsafe_and_are_described_in_summary_and_report(tmp_path, capsys):
     lab = load_scenario("lab").with_overrides(uncertainty={"level": 3}, sim={"max_steps": 200})
     jumping = Jumping(build_layout(lab).graph)
     summary = whsumo.run(lab, engine="discrete", coordinator=jumping, out_dir=tmp_path).summary
-    count, detail = summary["planner_errors"], summary["planner_error_detail"]
+    count, detail = summary.planner_errors, summary.planner_error_detail
     assert count > KEEP and len(detail) == KEEP  # counted in full, the first few described
-    assert summary["outcome"] in ("unsafe", "max_steps", "deadlock") and not summary["safe"]
+    assert summary.outcome in ("unsafe", "max_steps", "deadlock") and not summary.safe
     assert set(detail[0]) == {"step", "robot", "what", "cells"}
     print_summary(summary, None)
     text = capsys.readouterr().out
