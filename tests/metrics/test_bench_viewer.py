@@ -23,29 +23,26 @@ def test_bench_viewer_takes_a_relative_run_folder(tmp_path):
         pytest.skip(found)
     argv = ["run", "lab", "--engine", "discrete", "--quiet", "--out", str(tmp_path / "run")]
     assert main(argv) == 0
-    done = subprocess.run(
-        [sys.executable, str(REPO / "tools" / "bench_viewer.py"), "--run", "run"],
-        cwd=tmp_path,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+    done = bench_viewer(tmp_path, "--run", "run")
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("run: 7 robots x ")
     assert "frames/s" in done.stdout  # the page loaded and played in the browser
 
 
 def test_bench_viewer_on_a_folder_without_a_run_is_one_line(tmp_path):
-    done = subprocess.run(
-        [sys.executable, str(REPO / "tools" / "bench_viewer.py"), "--run", "nothing"],
-        cwd=tmp_path,
+    done = bench_viewer(tmp_path, "--run", "nothing")
+    assert done.returncode == 2
+    assert done.stderr == "bench_viewer: error: nothing: no trajectory.npz (not a run folder?)\n"
+
+
+def bench_viewer(cwd, *args: str) -> subprocess.CompletedProcess:
+    """`tools/bench_viewer.py ARGS` in its own process, run from `cwd`."""
+    return subprocess.run(
+        [sys.executable, str(REPO / "tools" / "bench_viewer.py"), *args],
+        cwd=cwd,
         env={**os.environ, "PYTHONPATH": str(REPO)},
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
     )
-    assert done.returncode == 2
-    assert done.stderr == "bench_viewer: error: nothing: no trajectory.npz (not a run folder?)\n"
