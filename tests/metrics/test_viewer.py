@@ -290,14 +290,7 @@ def test_heat_overlay_tints_a_hot_sector(page, run):
     page.execute_script(f"window.whsumoViewer.seekFrame({frame});")
     view = page.execute_script("return window.whsumoViewer.transform();")
     cell_m = float(data["cell_m"])
-    taken = {
-        (int(x), int(y))
-        for x, y in zip(
-            data["x_cm"][frame] // (100 * cell_m),
-            data["y_cm"][frame] // (100 * cell_m),
-            strict=True,
-        )
-    }
+    taken = cells_taken(data, frame, cell_m)
     cells = [
         c
         for c in np.flatnonzero(data["cell_sector"] == sector)
@@ -463,14 +456,7 @@ def test_the_heat_overlay_has_a_colour_scale_that_matches_it(page, run):
     )
     image = screenshot(page)
     cell_m = float(data["cell_m"])
-    taken = {
-        (int(x), int(y))
-        for x, y in zip(
-            data["x_cm"][frame] // (100 * cell_m),
-            data["y_cm"][frame] // (100 * cell_m),
-            strict=True,
-        )
-    }
+    taken = cells_taken(data, frame, cell_m)
     compared = set()
     for cell in np.flatnonzero(data["cell_kind"] == 0):
         sector = data["cell_sector"][cell]
@@ -549,3 +535,11 @@ def test_a_sweep_run_too_long_for_a_page_keeps_its_trajectory(tiny_file, monkeyp
     answer = execute_run(job)
     assert "error" not in answer, answer.get("error")
     assert "trajectory.npz" in answer["files"] and "view.html" not in answer["files"]
+
+
+def cells_taken(data, frame: int, cell_m: float) -> set[tuple[int, int]]:
+    """The grid cells (column, row) robots stand in at `frame` of a trajectory."""
+    cells = zip(
+        data["x_cm"][frame] // (100 * cell_m), data["y_cm"][frame] // (100 * cell_m), strict=True
+    )
+    return {(int(x), int(y)) for x, y in cells}
