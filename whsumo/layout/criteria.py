@@ -99,7 +99,7 @@ def check_one_intersection(layout: Layout) -> Check:
     """Sector criterion 1: each sector holds exactly one intersection."""
     junction_cells = np.flatnonzero(layout.kind == CellKind.JUNCTION)
     undirected = layout.graph.subgraph(junction_cells.tolist()).to_undirected()
-    count = Counter()
+    count: Counter[int] = Counter()
     for component in nx.connected_components(undirected):
         sectors = {int(layout.sector_of[c]) for c in component}
         if len(sectors) > 1:

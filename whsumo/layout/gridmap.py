@@ -93,8 +93,8 @@ def parse_map(text: str, source: str = "<memory>", comments: bool = True) -> Gri
     head = lines[first].strip()
     if head.split()[0].lower() in _MOVINGAI_KEYS:
         return _movingai(lines, first, source)
-    if _KIVA_HEADER.match(head):
-        return _kiva(lines, first, source)
+    if (size := _KIVA_HEADER.match(head)) is not None:
+        return _kiva(lines, first, source, size)
     return _bare(lines, source, comments)
 
 
@@ -141,8 +141,8 @@ def _movingai(lines: list[str], first: int, source: str) -> GridMap:
     return GridMap(source, "movingai", grid.rows, grid.first_line, header)
 
 
-def _kiva(lines: list[str], first: int, source: str) -> GridMap:
-    rows, cols = (whole_number(v) for v in _KIVA_HEADER.match(lines[first]).groups())
+def _kiva(lines: list[str], first: int, source: str, size: re.Match[str]) -> GridMap:
+    rows, cols = (whole_number(v) for v in size.groups())
     if rows is None or cols is None:  # more digits than any map has
         raise InputError(source, f"line {first + 1}:col 1", "rows,cols too large for memory")
     _check_size(source, rows, cols, f"line {first + 1}:col 1")

@@ -29,6 +29,8 @@ say where things are.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Collection, Hashable, Mapping
+from typing import TypeVar, cast
 
 import networkx as nx
 
@@ -42,6 +44,7 @@ from whsumo.layout.orient import Chain, OrientationError, chains, line_direction
 from whsumo.layout.streets import Pos, Streets, plan_streets
 
 FREE_AREA = "free"
+Slot = TypeVar("Slot", bound=Hashable)  # a place a station's bay may take (see `_match`)
 
 # lanes_per_cell = 2: the four cells of a map cell, as (dx, dy) in floor cells (y up).
 SW, SE, NW, NE = (0, 0), (1, 0), (0, 1), (1, 1)
@@ -67,7 +70,7 @@ class MapLayout(Layout):
         lanes_per_cell: int,
         map_pos: list[Pos],
         streets: Streets,
-        spare: set[Pos] = frozenset(),
+        spare: Collection[Pos] = frozenset(),
         **parts,
     ) -> None:
         self.grid = grid
@@ -90,7 +93,7 @@ class MapLayout(Layout):
     def map_cells_xy(self, cells) -> list[tuple[int, int]]:
         """Floor cell positions (x, y, lower left) covering the given map positions."""
         n = self.lanes_per_cell
-        out = []
+        out: list[tuple[int, int]] = []
         for r, c in cells:
             y0 = (self.grid.height - 1 - r) * n
             out.extend((c * n + dx, y0 + dy) for dx in range(n) for dy in range(n))
@@ -253,8 +256,10 @@ def _one_lane(streets: Streets, config: MapLayoutConfig, source: str):
     try:
         oriented = orient(streets.edges, prefer, streets.fixed)
     except OrientationError as exc:
-        r, c = exc.cells[0]
-        raise grid.error(r, c, f"{exc.reason}: {grid.cells_text(exc.cells)}") from None
+        # orient names cells of the edges it was given, and those are map positions
+        named = cast(tuple[Pos, ...], exc.cells)
+        r, c = named[0]
+        raise grid.error(r, c, f"{exc.reason}: {grid.cells_text(named)}") from None
     oriented, spare = _drop_short_links(oriented, streets)
     degree: dict[Pos, int] = defaultdict(int)
     for chain in oriented:
@@ -298,7 +303,7 @@ def _drop_short_links(oriented: list[Chain], streets: Streets) -> tuple[list[Cha
     if not nx.is_strongly_connected(graph):
         return oriented, set()
     direction = {(a, b) for ch in kept for a, b in zip(ch.cells, ch.cells[1:], strict=False)}
-    rebuilt = []
+    rebuilt: list[Chain[Pos]] = []
     for chain in chains([tuple(sorted(e)) for e in direction]):
         forward = (chain.cells[0], chain.cells[1]) in direction
         rebuilt.append(chain if forward else chain.reversed())
@@ -341,7 +346,7 @@ def _open_junctions(junctions: set[Pos], moves: set[tuple[Pos, Pos]]) -> set[tup
     return extra
 
 
-def _match(slots: dict[Pos, list], grid: GridMap) -> dict[Pos, object]:
+def _match(slots: Mapping[Pos, list[Slot]], grid: GridMap) -> dict[Pos, Slot]:
     """One free slot per station (maximum bipartite matching); an error naming a station that
     gets none."""
     graph = nx.Graph()
@@ -353,15 +358,15 @@ def _match(slots: dict[Pos, list], grid: GridMap) -> dict[Pos, object]:
     matching = nx.bipartite.hopcroft_karp_matching(graph, top_nodes=stations) if slots else {}
     out = {}
     for p in slots:
-        slot = matching.get(("s", p))
-        if slot is None:
+        matched = matching.get(("s", p))
+        if matched is None:
             raise grid.error(
                 *p,
                 "this station lies on a way through and no blocked "
                 "cell beside it is free for its bay (a robot parks beside the lane, "
                 "in the pod it serves)",
             )
-        out[p] = slot[1]
+        out[p] = matched[1]
     return out
 
 
@@ -384,7 +389,9 @@ def _two_lanes(streets: Streets, config: MapLayoutConfig, source: str):
         neighbours[b].append((a[0] - b[0], a[1] - b[1]))
     blocks = sorted(streets.road)
     cell_of: dict[tuple[Pos, tuple[int, int]], int] = {}
-    xy, kinds, map_pos = [], [], []
+    xy: list[tuple[int, int]] = []
+    kinds: list[CellKind] = []
+    map_pos: list[Pos] = []
     for p in blocks:
         for sub in (SW, SE, NW, NE):
             cell_of[(p, sub)] = len(xy)
@@ -473,7 +480,8 @@ def _through_slots(streets: Streets, cell_of: dict, blocked: set[Pos]) -> tuple[
     side. A corner cell of a blocked map cell faces two neighbours, so the matching is over
     (map cell, cell) slots: (map cell -> slots, (map cell, slot) -> (access cell, bay))."""
     grid = streets.grid
-    slots, pairs = {}, {}
+    slots: dict[Pos, list[tuple[Pos, tuple[int, int]]]] = {}
+    pairs: dict[tuple[Pos, Pos, tuple[int, int]], tuple[int, tuple[int, int]]] = {}
     for p in sorted(streets.through):
         slots[p] = []
         for b in _around(p):

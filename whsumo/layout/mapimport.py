@@ -22,6 +22,7 @@ from whsumo.config import (
     DEFAULT_SYMBOLS,
     MAX_STEPS,
     MAX_TASKS,
+    MapLayoutConfig,
     Scenario,
     SimConfig,
     parse_scenario,
@@ -159,6 +160,8 @@ def import_map(
     }
     # Every option is checked against its declaration before the floor is built.
     draft = _draft({"name": name, "layout": layout_raw}, robots)
+    if not isinstance(draft.layout, MapLayoutConfig):  # the draft names generator "map"
+        raise TypeError(f"an import drafted a {type(draft.layout).__name__}, not a map layout")
     layout = build_map_layout(draft.layout, source=shown_path(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:

@@ -20,12 +20,13 @@ over hashable cells; no floor model.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import networkx as nx
 
-Cell = Hashable
+Cell = TypeVar("Cell", bound=Hashable)  # one kind of cell per call: map positions, ids, ...
 Edge = tuple[Cell, Cell]
 
 MAX_REPAIRS = 8  # rounds of step 2; each round only grows the strongly connected part
@@ -34,14 +35,14 @@ MAX_REPAIRS = 8  # rounds of step 2; each round only grows the strongly connecte
 class OrientationError(ValueError):
     """No orientation keeps every cell reachable; `cells` says where."""
 
-    def __init__(self, reason: str, cells: Sequence[Cell]) -> None:
+    def __init__(self, reason: str, cells: Sequence[Hashable]) -> None:
         super().__init__(reason)
         self.reason = reason
         self.cells = tuple(cells)
 
 
 @dataclass(frozen=True)
-class Chain:
+class Chain(Generic[Cell]):
     """Cells from one branch cell to the next (both included), in travel order once oriented."""
 
     cells: tuple[Cell, ...]
@@ -50,7 +51,7 @@ class Chain:
     def ends(self) -> tuple[Cell, Cell]:
         return self.cells[0], self.cells[-1]
 
-    def reversed(self) -> Chain:
+    def reversed(self) -> Chain[Cell]:
         return Chain(self.cells[::-1])
 
 
@@ -85,16 +86,16 @@ def line_directions(lines: Sequence[int], first: int = -1) -> dict[int, int]:
     return out
 
 
-def chains(edges: Sequence[Edge]) -> list[Chain]:
+def chains(edges: Sequence[Edge[Cell]]) -> list[Chain[Cell]]:
     """The chains of an undirected edge list (each edge in exactly one chain)."""
     adj: dict[Cell, list[Cell]] = {}
     for a, b in edges:
         adj.setdefault(a, []).append(b)
         adj.setdefault(b, []).append(a)
     used: set[frozenset] = set()
-    out: list[Chain] = []
+    out: list[Chain[Cell]] = []
 
-    def walk(start: Cell, nxt: Cell) -> Chain:
+    def walk(start: Cell, nxt: Cell) -> Chain[Cell]:
         path = [start, nxt]
         used.add(frozenset((start, nxt)))
         while len(adj[path[-1]]) == 2 and path[-1] != start:
@@ -120,10 +121,10 @@ def chains(edges: Sequence[Edge]) -> list[Chain]:
 
 
 def orient(
-    edges: Sequence[Edge],
+    edges: Sequence[Edge[Cell]],
     prefer: Callable[[Cell, Cell], int],
-    fixed: dict[frozenset, Edge] | None = None,
-) -> list[Chain]:
+    fixed: Mapping[frozenset, Edge[Cell]] | None = None,
+) -> list[Chain[Cell]]:
     """The chains of `edges`, each in its travel direction, strongly connected together.
 
     `prefer(a, b)` is +1 when a robot should go a -> b, -1 for b -> a, 0 for no preference;
@@ -132,7 +133,7 @@ def orient(
     """
     fixed = fixed or {}
     found = chains(edges)
-    oriented: list[Chain] = []
+    oriented: list[Chain[Cell]] = []
     is_fixed: list[bool] = []
     for chain in found:
         direction = _fixed_direction(chain, fixed)
@@ -159,7 +160,7 @@ def orient(
     return oriented
 
 
-def _fixed_direction(chain: Chain, fixed: dict[frozenset, Edge]) -> int | None:
+def _fixed_direction(chain: Chain[Cell], fixed: Mapping[frozenset, Edge[Cell]]) -> int | None:
     direction = None
     for a, b in zip(chain.cells, chain.cells[1:], strict=False):
         want = fixed.get(frozenset((a, b)))
@@ -172,14 +173,16 @@ def _fixed_direction(chain: Chain, fixed: dict[frozenset, Edge]) -> int | None:
     return direction
 
 
-def _components(oriented: Sequence[Chain]) -> list[set[Cell]]:
+def _components(oriented: Sequence[Chain[Cell]]) -> list[set[Cell]]:
     graph = nx.DiGraph()
     for chain in oriented:
         nx.add_path(graph, chain.cells)
     return [set(c) for c in nx.strongly_connected_components(graph)]
 
 
-def _repair(oriented: list[Chain], is_fixed: list[bool], core: set[Cell]) -> list[Chain]:
+def _repair(
+    oriented: list[Chain[Cell]], is_fixed: list[bool], core: set[Cell]
+) -> list[Chain[Cell]]:
     """Keep the chains inside `core` and the fixed ones; orient the others by a DFS from the
     core contracted to one node (tree edges away from it, other edges back to an ancestor)."""
     root = object()
@@ -220,5 +223,5 @@ def _repair(oriented: list[Chain], is_fixed: list[bool], core: set[Cell]) -> lis
     return out
 
 
-def _key(cell: Cell):
+def _key(cell: Hashable):
     return cell if isinstance(cell, tuple) else (cell,)

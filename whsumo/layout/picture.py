@@ -136,7 +136,7 @@ def _drivable(layout) -> list[tuple[int, int]]:
     return sorted(layout.streets.meaning)
 
 
-def _sector_edges(layout) -> list[list[tuple[float, float]]]:
+def _sector_edges(layout) -> list[list[tuple[int, int]]]:
     """Unit segments between cells of different sectors (and around the floor's cells)."""
     sector_at = {
         (int(layout.x[c]), int(layout.y[c])): int(layout.sector_of[c])

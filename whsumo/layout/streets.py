@@ -24,7 +24,7 @@ Pure code over `(row, col)` tuples; errors are `InputError`s naming map line and
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Set
+from collections.abc import Mapping, Set
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -63,7 +63,7 @@ class Streets:
 
 
 def plan_streets(
-    grid: GridMap, symbols: dict[str, str], lanes_per_cell: int = 1, pitch: int = 3
+    grid: GridMap, symbols: Mapping[str, str], lanes_per_cell: int = 1, pitch: int = 3
 ) -> Streets:
     """The street network of `grid` read with `symbols` (see the module docstring)."""
     meaning, arrows = _meanings(grid, symbols)
@@ -121,7 +121,7 @@ def plan_streets(
     return streets
 
 
-def _meanings(grid: GridMap, symbols: dict[str, str]) -> tuple[dict[Pos, str], dict[Pos, Pos]]:
+def _meanings(grid: GridMap, symbols: Mapping[str, str]) -> tuple[dict[Pos, str], dict[Pos, Pos]]:
     meaning: dict[Pos, str] = {}
     arrows: dict[Pos, Pos] = {}
     for r, row in enumerate(grid.rows):
