@@ -44,7 +44,7 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO]:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, FILE_MODE)
-        with os.fdopen(fd, mode, **({} if "b" in mode else {"newline": ""})) as handle:
+        with os.fdopen(fd, mode, newline=None if "b" in mode else "") as handle:
             yield handle
         os.replace(tmp, path)
     except BaseException:
@@ -137,7 +137,7 @@ def _recover(target: Path) -> None:
 def remove_stale(folder: Path, pattern: str) -> list[Path]:
     """Remove the entries of `folder` whose name matches `pattern` (its first group: the id
     of the process that made them) when that process is gone; returns what was removed."""
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(folder.iterdir())
     except OSError:

@@ -186,7 +186,7 @@ SYMBOL_MEANINGS: tuple[str, ...] = typing.get_args(SymbolMeaning)
 # The conventions of the maps the field shares, plus whsumo's own (r/t/w, arrows); a scenario's
 # [layout.symbols] adds to or overrides these. MovingAI game maps use S for swamp (passable):
 # declare S = "travel" for them.
-DEFAULT_SYMBOLS: dict[str, str] = {
+DEFAULT_SYMBOLS: dict[str, SymbolMeaning] = {
     ".": "travel",
     "G": "travel",  # MovingAI passable
     "@": "blocked",  # MovingAI obstacle; Kiva pod
@@ -618,6 +618,8 @@ RUN_KNOBS: tuple[Knob, ...] = tuple(k for k in knobs(Scenario) if k.option)
 
 def option_dest(knob: Knob) -> str:
     """The run option's name (argparse dest) of a knob: "--max-steps" -> "max_steps"."""
+    if knob.option is None:
+        raise ValueError(f"{knob.key} is no run option")
     return knob.option.removeprefix("--").replace("-", "_")
 
 
@@ -678,7 +680,7 @@ def apply_overrides(scenario: Scenario, options: dict[str, Any]) -> Scenario:
 
 
 # scenario key -> the run option that sets it ("tasks.count" -> "--tasks")
-_FLAGS = {k.key: k.option for k in RUN_KNOBS}
+_FLAGS = {k.key: k.option for k in RUN_KNOBS if k.option}  # each has one
 
 
 def config_key(engine: str, config: dict[str, Any]) -> str:
@@ -975,7 +977,8 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
                 f"expected 3 fields publish,pickup,working, got {len(cells)}",
             )
         publish, pickup, working = cells
-        if whole_number(publish) is None:
+        step = whole_number(publish)
+        if step is None:
             raise InputError(
                 source,
                 f"line {line}:col 1",
@@ -984,7 +987,7 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
         for col, value in ((2, pickup), (3, working)):
             if not value:
                 raise InputError(source, f"line {line}:col {col}", "empty station")
-        tasks.append(TaskSpec(whole_number(publish), _station_ref(pickup), _station_ref(working)))
+        tasks.append(TaskSpec(step, _station_ref(pickup), _station_ref(working)))
     if not tasks:
         raise InputError(source, "", "the task file holds no tasks")
     return tuple(tasks)

@@ -18,12 +18,12 @@ import types
 import typing
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeGuard, cast
 
 from pydantic import Field, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic.json_schema import SkipJsonSchema
-from pydantic_core import PydanticCustomError
+from pydantic_core import ErrorDetails, PydanticCustomError
 
 from whsumo.errors import InputError
 
@@ -161,14 +161,19 @@ def variants(hint: Any) -> dict[str, type] | None:
     """{tag: dataclass} of a tagged union (the layout generators), else None."""
     if typing.get_origin(hint) not in (typing.Union, types.UnionType):
         return None
-    out = {}
+    out: dict[str, type] = {}
     for arg in typing.get_args(hint):
         base, *metadata = typing.get_args(arg) if typing.get_origin(arg) is Annotated else (arg,)
         tags = [m.tag for m in metadata if hasattr(m, "tag")]
-        if not tags or not dataclasses.is_dataclass(base):
+        if not tags or not _dataclass_type(base):
             return None
         out[tags[0]] = base
     return out
+
+
+def _dataclass_type(hint: Any) -> TypeGuard[type]:
+    """A dataclass itself (a type hint), not an instance of one."""
+    return isinstance(hint, type) and dataclasses.is_dataclass(hint)
 
 
 @functools.cache
@@ -199,7 +204,7 @@ def tables(root: type) -> dict[tuple[str, tuple[str, ...]], str]:
                 for tag, member in tagged.items():
                     out[(tag, path)] = description
                     walk(member, path, tag)
-            elif dataclasses.is_dataclass(hint):
+            elif _dataclass_type(hint):
                 out[(variant, path)] = description
                 walk(hint, path, variant)
 
@@ -207,10 +212,15 @@ def tables(root: type) -> dict[tuple[str, tuple[str, ...]], str]:
     return out
 
 
+# pydantic declares SkipJsonSchema to type checkers as an Annotated alias; at run time it is the
+# marker class whose instance a skipped field's metadata holds.
+_SKIP_MARKER = cast(type, SkipJsonSchema)
+
+
 def _skipped(hint: Any) -> bool:
     """A field that is no knob: kept out of the JSON Schema (Scenario.source)."""
     metadata = typing.get_args(hint)[1:] if typing.get_origin(hint) is Annotated else ()
-    return any(isinstance(m, SkipJsonSchema) for m in metadata)
+    return any(isinstance(m, _SKIP_MARKER) for m in metadata)
 
 
 def _walk(cls: type, default: Any, prefix: tuple[str, ...], variant: str) -> Iterator[Knob]:
@@ -224,7 +234,7 @@ def _walk(cls: type, default: Any, prefix: tuple[str, ...], variant: str) -> Ite
             for tag, member in tagged.items():
                 start = value if isinstance(value, member) else member()
                 yield from _walk(member, start, (*prefix, f.name), tag)
-        elif dataclasses.is_dataclass(hint):
+        elif _dataclass_type(hint):
             yield from _walk(hint, value, (*prefix, f.name), variant)
         else:
             yield Knob((*prefix, f.name), variant, hint, value, info or FieldInfo(), optional)
@@ -285,7 +295,7 @@ def _declared(root: type, loc: tuple[str | int, ...]) -> Knob | None:
         if tagged is not None and part in tagged:
             hint = tagged[part]
             continue
-        if not dataclasses.is_dataclass(hint) or part not in _hints(hint):
+        if not _dataclass_type(hint) or part not in _hints(hint):
             return None
         hint, info, _ = _unwrap(_hints(hint)[part])
     if info is None:
@@ -293,7 +303,7 @@ def _declared(root: type, loc: tuple[str | int, ...]) -> Knob | None:
     return Knob(tuple(p for p in loc if isinstance(p, str)), "", hint, None, info)
 
 
-def _reason(error: dict[str, Any], declared: Knob | None) -> str:
+def _reason(error: ErrorDetails, declared: Knob | None) -> str:
     kind, value = error["type"], error.get("input")
     if kind == "missing":
         return "is required"

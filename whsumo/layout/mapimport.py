@@ -137,7 +137,7 @@ def import_map(
     map_path = Path(map_path)
     options = {"cell_m": cell_m, "lanes_per_cell": lanes_per_cell, "symbols": symbols or {}}
     _draft({"layout": {"generator": "map", "map": str(map_path), **options}}, robots)
-    table = dict(DEFAULT_SYMBOLS)
+    table: dict[str, str] = dict(DEFAULT_SYMBOLS)
     table.update(symbols or {})
     grid = read_map(map_path, comments="#" not in table)
     notes = []
