@@ -150,11 +150,11 @@ def fault_injector(
     """The fault models a scenario's `[uncertainty]` table selects, on their own streams."""
     fm, fc = config.rates
     if config.model == "paper":
-        delays = PaperDelays(fm, delay_rng)
+        delays: PaperDelays | EventDelays = PaperDelays(fm, delay_rng)
     else:
         delays = EventDelays(config, n, delay_rng)
     if config.link_model == "per_robot":
-        links = PerRobotLinkLoss(config.link_p, fc, link_rng)
+        links: PerRobotLinkLoss | PaperLinkLoss = PerRobotLinkLoss(config.link_p, fc, link_rng)
     else:
         links = PaperLinkLoss(fc, active=fm > 0 or fc < 1.0, rng=link_rng)
     return FaultInjector(n, delays, links)

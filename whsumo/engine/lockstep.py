@@ -17,6 +17,8 @@ can). This module never imports SUMO.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from whsumo.engine.faults import FaultInjector
@@ -85,7 +87,7 @@ class LockstepWorld:
         self.faults = faults
         self.pos = list(start_cells)
         n = len(self.pos)
-        self.last_plan: list[list[int]] = [[c] for c in self.pos]
+        self.last_plan: list[Sequence[int]] = [[c] for c in self.pos]
         self.moves_offline = [0] * n
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
         self.sector_of = layout.sector_of.tolist()

@@ -92,9 +92,9 @@ class MoveCheck:
                     refused.add(robot)
         at = {pos[robot]: robot for robot in nxt}
         for robot, cell in nxt.items():
-            other = at.get(cell)
-            if other is not None and other != robot and nxt.get(other) == pos[robot]:
-                self.record(step, robot, SWAP, [pos[robot], cell], other)
+            partner = at.get(cell)
+            if partner is not None and partner != robot and nxt.get(partner) == pos[robot]:
+                self.record(step, robot, SWAP, [pos[robot], cell], partner)
                 refused.add(robot)
         return refused
 

@@ -228,7 +228,7 @@ class SumoWorld:
         # is refused (the robot holds at its cell), an authority is cut before a move that is
         # not an edge of the floor.
         refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
-        wants = {}
+        wants: dict[int, list[int]] = {}
         for robot in robots:
             plan = plans[robot]
             if robot in refused:
@@ -273,7 +273,7 @@ class SumoWorld:
             if exit_cell not in path:  # the plan went another way: the crossing cannot
                 return [] if path[0] == exit_cell else [exit_cell]
             cut = path.index(exit_cell)
-            cells = path[1 : cut + 1]
+            cells = list(path[1 : cut + 1])
             for c in path[cut + 1 : cut + self.lookahead]:
                 if c == path[cut] or kind[c] != CellKind.LANE or self.cells[c].lane != exit_lane:
                     break

@@ -17,6 +17,7 @@ import reprlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from itertools import chain
 from numbers import Integral, Real
+from typing import TypeGuard, cast
 
 from whsumo.errors import PolicyError
 from whsumo.plan.tasks import Task
@@ -31,12 +32,12 @@ def shown(answer: object) -> str:
     return _short.repr(answer)
 
 
-def is_id(value: object, n: int) -> bool:
+def is_id(value: object, n: int) -> TypeGuard[Integral]:
     """`value` is an integer id in 0..n-1 (a bool is no id)."""
-    return isinstance(value, Integral) and not isinstance(value, bool) and 0 <= value < n
+    return isinstance(value, Integral) and not isinstance(value, bool) and 0 <= int(value) < n
 
 
-def _plain_sequence(value: object) -> bool:
+def _plain_sequence(value: object) -> TypeGuard[Sequence[object]]:
     return isinstance(value, Sequence) and not isinstance(value, str | bytes)
 
 
@@ -124,7 +125,7 @@ def check_route(
         raise PolicyError(
             policy, call, f"{shown(route)} with sector {shown(bad)}", f"sector ids 0..{sectors - 1}"
         )
-    route = [int(s) for s in route]
+    route = [int(cast(Integral, s)) for s in route]  # each is an id: checked above
     if route[0] != source or route[-1] != target:
         raise PolicyError(policy, call, shown(route), f"a route {asked}, both included")
     for a, b in zip(route, route[1:], strict=False):

@@ -15,6 +15,7 @@ admits at most as many robots as it has room for, those waiting longest first.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -24,7 +25,7 @@ from whsumo.plan.motion import Agent
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, Fleet
 from whsumo.plan.routing import SectorRouting
-from whsumo.plan.sector_pool import SectorPool, plan_jobs
+from whsumo.plan.sector_pool import SectorJob, SectorPool, plan_jobs
 
 NO_GOAL = -1
 
@@ -212,7 +213,7 @@ class RollingCoordinator:
         by_sector, leaving = sector_agents(
             self.parts, step, closed, blocked_behind, with_local_goals=True
         )
-        jobs = [
+        jobs: list[SectorJob] = [
             (
                 sector,
                 by_sector[sector],
@@ -225,7 +226,7 @@ class RollingCoordinator:
             return self.pool.plan(jobs, closed, self.horizon)
         return plan_jobs(self.parts.floor, jobs, closed, self.horizon)
 
-    def _previous_plan(self, robot: int, start: int) -> list[int]:
+    def _previous_plan(self, robot: int, start: int) -> Sequence[int]:
         """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot
         is now when it made its first move)."""
         plan = self.parts.fleet.last_plan[robot]

@@ -20,7 +20,7 @@ Pure code over integer cell ids: `succ[c]` lists the cells reachable from c in o
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 CBS_WINDOW = 4  # steps over which CBS makes a group conflict-free
@@ -238,7 +238,7 @@ def plan_sector(
     reservations: Reservations,
     horizon: int,
     cbs_budget: int = 64,
-    previous: dict[int, list[int]] | None = None,
+    previous: Mapping[int, Sequence[int]] | None = None,
 ) -> dict[int, list[int]]:
     """Plan every agent of one sector; returns agent id -> path (path[1] is its next cell).
 
@@ -375,7 +375,7 @@ def _kept_plan(
     agent: Agent,
     reservations: Reservations,
     horizon: int,
-    previous: list[int] | None,
+    previous: Sequence[int] | None,
 ) -> list[int] | None:
     """Last step's plan without its executed first move, if it still holds."""
     if agent.halted or not previous or len(previous) < 3 or previous[1] != agent.start:
@@ -392,7 +392,7 @@ def _quick_plan(
     dist: dict[int, int],
     reservations: Reservations,
     horizon: int,
-    previous: list[int] | None,
+    previous: Sequence[int] | None,
 ) -> tuple[list[int] | None, bool]:
     """A plan found without searching: last step's plan when it is optimal, else the walk along
     the shortest route (or last step's plan when that walk is no faster). (None, False) when

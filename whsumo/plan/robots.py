@@ -9,9 +9,12 @@ up where it happens instead of as a robot in an impossible state.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import Enum
 
 import numpy as np
+
+from whsumo.plan.tasks import Task
 
 
 class RobotState(Enum):
@@ -56,7 +59,7 @@ class Fleet:
         self.pos = list(start_cells)
         self.state = [RobotState.IDLE] * n
         self.state_code = np.zeros(n, dtype=np.uint8)
-        self.task = [None] * n
+        self.task: list[Task | None] = [None] * n
         self.task_id = np.full(n, -1, dtype=np.int32)
         self.goal: list[int | None] = [None] * n
         self.home: list[int | None] = list(start_cells)  # robot station held (parked/reserved)
@@ -64,7 +67,7 @@ class Fleet:
         self.route: list[list[int]] = [[] for _ in range(n)]
         self.route_cost: list[list[float]] = [[] for _ in range(n)]
         self.connected = [True] * n
-        self.last_plan: list[list[int]] = [[c] for c in start_cells]
+        self.last_plan: list[Sequence[int]] = [[c] for c in start_cells]
         self.last_progress = [0] * n
 
     def advance(self, robot: int, new: RobotState, step: int) -> None:
@@ -75,7 +78,7 @@ class Fleet:
         self.state_code[robot] = STATE_CODES[new]
         self.last_progress[robot] = step
 
-    def set_task(self, robot: int, task) -> None:
+    def set_task(self, robot: int, task: Task | None) -> None:
         """The task `robot` carries or heads for (None: none)."""
         self.task[robot] = task
         self.task_id[robot] = -1 if task is None else task.id

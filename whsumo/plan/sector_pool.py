@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Container, Sequence
+from collections.abc import Container, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Protocol
 
@@ -22,7 +22,7 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
 
 # (sector, its agents, (robot, cell) of robots leaving it, robot -> previous plan)
-SectorJob = tuple[int, list[Agent], list[tuple[int, int]], dict[int, list[int]]]
+SectorJob = tuple[int, list[Agent], list[tuple[int, int]], Mapping[int, Sequence[int]]]
 
 _tables: _Tables | None = None  # a worker process's floor
 

@@ -62,7 +62,7 @@ class TaskLevel:
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
         self.deadlocked: list[int] = []
         # Steps of the last deadlock_steps in which every robot was offline (see `update`).
-        self._offline = deque(maxlen=self.deadlock_steps)
+        self._offline: deque[bool] = deque(maxlen=self.deadlock_steps)
         self.stalled = False
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
@@ -215,16 +215,21 @@ class TaskLevel:
     def _service_done(self, robot: int, t: int) -> None:
         fleet = self.fleet
         task = fleet.task[robot]
+        if task is None:
+            raise RuntimeError(f"robot {robot} ends a service without a task")
+        working = task.working
+        if working is None:  # chosen from its working area when the task was assigned
+            raise RuntimeError(f"task {task.id} is served without a working station")
         if fleet.state[robot] is RobotState.PICKING:
             task.picked = t
             task.state = TaskState.PICKED
             fleet.advance(robot, RobotState.TO_WORKING, t)
-            self.set_goal(robot, self.floor.station_cells[task.working])
+            self.set_goal(robot, self.floor.station_cells[working])
             return
         # The next task for this working station may not be sent here before this robot has
         # left the bay: a robot waiting at the bay's lane cell would lock it in.
         self.board.finish(task, t, keep_working=True)
-        self.vacating[robot] = task.working
+        self.vacating[robot] = working
         fleet.set_task(robot, None)
         taken = self._taken_stations()
         home = self._free_robot_station(fleet.pos[robot], taken)
@@ -244,10 +249,10 @@ class TaskLevel:
             stations = floor.robot_station_array
             cells = [h for h in fleet.home if h is not None]
             cells += [p for p in fleet.pos if p in floor.robot_station_cells]
-            cells = np.array(cells, dtype=np.int64)
-            index = np.minimum(np.searchsorted(stations, cells), len(stations) - 1)
+            held = np.array(cells, dtype=np.int64)
+            index = np.minimum(np.searchsorted(stations, held), len(stations) - 1)
             self._taken = np.zeros(len(stations), dtype=bool)
-            self._taken[index[stations[index] == cells]] = True
+            self._taken[index[stations[index] == held]] = True
         return self._taken
 
     def _free_robot_station(self, cell: int, taken: np.ndarray) -> int:

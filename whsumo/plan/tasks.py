@@ -10,6 +10,7 @@ unfinished assigned task waits until that task is done.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from enum import Enum
 
@@ -121,7 +122,7 @@ class TaskBoard:
         # Tasks arrive in publish order with increasing ids: appending keeps the priority order.
         self.waiting.extend(tasks)
 
-    def eligible(self):
+    def eligible(self) -> Iterator[tuple[Task, int]]:
         """Yield (task, working station) for waiting tasks C3 allows now, in priority order.
 
         A task naming a working area gets the first free station of that area. Safe to assign
@@ -143,6 +144,8 @@ class TaskBoard:
                 )
                 if working is None:
                     continue
+            elif working is None:  # each task names a working station or area (TaskStream)
+                raise ValueError(f"task {task.id} has neither a working station nor an area")
             elif working in self.busy_stations or working in claimed:
                 continue
             claimed.update((task.pickup, working))
