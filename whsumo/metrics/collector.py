@@ -25,7 +25,7 @@ from whsumo.metrics.trajectory import (
     TRAJECTORY_FILE,
     TrajectoryRecorder,
 )
-from whsumo.plan.contract import FaultEvent
+from whsumo.plan.contract import FaultEvent, Observation
 
 
 class RunRecorder:
@@ -86,11 +86,12 @@ class TrajectoryObserver:
         status, before, after = info.status, info.observation, info.outcome
         n = self.robots
         if not len(self.recorder):
+            xy, headings = _poses(before, "before")
             self.recorder.add(
                 0,
-                before.positions[:, 0],
-                before.positions[:, 1],
-                before.headings,
+                xy[:, 0],
+                xy[:, 1],
+                headings,
                 np.zeros(n, np.uint8),
                 np.zeros(n, np.uint8),
                 np.full(n, -1, np.int32),
@@ -111,11 +112,12 @@ class TrajectoryObserver:
             "delayed": status.delayed,
             "disconnected": status.lost,
         }
+        xy, headings = _poses(after, "after")
         self.recorder.add(
             status.step,
-            after.positions[:, 0],
-            after.positions[:, 1],
-            after.headings,
+            xy[:, 0],
+            xy[:, 1],
+            headings,
             status.states,
             flags,
             status.tasks,
@@ -125,3 +127,10 @@ class TrajectoryObserver:
 
     def save(self, run_dir: Path, tasks: list) -> Path:
         return self.recorder.save(run_dir / TRAJECTORY_FILE, tasks=tasks)
+
+
+def _poses(seen: Observation, when: str) -> tuple[np.ndarray, np.ndarray]:
+    """The robots' positions and headings a trajectory records (a world gives both)."""
+    if seen.positions is None or seen.headings is None:
+        raise ValueError(f"the world gave no robot positions or headings {when} the step")
+    return seen.positions, seen.headings

@@ -52,10 +52,11 @@ def lane_traffic(path: Path) -> LaneTraffic:
         for _, element in ET.iterparse(path):
             if element.tag != "interval":
                 continue
-            start, stop = float(element.get("begin")), float(element.get("end"))
+            start = float(_attribute(element, "begin"))
+            stop = float(_attribute(element, "end"))
             begin, end = min(begin, start), max(end, stop)
             for lane in element.iter("lane"):
-                lane_id = lane.get("id")
+                lane_id = _attribute(lane, "id")
                 seconds = float(lane.get("sampledSeconds", 0))
                 occupied[lane_id] = occupied.get(lane_id, 0.0) + float(lane.get("occupancy", 0)) * (
                     stop - start
@@ -74,10 +75,20 @@ def lane_traffic(path: Path) -> LaneTraffic:
     )
 
 
+def _attribute(element: ET.Element, key: str) -> str:
+    """An attribute SUMO always writes: a file without it is not SUMO's."""
+    value = element.get(key)
+    if value is None:
+        raise ValueError(f"a <{element.tag}> without {key}")
+    return value
+
+
 def lane_shapes(net_file: Path) -> tuple[dict[str, np.ndarray], list[np.ndarray], float]:
     """A SUMO network's lane shapes (points in metres; lanes between junctions, by id), its
     junctions' outlines, and the lanes' median width (m)."""
-    shapes, junctions, widths = {}, [], []
+    shapes: dict[str, np.ndarray] = {}
+    junctions: list[np.ndarray] = []
+    widths: list[float] = []
     try:
         for _, element in ET.iterparse(net_file):
             if element.tag == "junction" and element.get("type") != "internal":
@@ -86,7 +97,7 @@ def lane_shapes(net_file: Path) -> tuple[dict[str, np.ndarray], list[np.ndarray]
                     junctions.append(np.array(points, dtype=float)[:, :2])
             elif element.tag == "lane" and not element.get("id", "").startswith(":"):
                 points = [p.split(",") for p in element.get("shape", "").split()]
-                shapes[element.get("id")] = np.array(points, dtype=float)[:, :2]
+                shapes[_attribute(element, "id")] = np.array(points, dtype=float)[:, :2]
                 widths.append(float(element.get("width", 3.2)))
             elif element.tag == "edge":
                 element.clear()

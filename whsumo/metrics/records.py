@@ -86,7 +86,7 @@ def summarise(
         throughput=len(finished) / len(steps) if steps else None,
         safety_stops=None
         if any(s.safety_stops is None for s in steps)
-        else int(sum(s.safety_stops for s in steps)),
+        else int(sum(s.safety_stops or 0 for s in steps)),  # none is None here
         **run,
     )
 
@@ -156,12 +156,16 @@ def write_run(
     def write_heat(handle) -> None:
         writer = csv.writer(handle)
         writer.writerow(["sector", "mean_heat", "peak_heat"])
+        if sector_heat is None:  # written only when given
+            raise ValueError("no sector heat to write")
         mean, peak = sector_heat
         for sector, (m, p) in enumerate(zip(mean, peak, strict=True)):
             writer.writerow([sector, f"{m:.6f}", f"{p:.6f}"])
 
     def write_faults(handle) -> None:
         writer = csv.writer(handle)
+        if faults is None:  # written only when given
+            raise ValueError("no faults to write")
         writer.writerow(FAULT_COLUMNS)
         writer.writerows((e.step, e.robot, e.kind, e.duration) for e in faults)
 

@@ -274,10 +274,10 @@ def _sweep_report(doc: _Doc, directory: Path) -> str:
     doc.heading(title, 1)
     failed = [r for r in rows if r not in complete]
     engines = sorted({r.engine for r in rows if r.engine})
-    trials, runs = _count(spec.get("trials"), "trial"), _count(len(rows), "run")
+    trials, run_count = _count(spec.get("trials"), "trial"), _count(len(rows), "run")
     doc.para(
         f"Scenario `{spec.get('scenario', '?')}`, engine {', '.join(engines) or '?'}, "
-        f"root seed {spec.get('root_seed', '?')}, {trials} per point. {runs}: "
+        f"root seed {spec.get('root_seed', '?')}, {trials} per point. {run_count}: "
         f"{len(complete)} finished every task, {len(failed)} did not "
         "(see the safety table). Means and bands are over the trials of a point that "
         "finished every task; bands are +/- one standard deviation."
@@ -334,7 +334,7 @@ def _experiment_section(
         series: dict[str, list] = {index: [] for index in INDEX_COLUMNS}
         for i, value in enumerate(others):
             for variant in variants:
-                points = [
+                candidates = [
                     (
                         x,
                         groups.get(
@@ -343,7 +343,7 @@ def _experiment_section(
                     )
                     for x in xs
                 ]
-                points = [(x, g) for x, g in points if g]
+                points = [(x, g) for x, g in candidates if g]
                 if not points:
                     continue
                 shades = VARIANT_COLOURS.get(variant)
@@ -449,9 +449,9 @@ def _heat_section(
         chosen = [
             r for r in runs if (r.variant, r.frequency, r.level) == (variant, frequency, level)
         ]
-        heats = [_sector_heat(directory / "runs" / r.key) for r in chosen]
-        missing += sum(h is None for h in heats)
-        heats = [h for h in heats if h is not None]
+        read = [_sector_heat(directory / "runs" / r.key) for r in chosen]
+        missing += sum(h is None for h in read)
+        heats = [h for h in read if h is not None]
         name = VARIANT_NAMES[variant]
         if heats:
             mean = np.mean([h[0] for h in heats], axis=0)
@@ -635,7 +635,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     heat = _sector_heat(directory)
     doc.heading("Heat map")
     if heat is None:
-        panels = [("floor and stations", None)]
+        panels: list[tuple[str, np.ndarray | None]] = [("floor and stations", None)]
         doc.note(
             "this run folder has no sector_heat.csv: the floor is drawn with its stations "
             "only, without heat."
@@ -721,6 +721,8 @@ def _read_csv(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
         with path.open(newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)
             header = next(reader, None)
+            if header is None:
+                raise InputError(str(path), "", "is empty (no header line)")
             rows = []
             for row in reader:
                 if len(row) != len(header):
@@ -734,8 +736,6 @@ def _read_csv(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
         raise InputError(str(path), f"line {reader.line_num}", f"not a number: {exc}") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(str(path), "", f"cannot be read: {exc}") from None
-    if header is None:
-        raise InputError(str(path), "", "is empty (no header line)")
     missing = [c for c in needed if c not in header]
     if missing:
         raise InputError(str(path), "line 1", f"has no {missing[0]} column")

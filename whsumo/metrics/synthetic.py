@@ -110,7 +110,7 @@ def synthetic_run(
         for r in np.flatnonzero(done):
             phase[r] = (phase[r] + 1) % len(PHASES)
             left[r] = rng.integers(PHASES[phase[r]][1], PHASES[phase[r]][2] + 1)
-            _advance_task(int(phase[r]), r, step, task, tasks, rng, task_st, work_st)
+            _advance_task(int(phase[r]), int(r), step, task, tasks, rng, task_st, work_st)
         want = succ[cell, rng.integers(0, succ.shape[1], robots)]
         # A delayed robot moves every other step; a parked phase (idle, picking, dropping) stays.
         parked = np.isin(phase, (0, 2, 4))

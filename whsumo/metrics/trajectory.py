@@ -59,7 +59,14 @@ def xy_unit_for(floor_m: tuple[float, float]) -> float:
     return max(1, math.ceil(largest / (0.01 * UINT16_MAX) - 1e-9)) * 0.01
 
 
-def floor_arrays(layout: Layout) -> dict[str, np.ndarray]:
+# What `save` writes, by key: arrays and numpy scalars (np.savez stores both as arrays).
+Arrays = dict[str, np.ndarray | np.generic]
+# What `load_trajectory` gives, by key: arrays, numpy scalars for SCALARS, and None for the
+# control_step_s a format-1 file lacks.
+Loaded = dict[str, Any]
+
+
+def floor_arrays(layout: Layout) -> Arrays:
     """The floor as plain arrays: cells, moves, sectors and stations (keys of the file)."""
     moves = np.array(sorted(layout.graph.edges), dtype=np.int32).reshape(-1, 2)
     stations = layout.stations
@@ -161,13 +168,11 @@ class TrajectoryRecorder:
         for key in COUNTERS:
             self._counters[key].append(int(counters[key]))
 
-    def arrays(
-        self, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()
-    ) -> dict[str, np.ndarray]:
+    def arrays(self, tasks: Sequence[Any] | Mapping[str, Sequence[int]] = ()) -> Arrays:
         """Everything the file holds, as the arrays `save` writes."""
         t = len(self._steps)
         n = self.robots
-        out: dict[str, np.ndarray] = {
+        out: Arrays = {
             "format": np.int32(FORMAT),
             "name": np.str_(self.name),
             "steps": np.array(self._steps, dtype=np.int32),
@@ -206,7 +211,8 @@ class TrajectoryRecorder:
         path = Path(path)
         arrays = self.arrays(tasks)
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            # numpy's stub checks a ** mapping against allow_pickle (a bool) too
+            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
         return path
 
 
@@ -235,7 +241,7 @@ def task_arrays(tasks: Sequence[Any] | Mapping[str, Sequence[int]]) -> dict[str,
     }
 
 
-def load_trajectory(path: str | Path, max_bytes: int | None = MAX_BYTES) -> dict[str, np.ndarray]:
+def load_trajectory(path: str | Path, max_bytes: int | None = MAX_BYTES) -> Loaded:
     """Read a trajectory file into a dict of arrays (scalars as numpy scalars), refusing with an
     `InputError` a file that is damaged, inconsistent or declares more than `max_bytes` of
     arrays (None: no bound). `control_step_s` is None in a format-1 file."""
@@ -300,7 +306,7 @@ STATION_KEYS = ("station_cell", "station_kind", "station_name")
 SCALARS = ("format", "cell_m", "xy_unit_m", "heat_full_scale", "name")
 
 
-def _check_arrays(path: Path, out: dict[str, np.ndarray]) -> None:
+def _check_arrays(path: Path, out: Loaded) -> None:
     """Shapes, dtypes and index ranges of a loaded file, in place: scalars unwrapped, a format-1
     file brought to format 2. Raises InputError naming the first key that is wrong."""
     check = _Checker(path, out)
@@ -336,7 +342,7 @@ _KIND_NAMES = {"iu": "integers", "f": "floats", "U": "text"}
 class _Checker:
     """The checks of `_check_arrays` over one loaded file."""
 
-    def __init__(self, path: Path, out: dict[str, np.ndarray]) -> None:
+    def __init__(self, path: Path, out: Loaded) -> None:
         self.path = path
         self.out = out
 

@@ -27,7 +27,9 @@ if TYPE_CHECKING:
 LEGS = ("pickup", "delivery", "return")
 
 
-def leg_of(trip: Trip, tasks_by_robot: dict[int, list[Task]], station: int, step: float):
+def leg_of(
+    trip: Trip, tasks_by_robot: dict[int, list[Task]], station: int, step: float
+) -> tuple[str, str]:
     """(leg, task id or "") of `trip`, which ended at station index `station` at control step
     `step`: judged against the task its robot was assigned last before that step."""
     active = None
@@ -63,31 +65,28 @@ def write_tripinfo(
         done = trip.arrival >= 0
         station = index.get(trip.destination, -1)
         end_step = (trip.arrival if done else trip.depart + trip.duration) / control_step_s
-        leg, task = leg_of(trip, by_robot, station, end_step) if done else ("", "")
+        leg, task_id = leg_of(trip, by_robot, station, end_step) if done else ("", "")
         origin = index.get(trip.origin)
-        ET.SubElement(
-            root,
-            "tripinfo",
-            id=f"{vehicle_id(trip.robot)}.{number}",
-            depart=f"{trip.depart:.2f}",
-            departLane=trip.depart_lane,
-            departPos=f"{trip.depart_pos:.2f}",
-            arrival=f"{trip.arrival:.2f}",
-            arrivalLane=trip.arrival_lane,
-            arrivalPos=f"{trip.arrival_pos:.2f}",
-            duration=f"{trip.duration:.2f}",
-            routeLength=f"{trip.route_length:.2f}",
-            waitingTime=f"{trip.waiting_time:.2f}",
-            waitingCount=str(trip.waiting_count),
-            vType=vtype,
-            robot=str(trip.robot),
-            task=task,
-            leg=leg,
-            **{
-                "from": "" if origin is None else names[origin],
-                "to": "" if station < 0 else names[station],
-            },
-        )
+        attributes = {  # in SUMO's order; "from" is no keyword argument
+            "id": f"{vehicle_id(trip.robot)}.{number}",
+            "depart": f"{trip.depart:.2f}",
+            "departLane": trip.depart_lane,
+            "departPos": f"{trip.depart_pos:.2f}",
+            "arrival": f"{trip.arrival:.2f}",
+            "arrivalLane": trip.arrival_lane,
+            "arrivalPos": f"{trip.arrival_pos:.2f}",
+            "duration": f"{trip.duration:.2f}",
+            "routeLength": f"{trip.route_length:.2f}",
+            "waitingTime": f"{trip.waiting_time:.2f}",
+            "waitingCount": str(trip.waiting_count),
+            "vType": vtype,
+            "robot": str(trip.robot),
+            "task": task_id,
+            "leg": leg,
+            "from": "" if origin is None else names[origin],
+            "to": "" if station < 0 else names[station],
+        }
+        ET.SubElement(root, "tripinfo", attributes)
     ET.indent(root, space="    ")
     text = '<?xml version="1.0" encoding="UTF-8"?>\n'
     text += "<!-- whsumo: one record per leg (a trip from station to station) -->\n"

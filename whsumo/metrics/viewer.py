@@ -107,7 +107,7 @@ def pack(trajectory: dict[str, Any], robot_m: tuple[float, float] | None = None)
 
 def blob_parts(
     trajectory: dict[str, Any], robot_m: tuple[float, float] | None = None
-) -> Iterator[bytes]:
+) -> Iterator[bytes | memoryview]:
     """The blob in pieces (prefix and header, then each array and its padding), made one
     array at a time so only one robot-major copy exists at once."""
     t, n = trajectory["x_cm"].shape
@@ -191,7 +191,9 @@ def blob_parts(
     yield len(header).to_bytes(4, "little") + bytes(4) + header.ljust(room, b"\0")
     written = 8 + room
     for _, _, make, _ in arrays.values():
-        data = memoryview(make()).cast("B")  # C-contiguous: its bytes without a copy
+        # C-contiguous: its bytes without a copy. numpy's stubs declare ndarray's buffer
+        # protocol for Python >= 3.12 only (the package supports 3.11).
+        data = memoryview(make()).cast("B")  # type: ignore[arg-type]
         yield data
         written += len(data)
         padding = _align(written) - written
