@@ -133,7 +133,7 @@ def fit_picture(path: str | Path, size: tuple[int, int]) -> None:
         picture = shot.convert("RGB")
     if picture.size == tuple(size):
         return
-    canvas = Image.new("RGB", tuple(size), "white")
+    canvas = Image.new("RGB", (size[0], size[1]), "white")
     dx, dy = (size[0] - picture.size[0]) // 2, (size[1] - picture.size[1]) // 2
     canvas.paste(picture, (dx, dy))
     with atomic_open(path, "wb") as handle:

@@ -115,6 +115,8 @@ class ProcessBackend:
             job, suspect = queue[0]
             if suspect and self.running:
                 return
+            if self.pool is None:
+                raise RuntimeError("the sweep's process pool is closed")
             queue.popleft()
             self.running[self.pool.submit(execute_run, job)] = (job, suspect)
 

@@ -45,7 +45,7 @@ PAPER_FREQUENCY = 5.0
 VARIANTS = ("heat", "shortest")
 
 # `whsumo run` options in the order the recorded command line lists them (argparse dest, flag).
-RUN_FLAGS = tuple((option_dest(k), k.option) for k in RUN_KNOBS)
+RUN_FLAGS = tuple((option_dest(k), k.option) for k in RUN_KNOBS if k.option)  # each has one
 RUN_OPTIONS = tuple(dest for dest, _ in RUN_FLAGS)
 
 

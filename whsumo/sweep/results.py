@@ -11,6 +11,7 @@ of the same spec.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from whsumo.errors import InputError
 from whsumo.metrics.runfiles import (
@@ -45,7 +46,7 @@ __all__ = [
 def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> ResultRow:
     """The row of one run: from its summary.json when complete, else `status` (error,
     interrupted, pending) and the first line of its error.txt."""
-    where = {
+    where: dict[str, Any] = {  # ResultRow's coordinate fields (it declares their types)
         "experiment": point.experiment,
         "variant": point.variant,
         "frequency": point.frequency,
