@@ -39,7 +39,7 @@ from whsumo.config import (
 from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
-from whsumo.engine.loop import FINISHED, STALL, Loop, StepInfo
+from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, start_stations, validate_layout
@@ -169,11 +169,13 @@ def simulation(
     with ExitStack() as stack:
         if faults is None:
             faults = fault_injector(scenario.uncertainty, robots, streams.delays, streams.links)
+        world: LockstepWorld | SumoWorld
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
             sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack)
             world = SumoWorld(scenario, layout, start_cells, sim, faults)
+        brain: SumoRoutingController | HierarchicalController
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         else:
@@ -261,7 +263,7 @@ def run(
                 planner_workers=planner_workers,
             ),
         )
-        if work is not None:
+        if work is not None and target is not None:  # both or neither
             replace_dir(work, target, _is_our_run, RUN_FOLDER)
     except BaseException:
         if work is not None:
@@ -281,12 +283,16 @@ def _run_in(
 ) -> RunResult:
     """`run`, into the folder `out_dir` (or none); `choices` are `simulation`'s options."""
     engine, controller = choices["engine"], choices["controller"]
-    observers = [] if progress is None else [_ProgressObserver(progress, scenario.tasks.count)]
+    observers: list[Observer] = []
+    if progress is not None:
+        observers.append(_ProgressObserver(progress, scenario.tasks.count))
+    recording = None
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
-        observers.append(
-            TrajectoryObserver(layout, scenario.fleet.robots, robot_m, scenario.sim.control_step_s)
+        recording = TrajectoryObserver(
+            layout, scenario.fleet.robots, robot_m, scenario.sim.control_step_s
         )
+        observers.append(recording)
     with simulation(
         scenario, observers=tuple(observers), layout=layout, out_dir=out_dir, **choices
     ) as sim:
@@ -301,7 +307,7 @@ def _run_in(
                 log.close()
         wall = time.perf_counter() - started
         brain, world = sim.controller, sim.world
-        if log is not None:
+        if log is not None and out_dir is not None:  # a log is kept in out_dir
             _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index, world.states)
         trips = world.sim.trips if engine == "sumo" else None
         if trips is not None:
@@ -349,8 +355,8 @@ def _run_in(
         write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)
     if out_dir is not None:
         keep_inputs(inputs, out_dir)
-        if trajectory:
-            observers[-1].save(out_dir, brain.tasks)
+        if recording is not None:
+            recording.save(out_dir, brain.tasks)
         write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(), recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
 

@@ -581,7 +581,7 @@ class Scenario:
     # Where it came from: no key of a file (parse_scenario refuses it; no knob, not in the schema).
     source: SkipJsonSchema[str] = field(default="<memory>", compare=False)
 
-    def with_overrides(self, **sections: dict[str, Any]) -> Scenario:
+    def with_overrides(self, **sections: Any) -> Scenario:
         """A new scenario with some keys replaced, e.g. `with_overrides(fleet={"robots": 250})`.
 
         Values are validated like file values; the source of an error is "--override".
