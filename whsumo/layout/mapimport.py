@@ -22,6 +22,7 @@ from whsumo.config import (
     DEFAULT_SYMBOLS,
     MAX_STEPS,
     MAX_TASKS,
+    MapLayoutConfig,
     Scenario,
     SimConfig,
     parse_scenario,
@@ -136,7 +137,7 @@ def import_map(
     map_path = Path(map_path)
     options = {"cell_m": cell_m, "lanes_per_cell": lanes_per_cell, "symbols": symbols or {}}
     _draft({"layout": {"generator": "map", "map": str(map_path), **options}}, robots)
-    table = dict(DEFAULT_SYMBOLS)
+    table: dict[str, str] = dict(DEFAULT_SYMBOLS)
     table.update(symbols or {})
     grid = read_map(map_path, comments="#" not in table)
     notes = []
@@ -159,6 +160,8 @@ def import_map(
     }
     # Every option is checked against its declaration before the floor is built.
     draft = _draft({"name": name, "layout": layout_raw}, robots)
+    if not isinstance(draft.layout, MapLayoutConfig):  # the draft names generator "map"
+        raise TypeError(f"an import drafted a {type(draft.layout).__name__}, not a map layout")
     layout = build_map_layout(draft.layout, source=shown_path(map_path), name=name)
     homes = len(layout.stations_of_kind("robot"))
     if robots is None:
