@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
 import sys
 
-import msgspec
 import pytest
 import traci
 
@@ -179,7 +179,7 @@ def test_gui_run_under_xvfb_matches_the_headless_run(tmp_path):
 
 def test_a_deadlock_is_reported_with_the_robots_and_where_they_stand(tmp_path, capsys):
     summary = run(load_scenario(shipped_scenario("lab")), engine="discrete").summary
-    summary = msgspec.structs.replace(
+    summary = dataclasses.replace(
         summary,
         outcome="deadlock",
         deadlocks=1,

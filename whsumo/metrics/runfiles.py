@@ -3,7 +3,9 @@
 `Summary` is summary.json, field by field: the paper's indices, the run's outcome and safety
 counts, and what reproduces it (seed, versions, the effective configuration, the `inputs` the
 folder keeps a copy of). `ResultRow` is one row of a sweep's results.csv; its fields, in order,
-are the file's columns (`RESULT_COLUMNS`), declared here once. Both are `msgspec.Struct`s:
+are the file's columns (`RESULT_COLUMNS`), declared here once. Both are plain dataclasses that
+pydantic validates when a file is read, as the scenario's are (whsumo.config): one schema
+library types what a run reads and what it writes. Building one in a run costs no validation;
 reading one checks every field's type, so a damaged file is one `InputError` naming the file,
 the field (or line) and the reason, never a `KeyError` later on. Fields with a default are
 left out of summary.json while they hold it (a discrete run has no SUMO collision counts), so
@@ -19,12 +21,15 @@ set no step apart: its `ave_cal_time` is over every step.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import json
+import typing
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import msgspec
+from pydantic import TypeAdapter, ValidationError
 
 from whsumo.atomic import atomic_open
 from whsumo.errors import InputError
@@ -48,7 +53,8 @@ INDEX_COLUMNS = (
 NOT_COMPLETE = ("error", "interrupted", "pending")  # outcomes of a run with no summary.json
 
 
-class InputFile(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
+@dataclass(frozen=True, kw_only=True)
+class InputFile:
     """A file a run read (its map, its task file): where it was, its SHA-256, and the name of
     the copy the run folder keeps; `count` is the task file's number of tasks."""
 
@@ -58,7 +64,8 @@ class InputFile(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
     count: int | None = None
 
 
-class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
+@dataclass(frozen=True, kw_only=True)
+class Summary:
     """summary.json: one run's indices, outcome, safety counts and provenance."""
 
     # The paper's indices (None: nothing to measure, e.g. the makespan of an unfinished run).
@@ -88,7 +95,7 @@ class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
     stall_reason: str | None = None
     conflicts: int
     planner_errors: int  # commands the world refused as illegal on the floor
-    planner_error_detail: list[dict[str, Any]] = msgspec.field(default_factory=list)  # first 10
+    planner_error_detail: list[dict[str, Any]] = field(default_factory=list)  # first 10
     collisions: int | None = None  # SUMO's counts; a discrete run has none
     teleports: int | None = None
     emergency_brakes: int | None = None
@@ -108,7 +115,7 @@ class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
     sumo: dict[str, Any] | None = None  # SUMO's diagnostics (SUMO engine only)
     versions: dict[str, str]
     config: dict[str, Any]  # the effective scenario (a task file by path, digest and count)
-    inputs: dict[str, InputFile] = msgspec.field(default_factory=dict)
+    inputs: dict[str, InputFile] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -120,7 +127,8 @@ class Summary(msgspec.Struct, frozen=True, omit_defaults=True, kw_only=True):
         return self.tasks_total - self.tasks_finished
 
 
-class ResultRow(msgspec.Struct, kw_only=True):
+@dataclass(kw_only=True)
+class ResultRow:
     """One run of a sweep: its coordinates, seed and key, its indices and safety counts, its
     outcome and error. An index is None (an empty cell) when the run has none."""
 
@@ -163,7 +171,7 @@ class ResultRow(msgspec.Struct, kw_only=True):
     command: str = ""
 
 
-RESULT_COLUMNS = ResultRow.__struct_fields__
+RESULT_COLUMNS = tuple(f.name for f in dataclasses.fields(ResultRow))
 SAFETY_COLUMNS = (
     "collisions",
     "teleports",
@@ -176,12 +184,17 @@ SAFETY_COLUMNS = (
 )
 # Columns that differ between two sweeps of the same spec (wall-clock measurements).
 TIMING_COLUMNS = ("ave_cal_time", "p95_cal_time", "warmup_cal_time", "wall_time_s")
-_TEXT_COLUMNS = frozenset(f.name for f in msgspec.structs.fields(ResultRow) if f.type is str)
+_TEXT_COLUMNS = frozenset(k for k, t in typing.get_type_hints(ResultRow).items() if t is str)
+# The validators (and summary.json's writer) of the two records; built once, used on read.
+_SUMMARY = TypeAdapter(Summary)
+_RESULT_ROW = TypeAdapter(ResultRow)
 
 
 def summary_json(summary: Summary) -> str:
-    """summary.json's text: sorted keys, two-space indent, the stdlib's float text."""
-    return json.dumps(msgspec.to_builtins(summary), indent=2, sort_keys=True) + "\n"
+    """summary.json's text: fields at their default left out, sorted keys, two-space indent,
+    the stdlib's float text."""
+    fields = _SUMMARY.dump_python(summary, exclude_defaults=True)
+    return json.dumps(fields, indent=2, sort_keys=True) + "\n"
 
 
 def read_summary(path: str | Path) -> Summary:
@@ -192,12 +205,14 @@ def read_summary(path: str | Path) -> Summary:
     except OSError as exc:
         raise InputError(str(path), "", f"cannot read: {exc.strerror or exc}") from None
     try:
-        return msgspec.json.decode(data, type=Summary)
-    except msgspec.ValidationError as exc:
+        # strict: a number in quotes or a 1.0 for a count is damage, not something to coerce
+        return _SUMMARY.validate_json(data, strict=True)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        if first["type"] == "json_invalid":
+            raise InputError(str(path), "", f"is not JSON: {first['ctx']['error']}") from None
         field, reason = _where(exc)
         raise InputError(str(path), field, f"not a whsumo run's summary: {reason}") from None
-    except msgspec.DecodeError as exc:
-        raise InputError(str(path), "", f"is not JSON: {exc}") from None
 
 
 def read_results(path: str | Path) -> list[ResultRow]:
@@ -224,8 +239,8 @@ def _result_row(path: Path, line: int, row: dict[str | None, Any]) -> ResultRow:
         raise InputError(str(path), f"line {line}", "has not as many cells as the header")
     cells = {k: v if k in _TEXT_COLUMNS or v != "" else None for k, v in row.items()}
     try:
-        return msgspec.convert(cells, ResultRow, strict=False)
-    except msgspec.ValidationError as exc:
+        return _RESULT_ROW.validate_python(cells)  # lax: a cell's text is the number it reads
+    except ValidationError as exc:
         field, reason = _where(exc)
         reason = f"column {field}: {reason}" if field else reason
         raise InputError(str(path), f"line {line}", reason) from None
@@ -237,7 +252,7 @@ def write_results(path: str | Path, rows: list[ResultRow]) -> None:
         writer = csv.writer(handle)
         writer.writerow(RESULT_COLUMNS)
         for row in rows:
-            writer.writerow("" if v is None else v for v in msgspec.structs.astuple(row))
+            writer.writerow("" if v is None else v for v in dataclasses.astuple(row))
 
 
 def sha256_file(path: str | Path) -> str:
@@ -249,9 +264,15 @@ def sha256_file(path: str | Path) -> str:
     return digest.hexdigest()
 
 
-def _where(exc: msgspec.ValidationError) -> tuple[str, str]:
-    """(the field a msgspec error points at, the reason): "Expected `int`, got `str` - at
-    `$.steps`" is ("steps", "Expected `int`, got `str`")."""
-    text = str(exc)
-    reason, _, where = text.partition(" - at `$.")
-    return where.rstrip("`").split("[")[0], reason
+def _where(exc: ValidationError) -> tuple[str, str]:
+    """(the field pydantic's first error points at, the reason): a string for `steps` is
+    ("steps", "input should be a valid integer, got 'many'"); a nested one is dotted
+    ("inputs.map.sha256", "deadlock_detail[0]")."""
+    first = exc.errors(include_url=False)[0]
+    loc = "".join(f"[{part}]" if isinstance(part, int) else f".{part}" for part in first["loc"])
+    if first["type"] == "missing":
+        return loc.lstrip("."), "missing"
+    got = first["input"]
+    shown = repr(got) if isinstance(got, str | int | float | None) else type(got).__name__
+    message = first["msg"]
+    return loc.lstrip("."), f"{message[:1].lower()}{message[1:]}, got {shown[:40]}"
