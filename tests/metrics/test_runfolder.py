@@ -238,6 +238,7 @@ RUN_FACTS = dict(
     safe=True,
     ok=False,
     conflicts=0,
+    planner_errors=0,
     deadlocks=0,
     deadlocked_robots=[],
     deadlock_detail=[],

@@ -113,14 +113,14 @@ def test_a_failing_run_is_recorded_and_the_sweep_exits_nonzero(tiny, tmp_path, c
     failed = [r for r in rows if r.outcome == "error"]
     assert [r.label for r in failed] == ["grid-f3-l0-t2-heat"]
     assert "RuntimeError: injected failure" in failed[0].error
-    error_txt = (out / "runs" / failed[0]["key"] / "error.txt").read_text()
+    error_txt = (out / "runs" / failed[0].key / "error.txt").read_text()
     assert "Traceback" in error_txt
     assert sum(r.outcome == "finished" for r in rows) == 7
     # Fixed, the same command runs only the failed point.
     monkeypatch.delenv(FAIL_ENV)
     assert _sweep(tiny, out, "--workers", "1") == 0
     assert "1 ran, 7 skipped" in capsys.readouterr().out
-    assert not (out / "runs" / failed[0]["key"] / "error.txt").exists()
+    assert not (out / "runs" / failed[0].key / "error.txt").exists()
 
 
 @pytest.mark.slow
