@@ -26,6 +26,8 @@ from whsumo.metrics.runfiles import (
     ResultRow,
     read_results,
     read_summary,
+    summary_json,
+    write_results,
 )
 
 MAP_TOML = """\
@@ -140,6 +142,8 @@ def test_report_of_a_run_whose_map_is_gone_writes_nothing(map_run, tmp_path, cap
     ("damage", "named"),
     [
         (lambda s: s.replace('"steps": ', '"steps": "many", "x": '), "summary.json: steps"),
+        # strict: a count in quotes is damage, not a number to coerce
+        (lambda s: s.replace('"robots": ', '"robots": "4", "x": '), "summary.json: robots"),
         (lambda s: s[: len(s) // 2], "summary.json: is not JSON"),
     ],
 )
@@ -218,13 +222,15 @@ def test_a_damaged_results_csv_is_one_line_and_exit_2(sweep_dir, tmp_path, capsy
     assert not [p for p in copy.iterdir() if p.name.startswith(("fig_", "report"))]
 
 
-def test_results_csv_columns_are_the_row_fields_and_read_back_typed(sweep_dir):
+def test_results_csv_columns_are_the_row_fields_and_read_back_typed(sweep_dir, tmp_path):
     text = (sweep_dir / "results.csv").read_text()
     assert text.splitlines()[0].split(",") == list(RESULT_COLUMNS)
     rows = read_results(sweep_dir / "results.csv")
     assert rows and all(isinstance(r, ResultRow) for r in rows)
     assert all(r.collisions is None and isinstance(r.level, int) for r in rows)
     assert all(r.warmup_cal_time is not None and r.warmup_cal_time > 0 for r in rows)
+    write_results(tmp_path / "results.csv", rows)  # read and written again: the same bytes
+    assert (tmp_path / "results.csv").read_bytes() == (sweep_dir / "results.csv").read_bytes()
 
 
 def _steps(cal_times: list[float]) -> list[StepRecord]:
@@ -273,6 +279,10 @@ def test_summary_json_reads_back_as_the_runs_summary(tmp_path):
     # a discrete run has no SUMO counts: the keys are left out, as they always were
     assert "collisions" not in raw and "stall_reason" not in raw and "sumo" not in raw
     assert raw["warmup_steps"] == WARMUP_STEPS and raw["makespan"] == result.summary.makespan
+    # a field without a default is always written, one at its default never
+    assert raw["planner_errors"] == 0 and "planner_error_detail" not in raw
+    text = (tmp_path / "summary.json").read_text()
+    assert summary_json(read_summary(tmp_path / "summary.json")) == text  # the same bytes
     with pytest.raises(AttributeError):
         result.summary.outcome = "changed"  # frozen: nothing rewrites a run's summary
 
