@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import hashlib
 import json
 import typing
@@ -185,15 +186,25 @@ SAFETY_COLUMNS = (
 # Columns that differ between two sweeps of the same spec (wall-clock measurements).
 TIMING_COLUMNS = ("ave_cal_time", "p95_cal_time", "warmup_cal_time", "wall_time_s")
 _TEXT_COLUMNS = frozenset(k for k, t in typing.get_type_hints(ResultRow).items() if t is str)
-# The validators (and summary.json's writer) of the two records; built once, used on read.
-_SUMMARY = TypeAdapter(Summary)
-_RESULT_ROW = TypeAdapter(ResultRow)
+
+
+@functools.cache
+def _summary_type() -> TypeAdapter[Summary]:
+    """summary.json's validator and writer, built on first use (tens of ms: a command that
+    reads and writes no run file, `whsumo --help`, skips it)."""
+    return TypeAdapter(Summary)
+
+
+@functools.cache
+def _result_row_type() -> TypeAdapter[ResultRow]:
+    """results.csv's row validator, built on first use."""
+    return TypeAdapter(ResultRow)
 
 
 def summary_json(summary: Summary) -> str:
     """summary.json's text: fields at their default left out, sorted keys, two-space indent,
     the stdlib's float text."""
-    fields = _SUMMARY.dump_python(summary, exclude_defaults=True)
+    fields = _summary_type().dump_python(summary, exclude_defaults=True)
     return json.dumps(fields, indent=2, sort_keys=True) + "\n"
 
 
@@ -206,7 +217,7 @@ def read_summary(path: str | Path) -> Summary:
         raise InputError(str(path), "", f"cannot read: {exc.strerror or exc}") from None
     try:
         # strict: a number in quotes or a 1.0 for a count is damage, not something to coerce
-        return _SUMMARY.validate_json(data, strict=True)
+        return _summary_type().validate_json(data, strict=True)
     except ValidationError as exc:
         first = exc.errors(include_url=False)[0]
         if first["type"] == "json_invalid":
@@ -239,7 +250,8 @@ def _result_row(path: Path, line: int, row: dict[str | None, Any]) -> ResultRow:
         raise InputError(str(path), f"line {line}", "has not as many cells as the header")
     cells = {k: v if k in _TEXT_COLUMNS or v != "" else None for k, v in row.items()}
     try:
-        return _RESULT_ROW.validate_python(cells)  # lax: a cell's text is the number it reads
+        # lax: a cell's text is the number it reads
+        return _result_row_type().validate_python(cells)
     except ValidationError as exc:
         field, reason = _where(exc)
         reason = f"column {field}: {reason}" if field else reason
