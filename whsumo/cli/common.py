@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Mapping
 from typing import Any, NoReturn
 
 from whsumo.assets import asset_dir
@@ -22,7 +23,7 @@ class Parser(argparse.ArgumentParser):
     argparse's own prints the whole usage block first. `commands`: the subcommands' parsers
     by name (the top-level parser's)."""
 
-    commands: dict[str, argparse.ArgumentParser] = {}  # noqa: RUF012 - set once, per parser
+    commands: Mapping[str, argparse.ArgumentParser] = {}  # noqa: RUF012 - set once, per parser
 
     def error(self, message: str) -> NoReturn:
         message = message.removeprefix("argument ")
@@ -75,12 +76,12 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     declared with `option=` in whsumo.config, its help made from the declaration."""
     group = parser.add_argument_group("scenario overrides")
     for knob in RUN_KNOBS:
-        dest = option_dest(knob)
+        dest, flag = option_dest(knob), str(knob.option)  # RUN_KNOBS: the knobs with an option
         if knob.kind is bool:
-            group.add_argument(knob.option, dest=dest, action="store_true", help=_help(knob))
+            group.add_argument(flag, dest=dest, action="store_true", help=_help(knob))
         else:
             group.add_argument(
-                knob.option,
+                flag,
                 dest=dest,
                 type=int if knob.kind is int else float,
                 metavar="N" if knob.kind is int else "X",
