@@ -291,8 +291,8 @@ def run(
     except BaseException as exc:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
-            full = isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS  # e.g. the disk filled
-            if isinstance(exc, OSError) and full and target is not None:
+            full = isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS  # e.g. a full disk
+            if full and isinstance(exc, OSError) and target is not None:
                 earlier = "the earlier run there is kept" if target.exists() else "nothing written"
                 raise InputError(
                     str(target), "", f"cannot write the run: {exc.strerror}; {earlier}"
