@@ -69,7 +69,8 @@ def workdir(tmp_path: Path) -> Path:
     (tmp_path / "tiny.toml").write_text(TINY)
     (tmp_path / "empty.toml").write_text("# nothing here\n")
     (tmp_path / "huge.toml").write_text(
-        'name = "huge"\n[layout]\nfloor_m = [1e6, 100]\ncell_m = 1e-6\n'
+        # within every key's bounds (10 km a side), but 10^12 cells: the memory check refuses it
+        'name = "huge"\n[layout]\nfloor_m = [10000.0, 10000.0]\ncell_m = 0.01\n'
     )
     (tmp_path / "escape.toml").write_text(TINY.replace('name = "tiny"', 'name = "../../x"'))
     (tmp_path / "mine").mkdir()

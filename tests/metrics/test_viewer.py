@@ -395,6 +395,7 @@ def _parked(data, frame: int) -> list[int]:
 
 
 @browser
+@pytest.mark.sumo
 def test_a_robot_on_a_station_is_outlined_so_it_never_melts_into_it(run_dir, tmp_path):
     """In a real run, between a parked robot's state colour and the station bay under it
     there is a dark outline (a blue robot on a blue robot station was lost at 5 x 4 px)."""
