@@ -36,6 +36,7 @@ def test_import_contracts_are_kept():
     assert len(kept) == 4, done.stdout
 
 
+@pytest.mark.slow
 def test_mypy_finds_no_type_error_in_the_package():
     done = subprocess.run(
         [str(_tool("mypy")), "--no-incremental"],  # the files and settings: pyproject.toml

@@ -100,6 +100,7 @@ def run_with_closed_stdout(argv: list[str], cwd: Path) -> subprocess.CompletedPr
         os.close(write_end)
 
 
+@pytest.mark.slow
 def test_import_piped_into_head_writes_the_scenario(tmp_path):
     (tmp_path / "kiva.map").write_text(kiva_map(pod_rows=3, left=4, right=4, home_blocks=1))
     done = run_with_closed_stdout(
@@ -110,6 +111,7 @@ def test_import_piped_into_head_writes_the_scenario(tmp_path):
     assert (tmp_path / "k.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_validate_piped_into_head_draws_the_picture(tmp_path):
     done = run_with_closed_stdout(["validate", "lab", "--picture", "lab.png"], tmp_path)
     assert done.returncode == 0, done.stderr

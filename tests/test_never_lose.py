@@ -468,6 +468,7 @@ def test_a_fleet_mostly_offline_is_reported_as_a_stall_with_its_reason():
     assert summary.outcome == "finished" and summary.tasks_finished == 20
 
 
+@pytest.mark.slow
 def test_result_files_get_the_usual_permissions(tmp_path):
     old = os.umask(0o022)
     try:

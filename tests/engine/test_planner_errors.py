@@ -246,6 +246,7 @@ def test_shipped_planner_in_sumo_makes_no_planner_errors(level):
     assert summary.safety_stops is None  # SUMO's car-following does not count its stops
 
 
+@pytest.mark.slow
 def test_planner_errors_make_a_run_unsafe_and_are_described_in_summary_and_report(tmp_path, capsys):
     lab = load_scenario("lab").with_overrides(uncertainty={"level": 3}, sim={"max_steps": 200})
     jumping = Jumping(build_layout(lab).graph)

@@ -267,6 +267,7 @@ def test_a_device_as_a_map_is_refused_unread(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_folder_name_that_is_not_utf8(tmp_path):
     folder = tmp_path / os.fsdecode(b"maps\xff")
     folder.mkdir()

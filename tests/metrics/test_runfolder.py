@@ -80,6 +80,7 @@ def test_a_map_run_keeps_its_map_and_records_its_digest(map_run):
     assert len(floor_map.sha256) == 64 and "tasks" not in summary.inputs
 
 
+@pytest.mark.slow
 def test_report_on_a_copied_run_works_after_its_map_moved(map_run, tmp_path, capsys):
     copy = _copy(map_run, tmp_path)
     (map_run.parent / "kiva.map").rename(map_run.parent / "kiva.map.moved")
@@ -92,6 +93,7 @@ def test_report_on_a_copied_run_works_after_its_map_moved(map_run, tmp_path, cap
     assert "keeps no copy of its map" not in (copy / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_report_draws_the_folders_copy_when_the_map_was_replaced(map_run, tmp_path):
     first = _copy(map_run, tmp_path / "a")
     assert main(["report", str(first)]) == 0
@@ -107,6 +109,7 @@ def test_report_draws_the_folders_copy_when_the_map_was_replaced(map_run, tmp_pa
     assert (second / floor).read_bytes() == (first / floor).read_bytes()
 
 
+@pytest.mark.slow
 def test_report_refuses_a_replaced_map_and_writes_nothing(map_run, tmp_path, capsys):
     """The folder's copy gone and the map's first place holding another map: not this run's
     floor. Nothing of the report is written (the floor is drawn after the time series)."""
@@ -125,6 +128,7 @@ def test_report_refuses_a_replaced_map_and_writes_nothing(map_run, tmp_path, cap
     assert sorted(p.name for p in copy.iterdir()) == before  # no figure, no hidden folder
 
 
+@pytest.mark.slow
 def test_report_of_a_run_whose_map_is_gone_writes_nothing(map_run, tmp_path, capsys):
     copy = _copy(map_run, tmp_path)
     (copy / "input-map.map").unlink()
@@ -165,6 +169,7 @@ def test_a_damaged_steps_csv_is_one_line_and_exit_2(map_run, tmp_path, capsys):
     assert "steps.csv: line 4: not a number" in _one_error_line(capsys)
 
 
+@pytest.mark.slow
 def test_report_into_a_folder_it_cannot_write_leaves_it_as_it_was(map_run, tmp_path, capsys):
     copy = _copy(map_run, tmp_path)
     (copy / "report.md").mkdir()  # report.md cannot be replaced
@@ -175,6 +180,7 @@ def test_report_into_a_folder_it_cannot_write_leaves_it_as_it_was(map_run, tmp_p
     assert sorted(p.name for p in copy.iterdir()) == before
 
 
+@pytest.mark.slow
 def test_report_into_a_read_only_folder_is_one_line_and_exit_2(map_run, tmp_path, capsys):
     """A folder on a read-only mount (root writes through permission bits, so as root the test
     mounts the copy read-only in a mount namespace of its own; elsewhere chmod does)."""
@@ -205,6 +211,7 @@ def test_report_into_a_read_only_folder_is_one_line_and_exit_2(map_run, tmp_path
     assert not [p for p in copy.iterdir() if p.name.startswith(("fig_", "report", ".report"))]
 
 
+@pytest.mark.slow
 def test_a_damaged_results_csv_is_one_line_and_exit_2(sweep_dir, tmp_path, capsys):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep_dir, copy)
