@@ -1,11 +1,12 @@
-"""What a run or a sweep shows while it works, on stderr (stdout carries only results).
+"""What a run, a sweep or a replay shows while it works, on stderr (stdout carries only results).
 
 On a terminal, a rich progress bar: a run's over finished tasks, saying what it is doing before
 the first step (building the floor, exporting to SUMO, starting SUMO, the first step); a sweep's
 over runs. Elsewhere (a pipe, a log file, CI) a plain line now and then: a run prints each stage
 of its set-up once done, then a line every N control steps, N chosen after the first 10 s of
 stepping so a line comes about every 20 s (`--progress-every N` fixes it), and the final counts;
-a sweep prints a line per finished run. A reader that leaves (a closed pipe) ends the lines,
+a sweep prints a line per finished run. A headless replay shows a bar over its steps on a
+terminal, nothing elsewhere. A reader that leaves (a closed pipe) ends the lines,
 never the run.
 """
 
@@ -73,6 +74,29 @@ def sweep_progress(quiet: bool = False, stream: IO[str] | None = None):
     if _is_terminal(stream):
         return SweepBar(Console(file=stream))
     return SweepLines(stream)
+
+
+def replay_bar(quiet: bool, console: Console | None = None):
+    """(update, close): a progress bar over the replay's steps on a terminal (or `console`),
+    nothing elsewhere."""
+    if quiet or (console is None and not _is_terminal(sys.stderr)):
+        return None, lambda: None
+    bar = Progress(
+        TextColumn("[bold]replay"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("steps"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )
+    bar.start()
+    task = bar.add_task("replay", total=None)
+
+    def update(step: int, steps: int) -> None:
+        bar.update(task, completed=step, total=steps)
+
+    return update, bar.stop
 
 
 def _is_terminal(stream: IO[str]) -> bool:

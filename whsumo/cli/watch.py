@@ -10,13 +10,10 @@ checks every robot ends where the run left it) or in sumo-gui (`--gui`, from `--
 from __future__ import annotations
 
 import argparse
-import sys
 import zipfile
 from pathlib import Path
 
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
+from whsumo.cli.progress import replay_bar
 from whsumo.config import SNAPSHOT_SIZE
 from whsumo.errors import InputError
 
@@ -83,29 +80,6 @@ def _size(text: str) -> tuple[int, int]:
     if not (sep and width.isdigit() and height.isdigit()):
         raise argparse.ArgumentTypeError(f"must be WIDTHxHEIGHT in pixels, got {text!r}")
     return int(width), int(height)
-
-
-def replay_bar(quiet: bool, console: Console | None = None):
-    """(update, close): a progress bar over the replay's steps on a terminal (or `console`),
-    nothing elsewhere."""
-    if quiet or (console is None and not sys.stderr.isatty()):
-        return None, lambda: None
-    bar = Progress(
-        TextColumn("[bold]replay"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("steps"),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    )
-    bar.start()
-    task = bar.add_task("replay", total=None)
-
-    def update(step: int, steps: int) -> None:
-        bar.update(task, completed=step, total=steps)
-
-    return update, bar.stop
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
