@@ -883,8 +883,9 @@ def _checked_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
                 raise InputError(source, f"tasks.fixed[{i}].{name}", "is required")
     if tasks.file:
         path = _beside(source, tasks.file)
-        fixed = read_task_file(path)  # first: it refuses what is not a regular file
-        digest = _task_file_digest(path, tasks.sha256)
+        text = read_text_file(path, "task file", MAX_TASK_FILE_BYTES)  # read once, guarded
+        fixed = task_specs(text, path)
+        digest = _task_file_digest(path, text, tasks.sha256)
         return TasksConfig(
             count=len(fixed), frequency=tasks.frequency, fixed=fixed, file=path, sha256=digest
         )
@@ -897,24 +898,19 @@ def _checked_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
     return tasks
 
 
-def _task_file_digest(path: str, expected: str) -> str:
-    """The task file's SHA-256; `InputError` when it is not the `expected` one (a run's
-    configuration names its task file by digest: a file changed since is not that run's)."""
-    digest = hashlib.sha256()
-    try:
-        with Path(path).open("rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    except OSError as exc:
-        raise InputError(path, "", f"cannot read task file: {exc.strerror or exc}") from None
-    if expected and digest.hexdigest() != expected:
+def _task_file_digest(path: str, text: str, expected: str) -> str:
+    """The SHA-256 of task file `path`, whose text (strict UTF-8: the same bytes) is `text`;
+    `InputError` when it is not the `expected` one (a run's configuration names its task file
+    by digest: a file changed since is not that run's)."""
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    if expected and digest != expected:
         raise InputError(
             path,
             "",
-            f"has changed: its SHA-256 is {digest.hexdigest()[:12]}..., the configuration's "
+            f"has changed: its SHA-256 is {digest[:12]}..., the configuration's "
             f"task file had {expected[:12]}...",
         )
-    return digest.hexdigest()
+    return digest
 
 
 def _check_uncertainty(u: UncertaintyConfig, source: str) -> None:
@@ -972,8 +968,12 @@ def read_task_file(path: str | Path) -> tuple[TaskSpec, ...]:
     """Fixed tasks from a CSV file `publish,pickup,working` (a header line of those names is
     optional): pickup and working are station names, a working area, or a map position
     `row:col` (written back as "row:col", the name of a map floor's station there)."""
+    return task_specs(read_text_file(path, "task file", MAX_TASK_FILE_BYTES), path)
+
+
+def task_specs(text: str, path: str | Path) -> tuple[TaskSpec, ...]:
+    """The tasks of the text of task file `path` (see `read_task_file`)."""
     source = shown_path(path)
-    text = read_text_file(path, "task file", MAX_TASK_FILE_BYTES)
     try:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:
