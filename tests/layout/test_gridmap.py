@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from whsumo.config import DEFAULT_SYMBOLS
 from whsumo.errors import InputError
 from whsumo.layout import gridmap
 from whsumo.layout.gridmap import parse_map, read_map
@@ -125,3 +126,96 @@ def test_only_regular_files_are_read_as_maps(tmp_path: Path) -> None:
         read_map(fifo)
     with pytest.raises(InputError, match="a folder"):
         read_map(tmp_path)
+
+
+# RHCR's .grid: 3 rows x 4 columns, one line per cell (id = x*cols + y, x the row). Weights
+# are the moves col+1, row-1, col-1, row+1 and wait; the top row is one-way eastbound.
+GRID_FILE = """Grid size (x, y)
+3,4
+id,type,station,x,y,weight_to_NORTH,weight_to_WEST,weight_to_SOUTH,weight_to_EAST,weight_for_WAIT
+0,Induct,1000,0,0,1,inf,inf,1,1
+1,Travel,None,0,1,1,inf,inf,1,1
+2,Travel,None,0,2,1,inf,inf,1,1
+3,Travel,None,0,3,inf,inf,inf,1,1
+4,Home,None,1,0,inf,1,inf,1,1
+5,Obstacle,None,1,1,inf,inf,inf,inf,inf
+6,Obstacle,None,1,2,inf,inf,inf,inf,inf
+7,Endpoint,None,1,3,inf,1,inf,1,1
+8,Eject,10000,2,0,1,1,inf,inf,1
+9,Travel,None,2,1,1,inf,1,inf,1
+10,Travel,None,2,2,1,inf,1,inf,2.5
+11,Eject,10000,2,3,inf,1,1,inf,1
+"""
+
+
+def test_rhcr_grid_reads_cell_types_as_symbols() -> None:
+    grid = parse_map(GRID_FILE, "s.grid")
+    assert grid.format == "rhcr-grid"
+    assert grid.rows == ("t...", "r@@e", "w..w")
+    # the moves closed between free cells: westwards along the top row (1:0, 2:1, 3:2)
+    assert grid.header == {"height": 3, "width": 4, "one_way_moves": 3, "weighted_moves": 0}
+    assert grid.at(2, 3) == "line 15:col 1"  # the cell's own line
+    assert grid.where(0, 1) == "0:1 (line 5, col 1)"
+
+
+def test_rhcr_grid_weights_other_than_one_are_counted() -> None:
+    text = GRID_FILE.replace("9,Travel,None,2,1,1,", "9,Travel,None,2,1,3,")
+    assert parse_map(text, "s.grid").header["weighted_moves"] == 1
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "reason"),
+    [
+        (("3,4\n", "3,x\n"), "line 2:col 1", "expected rows,cols after 'Grid size'"),
+        (("id,type,", "id,kind,"), "line 3:col 1", "expected the column header"),
+        (("5,Obstacle,None,1,1", "6,Obstacle,None,1,1"), "line 9:col 1", "expected cell id 5"),
+        (("5,Obstacle,None,1,1", "5,Obstacle,None,1,2"), "line 9:col 17", "is at x,y 1,1"),
+        (("5,Obstacle,", "5,Pod,"), "line 9:col 3", "unknown cell type 'Pod'"),
+        ((",2.5\n", ",-2\n"), "line 14:col 32", "a weight is a number >= 0 or 'inf'"),
+        (("11,Eject,10000,2,3,inf,1,1,inf,1\n", ""), "line 15:col 1", "needs 12 cell lines"),
+        (("2,3,inf,1,1,inf,1\n", "2,3,inf,1,1,inf,1\n12,Travel\n"), "line 16:col 1", "more than"),
+        (("2,Travel,None,0,2,1,", "2,Travel,None,0,2,"), "line 6:col 1", "10 fields, got 9"),
+    ],
+)
+def test_bad_rhcr_grids(change: tuple[str, str], key: str, reason: str) -> None:
+    assert change[0] in GRID_FILE
+    with pytest.raises(InputError) as info:
+        parse_map(GRID_FILE.replace(*change, 1), "s.grid")
+    assert (info.value.source, info.value.key) == ("s.grid", key)
+    assert reason in info.value.reason
+
+
+# One small map per MovingAI domain, drawn with that domain's symbols.
+DOMAINS = {
+    "warehouse": ("@@@@@@@\n@.....@\n@.@@@.@\n@.....@\n@@@@@@@", 12),
+    "sortation": ("@@@@@@@\nE.....E\n@.S.S.@\n@.....@\n@@@@@@@", 17),
+    "random": ("@.@..\n..@.@\n.....\n@...@\n..@..", 18),
+    "room": ("@@@@@@@\n@..@..@\n@.....@\n@..@..@\n@@@@@@@", 13),
+    "maze": ("@@@@@@@\n@.@...@\n@.@.@.@\n@...@.@\n@@@@@@@", 11),
+    "game": ("TTTTTTT\nT..S.WT\nO.GG..T\nT.@.SWT\nTTTTTTT", 12),
+    "city": ("..@@...\n.......\n@@.@@@.\n.......\n...@@..", 26),
+}
+
+
+@pytest.mark.parametrize("domain", sorted(DOMAINS))
+def test_every_movingai_domain_reads(domain: str) -> None:
+    rows, free = DOMAINS[domain]
+    text = f"type octile\nheight 5\nwidth 7\nmap\n{rows}\n"
+    grid = parse_map(text.replace("width 7", f"width {len(rows.split()[0])}"), f"{domain}.map")
+    assert grid.format == "movingai"
+    assert int(gridmap.passable(grid, DEFAULT_SYMBOLS).sum()) == free
+
+
+def test_game_swamp_is_drivable_and_water_is_not() -> None:
+    grid = parse_map("type octile\nheight 1\nwidth 5\nmap\n.SW.G\n", "game.map")
+    assert gridmap.passable(grid, DEFAULT_SYMBOLS).tolist() == [[True, True, False, True, True]]
+    travel = {**DEFAULT_SYMBOLS, "S": "travel"}  # the swamp as plain floor: the same cells
+    assert gridmap.passable(grid, travel).tolist() == [[True, True, False, True, True]]
+
+
+def test_a_symbol_no_table_declares_is_refused_in_one_line() -> None:
+    grid = parse_map("type octile\nheight 2\nwidth 3\nmap\n..@\n.%%\n", "odd.map")
+    with pytest.raises(InputError) as info:
+        gridmap.passable(grid, DEFAULT_SYMBOLS)
+    assert (info.value.source, info.value.key) == ("odd.map", "line 6:col 2")
+    assert info.value.reason.startswith("unknown symbol '%' (2 cells)")
