@@ -101,7 +101,7 @@ def test_a_problem_reads_with_the_files_it_names(tmp_path: Path) -> None:
 
 
 def test_the_standalone_readers_read_every_entry(tmp_path: Path) -> None:
-    path = problem(tmp_path)
+    path = problem(tmp_path, agents="\ufeff4\n7\n10\n21\n16\n")  # a byte-order mark first
     assert read_agent_file(path.parent / "agents/room_3.agents") == (7, 10, 21, 16)
     assert read_task_file(path.parent / "tasks/room.tasks") == ((8, 15), (14,), (20, 9, 22))
 
@@ -197,6 +197,11 @@ def test_fewer_starts_than_the_team(tmp_path: Path) -> None:
     error = refusal(problem(tmp_path, agents="# v\n2\n7\n10\n"))
     assert error.key == "line 2"
     assert error.reason == "holds 2 starts, fewer than the problem's teamSize of 3"
+
+
+def test_more_robots_than_free_cells(tmp_path: Path) -> None:
+    error = refusal(problem(tmp_path, teamSize=13, agents="13\n" + "7\n" * 13))
+    assert error.key == "teamSize" and error.reason.startswith("13 robots do not fit the 12 free")
 
 
 def test_two_robots_on_one_start(tmp_path: Path) -> None:

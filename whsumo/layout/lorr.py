@@ -37,6 +37,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -50,6 +51,7 @@ from whsumo.layout.gridmap import MAX_FILE_BYTES, GridMap, passable, read_map
 
 MAX_PROBLEM_BYTES = 1024 * 1024  # a problem file is a few hundred bytes
 MAX_DELAY_RATE = 50.0  # uncertainty.delay_p's bound
+_BOM = "\ufeff"  # a byte-order mark some editors write first: not part of the text
 MODELLED_KEYS = (
     "mapFile",
     "agentFile",
@@ -123,11 +125,12 @@ class UncertaintyMapping(NamedTuple):
     unmapped: tuple[str, ...]
 
 
-def read_problem(path: str | Path, symbols=None) -> LorrProblem:
+def read_problem(path: str | Path, symbols: Mapping[str, str] | None = None) -> LorrProblem:
     """Read the LoRR problem file `path` and the map, agent and task files it names, each
     checked against the map read with `symbols` (default `DEFAULT_SYMBOLS`)."""
     source = shown_path(path)
-    raw = _parse_json(read_text_file(path, "problem file", MAX_PROBLEM_BYTES), source)
+    text = read_text_file(path, "problem file", MAX_PROBLEM_BYTES).removeprefix(_BOM)
+    raw = _parse_json(text, source)
     folder = Path(path).parent
     files = {key: folder / _text(raw, key, source) for key in ("mapFile", "agentFile", "taskFile")}
     team_size = _whole(raw, "teamSize", source, minimum=1)
@@ -146,6 +149,12 @@ def read_problem(path: str | Path, symbols=None) -> LorrProblem:
             raise InputError(source, key, f"no such {what} file: {shown_path(file)}")
     grid = read_map(files["mapFile"])
     free = passable(grid, DEFAULT_SYMBOLS if symbols is None else symbols)
+    if team_size > free.sum():
+        raise InputError(
+            source,
+            "teamSize",
+            f"{team_size} robots do not fit the {int(free.sum())} free cells of {grid.source}",
+        )
     starts = read_agent_file(files["agentFile"], grid, free, team_size)
     tasks = read_task_file(files["taskFile"], grid, free)
     unmodelled = {k: v for k, v in raw.items() if k not in MODELLED_KEYS}
@@ -468,7 +477,7 @@ def _entries(path: str | Path, what: str) -> tuple[int, int, list[tuple[int, str
     """The count of a LoRR agent or task file, the line it is on and its `count` entry lines
     (line number, text). Comment lines (`#` first) and blank lines are skipped."""
     source = shown_path(path)
-    text = read_text_file(path, what, MAX_FILE_BYTES)
+    text = read_text_file(path, what, MAX_FILE_BYTES).removeprefix(_BOM)
     lines = [
         (number, line.rstrip("\r"))
         for number, line in enumerate(text.split("\n"), start=1)
