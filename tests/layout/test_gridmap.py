@@ -7,11 +7,14 @@ import os
 from pathlib import Path
 
 import pytest
+from maphelp import KIVA
 
+from whsumo.cli import main
 from whsumo.config import DEFAULT_SYMBOLS
 from whsumo.errors import InputError
 from whsumo.layout import gridmap
 from whsumo.layout.gridmap import parse_map, read_map
+from whsumo.layout.mapimport import import_map
 
 GRID = ["@@@@", "@..@", "@e.@", "@@@@"]
 
@@ -219,3 +222,37 @@ def test_a_symbol_no_table_declares_is_refused_in_one_line() -> None:
         gridmap.passable(grid, DEFAULT_SYMBOLS)
     assert (info.value.source, info.value.key) == ("odd.map", "line 6:col 2")
     assert info.value.reason.startswith("unknown symbol '%' (2 cells)")
+
+
+def grid_file(rows: list[str]) -> str:
+    """A `.grid` file of the map `rows` (symbols of RHCR_CELL_TYPES), every move open."""
+    types = {symbol: kind for kind, symbol in gridmap.RHCR_CELL_TYPES.items()}
+    head = "Grid size (x, y)\n{},{}\nid,type,station,x,y,n,w,s,e,wait\n"
+    cols = len(rows[0])
+    lines = [
+        f"{r * cols + c},{types[ch]},None,{r},{c},1,1,1,1,1"
+        for r, row in enumerate(rows)
+        for c, ch in enumerate(row)
+    ]
+    return head.format(len(rows), cols) + "\n".join(lines) + "\n"
+
+
+def test_a_grid_file_imports_as_its_map_does(tmp_path: Path) -> None:
+    rows = KIVA.split("\n")[4:-1]
+    (tmp_path / "kiva.map").write_text(KIVA, encoding="utf-8")
+    (tmp_path / "kiva.grid").write_text(grid_file(rows), encoding="utf-8")
+    from_map = import_map(tmp_path / "kiva.map", robots=6)
+    from_grid = import_map(tmp_path / "kiva.grid", robots=6)
+    assert read_map(tmp_path / "kiva.grid").rows == tuple(rows)
+    assert from_grid.cells == from_map.cells > 0
+    assert from_grid.layout.kind.tolist() == from_map.layout.kind.tolist()
+
+
+def test_a_broken_grid_file_is_one_line_through_the_cli(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "bad.grid"
+    path.write_text(GRID_FILE.replace("5,Obstacle,", "5,Pod,"), encoding="utf-8")
+    out = tmp_path / "bad.toml"
+    assert main(["import", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "line 9:col 3: unknown cell type 'Pod'" in err
+    assert not out.exists()
