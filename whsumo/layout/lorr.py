@@ -3,7 +3,10 @@ agent and task files it names, and its `delayConfig` mapped onto whsumo's delay 
 
 A problem file is one JSON object; every path in it is relative to the JSON file's folder:
 - `mapFile`: a MovingAI map (`whsumo.layout.gridmap`). A LoRR location is `row*width + col`
-  (row 0 the first grid line); LoRR blocks `@` and `T` and drives on every other symbol.
+  (row 0 the first grid line). LoRR blocks `@` and `T` and drives on every other symbol;
+  whsumo reads the map with its symbol table (`DEFAULT_SYMBOLS` also blocks `O` and `W`, which
+  no LoRR map has) and checks every start and errand against it: on the map, not on a
+  blocked cell, one robot per start cell, no more robots than free cells.
 - `agentFile`: the robots' start locations. `taskFile`: the tasks, each an ordered list of
   errand locations. Both are read by Start-Kit's `read_int_vec`: lines end at a newline (a
   trailing carriage return is dropped here), a line starting with `#` is a comment (the
@@ -17,14 +20,17 @@ A problem file is one JSON object; every path in it is relative to the JSON file
   one finishes; so 1.5 means half again as many revealed tasks as robots. (The 2023 runtime
   read it as a whole number of tasks per robot, queued per robot.) `agentSize` (default 1.0)
   is the robot's size in cells.
-- `delayConfig`: LoRR's motion delays. Each step, robots not already delayed start a delay
-  with probability `pDelay` each (`eventModel` "bernoulli"), or a Poisson number of them
-  with mean `poissonLambda` (2025 runtime; the later one takes `teamSize * pDelay` when the
-  key is absent) are picked at random ("poisson"). A delay lasts a whole number of steps in
+- `delayConfig`: LoRR's motion delays (Start-Kit's `DelayGenerator`). Each step, robots not
+  already delayed start a delay with probability `pDelay` each (`eventModel` "bernoulli"), or
+  a Poisson number of them, picked at random, start one ("poisson"): the mean is
+  `poissonLambda` in one Start-Kit version and `teamSize * pDelay` in another, which has no
+  such key; whsumo takes `poissonLambda` when given. A delay lasts a whole number of steps in
   [`minDelay`, `maxDelay`]: uniform, or ("gaussian") normal with mean `minDelay + span *
   gaussMeanRatio` and standard deviation `span * gaussStdRatio` (span = maxDelay - minDelay),
-  rounded and clamped to the range. A delayed robot only waits. `seed` seeds LoRR's own
-  delay stream. `uncertainty_table` maps this onto `[uncertainty]` and says what differs.
+  rounded and clamped to the range; so the ratios place the mean and spread inside the range,
+  0.5 being its middle. A delayed robot only waits. `seed` seeds LoRR's own delay stream.
+  `uncertainty_table` maps this onto `[uncertainty]` (a LoRR step as one control step) and
+  says what differs.
 - Keys whsumo does not model are kept in `LorrProblem.unmodelled` with their values:
   `agentCounter` / `maxCounter` (LoRR's executor ticks per action), `version`, and any other.
 
