@@ -206,6 +206,8 @@ DEFAULT_SYMBOLS: dict[str, SymbolMeaning] = {
 }
 RobotStations = Literal["symbols", "free"]
 ROBOT_STATION_SOURCES: tuple[str, ...] = typing.get_args(RobotStations)
+FloorKind = Literal["one-way", "two-way"]
+FLOOR_KINDS: tuple[str, ...] = typing.get_args(FloorKind)
 
 
 @dataclass(frozen=True)
@@ -218,6 +220,10 @@ class MapLayoutConfig:
     `open_pitch` is the spacing, in map cells, of the lanes laid through open areas;
     `robot_stations` "symbols" takes robot homes from the map, "free" makes the free cells beside
     lanes robot stations too; `symbols` is the full symbol table (defaults plus the scenario's).
+    `floor` "one-way" builds the paper's floor of one-way lanes and bays from the map, "two-way"
+    the field's grid floor (every free cell a cell, moves both ways between neighbours, stations
+    drivable: whsumo.layout.twoway); `lanes_per_cell`, `open_pitch` and `robot_stations` shape
+    one-way floors only and are refused with "two-way" when set.
     """
 
     __pydantic_config__ = _TABLE
@@ -226,6 +232,13 @@ class MapLayoutConfig:
         Literal["map"], knob('the floor\'s source: "grid" (generated) or "map" (a map file)')
     ] = "map"
     map: Annotated[str, knob("the grid map file, relative to the scenario file's folder")] = ""
+    floor: Annotated[
+        FloorKind,
+        knob(
+            '"one-way": lanes and bays (the paper\'s floor); "two-way": every free map cell a '
+            "cell, joined both ways to its neighbours (the field's grid floor)"
+        ),
+    ] = "one-way"
     cell_m: Annotated[StrictFloat, knob("size of a map cell", "m", gt=0.0, le=MAX_CELL_M)] = 1.0
     lanes_per_cell: Annotated[
         StrictInt,
@@ -851,6 +864,16 @@ def _checked_map_layout(layout: MapLayoutConfig, source: str) -> MapLayoutConfig
         raise InputError(
             source, "layout.map", 'is required with generator = "map" (the grid map file)'
         )
+    if layout.floor == "two-way":
+        defaults = MapLayoutConfig()
+        for key in ("lanes_per_cell", "open_pitch", "robot_stations"):
+            if getattr(layout, key) != getattr(defaults, key):
+                raise InputError(
+                    source,
+                    f"layout.{key}",
+                    'shapes one-way floors only; a floor = "two-way" has every free map cell '
+                    "as a cell (leave it out)",
+                )
     for symbol in layout.symbols:
         if len(symbol) != 1 or symbol.isspace() or not symbol.isprintable():
             raise InputError(

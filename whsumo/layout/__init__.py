@@ -14,6 +14,7 @@ from whsumo.layout.grid import build_grid
 from whsumo.layout.limits import check_cells
 from whsumo.layout.mapfloor import MapLayout, build_map_layout
 from whsumo.layout.model import CellKind, Junction, Link, Sector, Station
+from whsumo.layout.twoway import TwoWayLayout, build_two_way_layout
 
 __all__ = [
     "CRITERIA",
@@ -25,6 +26,7 @@ __all__ = [
     "MapLayout",
     "Sector",
     "Station",
+    "TwoWayLayout",
     "build_layout",
     "start_stations",
     "validate_layout",
@@ -49,11 +51,14 @@ def check_floor_size(scenario: Scenario) -> None:
 
 def build_layout(scenario: Scenario) -> Layout:
     """The floor of `scenario`, with station names checked against the fleet and task list:
-    `generator = "grid"` draws one, `generator = "map"` reads a grid map (a `MapLayout`)."""
+    `generator = "grid"` draws one, `generator = "map"` reads a grid map (a `MapLayout`, or a
+    `TwoWayLayout` with `floor = "two-way"`)."""
     check_floor_size(scenario)
     config = scenario.layout
     layout: Layout
-    if isinstance(config, MapLayoutConfig):
+    if isinstance(config, MapLayoutConfig) and config.floor == "two-way":
+        layout = build_two_way_layout(config, source=scenario.source, name=scenario.name)
+    elif isinstance(config, MapLayoutConfig):
         layout = build_map_layout(config, source=scenario.source, name=scenario.name)
     else:
         layout = build_grid(config, source=scenario.source, name=scenario.name)
