@@ -148,7 +148,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             f"street links: {len(layout.links)}"
         )
         for check in checks:
-            mark = "ok  " if check.ok else "FAIL"
+            mark = check.mark
             print(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
     if args.picture and not args.json:
         print(f"  picture: {args.picture}")

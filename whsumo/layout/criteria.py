@@ -11,6 +11,11 @@ only. `sector_single_entryway` therefore reads "exactly one entryway in each dir
 two sectors meet, and every sector can reach every other" (the planner keys crossings by
 (from sector, to sector) and routes on the sector graph, so that is what it needs); on two-way
 floors, such as the generated ones, it is the paper's "one entryway each way".
+
+Two-way grid floors (`whsumo.layout.twoway`): stations are road cells and sectors are tiles, so
+C2 and "one intersection per sector" are skipped with the reason, and "single entryway" becomes
+"every sector reaches every other" (neighbouring tiles meet at many crossings; the planner takes
+the one nearest to the robot).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
+from whsumo.layout.twoway import TwoWayLayout
 
 CRITERIA = ("C1", "C2", "sector_one_intersection", "sector_single_entryway", "sector_entry_to_exit")
 
@@ -32,6 +38,17 @@ class Check:
     name: str
     ok: bool
     reason: str = ""
+    skipped: bool = False  # does not apply to this floor kind (`reason` says why); ok is True
+
+    @property
+    def mark(self) -> str:
+        """How a report marks it: "ok  ", "FAIL" or "skip"."""
+        return "skip" if self.skipped else "ok  " if self.ok else "FAIL"
+
+
+def skipped(name: str, reason: str) -> Check:
+    """A criterion that does not apply to this floor kind, and why."""
+    return Check(name, True, reason, skipped=True)
 
 
 def where(layout: Layout, cell: int) -> str:
@@ -59,6 +76,11 @@ def check_c1(layout: Layout, robots: int) -> Check:
 
 def check_c2(layout: Layout) -> Check:
     """C2: between any two stations a path exists that passes through no other station."""
+    if isinstance(layout, TwoWayLayout):
+        return skipped(
+            "C2",
+            "stations are road cells on a two-way floor (others drive round a robot served there)",
+        )
     stations = layout.stations
     if len(stations) < 2:
         return Check("C2", True)
@@ -97,6 +119,11 @@ def check_c2(layout: Layout) -> Check:
 
 def check_one_intersection(layout: Layout) -> Check:
     """Sector criterion 1: each sector holds exactly one intersection."""
+    if isinstance(layout, TwoWayLayout):
+        return skipped(
+            "sector_one_intersection",
+            "sectors of a two-way floor are tiles of the grid, not one intersection each",
+        )
     junction_cells = np.flatnonzero(layout.kind == CellKind.JUNCTION)
     undirected = layout.graph.subgraph(junction_cells.tolist()).to_undirected()
     count: Counter[int] = Counter()
@@ -124,6 +151,8 @@ def check_one_intersection(layout: Layout) -> Check:
 def check_single_entryway(layout: Layout) -> Check:
     """Sector criterion 2: between neighbouring sectors exactly one entryway each way they meet,
     and (for one-way links) every sector reaching every other (see the module docstring)."""
+    if isinstance(layout, TwoWayLayout):
+        return _sectors_connected(layout)
     crossings: Counter = Counter()
     first: dict[tuple[int, int], int] = {}
     for u, v in layout.graph.edges:
@@ -177,6 +206,26 @@ def check_entry_to_exit(layout: Layout) -> Check:
                     f"{where(layout, missing[0])} without passing a station",
                 )
     return Check("sector_entry_to_exit", True)
+
+
+def _sectors_connected(layout: TwoWayLayout) -> Check:
+    """On a two-way floor: every sector reaches every other over the sector graph."""
+    graph = layout.sector_graph()
+    components = list(nx.strongly_connected_components(graph))
+    if len(components) > 1:
+        apart = min(min(c) for c in components if 0 not in c)
+        return Check(
+            "sector_single_entryway",
+            False,
+            f"{sector_name(layout, apart)} cannot be reached from {sector_name(layout, 0)}"
+            + _at(layout, layout.sectors[apart].cells[0]),
+        )
+    return Check(
+        "sector_single_entryway",
+        True,
+        f"two-way floor: {graph.number_of_edges()} sector neighbours, every sector reaches every "
+        "other (the planner takes the crossing nearest to the robot)",
+    )
 
 
 def _at(layout: Layout, cell: int) -> str:

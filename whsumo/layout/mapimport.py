@@ -99,7 +99,7 @@ class ImportReport:
             "  dropped cells: " + (_cells(self.dropped) if self.dropped else "none"),
         ]
         for check in self.criteria:
-            mark = "ok  " if check.ok else "FAIL"
+            mark = check.mark
             lines.append(f"  {mark} {check.name}" + (f": {check.reason}" if check.reason else ""))
         lines += [f"  warning: {w}" for w in self.warnings]
         lines += [f"  note: {n}" for n in self.notes]

@@ -75,6 +75,19 @@ class Coordinator(Protocol):
     def link_back(self, robot: int) -> None: ...
 
 
+def standing_cells(parts: ControllerParts) -> frozenset[int]:
+    """Road cells of robots no sector plans (served at a drivable station, parked on a home
+    cell of a two-way floor, or without a link): every plan goes round them. On the paper's
+    floors these robots stand in bays or in cells closed for them, so nothing changes there."""
+    fleet, is_bay = parts.fleet, parts.floor.is_bay
+    return frozenset(
+        cell
+        for robot, cell in enumerate(fleet.pos)
+        if not is_bay[cell]
+        and (not fleet.connected[robot] or fleet.state[robot] not in MOVING_STATES)
+    )
+
+
 def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     """Robots that may not enter a junction this step, with that junction's cells.
 
@@ -193,6 +206,7 @@ class RollingCoordinator:
             self.pool = None
 
     def prepare(self, step: int) -> None:
+        self.parts.routing.standing = standing_cells(self.parts)
         self.parts.routing.unjam(step)
 
     def wanted_entryway(self, robot: int, cell: int, sector: int) -> int | None:
@@ -203,7 +217,7 @@ class RollingCoordinator:
         route = parts.fleet.route[robot]  # after local_goal: it may have routed it again
         if len(route) == 1:
             return None
-        return parts.floor.crossing[(sector, route[1])][1]
+        return parts.floor.entry_of_exit.get((cell, route[1]))
 
     def plan(
         self, step: int, closed: frozenset[int], blocked_behind: frozenset[int]
@@ -213,6 +227,7 @@ class RollingCoordinator:
         by_sector, leaving = sector_agents(
             self.parts, step, closed, blocked_behind, with_local_goals=True
         )
+        blocked = closed | standing_cells(self.parts)
         jobs: list[SectorJob] = [
             (
                 sector,
@@ -223,8 +238,8 @@ class RollingCoordinator:
             for sector in sorted(by_sector)
         ]
         if self.pool is not None:
-            return self.pool.plan(jobs, closed, self.horizon)
-        return plan_jobs(self.parts.floor, jobs, closed, self.horizon)
+            return self.pool.plan(jobs, blocked, self.horizon)
+        return plan_jobs(self.parts.floor, jobs, blocked, self.horizon)
 
     def _previous_plan(self, robot: int, start: int) -> Sequence[int]:
         """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot

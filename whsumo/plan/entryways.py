@@ -5,6 +5,11 @@ into; the entryway is granted to one robot at a time, and never while it lies in
 for a disconnected robot. The grant is held until the robot has passed the entryway (it is no
 longer in the exit-way or the entryway) or has gone another way. While it waits outside, the
 robot is planned by the sector it enters (it plans from the entryway it holds).
+
+Where two sectors meet both ways at one cell pair (the tiles of a two-way grid floor), two robots
+facing each other across it would each hold the other's cell: an entryway is not granted to a
+robot while the robot standing in it holds the robot's own cell, nor while a robot that nobody
+plans (served there, parked) stands in it.
 """
 
 from __future__ import annotations
@@ -26,9 +31,9 @@ class EntrywayReservations:
 
     def release(self, pos: Sequence[int]) -> None:
         """An entryway is held until its robot has passed it (or gone another way)."""
-        exit_of_entry = self.floor.exit_of_entry
+        exits_of_entry = self.floor.exits_of_entry
         for entry, robot in list(self.entry_holder.items()):
-            if pos[robot] not in (entry, exit_of_entry[entry]):
+            if pos[robot] != entry and pos[robot] not in exits_of_entry[entry]:
                 del self.entry_holder[entry]
                 del self.holding[robot]
 
@@ -38,16 +43,32 @@ class EntrywayReservations:
         """Grant free entryways to the robots that want one: `wanted(robot, cell, sector)` is
         the entryway a connected, moving robot without a grant asks for now (None: none)."""
         sector_of = self.floor.sector_of
+        at = {cell: robot for robot, cell in enumerate(fleet.pos)}
         for robot in range(fleet.n):
+            cell = fleet.pos[robot]
+            held = self.holding.get(robot)
             if (
-                robot in self.holding
+                held is not None
+                and held != cell
                 or not fleet.connected[robot]
                 or fleet.state[robot] not in MOVING_STATES
             ):
                 continue
-            cell = fleet.pos[robot]
             entry = wanted(robot, cell, sector_of[cell])
-            if entry is None or entry in self.entry_holder or entry in closed:
+            if entry is None or entry == held:
                 continue
+            if entry in self.entry_holder or entry in closed:
+                continue
+            there = at.get(entry)
+            if there is not None and (
+                self.holding.get(there) == cell
+                or not fleet.connected[there]
+                or fleet.state[there] not in MOVING_STATES
+            ):
+                continue
+            if held is not None:
+                # It stands in the entryway it holds, which is also an exit-way of that sector
+                # (a tile of a two-way floor it is to leave again): the new grant replaces it.
+                del self.entry_holder[held]
             self.entry_holder[entry] = robot
             self.holding[robot] = entry

@@ -6,6 +6,10 @@ every cell as plain lists, which cells are bays and junctions, each cell's secto
 and per-goal distance tables inside a sector (reverse breadth-first search, cached). Every part
 of the controller (allocation, routing, entryway reservation, motion coordination, K-step
 redundancy) reads the same index instead of building its own.
+
+On the paper's floors two neighbouring sectors meet at one crossing each way (`crossing`). The
+tile sectors of a two-way grid floor meet at several; `crossings` keeps all of them and
+`crossing_towards` picks one per route step: the one a robot reaches soonest on its way on.
 """
 
 from __future__ import annotations
@@ -26,7 +30,11 @@ class FloorIndex:
         self.succ = [sorted(layout.graph.successors(c)) for c in range(n_cells)]
         self.pred = [sorted(layout.graph.predecessors(c)) for c in range(n_cells)]
         self.is_bay = (layout.kind == CellKind.BAY).tolist()
-        self.junction_cells = frozenset(np.flatnonzero(layout.kind == CellKind.JUNCTION).tolist())
+        # The cells of intersections: robots never wait in one. A branch cell of a two-way
+        # grid floor (kind JUNCTION, no `Junction`) is a road cell like any other.
+        self.junction_cells = frozenset(
+            c for j in layout.junctions for c in j.cells if layout.kind[c] == CellKind.JUNCTION
+        )
         self.junction_of_cell = {c: j.id for j in layout.junctions for c in j.cells}
         # How many robots a junction may hold: a junction with a cycle inside (a roundabout)
         # keeps one cell free, so it can always turn; robots never wait inside one without
@@ -48,11 +56,30 @@ class FloorIndex:
         self.crossing = {
             (a, b): (d["exitway"], d["entryway"]) for a, b, d in graph.edges(data=True)
         }
+        crossings: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        sector_of_cell = layout.sector_of
+        for u, v in layout.graph.edges:
+            a, b = int(sector_of_cell[u]), int(sector_of_cell[v])
+            if a != b and a >= 0 and b >= 0:
+                crossings.setdefault((a, b), []).append((u, v))
+        self.crossings = {pair: tuple(sorted(c)) for pair, c in crossings.items()}
+        self.entry_of_exit = {
+            (x, b): e for (_, b), pairs in self.crossings.items() for x, e in reversed(pairs)
+        }
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
         self.road_cells = [
             frozenset(c for c in s.cells if not self.is_bay[c]) for s in layout.sectors
         ]
         self.exit_of_entry = {e: x for x, e in self.crossing.values()}
+        for pairs in self.crossings.values():
+            for x, e in pairs:
+                self.exit_of_entry.setdefault(e, x)
+        exits_of_entry: dict[int, set[int]] = {}
+        for pairs in self.crossings.values():
+            for x, e in pairs:
+                exits_of_entry.setdefault(e, set()).add(x)
+        self.exits_of_entry = {e: frozenset(xs) for e, xs in exits_of_entry.items()}
+        self.cell_xy = list(zip(layout.x.tolist(), layout.y.tolist(), strict=True))
         self.neighbours = [sorted(graph.successors(s)) for s in range(len(layout.sectors))]
         self.predecessors = [sorted(graph.predecessors(s)) for s in range(len(layout.sectors))]
         self.capacity = np.array([s.capacity for s in layout.sectors], dtype=float)
@@ -64,6 +91,35 @@ class FloorIndex:
     @property
     def n_sectors(self) -> int:
         return len(self.exitways)
+
+    def crossing_towards(
+        self,
+        sector: int,
+        next_sector: int,
+        cell: int,
+        aim: tuple[float, float] | None = None,
+        avoid: frozenset[int] = frozenset(),
+    ) -> tuple[int, int]:
+        """The crossing (exit-way, entryway) from `sector` into `next_sector` for a robot that
+        plans from `cell`: the one with the fewest moves to its exit-way plus the grid distance
+        from its entryway to `aim` (x, y in cells: where the robot heads after), one whose cells
+        are in `avoid` (robots standing there) only when all are. The only crossing, when the
+        two sectors meet at one."""
+        pairs = self.crossings[(sector, next_sector)]
+        if len(pairs) == 1:
+            return pairs[0]
+        best, best_key = pairs[0], None
+        ax, ay = aim if aim is not None else (0.0, 0.0)
+        xy = self.cell_xy
+        for exit_cell, entry in pairs:
+            moves = self.dist(exit_cell).get(cell)
+            if moves is None:
+                continue
+            ahead = abs(xy[entry][0] - ax) + abs(xy[entry][1] - ay) if aim is not None else 0
+            key = (exit_cell in avoid or entry in avoid, moves + ahead)
+            if best_key is None or key < best_key:
+                best, best_key = (exit_cell, entry), key
+        return best
 
     def dist(self, goal: int) -> dict[int, int]:
         """Moves to `goal` from every road cell of its sector (reverse BFS, cached)."""

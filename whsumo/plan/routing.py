@@ -163,6 +163,31 @@ class SectorRouting:
         self.reroute_threshold = reroute_threshold
         self.unjam_steps = unjam_steps
         self.last_unjam = [0] * fleet.n
+        # Cells of robots that stand in the road and are planned by nobody (served at a
+        # drivable station, parked on a home cell): a crossing through one is taken last.
+        self.standing: frozenset[int] = frozenset()
+        cell_m = floor.layout.cell_m
+        self.sector_xy = [
+            (s.centre[0] / cell_m - 0.5, s.centre[1] / cell_m - 0.5) for s in floor.layout.sectors
+        ]
+
+    def crossing(self, robot: int, sector: int, next_sector: int) -> tuple[int, int]:
+        """The crossing (exit-way, entryway) the robot takes from `sector` into `next_sector`,
+        its next route step: where sectors meet at several, the one on its way
+        (`FloorIndex.crossing_towards`, aiming at the sector after or at the goal)."""
+        floor = self.floor
+        if len(floor.crossings[(sector, next_sector)]) == 1:
+            return floor.crossings[(sector, next_sector)][0]
+        route = self.fleet.route[robot]
+        goal = self.fleet.goal[robot]
+        aim = None
+        if next_sector in route:
+            i = route.index(next_sector)
+            if i + 1 < len(route):
+                aim = self.sector_xy[route[i + 1]]
+            elif goal is not None:
+                aim = floor.cell_xy[goal]
+        return floor.crossing_towards(sector, next_sector, self.probe(robot), aim, self.standing)
 
     def probe(self, robot: int) -> int:
         """The road cell a robot plans from: its cell, its bay's lane cell, or the entryway it
@@ -187,7 +212,7 @@ class SectorRouting:
             hops = [
                 n
                 for n in floor.neighbours[sector]
-                if probe in floor.dist(floor.crossing[(sector, n)][0])
+                if any(probe in floor.dist(x) for x, _ in floor.crossings[(sector, n)])
             ]
             if only is not None and any(n in only for n in hops):
                 hops = [n for n in hops if n in only]
@@ -196,7 +221,7 @@ class SectorRouting:
             entries = [
                 p
                 for p in floor.predecessors[target]
-                if floor.crossing[(p, target)][1] in reach_goal
+                if any(e in reach_goal for _, e in floor.crossings[(p, target)])
             ]
             route = check_route(
                 self.router,
@@ -246,7 +271,8 @@ class SectorRouting:
             open_hops = [
                 n
                 for n in floor.neighbours[sector]
-                if n != route[1] and not occupied & set(floor.crossing[(sector, n)])
+                if n != route[1]
+                and any(not occupied & {x, e} for x, e in floor.crossings[(sector, n)])
             ]
             if open_hops:
                 self.reroute(robot, only=open_hops)
@@ -279,7 +305,7 @@ class SectorRouting:
             route = fleet.route[robot]
             if len(route) == 1:
                 return goal
-        exit_cell = floor.crossing[(sector, route[1])][0]
+        exit_cell = self.crossing(robot, sector, route[1])[0]
         if self.probe(robot) not in floor.dist(exit_cell):
             # It cannot get there from where it is (in SUMO a robot committed to a junction
             # crossing may end up past the branch its new route takes): route it again.
@@ -287,8 +313,8 @@ class SectorRouting:
             route = fleet.route[robot]
             if len(route) == 1 or route[0] != sector:
                 if len(route) > 1:
-                    return floor.crossing[(route[0], route[1])][0]
+                    return self.crossing(robot, route[0], route[1])[0]
                 assert goal is not None, "a robot heads for its station only with a goal"
                 return goal
-            exit_cell = floor.crossing[(sector, route[1])][0]
+            exit_cell = self.crossing(robot, sector, route[1])[0]
         return exit_cell
