@@ -15,8 +15,10 @@ from scipy import ndimage
 from whsumo.config import DEFAULT_SYMBOLS, MapLayoutConfig, parse_scenario
 from whsumo.errors import InputError
 from whsumo.layout import TwoWayLayout, build_layout
+from whsumo.layout.criteria import check_all
 from whsumo.layout.gridmap import parse_map
 from whsumo.layout.model import CellKind
+from whsumo.layout.picture import COLOURS, _cells_image, draw_floor
 from whsumo.layout.twoway import build_two_way_layout, two_way_layout
 
 # 5 rows x 7 columns; a pod block in the middle, homes on the left, a working station right.
@@ -177,3 +179,43 @@ def test_one_way_keys_are_refused_on_two_way_floors(tmp_path: Path, key: str, va
     path.write_text(SMALL, encoding="utf-8")
     with pytest.raises(InputError, match=f"s.toml.*layout.{key}.*one-way floors only"):
         parse_scenario(scenario_raw(path, floor="two-way", **{key: value}), source="s.toml")
+
+
+def test_picture_and_criteria(tmp_path: Path) -> None:
+    layout = layout_of(SMALL, tile=3)
+    image = _cells_image(layout, True)
+    for s in layout.stations:
+        assert tuple(image[layout.y[s.cell], layout.x[s.cell]]) == COLOURS[s.kind]
+    road = layout.cell_at[(1, 5 - 1 - 2)]  # map 2:1
+    assert tuple(image[layout.y[road], layout.x[road]]) == COLOURS["lane"]
+    assert tuple(image[0, 0]) == COLOURS["blocked"]
+    png = draw_floor(layout, tmp_path / "floor.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    checks = {c.name: c for c in check_all(layout, robots=1)}
+    assert checks["C2"].skipped and checks["sector_one_intersection"].skipped
+    assert checks["C2"].mark == "skip" and checks["C1"].mark == "ok  "
+    assert all(c.ok for c in checks.values())
+    assert not check_all(layout, robots=2)[0].ok  # one robot station
+
+
+def test_sectors_apart_fail_the_criterion() -> None:
+    layout = layout_of(SMALL, tile=3)
+    # the same floor with its sector graph cut in two: a layout whose moves lack the links
+    cut = TwoWayLayout(
+        grid=layout.grid,
+        map_pos=layout.map_pos,
+        goal_cells=layout.goal_cells,
+        home_cells=layout.home_cells,
+        cell_m=1.0,
+        size_cells=(7, 5),
+        xy=list(zip(layout.x.tolist(), layout.y.tolist(), strict=True)),
+        kinds=[CellKind(k) for k in layout.kind.tolist()],
+        moves=[(u, v) for u, v in layout.graph.edges if layout.x[u] < 3 and layout.x[v] < 3],
+        stations=list(layout.stations),
+        junctions=[],
+        links=[],
+        sector_of=layout.sector_of.tolist(),
+    )
+    check = check_all(cut, robots=1)[3]
+    assert check.name == "sector_single_entryway" and not check.ok
+    assert "cannot be reached from sector 0" in check.reason

@@ -14,8 +14,8 @@ floors, such as the generated ones, it is the paper's "one entryway each way".
 
 Two-way grid floors (`whsumo.layout.twoway`): stations are road cells and sectors are tiles, so
 C2 and "one intersection per sector" are skipped with the reason, and "single entryway" becomes
-"every sector reaches every other" (neighbouring tiles meet at many crossings; the planner takes
-the one nearest to the robot).
+"every sector reaches every other" (neighbouring tiles meet at many crossings; a robot takes
+the one on its way, `whsumo.plan.floor_index`).
 """
 
 from __future__ import annotations
@@ -224,7 +224,7 @@ def _sectors_connected(layout: TwoWayLayout) -> Check:
         "sector_single_entryway",
         True,
         f"two-way floor: {graph.number_of_edges()} sector neighbours, every sector reaches every "
-        "other (the planner takes the crossing nearest to the robot)",
+        "other (neighbours meet at several crossings: a robot takes the one on its way)",
     )
 
 

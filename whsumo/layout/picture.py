@@ -3,7 +3,9 @@ coloured by kind, sector outlines and, for floors read from a map, its blocked c
 cells between open-floor lanes and the dropped cells (crossed out in red).
 
 `draw_floor(layout, path_png)` works for generated and map floors alike (what `whsumo validate
---picture` and `whsumo import --picture` draw). matplotlib with the Agg backend (no display).
+--picture` and `whsumo import --picture` draw). On a two-way grid floor stations are road cells
+(drawn in their kind's colour) and no arrows are drawn: every move goes both ways. matplotlib
+with the Agg backend (no display).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from whsumo.atomic import atomic_open
 from whsumo.layout.model import CellKind
+from whsumo.layout.twoway import TwoWayLayout
 
 COLOURS = {
     "empty": (1.0, 1.0, 1.0),
@@ -53,22 +56,7 @@ def draw_floor(
     x0, y0, x1, y1 = window or (0, 0, layout.width_cells, layout.height_cells)
     width, height = x1 - x0, y1 - y0
     is_map = hasattr(layout, "map_cells_xy")
-    image = np.ones((layout.height_cells, layout.width_cells, 3))
-    if is_map:
-        image[:] = COLOURS["blocked"]
-        for x, y in layout.map_cells_xy(_drivable(layout)):
-            image[y, x] = COLOURS["empty"]
-        for x, y in layout.map_cells_xy(layout.unused):
-            image[y, x] = COLOURS["free"]
-    kind_of = {s.cell: s.kind for s in layout.stations}
-    for cell in range(layout.n_cells):
-        x, y = int(layout.x[cell]), int(layout.y[cell])
-        if layout.kind[cell] == CellKind.BAY:
-            image[y, x] = COLOURS[kind_of.get(cell, "robot")]
-        elif layout.kind[cell] == CellKind.JUNCTION:
-            image[y, x] = COLOURS["junction"]
-        else:
-            image[y, x] = COLOURS["lane"]
+    image = _cells_image(layout, is_map)
     px = max(3.0, min(28.0, MAX_PIXELS / max(width, height)))
     dpi = 100
     fig_w, fig_h = max(4.0, width * px / dpi), max(3.0, height * px / dpi + 0.6)
@@ -77,7 +65,9 @@ def draw_floor(
     ax.add_collection(
         LineCollection(_sector_edges(layout), colors=[SECTOR_COLOUR], linewidths=max(0.4, px / 12))
     )
-    _arrows(ax, layout, (x0, y0, x1, y1))
+    two_way = isinstance(layout, TwoWayLayout)
+    if not two_way:
+        _arrows(ax, layout, (x0, y0, x1, y1))
     if dropped is None and is_map:
         dropped = layout.map_cells_xy(layout.dropped)
     marks = list(dropped or ())
@@ -95,15 +85,14 @@ def draw_floor(
     counts = {k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")}
     legend = [Patch(color=COLOURS[k], label=f"{k} station ({counts[k]})") for k in counts]
     legend += [
-        Patch(color=COLOURS["lane"], label="lane"),
-        Patch(color=COLOURS["junction"], label="junction"),
+        Patch(color=COLOURS["lane"], label="road (both ways)" if two_way else "lane"),
+        Patch(color=COLOURS["junction"], label="branch cell" if two_way else "junction"),
         Patch(facecolor="none", edgecolor=SECTOR_COLOUR, label="sector"),
     ]
     if is_map:
-        legend += [
-            Patch(color=COLOURS["blocked"], label="blocked"),
-            Patch(color=COLOURS["free"], label="free floor"),
-        ]
+        legend.append(Patch(color=COLOURS["blocked"], label="blocked"))
+        if not two_way:
+            legend.append(Patch(color=COLOURS["free"], label="free floor"))
     if marks:
         legend.append(Patch(color=DROPPED_COLOUR, label=f"dropped ({len(marks)})"))
     ax.legend(
@@ -131,8 +120,34 @@ def draw_floor(
     return path
 
 
+def _cells_image(layout, is_map: bool) -> np.ndarray:
+    """One RGB pixel per floor cell: stations by kind, bays, junctions, lanes; on a map floor
+    its blocked, drivable and free cells underneath."""
+    image = np.ones((layout.height_cells, layout.width_cells, 3))
+    if is_map:
+        image[:] = COLOURS["blocked"]
+        for x, y in layout.map_cells_xy(_drivable(layout)):
+            image[y, x] = COLOURS["empty"]
+        for x, y in layout.map_cells_xy(layout.unused):
+            image[y, x] = COLOURS["free"]
+    kind_of = {s.cell: s.kind for s in layout.stations}
+    for cell in range(layout.n_cells):
+        x, y = int(layout.x[cell]), int(layout.y[cell])
+        if cell in kind_of:
+            image[y, x] = COLOURS[kind_of[cell]]
+        elif layout.kind[cell] == CellKind.BAY:
+            image[y, x] = COLOURS["robot"]  # a bay without a station (hand-made floors)
+        elif layout.kind[cell] == CellKind.JUNCTION:
+            image[y, x] = COLOURS["junction"]
+        else:
+            image[y, x] = COLOURS["lane"]
+    return image
+
+
 def _drivable(layout) -> list[tuple[int, int]]:
     """Map cells that are not blocked (drawn white unless something is on them)."""
+    if isinstance(layout, TwoWayLayout):
+        return sorted([*layout.map_pos, *layout.dropped])
     return sorted(layout.streets.meaning)
 
 
