@@ -6,10 +6,11 @@ for a disconnected robot. The grant is held until the robot has passed the entry
 longer in the exit-way or the entryway) or has gone another way. While it waits outside, the
 robot is planned by the sector it enters (it plans from the entryway it holds).
 
-Where two sectors meet both ways at one cell pair (the tiles of a two-way grid floor), two robots
-facing each other across it would each hold the other's cell: an entryway is not granted to a
-robot while the robot standing in it holds the robot's own cell, nor while a robot that nobody
-plans (served there, parked) stands in it.
+Where sectors meet both ways at one cell pair (the tiles of a two-way grid floor), robots could
+hold each other's cells in a ring (two facing each other across a border, four round a corner
+where four tiles meet), and none could move: an entryway is not granted when the robot standing
+in it holds, through a chain of such grants, the asking robot's own cell, nor while a robot
+that nobody plans (served there, parked) stands in it.
 """
 
 from __future__ import annotations
@@ -61,9 +62,9 @@ class EntrywayReservations:
                 continue
             there = at.get(entry)
             if there is not None and (
-                self.holding.get(there) == cell
-                or not fleet.connected[there]
+                not fleet.connected[there]
                 or fleet.state[there] not in MOVING_STATES
+                or self._closes_cycle(robot, there, at, fleet.pos)
             ):
                 continue
             if held is not None:
@@ -72,3 +73,17 @@ class EntrywayReservations:
                 del self.entry_holder[held]
             self.entry_holder[entry] = robot
             self.holding[robot] = entry
+
+    def _closes_cycle(self, robot: int, there: int, at: dict[int, int], pos: Sequence[int]) -> bool:
+        """Would `robot` wait for itself: does the chain of entryways held, from the robot
+        `there`, lead back to it?"""
+        seen: set[int] = set()
+        while there not in seen:
+            if there == robot:
+                return True
+            seen.add(there)
+            held = self.holding.get(there)
+            if held is None or held == pos[there] or held not in at:
+                return False
+            there = at[held]
+        return False

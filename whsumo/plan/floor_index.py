@@ -14,6 +14,8 @@ tile sectors of a two-way grid floor meet at several; `crossings` keeps all of t
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import networkx as nx
 import numpy as np
 
@@ -98,13 +100,13 @@ class FloorIndex:
         next_sector: int,
         cell: int,
         aim: tuple[float, float] | None = None,
-        avoid: frozenset[int] = frozenset(),
+        avoid: Callable[[int, int], bool] | None = None,
     ) -> tuple[int, int]:
         """The crossing (exit-way, entryway) from `sector` into `next_sector` for a robot that
         plans from `cell`: the one with the fewest moves to its exit-way plus the grid distance
-        from its entryway to `aim` (x, y in cells: where the robot heads after), one whose cells
-        are in `avoid` (robots standing there) only when all are. The only crossing, when the
-        two sectors meet at one."""
+        from its entryway to `aim` (x, y in cells: where the robot heads after), one that
+        `avoid(exit_cell, entry)` says is in the way (a robot standing there) only when all
+        are. The only crossing, when the two sectors meet at one."""
         pairs = self.crossings[(sector, next_sector)]
         if len(pairs) == 1:
             return pairs[0]
@@ -116,7 +118,7 @@ class FloorIndex:
             if moves is None:
                 continue
             ahead = abs(xy[entry][0] - ax) + abs(xy[entry][1] - ay) if aim is not None else 0
-            key = (exit_cell in avoid or entry in avoid, moves + ahead)
+            key = (avoid is not None and avoid(exit_cell, entry), moves + ahead, moves)
             if best_key is None or key < best_key:
                 best, best_key = (exit_cell, entry), key
         return best

@@ -164,7 +164,8 @@ class SectorRouting:
         self.unjam_steps = unjam_steps
         self.last_unjam = [0] * fleet.n
         # Cells of robots that stand in the road and are planned by nobody (served at a
-        # drivable station, parked on a home cell): a crossing through one is taken last.
+        # drivable station, parked on a home cell): a crossing through one is taken last
+        # (set each step by the coordinator).
         self.standing: frozenset[int] = frozenset()
         cell_m = floor.layout.cell_m
         self.sector_xy = [
@@ -187,7 +188,16 @@ class SectorRouting:
                 aim = self.sector_xy[route[i + 1]]
             elif goal is not None:
                 aim = floor.cell_xy[goal]
-        return floor.crossing_towards(sector, next_sector, self.probe(robot), aim, self.standing)
+        standing, holder, pos = self.standing, self.entryways.entry_holder, self.fleet.pos
+
+        def in_the_way(exit_cell: int, entry: int) -> bool:
+            # a robot nobody plans stands there, or one stands in the entryway waiting to
+            # cross the other way (it holds the exit-way): the two would wait on each other
+            other = holder.get(exit_cell)
+            facing = other is not None and other != robot and pos[other] == entry
+            return facing or exit_cell in standing or entry in standing
+
+        return floor.crossing_towards(sector, next_sector, self.probe(robot), aim, in_the_way)
 
     def probe(self, robot: int) -> int:
         """The road cell a robot plans from: its cell, its bay's lane cell, or the entryway it
@@ -268,11 +278,12 @@ class SectorRouting:
             # Another exit, and one that is open now: flipping between two blocked exits
             # would keep the robot where it is.
             sector = route[0]
+            here = fleet.pos[robot]  # its own cell does not block it (it may stand on an exit)
             open_hops = [
                 n
                 for n in floor.neighbours[sector]
                 if n != route[1]
-                and any(not occupied & {x, e} for x, e in floor.crossings[(sector, n)])
+                and any(not occupied & ({x, e} - {here}) for x, e in floor.crossings[(sector, n)])
             ]
             if open_hops:
                 self.reroute(robot, only=open_hops)
