@@ -31,8 +31,8 @@ SMALL = """\
 """
 
 
-def layout_of(text: str, tile: int = 8) -> TwoWayLayout:
-    return two_way_layout(parse_map(text), dict(DEFAULT_SYMBOLS), tile=tile)
+def layout_of(text: str, tile: int = 8, merge_thin: bool = False) -> TwoWayLayout:
+    return two_way_layout(parse_map(text), dict(DEFAULT_SYMBOLS), tile=tile, merge_thin=merge_thin)
 
 
 def test_every_free_cell_is_a_cell_joined_both_ways() -> None:
@@ -88,6 +88,15 @@ def test_stations_are_drivable_cells() -> None:
     assert [layout.describe_cell(c) for c in layout.home_cells] == ["1:1"]
 
 
+def test_thin_pieces_join_a_neighbour() -> None:
+    # tile 3: the top-left tile holds rows 0-2, cols 0-2 of a ring; its piece is thin
+    # (no 2 x 2 block) and joins a neighbour, the 2 x 2 open block at the right stays
+    text = "......\n.@@...\n......\n"
+    tiles = layout_of(text, tile=3, merge_thin=True)
+    plain = layout_of(text, tile=3)
+    assert len(plain.sectors) == 2 and len(tiles.sectors) == 1
+
+
 def test_tiles_cover_every_cell_once_and_connect() -> None:
     layout = layout_of(SMALL, tile=3)
     assert (layout.sector_of >= 0).all()
@@ -133,7 +142,7 @@ def test_random_masks(mask: np.ndarray, tile: int) -> None:
         return
     keep = labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
     text = "\n".join("".join("." if m else "@" for m in row) for row in mask) + "\n"
-    layout = layout_of(text, tile=tile)
+    layout = layout_of(text, tile=tile, merge_thin=True)
     assert layout.n_cells == int(keep.sum())
     expected = sum(
         int(keep[r, c] and keep[r + dr, c + dc])
@@ -144,14 +153,22 @@ def test_random_masks(mask: np.ndarray, tile: int) -> None:
     )
     assert layout.graph.number_of_edges() == 2 * expected
     assert nx.is_strongly_connected(layout.graph)
-    assert sorted(c for s in layout.sectors for c in s.cells) == list(range(layout.n_cells))
-    for s in layout.sectors:
-        assert s.cells and nx.is_weakly_connected(layout.graph.subgraph(s.cells))
-        r0, c0 = layout.map_position(s.cells[0])
-        assert {(r // tile, c // tile) for r, c in map(layout.map_position, s.cells)} == {
+    tiles = layout_of(text, tile=tile)
+    for floor in (layout, tiles):
+        assert sorted(c for s in floor.sectors for c in s.cells) == list(range(floor.n_cells))
+        for s in floor.sectors:
+            assert s.cells and nx.is_weakly_connected(floor.graph.subgraph(s.cells))
+        assert nx.is_strongly_connected(floor.sector_graph())
+    for s in tiles.sectors:  # unmerged: each sector is a piece of one tile
+        r0, c0 = tiles.map_position(s.cells[0])
+        assert {(r // tile, c // tile) for r, c in map(tiles.map_position, s.cells)} == {
             (r0 // tile, c0 // tile)
         }
-    assert nx.is_strongly_connected(layout.sector_graph())
+    # merged: unions of whole pieces
+    pieces = {int(tiles.sector_of[c]) for c in range(tiles.n_cells)}
+    merged = {p: {int(layout.sector_of[c]) for c in tiles.sectors[p].cells} for p in pieces}
+    assert all(len(m) == 1 for m in merged.values())
+    assert len(layout.sectors) <= len(tiles.sectors)
 
 
 def scenario_raw(path: Path, **layout) -> dict:

@@ -14,11 +14,12 @@ the road and others drive round it). A cell is a JUNCTION when it has three or m
 (a branch cell), else a LANE; there are no `Junction` objects and no links.
 
 Sectors (`tile_sectors`): square tiles of `SECTOR_TILE` x `SECTOR_TILE` map cells, each tile's
-free cells split into their connected pieces, one sector per piece. Two neighbouring sectors meet
-at every free cell pair across their border, so they share several crossings: the planner keeps
-all of them and a robot takes the one nearest to it (`whsumo.plan.floor_index`). On a connected
-map the sector graph is strongly connected (every move has its reverse). docs/floors.md says why
-tiles of this size.
+free cells split into their connected pieces, one sector per piece (`merge_thin` joins pieces
+one cell wide to a neighbour: measured, not better, so off). Two neighbouring sectors meet at
+every free cell pair across their border, so they share several crossings: the planner keeps
+all of them and a robot takes the one on its way (`whsumo.plan.floor_index`). On a connected
+map the sector graph is strongly connected (every move has its reverse). docs/floors.md gives
+the measurements behind the tile size.
 
 The free cells outside the map's largest connected part cannot be reached; they are dropped with
 a warning (a station among them refuses the map).
@@ -36,7 +37,7 @@ from whsumo.layout.gridmap import GridMap, read_map, symbol_list
 from whsumo.layout.limits import check_cells
 from whsumo.layout.model import CellKind, Station
 
-SECTOR_TILE = 8  # map cells per side of a sector tile (chosen by measurement: docs/floors.md)
+SECTOR_TILE = 4  # map cells per side of a sector tile (chosen by measurement: docs/floors.md)
 STATION_KINDS = ("robot", "task", "working")
 DIRECTIONS = ("east", "west", "north", "south")
 FOUR = ((0, 1), (0, -1), (1, 0), (-1, 0))  # (drow, dcol)
@@ -90,9 +91,10 @@ def build_two_way_layout(
     source: str = "<memory>",
     name: str = "floor",
     tile: int = SECTOR_TILE,
+    merge_thin: bool = False,
 ) -> TwoWayLayout:
     """The two-way floor of the map `config.map` (see the module docstring); `tile` is the side
-    of a sector tile in map cells."""
+    of a sector tile in map cells, `merge_thin` joins one-cell-wide pieces to a neighbour."""
     grid = read_map(config.map, comments="#" not in config.symbols)
     check_cells(
         grid.height * grid.width,
@@ -101,7 +103,7 @@ def build_two_way_layout(
         f"{grid.source}: a {grid.height} x {grid.width} map",
         "use a smaller map",
     )
-    return two_way_layout(grid, config.symbols, config.cell_m, name, tile, source)
+    return two_way_layout(grid, config.symbols, config.cell_m, name, tile, source, merge_thin)
 
 
 def two_way_layout(
@@ -111,6 +113,7 @@ def two_way_layout(
     name: str = "floor",
     tile: int = SECTOR_TILE,
     source: str = "<memory>",
+    merge_thin: bool = False,
 ) -> TwoWayLayout:
     """The two-way floor of an already read `grid` with the symbol table `symbols`."""
     meaning = _meanings(grid, symbols, source)
@@ -134,7 +137,7 @@ def two_way_layout(
     kinds = [CellKind.JUNCTION if d >= 3 else CellKind.LANE for d in degree.tolist()]
     map_pos = [(int(r), int(c)) for r, c in zip(rows, cols, strict=True)]
     stations, goal_cells, home_cells = _stations(grid, meaning, index, map_pos)
-    sector_of = tile_sectors(index, tile)
+    sector_of = tile_sectors(index, tile, merge_thin)
     warnings = ()
     if dropped:
         warnings = (
@@ -161,29 +164,70 @@ def two_way_layout(
     )
 
 
-def tile_sectors(index: np.ndarray, tile: int) -> list[int]:
+def tile_sectors(index: np.ndarray, tile: int, merge_thin: bool = False) -> list[int]:
     """Each cell's sector: the connected pieces of the free cells of `tile` x `tile` map tiles,
-    numbered in map order of their first cell. `index` is the map's cell id per position (-1
-    for blocked)."""
+    numbered in map order of their first cell. With `merge_thin`, a piece without a 2 x 2
+    block of free cells (a one-cell-wide strip: two robots in it cannot pass each other) joins
+    the neighbouring piece it shares the longest border with. `index` is the map's cell id per
+    position (-1 for blocked)."""
     free = index >= 0
-    # Cut the free mask along tile borders, then label 4-connected pieces of what is left.
     height, width = free.shape
-    next_id = 0
-    labels_all = np.zeros(free.shape, dtype=np.int64)
+    labels = np.zeros(free.shape, dtype=np.int64)
+    count = 0
     for r0 in range(0, height, tile):
         for c0 in range(0, width, tile):
             block = free[r0 : r0 + tile, c0 : c0 + tile]
             if not block.any():
                 continue
-            labels, count = ndimage.label(block)
-            labels_all[r0 : r0 + tile, c0 : c0 + tile] = np.where(labels > 0, labels + next_id, 0)
-            next_id += count
+            piece, n = ndimage.label(block)
+            labels[r0 : r0 + tile, c0 : c0 + tile] = np.where(piece > 0, piece + count, 0)
+            count += n
+    if merge_thin:
+        labels = _merge_thin(labels, count)
     # Renumber in map order of each piece's first cell (np.unique gives first occurrences).
-    flat = labels_all[free]
+    flat = labels[free]
     pieces, first = np.unique(flat, return_index=True)
     renumber = np.empty(len(pieces), dtype=np.int64)
     renumber[np.argsort(first)] = np.arange(len(pieces))
     return renumber[np.searchsorted(pieces, flat)].tolist()
+
+
+def _merge_thin(labels: np.ndarray, count: int) -> np.ndarray:
+    """`labels` (pieces 1..count, 0 blocked) with every thin piece joined to its neighbour of
+    longest shared border (a thick one where it has one; ties to the lower label)."""
+    same = labels[:-1, :-1]
+    square = (
+        (same > 0)
+        & (labels[1:, :-1] == same)
+        & (labels[:-1, 1:] == same)
+        & (labels[1:, 1:] == same)
+    )
+    thick = np.zeros(count + 1, dtype=bool)
+    thick[same[square]] = True
+    border: dict[int, dict[int, int]] = {}
+    for a, b in ((labels[:, :-1], labels[:, 1:]), (labels[:-1, :], labels[1:, :])):
+        meet = (a > 0) & (b > 0) & (a != b)
+        for u, v in zip(a[meet].tolist(), b[meet].tolist(), strict=True):
+            border.setdefault(u, {}).setdefault(v, 0)
+            border[u][v] += 1
+            border.setdefault(v, {}).setdefault(u, 0)
+            border[v][u] += 1
+    parent = np.arange(count + 1)
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            x = int(parent[x])
+        return x
+
+    for piece in range(1, count + 1):
+        if thick[piece] or piece not in border:
+            continue
+        into = min(border[piece].items(), key=lambda kv: (not thick[kv[0]], -kv[1], kv[0]))[0]
+        root, target = find(piece), find(into)
+        if root != target:
+            parent[root] = target
+    roots = np.array([find(x) for x in range(count + 1)])
+    return roots[labels]
 
 
 def _meanings(grid: GridMap, symbols: dict[str, str], source: str) -> np.ndarray:
