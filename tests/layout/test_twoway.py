@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from whsumo.cli import main
 from whsumo.config import DEFAULT_SYMBOLS, MapLayoutConfig, parse_scenario
 from whsumo.errors import InputError
 from whsumo.layout import TwoWayLayout, build_layout
@@ -198,6 +199,7 @@ def test_one_way_keys_are_refused_on_two_way_floors(tmp_path: Path, key: str, va
         parse_scenario(scenario_raw(path, floor="two-way", **{key: value}), source="s.toml")
 
 
+@pytest.mark.slow
 def test_picture_and_criteria(tmp_path: Path) -> None:
     layout = layout_of(SMALL, tile=3)
     image = _cells_image(layout, True)
@@ -236,3 +238,23 @@ def test_sectors_apart_fail_the_criterion() -> None:
     check = check_all(cut, robots=1)[3]
     assert check.name == "sector_single_entryway" and not check.ok
     assert "cannot be reached from sector 0" in check.reason
+
+
+def test_validate_command(tmp_path: Path, capsys) -> None:
+    (tmp_path / "small.map").write_text(SMALL, encoding="utf-8")
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(
+        '[layout]\ngenerator = "map"\nmap = "small.map"\nfloor = "two-way"\n[fleet]\nrobots = 1\n',
+        encoding="utf-8",
+    )
+    picture = tmp_path / "small.png"
+    assert main(["validate", str(scenario), "--picture", str(picture)]) == 0
+    out = capsys.readouterr().out
+    assert "12 cells of 1 m" in out and "1 robot, 3 task, 1 working" in out
+    assert "skip C2: stations are road cells" in out
+    assert "ok   sector_entry_to_exit" in out and "FAIL" not in out
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+    scenario.write_text(scenario.read_text(encoding="utf-8").replace("1\n", "2\n"))
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert "C1: 2 robots (fleet.robots) but only 1 robot stations" in err
