@@ -171,6 +171,10 @@ class SectorRouting:
         self.sector_xy = [
             (s.centre[0] / cell_m - 0.5, s.centre[1] / cell_m - 0.5) for s in floor.layout.sectors
         ]
+        # Robots stuck inside their goal's sector may leave it and come back (`unjam`) where
+        # sectors meet at several crossings (two-way grid floors: packed one-cell aisles); on
+        # the paper's floors they wait, as they always have.
+        self.detours = any(len(pairs) > 1 for pairs in floor.crossings.values())
 
     def crossing(self, robot: int, sector: int, next_sector: int) -> tuple[int, int]:
         """The crossing (exit-way, entryway) the robot takes from `sector` into `next_sector`,
@@ -252,7 +256,8 @@ class SectorRouting:
         return check_cost(self.router, self.router.cost(path), path)
 
     def unjam(self, t: int) -> None:
-        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
+        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one
+        (with `detours`, robots stuck in their goal's sector too: out and back).
 
         Rolling planning keeps every single move safe, but robots that U-turn between two
         close junctions can wait on each other in a cycle; the paper's remedy for jams is to
@@ -270,7 +275,7 @@ class SectorRouting:
             ):
                 continue
             route = fleet.route[robot]
-            if len(route) < 2:
+            if len(route) < 2 and not (self.detours and route):
                 continue
             self.last_unjam[robot] = t
             if occupied is None:
@@ -282,11 +287,22 @@ class SectorRouting:
             open_hops = [
                 n
                 for n in floor.neighbours[sector]
-                if n != route[1]
+                if (len(route) < 2 or n != route[1])
                 and any(not occupied & ({x, e} - {here}) for x, e in floor.crossings[(sector, n)])
             ]
-            if open_hops:
+            if not open_hops:
+                continue
+            if len(route) < 2:
+                self._detour(robot, sector, open_hops[0])
+            else:
                 self.reroute(robot, only=open_hops)
+
+    def _detour(self, robot: int, sector: int, hop: int) -> None:
+        """Out to the neighbour `hop` and back: a robot stuck in its goal's sector (on a
+        two-way floor, packed into an aisle with robots that must pass it) makes room."""
+        route = [sector, hop, sector]
+        self.fleet.route[robot] = route
+        self.fleet.route_cost[robot] = [self._cost(route[:2]), self._cost(route[1:])]
 
     def local_goal(self, robot: int, sector: int) -> int:
         """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
