@@ -6,11 +6,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from whsumo.api import Summary, run
-from whsumo.config import Scenario, parse_scenario
+from whsumo.config import Scenario, load_scenario, parse_scenario, shipped_scenario
 from whsumo.layout import TwoWayLayout, build_layout, validate_layout
+from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.floor_index import FloorIndex
 
 # 11 x 20: pods in two rows of blocks, pick faces (t) in one-cell passages through them,
@@ -80,3 +82,11 @@ def test_level_0(tmp_path: Path, robots: int, tasks: int) -> None:
 @pytest.mark.slow
 def test_level_1(tmp_path: Path) -> None:
     clean(run(scenario(tmp_path, 16, 60, 1), engine="discrete").summary, 60)
+
+
+def test_detours_only_where_sectors_meet_at_several_crossings(tmp_path: Path) -> None:
+    two_way = scenario(tmp_path, 4, 4, 0)
+    lab = load_scenario(shipped_scenario("lab"))
+    rng = np.random.default_rng(0)
+    assert HierarchicalController(two_way, build_layout(two_way), rng).routing.detours
+    assert not HierarchicalController(lab, build_layout(lab), rng).routing.detours
