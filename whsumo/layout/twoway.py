@@ -27,6 +27,8 @@ a warning (a station among them refuses the map).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from scipy import ndimage
 
@@ -108,7 +110,7 @@ def build_two_way_layout(
 
 def two_way_layout(
     grid: GridMap,
-    symbols: dict[str, str],
+    symbols: Mapping[str, str],
     cell_m: float = 1.0,
     name: str = "floor",
     tile: int = SECTOR_TILE,
@@ -138,7 +140,7 @@ def two_way_layout(
     map_pos = [(int(r), int(c)) for r, c in zip(rows, cols, strict=True)]
     stations, goal_cells, home_cells = _stations(grid, meaning, index, map_pos)
     sector_of = tile_sectors(index, tile, merge_thin)
-    warnings = ()
+    warnings: tuple[str, ...] = ()
     if dropped:
         warnings = (
             f"{grid.source}: {len(dropped)} free cells cannot be reached from the largest "
@@ -230,7 +232,7 @@ def _merge_thin(labels: np.ndarray, count: int) -> np.ndarray:
     return roots[labels]
 
 
-def _meanings(grid: GridMap, symbols: dict[str, str], source: str) -> np.ndarray:
+def _meanings(grid: GridMap, symbols: Mapping[str, str], source: str) -> np.ndarray:
     """The meaning of every map position (an array of strings); arrows and unknown symbols are
     refused: a two-way floor has no lane directions."""
     present = grid.symbols()
