@@ -163,6 +163,45 @@ class SectorRouting:
         self.reroute_threshold = reroute_threshold
         self.unjam_steps = unjam_steps
         self.last_unjam = [0] * fleet.n
+        # Cells of robots that stand in the road and are planned by nobody (served at a
+        # drivable station, parked on a home cell): a crossing through one is taken last
+        # (set each step by the coordinator).
+        self.standing: frozenset[int] = frozenset()
+        cell_m = floor.layout.cell_m
+        self.sector_xy = [
+            (s.centre[0] / cell_m - 0.5, s.centre[1] / cell_m - 0.5) for s in floor.layout.sectors
+        ]
+        # Robots stuck inside their goal's sector may leave it and come back (`unjam`) where
+        # sectors meet at several crossings (two-way grid floors: packed one-cell aisles); on
+        # the paper's floors they wait, as they always have.
+        self.detours = any(len(pairs) > 1 for pairs in floor.crossings.values())
+
+    def crossing(self, robot: int, sector: int, next_sector: int) -> tuple[int, int]:
+        """The crossing (exit-way, entryway) the robot takes from `sector` into `next_sector`,
+        its next route step: where sectors meet at several, the one on its way
+        (`FloorIndex.crossing_towards`, aiming at the sector after or at the goal)."""
+        floor = self.floor
+        if len(floor.crossings[(sector, next_sector)]) == 1:
+            return floor.crossings[(sector, next_sector)][0]
+        route = self.fleet.route[robot]
+        goal = self.fleet.goal[robot]
+        aim = None
+        if next_sector in route:
+            i = route.index(next_sector)
+            if i + 1 < len(route):
+                aim = self.sector_xy[route[i + 1]]
+            elif goal is not None:
+                aim = floor.cell_xy[goal]
+        standing, holder, pos = self.standing, self.entryways.entry_holder, self.fleet.pos
+
+        def in_the_way(exit_cell: int, entry: int) -> bool:
+            # a robot nobody plans stands there, or one stands in the entryway waiting to
+            # cross the other way (it holds the exit-way): the two would wait on each other
+            other = holder.get(exit_cell)
+            facing = other is not None and other != robot and pos[other] == entry
+            return facing or exit_cell in standing or entry in standing
+
+        return floor.crossing_towards(sector, next_sector, self.probe(robot), aim, in_the_way)
 
     def probe(self, robot: int) -> int:
         """The road cell a robot plans from: its cell, its bay's lane cell, or the entryway it
@@ -187,7 +226,7 @@ class SectorRouting:
             hops = [
                 n
                 for n in floor.neighbours[sector]
-                if probe in floor.dist(floor.crossing[(sector, n)][0])
+                if any(probe in floor.dist(x) for x, _ in floor.crossings[(sector, n)])
             ]
             if only is not None and any(n in only for n in hops):
                 hops = [n for n in hops if n in only]
@@ -196,7 +235,7 @@ class SectorRouting:
             entries = [
                 p
                 for p in floor.predecessors[target]
-                if floor.crossing[(p, target)][1] in reach_goal
+                if any(e in reach_goal for _, e in floor.crossings[(p, target)])
             ]
             route = check_route(
                 self.router,
@@ -217,7 +256,8 @@ class SectorRouting:
         return check_cost(self.router, self.router.cost(path), path)
 
     def unjam(self, t: int) -> None:
-        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one.
+        """Robots stuck for `unjam_steps` take another exit of their sector, if they have one
+        (with `detours`, robots stuck in their goal's sector too: out and back).
 
         Rolling planning keeps every single move safe, but robots that U-turn between two
         close junctions can wait on each other in a cycle; the paper's remedy for jams is to
@@ -235,7 +275,7 @@ class SectorRouting:
             ):
                 continue
             route = fleet.route[robot]
-            if len(route) < 2:
+            if len(route) < 2 and not (self.detours and route):
                 continue
             self.last_unjam[robot] = t
             if occupied is None:
@@ -243,13 +283,26 @@ class SectorRouting:
             # Another exit, and one that is open now: flipping between two blocked exits
             # would keep the robot where it is.
             sector = route[0]
+            here = fleet.pos[robot]  # its own cell does not block it (it may stand on an exit)
             open_hops = [
                 n
                 for n in floor.neighbours[sector]
-                if n != route[1] and not occupied & set(floor.crossing[(sector, n)])
+                if (len(route) < 2 or n != route[1])
+                and any(not occupied & ({x, e} - {here}) for x, e in floor.crossings[(sector, n)])
             ]
-            if open_hops:
+            if not open_hops:
+                continue
+            if len(route) < 2:
+                self._detour(robot, sector, open_hops[0])
+            else:
                 self.reroute(robot, only=open_hops)
+
+    def _detour(self, robot: int, sector: int, hop: int) -> None:
+        """Out to the neighbour `hop` and back: a robot stuck in its goal's sector (on a
+        two-way floor, packed into an aisle with robots that must pass it) makes room."""
+        route = [sector, hop, sector]
+        self.fleet.route[robot] = route
+        self.fleet.route_cost[robot] = [self._cost(route[:2]), self._cost(route[1:])]
 
     def local_goal(self, robot: int, sector: int) -> int:
         """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
@@ -279,7 +332,7 @@ class SectorRouting:
             route = fleet.route[robot]
             if len(route) == 1:
                 return goal
-        exit_cell = floor.crossing[(sector, route[1])][0]
+        exit_cell = self.crossing(robot, sector, route[1])[0]
         if self.probe(robot) not in floor.dist(exit_cell):
             # It cannot get there from where it is (in SUMO a robot committed to a junction
             # crossing may end up past the branch its new route takes): route it again.
@@ -287,8 +340,8 @@ class SectorRouting:
             route = fleet.route[robot]
             if len(route) == 1 or route[0] != sector:
                 if len(route) > 1:
-                    return floor.crossing[(route[0], route[1])][0]
+                    return self.crossing(robot, route[0], route[1])[0]
                 assert goal is not None, "a robot heads for its station only with a goal"
                 return goal
-            exit_cell = floor.crossing[(sector, route[1])][0]
+            exit_cell = self.crossing(robot, sector, route[1])[0]
         return exit_cell
