@@ -43,7 +43,8 @@ from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
-from whsumo.layout import build_layout, start_stations, validate_layout
+from whsumo.layout import build_layout, validate_layout
+from whsumo.layout.endpoints import start_cells
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import (
@@ -180,16 +181,16 @@ def simulation(
         validate_layout(layout, scenario)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
-    start_cells = [s.cell for s in start_stations(layout, scenario)][:robots]
+    starts = start_cells(layout, scenario)
     with ExitStack() as stack:
         if faults is None:
             faults = fault_injector(scenario.uncertainty, robots, streams.delays, streams.links)
         world: LockstepWorld | SumoWorld
         if engine == "discrete":
-            world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
+            world = LockstepWorld(layout, starts, scenario.planner.k, faults)
         else:
             sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack, stage)
-            world = SumoWorld(scenario, layout, start_cells, sim, faults)
+            world = SumoWorld(scenario, layout, starts, sim, faults)
         stage("setting up the controller")
         brain: SumoRoutingController | HierarchicalController
         if controller == "sumo":
@@ -354,6 +355,7 @@ def _run_in(
     run_facts = {
         "engine": engine,
         "controller": controller,
+        "task_model": scenario.tasks.model,
         "outcome": outcome,
         "safe": not unsafe,
         "ok": outcome == FINISHED,

@@ -272,6 +272,14 @@ class FleetConfig:
         BeforeValidator(_as_start),
         knob('"spread" over the robot stations, or one station name per robot'),
     ] = "spread"
+    # Read with the floor (a start is a map location: whether it is free is the floor's to say).
+    start_file: Annotated[
+        str,
+        knob(
+            "a LoRR agent file (count line, then one start location row*width+col per line), "
+            "relative to the scenario file; replaces start"
+        ),
+    ] = ""
 
 
 @dataclass(frozen=True)
@@ -287,12 +295,28 @@ class TaskSpec:
     working: Annotated[str, knob("working station or area", min_length=1)] = ""
 
 
+TASK_MODELS = ("paper", "errands", "kiva")
+
+
 @dataclass(frozen=True)
 class TasksConfig:
-    """The online task stream: `count` random tasks at `frequency` per step, or a fixed list."""
+    """The online task stream: `count` random tasks at `frequency` per step, or a fixed list.
+
+    `model` chooses what a task is: "paper" (pickup and working station, C3/C4), "errands"
+    (LoRR: an ordered list of goal cells, `reveal` tasks per robot revealed at once, from
+    `file` or `count` random tasks of `errands` goals) or "kiva" (RHCR: every robot always has
+    a next goal, drawn at random from the floor's endpoint cells; the run ends at max_steps).
+    """
 
     __pydantic_config__ = _TABLE
 
+    model: Annotated[
+        Literal["paper", "errands", "kiva"],
+        knob(
+            'what a task is: "paper" (pickup -> working station), "errands" (LoRR: ordered '
+            'goal cells) or "kiva" (RHCR: a random next goal per robot, until max_steps)'
+        ),
+    ] = "paper"
     count: Annotated[
         StrictInt,
         knob(
@@ -321,12 +345,34 @@ class TasksConfig:
     # path, digest and task count, not task by task (a task list may be huge).
     file: Annotated[
         str,
-        knob("a CSV task file (publish,pickup,working lines), relative to the scenario file"),
+        knob(
+            "a CSV task file (publish,pickup,working lines), relative to the scenario file; "
+            'with model = "errands" a LoRR task file (count line, then per line a task\'s '
+            "errand locations row*width+col, comma separated)"
+        ),
     ] = ""
     sha256: Annotated[
         str,
         knob("the task file's SHA-256, if given checked on load (a run's folder records it)"),
     ] = ""
+    reveal: Annotated[
+        StrictInt,
+        knob(
+            "errands: tasks revealed per robot at once (LoRR's numTasksReveal); one more is "
+            "revealed when one finishes",
+            "tasks/robot",
+            ge=1,
+            le=1000,
+        ),
+    ] = 1
+    dwell_s: Annotated[
+        StrictFloat,
+        knob("errands: time a robot stays on an errand's cell", "s", ge=0.0, le=MAX_SECONDS),
+    ] = 0.0
+    errands: Annotated[
+        StrictInt,
+        knob("errands: goals per random errand task (no task file)", "goals", ge=1, le=1000),
+    ] = 2
 
 
 @dataclass(frozen=True)
@@ -816,11 +862,11 @@ def _cross_checked(s: Scenario, source: str) -> Scenario:
         layout: LayoutConfig | MapLayoutConfig = _checked_map_layout(s.layout, source)
     else:
         layout = _checked_grid_layout(s.layout, source)
-    _check_fleet(s.fleet, source)
+    fleet = _checked_fleet(s.fleet, source)
     tasks = _checked_tasks(s.tasks, source)
     _check_uncertainty(s.uncertainty, source)
     _check_sim(s.sim, source)
-    return dataclasses.replace(s, layout=layout, tasks=tasks)
+    return dataclasses.replace(s, layout=layout, fleet=fleet, tasks=tasks)
 
 
 def _checked_grid_layout(layout: LayoutConfig, source: str) -> LayoutConfig:
@@ -863,14 +909,23 @@ def _checked_map_layout(layout: MapLayoutConfig, source: str) -> MapLayoutConfig
     )
 
 
-def _check_fleet(fleet: FleetConfig, source: str) -> None:
+def _checked_fleet(fleet: FleetConfig, source: str) -> FleetConfig:
     if isinstance(fleet.start, tuple) and len(fleet.start) != fleet.robots:
         raise InputError(
             source, "fleet.start", f"lists {len(fleet.start)} stations for {fleet.robots} robots"
         )
+    if not fleet.start_file:
+        return fleet
+    if fleet.start != "spread":
+        raise InputError(
+            source, "fleet.start_file", "give the starts either in a file or as fleet.start"
+        )
+    return dataclasses.replace(fleet, start_file=_beside(source, fleet.start_file))
 
 
 def _checked_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
+    if tasks.model != "paper":
+        return _checked_field_tasks(tasks, source)
     if tasks.file and tasks.fixed:
         raise InputError(
             source, "tasks.file", "give the tasks either in a file or as a fixed list, not both"
@@ -891,6 +946,37 @@ def _checked_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
         )
     if tasks.fixed:
         return TasksConfig(count=len(tasks.fixed), frequency=tasks.frequency, fixed=tasks.fixed)
+    if tasks.count < 1:
+        raise InputError(
+            source, "tasks.count", "must be at least 1: a run without tasks has nothing to do"
+        )
+    return tasks
+
+
+def _checked_field_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
+    """The keys of the field's task models (errands, kiva): a LoRR task file is found beside
+    the scenario and digested here, and read with the floor (its errands are map locations)."""
+    model = tasks.model
+    if tasks.fixed:
+        raise InputError(
+            source,
+            "tasks.fixed",
+            f'is a list of paper tasks: it does not apply to model = "{model}"',
+        )
+    if tasks.sha256 and not tasks.file:
+        raise InputError(source, "tasks.sha256", "is the digest of a task file: give the file too")
+    if model == "kiva":
+        if tasks.file:
+            raise InputError(
+                source, "tasks.file", 'model = "kiva" draws its goals: it reads no task file'
+            )
+        return tasks
+    if tasks.file:
+        path = _beside(source, tasks.file)
+        text = read_text_file(path, "task file", MAX_TASK_FILE_BYTES)
+        return dataclasses.replace(
+            tasks, file=path, sha256=_task_file_digest(path, text, tasks.sha256)
+        )
     if tasks.count < 1:
         raise InputError(
             source, "tasks.count", "must be at least 1: a run without tasks has nothing to do"

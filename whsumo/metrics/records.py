@@ -3,7 +3,7 @@
 An engine returns one `StepRecord` per control step; `summarise` computes the run's `Summary`
 (whsumo.metrics.runfiles) with the indices the paper defines (Makespan, AveCalTime, AveDelay,
 AveLost, AveTaskWaitingTime, AveTaskFinishTime, MaxMaxHeatValue, AveMaxHeatValue,
-AveAveHeatValue) plus throughput and safety counts.
+AveAveHeatValue) plus throughput (tasks, and goals, per step) and safety counts.
 `write_run` writes summary.json, tasks.csv and steps.csv atomically: each file is written to a
 temporary name and renamed, so a half-written file never looks whole.
 """
@@ -66,6 +66,12 @@ def summarise(
 
     warmup, timed = steps[:WARMUP_STEPS], steps[WARMUP_STEPS:]
     complete = len(finished) == total
+    # a paper task's goals are its pickup and its delivery; a field task counts its errands
+    if run.get("task_model", "paper") == "paper":
+        goals = len(picked) + len(finished)
+    else:
+        goals = sum(t.errands_done for t in tasks)
+    step_s = float(run.get("config", {}).get("sim", {}).get("control_step_s", 1.0))
     return Summary(
         makespan=max(t.finished for t in finished) if complete and finished else None,
         steps=len(steps),
@@ -84,6 +90,9 @@ def summarise(
         tasks_finished=len(finished),
         # tasks delivered per control step of the run (a finished run ends with its last task)
         throughput=len(finished) / len(steps) if steps else None,
+        goals=goals,
+        goals_per_step=goals / len(steps) if steps else None,
+        goals_per_hour=goals / (len(steps) * step_s) * 3600.0 if steps else None,
         safety_stops=None
         if any(s.safety_stops is None for s in steps)
         else int(sum(s.safety_stops or 0 for s in steps)),  # none is None here

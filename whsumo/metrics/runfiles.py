@@ -11,6 +11,11 @@ the field (or line) and the reason, never a `KeyError` later on. Fields with a d
 left out of summary.json while they hold it (a discrete run has no SUMO collision counts), so
 the file keeps the keys it always had.
 
+Goals and tasks are counted apart (`goals`, `tasks_finished`): a task of the field's errand
+model is several goals, a kiva goal is a task of one, and a paper task is two goals (its pickup
+and its delivery). `throughput` stays tasks per step; `goals_per_step` and `goals_per_hour`
+(of simulated time) are what the field's benchmarks report.
+
 AveCalTime (`ave_cal_time`) and `p95_cal_time` are taken over the steps after the first
 `warmup_steps` (`WARMUP_STEPS`, steps 1 to 5): numba compiles the sector search when the
 first task is planned and SUMO inserts the fleet, which takes seconds once, not per step. The
@@ -86,6 +91,12 @@ class Summary:
     tasks_published: int
     tasks_finished: int
     throughput: float | None  # tasks delivered per control step of the run
+    # The task model that ran ("" in a summary of an earlier whsumo: the paper's) and the goals
+    # its robots reached: errands (kiva goals), or the paper's pickups and deliveries.
+    task_model: str = ""
+    goals: int | None = None
+    goals_per_step: float | None = None
+    goals_per_hour: float | None = None  # per hour of simulated time (sim.control_step_s)
     safety_stops: int | None  # None: the world does not count them (SUMO)
     # How the run ended.
     engine: str
@@ -170,6 +181,10 @@ class ResultRow:
     engine: str = ""
     wall_time_s: float | None = None
     command: str = ""
+    task_model: str = ""
+    goals: int | None = None
+    goals_per_step: float | None = None
+    goals_per_hour: float | None = None
 
 
 RESULT_COLUMNS = tuple(f.name for f in dataclasses.fields(ResultRow))

@@ -33,7 +33,18 @@ from whsumo.layout.floor import Layout
 FORMAT = 2
 READS = (1, 2)
 TRAJECTORY_FILE = "trajectory.npz"
-STATE_NAMES = ("idle", "to_pickup", "picking", "to_working", "dropping", "returning")
+STATE_NAMES = (
+    "idle",
+    "to_pickup",
+    "picking",
+    "to_working",
+    "dropping",
+    "returning",
+    "errand",
+    "dwelling",
+    "waiting",
+    "clearing",
+)
 STATION_KINDS = ("robot", "task", "working")
 FLAG_HELD, FLAG_DELAYED, FLAG_DISCONNECTED = 1, 2, 4
 COUNTERS = ("tasks_waiting", "tasks_in_progress", "tasks_finished", "delayed", "disconnected")

@@ -1,10 +1,11 @@
 """Greedy task allocation: each task, in priority order, goes to the nearest free robot.
 
 "Nearest" is road distance: one breadth-first search per task, backwards from the pickup station
-over the move graph (cells one move apart are one step apart), stopping at the first cell that
-holds a free robot. No all-pairs table is built; a search costs what the distance to the nearest
-free robot costs. Ties at equal distance go to the lowest robot id. `NearestFreeRobot` is the
-allocation part of the controller (the `Allocator` policy whsumo ships).
+(an errand task's first goal cell) over the move graph (cells one move apart are one step
+apart), stopping at the first cell that holds a free robot. No all-pairs table is built; a
+search costs what the distance to the nearest free robot costs. Ties at equal distance go to
+the lowest robot id. `NearestFreeRobot` is the allocation part of the controller (the
+`Allocator` policy whsumo ships).
 """
 
 from __future__ import annotations
@@ -65,6 +66,11 @@ def _nearest(
     return None
 
 
+def first_cell(task: Task, floor: FloorIndex) -> int:
+    """Where a task's robot goes first: its pickup station, or its first errand's cell."""
+    return task.goals[0] if task.goals else floor.station_cells[task.pickup]
+
+
 class Allocator(Protocol):
     """The allocation policy: which free robot takes which task.
 
@@ -97,7 +103,7 @@ class NearestFreeRobot:
             return
         is_bay = floor.is_bay.__getitem__
         for task, working in offers:
-            found = _nearest(floor.pred, floor.station_cells[task.pickup], free_at.get, is_bay)
+            found = _nearest(floor.pred, first_cell(task, floor), free_at.get, is_bay)
             if found is None:
                 break
             robot, _, cell = found

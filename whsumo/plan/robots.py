@@ -5,6 +5,14 @@ IDLE (parked at a robot station) -> TO_PICKUP -> PICKING -> TO_WORKING -> DROPPI
 (TO_PICKUP) or heads to a free robot station it reserves (RETURNING), and a RETURNING robot may
 be given a task on the way. `advance` refuses any other transition, so a bookkeeping error shows
 up where it happens instead of as a robot in an impossible state.
+
+The field's task models add four states (at the end: trajectory files store the codes):
+ERRAND (on its way to its task's next goal cell), DWELLING (standing on an errand's cell for
+the errand's dwell), WAITING (free, with no task, where it is: a two-way floor has no robot
+station to go back to) and CLEARING (a waiting robot moving off a cell another robot's errand
+needs). IDLE -> ERRAND -> (DWELLING ->) ERRAND ... -> WAITING (-> CLEARING -> WAITING) ->
+ERRAND; on a one-way floor a robot done with its errands returns to a free robot station
+(RETURNING), as the paper's do. A kiva robot goes from goal to goal, ERRAND -> ERRAND.
 """
 
 from __future__ import annotations
@@ -28,21 +36,41 @@ class RobotState(Enum):
     TO_WORKING = "to_working"
     DROPPING = "dropping"
     RETURNING = "returning"
+    ERRAND = "errand"
+    DWELLING = "dwelling"
+    WAITING = "waiting"
+    CLEARING = "clearing"
 
 
 TRANSITIONS: dict[RobotState, frozenset[RobotState]] = {
-    RobotState.IDLE: frozenset({RobotState.TO_PICKUP}),
+    RobotState.IDLE: frozenset({RobotState.TO_PICKUP, RobotState.ERRAND}),
     RobotState.TO_PICKUP: frozenset({RobotState.PICKING}),
     RobotState.PICKING: frozenset({RobotState.TO_WORKING}),
     RobotState.TO_WORKING: frozenset({RobotState.DROPPING}),
     RobotState.DROPPING: frozenset({RobotState.TO_PICKUP, RobotState.RETURNING}),
-    RobotState.RETURNING: frozenset({RobotState.IDLE, RobotState.TO_PICKUP}),
+    RobotState.RETURNING: frozenset({RobotState.IDLE, RobotState.TO_PICKUP, RobotState.ERRAND}),
+    RobotState.ERRAND: frozenset(
+        {RobotState.ERRAND, RobotState.DWELLING, RobotState.WAITING, RobotState.RETURNING}
+    ),
+    RobotState.DWELLING: frozenset({RobotState.ERRAND, RobotState.WAITING, RobotState.RETURNING}),
+    RobotState.WAITING: frozenset({RobotState.ERRAND, RobotState.CLEARING}),
+    RobotState.CLEARING: frozenset({RobotState.WAITING, RobotState.ERRAND}),
 }
 
 STATE_CODES = {state: code for code, state in enumerate(RobotState)}  # trajectory file codes
 
-FREE_STATES = frozenset({RobotState.IDLE, RobotState.RETURNING})
-MOVING_STATES = frozenset({RobotState.TO_PICKUP, RobotState.TO_WORKING, RobotState.RETURNING})
+FREE_STATES = frozenset(
+    {RobotState.IDLE, RobotState.RETURNING, RobotState.WAITING, RobotState.CLEARING}
+)
+MOVING_STATES = frozenset(
+    {
+        RobotState.TO_PICKUP,
+        RobotState.TO_WORKING,
+        RobotState.RETURNING,
+        RobotState.ERRAND,
+        RobotState.CLEARING,
+    }
+)
 SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
 
 

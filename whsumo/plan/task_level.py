@@ -8,6 +8,14 @@ robots that reached their goals start their service (pick, drop), robots done wi
 go on (C5: a robot that delivered takes its next task or returns to a free robot station), and
 robots that made no progress for `deadlock_steps` while connected are reported as deadlocked.
 
+The scenario's task model (`tasks.model`) says what a task is. "paper": the above. "errands"
+(the League of Robot Runners): tasks are ordered goal cells, revealed `tasks.reveal` per robot
+at once (one more when one finishes) and allocated like the paper's, with no station held; a
+robot reaching its errand's cell counts a goal, stays `tasks.dwell_s`, and goes on to the next
+errand, or waits where it is once its task is done. "kiva" (RHCR): every robot always has a
+next goal of its own, drawn at random (`whsumo.plan.errands.KivaGoals`), and the run is done at
+`sim.max_steps`. Goals reached are counted apart from tasks finished (`goals_reached`).
+
 Both controllers (the paper's `HierarchicalController` and the SUMO-routing baseline) share
 this part; they differ in how robots are brought to their goals (`set_goal`).
 """
@@ -20,17 +28,20 @@ from collections.abc import Callable
 import numpy as np
 
 from whsumo.config import Scenario
-from whsumo.layout import start_stations
+from whsumo.layout.endpoints import goal_cells, start_cells
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
 from whsumo.plan.answers import checked_allocations
 from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
+from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
+# the states `_field_arrival` takes in after a move (WAITING robots have nothing to take in)
+FIELD_STATES = frozenset({RobotState.ERRAND, RobotState.DWELLING, RobotState.CLEARING})
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
 STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
 
@@ -48,11 +59,33 @@ class TaskLevel:
     ) -> None:
         self.floor = floor
         self.layout = layout
-        self.stream = TaskStream(scenario.tasks, layout, task_rng)
-        self.board = TaskBoard(layout)
+        self.model = model = scenario.tasks.model
+        robots = scenario.fleet.robots
+        self.stream: TaskStream | ErrandStream | KivaGoals
+        self.board: TaskBoard | ErrandBoard
+        if model == "paper":
+            self.stream = TaskStream(scenario.tasks, layout, task_rng)
+            self.board = TaskBoard(layout)
+        elif model == "errands":
+            self.stream = ErrandStream(scenario.tasks, layout, task_rng, robots, scenario.source)
+            self.board = ErrandBoard()
+        else:
+            self.stream = KivaGoals(layout, task_rng, scenario.source)
+            self.board = ErrandBoard()
         self.tasks: list[Task] = []
-        cells = [s.cell for s in start_stations(layout, scenario)][: scenario.fleet.robots]
-        self.fleet = Fleet(cells)
+        self.fleet = Fleet(start_cells(layout, scenario))
+        step_s = scenario.sim.control_step_s
+        # errands stay on their cells this long; kiva goals have no dwell
+        self.dwell_steps = (
+            int(np.ceil(scenario.tasks.dwell_s / step_s - 1e-9)) if model == "errands" else 0
+        )
+        self.goals_reached = 0  # errands (kiva goals) reached; the paper's are not counted here
+        self.max_steps = scenario.sim.max_steps
+        self.step = 0  # the last step taken in (`update`)
+        # Where a robot done with its errands goes: nowhere on a two-way floor (it waits, and
+        # moves aside when an errand needs its cell), a robot station on a one-way one.
+        self.wait_in_place = hasattr(layout, "goal_cells")
+        self._endpoint_cells = frozenset(goal_cells(layout)) if model != "paper" else frozenset()
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
         self.service_steps = int(
@@ -73,13 +106,27 @@ class TaskLevel:
 
     @property
     def done(self) -> bool:
-        """Every task published and finished."""
+        """Every task published and finished (kiva: `sim.max_steps` steps taken)."""
+        if self.model == "kiva":
+            return self.step >= self.max_steps
         return self.stream.exhausted and self.board.finished == len(self.tasks)
 
     # -- before the move ---------------------------------------------------------------------
 
     def publish(self, step: int) -> None:
-        published = self.stream.publish(step)
+        """New tasks: the paper's stream, the errands revealed, or a first kiva goal for each
+        robot that has none yet."""
+        stream = self.stream
+        if isinstance(stream, KivaGoals):
+            fleet = self.fleet
+            for robot in range(fleet.n):
+                if fleet.state[robot] is RobotState.IDLE:
+                    self._give_goal(robot, stream.next_goal(step, None), step)
+            return
+        if isinstance(stream, ErrandStream):
+            published = stream.reveal(step, len(self.tasks) - self.board.finished)
+        else:
+            published = stream.publish(step)
         self.tasks.extend(published)
         self.board.add(published)
 
@@ -120,6 +167,8 @@ class TaskLevel:
 
     def allocate(self, step: int) -> None:
         """Give the tasks C3 allows to free robots, as the allocation policy decides."""
+        if self.model == "kiva":  # every robot has its own goal, always
+            return
         fleet = self.fleet
         free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
         offered: dict[int, tuple[Task, int]] = {}
@@ -133,11 +182,32 @@ class TaskLevel:
         for task, working, robot in checked_allocations(
             self.allocator, answer, offered, fleet.n, fleet.is_free
         ):
-            self.board.assign(task, working, robot, step)
+            board = self.board
+            if isinstance(board, ErrandBoard):
+                board.assign(task, robot, step)
+                self._start_errands(robot, task, step)
+                continue
+            board.assign(task, working, robot, step)
             fleet.home[robot] = None  # leaves (or gives up) its robot station
             fleet.set_task(robot, task)
             fleet.advance(robot, RobotState.TO_PICKUP, step)
             self.set_goal(robot, self.floor.station_cells[task.pickup])
+
+    def _give_goal(self, robot: int, task: Task, step: int) -> None:
+        """Kiva: `task`, the robot's next goal, is its own from now."""
+        task.state = TaskState.ASSIGNED
+        task.assigned = step
+        task.robot = robot
+        self.tasks.append(task)
+        self.board.assigned += 1
+        self._start_errands(robot, task, step)
+
+    def _start_errands(self, robot: int, task: Task, step: int) -> None:
+        fleet = self.fleet
+        fleet.home[robot] = None
+        fleet.set_task(robot, task)
+        fleet.advance(robot, RobotState.ERRAND, step)
+        self.set_goal(robot, task.goals[0])
 
     def _goal_only(self, robot: int, goal: int) -> None:
         self.fleet.goal[robot] = goal
@@ -155,6 +225,7 @@ class TaskLevel:
         pos = fleet.pos
         movers = [r for r in range(fleet.n) if cells[r] != pos[r]]
         pos[:] = cells
+        self.step = step
         if release is not None:
             release(pos)
         self._arrivals_and_service(step, movers)
@@ -187,15 +258,23 @@ class TaskLevel:
         )
 
     def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
+        self._arrivals(t, movers)
+        if self.model == "errands" and self.wait_in_place:
+            self._clear_errand_cells(t)
+
+    def _arrivals(self, t: int, movers: list[int]) -> None:
         fleet = self.fleet
         self._taken = None  # robot stations taken: found at the step's first delivery
         for robot in movers:
             fleet.last_progress[robot] = t
             station = self.vacating.pop(robot, None)
-            if station is not None:
+            if station is not None and isinstance(self.board, TaskBoard):
                 self.board.release(station)
         for robot in range(fleet.n):
             state = fleet.state[robot]
+            if state in FIELD_STATES:
+                self._field_arrival(robot, state, t)
+                continue
             if state in MOVING_STATES and fleet.pos[robot] == fleet.goal[robot]:
                 if state is RobotState.TO_PICKUP:
                     fleet.advance(robot, RobotState.PICKING, t)
@@ -211,6 +290,118 @@ class TaskLevel:
                     fleet.service_left[robot] -= 1
                 if fleet.service_left[robot] == 0 and fleet.connected[robot]:
                     self._service_done(robot, t)
+
+    def _field_arrival(self, robot: int, state: RobotState, t: int) -> None:
+        """A robot of the field's task models after the move: an errand's cell reached, a
+        dwell counted down, a cell cleared."""
+        fleet = self.fleet
+        if state is RobotState.DWELLING:
+            if fleet.service_left[robot] > 0:
+                fleet.service_left[robot] -= 1
+            if fleet.service_left[robot] == 0 and fleet.connected[robot]:
+                self._errand_done(robot, t)
+        elif fleet.pos[robot] == fleet.goal[robot]:
+            if state is RobotState.ERRAND:
+                self._errand_reached(robot, t)
+            else:  # CLEARING: off the cell an errand needs, it waits here
+                fleet.advance(robot, RobotState.WAITING, t)
+                fleet.goal[robot] = None
+
+    def _clear_errand_cells(self, t: int) -> None:
+        """Waiting robots standing on a cell another robot's errand needs move off it, to
+        the nearest cell no robot stands on, heads for or needs (an endpoint cell only if
+        nothing else is near): on a two-way floor a robot waits where it finished."""
+        fleet = self.fleet
+        state = fleet.state
+        waiting = [r for r in range(fleet.n) if state[r] is RobotState.WAITING]
+        if not waiting:
+            return
+        wanted = {fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.ERRAND}
+        blockers = [r for r in waiting if fleet.pos[r] in wanted]
+        if not blockers:
+            return
+        taken = set(fleet.pos)
+        taken.update(fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.CLEARING)
+        for robot in blockers:
+            cell = self._aside(fleet.pos[robot], taken, wanted)
+            if cell is None:
+                continue
+            taken.add(cell)
+            fleet.advance(robot, RobotState.CLEARING, t)
+            self.set_goal(robot, cell)
+
+    def _aside(self, start: int, taken: set[int], wanted: set) -> int | None:
+        """The nearest cell from `start` (breadth first over the moves) that is not taken,
+        not wanted and no endpoint; failing that one not taken nor wanted; or None."""
+        endpoints = self._endpoint_cells
+        fallback = None
+        seen = {start}
+        frontier = [start]
+        succ = self.floor.succ
+        while frontier:
+            nxt = []
+            for cell in frontier:
+                for other in succ[cell]:
+                    if other in seen:
+                        continue
+                    seen.add(other)
+                    nxt.append(other)
+                    if other in taken or other in wanted:
+                        continue
+                    if other not in endpoints:
+                        return other
+                    if fallback is None:
+                        fallback = other
+            frontier = nxt
+        return fallback
+
+    def _errand_reached(self, robot: int, t: int) -> None:
+        """The robot stands on its errand's cell: a goal reached; it stays for the dwell (and
+        until its link is back: the next errand is sent over the radio)."""
+        fleet = self.fleet
+        task = fleet.task[robot]
+        if task is None:
+            raise RuntimeError(f"robot {robot} reaches an errand without a task")
+        task.errands_done += 1
+        self.goals_reached += 1
+        if task.picked is None:  # its first errand: what the paper calls picked up
+            task.picked = t
+        if self.dwell_steps == 0 and fleet.connected[robot]:
+            self._errand_done(robot, t)
+            return
+        fleet.advance(robot, RobotState.DWELLING, t)
+        fleet.service_left[robot] = self.dwell_steps
+
+    def _errand_done(self, robot: int, t: int) -> None:
+        """On to the task's next errand; after its last the task is finished, and the robot
+        takes its next kiva goal or waits where it is."""
+        fleet = self.fleet
+        task = fleet.task[robot]
+        if task is None:
+            raise RuntimeError(f"robot {robot} ends an errand without a task")
+        if task.errands_done < len(task.goals):
+            fleet.advance(robot, RobotState.ERRAND, t)
+            self.set_goal(robot, task.goals[task.errands_done])
+            return
+        board = self.board
+        if not isinstance(board, ErrandBoard):
+            raise RuntimeError(f"task {task.id} has errands but the paper's board")
+        board.finish(task, t)
+        fleet.set_task(robot, None)
+        if isinstance(self.stream, KivaGoals):
+            self._give_goal(robot, self.stream.next_goal(t, task.goals[-1]), t)
+            return
+        if self.wait_in_place:
+            fleet.advance(robot, RobotState.WAITING, t)
+            fleet.goal[robot] = None
+            return
+        # a one-way floor: a robot left on a lane would block it; back to a robot station
+        taken = self._taken_stations()
+        home = self._free_robot_station(fleet.pos[robot], taken)
+        taken[np.searchsorted(self.floor.robot_station_array, home)] = True
+        fleet.home[robot] = home
+        fleet.advance(robot, RobotState.RETURNING, t)
+        self.set_goal(robot, home)
 
     def _service_done(self, robot: int, t: int) -> None:
         fleet = self.fleet
@@ -228,7 +419,10 @@ class TaskLevel:
             return
         # The next task for this working station may not be sent here before this robot has
         # left the bay: a robot waiting at the bay's lane cell would lock it in.
-        self.board.finish(task, t, keep_working=True)
+        board = self.board
+        if not isinstance(board, TaskBoard):
+            raise RuntimeError(f"task {task.id} is delivered on an errand board")
+        board.finish(task, t, keep_working=True)
         self.vacating[robot] = working
         fleet.set_task(robot, None)
         taken = self._taken_stations()
@@ -280,6 +474,8 @@ class TaskLevel:
             r
             for r in range(fleet.n)
             if fleet.state[r] is not RobotState.IDLE
+            and fleet.state[r] is not RobotState.WAITING
+            and fleet.state[r] is not RobotState.CLEARING
             and fleet.connected[r]
             and t - fleet.last_progress[r] > limit
         ]
@@ -314,7 +510,7 @@ class TaskLevelReadout:
         return self.task_level.tasks
 
     @property
-    def board(self) -> TaskBoard:
+    def board(self) -> TaskBoard | ErrandBoard:
         return self.task_level.board
 
     @property

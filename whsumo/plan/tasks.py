@@ -29,7 +29,10 @@ class TaskState(Enum):
 
 @dataclass(eq=False)  # a task is itself: identity, not field-by-field equality
 class Task:
-    """One transport task; `working_area` is set when the task names an area, not a station."""
+    """One transport task; `working_area` is set when the task names an area, not a station.
+
+    A task of the field's models (`whsumo.plan.errands`) names `goals`, cells in order, and
+    no stations; `errands_done` counts the goals its robot has reached."""
 
     id: int
     published: int
@@ -41,6 +44,8 @@ class Task:
     picked: int | None = None
     finished: int | None = None
     robot: int | None = None
+    goals: tuple[int, ...] = ()
+    errands_done: int = 0
 
 
 class TaskStream:

@@ -88,6 +88,10 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> Res
         steps=s.steps,
         outcome=s.outcome,
         wall_time_s=s.wall_time_s,
+        task_model=s.task_model or "paper",
+        goals=s.goals,
+        goals_per_step=s.goals_per_step,
+        goals_per_hour=s.goals_per_hour,
     )
 
 

@@ -5,9 +5,12 @@
 // Names from the run (stations, states) reach the page only through textContent, never as HTML.
 "use strict";
 (() => {
-  const STATE_COLOURS = ["#7f7f7f", "#1f77b4", "#17becf", "#ff7f0e", "#2ca02c", "#9467bd"];
+  // the robot states in their code order (whsumo.plan.robots), the field's task models' last
+  const STATE_COLOURS = ["#7f7f7f", "#1f77b4", "#17becf", "#ff7f0e", "#2ca02c", "#9467bd",
+                         "#8c564b", "#e377c2", "#bcbd22", "#aec7e8"];
   const HELD = "#e6b800", DELAYED = "#d62728", DISCONNECTED = "#000000";
-  const COLOURS = [...STATE_COLOURS, HELD, DELAYED, DISCONNECTED];  // colour code 0-8
+  const COLOURS = [...STATE_COLOURS, HELD, DELAYED, DISCONNECTED];  // colour codes
+  const FLAG_CODE = STATE_COLOURS.length;  // the colour code of the first flag (held)
   // Stations in pale tints of their kind: a robot's saturated state colour and its dark outline
   // stand out on any of them (a blue robot on a blue robot station was lost at 5 x 4 px).
   const STATION_COLOURS = ["#dde8f2", "#f6e7d2", "#e2efd4"];  // robot, task, working
@@ -187,9 +190,9 @@
     const at = (i, k) => i * T + k;
     function colourCode(i, k) {
       const f = a.flags[at(i, k)];
-      if (f & 4) return 8;
-      if (f & 2) return 7;
-      if (f & 1) return 6;
+      if (f & 4) return FLAG_CODE + 2;
+      if (f & 2) return FLAG_CODE + 1;
+      if (f & 1) return FLAG_CODE;
       return a.state[at(i, k)];
     }
     function position(i, time) {  // metres, interpolated between frames while playing

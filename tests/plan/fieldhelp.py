@@ -1,0 +1,75 @@
+"""Helpers of the task model tests: a two-way floor built by hand from a picture (the shape
+`TwoWayLayout` gives: one cell per free map cell, moves both ways between 4-neighbours, no
+bays, stations with cell == access, the LoRR location maps), and scenarios to run on it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from whsumo.config import parse_scenario
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind, Station
+
+KINDS = {"r": "robot", "e": "task", "w": "working"}
+
+
+def two_way_floor(rows: list[str], name: str = "two-way") -> Layout:
+    """A two-way floor of the picture `rows` (row 0 first): `@` walls, `.` free, `r` robot
+    homes, `e` task cells, `w` working cells; one sector."""
+    height, width = len(rows), len(rows[0])
+    xy: list[tuple[int, int]] = []
+    location: list[int] = []
+    for row, line in enumerate(rows):
+        for col, symbol in enumerate(line):
+            if symbol != "@":
+                xy.append((col, height - 1 - row))
+                location.append(row * width + col)
+    cell_at = {p: i for i, p in enumerate(xy)}
+    moves = []
+    for i, (x, y) in enumerate(xy):
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            j = cell_at.get((x + dx, y + dy))
+            if j is not None:
+                moves.append((i, j))
+    stations = []
+    counts = dict.fromkeys(KINDS.values(), 0)
+    for i, loc in enumerate(location):
+        symbol = rows[loc // width][loc % width]
+        kind = KINDS.get(symbol)
+        if kind is not None:
+            row, col = divmod(loc, width)
+            stations.append(Station(f"{row}:{col}", kind, counts[kind], kind, i, i))
+            counts[kind] += 1
+    layout = Layout(
+        cell_m=1.0,
+        size_cells=(width, height),
+        xy=xy,
+        kinds=[CellKind.LANE] * len(xy),
+        moves=moves,
+        stations=stations,
+        junctions=[],
+        links=[],
+        sector_of=[0] * len(xy),
+        name=name,
+    )
+    layout.map_height, layout.map_width = height, width
+    layout.cell_of_location = {loc: i for i, loc in enumerate(location)}
+    layout.location_of_cell = np.array(location, dtype=np.int64)
+    layout.goal_cells = tuple(s.cell for s in stations if s.kind in ("task", "working"))
+    layout.home_cells = tuple(s.cell for s in stations if s.kind == "robot")
+    return layout
+
+
+def field_scenario(robots: int, source: str = "<memory>", **tasks: Any):
+    """A scenario of `robots` robots with the given `[tasks]` keys, no faults."""
+    max_steps = tasks.pop("max_steps", 400)
+    raw = {
+        "name": "field",
+        "fleet": {"robots": robots},
+        "tasks": tasks,
+        "uncertainty": {"level": 0},
+        "sim": {"max_steps": max_steps},
+    }
+    return parse_scenario(raw, source=source)
