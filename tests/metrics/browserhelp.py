@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from whsumo.metrics.trajectory import STATE_NAMES
+
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 DRIVERS = ("chromedriver",)
 WINDOW = (1280, 860)
@@ -99,7 +101,9 @@ def hex_rgb(colour: str) -> tuple[int, int, int]:
 def expected_codes(data, frame: int) -> np.ndarray:
     """The colour code of every robot: offline > delayed > held > life-cycle state."""
     flags, state = data["flags"][frame], data["state"][frame].astype(int)
-    return np.select([flags & 4 != 0, flags & 2 != 0, flags & 1 != 0], [8, 7, 6], state)
+    held = len(STATE_NAMES)  # the viewer's flag colours follow its state colours
+    codes = [held + 2, held + 1, held]
+    return np.select([flags & 4 != 0, flags & 2 != 0, flags & 1 != 0], codes, state)
 
 
 def pixel(image: np.ndarray, dpr: float, x: float, y: float) -> tuple[int, int, int]:

@@ -269,7 +269,7 @@ def test_a_format_1_file_reads_with_the_counter_renamed(saved, tmp_path):
         (lambda a: a.update(sector_heat=a["sector_heat"][:, :1]), "sector_heat: has shape"),
         (lambda a: a.update(cell_xy=a["cell_xy"][:, :1]), "cell_xy: has shape"),
         (lambda a: a.update(steps=a["steps"].astype(float)), "steps: has dtype float64"),
-        (lambda a: a.update(state=a["state"] + 7), "state: has values outside 0..5"),
+        (lambda a: a.update(state=a["state"] + 10), "state: has values outside 0..9"),
         (lambda a: a.update(station_cell=a["station_cell"] + 10**6), "station_cell: has values"),
         (lambda a: a.update(task=a["task"] + 10**6), "task: has values outside"),
         (lambda a: a.update(control_step_s=np.float64(-1)), "control_step_s: must be positive"),

@@ -30,7 +30,7 @@ from whsumo.config import load_scenario
 from whsumo.layout import build_layout
 from whsumo.metrics import viewer
 from whsumo.metrics.synthetic import synthetic_run
-from whsumo.metrics.trajectory import COUNTERS, load_trajectory
+from whsumo.metrics.trajectory import COUNTERS, STATE_NAMES, load_trajectory
 from whsumo.metrics.viewer import pack, start_frame, write_viewer
 
 ROBOTS, STEPS = 24, 160
@@ -414,7 +414,7 @@ def _assert_outlined(page, data, frame: int) -> None:
     reach = max(6, float(data["robot_m"][1]) * view["scale"]) / 2 + 4  # beyond the body
     checked = 0
     for robot in _parked(data, frame):
-        if codes[robot] == 8:
+        if codes[robot] == len(STATE_NAMES) + 2:
             continue  # a black body needs no outline
         where = page.execute_script(f"return window.whsumoViewer.robotPixel({robot});")
         heading = int(data["heading"][frame, robot]) * 2 * np.pi / 256

@@ -186,6 +186,13 @@ def headline(summary: Summary) -> str:
         if value
     ]
     unsafe = f", UNSAFE: {', '.join(counts)}" if counts else ""
+    if summary.task_model == "kiva":  # its goals never run out: it ends at max_steps
+        if outcome == "finished":
+            return (
+                f"finished: {summary.steps} steps of kiva goals ({summary.goals} reached), safely"
+            )
+        if outcome == "unsafe":
+            return f"UNSAFE: {summary.steps} steps of kiva goals, with {', '.join(counts)}"
     if outcome == "finished":
         return f"finished: all {total} tasks, safely"
     if outcome == "unsafe":
@@ -213,8 +220,14 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
             return "n/a"
         return f"{value:.1f} steps ({_duration(value * step_s)})"
 
+    model = s.task_model or "paper"
     fixed = "tasks" in s.inputs or bool(s.config.get("tasks", {}).get("fixed"))
     tasks = f"{s.tasks_total} fixed tasks" if fixed else f"frequency {s.frequency:g} tasks/step"
+    if model == "errands":
+        reveal = s.config.get("tasks", {}).get("reveal", 1)
+        tasks = f"{s.tasks_total} errand tasks, {reveal} revealed per robot"
+    elif model == "kiva":
+        tasks = "kiva goals (a random next goal per robot)"
     makespan = (
         "n/a" if s.makespan is None else f"{s.makespan} steps ({_duration(s.makespan * step_s)})"
     )
@@ -225,6 +238,8 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
         f"  tasks finished     {s.tasks_finished} / {s.tasks_published} published",
         f"  makespan           {makespan}; "
         f"throughput {_n(s.throughput, 2)} tasks/step over {s.steps} steps",
+        f"  goals reached      {_na(s.goals)} ({model} task model): "
+        f"{_n(s.goals_per_step, 2)} goals/step, {_n(s.goals_per_hour, 0)} goals/hour",
         f"  task waiting time  {steps(s.ave_task_waiting_time)}, publish -> pickup",
         f"  task finish time   {steps(s.ave_task_finish_time)}, publish -> delivered",
         f"  sector heat        max {_n(s.max_max_heat, 3)}, ave-max "
@@ -280,6 +295,10 @@ def _duration(seconds: float) -> str:
     if whole < 3600:
         return f"{whole // 60} min {whole % 60:02d} s"
     return f"{whole // 3600} h {whole % 3600 // 60:02d} min"
+
+
+def _na(value: int | None) -> str:
+    return "n/a" if value is None else str(value)
 
 
 def _ms(seconds: float | None) -> str:

@@ -528,6 +528,14 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
 # --- a single run -------------------------------------------------------------------------
 
 
+# What a task and a goal are in each task model (the report says which one ran).
+TASK_MODEL_WORDS = {
+    "paper": "a task is a pickup and a delivery: two goals",
+    "errands": "a task is its ordered errands, each a goal",
+    "kiva": "every goal is a task of its own, drawn at random until the run's last step",
+}
+
+
 def _run_report(doc: _Doc, directory: Path) -> str:
     from whsumo.metrics import plots
 
@@ -542,6 +550,17 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         f"{summary.robots} robots, task frequency {summary.frequency}, "
         f"{faults}."
     )
+    model = summary.task_model or "paper"
+    if summary.goals is not None:
+        per_hour = "n/a" if summary.goals_per_hour is None else f"{summary.goals_per_hour:.0f}"
+        per_step = "n/a" if summary.goals_per_step is None else f"{summary.goals_per_step:.3f}"
+        doc.para(
+            f"Task model **{model}** ({TASK_MODEL_WORDS.get(model, model)}): "
+            f"{summary.goals} goals reached, {per_step} goals per step, {per_hour} goals per "
+            "hour of simulated time."
+        )
+    else:
+        doc.para(f"Task model **{model}** ({TASK_MODEL_WORDS.get(model, model)}).")
     if (directory / VIEW_FILE).is_file():
         doc.para(f"Watch the run: [{VIEW_FILE}]({VIEW_FILE}) animates every robot on the floor.")
     doc.heading("Indices")
