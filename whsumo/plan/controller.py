@@ -94,11 +94,13 @@ class HierarchicalController(TaskLevelReadout):
         task_level.allocate(step)
         self.coordinator.prepare(step)
         closed = task_level.redundancy.closed_cells()
+        standing = task_level.standing_cells()  # robots standing in a two-way floor's aisles
+        planned_around = closed | standing if standing else closed
         self.entryways.release(self.fleet.pos)
         self.entryways.grant(self.fleet, closed, self._wanted_entryway)
         plans = check_plans(
             self.coordinator,
-            self.coordinator.plan(step, closed, observation.blocked_behind),
+            self.coordinator.plan(step, planned_around, observation.blocked_behind),
             self.fleet.n,
             self.floor.layout.n_cells,
         )

@@ -122,11 +122,19 @@ def _file_tasks(path: str, layout: Layout, config: TasksConfig) -> list[tuple[in
 
 
 class ErrandBoard:
-    """The revealed, unassigned errand tasks in reveal order; no station is ever held."""
+    """The revealed, unassigned errand tasks in reveal order.
 
-    def __init__(self) -> None:
+    On a two-way floor no cell is ever held (the field's rule). With `exclusive` (a one-way
+    floor, whose endpoints are bays) a task holds its goal cells from its assignment until
+    its robot has left each for the last time (`release`), and a task waits while another
+    holds one of its cells: a robot waiting on a bay's lane cell for the robot inside to
+    leave would lock it in (the paper's C3/C4, for cells)."""
+
+    def __init__(self, exclusive: bool = False) -> None:
         self.waiting: list[Task] = []
-        self.busy_stations: set[int] = set()  # always empty: errands hold no station
+        self.busy_stations: set[int] = set()  # errands hold no station
+        self.exclusive = exclusive
+        self.held: set[int] = set()  # goal cells held (exclusive only)
         self.assigned = 0
         self.finished = 0
 
@@ -134,8 +142,13 @@ class ErrandBoard:
         self.waiting.extend(tasks)
 
     def eligible(self) -> Iterator[tuple[Task, int]]:
-        """Every waiting task, in reveal order (no exclusivity): (task, NO_STATION)."""
+        """The waiting tasks that may be assigned now, in reveal order: (task, NO_STATION)."""
+        claimed: set[int] = set()
         for task in list(self.waiting):
+            if self.exclusive:
+                if any(c in self.held or c in claimed for c in task.goals):
+                    continue
+                claimed.update(task.goals)
             yield task, NO_STATION
 
     def assign(self, task: Task, robot: int, step: int) -> None:
@@ -143,7 +156,14 @@ class ErrandBoard:
         task.assigned = step
         task.robot = robot
         self.assigned += 1
-        self.waiting.remove(task)
+        if task in self.waiting:  # a kiva goal is its robot's at once, never waiting
+            self.waiting.remove(task)
+        if self.exclusive:
+            self.held.update(task.goals)
+
+    def release(self, cell: int) -> None:
+        """A goal cell its robot has left for the last time is free again."""
+        self.held.discard(cell)
 
     def finish(self, task: Task, step: int) -> None:
         task.state = TaskState.FINISHED
@@ -169,8 +189,17 @@ class KivaGoals:
     def exhausted(self) -> bool:
         return False
 
-    def next_goal(self, step: int, last: int | None) -> Task:
-        """The next goal of a robot whose last goal was `last` (None: it had none yet)."""
-        task = errand_task(self.published, step, (_draw_other(self.rng, self.cells, last),))
+    def next_goal(
+        self, step: int, last: int | None, held: set[int] | frozenset[int] = frozenset()
+    ) -> Task:
+        """The next goal of a robot whose last goal was `last` (None: it had none yet), none
+        of the `held` cells (a one-way floor's bays other robots head for or stand in) when
+        any other is left."""
+        cells = self.cells
+        if held:
+            free = cells[~np.isin(cells, np.fromiter(held, dtype=np.int64, count=len(held)))]
+            if len(free) > (0 if last is None or last not in free else 1):
+                cells = free
+        task = errand_task(self.published, step, (_draw_other(self.rng, cells, last),))
         self.published += 1
         return task

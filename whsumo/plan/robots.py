@@ -43,7 +43,7 @@ class RobotState(Enum):
 
 
 TRANSITIONS: dict[RobotState, frozenset[RobotState]] = {
-    RobotState.IDLE: frozenset({RobotState.TO_PICKUP, RobotState.ERRAND}),
+    RobotState.IDLE: frozenset({RobotState.TO_PICKUP, RobotState.ERRAND, RobotState.CLEARING}),
     RobotState.TO_PICKUP: frozenset({RobotState.PICKING}),
     RobotState.PICKING: frozenset({RobotState.TO_WORKING}),
     RobotState.TO_WORKING: frozenset({RobotState.DROPPING}),

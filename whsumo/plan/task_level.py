@@ -36,12 +36,15 @@ from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
 from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
+from whsumo.plan.make_way import aside, in_the_way
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 # the states `_field_arrival` takes in after a move (WAITING robots have nothing to take in)
 FIELD_STATES = frozenset({RobotState.ERRAND, RobotState.DWELLING, RobotState.CLEARING})
+# robots of the field's models that stand still where they are (see `standing_cells`)
+STANDING_STATES = frozenset({RobotState.IDLE, RobotState.WAITING, RobotState.DWELLING})
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
 STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
 
@@ -68,10 +71,11 @@ class TaskLevel:
             self.board = TaskBoard(layout)
         elif model == "errands":
             self.stream = ErrandStream(scenario.tasks, layout, task_rng, robots, scenario.source)
-            self.board = ErrandBoard()
+            self.board = ErrandBoard(exclusive=not hasattr(layout, "goal_cells"))
         else:
             self.stream = KivaGoals(layout, task_rng, scenario.source)
-            self.board = ErrandBoard()
+            self.board = ErrandBoard(exclusive=not hasattr(layout, "goal_cells"))
+        self.leaving_cell: dict[int, int] = {}  # robot -> held goal cell it has yet to leave
         self.tasks: list[Task] = []
         self.fleet = Fleet(start_cells(layout, scenario))
         step_s = scenario.sim.control_step_s
@@ -85,6 +89,7 @@ class TaskLevel:
         # Where a robot done with its errands goes: nowhere on a two-way floor (it waits, and
         # moves aside when an errand needs its cell), a robot station on a one-way one.
         self.wait_in_place = hasattr(layout, "goal_cells")
+        self.stands_in_aisles = self.wait_in_place and model != "paper"
         self._endpoint_cells = frozenset(goal_cells(layout)) if model != "paper" else frozenset()
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
@@ -121,7 +126,8 @@ class TaskLevel:
             fleet = self.fleet
             for robot in range(fleet.n):
                 if fleet.state[robot] is RobotState.IDLE:
-                    self._give_goal(robot, stream.next_goal(step, None), step)
+                    goal = stream.next_goal(step, None, self._held_cells())
+                    self._give_goal(robot, goal, step)
             return
         if isinstance(stream, ErrandStream):
             published = stream.reveal(step, len(self.tasks) - self.board.finished)
@@ -193,13 +199,27 @@ class TaskLevel:
             fleet.advance(robot, RobotState.TO_PICKUP, step)
             self.set_goal(robot, self.floor.station_cells[task.pickup])
 
+    def standing_cells(self) -> frozenset[int]:
+        """The cells of robots that stand still on a two-way floor (idle, waiting, dwelling):
+        the motion level plans around them. On the paper's floors robots stand still only in
+        bays, which no path passes."""
+        if not self.stands_in_aisles:
+            return frozenset()
+        fleet = self.fleet
+        return frozenset(fleet.pos[r] for r in range(fleet.n) if fleet.state[r] in STANDING_STATES)
+
+    def _held_cells(self) -> set[int]:
+        """Goal cells held on a one-way floor (kiva draws its next goal elsewhere)."""
+        board = self.board
+        return board.held if isinstance(board, ErrandBoard) else set()
+
     def _give_goal(self, robot: int, task: Task, step: int) -> None:
         """Kiva: `task`, the robot's next goal, is its own from now."""
-        task.state = TaskState.ASSIGNED
-        task.assigned = step
-        task.robot = robot
+        board = self.board
+        if not isinstance(board, ErrandBoard):
+            raise RuntimeError("a kiva goal on the paper's board")
         self.tasks.append(task)
-        self.board.assigned += 1
+        board.assign(task, robot, step)
         self._start_errands(robot, task, step)
 
     def _start_errands(self, robot: int, task: Task, step: int) -> None:
@@ -265,11 +285,15 @@ class TaskLevel:
     def _arrivals(self, t: int, movers: list[int]) -> None:
         fleet = self.fleet
         self._taken = None  # robot stations taken: found at the step's first delivery
+        board = self.board
         for robot in movers:
             fleet.last_progress[robot] = t
             station = self.vacating.pop(robot, None)
-            if station is not None and isinstance(self.board, TaskBoard):
-                self.board.release(station)
+            if station is not None and isinstance(board, TaskBoard):
+                board.release(station)
+            cell = self.leaving_cell.pop(robot, None)
+            if cell is not None and isinstance(board, ErrandBoard):
+                board.release(cell)
         for robot in range(fleet.n):
             state = fleet.state[robot]
             if state in FIELD_STATES:
@@ -308,52 +332,32 @@ class TaskLevel:
                 fleet.goal[robot] = None
 
     def _clear_errand_cells(self, t: int) -> None:
-        """Waiting robots standing on a cell another robot's errand needs move off it, to
-        the nearest cell no robot stands on, heads for or needs (an endpoint cell only if
-        nothing else is near): on a two-way floor a robot waits where it finished."""
+        """Free robots standing where another robot's errand needs them gone move aside
+        (`whsumo.plan.make_way`): on a two-way floor a robot waits where it finished."""
         fleet = self.fleet
         state = fleet.state
-        waiting = [r for r in range(fleet.n) if state[r] is RobotState.WAITING]
-        if not waiting:
+        free = (RobotState.WAITING, RobotState.IDLE)
+        free_standing = {fleet.pos[r]: r for r in range(fleet.n) if state[r] in free}
+        if not free_standing:
             return
-        wanted = {fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.ERRAND}
-        blockers = [r for r in waiting if fleet.pos[r] in wanted]
+        movers = [
+            (fleet.pos[r], fleet.goal[r], fleet.last_progress[r])
+            for r in range(fleet.n)
+            if state[r] is RobotState.ERRAND
+        ]
+        succ = self.floor.succ
+        blockers, needed = in_the_way(succ, free_standing, self.standing_cells(), movers, t)
         if not blockers:
             return
         taken = set(fleet.pos)
         taken.update(fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.CLEARING)
         for robot in blockers:
-            cell = self._aside(fleet.pos[robot], taken, wanted)
+            cell = aside(succ, fleet.pos[robot], taken, needed, self._endpoint_cells)
             if cell is None:
                 continue
             taken.add(cell)
             fleet.advance(robot, RobotState.CLEARING, t)
             self.set_goal(robot, cell)
-
-    def _aside(self, start: int, taken: set[int], wanted: set) -> int | None:
-        """The nearest cell from `start` (breadth first over the moves) that is not taken,
-        not wanted and no endpoint; failing that one not taken nor wanted; or None."""
-        endpoints = self._endpoint_cells
-        fallback = None
-        seen = {start}
-        frontier = [start]
-        succ = self.floor.succ
-        while frontier:
-            nxt = []
-            for cell in frontier:
-                for other in succ[cell]:
-                    if other in seen:
-                        continue
-                    seen.add(other)
-                    nxt.append(other)
-                    if other in taken or other in wanted:
-                        continue
-                    if other not in endpoints:
-                        return other
-                    if fallback is None:
-                        fallback = other
-            frontier = nxt
-        return fallback
 
     def _errand_reached(self, robot: int, t: int) -> None:
         """The robot stands on its errand's cell: a goal reached; it stays for the dwell (and
@@ -379,17 +383,21 @@ class TaskLevel:
         task = fleet.task[robot]
         if task is None:
             raise RuntimeError(f"robot {robot} ends an errand without a task")
-        if task.errands_done < len(task.goals):
-            fleet.advance(robot, RobotState.ERRAND, t)
-            self.set_goal(robot, task.goals[task.errands_done])
-            return
         board = self.board
         if not isinstance(board, ErrandBoard):
             raise RuntimeError(f"task {task.id} has errands but the paper's board")
+        done = task.errands_done
+        here = task.goals[done - 1]
+        if board.exclusive and here not in task.goals[done:]:
+            self.leaving_cell[robot] = here  # held until the robot has moved off it
+        if done < len(task.goals):
+            fleet.advance(robot, RobotState.ERRAND, t)
+            self.set_goal(robot, task.goals[done])
+            return
         board.finish(task, t)
         fleet.set_task(robot, None)
         if isinstance(self.stream, KivaGoals):
-            self._give_goal(robot, self.stream.next_goal(t, task.goals[-1]), t)
+            self._give_goal(robot, self.stream.next_goal(t, here, self._held_cells()), t)
             return
         if self.wait_in_place:
             fleet.advance(robot, RobotState.WAITING, t)
