@@ -23,7 +23,7 @@ from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.motion import Agent
 from whsumo.plan.redundancy import KStepRedundancy
-from whsumo.plan.robots import MOVING_STATES, Fleet
+from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
 from whsumo.plan.routing import SectorRouting
 from whsumo.plan.sector_pool import SectorJob, SectorPool, plan_jobs
 
@@ -152,6 +152,8 @@ def sector_agents(
         no_enter = barred.get(robot, frozenset())
         if halted:
             tier = 0
+        elif fleet.state[robot] in YIELDING_STATES:
+            tier = 5  # a robot with no task: last, it stays unless it is in the way
         elif cell in junction_cells:
             tier = 1
         elif no_enter:

@@ -1,9 +1,11 @@
 """Making way on a two-way floor: which standing robots must move aside, and to where.
 
 On the field's floors a robot with no task waits where it is (there is no robot station to go
-back to), and the motion level plans around robots that stand still. Two cases would then
-never resolve: a standing robot on the cell another robot's errand needs, and standing robots
-that cut a robot off from its goal (a dead end behind one, an aisle closed by two). Each step
+back to): the motion level plans it last, with its own cell as goal, so it steps aside when a
+robot planned before it needs its cell; robots that stand still for a while (idle at the
+start, dwelling) are planned around. Two cases resolve slowly or never that way: a waiting
+robot on the cell another robot's errand needs (its plan keeps it there until the other is
+next to it), and standing robots that cut a robot off from its goal. Each step
 `in_the_way` finds the free standing robots of both cases: those on a wanted goal cell, and,
 for every robot that has made no progress for `STALLED_STEPS` steps and cannot reach its goal
 without passing a standing robot, those on its shortest path. `aside` picks where one goes:
@@ -57,9 +59,11 @@ def aside(
     taken: Collection[int],
     needed: Collection[int],
     endpoints: Collection[int],
+    standing: Collection[int] = (),
 ) -> int | None:
     """The nearest cell from `start` that is not `taken`, not `needed` and no endpoint;
-    failing that the nearest neither taken nor needed; None if there is none."""
+    failing that the nearest neither taken nor needed; None if there is none. The search
+    does not pass `standing` robots (a robot cannot drive through them)."""
     fallback = None
     seen = {start}
     frontier = [start]
@@ -67,7 +71,7 @@ def aside(
         nxt = []
         for cell in frontier:
             for other in succ[cell]:
-                if other in seen:
+                if other in seen or other in standing:
                     continue
                 seen.add(other)
                 nxt.append(other)

@@ -9,8 +9,9 @@ up where it happens instead of as a robot in an impossible state.
 The field's task models add four states (at the end: trajectory files store the codes):
 ERRAND (on its way to its task's next goal cell), DWELLING (standing on an errand's cell for
 the errand's dwell), WAITING (free, with no task, where it is: a two-way floor has no robot
-station to go back to) and CLEARING (a waiting robot moving off a cell another robot's errand
-needs). IDLE -> ERRAND -> (DWELLING ->) ERRAND ... -> WAITING (-> CLEARING -> WAITING) ->
+station to go back to; it is planned last with its own cell as goal, so it steps aside when
+another robot needs the cell) and CLEARING (a waiting robot sent off a cell another robot's
+errand needs). IDLE -> ERRAND -> (DWELLING ->) ERRAND ... -> WAITING (-> CLEARING -> WAITING) ->
 ERRAND; on a one-way floor a robot done with its errands returns to a free robot station
 (RETURNING), as the paper's do. A kiva robot goes from goal to goal, ERRAND -> ERRAND.
 """
@@ -43,7 +44,9 @@ class RobotState(Enum):
 
 
 TRANSITIONS: dict[RobotState, frozenset[RobotState]] = {
-    RobotState.IDLE: frozenset({RobotState.TO_PICKUP, RobotState.ERRAND, RobotState.CLEARING}),
+    RobotState.IDLE: frozenset(
+        {RobotState.TO_PICKUP, RobotState.ERRAND, RobotState.CLEARING, RobotState.WAITING}
+    ),
     RobotState.TO_PICKUP: frozenset({RobotState.PICKING}),
     RobotState.PICKING: frozenset({RobotState.TO_WORKING}),
     RobotState.TO_WORKING: frozenset({RobotState.DROPPING}),
@@ -69,8 +72,12 @@ MOVING_STATES = frozenset(
         RobotState.RETURNING,
         RobotState.ERRAND,
         RobotState.CLEARING,
+        RobotState.WAITING,
     }
 )
+# Planned last, with their own cell as goal: a waiting robot stays unless a robot planned
+# before it needs its cell, and then steps aside (cooperative A* plans it around them).
+YIELDING_STATES = frozenset({RobotState.WAITING})
 SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
 
 

@@ -42,9 +42,11 @@ from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 # the states `_field_arrival` takes in after a move (WAITING robots have nothing to take in)
-FIELD_STATES = frozenset({RobotState.ERRAND, RobotState.DWELLING, RobotState.CLEARING})
+FIELD_STATES = frozenset(
+    {RobotState.ERRAND, RobotState.DWELLING, RobotState.CLEARING, RobotState.WAITING}
+)
 # robots of the field's models that stand still where they are (see `standing_cells`)
-STANDING_STATES = frozenset({RobotState.IDLE, RobotState.WAITING, RobotState.DWELLING})
+STANDING_STATES = frozenset({RobotState.IDLE, RobotState.DWELLING})
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
 STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
 
@@ -130,6 +132,10 @@ class TaskLevel:
                     self._give_goal(robot, goal, step)
             return
         if isinstance(stream, ErrandStream):
+            if self.wait_in_place and step <= 1:  # robots stand in the aisles: they make way
+                for robot in range(self.fleet.n):
+                    if self.fleet.state[robot] is RobotState.IDLE:
+                        self._wait(robot, step)
             published = stream.reveal(step, len(self.tasks) - self.board.finished)
         else:
             published = stream.publish(step)
@@ -319,7 +325,10 @@ class TaskLevel:
         """A robot of the field's task models after the move: an errand's cell reached, a
         dwell counted down, a cell cleared."""
         fleet = self.fleet
-        if state is RobotState.DWELLING:
+        if state is RobotState.WAITING:
+            if fleet.pos[robot] != fleet.goal[robot]:  # it made way: it waits where it is now
+                self.set_goal(robot, fleet.pos[robot])
+        elif state is RobotState.DWELLING:
             if fleet.service_left[robot] > 0:
                 fleet.service_left[robot] -= 1
             if fleet.service_left[robot] == 0 and fleet.connected[robot]:
@@ -328,8 +337,7 @@ class TaskLevel:
             if state is RobotState.ERRAND:
                 self._errand_reached(robot, t)
             else:  # CLEARING: off the cell an errand needs, it waits here
-                fleet.advance(robot, RobotState.WAITING, t)
-                fleet.goal[robot] = None
+                self._wait(robot, t)
 
     def _clear_errand_cells(self, t: int) -> None:
         """Free robots standing where another robot's errand needs them gone move aside
@@ -340,24 +348,31 @@ class TaskLevel:
         free_standing = {fleet.pos[r]: r for r in range(fleet.n) if state[r] in free}
         if not free_standing:
             return
+        moving = (RobotState.ERRAND, RobotState.CLEARING)
         movers = [
             (fleet.pos[r], fleet.goal[r], fleet.last_progress[r])
             for r in range(fleet.n)
-            if state[r] is RobotState.ERRAND
+            if state[r] in moving
         ]
         succ = self.floor.succ
-        blockers, needed = in_the_way(succ, free_standing, self.standing_cells(), movers, t)
+        standing = self.standing_cells()
+        blockers, needed = in_the_way(succ, free_standing, standing, movers, t)
         if not blockers:
             return
         taken = set(fleet.pos)
         taken.update(fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.CLEARING)
         for robot in blockers:
-            cell = aside(succ, fleet.pos[robot], taken, needed, self._endpoint_cells)
+            cell = aside(succ, fleet.pos[robot], taken, needed, self._endpoint_cells, standing)
             if cell is None:
                 continue
             taken.add(cell)
             fleet.advance(robot, RobotState.CLEARING, t)
             self.set_goal(robot, cell)
+
+    def _wait(self, robot: int, t: int) -> None:
+        """The robot has no task: it waits where it is, and makes way when it is in the way."""
+        self.fleet.advance(robot, RobotState.WAITING, t)
+        self.set_goal(robot, self.fleet.pos[robot])
 
     def _errand_reached(self, robot: int, t: int) -> None:
         """The robot stands on its errand's cell: a goal reached; it stays for the dwell (and
@@ -400,8 +415,7 @@ class TaskLevel:
             self._give_goal(robot, self.stream.next_goal(t, here, self._held_cells()), t)
             return
         if self.wait_in_place:
-            fleet.advance(robot, RobotState.WAITING, t)
-            fleet.goal[robot] = None
+            self._wait(robot, t)
             return
         # a one-way floor: a robot left on a lane would block it; back to a robot station
         taken = self._taken_stations()
