@@ -11,9 +11,11 @@ import pytest
 from fieldhelp import field_scenario, two_way_floor
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from tomlhelp import write_scenario
 
 from whsumo.api import run, simulation
-from whsumo.config import load_scenario
+from whsumo.cli import main
+from whsumo.config import load_scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.plan.robots import STATE_CODES, RobotState
 
@@ -241,6 +243,30 @@ def test_a_lockstep_run_of_each_field_model_on_a_one_way_floor_to_its_end(model,
     assert summary.goals_per_step == pytest.approx(summary.goals / summary.steps)
     step_s = scenario.sim.control_step_s
     assert summary.goals_per_hour == pytest.approx(summary.goals / (summary.steps * step_s) * 3600)
+
+
+@pytest.mark.sumo
+def test_kiva_goals_run_in_sumo_on_a_one_way_floor():
+    tasks = {"model": "kiva", "fixed": []}
+    scenario = load_scenario("lab").with_overrides(tasks=tasks, sim={"max_steps": 60})
+    summary = run(scenario, "sumo").summary
+    assert summary.outcome == "finished" and summary.steps == 60
+    assert summary.collisions == 0 and summary.deadlocks == 0
+    assert summary.goals == summary.tasks_finished > 0
+
+
+def test_the_cli_summary_names_the_task_model_and_its_goals(tmp_path, capsys):
+    tasks = {"model": "kiva", "fixed": []}
+    scenario = load_scenario("lab").with_overrides(tasks=tasks, sim={"max_steps": 40})
+    path = write_scenario(tmp_path / "kiva.toml", to_dict(scenario))
+    code = main(["run", str(path), "--engine", "discrete", "--quiet", "--out", str(tmp_path / "r")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert "finished: 40 steps of kiva goals" in out
+    line = next(x for x in out.splitlines() if x.strip().startswith("goals reached"))
+    assert f"{summary['goals']} (kiva task model)" in line
+    assert f"{summary['goals_per_step']:.2f} goals/step" in line
 
 
 def test_a_paper_run_counts_pickups_and_deliveries_as_goals(tmp_path):
