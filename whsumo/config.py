@@ -974,8 +974,14 @@ def _checked_field_tasks(tasks: TasksConfig, source: str) -> TasksConfig:
     if tasks.file:
         path = _beside(source, tasks.file)
         text = read_text_file(path, "task file", MAX_TASK_FILE_BYTES)
+        # its count line is the count of tasks (the floor's reader checks the rest)
+        first = text.split("\n", 1)[0]
+        count = whole_number(first)
         return dataclasses.replace(
-            tasks, file=path, sha256=_task_file_digest(path, text, tasks.sha256)
+            tasks,
+            file=path,
+            sha256=_task_file_digest(path, text, tasks.sha256),
+            count=tasks.count if count is None else min(count, MAX_TASKS),
         )
     if tasks.count < 1:
         raise InputError(
