@@ -11,6 +11,7 @@ summary.json, tasks.csv and steps.csv hold.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -44,7 +45,7 @@ from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, validate_layout
-from whsumo.layout.endpoints import start_cells
+from whsumo.layout.endpoints import cell_label, start_cells
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import (
@@ -381,7 +382,9 @@ def _run_in(
     summary = summarise(
         recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, **run_facts
     )
-    tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
+    tasks = task_rows(
+        brain.tasks, [s.name for s in layout.stations], functools.partial(cell_label, layout)
+    )
     if out_dir is not None and trips is not None:
         step_s = scenario.sim.control_step_s
         write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)

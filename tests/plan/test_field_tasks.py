@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from whsumo.api import run, simulation
 from whsumo.cli import main
 from whsumo.config import load_scenario, to_dict
 from whsumo.errors import InputError
+from whsumo.layout import build_layout
 from whsumo.plan.robots import STATE_CODES, RobotState
 
 # A two-way floor: robot homes in the corners, task cells in row 1, working cells in row 3.
@@ -234,6 +236,12 @@ def test_a_lockstep_run_of_each_field_model_on_a_one_way_floor_to_its_end(model,
     assert summary.task_model == model
     saved = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert saved["task_model"] == model and saved["goals"] == summary.goals
+    with (tmp_path / "run" / "tasks.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    names = {s.name for s in build_layout(scenario).stations}
+    goals = [row["errands"].split() for row in rows]
+    assert len(rows) == summary.tasks_published and all(g and set(g) <= names for g in goals)
+    assert all(row["pickup"] == row["working"] == "" for row in rows)
     if model == "kiva":
         assert summary.steps == 300 and summary.makespan is None
         assert summary.goals == summary.tasks_finished > 0

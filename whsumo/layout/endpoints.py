@@ -48,6 +48,24 @@ def location_cells(layout: Layout) -> dict[int, int] | None:
     return out
 
 
+def cell_label(layout: Layout, cell: int) -> str:
+    """A cell as a person finds it: the station there, else its map position row:col, else
+    its floor position x,y."""
+    station = layout.station_at_cell.get(cell)
+    if station is not None:
+        return station.name
+    size = map_size(layout)
+    locations = getattr(layout, "location_of_cell", None)
+    if locations is not None and size is not None:
+        row, col = divmod(int(locations[cell]), size[1])
+        return f"{row}:{col}"
+    map_pos = getattr(layout, "map_pos", None)
+    if map_pos is not None:
+        row, col = map_pos[cell]
+        return f"{row}:{col}"
+    return f"{int(layout.x[cell])},{int(layout.y[cell])}"
+
+
 def map_size(layout: Layout) -> tuple[int, int] | None:
     """(height, width) of the map a floor was read from, or None."""
     if hasattr(layout, "map_height"):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from whsumo.metrics.runfiles import SUMMARY_FILE, WARMUP_STEPS, Summary, summary
 from whsumo.plan.contract import FaultEvent
 
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup", "working")
+ERRANDS_COLUMN = "errands"  # tasks.csv's last column in a run of the field's task models
 TIMING_COLUMNS = ("cal_time",)
 RUN_MARKER = "whsumo-run.json"  # marks a folder as a whsumo run folder
 FAULT_COLUMNS = ("step", "robot", "event", "duration")
@@ -100,22 +102,31 @@ def summarise(
     )
 
 
-def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
-    """One row per task, columns TASK_COLUMNS (empty where an instant has not happened)."""
+def task_rows(
+    tasks: list, station_names: list[str], cell_names: Callable[[int], str] | None = None
+) -> list[dict[str, Any]]:
+    """One row per task, columns TASK_COLUMNS (empty where an instant has not happened). A
+    task of the field's models (errands, kiva) names cells, not stations: its pickup and
+    working are empty and ERRANDS_COLUMN lists its goal cells by `cell_names`, in order
+    ("picked" is then its first errand's step)."""
     rows = []
     for t in sorted(tasks, key=lambda t: t.id):
-        rows.append(
-            {
-                "task": t.id,
-                "published": t.published,
-                "assigned": "" if t.assigned is None else t.assigned,
-                "picked": "" if t.picked is None else t.picked,
-                "finished": "" if t.finished is None else t.finished,
-                "robot": "" if t.robot is None else t.robot,
-                "pickup": station_names[t.pickup],
-                "working": "" if t.working is None else station_names[t.working],
-            }
-        )
+        row = {
+            "task": t.id,
+            "published": t.published,
+            "assigned": "" if t.assigned is None else t.assigned,
+            "picked": "" if t.picked is None else t.picked,
+            "finished": "" if t.finished is None else t.finished,
+            "robot": "" if t.robot is None else t.robot,
+        }
+        if t.goals:
+            name = cell_names or str
+            row.update(pickup="", working="")
+            row[ERRANDS_COLUMN] = " ".join(name(c) for c in t.goals)
+        else:
+            row["pickup"] = station_names[t.pickup]
+            row["working"] = "" if t.working is None else station_names[t.working]
+        rows.append(row)
     return rows
 
 
@@ -147,7 +158,9 @@ def write_run(
     _atomic_write(out_dir / RUN_MARKER, lambda h: h.write(json.dumps(marker) + "\n"))
 
     def write_tasks(handle) -> None:
-        writer = csv.DictWriter(handle, fieldnames=TASK_COLUMNS)
+        errands = any(ERRANDS_COLUMN in row for row in tasks)
+        columns = (*TASK_COLUMNS, ERRANDS_COLUMN) if errands else TASK_COLUMNS
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(tasks)
 
