@@ -19,6 +19,7 @@ from whsumo.cli import main
 from whsumo.config import load_scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
+from whsumo.metrics.runfiles import ResultRow, read_results, write_results
 from whsumo.plan.robots import STATE_CODES, RobotState
 
 # A two-way floor: robot homes in the corners, task cells in row 1, working cells in row 3.
@@ -361,3 +362,14 @@ def test_task_model_keys_that_cannot_apply_are_refused_naming_the_key(tmp_path, 
     with pytest.raises(InputError) as caught:
         field_scenario(1, source=str(tmp_path / "s.toml"), **tasks)
     assert caught.value.key == key
+
+
+def test_results_csv_keeps_the_task_model_and_goals(tmp_path):
+    where = dict(experiment="e", variant="v", frequency=1.0, level=0, trial=0, seed=1, key="k")
+    row = ResultRow(
+        **where, label="l", task_model="kiva", goals=12, goals_per_step=0.5, goals_per_hour=1800.0
+    )
+    write_results(tmp_path / "results.csv", [row])
+    header = (tmp_path / "results.csv").read_text().splitlines()[0].split(",")
+    assert header[-4:] == ["task_model", "goals", "goals_per_step", "goals_per_hour"]
+    assert read_results(tmp_path / "results.csv") == [row]
