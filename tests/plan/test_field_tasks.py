@@ -373,3 +373,14 @@ def test_results_csv_keeps_the_task_model_and_goals(tmp_path):
     header = (tmp_path / "results.csv").read_text().splitlines()[0].split(",")
     assert header[-4:] == ["task_model", "goals", "goals_per_step", "goals_per_hour"]
     assert read_results(tmp_path / "results.csv") == [row]
+
+
+def test_validate_reads_an_errand_file_against_the_floor(tmp_path, capsys):
+    (tmp_path / "tasks.txt").write_text("1\n0,1\n")
+    raw = to_dict(load_scenario("lab").with_overrides(tasks={"model": "errands", "fixed": []}))
+    raw["tasks"].pop("fixed")
+    raw["tasks"]["file"] = "tasks.txt"
+    path = write_scenario(tmp_path / "errands.toml", raw)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "tasks.txt" in err[0] and "needs a floor read from a map" in err[0]

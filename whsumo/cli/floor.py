@@ -103,9 +103,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from whsumo.layout import build_layout
     from whsumo.layout.criteria import check_all
     from whsumo.layout.picture import draw_floor
+    from whsumo.plan.errands import check_task_inputs
 
     scenario = load_scenario(resolve_scenario(args.scenario))
     layout = build_layout(scenario)
+    check_task_inputs(layout, scenario)  # the task and agent files, against this floor
     if args.picture:
         _check_picture(args.picture, args.force, inputs=[scenario.source, *_map_of(scenario)])
     checks = check_all(layout, scenario.fleet.robots)
