@@ -19,6 +19,9 @@ from collections.abc import Collection, Sequence
 
 STALLED_STEPS = 3  # steps without progress before a robot's way is looked at
 RECHECK_EVERY = 5  # and again every this many steps while it stays stalled
+# Ways looked at per step at most: each is a search over the floor, and a jam of thousands of
+# robots must not cost thousands of them in one step (the others wait for their next turn).
+MAX_WAY_CHECKS = 32
 
 
 def in_the_way(
@@ -35,6 +38,7 @@ def in_the_way(
     of the robots heading for a goal."""
     blockers: list[int] = []
     needed: set[int] = set()
+    checks = 0
     for cell, goal, last_progress in movers:
         needed.add(goal)
         robot = free_standing.get(goal)
@@ -43,6 +47,9 @@ def in_the_way(
         stalled = step - last_progress
         if stalled < STALLED_STEPS or (stalled - STALLED_STEPS) % RECHECK_EVERY:
             continue
+        if checks == MAX_WAY_CHECKS:
+            continue
+        checks += 1
         if _path(succ, cell, goal, standing) is not None:
             continue  # a way round the standing robots exists: traffic, not a blockade
         path = _path(succ, cell, goal, ())
