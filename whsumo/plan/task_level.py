@@ -92,6 +92,7 @@ class TaskLevel:
         # moves aside when an errand needs its cell), a robot station on a one-way one.
         self.wait_in_place = hasattr(layout, "goal_cells")
         self.stands_in_aisles = self.wait_in_place and model != "paper"
+        self._waiting_set = False  # errands on a two-way floor: the fleet starts WAITING
         self._endpoint_cells = frozenset(goal_cells(layout)) if model != "paper" else frozenset()
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
@@ -132,7 +133,8 @@ class TaskLevel:
                     self._give_goal(robot, goal, step)
             return
         if isinstance(stream, ErrandStream):
-            if self.wait_in_place and step <= 1:  # robots stand in the aisles: they make way
+            if self.wait_in_place and not self._waiting_set:  # in the aisles: they make way
+                self._waiting_set = True
                 for robot in range(self.fleet.n):
                     if self.fleet.state[robot] is RobotState.IDLE:
                         self._wait(robot, step)
@@ -206,9 +208,9 @@ class TaskLevel:
             self.set_goal(robot, self.floor.station_cells[task.pickup])
 
     def standing_cells(self) -> frozenset[int]:
-        """The cells of robots that stand still on a two-way floor (idle, waiting, dwelling):
-        the motion level plans around them. On the paper's floors robots stand still only in
-        bays, which no path passes."""
+        """The cells of robots that stand still on a two-way floor (idle, dwelling): the
+        motion level plans around them (a waiting robot is planned, last: it makes way). On
+        the paper's floors robots stand still only in bays, which no path passes."""
         if not self.stands_in_aisles:
             return frozenset()
         fleet = self.fleet
