@@ -68,8 +68,9 @@ def cell_label(layout: Layout, cell: int) -> str:
 
 def map_size(layout: Layout) -> tuple[int, int] | None:
     """(height, width) of the map a floor was read from, or None."""
-    if hasattr(layout, "map_height"):
-        return int(layout.map_height), int(layout.map_width)
+    height, width = getattr(layout, "map_height", None), getattr(layout, "map_width", None)
+    if height is not None and width is not None:
+        return int(height), int(width)
     grid = getattr(layout, "grid", None)
     return None if grid is None else (grid.height, grid.width)
 

@@ -39,7 +39,7 @@ def _rows(path: str | Path, what: str, one_per_line: bool) -> tuple[tuple[int, .
     body = [line for line in lines[1:] if line.strip()]
     if len(body) < count:
         raise InputError(source, "", f"says {count} lines follow but {len(body)} do")
-    rows = []
+    rows: list[tuple[int, ...]] = []
     for number, line in enumerate(lines[1:], start=2):
         if len(rows) == count:
             break

@@ -351,10 +351,11 @@ class TaskLevel:
         if not free_standing:
             return
         moving = (RobotState.ERRAND, RobotState.CLEARING)
+        goal = fleet.goal
         movers = [
-            (fleet.pos[r], fleet.goal[r], fleet.last_progress[r])
+            (fleet.pos[r], g, fleet.last_progress[r])
             for r in range(fleet.n)
-            if state[r] in moving
+            if state[r] in moving and (g := goal[r]) is not None
         ]
         succ = self.floor.succ
         standing = self.standing_cells()
@@ -362,7 +363,11 @@ class TaskLevel:
         if not blockers:
             return
         taken = set(fleet.pos)
-        taken.update(fleet.goal[r] for r in range(fleet.n) if state[r] is RobotState.CLEARING)
+        taken.update(
+            g
+            for r in range(fleet.n)
+            if state[r] is RobotState.CLEARING and (g := goal[r]) is not None
+        )
         for robot in blockers:
             cell = aside(succ, fleet.pos[robot], taken, needed, self._endpoint_cells, standing)
             if cell is None:
