@@ -11,6 +11,7 @@ summary.json, tasks.csv and steps.csv hold.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -43,7 +44,8 @@ from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
-from whsumo.layout import build_layout, start_stations, validate_layout
+from whsumo.layout import build_layout, validate_layout
+from whsumo.layout.endpoints import cell_label, start_cells
 from whsumo.layout.floor import Layout
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import (
@@ -180,16 +182,16 @@ def simulation(
         validate_layout(layout, scenario)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
-    start_cells = [s.cell for s in start_stations(layout, scenario)][:robots]
+    starts = start_cells(layout, scenario)
     with ExitStack() as stack:
         if faults is None:
             faults = fault_injector(scenario.uncertainty, robots, streams.delays, streams.links)
         world: LockstepWorld | SumoWorld
         if engine == "discrete":
-            world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
+            world = LockstepWorld(layout, starts, scenario.planner.k, faults)
         else:
             sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack, stage)
-            world = SumoWorld(scenario, layout, start_cells, sim, faults)
+            world = SumoWorld(scenario, layout, starts, sim, faults)
         stage("setting up the controller")
         brain: SumoRoutingController | HierarchicalController
         if controller == "sumo":
@@ -354,6 +356,7 @@ def _run_in(
     run_facts = {
         "engine": engine,
         "controller": controller,
+        "task_model": scenario.tasks.model,
         "outcome": outcome,
         "safe": not unsafe,
         "ok": outcome == FINISHED,
@@ -379,7 +382,9 @@ def _run_in(
     summary = summarise(
         recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, **run_facts
     )
-    tasks = task_rows(brain.tasks, [s.name for s in layout.stations])
+    tasks = task_rows(
+        brain.tasks, [s.name for s in layout.stations], functools.partial(cell_label, layout)
+    )
     if out_dir is not None and trips is not None:
         step_s = scenario.sim.control_step_s
         write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)

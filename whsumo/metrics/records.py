@@ -3,7 +3,7 @@
 An engine returns one `StepRecord` per control step; `summarise` computes the run's `Summary`
 (whsumo.metrics.runfiles) with the indices the paper defines (Makespan, AveCalTime, AveDelay,
 AveLost, AveTaskWaitingTime, AveTaskFinishTime, MaxMaxHeatValue, AveMaxHeatValue,
-AveAveHeatValue) plus throughput and safety counts.
+AveAveHeatValue) plus throughput (tasks, and goals, per step) and safety counts.
 `write_run` writes summary.json, tasks.csv and steps.csv atomically: each file is written to a
 temporary name and renamed, so a half-written file never looks whole.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from whsumo.metrics.runfiles import SUMMARY_FILE, WARMUP_STEPS, Summary, summary
 from whsumo.plan.contract import FaultEvent
 
 TASK_COLUMNS = ("task", "published", "assigned", "picked", "finished", "robot", "pickup", "working")
+ERRANDS_COLUMN = "errands"  # tasks.csv's last column in a run of the field's task models
 TIMING_COLUMNS = ("cal_time",)
 RUN_MARKER = "whsumo-run.json"  # marks a folder as a whsumo run folder
 FAULT_COLUMNS = ("step", "robot", "event", "duration")
@@ -66,6 +68,12 @@ def summarise(
 
     warmup, timed = steps[:WARMUP_STEPS], steps[WARMUP_STEPS:]
     complete = len(finished) == total
+    # a paper task's goals are its pickup and its delivery; a field task counts its errands
+    if run.get("task_model", "paper") == "paper":
+        goals = len(picked) + len(finished)
+    else:
+        goals = sum(t.errands_done for t in tasks)
+    step_s = float(run.get("config", {}).get("sim", {}).get("control_step_s", 1.0))
     return Summary(
         makespan=max(t.finished for t in finished) if complete and finished else None,
         steps=len(steps),
@@ -84,6 +92,9 @@ def summarise(
         tasks_finished=len(finished),
         # tasks delivered per control step of the run (a finished run ends with its last task)
         throughput=len(finished) / len(steps) if steps else None,
+        goals=goals,
+        goals_per_step=goals / len(steps) if steps else None,
+        goals_per_hour=goals / (len(steps) * step_s) * 3600.0 if steps else None,
         safety_stops=None
         if any(s.safety_stops is None for s in steps)
         else int(sum(s.safety_stops or 0 for s in steps)),  # none is None here
@@ -91,22 +102,31 @@ def summarise(
     )
 
 
-def task_rows(tasks: list, station_names: list[str]) -> list[dict[str, Any]]:
-    """One row per task, columns TASK_COLUMNS (empty where an instant has not happened)."""
+def task_rows(
+    tasks: list, station_names: list[str], cell_names: Callable[[int], str] | None = None
+) -> list[dict[str, Any]]:
+    """One row per task, columns TASK_COLUMNS (empty where an instant has not happened). A
+    task of the field's models (errands, kiva) names cells, not stations: its pickup and
+    working are empty and ERRANDS_COLUMN lists its goal cells by `cell_names`, in order
+    ("picked" is then its first errand's step)."""
     rows = []
     for t in sorted(tasks, key=lambda t: t.id):
-        rows.append(
-            {
-                "task": t.id,
-                "published": t.published,
-                "assigned": "" if t.assigned is None else t.assigned,
-                "picked": "" if t.picked is None else t.picked,
-                "finished": "" if t.finished is None else t.finished,
-                "robot": "" if t.robot is None else t.robot,
-                "pickup": station_names[t.pickup],
-                "working": "" if t.working is None else station_names[t.working],
-            }
-        )
+        row = {
+            "task": t.id,
+            "published": t.published,
+            "assigned": "" if t.assigned is None else t.assigned,
+            "picked": "" if t.picked is None else t.picked,
+            "finished": "" if t.finished is None else t.finished,
+            "robot": "" if t.robot is None else t.robot,
+        }
+        if t.goals:
+            name = cell_names or str
+            row.update(pickup="", working="")
+            row[ERRANDS_COLUMN] = " ".join(name(c) for c in t.goals)
+        else:
+            row["pickup"] = station_names[t.pickup]
+            row["working"] = "" if t.working is None else station_names[t.working]
+        rows.append(row)
     return rows
 
 
@@ -138,7 +158,9 @@ def write_run(
     _atomic_write(out_dir / RUN_MARKER, lambda h: h.write(json.dumps(marker) + "\n"))
 
     def write_tasks(handle) -> None:
-        writer = csv.DictWriter(handle, fieldnames=TASK_COLUMNS)
+        errands = any(ERRANDS_COLUMN in row for row in tasks)
+        columns = (*TASK_COLUMNS, ERRANDS_COLUMN) if errands else TASK_COLUMNS
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(tasks)
 
