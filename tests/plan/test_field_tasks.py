@@ -322,7 +322,7 @@ def test_a_task_line_with_a_non_number_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("text", "reason"),
     [
-        ("3\n0\n6\n", "says 3 lines follow but 2 do"),
+        ("3\n0\n6\n", "the count says 3 lines follow, the file has 2"),
         ("2\n0\n24\n", "no free cell"),  # 24 = map 3:3, the wall
         ("1\n0\n", "1 start locations for 2 robots"),
         ("2\n0\n0\n", "starts where robot 0 does"),
