@@ -369,15 +369,15 @@ class TasksConfig:
         knob("the task file's SHA-256, if given checked on load (a run's folder records it)"),
     ] = ""
     reveal: Annotated[
-        StrictInt,
+        StrictFloat,
         knob(
-            "errands: tasks revealed per robot at once (LoRR's numTasksReveal); one more is "
-            "revealed when one finishes",
+            "errands: tasks revealed per robot at once (LoRR's numTasksReveal: int(reveal x "
+            "robots) tasks, at least one); one more is revealed when one finishes",
             "tasks/robot",
-            ge=1,
-            le=1000,
+            gt=0.0,
+            le=1000.0,
         ),
-    ] = 1
+    ] = 1.0
     dwell_s: Annotated[
         StrictFloat,
         knob("errands: time a robot stays on an errand's cell", "s", ge=0.0, le=MAX_SECONDS),

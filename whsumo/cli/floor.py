@@ -10,7 +10,6 @@ from pathlib import Path
 
 from whsumo.atomic import check_writable, write_atomic
 from whsumo.cli.common import add_scenario, print_error
-from whsumo.config import load_scenario, resolve_scenario
 from whsumo.errors import InputError
 from whsumo.inputs import shown_path
 
@@ -57,7 +56,11 @@ def add_parsers(sub) -> None:
         "filled in; print what the floor holds (cells, stations by kind, lanes, junctions, "
         "sectors, the criteria it meets, dropped cells).",
     )
-    importer.add_argument("map", help="the map file (.map, or a Kiva-style grid)")
+    importer.add_argument(
+        "map",
+        help="the map file (MovingAI .map, a Kiva-style grid, RHCR .grid), or a League of "
+        "Robot Runners problem file (.json: map, starts, tasks and delays)",
+    )
     importer.add_argument(
         "-o",
         "--out",
@@ -91,6 +94,20 @@ def add_parsers(sub) -> None:
         help="robot homes from the map's symbols, or also the free cells "
         "beside lanes (default: symbols when the map has any)",
     )
+    importer.add_argument(
+        "--floor",
+        choices=("one-way", "two-way"),
+        help="one-way: the paper's floor (one-way lanes, station bays; the default for the "
+        "paper's tasks); two-way: every free cell a cell, moves both ways, as the field's "
+        "benchmarks (the default for --task-model errands or kiva)",
+    )
+    importer.add_argument(
+        "--task-model",
+        choices=("paper", "errands", "kiva"),
+        default="paper",
+        help="paper: pickup and working stations (default); errands: tasks of ordered goal "
+        "cells (the League of Robot Runners); kiva: a random next goal per robot (RHCR)",
+    )
     importer.add_argument("--cell-m", type=float, default=1.0, help="a map cell's size (m)")
     importer.add_argument("--picture", metavar="FILE.png", help="also draw the floor")
     importer.add_argument(
@@ -102,15 +119,16 @@ def add_parsers(sub) -> None:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from whsumo.layout import build_layout
     from whsumo.layout.criteria import check_all
+    from whsumo.layout.mapimport import read_scenario
     from whsumo.layout.picture import draw_floor
     from whsumo.plan.errands import check_task_inputs
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = read_scenario(args.scenario)
     layout = build_layout(scenario)
     check_task_inputs(layout, scenario)  # the task and agent files, against this floor
     if args.picture:
         _check_picture(args.picture, args.force, inputs=[scenario.source, *_map_of(scenario)])
-    checks = check_all(layout, scenario.fleet.robots)
+    checks = check_all(layout, scenario.fleet.robots, scenario.fleet.start_file)
     counts = {kind: len(layout.stations_of_kind(kind)) for kind in ("robot", "task", "working")}
     entryways = sum(len(s.entryways) for s in layout.sectors)
     failed = [c for c in checks if not c.ok]
@@ -161,7 +179,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
-    from whsumo.layout.mapimport import import_map, symbols_option
+    from whsumo.layout.mapimport import import_map, import_problem, symbols_option
 
     out = Path(args.out)
     if out.suffix != ".toml":
@@ -169,15 +187,22 @@ def _cmd_import(args: argparse.Namespace) -> int:
     _check_output(out, "-o", args.force, inputs=[args.map])
     if args.picture:
         _check_picture(args.picture, args.force, inputs=[args.map, out])
-    report = import_map(
-        args.map,
-        robots=args.robots,
-        symbols=symbols_option(args.symbols),
-        scenario_path=out,
-        lanes_per_cell=args.lanes_per_cell,
-        robot_stations=args.robot_stations,
-        cell_m=args.cell_m,
-    )
+    problem_lines: list[str] = []
+    if args.map.lower().endswith(".json"):
+        _check_problem_options(args)
+        report, problem_lines = import_problem(args.map, scenario_path=out, robots=args.robots)
+    else:
+        report = import_map(
+            args.map,
+            robots=args.robots,
+            symbols=symbols_option(args.symbols),
+            scenario_path=out,
+            lanes_per_cell=args.lanes_per_cell,
+            robot_stations=args.robot_stations,
+            cell_m=args.cell_m,
+            floor=args.floor,
+            task_model=args.task_model,
+        )
     failed = [c for c in report.criteria if not c.ok]
     if failed:  # a scenario that cannot run is not written
         print(report.summary())
@@ -201,11 +226,33 @@ def _cmd_import(args: argparse.Namespace) -> int:
         if drawn:
             drawn.unlink(missing_ok=True)
     print(report.summary())
+    for line in problem_lines:
+        print(f"  {line}")
     shown = shown_path(out)
     print(f"  scenario: {shown} (whsumo validate {shown}; whsumo run {shown})")
     if args.picture:
         print(f"  picture: {shown_path(args.picture)}")
     return 0
+
+
+def _check_problem_options(args: argparse.Namespace) -> None:
+    """A problem file says its floor, symbols and tasks itself: the map options do not apply."""
+    given = {
+        "--symbols": bool(args.symbols),
+        "--lanes-per-cell": args.lanes_per_cell != 1,
+        "--robot-stations": args.robot_stations is not None,
+        "--cell-m": args.cell_m != 1.0,
+        "--floor": args.floor not in (None, "two-way"),
+        "--task-model": args.task_model not in ("paper", "errands"),
+    }
+    for option, set_ in given.items():
+        if set_:
+            raise InputError(
+                option,
+                "",
+                f"does not apply to a problem file ({shown_path(args.map)}): its map is a "
+                "two-way floor, its tasks are errands",
+            )
 
 
 def _check_output(path: Path, option: str, force: bool, inputs: list) -> None:
@@ -263,8 +310,9 @@ def _map_of(scenario) -> list[str]:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from whsumo.api import export
+    from whsumo.layout.mapimport import read_scenario
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = read_scenario(args.scenario)
     result = export(scenario, args.out)
     print(
         f"exported {scenario.name} to {result.directory} in {result.seconds:.1f} s: "

@@ -21,8 +21,6 @@ from whsumo.config import (
     ENGINES,
     apply_overrides,
     config_key,
-    load_scenario,
-    resolve_scenario,
     to_dict,
 )
 from whsumo.errors import InputError
@@ -109,6 +107,7 @@ NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from whsumo.api import run
+    from whsumo.layout.mapimport import read_scenario
 
     sumo_only = args.gui or args.sumo_output or args.sumo_option or args.step_length is not None
     if args.engine == "discrete" and sumo_only:
@@ -129,7 +128,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     "does not apply to --controller sumo "
                     "(SUMO routes its robots: no sectors, routes or plans)",
                 )
-    scenario = apply_overrides(load_scenario(resolve_scenario(args.scenario)), options)
+    scenario = apply_overrides(read_scenario(args.scenario), options)
     out = Path(args.out) if args.out else default_run_dir(scenario, args.engine, args.controller)
     if args.progress_every is not None and args.progress_every < 1:
         raise InputError("--progress-every", "", f"must be at least 1, got {args.progress_every}")

@@ -68,7 +68,7 @@ def build_layout(scenario: Scenario) -> Layout:
 
 def validate_layout(layout: Layout, scenario: Scenario) -> list[Check]:
     """All criteria; raises `CriterionError` for the first one that fails."""
-    checks = check_all(layout, scenario.fleet.robots)
+    checks = check_all(layout, scenario.fleet.robots, scenario.fleet.start_file)
     for check in checks:
         if not check.ok:
             raise CriterionError(scenario.source, check.name, check.reason)

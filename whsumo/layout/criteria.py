@@ -233,10 +233,16 @@ def _at(layout: Layout, cell: int) -> str:
     return f" (at {describe(cell)})" if describe else ""
 
 
-def check_all(layout: Layout, robots: int) -> list[Check]:
-    """Every criterion, in the order of CRITERIA."""
+def check_all(layout: Layout, robots: int, start_file: str = "") -> list[Check]:
+    """Every criterion, in the order of CRITERIA; with a `start_file` (fleet.start_file) the
+    robots start on its cells, not at robot stations, so C1 does not apply."""
+    c1 = (
+        skipped("C1", f"robots start on the cells of {start_file} (fleet.start_file)")
+        if start_file
+        else check_c1(layout, robots)
+    )
     return [
-        check_c1(layout, robots),
+        c1,
         check_c2(layout),
         check_one_intersection(layout),
         check_single_entryway(layout),

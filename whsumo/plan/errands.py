@@ -70,7 +70,7 @@ class ErrandStream:
         source: str = "<scenario>",
     ) -> None:
         self.rng = rng
-        self.window = config.reveal * robots  # revealed, unfinished tasks kept at most
+        self.window = max(1, int(config.reveal * robots))  # revealed, unfinished tasks at most
         self.file_tasks: list[tuple[int, ...]] | None = None
         if config.file:
             self.file_tasks = _file_tasks(config.file, layout, config)

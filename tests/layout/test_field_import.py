@@ -1,0 +1,125 @@
+"""The field's files through the CLI: `whsumo import MAP --floor two-way --task-model kiva`,
+`whsumo import problem.json`, and `whsumo run`/`validate` of a League of Robot Runners problem
+file as published; options that do not apply are one line, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+
+import pytest
+from lorrhelp import problem
+
+from whsumo.cli import main
+from whsumo.config import load_scenario
+
+# A Kiva-style floor as RHCR draws it: pods `@`, endpoints `e` beside them, homes `r`.
+KIVA_MAP = """\
+7,9
+6
+4
+1000
+.........
+.eeeeee..
+.@@@@@@.r
+.eeeeee.r
+.........
+r.....r..
+.........
+"""
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    return err
+
+
+def test_a_kiva_map_imports_as_a_two_way_floor_with_kiva_goals(tmp_path, capsys):
+    (tmp_path / "kiva.map").write_text(KIVA_MAP)
+    out = tmp_path / "kiva.toml"
+    assert main(["import", str(tmp_path / "kiva.map"), "-o", str(out), "--task-model", "kiva"]) == 0
+    printed = capsys.readouterr().out
+    assert "two-way: every free map cell" in printed and "task model: kiva" in printed
+    raw = tomllib.loads(out.read_text())
+    assert raw["layout"]["floor"] == "two-way"
+    assert raw["tasks"]["model"] == "kiva"
+    assert raw["sim"]["max_steps"] == 1000  # RHCR's runs
+    assert raw["fleet"]["robots"] == 4  # the header's agents, and there are 4 homes
+    scenario = load_scenario(out)
+    assert scenario.layout.floor == "two-way"
+    # the lock-step world runs it; kiva has no end, so it stops at max_steps
+    run_dir = tmp_path / "run"
+    code = main(
+        ["run", str(out), "--engine", "discrete", "--max-steps", "40", "--out", str(run_dir)]
+    )
+    assert code == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["task_model"] == "kiva"
+    assert summary["goals"] > 0
+    assert summary["planner_errors"] == 0
+
+
+def test_the_paper_model_on_a_map_without_working_stations_is_refused(tmp_path, capsys):
+    (tmp_path / "kiva.map").write_text(KIVA_MAP)
+    out = tmp_path / "kiva.toml"
+    code = main(["import", str(tmp_path / "kiva.map"), "-o", str(out), "--floor", "two-way"])
+    assert code == 2
+    err = one_line_error(capsys)
+    assert "tasks.model" in err and "--task-model kiva" in err
+    assert not out.exists()
+
+
+def test_a_problem_file_imports_with_its_starts_tasks_and_delays(tmp_path, capsys):
+    path = problem(tmp_path)
+    out = tmp_path / "room.toml"
+    assert main(["import", str(path), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "not modelled by whsumo: agentCounter = 10" in printed
+    raw = tomllib.loads(out.read_text())
+    assert raw["layout"]["floor"] == "two-way"
+    assert raw["layout"]["map"] == "maps/room.map"  # relative to the scenario's folder
+    assert raw["fleet"] == {"robots": 3, "start_file": "agents/room_3.agents"}
+    assert raw["tasks"]["model"] == "errands"
+    assert raw["tasks"]["file"] == "tasks/room.tasks"
+    assert raw["tasks"]["reveal"] == 1.5
+    assert raw["uncertainty"]["model"] == "bernoulli"
+    assert raw["uncertainty"]["delay_p"] == 0.02
+    scenario = load_scenario(out)
+    assert scenario.fleet.start_file == str(tmp_path / "agents" / "room_3.agents")
+
+
+def test_a_problem_file_runs_as_published(tmp_path, capsys):
+    path = problem(tmp_path)
+    run_dir = tmp_path / "run"
+    code = main(
+        ["run", str(path), "--engine", "discrete", "--max-steps", "200", "--out", str(run_dir)]
+    )
+    assert code == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["task_model"] == "errands"
+    assert summary["outcome"] == "finished"
+    assert summary["tasks_finished"] == 3
+    assert summary["goals"] == 6  # 2 + 1 + 3 errands
+    assert summary["planner_errors"] == 0
+    assert main(["validate", str(path)]) == 0
+    assert "skip C1: robots start on the cells of" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "option", [["--floor", "one-way"], ["--task-model", "kiva"], ["--cell-m", "2"]]
+)
+def test_map_options_do_not_apply_to_a_problem_file(tmp_path, capsys, option):
+    path = problem(tmp_path)
+    out = tmp_path / "room.toml"
+    assert main(["import", str(path), "-o", str(out), *option]) == 2
+    err = one_line_error(capsys)
+    assert option[0] in err and "does not apply to a problem file" in err
+    assert not out.exists()
+
+
+def test_a_problem_file_naming_a_missing_map_is_one_line(tmp_path, capsys):
+    path = problem(tmp_path, mapFile="maps/gone.map")
+    assert main(["run", str(path), "--engine", "discrete"]) == 2
+    err = one_line_error(capsys)
+    assert "gone.map" in err
