@@ -1,0 +1,153 @@
+"""Hand-made cases of the executor with known answers (no SUMO, milliseconds)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from exechelp import Floor
+
+from whsumo.execute import LOCKSTEP, STRICT, ExecutionError, Executor
+from whsumo.execute.executor import CYCLE, DISCONNECTED, STARTS_ELSEWHERE
+
+
+def _steps(executor: Executor, held_at: dict[int, list[int]] | None = None, steps: int = 8):
+    """Run a lock-step floor; returns every robot's cell after each step (row per step)."""
+    floor = Floor(executor, strict=executor.mode == STRICT)
+    trace = [executor.cells.tolist()]
+    for step in range(steps):
+        held = np.zeros(executor.n, dtype=bool)
+        held[(held_at or {}).get(step, [])] = True
+        floor.step(step, held)
+        trace.append(executor.cells.tolist())
+    assert floor.violations == []
+    return trace
+
+
+# 3 x 3 grid:  0 1 2 / 3 4 5 / 6 7 8
+
+
+def test_two_robots_cross_one_cell_in_planned_order():
+    executor = Executor([3, 1])
+    executor.submit(0, {0: [3, 4, 5, 5], 1: [1, 1, 4, 7]})
+    trace = _steps(executor, steps=3)
+    assert trace == [[3, 1], [4, 1], [5, 4], [5, 7]]  # B follows A through 4, as planned
+
+
+def test_the_second_visitor_waits_for_a_delayed_first_one():
+    executor = Executor([3, 1])
+    executor.submit(0, {0: [3, 4, 5, 5], 1: [1, 1, 4, 7]})
+    trace = _steps(executor, held_at={0: [0], 1: [0]}, steps=5)
+    # A is held two steps; B, free, still does not take cell 4 before A has passed it
+    assert [row[0] for row in trace] == [3, 3, 3, 4, 5, 5]
+    assert [row[1] for row in trace] == [1, 1, 1, 1, 4, 7]  # one step behind A, as planned
+
+
+def test_a_follower_stops_behind_its_delayed_leader_and_moves_with_it():
+    # corridor 0-1-2-3-4-5: leader at 2 -> 5, follower right behind it at 1 -> 4
+    executor = Executor([2, 1])
+    executor.submit(0, {0: [2, 3, 4, 5], 1: [1, 2, 3, 4]})
+    trace = _steps(executor, held_at={0: [0]}, steps=5)
+    assert trace[:5] == [[2, 1], [2, 1], [3, 2], [4, 3], [5, 4]]
+
+
+def test_strict_mode_keeps_a_cell_of_gap_behind_the_leader():
+    executor = Executor([2, 1], mode=STRICT)
+    executor.submit(0, {0: [2, 3, 4, 5], 1: [1, 2, 3, 4]})
+    trace = _steps(executor, steps=5)
+    # the follower enters a cell only after its leader has reached the next one
+    assert trace == [[2, 1], [3, 1], [4, 2], [5, 3], [5, 4], [5, 4]]
+
+
+def test_a_corridor_pass_uses_the_pocket_without_a_swap():
+    # corridor 0-1-2-3 with a pocket 5 under cell 1 (4 x 2 grid, 4, 6, 7 blocked):
+    # A goes 0 -> 3, B goes 3 -> 0 and steps into the pocket to let A by
+    plans = {0: [0, 0, 0, 0, 1, 2, 3], 1: [3, 2, 1, 5, 5, 1, 0]}
+    for held_at in ({}, {1: [1], 2: [1], 3: [0]}, {0: [0, 1], 4: [0]}):
+        executor = Executor([0, 3])
+        executor.submit(0, plans)
+        trace = _steps(executor, held_at=held_at, steps=12)
+        assert trace[-1] == [3, 0]
+
+
+def test_a_ring_of_four_rotates_at_once_in_lockstep():
+    # 2 x 2 ring 0 -> 1 -> 3 -> 2 -> 0, every cell taken
+    ring = [0, 1, 3, 2]
+    plans = {r: [ring[(r + t) % 4] for t in range(3)] for r in range(4)}
+    executor = Executor(ring)
+    assert executor.submit(0, plans).refused == {}
+    trace = _steps(executor, steps=2)
+    assert trace == [[0, 1, 3, 2], [1, 3, 2, 0], [3, 2, 0, 1]]
+
+
+def test_a_ring_in_strict_mode_is_a_cycle_and_refused():
+    ring = [0, 1, 3, 2]
+    plans = {r: [ring[(r + t) % 4] for t in range(3)] for r in range(4)}
+    executor = Executor(ring, mode=STRICT)
+    report = executor.submit(0, plans)
+    assert report.refused == {r: CYCLE for r in range(4)}
+    assert report.cycles == 1
+    assert _steps(executor, steps=2)[-1] == ring  # nobody moves: no plan, no collision
+
+
+def test_a_planned_swap_is_refused_in_lockstep():
+    executor = Executor([0, 1], mode=LOCKSTEP)
+    report = executor.submit(0, {0: [0, 1], 1: [1, 0]})
+    assert set(report.refused) == {0, 1}
+    assert executor.moves().tolist() == [-1, -1]
+
+
+def test_a_replan_that_reorders_a_disconnected_robots_cells_is_refused():
+    # 2 x 2 block 0 1 / 2 3. B (robot 1) at 2 was planned 2 -> 3 -> 1 and lost its link,
+    # granted cell 3. A's new plan 0 -> 1 -> 3 would meet B's old one head on (cycle).
+    executor = Executor([0, 2], max_authority=1)
+    executor.submit(0, {0: [0, 0, 0, 0], 1: [2, 3, 1, 1]})
+    executor.release()
+    executor.set_links([True, False])
+    report = executor.submit(1, {0: [0, 1, 3]})
+    assert report.refused == {0: CYCLE}
+    assert executor.remaining(0) == [0]  # A keeps its old plan: wait where it is
+    assert executor.remaining(1) == [2, 3, 1]
+    trace = _steps(executor, steps=3)
+    assert trace[-1] == [0, 3]  # B drives on its one granted cell, then stops
+
+
+def test_a_disconnected_robot_drives_on_its_authority_and_others_wait_on_it():
+    # corridor 0..6: B (robot 1) at 3 heads for 6, A follows from 0 to 5
+    executor = Executor([0, 3], max_authority=2)
+    executor.submit(0, {0: [0, 1, 2, 3, 4, 5], 1: [3, 4, 5, 6, 6, 6]})
+    executor.set_links([True, True])
+    executor.release()
+    executor.set_links([True, False])
+    assert executor.authority(1) == [4, 5]
+    trace = _steps(executor, steps=6)
+    assert [row[1] for row in trace] == [3, 4, 5, 5, 5, 5, 5]  # stops at its authority's end
+    assert [row[0] for row in trace] == [0, 1, 2, 3, 4, 4, 4]  # waits behind it, no collision
+    executor.set_links([True, True])
+    trace = _steps(executor, steps=3)
+    assert trace[-1] == [5, 6]
+
+
+def test_plans_for_disconnected_robots_or_from_elsewhere_are_refused():
+    executor = Executor([0, 5])
+    executor.set_links([True, False])
+    report = executor.submit(0, {0: [1, 2], 1: [5, 6]})
+    assert report.refused == {0: STARTS_ELSEWHERE, 1: DISCONNECTED}
+
+
+def test_a_world_that_moves_a_robot_outside_its_authority_is_an_error():
+    executor = Executor([0, 5])
+    executor.submit(0, {0: [0, 1, 2], 1: [5, 5, 5]})
+    executor.release()
+    with pytest.raises(ExecutionError, match="robot 0 reported in cell 3"):
+        executor.observe([3, 5])
+
+
+def test_authority_is_at_most_k_cells_and_a_replan_keeps_what_was_granted():
+    executor = Executor([0], max_authority=3, mode=STRICT)
+    executor.submit(0, {0: [0, 1, 2, 3, 4, 5]})
+    assert executor.release().tolist() == [3]
+    assert executor.authority(0) == [1, 2, 3]
+    executor.observe([1])
+    executor.submit(1, {0: [1, 2, 7, 8]})  # turns off after cell 2: cells 2 stays granted
+    assert executor.authority(0) == [2]
+    assert executor.release().tolist() == [3]

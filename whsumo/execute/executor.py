@@ -1,0 +1,303 @@
+"""The executor: carries rolling plans out through a temporal plan graph.
+
+Between the controller and a world. Every control step the controller submits new plans for
+the robots whose link is up (`submit`); the executor rebuilds the graph over every robot's
+remaining nodes (`whsumo.execute.plan_graph`) and releases to each robot the cells it may
+enter now: its movement authority, the longest prefix of its remaining plan whose nodes have
+every dependency done, never more than `max_authority` (K) cells (`release`). The world
+reports the nodes robots reach (`advance`, or `observe` for the whole fleet at once).
+
+Two modes:
+
+- `lockstep` (unit steps, all robots move at once): a robot may also follow into a cell its
+  previous visitor leaves in the same step, and a ring of three or more robots may rotate
+  (`moves`); so a collision-free plan runs as planned when nobody is delayed.
+- `strict` (kinematic worlds, SUMO): a robot enters a cell only after its previous visitor
+  reached its next cell; a planned rotation is a cycle and is refused.
+
+A disconnected robot (`set_links`) gets nothing new: it drives on the authority it last
+received, and the others wait on it. A new plan that would close a dependency cycle is refused
+for the robots on the cycle, which keep their remaining plan (`SubmitReport.refused`: a
+planner error for the books). Visits already released, and the robot in a cell, keep their
+place first in the cell's order, so a replan never takes back a cell a robot may be driving
+into. No SUMO here: plain numpy (`whsumo.execute.plan_graph`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from whsumo.execute.plan_graph import (
+    NONE,
+    RANK_OCCUPANT,
+    RANK_PLANNED,
+    RANK_RELEASED,
+    Rows,
+    cyclic_robots,
+    order_visits,
+    routes_from_plans,
+)
+
+LOCKSTEP = "lockstep"
+STRICT = "strict"
+MODES = (LOCKSTEP, STRICT)
+
+# why a submitted plan was refused (SubmitReport.refused)
+UNKNOWN_ROBOT = "no such robot"
+DISCONNECTED = "the robot's link is down"
+EMPTY_PLAN = "empty plan"
+STARTS_ELSEWHERE = "the plan starts elsewhere than the robot"
+CYCLE = "it closes a dependency cycle"
+
+
+class ExecutionError(ValueError):
+    """A world reported a robot somewhere its movement authority did not let it go."""
+
+
+@dataclass(frozen=True)
+class SubmitReport:
+    """What `Executor.submit` did: the plans it refused (robot -> reason) and how many times a
+    dependency cycle made it refuse some; `unresolved` names robots on a cycle no refusal could
+    break (empty while the executor's invariants hold)."""
+
+    refused: Mapping[int, str] = field(default_factory=dict)
+    cycles: int = 0
+    unresolved: tuple[int, ...] = ()
+
+
+class Executor:
+    """Rolling plans over a temporal plan graph (see module doc), robots at `start_cells`."""
+
+    def __init__(
+        self, start_cells: Sequence[int], *, mode: str = LOCKSTEP, max_authority: int = 3
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
+        if max_authority < 1:
+            raise ValueError(f"max_authority {max_authority}: expected at least 1")
+        self.mode = mode
+        self.max_authority = max_authority
+        start = np.asarray(start_cells, dtype=np.int64)
+        self.n = start.size
+        self.rows = Rows(
+            start[:, None].copy(), np.zeros((self.n, 1), np.int64), np.ones(self.n, np.int64)
+        )
+        self.pred_robot = np.full((self.n, 1), NONE, dtype=np.int64)
+        self.pred_col = np.full((self.n, 1), NONE, dtype=np.int64)
+        self.pos = np.zeros(self.n, dtype=np.int64)  # the column of the node each robot is at
+        self.granted = np.zeros(self.n, dtype=np.int64)  # the last column it may reach
+        self.connected = np.ones(self.n, dtype=bool)
+        self._robots = np.arange(self.n)
+
+    # ---- what the executor knows -------------------------------------------------------
+
+    @property
+    def cells(self) -> np.ndarray:
+        """Every robot's current cell (the node it last reached)."""
+        return self.rows.cells[self._robots, self.pos]
+
+    def remaining(self, robot: int) -> list[int]:
+        """The cells `robot` is still to visit, its current one first."""
+        return self.rows.cells[robot, self.pos[robot] : self.rows.length[robot]].tolist()
+
+    def authority(self, robot: int) -> list[int]:
+        """The cells `robot` may enter now, in order (as of the last `release`)."""
+        return self.rows.cells[robot, self.pos[robot] + 1 : self.granted[robot] + 1].tolist()
+
+    @property
+    def finished(self) -> np.ndarray:
+        """Per robot: it stands at the last node of its plan."""
+        return self.pos == self.rows.length - 1
+
+    # ---- the controller's side ---------------------------------------------------------
+
+    def set_links(self, connected: Sequence[bool] | np.ndarray) -> None:
+        """Which robots hear the executor: a disconnected one keeps its last authority."""
+        self.connected = np.asarray(connected, dtype=bool).copy()
+
+    def submit(self, step: int, plans: Mapping[int, Sequence[int]]) -> SubmitReport:
+        """Replace the remaining plans of the robots in `plans` and rebuild the graph.
+
+        `plans[r][0]` must be the cell the robot is in and `plans[r][t]` where it is to be `t`
+        steps after `step`. Robots without a new plan keep the rest of their last one.
+        """
+        refused: dict[int, str] = {}
+        here = self.cells
+        good: dict[int, Sequence[int]] = {}
+        for robot in sorted(plans):
+            plan = plans[robot]
+            reason = self._refusal(robot, plan, here)
+            if reason:
+                refused[robot] = reason
+            else:
+                good[robot] = plan
+        kept = self._kept_rows()
+        cycles = 0
+        while True:
+            robots, fresh = routes_from_plans(step, good)
+            released = self._still_released(kept, robots, fresh)
+            rows, rank = self._merge(kept, robots, fresh, released)
+            pred_robot, pred_col = order_visits(rows, rank)
+            cyclic = cyclic_robots(rows, pred_robot, pred_col, self.mode == LOCKSTEP)
+            if cyclic.size == 0:
+                break
+            cycles += 1
+            retry = [int(r) for r in cyclic if int(r) in good]
+            if not retry:
+                break  # nothing left to refuse: reported, the robots on it wait
+            for robot in retry:
+                del good[robot]
+                refused[robot] = CYCLE
+        self.rows, self.pred_robot, self.pred_col = rows, pred_robot, pred_col
+        self.pos = np.zeros(self.n, dtype=np.int64)
+        self.granted = released
+        return SubmitReport(refused, cycles, tuple(int(r) for r in cyclic))
+
+    def _refusal(self, robot: int, plan: Sequence[int], here: np.ndarray) -> str:
+        if not 0 <= robot < self.n:
+            return UNKNOWN_ROBOT
+        if not self.connected[robot]:
+            return DISCONNECTED
+        if len(plan) == 0:
+            return EMPTY_PLAN
+        if plan[0] != here[robot]:
+            return STARTS_ELSEWHERE
+        return ""
+
+    def _kept_rows(self) -> Rows:
+        """The remaining nodes of every robot, shifted so its current node is column 0."""
+        width = self.rows.cells.shape[1]
+        column = self.pos[:, None] + np.arange(width)[None, :]
+        length = self.rows.length - self.pos
+        inside = np.arange(width)[None, :] < length[:, None]
+        column = np.minimum(column, width - 1)
+        cells = np.where(inside, self.rows.cells[self._robots[:, None], column], NONE)
+        keys = np.where(inside, self.rows.keys[self._robots[:, None], column], NONE)
+        return Rows(cells, keys, length)
+
+    def _still_released(self, kept: Rows, robots: np.ndarray, fresh: Rows) -> np.ndarray:
+        """Per robot the last column (of its new row) still released: what it was granted,
+        cut where a fresh plan leaves the granted cells."""
+        released = self.granted - self.pos
+        if robots.size == 0:
+            return released
+        width = min(kept.cells.shape[1], fresh.cells.shape[1])
+        same = fresh.cells[:, :width] == kept.cells[robots, :width]
+        same &= np.arange(width)[None, :] <= released[robots, None]
+        agree = np.where(same.all(axis=1), width, np.argmin(same, axis=1)) - 1
+        released[robots] = np.minimum(released[robots], agree)
+        return released
+
+    def _merge(
+        self, kept: Rows, robots: np.ndarray, fresh: Rows, released: np.ndarray
+    ) -> tuple[Rows, np.ndarray]:
+        """Kept rows with the fresh plans of `robots` in their place, and every node's rank."""
+        width = max(kept.cells.shape[1], fresh.cells.shape[1])
+        cells = np.full((self.n, width), NONE, dtype=np.int64)
+        keys = np.full((self.n, width), NONE, dtype=np.int64)
+        cells[:, : kept.cells.shape[1]] = kept.cells
+        keys[:, : kept.keys.shape[1]] = kept.keys
+        length = kept.length.copy()
+        cells[robots] = NONE
+        cells[robots, : fresh.cells.shape[1]] = fresh.cells
+        keys[robots, : fresh.keys.shape[1]] = fresh.keys
+        length[robots] = fresh.length
+        column = np.arange(width)[None, :]
+        rank = np.where(column <= released[:, None], RANK_RELEASED, RANK_PLANNED).astype(np.int8)
+        rank[:, 0] = RANK_OCCUPANT
+        return Rows(cells, keys, length), rank
+
+    # ---- the world's side --------------------------------------------------------------
+
+    def release(self) -> np.ndarray:
+        """Per robot how many cells ahead it may enter now (its authority; `authority(r)`
+        lists them). A disconnected robot keeps what it was last granted."""
+        cells = self.rows.cells
+        n, width = cells.shape
+        column = np.arange(width)[None, :]
+        lead = np.maximum(self.pred_robot, 0)
+        done = (self.pred_robot < 0) | (self.pos[lead] >= self.pred_col + 1)
+        ok = done & (column < self.rows.length[:, None])
+        ok |= column <= self.pos[:, None]
+        ok = np.concatenate([ok, np.zeros((n, 1), dtype=bool)], axis=1)
+        first_closed = np.argmin(ok, axis=1)
+        reach = np.minimum(first_closed - 1, self.pos + self.max_authority)
+        # a cell once granted stays granted (it keeps its place first in the cell's order): a
+        # kinematic robot may already be unable to stop short of it
+        self.granted = np.maximum(np.where(self.connected, reach, self.granted), self.pos)
+        return self.granted - self.pos
+
+    def moves(self, held: np.ndarray | None = None) -> np.ndarray:
+        """Lock-step: per robot the cell it moves to in this step, `-1` to stay.
+
+        `held` marks robots that cannot move this step (motion delays). A robot moves to its
+        next node when that node is released to it; in `lockstep` mode a connected robot also
+        follows into a cell whose occupant leaves it in the same step (not a swap), chains and
+        rotations of three or more at once.
+        """
+        self.release()
+        free = np.ones(self.n, dtype=bool) if held is None else ~np.asarray(held, dtype=bool)
+        nxt = self.pos + 1
+        has_next = nxt < self.rows.length
+        nxt = np.minimum(nxt, self.rows.cells.shape[1] - 1)
+        base = free & has_next & (self.granted >= self.pos + 1)
+        go = base
+        if self.mode == LOCKSTEP:
+            go = base | self._followers(free & has_next & ~base & self.connected, nxt, base)
+        self.granted = np.where(go, np.maximum(self.granted, self.pos + 1), self.granted)
+        return np.where(go, self.rows.cells[self._robots, nxt], NONE)
+
+    def _followers(self, candidate: np.ndarray, nxt: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """The candidates that follow their cell's occupant out in this step (greatest fixed
+        point: chains behind a mover, and rings of three or more)."""
+        leader = self.pred_robot[self._robots, nxt]
+        leader_col = self.pred_col[self._robots, nxt]
+        safe_leader = np.maximum(leader, 0)
+        leader_next = np.minimum(leader_col + 1, self.rows.cells.shape[1] - 1)
+        candidate = (
+            candidate
+            & (leader >= 0)
+            & (self.pos[safe_leader] == leader_col)  # the leader is in the cell now
+            & (leader_col + 1 < self.rows.length[safe_leader])  # and has somewhere to go
+            & (self.rows.cells[safe_leader, leader_next] != self.cells)  # that is not a swap
+        )
+        go = candidate.copy()
+        while True:
+            moving = base | go
+            still = candidate & moving[safe_leader]
+            if np.array_equal(still, go):
+                return go
+            go = still
+
+    def advance(self, robot: int, cell: int) -> None:
+        """`robot` reached `cell`, a node of its authority (or stays where it is)."""
+        start, end = self.pos[robot], self.granted[robot]
+        ahead = self.rows.cells[robot, start : end + 1]
+        hit = np.nonzero(ahead == cell)[0]
+        if hit.size == 0:
+            raise ExecutionError(
+                f"robot {robot} reported in cell {cell}, outside its authority {ahead.tolist()}"
+            )
+        self.pos[robot] = start + hit[0]
+
+    def observe(self, cells: Sequence[int] | np.ndarray) -> None:
+        """Every robot's cell as the world senses it: advance those that reached a node of
+        their authority (the first such node), as `advance` does robot by robot."""
+        cells = np.asarray(cells, dtype=np.int64)
+        moved = np.nonzero(cells != self.cells)[0]
+        if moved.size == 0:
+            return
+        width = self.rows.cells.shape[1]
+        span = self.granted[moved] - self.pos[moved]
+        column = self.pos[moved, None] + 1 + np.arange(max(int(span.max()), 1))[None, :]
+        inside = column <= self.granted[moved, None]
+        ahead = self.rows.cells[moved[:, None], np.minimum(column, width - 1)]
+        hit = inside & (ahead == cells[moved, None])
+        found = hit.any(axis=1)
+        if not found.all():
+            robot = int(moved[np.argmin(found)])
+            self.advance(robot, int(cells[robot]))  # raises, naming the robot
+        self.pos[moved] = column[np.arange(moved.size), np.argmax(hit, axis=1)]
