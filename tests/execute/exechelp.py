@@ -79,13 +79,25 @@ def prioritised_plans(
     horizon: int,
     closed: set[int] = frozenset(),  # type: ignore[assignment]
 ) -> dict[int, list[int]] | None:
-    """Collision-free plans for the robots of `starts` (in id order), all of one length;
-    None when a robot finds no path. Every start is taken at time 0."""
+    """Collision-free plans for the robots of `starts`, all of one length; None when no
+    priority order tried (id order, then each robot away from its goal first) finds paths."""
+    robots = sorted(starts)
+    orders = [robots] + [
+        [r] + [o for o in robots if o != r] for r in robots if starts[r] != goals[r]
+    ]
+    for order in orders:
+        plans = _plans_in_order(graph, starts, goals, horizon, closed, order)
+        if plans is not None:
+            return plans
+    return None
+
+
+def _plans_in_order(graph, starts, goals, horizon, closed, order):
     taken = {(cell, 0) for cell in starts.values()}
     swaps: set[tuple[int, int, int]] = set()
     parked: dict[int, int] = {}
     plans: dict[int, list[int]] = {}
-    for robot in sorted(starts):
+    for robot in order:
         mine = taken - {(starts[robot], 0)}
         path = space_time_path(
             graph, starts[robot], goals[robot], mine, swaps, parked, set(closed), horizon
@@ -98,6 +110,8 @@ def prioritised_plans(
                 swaps.add((path[t - 1], cell, t - 1))
         parked[path[-1]] = len(path) - 1
         plans[robot] = path
+    if not plans:
+        return {}
     width = max(len(p) for p in plans.values())
     return {r: p + [p[-1]] * (width - len(p)) for r, p in plans.items()}
 

@@ -1,0 +1,152 @@
+"""Property tests: random small grids, collision-free plans, random delays and link loss.
+
+Plans come from prioritised space-time A* (`exechelp.prioritised_plans`); the lock-step floor
+of `exechelp.Floor` checks every step for vertex conflicts, swaps and (strict mode) following
+at less than one cell.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from exechelp import Floor, grid, prioritised_plans
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from whsumo.execute import LOCKSTEP, STRICT, Executor
+
+SETTINGS = settings(
+    max_examples=60,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+INSTANCES = {
+    "seed": st.integers(0, 2**32 - 1),
+    "robots": st.integers(2, 6),
+    "size": st.integers(3, 5),
+}
+
+
+def _instance(seed: int, robots: int, size: int):
+    rng = np.random.default_rng(seed)
+    cells = size * size
+    blocked = rng.choice(cells, size=int(rng.integers(0, size)), replace=False).tolist()
+    graph = grid(size, size, blocked)
+    free = sorted(graph)
+    robots = min(robots, len(free) // 2)
+    starts = rng.choice(free, size=robots, replace=False).tolist()
+    goals = rng.choice(free, size=robots, replace=False).tolist()
+    plans = prioritised_plans(graph, dict(enumerate(starts)), dict(enumerate(goals)), 4 * cells)
+    return rng, graph, starts, goals, plans
+
+
+def _arrivals(executor: Executor, floor: Floor, held, steps: int):
+    """Run the floor until every plan ended; per robot the step after which it first stood
+    at each of its cells, and the steps run."""
+    seen = [{int(c): 0} for c in executor.cells]
+    for step in range(steps):
+        if executor.finished.all():
+            return seen, step
+        floor.step(step, held(step))
+        for robot, cell in enumerate(executor.cells.tolist()):
+            seen[robot].setdefault(cell, step + 1)
+    return seen, steps
+
+
+@SETTINGS
+@given(**INSTANCES)
+def test_without_delays_no_cell_is_reached_later_than_planned(seed, robots, size):
+    _, _, starts, _, plans = _instance(seed, robots, size)
+    assume(plans is not None)
+    executor = Executor(starts, mode=LOCKSTEP, max_authority=3)
+    assert executor.submit(0, plans).refused == {}
+    floor = Floor(executor)
+    horizon = len(plans[0])
+    seen, _ = _arrivals(executor, floor, lambda step: np.zeros(len(starts), bool), horizon)
+    assert floor.violations == []
+    assert executor.finished.all()
+    for robot, plan in plans.items():
+        for t, cell in enumerate(plan):
+            if plan.index(cell) == t:  # first planned arrival there
+                assert seen[robot][cell] <= t, (robot, cell, plan)
+
+
+@SETTINGS
+@given(**INSTANCES, rate=st.sampled_from([0.1, 0.3, 0.6]), strict=st.booleans())
+def test_random_delays_never_make_robots_meet_and_every_plan_ends(seed, robots, size, rate, strict):
+    rng, _, starts, _, plans = _instance(seed, robots, size)
+    assume(plans is not None)
+    mode = STRICT if strict else LOCKSTEP
+    executor = Executor(starts, mode=mode, max_authority=3)
+    report = executor.submit(0, plans)
+    if not strict:
+        assert report.refused == {}  # a collision-free plan is never cyclic in lock-step
+    assume(report.refused == {})  # strict: a planned rotation is refused (tested by hand)
+    floor = Floor(executor, strict=strict)
+    held_log = [rng.random(len(starts)) < rate for _ in range(4 * len(plans[0]) * len(starts))]
+    _, ran = _arrivals(executor, floor, lambda step: held_log[step], len(held_log))
+    assert floor.violations == []
+    assert executor.finished.all()  # no deadlock: an acyclic graph always gets through
+    assert executor.cells.tolist() == [plans[r][-1] for r in range(len(starts))]
+    if not strict:
+        # a held robot-step delays the rest of the plan by one step at most
+        assert ran <= len(plans[0]) - 1 + int(np.sum(held_log[:ran]))
+
+
+def _replanner(graph, goals, executor: Executor, connected_of):
+    def replan(step: int):
+        connected = connected_of(step)
+        closed = set()
+        for robot in np.nonzero(~connected)[0].tolist():
+            closed.add(int(executor.cells[robot]))
+            closed.update(executor.authority(robot))
+        here = executor.cells.tolist()
+        starts = {r: here[r] for r in range(len(here)) if connected[r]}
+        return prioritised_plans(
+            graph, starts, {r: goals[r] for r in starts}, 3 * graph.number_of_nodes(), closed
+        )
+
+    return replan
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=40,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(**INSTANCES, rate=st.sampled_from([0.0, 0.2]), links=st.booleans(), strict=st.booleans())
+def test_rolling_replans_each_step_stay_safe_and_get_everyone_home(
+    seed, robots, size, rate, links, strict
+):
+    rng, graph, starts, goals, plans = _instance(seed, robots, size)
+    assume(plans is not None)
+    n = len(starts)
+    executor = Executor(starts, mode=STRICT if strict else LOCKSTEP, max_authority=2)
+    floor = Floor(executor, strict=strict)
+    steps = 300
+    held_log = [rng.random(n) < rate for _ in range(steps)]
+    connected = np.ones(n, dtype=bool)
+    link_log = []
+    for _ in range(steps):
+        if links:
+            lose = rng.random(n) < 0.1
+            back = rng.random(n) < 0.3
+            connected = np.where(connected, ~lose, back)
+        link_log.append(connected.copy())
+    link_log[-60:] = [np.ones(n, dtype=bool)] * 60  # every link back for the end game
+    replan = _replanner(graph, goals, executor, lambda step: link_log[step])
+    for step in range(steps):
+        executor.set_links(link_log[step])
+        new = replan(step)
+        if new:
+            executor.submit(step, new)
+        if (executor.cells == np.array(goals)).all():
+            break
+        moved = floor.step(step, held_log[step])
+        stuck = moved == 0 and not held_log[step].any() and link_log[step].all()
+        assert not (stuck and not executor.finished.all()), f"deadlock at step {step}"
+    assert floor.violations == []
+    assert executor.cells.tolist() == goals, "not everyone home"
