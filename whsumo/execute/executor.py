@@ -39,11 +39,14 @@ from whsumo.execute.plan_graph import (
     cyclic_robots,
     order_visits,
     routes_from_plans,
+    select,
 )
 
 LOCKSTEP = "lockstep"
 STRICT = "strict"
 MODES = (LOCKSTEP, STRICT)
+# the granted cells a connected robot keeps through a replan, by mode (see _still_released)
+COMMITTED = {LOCKSTEP: 0, STRICT: 1}
 
 # why a submitted plan was refused (SubmitReport.refused)
 UNKNOWN_ROBOT = "no such robot"
@@ -125,47 +128,39 @@ class Executor:
         steps after `step`. Robots without a new plan keep the rest of their last one.
         """
         refused: dict[int, str] = {}
-        here = self.cells
-        good: dict[int, Sequence[int]] = {}
-        for robot in sorted(plans):
-            plan = plans[robot]
-            reason = self._refusal(robot, plan, here)
-            if reason:
-                refused[robot] = reason
-            else:
-                good[robot] = plan
+        unknown = [r for r in plans if not 0 <= r < self.n or len(plans[r]) == 0]
+        if unknown:
+            for robot in unknown:
+                refused[robot] = EMPTY_PLAN if 0 <= robot < self.n else UNKNOWN_ROBOT
+            plans = {r: p for r, p in plans.items() if r not in refused}
+        robots, fresh = routes_from_plans(step, plans)
+        offline = ~self.connected[robots]
+        elsewhere = fresh.cells[:, 0] != self.cells[robots]
+        for robot in robots[offline].tolist():
+            refused[robot] = DISCONNECTED
+        for robot in robots[elsewhere & ~offline].tolist():
+            refused[robot] = STARTS_ELSEWHERE
+        use = ~offline & ~elsewhere
         kept = self._kept_rows()
         cycles = 0
         while True:
-            robots, fresh = routes_from_plans(step, good)
-            released = self._still_released(kept, robots, fresh)
-            rows, rank = self._merge(kept, robots, fresh, released)
+            released = self._still_released(kept, robots[use], select(fresh, use))
+            rows, rank = self._merge(kept, robots[use], select(fresh, use), released)
             pred_robot, pred_col = order_visits(rows, rank)
             cyclic = cyclic_robots(rows, pred_robot, pred_col, self.mode == LOCKSTEP)
             if cyclic.size == 0:
                 break
             cycles += 1
-            retry = [int(r) for r in cyclic if int(r) in good]
-            if not retry:
+            retry = np.isin(robots, cyclic) & use
+            if not retry.any():
                 break  # nothing left to refuse: reported, the robots on it wait
-            for robot in retry:
-                del good[robot]
+            for robot in robots[retry].tolist():
                 refused[robot] = CYCLE
+            use &= ~retry
         self.rows, self.pred_robot, self.pred_col = rows, pred_robot, pred_col
         self.pos = np.zeros(self.n, dtype=np.int64)
         self.granted = released
-        return SubmitReport(refused, cycles, tuple(int(r) for r in cyclic))
-
-    def _refusal(self, robot: int, plan: Sequence[int], here: np.ndarray) -> str:
-        if not 0 <= robot < self.n:
-            return UNKNOWN_ROBOT
-        if not self.connected[robot]:
-            return DISCONNECTED
-        if len(plan) == 0:
-            return EMPTY_PLAN
-        if plan[0] != here[robot]:
-            return STARTS_ELSEWHERE
-        return ""
+        return SubmitReport(refused, cycles, tuple(cyclic.tolist()))
 
     def _kept_rows(self) -> Rows:
         """The remaining nodes of every robot, shifted so its current node is column 0."""
@@ -179,11 +174,15 @@ class Executor:
         return Rows(cells, keys, length)
 
     def _still_released(self, kept: Rows, robots: np.ndarray, fresh: Rows) -> np.ndarray:
-        """Per robot the last column (of its new row) still released: what it was granted,
-        cut where a fresh plan leaves the granted cells."""
+        """Per robot the last column (of its new row) still released: what it was granted, cut
+        where a fresh plan leaves the granted cells, and for a robot with a fresh plan cut to
+        what the mode commits (`COMMITTED`: nothing on the lock-step floor, where a robot
+        moves only when told; one cell in a kinematic world, which may be unable to stop
+        short of it)."""
         released = self.granted - self.pos
         if robots.size == 0:
             return released
+        released[robots] = np.minimum(released[robots], COMMITTED[self.mode])
         width = min(kept.cells.shape[1], fresh.cells.shape[1])
         same = fresh.cells[:, :width] == kept.cells[robots, :width]
         same &= np.arange(width)[None, :] <= released[robots, None]

@@ -45,22 +45,24 @@ def routes_from_plans(step: int, plans: Mapping[int, Sequence[int]]) -> tuple[np
     """The robots of `plans` (sorted) and their plans as node rows, waits compressed.
 
     A plan submitted at `step` reaches `plan[t]` at `step + t`; a node's key is the step its
-    robot first arrives there.
+    robot first arrives there. Every plan must hold at least one cell.
     """
-    robots = np.array(sorted(plans), dtype=np.int64)
+    robots = np.fromiter(plans.keys(), dtype=np.int64, count=len(plans))
     if robots.size == 0:
         empty = np.zeros((0, 1), dtype=np.int64)
         return robots, Rows(empty, empty.copy(), np.zeros(0, dtype=np.int64))
-    lengths = np.fromiter((len(plans[r]) for r in robots.tolist()), np.int64, robots.size)
+    values = list(plans.values())
+    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
     width = int(lengths.max())
     if int(lengths.min()) == width:
-        timed = np.array([plans[r] for r in robots.tolist()], dtype=np.int64)
+        timed = np.array(values, dtype=np.int64)
     else:  # pad each plan with its last cell: a wait, compressed below
         timed = np.empty((robots.size, width), dtype=np.int64)
-        for row, r in enumerate(robots.tolist()):
-            plan = plans[r]
+        for row, plan in enumerate(values):
             timed[row, : len(plan)] = plan
             timed[row, len(plan) :] = plan[-1]
+    order = np.argsort(robots, kind="stable")
+    robots, timed = robots[order], timed[order]
     new_node = np.ones(timed.shape, dtype=bool)
     new_node[:, 1:] = timed[:, 1:] != timed[:, :-1]
     column = np.cumsum(new_node, axis=1) - 1
@@ -73,22 +75,40 @@ def routes_from_plans(step: int, plans: Mapping[int, Sequence[int]]) -> tuple[np
     return robots, Rows(cells, keys, length)
 
 
+def select(rows: Rows, keep: np.ndarray) -> Rows:
+    """The rows where `keep` is true."""
+    return Rows(rows.cells[keep], rows.keys[keep], rows.length[keep])
+
+
+def _bits(span: int) -> int:
+    return max(int(span).bit_length(), 1)
+
+
 def order_visits(rows: Rows, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each node's previous visitor of its cell as (robot, column) arrays, `-1` for none.
 
-    Visits of a cell are ordered by (rank, planned arrival, robot, column).
+    Visits of a cell are ordered by (rank, planned arrival, robot): a robot's own visits of
+    one cell have distinct arrivals, so the order is total.
     """
     n, width = rows.cells.shape
     valid = np.arange(width)[None, :] < rows.length[:, None]
     robot, col = np.nonzero(valid)
     cell = rows.cells[robot, col]
-    order = np.lexsort((col, robot, rows.keys[robot, col], rank[robot, col], cell))
+    key = rows.keys[robot, col]
+    key = key - key.min()
+    level = rank[robot, col].astype(np.int64)
+    key_bits, robot_bits = _bits(int(key.max())), _bits(n)
+    if _bits(int(cell.max())) + 2 + key_bits + robot_bits <= 63:  # one int64 sort key
+        packed = (((cell << 2 | level) << key_bits | key) << robot_bits) | robot
+        order = np.argsort(packed)
+    else:
+        order = np.lexsort((robot, key, level, cell))
     robot, col, cell = robot[order], col[order], cell[order]
     pred_robot = np.full((n, width), NONE, dtype=np.int64)
     pred_col = np.full((n, width), NONE, dtype=np.int64)
-    follows = np.nonzero(cell[1:] == cell[:-1])[0]
-    pred_robot[robot[follows + 1], col[follows + 1]] = robot[follows]
-    pred_col[robot[follows + 1], col[follows + 1]] = col[follows]
+    follows = np.nonzero(cell[1:] == cell[:-1])[0] + 1
+    pred_robot[robot[follows], col[follows]] = robot[follows - 1]
+    pred_col[robot[follows], col[follows]] = col[follows - 1]
     return pred_robot, pred_col
 
 
@@ -113,14 +133,28 @@ def cyclic_robots(
     lr, lc = pred_robot[fr, fc], pred_col[fr, fc] + 1
     ends = lc < rows.length[lr]  # a visit after a plan's last node waits for ever: no edge
     src2, dst2 = lr[ends] * width + lc[ends], node[fr[ends], fc[ends]]
-    src = np.concatenate([src1, src2])
-    dst = np.concatenate([dst1, dst2])
-    graph = csr_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n * width,) * 2)
+    # Keys grow along a row, so a cycle needs a type-2 edge that goes back in planned time,
+    # or consists of type-2 edges between nodes of one planned step (a ring moving at once).
+    # Without the former, only the latter are searched: a far smaller graph.
+    keys = rows.keys.ravel()
+    back_in_time = keys[dst2] - keys[src2]
+    if (back_in_time < 0).any():
+        src, dst, type1 = np.concatenate([src1, src2]), np.concatenate([dst1, dst2]), src1.size
+    else:
+        same_step = back_in_time == 0
+        src, dst, type1 = src2[same_step], dst2[same_step], 0
+    if src.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if type1:
+        nodes = np.arange(n * width)
+    else:  # the few nodes of the same-step edges, renumbered
+        nodes, inverse = np.unique(np.concatenate([src, dst]), return_inverse=True)
+        src, dst = inverse[: src.size], inverse[src.size :]
+    graph = csr_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(nodes.size,) * 2)
     count, label = connected_components(graph, directed=True, connection="strong")
     size = np.bincount(label, minlength=count)
     bad = size >= 2
     if rotations_allowed:
-        internal_type1 = label[src1] == label[dst1]
-        bad &= (size == 2) | np.isin(np.arange(count), label[src1][internal_type1])
-    cyclic = bad[label].reshape(n, width) & valid
-    return np.nonzero(cyclic.any(axis=1))[0]
+        internal_type1 = label[src[:type1]] == label[dst[:type1]]
+        bad &= (size == 2) | np.isin(np.arange(count), label[src[:type1]][internal_type1])
+    return np.unique(nodes[bad[label]] // width)
