@@ -6,8 +6,9 @@ that are free and claimed by one robot only, so no vertex conflict and no swap),
 controller would send them; a fraction of robots is held by a motion delay and one in a
 hundred is disconnected (keeps the rest of its last plan, gets nothing new). Timed per step:
 `submit` (plans to graph, cycle check), `moves` (release and the lock-step moves), `observe`,
-in both modes. Printed per size and horizon: microseconds per robot per step (median over the
-steps) for each part and in all, and the CPU seconds of the whole run.
+in both modes. Printed per size and horizon: CPU microseconds per robot per step (median over
+the steps) for each part and in all, the CPU seconds of the executor's calls and of the whole
+run (plan generation included), the moves per step and the share of plans refused.
 
     python tools/bench_execute.py [--sizes 1008,10080] [--horizons 5,10] [--steps 40]
 """
@@ -57,7 +58,7 @@ def measure(robots: int, horizon: int, steps: int, mode: str, seed: int = 1) -> 
     executor = Executor(start, mode=mode, max_authority=3)
     connected = np.ones(robots, dtype=bool)
     parts = {"submit": [], "moves": [], "observe": []}
-    refused = moved = 0
+    refused = moved = submitted = 0
     cpu = time.process_time()
     for step in range(steps):
         connected = np.where(connected, rng.random(robots) >= LOSS_RATE, rng.random(robots) < 0.3)
@@ -70,17 +71,18 @@ def measure(robots: int, horizon: int, steps: int, mode: str, seed: int = 1) -> 
         rows = plan.tolist()
         plans = {r: rows[r] for r in np.nonzero(connected)[0].tolist()}
         held = rng.random(robots) < DELAY_RATE
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         report = executor.submit(step, plans)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         target = executor.moves(held)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         after = np.where(target >= 0, target, executor.cells)
         executor.observe(after)
-        t3 = time.perf_counter()
+        t3 = time.process_time()
         if len(np.unique(after)) != robots:
             raise SystemExit(f"{robots} robots, step {step}: two robots in one cell")
         refused += len(report.refused)
+        submitted += len(plans)
         moved += int((target >= 0).sum())
         for name, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2), strict=True):
             parts[name].append(seconds)
@@ -93,8 +95,9 @@ def measure(robots: int, horizon: int, steps: int, mode: str, seed: int = 1) -> 
         "us_per_robot": per_robot,
         "total_us_per_robot": sum(per_robot.values()),
         "cpu_s": cpu,
+        "executor_cpu_s": float(sum(sum(v) for v in parts.values())),
         "moves_per_step": moved / steps,
-        "refused": refused,
+        "refused_share": refused / max(submitted, 1),
     }
 
 
@@ -107,8 +110,9 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [int(s) for s in args.sizes.split(",")]
     horizons = [int(h) for h in args.horizons.split(",")]
     print(
-        f"{'robots':>7} {'H':>3} {'mode':>8} {'submit':>7} {'moves':>7} {'observe':>8} "
-        f"{'total':>7} us/robot/step {'CPU s':>6} {'moved/step':>10} {'refused':>7}"
+        f"{'robots':>7} {'H':>3} {'mode':>8} | CPU us/robot/step: {'submit':>7} {'moves':>6} "
+        f"{'observe':>7} {'total':>6} | CPU s: {'executor':>8} {'run':>5} | "
+        f"{'moved/step':>10} {'refused':>8}"
     )
     for robots in sizes:
         for horizon in horizons:
@@ -116,9 +120,10 @@ def main(argv: list[str] | None = None) -> int:
                 r = measure(robots, horizon, args.steps, mode)
                 u = r["us_per_robot"]
                 print(
-                    f"{robots:>7} {horizon:>3} {mode:>8} {u['submit']:>7.2f} {u['moves']:>7.2f} "
-                    f"{u['observe']:>8.2f} {r['total_us_per_robot']:>7.2f}"
-                    f"{'':>14}{r['cpu_s']:>6.1f} {r['moves_per_step']:>10.0f} {r['refused']:>7}"
+                    f"{robots:>7} {horizon:>3} {mode:>8} | {'':>18} {u['submit']:>7.2f} "
+                    f"{u['moves']:>6.2f} {u['observe']:>7.2f} {r['total_us_per_robot']:>6.2f} | "
+                    f"{'':>6} {r['executor_cpu_s']:>8.2f} {r['cpu_s']:>5.1f} | "
+                    f"{r['moves_per_step']:>10.0f} {100 * r['refused_share']:>7.2f}%"
                 )
     return 0
 
