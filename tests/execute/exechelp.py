@@ -78,37 +78,50 @@ def prioritised_plans(
     goals: Mapping[int, int],
     horizon: int,
     closed: set[int] = frozenset(),  # type: ignore[assignment]
+    gap: bool = False,
 ) -> dict[int, list[int]] | None:
     """Collision-free plans for the robots of `starts`, all of one length; None when no
-    priority order tried (id order, then each robot away from its goal first) finds paths."""
+    priority order tried (id order, then each robot away from its goal first) finds paths.
+
+    With `gap`, no robot enters a cell another one stood in the step before (no following
+    closely, no rotation): plans that the strict mode runs without a cycle.
+    """
     robots = sorted(starts)
     orders = [robots] + [
         [r] + [o for o in robots if o != r] for r in robots if starts[r] != goals[r]
     ]
     for order in orders:
-        plans = _plans_in_order(graph, starts, goals, horizon, closed, order)
+        plans = _plans_in_order(graph, starts, goals, horizon, closed, order, gap)
         if plans is not None:
             return plans
     return None
 
 
-def _plans_in_order(graph, starts, goals, horizon, closed, order):
-    taken = {(cell, 0) for cell in starts.values()}
+def _plans_in_order(graph, starts, goals, horizon, closed, order, gap):
+    spread = (-1, 0, 1) if gap else (0,)
+    taken_by: dict[tuple[int, int], set[int]] = {}
+
+    def take(robot: int, cell: int, t: int) -> None:
+        for dt in spread:
+            taken_by.setdefault((cell, t + dt), set()).add(robot)
+
+    for robot, cell in starts.items():
+        take(robot, cell, 0)
     swaps: set[tuple[int, int, int]] = set()
     parked: dict[int, int] = {}
     plans: dict[int, list[int]] = {}
     for robot in order:
-        mine = taken - {(starts[robot], 0)}
+        mine = {state for state, owners in taken_by.items() if owners - {robot}}
         path = space_time_path(
             graph, starts[robot], goals[robot], mine, swaps, parked, set(closed), horizon
         )
         if path is None:
             return None
         for t, cell in enumerate(path):
-            taken.add((cell, t))
+            take(robot, cell, t)
             if t:
                 swaps.add((path[t - 1], cell, t - 1))
-        parked[path[-1]] = len(path) - 1
+        parked[path[-1]] = len(path) - 1 - (1 if gap else 0)
         plans[robot] = path
     if not plans:
         return {}

@@ -28,7 +28,7 @@ INSTANCES = {
 }
 
 
-def _instance(seed: int, robots: int, size: int):
+def _instance(seed: int, robots: int, size: int, gap: bool = False):
     rng = np.random.default_rng(seed)
     cells = size * size
     blocked = rng.choice(cells, size=int(rng.integers(0, size)), replace=False).tolist()
@@ -37,7 +37,9 @@ def _instance(seed: int, robots: int, size: int):
     robots = min(robots, len(free) // 2)
     starts = rng.choice(free, size=robots, replace=False).tolist()
     goals = rng.choice(free, size=robots, replace=False).tolist()
-    plans = prioritised_plans(graph, dict(enumerate(starts)), dict(enumerate(goals)), 4 * cells)
+    plans = prioritised_plans(
+        graph, dict(enumerate(starts)), dict(enumerate(goals)), 4 * cells, gap=gap
+    )
     return rng, graph, starts, goals, plans
 
 
@@ -75,14 +77,12 @@ def test_without_delays_no_cell_is_reached_later_than_planned(seed, robots, size
 @SETTINGS
 @given(**INSTANCES, rate=st.sampled_from([0.1, 0.3, 0.6]), strict=st.booleans())
 def test_random_delays_never_make_robots_meet_and_every_plan_ends(seed, robots, size, rate, strict):
-    rng, _, starts, _, plans = _instance(seed, robots, size)
+    rng, _, starts, _, plans = _instance(seed, robots, size, gap=strict)
     assume(plans is not None)
     mode = STRICT if strict else LOCKSTEP
     executor = Executor(starts, mode=mode, max_authority=3)
-    report = executor.submit(0, plans)
-    if not strict:
-        assert report.refused == {}  # a collision-free plan is never cyclic in lock-step
-    assume(report.refused == {})  # strict: a planned rotation is refused (tested by hand)
+    # a collision-free plan is never cyclic in lock-step, nor one with gaps in strict mode
+    assert executor.submit(0, plans).refused == {}
     floor = Floor(executor, strict=strict)
     held_log = [rng.random(len(starts)) < rate for _ in range(4 * len(plans[0]) * len(starts))]
     _, ran = _arrivals(executor, floor, lambda step: held_log[step], len(held_log))
@@ -94,7 +94,7 @@ def test_random_delays_never_make_robots_meet_and_every_plan_ends(seed, robots, 
         assert ran <= len(plans[0]) - 1 + int(np.sum(held_log[:ran]))
 
 
-def _replanner(graph, goals, executor: Executor, connected_of):
+def _replanner(graph, goals, executor: Executor, connected_of, gap: bool = False):
     def replan(step: int):
         connected = connected_of(step)
         closed = set()
@@ -104,7 +104,7 @@ def _replanner(graph, goals, executor: Executor, connected_of):
         here = executor.cells.tolist()
         starts = {r: here[r] for r in range(len(here)) if connected[r]}
         return prioritised_plans(
-            graph, starts, {r: goals[r] for r in starts}, 3 * graph.number_of_nodes(), closed
+            graph, starts, {r: goals[r] for r in starts}, 3 * graph.number_of_nodes(), closed, gap
         )
 
     return replan
@@ -121,7 +121,7 @@ def _replanner(graph, goals, executor: Executor, connected_of):
 def test_rolling_replans_each_step_stay_safe_and_get_everyone_home(
     seed, robots, size, rate, links, strict
 ):
-    rng, graph, starts, goals, plans = _instance(seed, robots, size)
+    rng, graph, starts, goals, plans = _instance(seed, robots, size, gap=strict)
     assume(plans is not None)
     n = len(starts)
     executor = Executor(starts, mode=STRICT if strict else LOCKSTEP, max_authority=2)
@@ -137,7 +137,7 @@ def test_rolling_replans_each_step_stay_safe_and_get_everyone_home(
             connected = np.where(connected, ~lose, back)
         link_log.append(connected.copy())
     link_log[-60:] = [np.ones(n, dtype=bool)] * 60  # every link back for the end game
-    replan = _replanner(graph, goals, executor, lambda step: link_log[step])
+    replan = _replanner(graph, goals, executor, lambda step: link_log[step], gap=strict)
     for step in range(steps):
         executor.set_links(link_log[step])
         new = replan(step)
