@@ -151,3 +151,22 @@ def test_authority_is_at_most_k_cells_and_a_replan_keeps_what_was_granted():
     executor.submit(1, {0: [1, 2, 7, 8]})  # turns off after cell 2: cells 2 stays granted
     assert executor.authority(0) == [2]
     assert executor.release().tolist() == [3]
+
+
+def test_a_robot_that_loses_its_link_stops_at_the_first_exitway_of_its_authority():
+    executor = Executor([0], max_authority=3, exitways={2, 3})
+    executor.submit(0, {0: [0, 1, 2, 3, 4]})
+    executor.release()
+    assert executor.authority(0) == [1, 2, 3]
+    executor.set_links([False])
+    assert executor.authority(0) == [1, 2]  # it drives into the exit-way and stops there
+    trace = _steps(executor, steps=4)
+    assert [row[0] for row in trace] == [0, 1, 2, 2, 2]
+
+
+def test_a_robot_at_an_exitway_when_its_link_breaks_stays_there():
+    executor = Executor([2], max_authority=3, exitways={2})
+    executor.submit(0, {0: [2, 3, 4]})
+    executor.release()
+    executor.set_links([False])
+    assert executor.authority(0) == []

@@ -16,16 +16,17 @@ Two modes:
   reached its next cell; a planned rotation is a cycle and is refused.
 
 A disconnected robot (`set_links`) gets nothing new: it drives on the authority it last
-received, and the others wait on it. A new plan that would close a dependency cycle is refused
-for the robots on the cycle, which keep their remaining plan (`SubmitReport.refused`: a
-planner error for the books). Visits already released, and the robot in a cell, keep their
-place first in the cell's order, so a replan never takes back a cell a robot may be driving
-into. No SUMO here: plain numpy (`whsumo.execute.plan_graph`).
+received, stopping at the first exit-way in it (`exitways`), and the others wait on it. A new
+plan that would close a dependency cycle is refused for the robots on the cycle, which keep
+their remaining plan (`SubmitReport.refused`: a planner error for the books). Visits already
+released, and the robot in a cell, keep their place first in the cell's order, so a replan
+never takes back a cell a robot may be driving into. No SUMO here: numpy and scipy's graph
+routines (`whsumo.execute.plan_graph`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -75,7 +76,12 @@ class Executor:
     """Rolling plans over a temporal plan graph (see module doc), robots at `start_cells`."""
 
     def __init__(
-        self, start_cells: Sequence[int], *, mode: str = LOCKSTEP, max_authority: int = 3
+        self,
+        start_cells: Sequence[int],
+        *,
+        mode: str = LOCKSTEP,
+        max_authority: int = 3,
+        exitways: Collection[int] = (),
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
@@ -83,6 +89,7 @@ class Executor:
             raise ValueError(f"max_authority {max_authority}: expected at least 1")
         self.mode = mode
         self.max_authority = max_authority
+        self.exitways = np.array(sorted(exitways), dtype=np.int64)
         start = np.asarray(start_cells, dtype=np.int64)
         self.n = start.size
         self.rows = Rows(
@@ -118,8 +125,19 @@ class Executor:
     # ---- the controller's side ---------------------------------------------------------
 
     def set_links(self, connected: Sequence[bool] | np.ndarray) -> None:
-        """Which robots hear the executor: a disconnected one keeps its last authority."""
-        self.connected = np.asarray(connected, dtype=bool).copy()
+        """Which robots hear the executor: a disconnected one keeps its last authority, cut
+        after the first exit-way in it (a robot that loses its link stops at its sector's
+        exit-way, as K-step redundancy says)."""
+        connected = np.asarray(connected, dtype=bool).copy()
+        lost = np.nonzero(self.connected & ~connected)[0]
+        self.connected = connected
+        if lost.size and self.exitways.size:
+            width = self.rows.cells.shape[1]
+            column = self.pos[lost, None] + np.arange(self.max_authority + 1)[None, :]
+            ahead = self.rows.cells[lost[:, None], np.minimum(column, width - 1)]
+            exit_here = np.isin(ahead, self.exitways) & (column <= self.granted[lost, None])
+            first = np.where(exit_here.any(axis=1), np.argmax(exit_here, axis=1), width)
+            self.granted[lost] = np.minimum(self.granted[lost], self.pos[lost] + first)
 
     def submit(self, step: int, plans: Mapping[int, Sequence[int]]) -> SubmitReport:
         """Replace the remaining plans of the robots in `plans` and rebuild the graph.
