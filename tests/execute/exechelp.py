@@ -141,7 +141,7 @@ class Floor:
     def step(self, step: int, held: np.ndarray) -> int:
         """Carry out one step; returns how many robots moved."""
         before = self.executor.cells.copy()
-        targets = self.executor.moves(held)
+        targets = self.executor.moves(held, step)
         movers = np.nonzero(targets >= 0)[0]
         if np.any(held[movers]):
             self.violations.append(f"step {step}: a held robot moved")

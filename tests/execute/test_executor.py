@@ -10,11 +10,14 @@ from whsumo.execute import LOCKSTEP, STRICT, ExecutionError, Executor
 from whsumo.execute.executor import CYCLE, DISCONNECTED, STARTS_ELSEWHERE
 
 
-def _steps(executor: Executor, held_at: dict[int, list[int]] | None = None, steps: int = 8):
-    """Run a lock-step floor; returns every robot's cell after each step (row per step)."""
+def _steps(
+    executor: Executor, held_at: dict[int, list[int]] | None = None, steps: int = 8, start=0
+):
+    """Run a lock-step floor from control step `start`; returns every robot's cell after
+    each step (row per step)."""
     floor = Floor(executor, strict=executor.mode == STRICT)
     trace = [executor.cells.tolist()]
-    for step in range(steps):
+    for step in range(start, start + steps):
         held = np.zeros(executor.n, dtype=bool)
         held[(held_at or {}).get(step, [])] = True
         floor.step(step, held)
@@ -123,7 +126,7 @@ def test_a_disconnected_robot_drives_on_its_authority_and_others_wait_on_it():
     assert [row[1] for row in trace] == [3, 4, 5, 5, 5, 5, 5]  # stops at its authority's end
     assert [row[0] for row in trace] == [0, 1, 2, 3, 4, 4, 4]  # waits behind it, no collision
     executor.set_links([True, True])
-    trace = _steps(executor, steps=3)
+    trace = _steps(executor, steps=3, start=6)
     assert trace[-1] == [5, 6]
 
 

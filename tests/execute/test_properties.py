@@ -43,35 +43,29 @@ def _instance(seed: int, robots: int, size: int, gap: bool = False):
     return rng, graph, starts, goals, plans
 
 
-def _arrivals(executor: Executor, floor: Floor, held, steps: int):
-    """Run the floor until every plan ended; per robot the step after which it first stood
-    at each of its cells, and the steps run."""
-    seen = [{int(c): 0} for c in executor.cells]
+def _run_until_done(executor: Executor, floor: Floor, held, steps: int) -> int:
+    """Run the floor until every plan ended; returns the steps run."""
     for step in range(steps):
         if executor.finished.all():
-            return seen, step
+            return step
         floor.step(step, held(step))
-        for robot, cell in enumerate(executor.cells.tolist()):
-            seen[robot].setdefault(cell, step + 1)
-    return seen, steps
+    return steps
 
 
 @SETTINGS
-@given(**INSTANCES)
-def test_without_delays_no_cell_is_reached_later_than_planned(seed, robots, size):
-    _, _, starts, _, plans = _instance(seed, robots, size)
+@given(**INSTANCES, strict=st.booleans())
+def test_without_delays_every_robot_moves_exactly_as_planned(seed, robots, size, strict):
+    # no loss of throughput, and no robot ahead of its plan either (its waits may be meant)
+    _, _, starts, _, plans = _instance(seed, robots, size, gap=strict)
     assume(plans is not None)
-    executor = Executor(starts, mode=LOCKSTEP, max_authority=3)
+    executor = Executor(starts, mode=STRICT if strict else LOCKSTEP, max_authority=3)
     assert executor.submit(0, plans).refused == {}
-    floor = Floor(executor)
-    horizon = len(plans[0])
-    seen, _ = _arrivals(executor, floor, lambda step: np.zeros(len(starts), bool), horizon)
+    floor = Floor(executor, strict=strict)
+    for step in range(len(plans[0]) - 1):
+        floor.step(step, np.zeros(len(starts), dtype=bool))
+        assert executor.cells.tolist() == [plans[r][step + 1] for r in range(len(starts))]
     assert floor.violations == []
     assert executor.finished.all()
-    for robot, plan in plans.items():
-        for t, cell in enumerate(plan):
-            if plan.index(cell) == t:  # first planned arrival there
-                assert seen[robot][cell] <= t, (robot, cell, plan)
 
 
 @SETTINGS
@@ -85,7 +79,7 @@ def test_random_delays_never_make_robots_meet_and_every_plan_ends(seed, robots, 
     assert executor.submit(0, plans).refused == {}
     floor = Floor(executor, strict=strict)
     held_log = [rng.random(len(starts)) < rate for _ in range(4 * len(plans[0]) * len(starts))]
-    _, ran = _arrivals(executor, floor, lambda step: held_log[step], len(held_log))
+    ran = _run_until_done(executor, floor, lambda step: held_log[step], len(held_log))
     assert floor.violations == []
     assert executor.finished.all()  # no deadlock: an acyclic graph always gets through
     assert executor.cells.tolist() == [plans[r][-1] for r in range(len(starts))]

@@ -100,6 +100,7 @@ class Executor:
         self.pos = np.zeros(self.n, dtype=np.int64)  # the column of the node each robot is at
         self.granted = np.zeros(self.n, dtype=np.int64)  # the last column it may reach
         self.connected = np.ones(self.n, dtype=bool)
+        self.now = 0  # the control step of the last submit
         self._robots = np.arange(self.n)
 
     # ---- what the executor knows -------------------------------------------------------
@@ -176,6 +177,7 @@ class Executor:
                 refused[robot] = CYCLE
             use &= ~retry
         self.rows, self.pred_robot, self.pred_col = rows, pred_robot, pred_col
+        self.now = step
         self.pos = np.zeros(self.n, dtype=np.int64)
         self.granted = released
         return SubmitReport(refused, cycles, tuple(cyclic.tolist()))
@@ -229,14 +231,23 @@ class Executor:
 
     # ---- the world's side --------------------------------------------------------------
 
-    def release(self) -> np.ndarray:
+    def release(self, step: int | None = None) -> np.ndarray:
         """Per robot how many cells ahead it may enter now (its authority; `authority(r)`
-        lists them). A disconnected robot keeps what it was last granted."""
+        lists them) during control step `step` (the last submitted one by default). A
+        disconnected robot keeps what it was last granted.
+
+        A node is released when every dependency is done and the robot, driving on without a
+        wait, would not reach it before its planned step: a robot never runs ahead of its
+        plan, whose waits may be meant (a service, an entryway not yet granted); a robot
+        behind its plan drives on.
+        """
+        now = self.now if step is None else step
         cells = self.rows.cells
         n, width = cells.shape
         column = np.arange(width)[None, :]
         lead = np.maximum(self.pred_robot, 0)
         done = (self.pred_robot < 0) | (self.pos[lead] >= self.pred_col + 1)
+        done &= self.rows.keys <= now + column - self.pos[:, None]
         ok = done & (column < self.rows.length[:, None])
         ok |= column <= self.pos[:, None]
         ok = np.concatenate([ok, np.zeros((n, 1), dtype=bool)], axis=1)
@@ -247,15 +258,17 @@ class Executor:
         self.granted = np.maximum(np.where(self.connected, reach, self.granted), self.pos)
         return self.granted - self.pos
 
-    def moves(self, held: np.ndarray | None = None) -> np.ndarray:
-        """Lock-step: per robot the cell it moves to in this step, `-1` to stay.
+    def moves(self, held: np.ndarray | None = None, step: int | None = None) -> np.ndarray:
+        """Lock-step: per robot the cell it moves to in control step `step` (the last
+        submitted one by default), `-1` to stay.
 
         `held` marks robots that cannot move this step (motion delays). A robot moves to its
         next node when that node is released to it; in `lockstep` mode a connected robot also
         follows into a cell whose occupant leaves it in the same step (not a swap), chains and
         rotations of three or more at once.
         """
-        self.release()
+        now = self.now if step is None else step
+        self.release(now)
         free = np.ones(self.n, dtype=bool) if held is None else ~np.asarray(held, dtype=bool)
         nxt = self.pos + 1
         has_next = nxt < self.rows.length
@@ -263,7 +276,9 @@ class Executor:
         base = free & has_next & (self.granted >= self.pos + 1)
         go = base
         if self.mode == LOCKSTEP:
-            go = base | self._followers(free & has_next & ~base & self.connected, nxt, base)
+            due = self.rows.keys[self._robots, nxt] <= now + 1
+            candidate = free & has_next & due & ~base & self.connected
+            go = base | self._followers(candidate, nxt, base)
         self.granted = np.where(go, np.maximum(self.granted, self.pos + 1), self.granted)
         return np.where(go, self.rows.cells[self._robots, nxt], NONE)
 
