@@ -173,3 +173,13 @@ def test_a_robot_at_an_exitway_when_its_link_breaks_stays_there():
     executor.release()
     executor.set_links([False])
     assert executor.authority(0) == []
+
+
+def test_a_planned_wait_is_kept_and_a_late_robot_drives_on():
+    executor = Executor([0])
+    executor.submit(0, {0: [0, 0, 0, 1, 2]})  # e.g. a service of three steps, then away
+    assert [row[0] for row in _steps(executor, steps=5)] == [0, 0, 0, 1, 2, 2]
+    executor = Executor([0])
+    executor.submit(0, {0: [0, 1, 2, 3]})
+    trace = _steps(executor, held_at={0: [0], 1: [0]}, steps=4)
+    assert [row[0] for row in trace] == [0, 0, 0, 1, 2]  # two steps late, then one a step
