@@ -117,6 +117,19 @@ def test_rolling_replans_each_step_stay_safe_and_get_everyone_home(
 ):
     rng, graph, starts, goals, plans = _instance(seed, robots, size, gap=strict)
     assume(plans is not None)
+    _rolling(seed, robots, size, rate, links, strict)
+
+
+def test_rolling_replans_where_a_grant_once_shrank_and_closed_a_cycle():
+    # found by a longer random search: a connected robot's granted cell, dropped by a later
+    # release, let the robots' kept plans close a cycle no refusal could break
+    _rolling(seed=59, robots=8, size=6, rate=0.4, links=True, strict=True)
+
+
+def _rolling(seed, robots, size, rate, links, strict):
+    """Rolling replans every step with delays and link loss; asserts safety and arrival."""
+    rng, graph, starts, goals, plans = _instance(seed, robots, size, gap=strict)
+    assert plans is not None
     n = len(starts)
     executor = Executor(starts, mode=STRICT if strict else LOCKSTEP, max_authority=2)
     floor = Floor(executor, strict=strict)
@@ -136,7 +149,8 @@ def test_rolling_replans_each_step_stay_safe_and_get_everyone_home(
         executor.set_links(link_log[step])
         new = replan(step)
         if new:
-            executor.submit(step, new)
+            # a cycle is always broken by refusing new plans: the kept ones never close one
+            assert executor.submit(step, new).unresolved == ()
         if (executor.cells == np.array(goals)).all():
             break
         moved = floor.step(step, held_log[step])

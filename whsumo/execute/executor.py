@@ -255,7 +255,7 @@ class Executor:
         reach = np.minimum(first_closed - 1, self.pos + self.max_authority)
         # a cell once granted stays granted (it keeps its place first in the cell's order): a
         # kinematic robot may already be unable to stop short of it
-        self.granted = np.maximum(np.where(self.connected, reach, self.granted), self.pos)
+        self.granted = np.maximum(self.granted, np.where(self.connected, reach, self.pos))
         return self.granted - self.pos
 
     def moves(self, held: np.ndarray | None = None, step: int | None = None) -> np.ndarray:
