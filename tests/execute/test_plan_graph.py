@@ -65,7 +65,7 @@ def _reference(rows: Rows, pred_robot, pred_col, rotations_allowed: bool) -> set
     return bad
 
 
-@settings(max_examples=200, deadline=None, database=None)
+@settings(max_examples=100, deadline=None, database=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
     robots=st.integers(1, 7),

@@ -224,6 +224,8 @@ class Executor:
         cells[robots, : fresh.cells.shape[1]] = fresh.cells
         keys[robots, : fresh.keys.shape[1]] = fresh.keys
         length[robots] = fresh.length
+        width = int(length.max())  # no wider than the longest remaining plan
+        cells, keys = cells[:, :width], keys[:, :width]
         column = np.arange(width)[None, :]
         rank = np.where(column <= released[:, None], RANK_RELEASED, RANK_PLANNED).astype(np.int8)
         rank[:, 0] = RANK_OCCUPANT
