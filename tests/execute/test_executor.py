@@ -183,3 +183,17 @@ def test_a_planned_wait_is_kept_and_a_late_robot_drives_on():
     executor.submit(0, {0: [0, 1, 2, 3]})
     trace = _steps(executor, held_at={0: [0], 1: [0]}, steps=4)
     assert [row[0] for row in trace] == [0, 0, 0, 1, 2]  # two steps late, then one a step
+
+
+def test_a_granted_cell_stays_granted_when_a_replan_adds_a_wait_before_it():
+    # strict: a kinematic robot keeps the first cell granted to it through a replan, and a
+    # later release must not take it back (its place first in the cell's order stays, so the
+    # others' plans were checked for cycles with it there)
+    executor = Executor([0], mode=STRICT, max_authority=3)
+    executor.submit(0, {0: [0, 1, 2]})
+    executor.release()
+    assert executor.authority(0) == [1, 2]
+    executor.submit(1, {0: [0, 0, 1, 2]})  # the robot has not moved; now it is to wait
+    assert executor.authority(0) == [1]
+    executor.release()
+    assert executor.authority(0) == [1]
