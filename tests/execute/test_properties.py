@@ -155,4 +155,6 @@ def _rolling(seed, robots, size, rate, links, strict):
         stuck = moved == 0 and fresh_for_all and not held_log[step].any()
         assert not stuck, f"deadlock at step {step}"
     assert floor.violations == []
-    assert executor.cells.tolist() == goals, "not everyone home"
+    assert executor.finished.all(), "a plan not run to its end"
+    if executor.cells.tolist() != goals:  # the prioritised planner can box a robot in
+        assert replan(steps - 1) is None, "not everyone home, though plans exist"
