@@ -1,0 +1,169 @@
+"""Benchmark: the field's own benchmark files, run as published in both worlds.
+
+Each argument is a grid map (RHCR's `kiva.map`, any MovingAI map: imported as a two-way floor
+with RHCR's kiva task model, every robot always has a next goal drawn from the endpoint cells)
+or a League of Robot Runners problem file (`.json`: its map, starts, tasks, reveal and delays).
+For every file, fleet size (`--robots`, maps only: a problem file has its own team) and world
+(`--engines`), one run of `--steps` control steps (a problem file also ends when its tasks are
+done) with the paper's planner, each in a fresh process, prints one row:
+
+    file, world, floor cells, robots, steps, goals (errands reached), goals per step, tasks
+    finished, the safety counts (collisions by the independent monitor, SUMO's own collisions,
+    planner errors, safety stops, deadlocked robots), the outcome, the controller's ms per step
+    (mean) and the run's wall and CPU seconds.
+
+The files are the caller's: whsumo ships none of the field's benchmark files.
+
+    python tools/bench_field.py kiva.map warehouse_small_200.json --robots 100,150,200
+                                [--engines discrete,sumo] [--steps 1000] [--seed 1] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+COLUMNS = (
+    ("file", "{:<26}"),
+    ("world", "{:<8}"),
+    ("cells", "{:>6}"),
+    ("robots", "{:>6}"),
+    ("steps", "{:>6}"),
+    ("goals", "{:>7}"),
+    ("goals/step", "{:>10.2f}"),
+    ("tasks", "{:>6}"),
+    ("collisions", "{:>10}"),
+    ("sumo_coll", "{:>9}"),
+    ("planner_err", "{:>11}"),
+    ("safety_stops", "{:>12}"),
+    ("deadlocked", "{:>10}"),
+    ("outcome", "{:<10}"),
+    ("ctrl_ms", "{:>8.1f}"),
+    ("wall_s", "{:>7.1f}"),
+    ("cpu_s", "{:>7.1f}"),
+)
+
+
+def scenario_of(path: Path, robots: int | None, steps: int, seed: int):
+    """The scenario of one benchmark file: a problem file as published, a map with RHCR's kiva
+    task model on a two-way floor."""
+    from whsumo.layout.mapimport import import_map, load_problem
+
+    if path.suffix.lower() == ".json":
+        scenario = load_problem(path)
+        if robots is not None and robots != scenario.fleet.robots:
+            raise SystemExit(f"{path.name}: a problem file has its own team; drop --robots")
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            report = import_map(
+                path,
+                robots=robots,
+                scenario_path=Path(tmp) / f"{path.stem}.toml",
+                floor="two-way",
+                task_model="kiva",
+            )
+        scenario = report.scenario
+    return scenario.with_overrides(seed=seed, sim={"max_steps": steps})
+
+
+def measure(path: Path, robots: int | None, engine: str, steps: int, seed: int) -> dict:
+    """One run in this process: the row of the table."""
+    from whsumo.api import run
+    from whsumo.layout import build_layout
+
+    scenario = scenario_of(path, robots, steps, seed)
+    cells = build_layout(scenario).n_cells
+    started, cpu = time.perf_counter(), time.process_time()
+    with tempfile.TemporaryDirectory() as tmp:
+        result = run(scenario, engine, out_dir=Path(tmp) / "run", trajectory=False)
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+    s = result.summary
+    done = max(1, s.steps)
+    return {
+        "file": path.name,
+        "world": engine,
+        "cells": cells,
+        "robots": scenario.fleet.robots,
+        "steps": s.steps,
+        "goals": s.goals,
+        "goals/step": s.goals / done,
+        "tasks": s.tasks_finished,
+        "collisions": getattr(s, "collisions", 0),
+        "sumo_coll": getattr(s, "sumo_collisions", None),
+        "planner_err": s.planner_errors,
+        "safety_stops": s.safety_stops,
+        "deadlocked": len(s.deadlocked_robots or []),
+        "outcome": s.outcome,
+        "ctrl_ms": 1000 * (s.ave_cal_time or 0.0),
+        "wall_s": wall,
+        "cpu_s": cpu,
+    }
+
+
+def row(values: dict) -> str:
+    cells = []
+    for name, fmt in COLUMNS:
+        value = values.get(name)
+        cells.append(
+            fmt.replace(".1f", "").replace(".2f", "").format("n/a")
+            if value is None
+            else fmt.format(value)
+        )
+    return " ".join(cells)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "files", nargs="*", type=Path, help="maps (.map, .grid) or problems (.json)"
+    )
+    parser.add_argument("--robots", default="100", help="fleet sizes for maps, e.g. 100,150,200")
+    parser.add_argument("--engines", default="discrete,sumo", help="discrete, sumo or both")
+    parser.add_argument("--steps", type=int, default=1000, help="control steps per run")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--json", action="store_true", help="also print each row as JSON")
+    parser.add_argument("--one", help=argparse.SUPPRESS)  # FILE,ROBOTS,ENGINE in this process
+    args = parser.parse_args()
+    if args.one:
+        file, robots, engine = args.one.rsplit(",", 2)
+        size = None if robots == "-" else int(robots)
+        print(json.dumps(measure(Path(file), size, engine, args.steps, args.seed)))
+        return 0
+    if not args.files:
+        parser.error("give at least one map or problem file")
+    print(" ".join(fmt.replace(".1f", "").replace(".2f", "").format(name) for name, fmt in COLUMNS))
+    for path in args.files:
+        sizes = ["-"] if path.suffix.lower() == ".json" else args.robots.split(",")
+        for size in sizes:
+            for engine in args.engines.split(","):
+                done = subprocess.run(
+                    [
+                        sys.executable,
+                        __file__,
+                        "--one",
+                        f"{path},{size},{engine}",
+                        "--steps",
+                        str(args.steps),
+                        "--seed",
+                        str(args.seed),
+                    ],
+                    capture_output=True,
+                    text=True,
+                )
+                if done.returncode != 0:
+                    print(f"{path.name} {size} {engine}: failed\n{done.stderr[-2000:]}")
+                    continue
+                values = json.loads(done.stdout.strip().splitlines()[-1])
+                print(row(values), flush=True)
+                if args.json:
+                    print(json.dumps(values), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
