@@ -94,9 +94,17 @@ __all__ = [
     "simulation",
 ]
 
-UNSAFE = "unsafe"  # every task finished, but with collisions, conflicts, emergency braking
-# or planner errors (commands the world refused as illegal on the floor)
-UNSAFE_COUNTS = ("conflicts", "collisions", "teleports", "emergency_brakes", "planner_errors")
+UNSAFE = "unsafe"  # every task finished, but with collisions (the independent monitor's or
+# SUMO's), conflicts, emergency braking or planner errors (commands the world refused as
+# illegal on the floor)
+UNSAFE_COUNTS = (
+    "conflicts",
+    "collisions",
+    "sumo_collisions",
+    "teleports",
+    "emergency_brakes",
+    "planner_errors",
+)
 SUMO_DIR = "sumo"  # the run folder's SUMO files (the export, and SUMO's own outputs)
 REPLAY_FILE = "replay.json"  # in SUMO_DIR: the run's steps and final robot positions
 RUN_FOLDER = "a whsumo run (or holds a sumo/ folder that is not a whsumo export)"

@@ -1,8 +1,16 @@
-"""The discrete world's onboard avoidance on hand-made moves with known outcomes."""
+"""The discrete world's onboard avoidance on hand-made moves with known outcomes, and its
+collision count, taken from the cells before and after each step: a broken avoidance shows."""
 
 from __future__ import annotations
 
-from whsumo.engine.lockstep import count_conflicts, resolve_moves
+from cosimhelp import scripted_faults
+
+from whsumo.config import load_scenario
+from whsumo.engine import lockstep
+from whsumo.engine.lockstep import LockstepWorld, count_conflicts, resolve_moves
+from whsumo.engine.move_check import MoveCheck
+from whsumo.layout import build_layout
+from whsumo.plan.contract import Commands
 
 
 def test_a_chain_follows_its_leader():
@@ -35,3 +43,52 @@ def test_count_conflicts_sees_vertex_and_swap():
     assert count_conflicts([0, 1], [1, 1]) == 1
     assert count_conflicts([0, 1], [1, 0]) == 1
     assert count_conflicts([0, 1, 2], [1, 2, 0]) == 0  # a rotation is no swap
+
+
+def _lab_world(cells: list[int]) -> LockstepWorld:
+    """The lab floor's lock-step world with robots in `cells`, no faults."""
+    scenario = load_scenario("lab")
+    faults, _, _ = scripted_faults(len(cells))
+    return LockstepWorld(build_layout(scenario), cells, scenario.planner.k, faults)
+
+
+def _edge(both_ways: bool = False) -> tuple[int, int]:
+    """A move a -> b of the lab floor (one that may also be made back, with `both_ways`)."""
+    graph = build_layout(load_scenario("lab")).graph
+    return next(
+        (u, v) for u, v in sorted(graph.edges) if u != v and (graph.has_edge(v, u) or not both_ways)
+    )
+
+
+def _let_everything_through(pos: list[int], target: dict[int, int]) -> tuple[int, list[int]]:
+    """A broken onboard avoidance: every move is made."""
+    for robot, cell in target.items():
+        pos[robot] = cell
+    return 0, sorted(target)
+
+
+def test_the_world_counts_no_collision_where_its_avoidance_stops_a_robot():
+    a, b = _edge()
+    world = _lab_world([a, b])
+    seen = world.apply(Commands(plans={0: [a, b]}))  # robot 1 is not commanded: it stays
+    assert world.pos == [a, b] and seen.safety_stops == 1
+    assert world.safety()["collisions"] == 0
+
+
+def test_a_broken_avoidance_shows_as_collisions_of_the_moves_executed(monkeypatch):
+    monkeypatch.setattr(lockstep, "resolve_moves", _let_everything_through)
+    a, b = _edge()
+    world = _lab_world([a, b])
+    world.apply(Commands(plans={0: [a, b]}))
+    assert world.pos == [b, b] and world.safety()["collisions"] == 1  # a vertex conflict
+    world.apply(Commands())
+    assert world.safety()["collisions"] == 2  # still in one cell: counted every step
+
+
+def test_a_swap_the_checks_let_through_is_a_collision(monkeypatch):
+    monkeypatch.setattr(lockstep, "resolve_moves", _let_everything_through)
+    monkeypatch.setattr(MoveCheck, "refuse_commands", lambda self, step, pos, plans: set())
+    a, b = _edge(both_ways=True)
+    world = _lab_world([a, b])
+    world.apply(Commands(plans={0: [a, b], 1: [b, a]}))
+    assert world.pos == [b, a] and world.safety()["collisions"] == 1

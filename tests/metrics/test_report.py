@@ -59,7 +59,8 @@ def test_sweep_report_has_index_plots_baseline_heat_maps_and_safety(sweep_dir, c
         line for line in safety.splitlines() if line.startswith("| A-") or line.startswith("| B-")
     ]
     assert len(rows) == 16  # 2 points x 2 trials x 2 variants x 2 experiments
-    assert all("| finished | n/a | n/a | n/a | 0 | 0 | 0 |" in row for row in rows)
+    # discrete: the monitor's 0 collisions, no SUMO counts, 0 deadlocks, conflicts, errors
+    assert all("| finished | 0 | n/a | n/a | n/a | 0 | 0 | 0 |" in row for row in rows)
     assert not report.notes  # every run has its sector_heat.csv
 
 

@@ -16,6 +16,7 @@ import pytest
 
 from whsumo.api import run
 from whsumo.cli import main
+from whsumo.cli.run import print_summary
 from whsumo.config import load_scenario, parse_scenario, shipped_scenario
 from whsumo.errors import InputError
 from whsumo.layout.mapgen import kiva_map
@@ -234,7 +235,9 @@ def test_results_csv_columns_are_the_row_fields_and_read_back_typed(sweep_dir, t
     assert text.splitlines()[0].split(",") == list(RESULT_COLUMNS)
     rows = read_results(sweep_dir / "results.csv")
     assert rows and all(isinstance(r, ResultRow) for r in rows)
-    assert all(r.collisions is None and isinstance(r.level, int) for r in rows)
+    # the discrete engine's collisions are the executed moves' conflicts; SUMO's are n.a.
+    assert all(r.collisions == 0 and r.sumo_collisions is None for r in rows)
+    assert all(isinstance(r.level, int) for r in rows)
     assert all(r.warmup_cal_time is not None and r.warmup_cal_time > 0 for r in rows)
     write_results(tmp_path / "results.csv", rows)  # read and written again: the same bytes
     assert (tmp_path / "results.csv").read_bytes() == (sweep_dir / "results.csv").read_bytes()
@@ -283,8 +286,10 @@ def test_summary_json_reads_back_as_the_runs_summary(tmp_path):
     result = run(load_scenario(shipped_scenario("lab")), engine="discrete", out_dir=tmp_path)
     assert read_summary(tmp_path / "summary.json") == result.summary
     raw = json.loads((tmp_path / "summary.json").read_text())
-    # a discrete run has no SUMO counts: the keys are left out, as they always were
-    assert "collisions" not in raw and "stall_reason" not in raw and "sumo" not in raw
+    # a discrete run has no SUMO counts: the keys are left out, as they always were; its
+    # collisions are the executed moves' conflicts
+    assert "sumo_collisions" not in raw and "stall_reason" not in raw and "sumo" not in raw
+    assert raw["collisions"] == 0
     assert raw["warmup_steps"] == WARMUP_STEPS and raw["makespan"] == result.summary.makespan
     # a field without a default is always written, one at its default never
     assert raw["planner_errors"] == 0 and "planner_error_detail" not in raw
@@ -292,6 +297,23 @@ def test_summary_json_reads_back_as_the_runs_summary(tmp_path):
     assert summary_json(read_summary(tmp_path / "summary.json")) == text  # the same bytes
     with pytest.raises(AttributeError):
         result.summary.outcome = "changed"  # frozen: nothing rewrites a run's summary
+
+
+def test_summaries_of_an_earlier_whsumo_without_the_monitor_still_read(tmp_path, capsys):
+    run(load_scenario(shipped_scenario("lab")), engine="discrete", out_dir=tmp_path)
+    raw = json.loads((tmp_path / "summary.json").read_text())
+    del raw["collisions"]  # a discrete run of an earlier whsumo counted only conflicts
+    (tmp_path / "summary.json").write_text(json.dumps(raw))
+    old = read_summary(tmp_path / "summary.json")
+    assert (old.collisions, old.sumo_collisions) == (None, None)
+    # and its SUMO runs counted SUMO's collisions as `collisions`, without `sumo_collisions`
+    raw.update(engine="sumo", collisions=2, teleports=0, emergency_brakes=0)
+    (tmp_path / "summary.json").write_text(json.dumps(raw))
+    old = read_summary(tmp_path / "summary.json")
+    assert (old.collisions, old.sumo_collisions) == (2, None)
+    print_summary(old, tmp_path)
+    shown = capsys.readouterr().out
+    assert "0 conflicts" in shown and "in SUMO            2 collisions" in shown
 
 
 def test_a_task_file_is_recorded_by_path_digest_and_count_not_task_by_task(tmp_path):

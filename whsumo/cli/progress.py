@@ -107,11 +107,9 @@ def _is_terminal(stream: IO[str]) -> bool:
 
 
 def _counts_text(step: int, counts: dict[str, Any]) -> str:
-    safety = (
-        f", {counts['collisions']} collisions, {counts['emergency_brakes']} e-brakes"
-        if "collisions" in counts
-        else ""
-    )
+    safety = f", {counts['collisions']} collisions" if "collisions" in counts else ""
+    if "emergency_brakes" in counts:  # SUMO's
+        safety += f", {counts['emergency_brakes']} e-brakes"
     return (
         f"step {step}: {counts['finished']}/{counts['total']} tasks finished, "
         f"{counts['waiting']} waiting, {counts['lost']} disconnected{safety}"
@@ -144,11 +142,9 @@ class RunBar(NoProgress):
         self.bar.update(self.task, doing=f"{text}... ")
 
     def _show(self, step: int, counts: dict[str, Any]) -> None:
-        safety = (
-            f" collisions {counts['collisions']} e-brakes {counts['emergency_brakes']}"
-            if "collisions" in counts
-            else ""
-        )
+        safety = f" collisions {counts['collisions']}" if "collisions" in counts else ""
+        if "emergency_brakes" in counts:  # SUMO's
+            safety += f" e-brakes {counts['emergency_brakes']}"
         self.bar.update(
             self.task,
             completed=counts["finished"],

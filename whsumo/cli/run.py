@@ -177,7 +177,8 @@ def headline(summary: Summary) -> str:
         f"{value} {label}"
         for value, label in (
             (summary.collisions, "collisions"),
-            # in SUMO a conflict is a collision: say it once
+            (summary.sumo_collisions, "SUMO collisions"),
+            # a conflict is a collision (its earlier name): say it once
             (None if summary.collisions is not None else summary.conflicts, "conflicts"),
             (summary.teleports, "teleports"),
             (summary.emergency_brakes, "emergency brakes"),
@@ -218,6 +219,14 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
     makespan = (
         "n/a" if s.makespan is None else f"{s.makespan} steps ({_duration(s.makespan * step_s)})"
     )
+    # an earlier whsumo had no monitor: its SUMO run's collisions were SUMO's (no
+    # sumo_collisions then), its discrete run had none
+    earlier = s.collisions is None or (s.sumo_collisions is None and s.teleports is not None)
+    monitored = (
+        f"{s.conflicts} conflicts"
+        if earlier
+        else f"{s.collisions} collisions (independent monitor)"
+    )
     lines = [
         f"{s.name} on {s.engine}: {headline(s)}",
         f"  run                seed {s.seed}, {s.robots} robots, {tasks}, "
@@ -233,7 +242,7 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
         f"{_n(s.ave_lost)} disconnected robots per step",
         f"  controller time    {_ms(s.ave_cal_time)} ms/step mean, {_ms(s.p95_cal_time)} ms p95; "
         f"the first {s.warmup_steps} steps (warm-up) {_ms(s.warmup_cal_time)} ms/step",
-        f"  safety             {s.conflicts} conflicts, {s.planner_errors} planner errors, "
+        f"  safety             {monitored}, {s.planner_errors} planner errors, "
         f"{s.deadlocks} deadlocked robots"
         + (
             ""
@@ -242,9 +251,10 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
             "collision avoidance held back)"
         ),
     ]
-    if s.collisions is not None:
+    if s.teleports is not None:  # a SUMO run (an earlier whsumo's `collisions` were SUMO's)
+        sumo_collisions = s.collisions if s.sumo_collisions is None else s.sumo_collisions
         lines.append(
-            f"  in SUMO            {s.collisions} collisions, {s.teleports} teleports, "
+            f"  in SUMO            {sumo_collisions} collisions, {s.teleports} teleports, "
             f"{s.emergency_brakes} emergency brakes"
         )
     for e in s.planner_error_detail[:5]:

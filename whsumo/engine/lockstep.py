@@ -9,10 +9,12 @@ an edge, two robots committed to one cell, a swap) is a planner error, and the r
 The robots' onboard collision avoidance is `resolve_moves`: a robot moves into a cell only if
 the cell is free or its occupant leaves it in the same step (chains and full rotations move
 together); two robots heading for one cell, or a swap, stop (`safety_stops`: at level 0 they
-are planner bugs too, since nothing delays a robot). `count_conflicts` checks the result
-after every step: vertex conflicts (two robots in one cell) and swaps, which the avoidance
-makes impossible (a count that cannot fail; planner errors and safety stops are the ones that
-can). This module never imports SUMO.
+are planner bugs too, since nothing delays a robot). The world's independent collision
+monitor is `count_conflicts`: after every step it compares the cells the robots were in with
+the cells they are in now, whatever moved them, and counts vertex conflicts (two robots in one
+cell) and swaps (two robots trading cells) as `collisions`. With a sound `resolve_moves` the
+count is 0; it exists so that a fault of the avoidance, or of whatever else moves a robot,
+shows. This module never imports SUMO.
 """
 
 from __future__ import annotations
@@ -60,7 +62,8 @@ def resolve_moves(pos: list[int], target: dict[int, int]) -> tuple[int, list[int
 
 
 def count_conflicts(before: list[int], after: list[int]) -> int:
-    """Vertex conflicts (robots sharing a cell) plus swaps (two robots trading cells)."""
+    """Vertex conflicts (robots sharing a cell after the step) plus swaps (two robots that
+    traded cells in it), from the cells alone: `after` is what was executed."""
     vertex = len(after) - len(set(after))
     where = {cell: robot for robot, cell in enumerate(before)}
     swaps = sum(
@@ -91,7 +94,7 @@ class LockstepWorld:
         self.moves_offline = [0] * n
         self.exitways = [frozenset(s.exitways) for s in layout.sectors]
         self.sector_of = layout.sector_of.tolist()
-        self.conflicts = 0
+        self.collisions = 0  # the executed moves' vertex and swap conflicts (module doc)
         self.check = MoveCheck(layout.graph)
         self.steps_done = 0
         self.centres = np.stack(
@@ -166,7 +169,7 @@ class LockstepWorld:
                 target[robot] = nxt
         before = list(pos)
         stops, movers = resolve_moves(pos, target)
-        self.conflicts += count_conflicts(before, pos)
+        self.collisions += count_conflicts(before, self.pos)
         for robot in movers:
             if not connected[robot]:
                 self.moves_offline[robot] += 1
@@ -189,7 +192,13 @@ class LockstepWorld:
         )
 
     def safety(self) -> dict[str, int]:
-        return {"conflicts": self.conflicts, "planner_errors": self.check.count}
+        """`collisions`: vertex and swap conflicts of the executed moves (`conflicts`, its
+        earlier name, is the same count); `planner_errors`: commands refused."""
+        return {
+            "conflicts": self.collisions,
+            "collisions": self.collisions,
+            "planner_errors": self.check.count,
+        }
 
     def planner_errors(self) -> list[dict]:
         """The first planner errors (`whsumo.engine.move_check`), described."""

@@ -486,9 +486,11 @@ def _heat_section(
 def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
     doc.heading("Safety per run")
     doc.para(
-        "Collisions, teleports and emergency brakes are SUMO's counts; the discrete "
-        "engine has none of them (n/a): it moves robots cell by cell and counts "
-        "conflicts instead."
+        "Collisions are the independent monitor's, in both worlds: in SUMO two robots "
+        "closer than their length (sampled every SUMO step, on any lanes), on the "
+        "lock-step floor vertex and swap conflicts of the moves executed. SUMO collisions, "
+        "teleports and emergency brakes are SUMO's own counts; the discrete engine has "
+        "none of them (n/a). A run is safe only with 0 collisions."
     )
     table = []
     for r in rows:
@@ -499,6 +501,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
                 label,
                 r.outcome,
                 _na(r.collisions),
+                _na(r.sumo_collisions),
                 _na(r.teleports),
                 _na(r.emergency_brakes),
                 _na(r.deadlocks),
@@ -513,6 +516,7 @@ def _safety_section(doc: _Doc, directory: Path, rows: list[ResultRow]) -> None:
             "run",
             "outcome",
             "collisions (count)",
+            "SUMO collisions (count)",
             "teleports (count)",
             "emergency brakes (count)",
             "deadlocks (robots)",
@@ -567,6 +571,11 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     if step_s is not None:
         doc.para(f"One control step is {step_s:g} s of simulated time.")
     doc.heading("Safety")
+    doc.para(
+        "Collisions are the independent monitor's (in SUMO: two robots closer than their "
+        "length, sampled every SUMO step; on the lock-step floor: vertex and swap conflicts "
+        "of the moves executed); SUMO collisions are SUMO's own count."
+    )
     if summary.controller == "sumo":
         doc.para(
             "Baseline run (`--controller sumo`): SUMO routed the robots and resolved their "
@@ -576,6 +585,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     doc.table(
         [
             "collisions (count)",
+            "SUMO collisions (count)",
             "teleports (count)",
             "emergency brakes (count)",
             "deadlocks (robots)",
@@ -587,6 +597,7 @@ def _run_report(doc: _Doc, directory: Path) -> str:
         [
             [
                 _na(summary.collisions),
+                _na(summary.sumo_collisions),
                 _na(summary.teleports),
                 _na(summary.emergency_brakes),
                 summary.deadlocks,

@@ -9,7 +9,8 @@ library types what a run reads and what it writes. Building one in a run costs n
 reading one checks every field's type, so a damaged file is one `InputError` naming the file,
 the field (or line) and the reason, never a `KeyError` later on. Fields with a default are
 left out of summary.json while they hold it (a discrete run has no SUMO collision counts), so
-the file keeps the keys it always had.
+the file keeps the keys it always had. A summary of an earlier whsumo has no `sumo_collisions`
+(its SUMO run's `collisions` were SUMO's own) and still reads.
 
 AveCalTime (`ave_cal_time`) and `p95_cal_time` are taken over the steps after the first
 `warmup_steps` (`WARMUP_STEPS`, steps 1 to 5): numba compiles the sector search when the
@@ -97,7 +98,11 @@ class Summary:
     conflicts: int
     planner_errors: int  # commands the world refused as illegal on the floor
     planner_error_detail: list[dict[str, Any]] = field(default_factory=list)  # first 10
-    collisions: int | None = None  # SUMO's counts; a discrete run has none
+    # The independent monitor's collisions (both worlds: robots closer than their length in
+    # SUMO, vertex and swap conflicts of the executed moves on the lock-step floor); None in
+    # an earlier whsumo's discrete run, SUMO's own count in an earlier whsumo's SUMO run.
+    collisions: int | None = None
+    sumo_collisions: int | None = None  # SUMO's own counts; a discrete run has none
     teleports: int | None = None
     emergency_brakes: int | None = None
     emergency_stops: int | None = None
@@ -156,7 +161,8 @@ class ResultRow:
     tasks_published: int | None = None
     tasks_finished: int | None = None
     tasks_total: int | None = None
-    collisions: int | None = None  # SUMO's counts: None (n.a.) in a discrete run
+    collisions: int | None = None  # the independent monitor's, both worlds
+    sumo_collisions: int | None = None  # SUMO's counts: None (n.a.) in a discrete run
     teleports: int | None = None
     emergency_brakes: int | None = None
     deadlocks: int | None = None
@@ -175,6 +181,7 @@ class ResultRow:
 RESULT_COLUMNS = tuple(f.name for f in dataclasses.fields(ResultRow))
 SAFETY_COLUMNS = (
     "collisions",
+    "sumo_collisions",
     "teleports",
     "emergency_brakes",
     "deadlocks",

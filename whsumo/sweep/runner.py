@@ -53,7 +53,13 @@ class SweepOutcome:
             r
             for r in self.rows
             if r.outcome not in NOT_COMPLETE
-            and (r.outcome != "finished" or r.conflicts or r.planner_errors or r.deadlocks)
+            and (
+                r.outcome != "finished"
+                or r.collisions
+                or r.conflicts
+                or r.planner_errors
+                or r.deadlocks
+            )
         ]
 
     @property
