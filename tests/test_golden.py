@@ -37,7 +37,7 @@ GOLDEN = {
         "05b4768a462a2e89",
         "929f2996c1e47a0a",
     ),
-    "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "6b2ae9416da24cdb"),
+    "lab-sumo": (["lab", "--engine", "sumo"], "b47f7f79e17b5a98", "7c2dfe7b657bca87"),
     "lab-L3-sumo": (
         ["lab", "--engine", "sumo", "--level", "3"],
         "a936f8fb75963d89",
@@ -45,8 +45,8 @@ GOLDEN = {
     ),
     "lab-norolling-sumo": (
         ["lab", "--engine", "sumo", "--no-rolling"],
-        "2691ee2f1617ef99",
-        "c12da6946ba07572",
+        "84971bc93c231c72",
+        "2075217f15ec9a2e",
     ),
     "lab-sumo-controller": (
         ["lab", "--engine", "sumo", "--controller", "sumo"],
@@ -55,8 +55,8 @@ GOLDEN = {
     ),
     "paper60-sumo": (
         ["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
-        "9b0be0267959ee8b",
-        "677e73bbbbcc073b",
+        "1a6c421ff48de329",
+        "652108e6870438b5",
     ),
 }
 

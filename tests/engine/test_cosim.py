@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from cosimhelp import (
     SMALL_WAREHOUSES,
@@ -101,7 +102,8 @@ def test_robots_crossing_one_junction_never_share_it_on_foe_connections(tmp_path
             assert sim.world.guard.where.get(r, ("",))[0] == f"j{junction}"
         held = [sim.world.guard.where[r][1] for r in robots]
         foes = sim.world.guard.foes[f"j{junction}"]
-        assert not any(foes[a, b] for a in held for b in held)
+        # two robots' connections (one connection may be its own foe: a tight turn)
+        assert not any(foes[a, b] for i, a in enumerate(held) for b in held[i + 1 :])
         approach, pos = sim.controller.floor.approach_of_cell, sim.controller.fleet.pos
         waiting = [r for r in range(2) if approach.get(pos[r]) == junction]
         inside.append(robots)
@@ -245,7 +247,8 @@ def test_guard_invariant_on_a_busy_floor(tmp_path):
                 assert sim.world.guard.where.get(r, ("",))[0] == junction
         for junction, held in sim.world.guard.held.items():
             links = list(held.values())
-            assert not sim.world.guard.foes[junction][links][:, links].any()
+            pairs = sim.world.guard.foes[junction][links][:, links]
+            assert not np.triu(pairs, 1).any()  # no two robots on foes (one may be its own)
 
     with cosim(scenario, tmp_path) as sim:
         _run_to_end(sim, watch, limit=600)

@@ -18,7 +18,11 @@ Commands (docs/design.md, "Two worlds, one controller"):
   an authority past the stop line only when its plan crosses the junction without waiting and
   reaches the first cell beyond it, it is first at its stop line, and `JunctionGuard` grants its
   SUMO connection (no robot holds a foe connection there); otherwise its authority is the end
-  of its lane. The grant is kept until the robot's rear has left the junction;
+  of its lane. The grant is kept until the robot's rear has left the junction. Foes are
+  measured on the robots' bodies too (`whsumo.plan.junction_geometry`): while a connection is
+  held, a robot at a stop line its body would come too near waits short of it (nor leaves a
+  bay there), and a crossing is granted only when no robot is, or can no longer be stopped,
+  nearer such a stop line;
 - each reach is checked against the cells other robots really hold and have been given this
   step (`_issue_commands`), so a lagging robot, or one the guard keeps waiting, is never driven
   into from behind;
@@ -53,6 +57,7 @@ from whsumo.engine.move_check import MoveCheck
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.junction_geometry import MAX_CLEARANCE_M, Crossing, junction_bodies
 from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
 from whsumo.sim.places import edge_of_lane
@@ -83,7 +88,23 @@ class SumoWorld:
         self.lookahead = max(1, min(LOOKAHEAD_STEPS, scenario.planner.k))
         self.robot_length = scenario.robot.length_m
         tables = junction_conflicts(sim.places.net_file)
-        self.guard = JunctionGuard({j: _guard_foes(t) for j, t in tables.items()})
+        bodies = {j: _bodies(t, self.robot_length) for j, t in tables.items()}
+        self.guard = JunctionGuard({j: _guard_foes(t) | bodies[j].foes for j, t in tables.items()})
+        # junction -> link -> incoming lane -> metres a robot there stays before the stop line
+        # while the link is held (`whsumo.plan.junction_geometry`)
+        self.clearance = {j: b.clearance for j, b in bodies.items()}
+        self.junction_ahead = {  # incoming lane -> the junction it ends at
+            c.from_lane: t.junction for t in tables.values() for c in t.connections
+        }
+        self.stop_cell = {  # incoming lane -> its last cell (ending at the stop line)
+            lane: cells[-1]
+            for lane in self.junction_ahead
+            if (cells := self.cells.lane_cells(lane))
+        }
+        self.authority_at: dict[int, tuple[str, float]] = {}  # robot -> its authority's place
+        self._on_lane: dict[str, set[int]] = {}  # lane -> robots on it or with authority on it
+        self._issued: set[int] = set()  # robots commanded so far this step
+        self._commanded: set[int] = set()
         self.link_index = {
             (t.junction, c.from_edge, c.to_edge): c.index
             for t in tables.values()
@@ -224,6 +245,9 @@ class SumoWorld:
             lane = states.lane_id(robot)
             leader[lane] = max(leader.get(lane, 0.0), float(states.pos[robot]))
         self._lane_leader = leader
+        self._on_lane = self._robots_by_lane(states)
+        self._issued = set()
+        self._commanded = commanded
         # The system's check before anything becomes a SUMO route or stop: an illegal command
         # is refused (the robot holds at its cell), an authority is cut before a move that is
         # not an edge of the floor.
@@ -259,9 +283,19 @@ class SumoWorld:
                 self._issue(
                     robot, wants[robot] if blocker is None else [], states, bool(delayed[robot])
                 )
+                self._issued.add(robot)
                 visiting.discard(robot)
                 done.add(robot)
                 stack.pop()
+
+    def _robots_by_lane(self, states: RobotStates) -> dict[str, set[int]]:
+        """Lane -> the robots on it or with their authority on it."""
+        on_lane: dict[str, set[int]] = defaultdict(set)
+        for robot in np.flatnonzero(states.on_road).tolist():
+            on_lane[states.lane_id(robot)].add(robot)
+        for robot, (lane, _) in self.authority_at.items():
+            on_lane[lane].add(robot)
+        return on_lane
 
     def _want(self, robot: int, path: Sequence[int]) -> list[int]:
         """The cells `robot`'s plan drives it through next: up to `lookahead` moves
@@ -324,9 +358,14 @@ class SumoWorld:
         if (
             want
             and kind[start] == CellKind.BAY
-            and any(other != robot for other, _, _ in claims.get(want[0], ()))
+            and (
+                any(other != robot for other, _, _ in claims.get(want[0], ()))
+                or self._clearance_at(robot, want[0]) > 0
+            )
         ):
-            want = []  # leave a bay only onto a lane cell nobody else is in or heading for
+            # leave a bay only onto a lane cell nobody else is in or heading for, and not at a
+            # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
+            want = []
         for index, cell in enumerate(want, start=1):
             if kind[cell] == CellKind.JUNCTION:
                 reach.append(cell)
@@ -340,8 +379,9 @@ class SumoWorld:
             reach.append(cell)
         while reach and kind[reach[-1]] == CellKind.JUNCTION:
             reach.pop()  # a crossing cut before its exit is not started
+        short = 0.0 if crossing else self._stop_short(robot, start, reach)
         old_reach = self.committed.get(robot, [])
-        target = self._command(robot, start, reach, states)
+        target = self._command(robot, start, reach, states, short)
         cells = [start] + reach
         if target not in cells:
             # It keeps its last authority (it could not brake for the new one, or SUMO
@@ -352,6 +392,60 @@ class SumoWorld:
         for index, cell in enumerate(cells[: last + 1]):
             if kind[cell] == CellKind.LANE:
                 claims[cell].append((robot, index, index == last))
+
+    def _stop_short(self, robot: int, start: int, reach: list[int]) -> float:
+        """How far before the end of its reach a robot that does not cross stops: at a stop
+        line, the clearance the links held at the junction ahead ask (`_clearance_at`); a
+        reach that would end in a cell it may not enter at all is cut before it."""
+        short = self._clearance_at(robot, reach[-1] if reach else start)
+        if short >= MAX_CLEARANCE_M and reach:
+            reach.pop()
+            short = self._clearance_at(robot, reach[-1] if reach else start)
+        return min(short, MAX_CLEARANCE_M)
+
+    def _clearance_at(self, robot: int, cell: int) -> float:
+        """How far before its stop line `robot` must stop when its authority ends in `cell`:
+        the most any link another robot holds at the junction ahead asks of the cell's lane
+        (0 for a cell not at a stop line)."""
+        place = self.cells[cell]
+        lane = place.lane
+        if self.kind[cell] != CellKind.LANE or self.stop_cell.get(lane) != cell:
+            return 0.0
+        junction = self.junction_ahead[lane]
+        clearance = self.clearance[junction]
+        return max(
+            (
+                clearance[link].get(lane, 0.0)
+                for other, link in self.guard.holders(junction).items()
+                if other != robot
+            ),
+            default=0.0,
+        )
+
+    def _clear_of_bodies(self, robot: int, junction: str, link: int, states: RobotStates) -> bool:
+        """No robot but `robot` is, or may get before it can be stopped, nearer its stop line
+        than link `link` of `junction` asks of its lane: a robot commanded later this step is
+        stopped short of it (if it can brake), any other one drives to its authority."""
+        for lane, clearance in self.clearance[junction][link].items():
+            line = self.cells[self.stop_cell[lane]].end if lane in self.stop_cell else None
+            if line is None:
+                continue
+            for other in self._on_lane.get(lane, ()):
+                if other == robot or states.parked[other]:
+                    continue  # (a robot parked in a bay stands beside the lane)
+                # on the lane, or leaving a bay on it (SUMO lets it in at the bay's end)
+                on_it = states.lane_id(other) == lane
+                front = float(states.pos[other]) if on_it else -1e9
+                authority = self.authority_at.get(other)
+                farthest = authority[1] if authority and authority[0] == lane else front
+                if other in self._commanded and other not in self._issued and on_it:
+                    speed = float(states.speed[other])
+                    farthest = min(
+                        farthest, front + speed * speed / (2.0 * self.decel) + BRAKE_MARGIN_M
+                    )
+                if max(farthest, front) > line - clearance + 1e-6:
+                    return False
+        return True
 
     def _free(self, cell: int, index: int, robot: int) -> bool:
         """`robot` may be in `cell` `index` steps from now: nobody stops there, and whoever
@@ -379,14 +473,23 @@ class SumoWorld:
         from_lane = self.cells[before].lane
         exit_lane = self.cells[exit_cell].lane
         link = self.link_index.get((junction, edge_of_lane(from_lane), edge_of_lane(exit_lane)))
-        if link is None or not self.guard.request(robot, junction, link):
+        if (
+            link is None
+            or self.guard.where.get(robot) is None
+            and (not self._clear_of_bodies(robot, junction, link, states))
+        ):
+            return False
+        if not self.guard.request(robot, junction, link):
             return False
         self.passage[robot] = (junction, from_lane, exit_lane, exit_cell)
         return True
 
-    def _command(self, robot: int, start: int, reach: list[int], states: RobotStates) -> int:
-        """Park, drive or hold `robot` as far as the last cell of `reach`; the cell its
-        authority really ends in (an authority it can no longer brake for stays)."""
+    def _command(
+        self, robot: int, start: int, reach: list[int], states: RobotStates, short: float = 0.0
+    ) -> int:
+        """Park, drive or hold `robot` as far as the last cell of `reach` (`short` metres
+        before its end); the cell its authority really ends in (an authority it can no longer
+        brake for stays)."""
         lane_now = states.lane_id(robot)
         if reach and self.kind[reach[-1]] == CellKind.BAY:
             station = self.station_of_cell[reach[-1]]
@@ -401,6 +504,7 @@ class SumoWorld:
                 except SimError:
                     return self._current_target(robot, start)
             self.committed[robot] = reach
+            self.authority_at.pop(robot, None)  # it parks: no authority on a lane
             return reach[-1]
         if not reach:
             if self.kind[start] != CellKind.LANE:
@@ -412,7 +516,7 @@ class SumoWorld:
             edges = list(self.sim.route(robot))  # inside a junction the route cannot change
         else:
             edges = self._edges(lane_now, [start] + reach_cells)
-        if not self._drive(robot, edges, target, states):
+        if not self._drive(robot, edges, target, states, short):
             return self._current_target(robot, start)
         self.committed[robot] = reach
         return target
@@ -435,10 +539,13 @@ class SumoWorld:
                 edges.append(edge)
         return edges
 
-    def _drive(self, robot: int, edges: list[str], target: int, states: RobotStates) -> bool:
-        """Authority at the end of `target`, unless the robot can no longer brake for it."""
+    def _drive(
+        self, robot: int, edges: list[str], target: int, states: RobotStates, short: float = 0.0
+    ) -> bool:
+        """Authority at the end of `target` (less `short` metres), unless the robot can no
+        longer brake for it."""
         place = self.cells[target]
-        lane, pos = place.lane, place.end
+        lane, pos = place.lane, place.end - short
         if states.lane_id(robot) == lane and not states.parked[robot]:
             speed = float(states.speed[robot])
             room = pos - float(states.pos[robot])
@@ -448,6 +555,8 @@ class SumoWorld:
             self.sim.drive(robot, edges, lane, pos)
         except SimError:
             return False
+        self.authority_at[robot] = (lane, pos)
+        self._on_lane.setdefault(lane, set()).add(robot)
         return True
 
     def _release_passages(self, states: RobotStates) -> None:
@@ -557,12 +666,21 @@ class SumoWorld:
         return list(self.check.first)
 
 
+def _bodies(table, length_m: float):
+    """The body-based foes and stop-line clearances of one junction's links."""
+    return junction_bodies(
+        [Crossing(c.shape, c.from_shape, c.to_shape, c.from_lane) for c in table.connections],
+        length_m,
+    )
+
+
 def _guard_foes(table) -> np.ndarray:
     """SUMO's foe matrix, plus: connections that leave one lane or enter one lane are foes.
 
     Connections from the same lane share their first metres, and SUMO's car-following does
     not see a leader on a sibling internal lane (robots following each other into different
-    turns collided in the junction); the same connection twice is fine (plain following)."""
+    turns collided in the junction); the same connection twice is plain following (the
+    bodies' foes, `_bodies`, make a tight turn one robot at a time)."""
     foes = table.foes.copy()
     for a in table.connections:
         for b in table.connections:

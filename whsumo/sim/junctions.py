@@ -29,6 +29,12 @@ class Connection:
     via: str
     direction: str
     length: float
+    # where a robot drives on it (x, y metres): the internal lane's shape, and the shapes of the
+    # lanes it comes from and goes to (a robot's body reaches onto both while it crosses)
+    shape: tuple[tuple[float, float], ...] = ()
+    from_shape: tuple[tuple[float, float], ...] = ()
+    to_shape: tuple[tuple[float, float], ...] = ()
+    from_lane: str = ""
 
 
 @dataclass(frozen=True)
@@ -71,12 +77,16 @@ def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
     junction's links and took minutes on a floor of 10,000 robots.
     """
     lengths: dict[str, float] = {}
+    shapes: dict[str, tuple[tuple[float, float], ...]] = {}
     junctions: list[tuple[str, list[str], dict[int, tuple[str, str]]]] = []
-    via: dict[str, tuple[str, str, str]] = {}
+    via: dict[str, tuple[str, str, str, str, str]] = {}
     for _, element in ET.iterparse(str(net_file), events=("end",)):
         tag = element.tag
-        if tag == "lane" and element.get("id", "").startswith(":"):  # an internal lane
-            lengths[element.get("id")] = float(element.get("length"))
+        if tag == "lane":
+            lane = element.get("id", "")
+            shapes[lane] = _points(element.get("shape", ""))
+            if lane.startswith(":"):  # an internal lane
+                lengths[lane] = float(element.get("length"))
         elif tag == "edge":
             element.clear()
         elif tag == "junction":
@@ -93,6 +103,8 @@ def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
                 element.get("from"),
                 element.get("to"),
                 element.get("dir", ""),
+                f"{element.get('from')}_{element.get('fromLane', '0')}",
+                f"{element.get('to')}_{element.get('toLane', '0')}",
             )
     out: dict[str, JunctionConflicts] = {}
     for junction, lanes, requests in junctions:
@@ -100,10 +112,19 @@ def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
             continue
         connections = []
         for index, lane in enumerate(lanes):
-            from_edge, to_edge, direction = via[lane]
+            from_edge, to_edge, direction, from_lane, to_lane = via[lane]
             connections.append(
                 Connection(
-                    index, from_edge, to_edge, lane, direction, round(lengths.get(lane, 0.0), 3)
+                    index,
+                    from_edge,
+                    to_edge,
+                    lane,
+                    direction,
+                    round(lengths.get(lane, 0.0), 3),
+                    shape=shapes.get(lane, ()),
+                    from_shape=shapes.get(from_lane, ()),
+                    to_shape=shapes.get(to_lane, ()),
+                    from_lane=from_lane,
                 )
             )
         n = len(lanes)
@@ -115,3 +136,12 @@ def junction_conflicts(net_file: str | Path) -> dict[str, JunctionConflicts]:
             yields[i] = [bit == "1" for bit in reversed(response)]
         out[junction] = JunctionConflicts(junction, tuple(connections), foes, yields)
     return out
+
+
+def _points(shape: str) -> tuple[tuple[float, float], ...]:
+    """A SUMO shape attribute ("x,y x,y ...") as points."""
+    points = []
+    for pair in shape.split():
+        x, y = pair.split(",")[:2]
+        points.append((float(x), float(y)))
+    return tuple(points)
