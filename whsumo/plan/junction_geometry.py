@@ -108,7 +108,15 @@ def _clip(points: Sequence[tuple[float, float]], metres: float) -> list[tuple[fl
     return out
 
 
-def _measure(crossings, paths, lanes, waits, length_m, reach):
+def _measure(
+    crossings: Sequence[Crossing],
+    paths: list[tuple[np.ndarray, np.ndarray]],
+    lanes: list[str],
+    waits: list[tuple[np.ndarray, np.ndarray]],
+    length_m: float,
+    reach: float,
+) -> tuple[np.ndarray, tuple[dict[int, float], ...]]:
+    """Foes and clearances (by incoming lane index) of one junction shape."""
     n = len(crossings)
     foes = np.zeros((n, n), dtype=bool)
     for i in range(n):
@@ -133,7 +141,9 @@ def _measure(crossings, paths, lanes, waits, length_m, reach):
     return foes, tuple(clearance)
 
 
-def _follows_too_near(centres, fronts, length_m, reach) -> bool:
+def _follows_too_near(
+    centres: np.ndarray, fronts: np.ndarray, length_m: float, reach: float
+) -> bool:
     """Whether a robot following another on the same connection, SUMO's gap behind it along
     the path, can come nearer than `reach` to it, centre to centre (through a tight turn)."""
     gaps = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
@@ -141,14 +151,23 @@ def _follows_too_near(centres, fronts, length_m, reach) -> bool:
     return bool((gaps[behind] < reach).any())
 
 
-def _clearance(centres, waiting, wait_fronts, reach) -> float:
+def _clearance(
+    centres: np.ndarray, waiting: np.ndarray, wait_fronts: np.ndarray, reach: float
+) -> float:
     """The least d >= 0 (metres before the stop line) at which a waiting robot's centre is
     at least `reach` from every sample of `centres`."""
     gaps = np.hypot(*(waiting[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
     return _first_clear(gaps.min(axis=1) >= reach, wait_fronts)
 
 
-def _clearance_behind(centres, fronts, waiting, wait_fronts, length_m, reach) -> float:
+def _clearance_behind(
+    centres: np.ndarray,
+    fronts: np.ndarray,
+    waiting: np.ndarray,
+    wait_fronts: np.ndarray,
+    length_m: float,
+    reach: float,
+) -> float:
     """As `_clearance`, for the robot right behind on the same lane: with its front at
     min(-d, rear of the one ahead - GAP_M), wherever the one ahead is."""
     back = fronts - length_m - GAP_M  # the follower's front may be here at most
@@ -182,7 +201,8 @@ def _unit(waiting: np.ndarray) -> np.ndarray:
 
 def _nearest(a: np.ndarray, b: np.ndarray) -> float:
     """The least distance between a point of `a` and a point of `b` (rows of x, y)."""
-    return float(cKDTree(b).query(a)[0].min())
+    distances, _ = cKDTree(b).query(a)
+    return float(np.min(distances))
 
 
 def _centres(crossing: Crossing, length_m: float) -> tuple[np.ndarray, np.ndarray]:
