@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import json
 import sys
 from pathlib import Path
 
@@ -74,6 +75,9 @@ def _run(case: str, out: Path) -> None:
     args = GOLDEN[case][0]
     code = main(["run", *args, "--seed", "1", "--quiet", "--out", str(out)])
     assert code == 0, f"{case}: whsumo run exited {code}"
+    summary = json.loads((out / "summary.json").read_text())
+    # the independent monitor (both worlds) and SUMO's own count (SUMO only)
+    assert summary["collisions"] == 0 and summary.get("sumo_collisions", 0) == 0, case
 
 
 @pytest.mark.parametrize("case", [c for c in GOLDEN if c.endswith("discrete")])

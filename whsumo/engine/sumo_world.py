@@ -40,7 +40,9 @@ robots whose fronts share a cell (SUMO's following gap is shorter than a cell) a
 giving the rear one the cell behind, where most of its body is (at the start of a lane: the
 junction cell it is still coming out of), or, when that is taken, the front one the next cell;
 a rear robot that cannot be told apart from the one ahead is reported as blocked behind it.
-Collisions, teleports and emergency brakes are SUMO's own counts, each event once.
+Safety: `collisions` are the independent monitor's contacts (`whsumo.sim.monitor`: two robots
+closer than their length, on any lanes, sampled every SUMO step); `sumo_collisions`, teleports
+and emergency brakes are SUMO's own counts, each event once.
 """
 
 from __future__ import annotations
@@ -643,18 +645,26 @@ class SumoWorld:
 
     def diagnostics(self) -> dict:
         """What a reader of a run needs to look into a collision or an odd observation."""
+        monitor = self.sim.monitor
+        ids = self.sim.robot_ids
         return {
             "collision_pairs": self.collision_pairs[:50],
+            # the monitor's first contacts: SUMO time, the two robots, their centres' distance
+            "contacts_first": [[t, ids[a], ids[b], gap] for t, a, b, gap in monitor.count.first]
+            if monitor is not None
+            else [],
             "shared_cell_observations": self.shared_cells,
         }
 
     def safety(self) -> dict[str, int]:
-        """SUMO's event counts so far (final once the SUMO session is closed); in SUMO a
-        conflict is a collision."""
+        """The event counts so far (final once the SUMO session is closed): `collisions` are
+        the independent monitor's contacts (robots closer than their length, sampled every
+        SUMO step), `sumo_collisions` SUMO's own; in SUMO a conflict is a collision."""
         totals = self.sim.totals
         return {
-            "conflicts": totals["collisions"],
-            "collisions": totals["collisions"],
+            "conflicts": totals["contacts"],
+            "collisions": totals["contacts"],
+            "sumo_collisions": totals["collisions"],
             "teleports": totals["teleports"],
             "emergency_brakes": totals["emergency_brakes"],
             "emergency_stops": totals["emergency_stops"],

@@ -4,8 +4,9 @@ SUMO's own collision check compares vehicles that follow each other on one lane 
 junction; two robots that meet head-on on opposite edges, or in the interiors of two junction
 links SUMO does not see as foes, are not reported. This monitor asks nothing of SUMO's models:
 after every SUMO step it reads each robot's centre (front bumper minus half a length along its
-heading) and counts a contact for every pair of robots whose centres are closer than a robot's
-length, on any lanes, in bays or inside junctions. A contact is counted once when it begins,
+heading; a robot on no lane stands in its bay, at the bay's centre) and counts a contact for
+every pair of robots whose centres are closer than a robot's length, on any lanes, in bays or
+inside junctions. A contact is counted once when it begins,
 as SUMO counts its collisions: a pair that stays too close over several steps is one contact.
 
 The pairs are found with a k-d tree (scipy), so a sample of 10,000 robots costs a few
@@ -14,7 +15,8 @@ milliseconds rather than the 50 million distances of a full comparison.
 
 from __future__ import annotations
 
-from collections.abc import Container, Sequence
+import math
+from collections.abc import Callable, Container, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,25 +50,37 @@ def close_pairs(centres: np.ndarray, distance: float) -> set[tuple[int, int]]:
 
 def robot_centres(robot_ids: Sequence[str], length_m: float) -> np.ndarray:
     """The centres of `robot_ids` from SUMO (the front bumper less half a length along the
-    heading); NaN for a robot SUMO gives no position (off its lane, waiting in its bay to
-    re-enter: it stands in the bay, beside the lane, where no other robot drives)."""
+    heading); NaN for a robot on no lane (parked in its bay or waiting there to re-enter the
+    lane: SUMO's place for a parked vehicle is where its parkingArea draws it, one side of the
+    lane whichever side the bay is on, or none at all)."""
     vehicle = api.vehicle
-    get_position, get_angle = vehicle.getPosition, vehicle.getAngle
-    front = np.array([get_position(vid) for vid in robot_ids], dtype=float).reshape(-1, 2)
-    theta = np.radians(np.array([get_angle(vid) for vid in robot_ids], dtype=float))
-    heading = np.column_stack((np.sin(theta), np.cos(theta)))  # SUMO: clockwise from north
-    centres = front - 0.5 * length_m * heading
-    centres[(front < _NO_POSITION).any(axis=1)] = np.nan
+    get_lane, get_position, get_angle = vehicle.getLaneID, vehicle.getPosition, vehicle.getAngle
+    centres = np.full((len(robot_ids), 2), np.nan)
+    half = 0.5 * length_m
+    for i, vid in enumerate(robot_ids):
+        if get_lane(vid):
+            x, y = get_position(vid)
+            theta = math.radians(get_angle(vid))  # SUMO: clockwise from north
+            if x > _NO_POSITION:
+                centres[i] = (x - half * math.sin(theta), y - half * math.cos(theta))
     return centres
 
 
 class CollisionMonitor:
     """Counts contacts between robots from their positions, one sample per SUMO step."""
 
-    def __init__(self, robot_ids: Sequence[str], length_m: float, keep_first: int = 10) -> None:
+    def __init__(
+        self,
+        robot_ids: Sequence[str],
+        length_m: float,
+        keep_first: int = 10,
+        in_bay: Callable[[int], tuple[float, float]] | None = None,
+    ) -> None:
         self.robot_ids = tuple(robot_ids)
         self.length_m = length_m
         self.keep_first = keep_first
+        # where robot i stands when it is on no lane (its bay's centre); None: nowhere
+        self.in_bay = in_bay
         self.count = ContactCount()
         self.centres = np.full((len(self.robot_ids), 2), np.nan)
         self._read_all = True
@@ -81,7 +95,11 @@ class CollisionMonitor:
             moving = [i for i in range(len(self.robot_ids)) if i not in still]
         if moving:
             ids = [self.robot_ids[i] for i in moving]
-            self.centres[moving] = robot_centres(ids, self.length_m)
+            centres = robot_centres(ids, self.length_m)
+            if self.in_bay is not None:
+                for row in np.flatnonzero(np.isnan(centres[:, 0])).tolist():
+                    centres[row] = self.in_bay(moving[row])
+            self.centres[moving] = centres
         return self.take(time, self.centres)
 
     def take(self, time: float, centres: np.ndarray) -> int:

@@ -7,7 +7,9 @@ open at a time (a second start is refused, not silently merged) and every exit p
 the export is inserted and parked, so the first `read_states` sees the whole fleet at its
 stations. `step` runs the substeps of one control step and returns what went wrong in it, each
 event counted once: a collision is one (pair of robots, contact) however many substeps the
-contact lasts, likewise an emergency stop per robot.
+contact lasts, likewise an emergency stop per robot. After every SUMO step the independent
+`CollisionMonitor` samples the fleet's positions: its contacts are counted beside SUMO's
+collisions (SUMO cannot see two robots meeting on opposite edges).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from whsumo.net.ids import vehicle_id
 from whsumo.net.sumocfg import sumo_seed
 from whsumo.sim import backend, commands
 from whsumo.sim.backend import api
+from whsumo.sim.monitor import CollisionMonitor
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.state import RobotStates, read_states
 from whsumo.sim.trips import TripLog
@@ -54,6 +57,7 @@ class StepEvents:
 
     time: float
     collisions: int = 0
+    contacts: int = 0  # the independent monitor's (`whsumo.sim.monitor`)
     teleports: int = 0
     emergency_stops: int = 0
     emergency_brakes: int = 0
@@ -80,7 +84,7 @@ class _Counters:
     braking_until: dict[str, float] = field(default_factory=dict)  # robot -> last braking time
     totals: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(
-            ("collisions", "teleports", "emergency_stops", "emergency_brakes"), 0
+            ("collisions", "contacts", "teleports", "emergency_stops", "emergency_brakes"), 0
         )
     )
 
@@ -191,6 +195,8 @@ class SumoSim:
         self._last_states: RobotStates | None = None
         self._last_stop: np.ndarray | None = None
         self.control_steps = 0
+        # the independent collision monitor, sampled after every SUMO step (set at start)
+        self.monitor: CollisionMonitor | None = None
 
     # -- life cycle -------------------------------------------------------------------------
 
@@ -262,9 +268,20 @@ class SumoSim:
             self.lane_index = {lane: i for i, lane in enumerate(self.lanes)}
             self.lane_geometry = LaneGeometry.read(self.lanes)
             self._wait_for_fleet()
+            self.monitor = CollisionMonitor(
+                self.robot_ids, self.places.robot_length, in_bay=self._bay_centre
+            )
+            self.monitor.sample(self.time)
         except BaseException:
             self.close()
             raise
+
+    def _bay_centre(self, robot: int) -> tuple[float, float]:
+        """The centre of the bay a robot off the lane is in: the station it parked at, or the
+        one it is leaving (as the state read places it)."""
+        command = self._commands[robot]
+        x, y = self.places.cell_centres[self.places.bay_of_station[command.station or command.bay]]
+        return float(x), float(y)
 
     def _relative(self, path: Path) -> str:
         """`path` relative to the export folder when inside it, else absolute."""
@@ -330,10 +347,14 @@ class SumoSim:
         substeps = max(1, round(duration / self.step_length_s))
         collisions: list[tuple[str, str]] = []
         emergencies: list[str] = []
-        teleports = 0
+        teleports = contacts = 0
         counters = self._counters
+        monitor = self.monitor
+        assert monitor is not None, "the monitor is made when the session starts"
         for _ in range(substeps):
             api.simulationStep()
+            # robots parked and not commanded since their last sample cannot have moved
+            contacts += monitor.sample(api.simulation.getTime(), self._settled)
             now = set()
             for collision in api.simulation.getCollisions():
                 pair = tuple(sorted((collision.collider, collision.victim)))
@@ -350,11 +371,13 @@ class SumoSim:
         braking = self._scan_log()
         totals = counters.totals
         totals["collisions"] += len(collisions)
+        totals["contacts"] += contacts
         totals["teleports"] += teleports
         totals["emergency_stops"] += len(emergencies)
         return StepEvents(
             time=self.time,
             collisions=len(collisions),
+            contacts=contacts,
             teleports=teleports,
             emergency_stops=len(emergencies),
             emergency_brakes=braking,
@@ -379,8 +402,9 @@ class SumoSim:
 
     @property
     def totals(self) -> dict[str, int]:
-        """Events counted so far: collisions, teleports, emergency stops and brakes (the
-        last complete once the session is closed: SUMO writes its log with a delay)."""
+        """Events counted so far: SUMO's collisions, the monitor's contacts, teleports,
+        emergency stops and brakes (the last complete once the session is closed: SUMO writes
+        its log with a delay)."""
         return dict(self._counters.totals)
 
     def read_states(self) -> RobotStates:
