@@ -52,7 +52,10 @@ class ExportPlaces:
         self.name: str = self.manifest["scenario"]
         self.sumocfg = self.directory / self.manifest["sumocfg"]
         self.net_file = self.directory / self.manifest["net"]
-        self.cell_m = float(config["layout"]["cell_m"])
+        # a whsumo cell: a map floor with two lanes per map cell has cells of half its size
+        self.cell_m = float(config["layout"]["cell_m"]) / int(
+            config["layout"].get("lanes_per_cell", 1)
+        )
         self.seed = int(config["seed"])
         self.robots = int(config["fleet"]["robots"])
         self.step_length_s = float(config["sim"]["step_length_s"])
