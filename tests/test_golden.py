@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import json
 import sys
 from pathlib import Path
 
@@ -37,7 +38,7 @@ GOLDEN = {
         "05b4768a462a2e89",
         "929f2996c1e47a0a",
     ),
-    "lab-sumo": (["lab", "--engine", "sumo"], "90e38b81ba48adfb", "6b2ae9416da24cdb"),
+    "lab-sumo": (["lab", "--engine", "sumo"], "b47f7f79e17b5a98", "7c2dfe7b657bca87"),
     "lab-L3-sumo": (
         ["lab", "--engine", "sumo", "--level", "3"],
         "a936f8fb75963d89",
@@ -45,8 +46,8 @@ GOLDEN = {
     ),
     "lab-norolling-sumo": (
         ["lab", "--engine", "sumo", "--no-rolling"],
-        "2691ee2f1617ef99",
-        "c12da6946ba07572",
+        "84971bc93c231c72",
+        "2075217f15ec9a2e",
     ),
     "lab-sumo-controller": (
         ["lab", "--engine", "sumo", "--controller", "sumo"],
@@ -55,8 +56,8 @@ GOLDEN = {
     ),
     "paper60-sumo": (
         ["paper", "--engine", "sumo", "--tasks", "60", "--level", "1"],
-        "9b0be0267959ee8b",
-        "677e73bbbbcc073b",
+        "1a6c421ff48de329",
+        "652108e6870438b5",
     ),
 }
 
@@ -74,6 +75,9 @@ def _run(case: str, out: Path) -> None:
     args = GOLDEN[case][0]
     code = main(["run", *args, "--seed", "1", "--quiet", "--out", str(out)])
     assert code == 0, f"{case}: whsumo run exited {code}"
+    summary = json.loads((out / "summary.json").read_text())
+    # the independent monitor (both worlds) and SUMO's own count (SUMO only)
+    assert summary["collisions"] == 0 and summary.get("sumo_collisions", 0) == 0, case
 
 
 @pytest.mark.parametrize("case", [c for c in GOLDEN if c.endswith("discrete")])
