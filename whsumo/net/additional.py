@@ -32,11 +32,17 @@ SECTOR_LINE_CELLS = 0.08  # outline width in cells, when zoomed in
 SECTOR_LINE_PX = 1.5  # ...and at least this many pixels with the floor across ~1000 pixels
 
 
-def write_additional(layout: Layout, cells: CellMap, path: Path) -> None:
-    """The stations (parkingAreas) and sector outlines (polys) of `layout`."""
+def write_additional(
+    layout: Layout, cells: CellMap | None, path: Path, *, parking_areas: bool = True
+) -> None:
+    """The stations (parkingAreas) and sector outlines (polys) of `layout`; without
+    `parking_areas` (a two-way floor: its stations are drivable cells) the stations' squares
+    alone."""
     root = ET.Element("additional")
     width = num(layout.cell_m)
     for station in sorted(layout.stations, key=lambda s: (s.kind, s.index)):
+        if not parking_areas or cells is None:
+            break
         place = cells[station.access]
         ET.SubElement(
             root,

@@ -28,6 +28,8 @@ from whsumo.net.demand import write_routes, write_vtype
 from whsumo.net.netconvert import run_netconvert, write_netccfg
 from whsumo.net.plainxml import write_edges, write_nodes
 from whsumo.net.sumocfg import end_time_s, write_gui_settings, write_sumocfg
+from whsumo.net.twoway_export import FLOOR as TWO_WAY
+from whsumo.net.twoway_export import is_two_way, write_two_way_files
 from whsumo.net.xmlio import template, write_xml
 
 MANIFEST_FILE = "whsumo-export.json"
@@ -111,8 +113,13 @@ def export_scenario(
     work = work_dir(out_dir)
     try:
         files = ExportFiles(safe_name(scenario.name))
-        warnings, cells, counts = _write_all(scenario, layout, work, files)
-        _write_manifest(scenario, files, counts, work / MANIFEST_FILE)
+        if is_two_way(layout):
+            warnings, counts = write_two_way_files(scenario, layout, work, files)
+            floor = TWO_WAY
+        else:
+            warnings, _, counts = _write_all(scenario, layout, work, files)
+            floor = "one-way"
+        _write_manifest(scenario, files, counts, floor, work / MANIFEST_FILE)
         replace_dir(work, out_dir)
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
@@ -181,10 +188,11 @@ def _write_all(
 
 
 def _write_manifest(
-    scenario: Scenario, files: ExportFiles, counts: dict[str, int], path: Path
+    scenario: Scenario, files: ExportFiles, counts: dict[str, int], floor: str, path: Path
 ) -> None:
     manifest = {
         "whsumo_export": 1,
+        "floor": floor,
         "whsumo": __version__,
         "sumo": sumo_version(),
         "scenario": scenario.name,

@@ -37,19 +37,31 @@ _SECTION = "processing"
 
 
 def write_netccfg(
-    path: Path, *, nodes: Path, edges: Path, types: Path, net: Path, cell_m: float
+    path: Path,
+    *,
+    nodes: Path,
+    edges: Path,
+    types: Path,
+    net: Path,
+    cell_m: float,
+    connections: Path | None = None,
+    options: list[tuple[str, str]] | None = None,
 ) -> None:
-    """A netconvert configuration file reading the plain XML and writing `net` (names relative
-    to `path`'s folder)."""
+    """A netconvert configuration file reading the plain XML (and `connections`, when given)
+    and writing `net` (names relative to `path`'s folder); `options` replace
+    `NETCONVERT_OPTIONS` (another floor kind's)."""
     root = ET.Element("configuration")
     inputs = ET.SubElement(root, "input")
     ET.SubElement(inputs, "node-files", value=nodes.name)
     ET.SubElement(inputs, "edge-files", value=edges.name)
+    if connections is not None:
+        ET.SubElement(inputs, "connection-files", value=connections.name)
     ET.SubElement(inputs, "type-files", value=types.name)
     output = ET.SubElement(root, "output")
     ET.SubElement(output, "output-file", value=net.name)
     section = ET.SubElement(root, _SECTION)
-    for option, value in [*NETCONVERT_OPTIONS, ("default.lanewidth", num(cell_m))]:
+    chosen = NETCONVERT_OPTIONS if options is None else options
+    for option, value in [*chosen, ("default.lanewidth", num(cell_m))]:
         ET.SubElement(section, option, value=value)
     write_xml(root, path, "whsumo: rebuild the net with `netconvert -c` on this file")
 

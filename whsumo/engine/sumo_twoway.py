@@ -1,0 +1,290 @@
+"""The SUMO world on a two-way floor: SUMO's kinematics move the robots along the planned cells.
+
+The controller's plans (cell sequences) become routes of passages (`whsumo.net.twoway`) with a
+movement authority at the centre of the farthest cell granted; robots are read back as the cell
+their centre is in (`whsumo.sim.twoway`). The executor between the two keeps the field's
+temporal-plan-graph rule: a robot is granted a cell only when the robot that was last in it has
+reached its next cell (its centre within `REACHED_M` of that cell's centre, or past it), and
+only when no other robot's plan reaches the cell earlier; a robot that SUMO has not yet brought
+to a cell keeps it and the cells it was granted, whatever its plan says now. So two robots never
+come closer than a cell less `REACHED_M`, more than a robot's length, and the collision
+monitor (whsumo.sim.monitor) counts no contact where the plans are conflict-free.
+
+Commands are checked against the floor first (`whsumo.engine.move_check`): an illegal command
+is refused (the robot holds) and counted as a planner error. A robot's authority covers at most
+`LOOKAHEAD_STEPS` moves of its plan without a wait. A standing robot whose next move leaves its
+cell by another side than its passage does is turned on the spot (`TwoWaySim.turn`). Delays
+hold a robot for the step; a disconnected robot gets nothing and stops at its last authority.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from whsumo.config import Scenario
+from whsumo.engine.faults import FaultInjector
+from whsumo.engine.move_check import MoveCheck
+from whsumo.layout.floor import Layout
+from whsumo.net.twoway import DEAD_END, neighbours, passage_edge_id, stand_passage
+from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.sim import SimError
+from whsumo.sim.twoway import TwoWaySim
+
+LOOKAHEAD_STEPS = 2  # plan moves an authority may cover
+REACHED_M = 0.1  # a robot this near its cell's centre (or past it) has reached the cell
+
+
+class TwoWaySumoWorld:
+    """SUMO moving the robots of a two-way floor (`sim` must be open)."""
+
+    name = "sumo"
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        start_cells: list[int],
+        sim: TwoWaySim,
+        faults: FaultInjector,
+    ) -> None:
+        self.sim = sim
+        self.layout = layout
+        self.faults = faults
+        self.lookahead = max(1, min(LOOKAHEAD_STEPS, scenario.planner.k))
+        self.near = neighbours(layout)
+        self.check = MoveCheck(layout.graph)
+        self.stand = sim.stand
+        self.granted: dict[int, list[int]] = {}  # robot -> cells granted beyond its own
+        self.steps_done = 0
+        self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
+        self._delayed = np.zeros(len(start_cells), dtype=bool)
+        self._link_step = 0
+        self._link_events: list[FaultEvent] = []
+        self.collision_pairs: list[tuple[int, str, str]] = []
+        self.states = sim.read()
+        self.pos = self.states.cell.tolist()
+        mismatched = [r for r in range(len(start_cells)) if self.pos[r] != start_cells[r]]
+        if mismatched:
+            raise SimError(
+                f"robots {mismatched[:5]} do not start where the floor puts them: "
+                "the export does not belong to this scenario"
+            )
+
+    # -- the world step ----------------------------------------------------------------------
+
+    def observe(self) -> Observation:
+        step = self.steps_done + 1
+        if self._link_step < step:
+            self._link_events = self.faults.links(step)
+            self._link_step = step
+        authority = {
+            e.robot: self.granted.get(e.robot, []) for e in self._link_events if e.kind == LINK_LOST
+        }
+        return Observation(
+            step=step,
+            cells=list(self.pos),
+            connected=list(self.faults.connected),
+            delayed=self._delayed,
+            authority=authority,
+            events=tuple(self._link_events),
+            positions=self.states.xy,
+            headings=self.states.heading,
+        )
+
+    def apply(self, commands: Commands) -> Observation:
+        self.observe()
+        step = self.steps_done + 1
+        connected = self.faults.connected
+        delayed, delay_events = self.faults.delays(step)
+        clock = time.perf_counter
+        started = clock()
+        plans = {r: commands.plans[r] for r in sorted(commands.plans) if connected[r]}
+        self._issue(step, plans, delayed)
+        for robot in np.flatnonzero(delayed).tolist():
+            self.sim.hold(robot)
+        stepped = clock()
+        events = self.sim.step()
+        read = clock()
+        self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
+        self.states = self.sim.read()
+        self.pos = self.states.cell.tolist()
+        self._drop_passed()
+        self.timing["commands"] += stepped - started
+        self.timing["sumo"] += read - stepped
+        self.timing["reads"] += clock() - read
+        self.steps_done = step
+        self._delayed = delayed
+        return Observation(
+            step=step,
+            cells=list(self.pos),
+            connected=list(connected),
+            delayed=delayed,
+            events=tuple(delay_events),
+            safety_stops=None,
+            positions=self.states.xy,
+            headings=self.states.heading,
+        )
+
+    # -- plans -> grants -> SUMO commands ----------------------------------------------------
+
+    def _held_cells(self) -> dict[int, int]:
+        """cell -> the robot holding it: its own cell, the cell it is still coming out of,
+        and the cells it was granted."""
+        states = self.states
+        held: dict[int, int] = {}
+        for robot, cell in enumerate(self.pos):
+            held[cell] = robot
+            behind = int(states.came_from[robot])
+            if behind >= 0 and states.offset[robot] < -REACHED_M:
+                held.setdefault(behind, robot)
+            for ahead in self.granted.get(robot, ()):
+                held.setdefault(ahead, robot)
+        return held
+
+    def _issue(self, step: int, plans: Mapping[int, Sequence[int]], delayed: np.ndarray) -> None:
+        refused = self.check.refuse_commands(step, self.pos, plans)
+        held = self._held_cells()
+        # who reaches each cell first by the plans (the temporal plan graph's order)
+        first_at: dict[int, tuple[int, int]] = {}
+        for robot, plan in plans.items():
+            for t, cell in enumerate(plan[1 : 1 + 2 * self.lookahead], start=1):
+                if cell not in first_at or (t, robot) < first_at[cell]:
+                    first_at[cell] = (t, robot)
+        for robot in sorted(plans):
+            if robot in refused or delayed[robot]:
+                continue
+            plan = plans[robot]
+            here = self.pos[robot]
+            want = self._want(plan)
+            want = self.check.legal_prefix(step, robot, here, want)
+            granted = list(self.granted.get(robot, []))
+            if granted and (want[: len(granted)] != granted):
+                continue  # it is still driving to what it was granted: that stands
+            reach = list(granted)
+            for t, cell in enumerate(want[len(granted) :], start=len(granted) + 1):
+                owner = held.get(cell)
+                if owner is not None and owner != robot:
+                    break
+                first = first_at.get(cell)
+                if first is not None and first[1] != robot and first[0] < t:
+                    break
+                reach.append(cell)
+                held[cell] = robot
+            if reach == granted and (granted or not want):
+                continue
+            after = self._after(plan, reach)
+            self._command(robot, here, reach, after)
+
+    def _want(self, plan: Sequence[int]) -> list[int]:
+        """The cells the plan moves through next, up to its first wait, at most lookahead."""
+        ahead: list[int] = []
+        for previous, cell in zip(plan, plan[1:], strict=False):
+            if cell == previous or len(ahead) >= self.lookahead:
+                break
+            ahead.append(cell)
+        return ahead
+
+    def _after(self, plan: Sequence[int], reach: list[int]) -> int | None:
+        """The first cell the plan moves to after the end of `reach` (where the robot faces)."""
+        if not reach:
+            index = 0
+        else:
+            try:
+                index = len(plan) - 1 - list(plan)[::-1].index(reach[-1])
+            except ValueError:
+                return None
+        for cell in plan[index + 1 :]:
+            if cell != plan[index]:
+                return cell if cell in self.near[plan[index]] else None
+        return None
+
+    def _command(self, robot: int, here: int, reach: list[int], after: int | None) -> None:
+        """Turn (if standing and facing elsewhere) and drive `robot` through `reach`, its
+        last passage facing `after`."""
+        states, sim = self.states, self.sim
+        edge_now = states.edge[robot]
+        cell_now, _, exit_now = sim.passage(edge_now)
+        turned = False
+        if cell_now != here:  # its front is in the next cell already: it goes on from there
+            if not reach or reach[0] != cell_now:
+                return  # the plan goes elsewhere: it drives on to its authority first
+            if len(reach) > 1 and reach[1] != exit_now:
+                reach, after = reach[:1], None  # it stops there and turns then
+            rest = reach[1:]
+        else:
+            facing = reach[0] if reach else after
+            rest = reach
+            if facing is not None and facing != exit_now:
+                if not (states.stopped[robot] and abs(states.offset[robot]) < REACHED_M):
+                    return  # moving, and its passage leads elsewhere: it stops first
+                entry, exit_ = stand_passage(self.layout, here, facing)
+                edge_now, turned = passage_edge_id(here, entry, exit_), True
+        edges = [edge_now]
+        previous = cell_now if cell_now != here else here
+        for i, cell in enumerate(rest):
+            nxt = rest[i + 1] if i + 1 < len(rest) else after
+            edges.append(self._passage_into(cell, previous, nxt))
+            previous = cell
+        try:
+            if turned:
+                sim.turn(robot, edges[0], edges, self.stand)
+            else:
+                sim.authorize(robot, edges, self.stand)
+        except SimError:
+            return  # it keeps its last authority (it could no longer brake for the new one)
+        self.granted[robot] = list(reach)
+
+    def _passage_into(self, cell: int, entry: int, exit_: int | None) -> str:
+        """The passage of `cell` from `entry` towards `exit_` (straight on when unknown)."""
+        sides = self.near[cell]
+        if len(sides) == 1:
+            return passage_edge_id(cell, entry, DEAD_END)
+        if exit_ is None or exit_ not in sides or exit_ == entry:
+            straight = [s for s in sides if s != entry and _in_line(self.layout, entry, s)]
+            exit_ = straight[0] if straight else next(s for s in sides if s != entry)
+        return passage_edge_id(cell, entry, exit_)
+
+    def _drop_passed(self) -> None:
+        """Granted cells the robot's centre has reached are its own now."""
+        for robot, cells in list(self.granted.items()):
+            here = self.pos[robot]
+            if here in cells:
+                cells = cells[cells.index(here) + 1 :]
+            if cells:
+                self.granted[robot] = cells
+            else:
+                del self.granted[robot]
+
+    # -- results -----------------------------------------------------------------------------
+
+    def describe(self, robot: int) -> dict:
+        """Where SUMO has the robot: its passage and how far its centre is past the cell's."""
+        return {
+            "edge": self.states.edge[robot],
+            "offset": round(float(self.states.offset[robot]), 2),
+        }
+
+    def diagnostics(self) -> dict:
+        return {"collision_pairs": self.collision_pairs[:50]}
+
+    def safety(self) -> dict[str, int]:
+        """SUMO's event counts so far, and the planner errors."""
+        totals = self.sim.totals
+        return {
+            "conflicts": totals["collisions"],
+            "collisions": totals["collisions"],
+            "teleports": totals["teleports"],
+            "emergency_brakes": totals["emergency_brakes"],
+            "emergency_stops": totals["emergency_stops"],
+            "planner_errors": self.check.count,
+        }
+
+    def planner_errors(self) -> list[dict]:
+        return list(self.check.first)
+
+
+def _in_line(layout: Layout, a: int, b: int) -> bool:
+    return bool(layout.x[a] == layout.x[b] or layout.y[a] == layout.y[b])
