@@ -54,33 +54,37 @@ def two_way_layout(
 
 
 def plan_step(
-    layout: Layout, cells: list[int], goals: dict[int, int], horizon: int = 8
+    layout: Layout, cells: list[int], goals: dict[int, int], horizon: int = 20
 ) -> dict[int, list[int]]:
-    """Conflict-free plans (no shared cell, no swap) for every robot from `cells`: prioritised
-    space-time A* over the whole floor, robot 0 first; robots without a goal stay."""
+    """Conflict-free plans (no shared cell, no swap) for every robot from `cells`, `horizon`
+    steps long: conflict-based search over the whole floor (whsumo.plan.motion.cbs) for the
+    robots with a goal elsewhere; the others stay where they are."""
     import networkx as nx
 
-    from whsumo.plan.motion import Agent, Reservations, SectorWorld, space_time_astar
+    from whsumo.plan.motion import Agent, Reservations, SectorWorld, cbs
 
     succ = [sorted(layout.graph.successors(c)) for c in range(layout.n_cells)]
     world = SectorWorld(succ=succ, allowed=lambda c: True)
-    reservations = Reservations()
-    plans: dict[int, list[int]] = {}
-    # robots without a goal (or at it) first: they hold their cells
-    order = sorted(range(len(cells)), key=lambda r: (r in goals and goals[r] != cells[r], r))
-    for robot in order:
-        goal = goals.get(robot, cells[robot])
-        dist = nx.single_source_shortest_path_length(layout.graph.reverse(copy=False), goal)
-        path, _ = space_time_astar(
-            world,
-            Agent(robot, cells[robot], goal, no_enter=frozenset()),
-            dict(dist),
-            reservations,
-            horizon,
-        )
-        path = path + [path[-1]] * (horizon + 1 - len(path))
-        reservations.add_path(robot, path, hold_end=True)
-        plans[robot] = path
+    reverse = layout.graph.reverse(copy=False)
+    dist_cache: dict[int, dict[int, int]] = {}
+
+    def dist_for(goal: int) -> dict[int, int]:
+        if goal not in dist_cache:
+            dist_cache[goal] = dict(nx.single_source_shortest_path_length(reverse, goal))
+        return dist_cache[goal]
+
+    moving = [r for r in range(len(cells)) if goals.get(r, cells[r]) != cells[r]]
+    background = Reservations()
+    for robot in range(len(cells)):
+        if robot not in moving:  # it stays: its cell is held for the whole window
+            background.add_path(robot, [cells[robot]], hold_end=True)
+    background.cover(horizon)
+    plans = {r: [cells[r]] * (horizon + 1) for r in range(len(cells)) if r not in moving}
+    if moving:
+        agents = [Agent(r, cells[r], goals[r]) for r in moving]
+        paths = cbs(world, agents, dist_for, background, horizon, budget=500)
+        assert paths is not None, "the test floor's robots found no conflict-free plans"
+        plans.update({r: p + [p[-1]] * (horizon + 1 - len(p)) for r, p in paths.items()})
     return plans
 
 
