@@ -35,20 +35,25 @@ sys.path.insert(0, str(ROOT / "tests" / "net"))
 sys.path.insert(0, str(ROOT / "tools"))
 
 from twoway_candidates import corridors, write_two_way_plain  # noqa: E402
-from twowayhelp import two_way_layout  # noqa: E402
-
-from whsumo.layout.gridmap import read_map  # noqa: E402
-from whsumo.net.binaries import sumo_binary  # noqa: E402
-from whsumo.net.netconvert import NETCONVERT_OPTIONS  # noqa: E402
-from whsumo.net.twoway import (  # noqa: E402
+from twoway_turns import (  # noqa: E402
     PASSAGE_OPTIONS,
     passage_edge_id,
     passages,
     write_passage_plain,
 )
+from twowayhelp import two_way_layout  # noqa: E402
+
+from whsumo.layout.gridmap import read_map  # noqa: E402
+from whsumo.net.binaries import sumo_binary  # noqa: E402
+from whsumo.net.netconvert import NETCONVERT_OPTIONS  # noqa: E402
+from whsumo.net.twoway import PASSAGE_OPTIONS as STRAIGHT_OPTIONS  # noqa: E402
+from whsumo.net.twoway import passage_edge_id as straight_id  # noqa: E402
+from whsumo.net.twoway import stand_passage, stand_pos  # noqa: E402
+from whsumo.net.twoway import write_passage_plain as write_straight_plain  # noqa: E402
 from whsumo.net.xmlio import template, write_xml  # noqa: E402
 
 STEP_S = 0.25
+WALK_M = 60.0  # each robot's random walk: more than it drives in the measured steps
 LENGTH, WIDTH = 0.8, 0.6
 
 
@@ -72,9 +77,11 @@ def measure(  # noqa: C901 - one measurement, step by step
     layout = two_way_layout(grid.rows)
     nodes, edges, net_file = work / "n.nod.xml", work / "e.edg.xml", work / "w.net.xml"
     write_xml(template("whsumo.typ.xml"), work / "t.typ.xml", "types")
-    if encoding == "d":
-        write_passage_plain(layout, nodes, edges, work / "c.con.xml", speed=1.0)
-        options = [f"--{k}={v}" for k, v in PASSAGE_OPTIONS] + ["-x", "c.con.xml"]
+    if encoding in "de":
+        writer = write_passage_plain if encoding == "d" else write_straight_plain
+        writer(layout, nodes, edges, work / "c.con.xml", speed=1.0)
+        chosen_options = PASSAGE_OPTIONS if encoding == "d" else STRAIGHT_OPTIONS
+        options = [f"--{k}={v}" for k, v in chosen_options] + ["-x", "c.con.xml"]
     else:
         net = corridors(layout, every_cell_a_junction=encoding == "b")
         write_two_way_plain(layout, net, nodes, edges, speed=1.0, centre_line=encoding != "c")
@@ -95,7 +102,11 @@ def measure(  # noqa: C901 - one measurement, step by step
     rng = np.random.default_rng(0)
     # where a robot at each cell stops: (cell, edge, lane position of its front)
     places = []
-    if encoding == "d":
+    if encoding == "e":
+        for cell in range(layout.n_cells):
+            edge = straight_id(cell, *stand_passage(layout, cell))
+            places.append((cell, edge, stand_pos(1.0, LENGTH)))
+    elif encoding == "d":
         by_cell: dict[int, list[tuple[int, int]]] = {}
         for cell, entry, exit_ in passages(layout):
             by_cell.setdefault(cell, []).append((entry, exit_))
@@ -144,17 +155,23 @@ def measure(  # noqa: C901 - one measurement, step by step
     )
     for k, i in enumerate(chosen):
         cell, edge, pos = places[i]
-        walk = [edge]
-        for _ in range(8):
+        walk, metres = [edge], 0.0
+        while metres < WALK_M:  # long enough to drive for the whole measurement
             out = sorted(e.getID() for e in sumo_net.getEdge(walk[-1]).getOutgoing())
             if not out:
                 break
             walk.append(out[int(rng.integers(len(out)))])
+            metres += sumo_net.getEdge(walk[-1]).getLength()
         vehicle = ET.SubElement(
             routes, "vehicle", id=f"r{k}", type="robot", depart="0", departPos="stop"
         )
         ET.SubElement(vehicle, "route", edges=" ".join(walk))
         ET.SubElement(vehicle, "stop", lane=f"{edge}_0", endPos=f"{pos:.3f}", duration="2")
+        if len(walk) > 1:  # it stays at the end of its walk (straight passages: at a wall)
+            end = sumo_net.getEdge(walk[-1]).getLength() - 0.05
+            ET.SubElement(
+                vehicle, "stop", lane=f"{walk[-1]}_0", endPos=f"{end:.3f}", duration="1e6"
+            )
     ET.ElementTree(routes).write(work / "r.rou.xml")
     cpu0, wall0 = _cpu_self(), time.perf_counter()
     libsumo.start(
@@ -180,7 +197,7 @@ def measure(  # noqa: C901 - one measurement, step by step
         libsumo.simulationStep()
         collisions += libsumo.simulation.getCollidingVehiclesNumber()
     step_wall, step_cpu = time.perf_counter() - wall0, _cpu_self() - cpu0
-    moving = libsumo.vehicle.getIDCount()
+    moving = sum(libsumo.vehicle.getSpeed(v) > 0.05 for v in libsumo.vehicle.getIDList())
     libsumo.close()
     return {
         "encoding": encoding,
@@ -198,7 +215,7 @@ def measure(  # noqa: C901 - one measurement, step by step
         "peak_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
         "error_mean_m": round(float(np.mean(errors)), 3) if errors else None,
         "error_max_m": round(float(np.max(errors)), 3) if errors else None,
-        "robots_left": moving,
+        "moving_at_end": moving,
         "collisions": collisions,
     }
 
@@ -208,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("map", help="a grid map file (MovingAI, RHCR or bare)")
     parser.add_argument("--robots", type=int, default=10_000)
     parser.add_argument("--steps", type=int, default=200, help="SUMO steps of 0.25 s to time")
-    parser.add_argument("--encoding", default="a,b,c,d")
+    parser.add_argument("--encoding", default="e,d,a,b,c")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:

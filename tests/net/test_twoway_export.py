@@ -1,4 +1,4 @@
-"""The export of a two-way floor: a passage network whose lanes lie on the cell centres, every
+"""The export of a two-way floor: straight passages whose lanes lie on the cell centres, every
 cell a place a robot can stand, robots starting on their cells, loadable by sumo."""
 
 from __future__ import annotations
@@ -14,7 +14,14 @@ from whsumo.errors import InputError
 from whsumo.layout import start_stations
 from whsumo.net import export_scenario
 from whsumo.net.export import MANIFEST_FILE
-from whsumo.net.twoway import parse_passage, passages, stand_passage, stand_pos
+from whsumo.net.twoway import (
+    DEAD_END,
+    parse_passage,
+    passages,
+    stand_passage,
+    stand_pos,
+    straight_on,
+)
 
 
 @pytest.fixture(scope="module")
@@ -33,6 +40,7 @@ def two_way_net(two_way_export):
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_manifest_names_the_floor_and_the_net_has_a_passage_per_way_through_a_cell(
     two_way_export, two_way_net
 ):
@@ -40,16 +48,17 @@ def test_manifest_names_the_floor_and_the_net_has_a_passage_per_way_through_a_ce
     manifest = json.loads((result.directory / MANIFEST_FILE).read_text())
     assert manifest["floor"] == "two-way"
     assert result.netconvert_warnings == ()
-    # a cell with d neighbours has d*(d-1) passages (a dead end 2): of the 38 cells, 2 have 4
-    # neighbours, 6 have 3 and 30 have 2
+    # a passage per direction with a neighbour behind or ahead: 4 in each of the 12 corners,
+    # T and cross cells, 2 in each of the 26 cells of a straight aisle
     assert layout.n_cells == 38
-    assert result.edges == len(passages(layout)) == 2 * 12 + 6 * 6 + 30 * 2
+    assert result.edges == len(passages(layout)) == 12 * 4 + 26 * 2
     assert {parse_passage(e.getID())[0] for e in two_way_net.getEdges()} == set(
         range(layout.n_cells)
     )
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_every_passage_runs_side_centre_side_one_cell_long(two_way_export, two_way_net):
     from sumolib.geomhelper import distancePointToPolygon, polygonOffsetWithMinimumDistanceToPoint
 
@@ -68,15 +77,26 @@ def test_every_passage_runs_side_centre_side_one_cell_long(two_way_export, two_w
 
 
 @pytest.mark.sumo
-def test_passages_connect_only_into_the_neighbour_they_lead_to(two_way_net):
+@pytest.mark.slow
+def test_a_passage_leads_straight_on_into_the_neighbour_ahead(two_way_export, two_way_net):
+    _, layout, _ = two_way_export
     for edge in two_way_net.getEdges():
-        cell, _, exit_ = parse_passage(edge.getID())
-        for out in edge.getOutgoing():
-            nxt, entry, _ = parse_passage(out.getID())
-            assert (nxt, entry) == (exit_, cell)
+        cell, entry, exit_ = parse_passage(edge.getID())
+        outgoing = list(edge.getOutgoing())
+        if exit_ < 0:  # a wall ahead: a robot stops and turns there
+            assert outgoing == []
+            continue
+        (out,) = outgoing
+        nxt, from_cell, further = parse_passage(out.getID())
+        assert (nxt, from_cell) == (exit_, cell)
+        if further >= 0:  # in a straight line: the three cells share a row or a column
+            xs = {int(layout.x[c]) for c in (cell, nxt, further)}
+            ys = {int(layout.y[c]) for c in (cell, nxt, further)}
+            assert len(xs) == 1 or len(ys) == 1
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_robots_start_stopped_on_their_cells_centre(two_way_export):
     scenario, layout, result = two_way_export
     routes = ET.parse(result.directory / f"{scenario.name}.rou.xml").getroot()
@@ -91,24 +111,26 @@ def test_robots_start_stopped_on_their_cells_centre(two_way_export):
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_sumo_loads_the_export_and_runs(two_way_export):
     done = run_sumo(two_way_export[2].sumocfg, "--end", "5")
     assert done.returncode == 0, done.stderr
     assert "Error" not in done.stderr
 
 
-def test_stand_passage_prefers_the_straight_way_and_faces_where_asked():
+def test_a_standing_robot_faces_its_next_cell_and_drives_straight_on():
     layout = two_way_layout(SMALL_ROWS)
-    corner = cell_of(layout, 0, 0)  # neighbours: right (0:1) and below (1:0)
+    corner = cell_of(layout, 0, 0)  # neighbours: right (0:1) and below (1:0); walls left, up
     right, below = cell_of(layout, 0, 1), cell_of(layout, 1, 0)
-    assert stand_passage(layout, corner, right) == (below, right)
-    middle = cell_of(layout, 0, 1)  # a straight aisle cell
-    entry, exit_ = stand_passage(layout, middle, corner)
-    assert exit_ == corner and entry == cell_of(layout, 0, 2)
+    assert stand_passage(layout, corner, right) == (DEAD_END, right)
+    assert stand_passage(layout, corner, below) == (DEAD_END, below)
+    assert straight_on(layout, corner, right) == (right, DEAD_END)  # coming in from the right
+    middle = cell_of(layout, 0, 1)
+    assert straight_on(layout, middle, corner) == (corner, cell_of(layout, 0, 2))
 
 
 def test_an_isolated_cell_is_refused_in_one_line(tmp_path):
     layout = two_way_layout(["..@.", "@@@@", "...."])
-    with pytest.raises(InputError, match="have no neighbour"):
+    with pytest.raises(InputError, match="has no neighbour"):
         export_scenario(two_way_scenario(1), tmp_path / "out", layout=layout)
     assert not (tmp_path / "out").exists()

@@ -12,8 +12,9 @@ monitor (whsumo.sim.monitor) counts no contact where the plans are conflict-free
 
 Commands are checked against the floor first (`whsumo.engine.move_check`): an illegal command
 is refused (the robot holds) and counted as a planner error. A robot's authority covers at most
-`LOOKAHEAD_STEPS` moves of its plan without a wait. A standing robot whose next move leaves its
-cell by another side than its passage does is turned on the spot (`TwoWaySim.turn`). Delays
+`LOOKAHEAD_STEPS` moves of its plan in a straight line without a wait: robots drive straight
+lines, and a standing robot whose next move leaves its cell by another side than its passage
+does is turned on the spot (`TwoWaySim.turn`) before it goes on. Delays
 hold a robot for the step; a disconnected robot gets nothing and stops at its last authority.
 """
 
@@ -28,7 +29,13 @@ from whsumo.config import Scenario
 from whsumo.engine.faults import FaultInjector
 from whsumo.engine.move_check import MoveCheck
 from whsumo.layout.floor import Layout
-from whsumo.net.twoway import DEAD_END, neighbours, passage_edge_id, stand_passage
+from whsumo.net.twoway import (
+    direction_of,
+    neighbours,
+    passage_edge_id,
+    stand_passage,
+    straight_on,
+)
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
 from whsumo.sim import SimError
 from whsumo.sim.twoway import TwoWaySim
@@ -179,12 +186,18 @@ class TwoWaySumoWorld:
             self._command(robot, here, reach, after)
 
     def _want(self, plan: Sequence[int]) -> list[int]:
-        """The cells the plan moves through next, up to its first wait, at most lookahead."""
+        """The cells the plan moves through next in a straight line, up to its first wait or
+        turn (a robot turns standing on a cell's centre), at most lookahead."""
         ahead: list[int] = []
+        heading = None
         for previous, cell in zip(plan, plan[1:], strict=False):
-            if cell == previous or len(ahead) >= self.lookahead:
+            if cell == previous or len(ahead) >= self.lookahead or cell not in self.near[previous]:
+                break
+            towards = direction_of(self.layout, previous, cell)
+            if heading is not None and towards != heading:
                 break
             ahead.append(cell)
+            heading = towards
         return ahead
 
     def _after(self, plan: Sequence[int], reach: list[int]) -> int | None:
@@ -202,8 +215,8 @@ class TwoWaySumoWorld:
         return None
 
     def _command(self, robot: int, here: int, reach: list[int], after: int | None) -> None:
-        """Turn (if standing and facing elsewhere) and drive `robot` through `reach`, its
-        last passage facing `after`."""
+        """Turn `robot` on the spot (when standing and facing elsewhere than its next move)
+        and drive it straight through `reach`."""
         states, sim = self.states, self.sim
         edge_now = states.edge[robot]
         cell_now, _, exit_now = sim.passage(edge_now)
@@ -212,21 +225,19 @@ class TwoWaySumoWorld:
             if not reach or reach[0] != cell_now:
                 return  # the plan goes elsewhere: it drives on to its authority first
             if len(reach) > 1 and reach[1] != exit_now:
-                reach, after = reach[:1], None  # it stops there and turns then
-            rest = reach[1:]
+                reach = reach[:1]  # it stops there and turns then
+            previous, rest = cell_now, reach[1:]
         else:
             facing = reach[0] if reach else after
-            rest = reach
             if facing is not None and facing != exit_now:
                 if not (states.stopped[robot] and abs(states.offset[robot]) < REACHED_M):
                     return  # moving, and its passage leads elsewhere: it stops first
-                entry, exit_ = stand_passage(self.layout, here, facing)
-                edge_now, turned = passage_edge_id(here, entry, exit_), True
+                edge_now = passage_edge_id(here, *stand_passage(self.layout, here, facing))
+                turned = True
+            previous, rest = here, reach
         edges = [edge_now]
-        previous = cell_now if cell_now != here else here
-        for i, cell in enumerate(rest):
-            nxt = rest[i + 1] if i + 1 < len(rest) else after
-            edges.append(self._passage_into(cell, previous, nxt))
+        for cell in rest:
+            edges.append(passage_edge_id(cell, *straight_on(self.layout, cell, previous)))
             previous = cell
         try:
             if turned:
@@ -236,16 +247,6 @@ class TwoWaySumoWorld:
         except SimError:
             return  # it keeps its last authority (it could no longer brake for the new one)
         self.granted[robot] = list(reach)
-
-    def _passage_into(self, cell: int, entry: int, exit_: int | None) -> str:
-        """The passage of `cell` from `entry` towards `exit_` (straight on when unknown)."""
-        sides = self.near[cell]
-        if len(sides) == 1:
-            return passage_edge_id(cell, entry, DEAD_END)
-        if exit_ is None or exit_ not in sides or exit_ == entry:
-            straight = [s for s in sides if s != entry and _in_line(self.layout, entry, s)]
-            exit_ = straight[0] if straight else next(s for s in sides if s != entry)
-        return passage_edge_id(cell, entry, exit_)
 
     def _drop_passed(self) -> None:
         """Granted cells the robot's centre has reached are its own now."""
@@ -284,7 +285,3 @@ class TwoWaySumoWorld:
 
     def planner_errors(self) -> list[dict]:
         return list(self.check.first)
-
-
-def _in_line(layout: Layout, a: int, b: int) -> bool:
-    return bool(layout.x[a] == layout.x[b] or layout.y[a] == layout.y[b])

@@ -1,19 +1,20 @@
-"""The SUMO network of a two-way grid floor: an edge per passage through a cell, via its centre.
+"""The SUMO network of a two-way grid floor: straight passages through the cells' centres.
 
 A two-way floor (the field's grid maps) joins every two 4-adjacent free cells both ways, and a
 robot may stand still in any cell. A SUMO vehicle can stop only on a lane, never inside a
 junction, so the cells cannot be junctions: here every cell is lanes and the junctions are
-points on the sides between cells. A cell with neighbours on sides P and Q has an edge from P's
-side through its centre to Q's side for every ordered pair (a straight or a right-angle turn,
-one cell long); a dead end's two edges run between its open side and its closed one. Both
-lanes of a pair lie on the cell centres (an explicit `<lane shape>`: netconvert's spreadType
-"center" still offsets opposite edges by half a lane each), each junction is a point (a shape of
-a millimetre, since netconvert cuts lanes at junction shapes), without internal lanes or right
-of way (the controller's job), and connections join a passage only to a passage of the
-neighbour it leads to. A robot stopped on a passage with its front half a body past the centre
-stands exactly on its cell, whatever the passage; turning on the spot is moving onto another
-passage of the same cell at that point. Measured against the other encodings in
-docs/benchmarks.md ("Two-way networks").
+points on the sides between cells. Each cell has a passage per direction of travel (east,
+west, north, south) through its centre, one cell long, from the side behind to the side ahead
+(a side without a neighbour is a wall: the passage starts or ends there), so a robot drives
+straight lines only and turns on the spot, standing on its cell's centre, by moving onto
+another passage of that cell (as the field's robots rotate in place). Both lanes of an
+opposite pair lie on the cell centres (an explicit `<lane shape>`: netconvert's spreadType
+"center" still offsets opposite edges by half a lane each), each junction is a point (a shape
+of a millimetre, since netconvert cuts lanes at junction shapes), without internal lanes or
+right of way (the controller's job), and a passage connects only to the passage of the
+neighbour ahead in the same direction. A robot stopped on a passage with its front half a body
+past the centre stands exactly on its cell: SUMO's position and angle give its centre to the
+millimetre. Measured against the other encodings in docs/benchmarks.md ("Two-way networks").
 
 Pure Python: no SUMO here (netconvert runs from `whsumo.net.twoway_export`).
 """
@@ -40,12 +41,12 @@ PASSAGE_OPTIONS: list[tuple[str, str]] = [
     ("default.junctions.radius", "0"),
     ("default.junctions.type", "unregulated"),
     ("precision", "3"),
-    # every turn passage bends by a right angle at the cell centre: robots turn on the spot
-    ("geometry.max-angle", "180"),
-    ("geometry.min-radius", "0"),
 ]
 _COLUMNS = ("cell", "x", "y", "kind", "lane", "start", "end", "junction", "parking_area")
 _PASSAGE = re.compile(r"^p(\d+)_(\d+|x)_(\d+|x)$")
+
+
+DIRECTIONS = {"e": (1, 0), "n": (0, 1), "w": (-1, 0), "s": (0, -1)}
 
 
 def neighbours(layout: Layout) -> list[list[int]]:
@@ -62,14 +63,14 @@ def side_node_id(a: int, b: int) -> str:
     return f"s{min(a, b)}_{max(a, b)}"
 
 
-def outer_node_id(cell: int) -> str:
-    """The junction at the closed side of dead-end `cell`."""
-    return f"o{cell}"
+def wall_node_id(cell: int, direction: str) -> str:
+    """The junction on `cell`'s side towards `direction` where it has no neighbour."""
+    return f"o{cell}{direction}"
 
 
 def passage_edge_id(cell: int, entry: int, exit_: int) -> str:
     """The edge crossing `cell` from its side towards `entry` to its side towards `exit_`
-    (DEAD_END: a dead end's closed side)."""
+    (DEAD_END: a wall)."""
     return f"p{cell}_{'x' if entry < 0 else entry}_{'x' if exit_ < 0 else exit_}"
 
 
@@ -86,44 +87,64 @@ def parse_passage(edge: str) -> tuple[int, int, int] | None:
     )
 
 
+def neighbour_towards(layout: Layout, cell: int, direction: str) -> int:
+    """The cell joined to `cell` on its side towards `direction`, or DEAD_END."""
+    dx, dy = DIRECTIONS[direction]
+    other = layout.cell_at.get((int(layout.x[cell]) + dx, int(layout.y[cell]) + dy))
+    if other is None or not (
+        layout.graph.has_edge(cell, other) or layout.graph.has_edge(other, cell)
+    ):
+        return DEAD_END
+    return other
+
+
+def direction_of(layout: Layout, cell: int, other: int) -> str:
+    """The direction from `cell` to its 4-neighbour `other`."""
+    step = (int(layout.x[other] - layout.x[cell]), int(layout.y[other] - layout.y[cell]))
+    return next(d for d, v in DIRECTIONS.items() if v == step)
+
+
+def cell_passages(layout: Layout, cell: int) -> dict[str, tuple[int, int]]:
+    """direction -> (entry, exit) of `cell`'s passages: one per direction in which the cell
+    has a neighbour behind or ahead."""
+    found = {}
+    for direction, opposite in (("e", "w"), ("n", "s"), ("w", "e"), ("s", "n")):
+        ahead = neighbour_towards(layout, cell, direction)
+        behind = neighbour_towards(layout, cell, opposite)
+        if ahead >= 0 or behind >= 0:
+            found[direction] = (behind, ahead)
+    return found
+
+
 def passages(layout: Layout) -> list[tuple[int, int, int]]:
     """Every (cell, entry, exit) passage of `layout`; an isolated cell is an error (a robot
-    there could never move, and SUMO could not hold it)."""
-    near = neighbours(layout)
-    isolated = [c for c in range(layout.n_cells) if not near[c]]
-    if isolated:
-        x, y = int(layout.x[isolated[0]]), int(layout.y[isolated[0]])
-        raise InputError(
-            layout.name,
-            "layout",
-            f"{len(isolated)} cells (first {isolated[0]} at x={x}, y={y}) have no neighbour: "
-            "a robot there could never move",
-        )
+    there could never move)."""
     found = []
     for cell in range(layout.n_cells):
-        sides = near[cell]
-        if len(sides) == 1:
-            found += [(cell, sides[0], DEAD_END), (cell, DEAD_END, sides[0])]
-        else:
-            found += [(cell, p, q) for p in sides for q in sides if p != q]
+        ways = cell_passages(layout, cell)
+        if not ways:
+            x, y = int(layout.x[cell]), int(layout.y[cell])
+            raise InputError(
+                layout.name,
+                "layout",
+                f"cell {cell} at x={x}, y={y} has no neighbour: a robot there could never move",
+            )
+        found += [(cell, entry, exit_) for entry, exit_ in ways.values()]
     return found
 
 
 def stand_passage(layout: Layout, cell: int, towards: int | None = None) -> tuple[int, int]:
-    """The (entry, exit) passage a robot standing in `cell` faces `towards` (a neighbour) on:
-    the straight one when there is one (its body lies straight), else a turn, else the dead
-    end's way out or in."""
-    near = sorted(set(layout.graph.successors(cell)) | set(layout.graph.predecessors(cell)))
-    near = [n for n in near if n != cell]
-    if len(near) == 1:
-        return (DEAD_END, near[0]) if towards == near[0] else (near[0], DEAD_END)
-    exits = [towards] if towards in near else near
-    for exit_ in exits:
-        for entry in near:
-            if entry != exit_ and _straight(layout, entry, exit_):
-                return entry, exit_
-    exit_ = exits[0]
-    return next(n for n in near if n != exit_), exit_
+    """The (entry, exit) passage a robot standing in `cell` faces `towards` (a neighbour) on;
+    without `towards`, the cell's first passage (east, north, west, south)."""
+    ways = cell_passages(layout, cell)
+    if towards is not None:
+        return ways[direction_of(layout, cell, towards)]
+    return next(iter(ways.values()))
+
+
+def straight_on(layout: Layout, cell: int, entry: int) -> tuple[int, int]:
+    """The (entry, exit) passage of `cell` for a robot coming in from `entry`."""
+    return cell_passages(layout, cell)[direction_of(layout, entry, cell)]
 
 
 def stand_pos(cell_m: float, length_m: float) -> float:
@@ -131,33 +152,10 @@ def stand_pos(cell_m: float, length_m: float) -> float:
     return 0.5 * cell_m + 0.5 * length_m
 
 
-def _straight(layout: Layout, a: int, b: int) -> bool:
-    return bool(layout.x[a] == layout.x[b] or layout.y[a] == layout.y[b])
-
-
-def _side_point(layout: Layout, cell: int, other: int) -> tuple[float, float]:
-    (ax, ay), (bx, by) = layout.centre_m(cell), layout.centre_m(other)
-    return (0.5 * (ax + bx), 0.5 * (ay + by))
-
-
-def passage_points(layout: Layout, cell: int, entry: int, exit_: int) -> list[tuple[float, float]]:
-    """side -> centre -> side (collinear points left out); a dead end's closed side is the
-    point opposite its open one."""
-    centre = layout.centre_m(cell)
-    if entry < 0 or exit_ < 0:
-        open_side = _side_point(layout, cell, exit_ if entry < 0 else entry)
-        closed = (2 * centre[0] - open_side[0], 2 * centre[1] - open_side[1])
-        return [closed, open_side] if entry < 0 else [open_side, closed]
-    return _corners([_side_point(layout, cell, entry), centre, _side_point(layout, cell, exit_)])
-
-
-def _corners(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    kept = [points[0]]
-    for p, q, r in zip(points, points[1:], points[2:], strict=False):
-        if abs((q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])) > 1e-9:
-            kept.append(q)
-    kept.append(points[-1])
-    return kept
+def _side_point(layout: Layout, cell: int, direction: str) -> tuple[float, float]:
+    (cx, cy), (dx, dy) = layout.centre_m(cell), DIRECTIONS[direction]
+    half = 0.5 * layout.cell_m
+    return (cx + half * dx, cy + half * dy)
 
 
 def _shape(points: list[tuple[float, float]]) -> str:
@@ -181,59 +179,54 @@ def write_passage_plain(
     """netconvert's nodes, edges and connections of `layout` (see module doc); returns the
     number of edges."""
     found = passages(layout)
-    near = neighbours(layout)
     nodes = ET.Element("nodes")
-    for a in range(layout.n_cells):
-        for b in near[a]:
-            if a < b:
-                x, y = _side_point(layout, a, b)
-                ET.SubElement(
-                    nodes, "node", id=side_node_id(a, b), x=num(x), y=num(y), shape=_dot(x, y)
-                )
-        if len(near[a]) == 1:
-            x, y = passage_points(layout, a, DEAD_END, near[a][0])[0]
-            ET.SubElement(nodes, "node", id=outer_node_id(a), x=num(x), y=num(y), shape=_dot(x, y))
+    made: set[str] = set()
     edges = ET.Element("edges")
-    width, speed_text, length = num(layout.cell_m), num(speed), num(layout.cell_m)
-    starting: dict[tuple[int, int], list[str]] = {}  # (cell, entry) -> its passages from there
-    ending: dict[tuple[int, int], list[str]] = {}  # (cell, exit) -> its passages to there
-    for cell, entry, exit_ in found:
-        points = passage_points(layout, cell, entry, exit_)
-        edge_id = passage_edge_id(cell, entry, exit_)
-        start = outer_node_id(cell) if entry < 0 else side_node_id(cell, entry)
-        end = outer_node_id(cell) if exit_ < 0 else side_node_id(cell, exit_)
-        # every passage is one cell long (side to centre to side); netconvert would measure
-        # the node-to-node line otherwise, and lane positions would not be metres
-        edge = ET.SubElement(
-            edges,
-            "edge",
-            id=edge_id,
-            attrib={
-                "from": start,
-                "to": end,
-                "type": EDGE_TYPE,
-                "numLanes": "1",
-                "width": width,
-                "speed": speed_text,
-                "length": length,
-                "spreadType": "center",
-                "shape": _shape(points),
-            },
-        )
-        ET.SubElement(edge, "lane", index="0", shape=_shape(points))
-        if entry >= 0:
-            starting.setdefault((cell, entry), []).append(edge_id)
-        if exit_ >= 0:
-            ending.setdefault((cell, exit_), []).append(edge_id)
     connections = ET.Element("connections")
-    for (cell, exit_), arriving in sorted(ending.items()):
-        for a in arriving:
-            for b in starting.get((exit_, cell), []):
-                ET.SubElement(connections, "connection", attrib={"from": a, "to": b})
+    width, speed_text, length = num(layout.cell_m), num(speed), num(layout.cell_m)
+    for cell in range(layout.n_cells):
+        for direction, (entry, exit_) in cell_passages(layout, cell).items():
+            ends = []
+            for other, towards in ((entry, _OPPOSITE[direction]), (exit_, direction)):
+                node = side_node_id(cell, other) if other >= 0 else wall_node_id(cell, towards)
+                if node not in made:
+                    made.add(node)
+                    x, y = _side_point(layout, cell, towards)
+                    ET.SubElement(nodes, "node", id=node, x=num(x), y=num(y), shape=_dot(x, y))
+                ends.append((node, _side_point(layout, cell, towards)))
+            (start, a), (end, b) = ends
+            edge_id = passage_edge_id(cell, entry, exit_)
+            edge = ET.SubElement(
+                edges,
+                "edge",
+                id=edge_id,
+                attrib={
+                    "from": start,
+                    "to": end,
+                    "type": EDGE_TYPE,
+                    "numLanes": "1",
+                    "width": width,
+                    "speed": speed_text,
+                    "length": length,
+                    "spreadType": "center",
+                    "shape": _shape([a, b]),
+                },
+            )
+            ET.SubElement(edge, "lane", index="0", shape=_shape([a, b]))
+            if exit_ >= 0:
+                _, further = cell_passages(layout, exit_)[direction]
+                ET.SubElement(
+                    connections,
+                    "connection",
+                    attrib={"from": edge_id, "to": passage_edge_id(exit_, cell, further)},
+                )
     write_xml(nodes, nodes_path, f"whsumo {layout.name}: two-way floor, cell sides")
     write_xml(edges, edges_path, f"whsumo {layout.name}: two-way floor, {len(found)} passages")
-    write_xml(connections, connections_path, f"whsumo {layout.name}: passage to passage")
+    write_xml(connections, connections_path, f"whsumo {layout.name}: straight on")
     return len(found)
+
+
+_OPPOSITE = {"e": "w", "w": "e", "n": "s", "s": "n"}
 
 
 def write_two_way_cell_map(layout: Layout, path: Path) -> None:

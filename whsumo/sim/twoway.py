@@ -73,7 +73,12 @@ class TwoWaySim(SumoSim):
             )
         for robot, vid in enumerate(self.robot_ids):
             stop = api.vehicle.getStops(vid, 1)[0]
-            self.authority[robot] = (stop.lane.rsplit("_", 1)[0], float(stop.endPos))
+            edge, pos = stop.lane.rsplit("_", 1)[0], float(stop.endPos)
+            # the export's start stop ends with the scenario (a plain sumo run then ends): a
+            # robot of a run waits there until it is told to move, however long that is
+            api.vehicle.replaceStop(vid, 0, "")
+            api.vehicle.setStop(vid, edge, pos, 0, LONG_STOP_S)
+            self.authority[robot] = (edge, pos)
             self._commands[robot].route = tuple(api.vehicle.getRoute(vid))
 
     def passage(self, edge: str) -> tuple[int, int, int]:
