@@ -202,3 +202,22 @@ def test_a_turning_robot_shows_no_blinker_hexagons(lab_view, tmp_path):
         )
     assert _matches(pictures["1"], np.array(BLINKER), 20).sum() > 100
     assert _matches(pictures["0"], np.array(BLINKER), 20).sum() == 0
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+@needs_gui
+def test_a_two_way_floor_loads_in_sumo_gui_with_its_stations_and_sector(tmp_path):
+    from twowayhelp import SMALL_ROWS, SMALL_STATIONS, two_way_layout, two_way_scenario
+
+    layout = two_way_layout(SMALL_ROWS, stations=SMALL_STATIONS)
+    result = export_scenario(two_way_scenario(3), tmp_path / "twoway", layout=layout)
+    picture, settings = tmp_path / "twoway.png", tmp_path / "snapshot.gui.xml"
+    write_gui_settings(layout, settings, snapshot=(1.0, str(picture)))
+    image = _snapshot(result.sumocfg, settings, picture)
+    x0, y0, x1, y1 = _floor_box(image)  # the one sector's outline is the floor's edge
+    ratio = ((x1 - x0) / (y1 - y0)) / (layout.floor_m[0] / layout.floor_m[1])
+    assert ratio == pytest.approx(1.0, abs=0.05)
+    for kind in ("task", "working"):  # two stations each: two cells' squares of colour
+        cell_px = (x1 - x0) / layout.width_cells
+        assert _matches(image, _rgb(STATION_COLORS[kind]), 20).sum() > 0.5 * cell_px**2
