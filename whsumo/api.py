@@ -41,6 +41,7 @@ from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
+from whsumo.engine.sumo_twoway import TwoWaySumoWorld
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, start_stations, validate_layout
@@ -66,6 +67,7 @@ from whsumo.net.outputs import (
     sumo_options,
     write_output_additional,
 )
+from whsumo.net.twoway_export import is_two_way
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
@@ -75,6 +77,7 @@ from whsumo.sim import (
     COMMANDS_FILE,
     CommandLog,
     SumoSim,
+    TwoWaySim,
     fit_picture,
     read_commands,
     require_display,
@@ -184,12 +187,15 @@ def simulation(
     with ExitStack() as stack:
         if faults is None:
             faults = fault_injector(scenario.uncertainty, robots, streams.delays, streams.links)
-        world: LockstepWorld | SumoWorld
+        world: LockstepWorld | SumoWorld | TwoWaySumoWorld
         if engine == "discrete":
             world = LockstepWorld(layout, start_cells, scenario.planner.k, faults)
         else:
             sim = _open_sumo(scenario, layout, out_dir, sumo_output, passed, gui, stack, stage)
-            world = SumoWorld(scenario, layout, start_cells, sim, faults)
+            if isinstance(sim, TwoWaySim):
+                world = TwoWaySumoWorld(scenario, layout, start_cells, sim, faults)
+            else:
+                world = SumoWorld(scenario, layout, start_cells, sim, faults)
         stage("setting up the controller")
         brain: SumoRoutingController | HierarchicalController
         if controller == "sumo":
@@ -755,7 +761,8 @@ def _open_sumo(
         options = output_options(export.sumocfg, scenario.sim.control_step_s)
     options |= passed
     stage("starting SUMO")
-    sim = SumoSim(export_dir, extra_args=as_arguments(options), gui=gui, trips=sumo_output)
+    session = TwoWaySim if is_two_way(layout) else SumoSim
+    sim = session(export_dir, extra_args=as_arguments(options), gui=gui, trips=sumo_output)
     return stack.enter_context(sim)
 
 

@@ -23,6 +23,7 @@ from twowayhelp import (  # noqa: E402
     two_way_scenario,
 )
 
+from whsumo.api import simulation  # noqa: E402
 from whsumo.engine.sumo_twoway import REACHED_M, TwoWaySumoWorld  # noqa: E402
 from whsumo.layout import start_stations  # noqa: E402
 from whsumo.net import export_scenario  # noqa: E402
@@ -142,3 +143,25 @@ def test_robots_stand_exactly_on_their_cells(tmp_path):
         assert states.cell.tolist() == starts
         expected = np.array([layout.centre_m(c) for c in starts])
         assert np.abs(states.xy - expected).max() < 1e-6
+
+
+def test_the_papers_controller_finishes_every_task_on_a_two_way_floor(monkeypatch):
+    layout = two_way_layout(SMALL_ROWS, stations=SMALL_STATIONS)
+    scenario = two_way_scenario(3, tasks=6, faults=False, max_steps=300)
+    with simulation(scenario, "sumo", layout=layout) as run:
+        watch = Watch(run.world.sim, scenario.robot.length_m)
+        step_once = libsumo.simulationStep
+
+        def stepped(*args):
+            step_once(*args)
+            watch.sample()
+
+        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        outcome = run.loop.run()
+        monkeypatch.undo()
+        assert isinstance(run.world, TwoWaySumoWorld)
+        assert outcome == "finished"
+        assert run.recorder.steps[-1].tasks_finished == 6
+    assert watch.monitor.count.contacts == 0
+    assert run.world.safety()["collisions"] == 0
+    assert run.world.safety()["planner_errors"] == 0

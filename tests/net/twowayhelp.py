@@ -112,13 +112,17 @@ def cell_of(layout: Layout, row: int, col: int) -> int:
     return layout.cell_at[(col, layout.height_cells - 1 - row)]
 
 
-def two_way_scenario(robots: int, **sim):
-    """A scenario of `robots` robots at 1 m cells for a hand-made two-way floor."""
+def two_way_scenario(robots: int, tasks: int = 3, faults: bool = True, **sim):
+    """A scenario of `robots` robots at 1 m cells for a hand-made two-way floor (`faults`
+    False: uncertainty level 0)."""
     from exporthelp import small_grid
 
     from whsumo.config import parse_scenario, to_dict
 
     raw = to_dict(small_grid(cell_m=1.0))
     raw["fleet"] = {"robots": robots}
+    raw["tasks"] = {**raw["tasks"], "count": tasks}
     raw["sim"] = {**raw["sim"], **sim}
+    if not faults:
+        raw["uncertainty"] = {**raw["uncertainty"], "level": 0}
     return parse_scenario(raw, source="<two-way>")

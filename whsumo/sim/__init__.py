@@ -4,7 +4,8 @@
 (`step` -> `StepEvents`); `read_states` -> `RobotStates` reads the whole fleet; `drive`,
 `park_at` and `hold` command robots through SUMO stops used as movement authorities;
 `junction_conflicts` reads from the net which junction connections are foes; `CommandLog`
-keeps every command a run gave, for `SumoSim.replay`.
+keeps every command a run gave, for `SumoSim.replay`; `TwoWaySim` runs a two-way floor's
+export (its passage network).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from whsumo.sim.junctions import Connection, JunctionConflicts, junction_conflic
 from whsumo.sim.places import ExportPlaces
 from whsumo.sim.session import StepEvents, SumoSim, fit_picture, require_display
 from whsumo.sim.state import RobotStates
+from whsumo.sim.twoway import TwoWaySim, TwoWayStates
 
 __all__ = [
     "COMMANDS_FILE",
@@ -26,6 +28,8 @@ __all__ = [
     "SimError",
     "StepEvents",
     "SumoSim",
+    "TwoWaySim",
+    "TwoWayStates",
     "fit_picture",
     "junction_conflicts",
     "read_commands",

@@ -39,10 +39,20 @@ class TwoWayStates:
     offset: np.ndarray
     came_from: np.ndarray
     edge: tuple[str, ...]
+    pos: np.ndarray  # the front's lane position (m)
     speed: np.ndarray
     stopped: np.ndarray
     xy: np.ndarray
     heading: np.ndarray
+
+    @property
+    def lane(self) -> tuple[str, ...]:
+        """Every robot's lane (a passage has one)."""
+        return tuple(f"{edge}_0" for edge in self.edge)
+
+    def lane_id(self, robot: int) -> str:
+        """The SUMO lane id `robot` is on."""
+        return f"{self.edge[robot]}_0"
 
 
 class TwoWaySim(SumoSim):
@@ -99,6 +109,7 @@ class TwoWaySim(SumoSim):
         cell = np.empty(n, dtype=np.int64)
         came_from = np.empty(n, dtype=np.int64)
         offset = np.empty(n)
+        front = np.empty(n)
         speed = np.empty(n)
         stopped = np.zeros(n, dtype=bool)
         xy = np.empty((n, 2))
@@ -109,7 +120,8 @@ class TwoWaySim(SumoSim):
             for robot, vid in enumerate(self.robot_ids):
                 edge = vehicle.getRoadID(vid)
                 here, entry, _ = self.passage(edge)
-                centre = vehicle.getLanePosition(vid) - self.half_length
+                front[robot] = vehicle.getLanePosition(vid)
+                centre = front[robot] - self.half_length
                 if centre >= 0 or entry < 0:
                     cell[robot], offset[robot] = here, centre - half_cell
                     came_from[robot] = entry
@@ -134,6 +146,7 @@ class TwoWaySim(SumoSim):
             offset,
             came_from,
             tuple(edges),
+            front,
             speed,
             stopped,
             xy,
