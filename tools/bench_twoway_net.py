@@ -68,7 +68,7 @@ def _cpu_self() -> float:
 
 
 def measure(  # noqa: C901 - one measurement, step by step
-    map_path: str, encoding: str, robots: int, steps: int, work: Path
+    map_path: str, encoding: str, robots: int, steps: int, work: Path, walk_m: float = WALK_M
 ) -> dict:
     import libsumo
     import sumolib
@@ -156,7 +156,7 @@ def measure(  # noqa: C901 - one measurement, step by step
     for k, i in enumerate(chosen):
         cell, edge, pos = places[i]
         walk, metres = [edge], 0.0
-        while metres < WALK_M:  # long enough to drive for the whole measurement
+        while metres < walk_m:  # long enough to drive for the whole measurement
             out = sorted(e.getID() for e in sumo_net.getEdge(walk[-1]).getOutgoing())
             if not out:
                 break
@@ -226,17 +226,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", type=int, default=10_000)
     parser.add_argument("--steps", type=int, default=200, help="SUMO steps of 0.25 s to time")
     parser.add_argument("--encoding", default="e,d,a,b,c")
+    parser.add_argument(
+        "--walk-m", type=float, default=WALK_M, help="each robot's random walk, metres"
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
         with tempfile.TemporaryDirectory() as tmp:
-            row = measure(args.map, args.encoding, args.robots, args.steps, Path(tmp))
+            row = measure(args.map, args.encoding, args.robots, args.steps, Path(tmp), args.walk_m)
         print(json.dumps(row))
         return 0
     for encoding in args.encoding.split(","):
         done = subprocess.run(
             [sys.executable, __file__, args.map, "--child", "--encoding", encoding]
-            + ["--robots", str(args.robots), "--steps", str(args.steps)],
+            + ["--robots", str(args.robots), "--steps", str(args.steps)]
+            + ["--walk-m", str(args.walk_m)],
             capture_output=True,
             text=True,
             env={**os.environ, "PYTHONPATH": str(ROOT)},

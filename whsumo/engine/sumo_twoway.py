@@ -152,6 +152,8 @@ class TwoWaySumoWorld:
         return held
 
     def _issue(self, step: int, plans: Mapping[int, Sequence[int]], delayed: np.ndarray) -> None:
+        """Check the plans, grant each robot the cells it may drive to now (module doc), and
+        command it there."""
         refused = self.check.refuse_commands(step, self.pos, plans)
         held = self._held_cells()
         # who reaches each cell first by the plans (the temporal plan graph's order)
@@ -269,6 +271,7 @@ class TwoWaySumoWorld:
         }
 
     def diagnostics(self) -> dict:
+        """What a reader of a run needs to look into a collision: SUMO's first pairs."""
         return {"collision_pairs": self.collision_pairs[:50]}
 
     def safety(self) -> dict[str, int]:
@@ -284,4 +287,5 @@ class TwoWaySumoWorld:
         }
 
     def planner_errors(self) -> list[dict]:
+        """The first planner errors (`whsumo.engine.move_check`), described."""
         return list(self.check.first)
