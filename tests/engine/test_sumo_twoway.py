@@ -165,3 +165,21 @@ def test_the_papers_controller_finishes_every_task_on_a_two_way_floor(monkeypatc
     assert watch.monitor.count.contacts == 0
     assert run.world.safety()["collisions"] == 0
     assert run.world.safety()["planner_errors"] == 0
+
+
+def test_the_same_two_way_run_twice_moves_every_robot_alike():
+    layout = two_way_layout(SMALL_ROWS, stations=SMALL_STATIONS)
+    scenario = two_way_scenario(3, tasks=4, max_steps=60)  # with the paper's faults
+
+    def cells_per_step() -> list[list[int]]:
+        with simulation(scenario, "sumo", layout=layout) as run:
+            log = []
+            while run.loop.step_index < scenario.sim.max_steps:
+                info = run.loop.step()
+                log.append([*info.outcome.cells, *np.round(info.outcome.positions, 6).ravel()])
+            return log
+
+    first, second = cells_per_step(), cells_per_step()
+    assert len(first) == len(second) == 60
+    assert first == second
+    assert first[0] != first[-1]  # the robots did move
