@@ -54,6 +54,7 @@ from whsumo.net.xmlio import template, write_xml  # noqa: E402
 
 STEP_S = 0.25
 WALK_M = 60.0  # each robot's random walk: more than it drives in the measured steps
+MAX_WALK_EDGES = 400
 LENGTH, WIDTH = 0.8, 0.6
 
 
@@ -156,7 +157,8 @@ def measure(  # noqa: C901 - one measurement, step by step
     for k, i in enumerate(chosen):
         cell, edge, pos = places[i]
         walk, metres = [edge], 0.0
-        while metres < walk_m:  # long enough to drive for the whole measurement
+        # long enough to drive for the whole measurement; (b)'s lanes are cut to almost nothing
+        while metres < walk_m and len(walk) < MAX_WALK_EDGES:
             out = sorted(e.getID() for e in sumo_net.getEdge(walk[-1]).getOutgoing())
             if not out:
                 break
@@ -245,7 +247,9 @@ def main(argv: list[str] | None = None) -> int:
             text=True,
             env={**os.environ, "PYTHONPATH": str(ROOT)},
         )
-        print(done.stdout.strip() or done.stderr.strip().splitlines()[-1], flush=True)
+        failed = (done.stderr.strip().splitlines() or [""])[-1]
+        shown = done.stdout.strip() or f"{encoding}: exit code {done.returncode} {failed}"
+        print(shown, flush=True)
     return 0
 
 
