@@ -275,11 +275,14 @@ class TwoWaySumoWorld:
         return {"collision_pairs": self.collision_pairs[:50]}
 
     def safety(self) -> dict[str, int]:
-        """SUMO's event counts so far, and the planner errors."""
+        """The event counts so far: `collisions` are the independent monitor's contacts
+        (robots closer than their length, sampled every SUMO step), `sumo_collisions` SUMO's
+        own; and the planner errors."""
         totals = self.sim.totals
         return {
-            "conflicts": totals["collisions"],
-            "collisions": totals["collisions"],
+            "conflicts": totals["contacts"],
+            "collisions": totals["contacts"],
+            "sumo_collisions": totals["collisions"],
             "teleports": totals["teleports"],
             "emergency_brakes": totals["emergency_brakes"],
             "emergency_stops": totals["emergency_stops"],

@@ -276,6 +276,10 @@ class SumoSim:
             self.close()
             raise
 
+    def _after_first_substep(self) -> None:
+        """What a session does once SUMO has made the first substep of a control step (the
+        two-way session gives robots turned on the spot their routes); nothing here."""
+
     def _bay_centre(self, robot: int) -> tuple[float, float]:
         """The centre of the bay a robot off the lane is in: the station it parked at, or the
         one it is leaving (as the state read places it)."""
@@ -351,8 +355,10 @@ class SumoSim:
         counters = self._counters
         monitor = self.monitor
         assert monitor is not None, "the monitor is made when the session starts"
-        for _ in range(substeps):
+        for substep in range(substeps):
             api.simulationStep()
+            if substep == 0:
+                self._after_first_substep()
             # robots parked and not commanded since their last sample cannot have moved
             contacts += monitor.sample(api.simulation.getTime(), self._settled)
             now = set()

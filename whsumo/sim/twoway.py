@@ -237,17 +237,12 @@ class TwoWaySim(SumoSim):
         self._commands[robot].route = (edge,)
         self._turns[robot] = (edge, list(edges), float(pos))
 
-    def step(self, control_step_s: float | None = None):
-        """One control step; robots turned on the spot get their route and authority after
-        the first substep (SUMO moves them there in it)."""
-        duration = control_step_s or self.control_step_s
-        if not self._turns or duration <= self.step_length_s + 1e-9:
-            events = super().step(duration)
+    def _after_first_substep(self) -> None:
+        """Robots turned on the spot get their route and authority after the first substep of
+        the control step (SUMO moves them onto their new passage in it); every substep is
+        sampled by the collision monitor and counted as the one-way session's are."""
+        if self._turns:
             self._finish_turns()
-            return events
-        api.simulationStep()
-        self._finish_turns()
-        return super().step(duration - self.step_length_s)
 
     def _finish_turns(self) -> None:
         for robot, (edge, edges, pos) in sorted(self._turns.items()):
