@@ -61,7 +61,7 @@ from whsumo.metrics.runfiles import InputFile, Summary, read_summary, sha256_fil
 from whsumo.metrics.trajectory import TRAJECTORY_FILE
 from whsumo.metrics.tripinfo import write_tripinfo
 from whsumo.net import export_scenario
-from whsumo.net.export import is_export_dir
+from whsumo.net.export import MANIFEST_FILE, is_export_dir
 from whsumo.net.outputs import (
     TRIPINFO_FILE,
     as_arguments,
@@ -544,9 +544,10 @@ def replay(
     start_at = from_step or 0
     steps = start_at + 1 if snapshot is not None else expected["steps"]
     started = time.perf_counter()
+    session = TwoWaySim if _export_floor(sumo_dir) == "two-way" else SumoSim
     with (
         tempfile.TemporaryDirectory() as tmp,
-        SumoSim(
+        session(
             sumo_dir,
             gui=gui,
             log_file=Path(tmp) / "replay-messages.log",
@@ -591,6 +592,15 @@ def replay(
         if lane == expected["lanes"][r] and abs(float(final.pos[r]) - expected["pos"][r]) < 1e-3
     )
     return ReplayResult(steps, len(lanes), same, seconds)
+
+
+def _export_floor(sumo_dir: Path) -> str:
+    """The floor kind of an export ("one-way" in a manifest written before two-way floors)."""
+    try:
+        manifest = json.loads((sumo_dir / MANIFEST_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "one-way"  # `_replay_inputs` has checked the folder; SumoSim names what is wrong
+    return str(manifest.get("floor", "one-way")) if isinstance(manifest, dict) else "one-way"
 
 
 def _snapshot_size(size: tuple[int, int] | None, snapshot) -> tuple[int, int]:

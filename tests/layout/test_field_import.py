@@ -123,3 +123,46 @@ def test_a_problem_file_naming_a_missing_map_is_one_line(tmp_path, capsys):
     assert main(["run", str(path), "--engine", "discrete"]) == 2
     err = one_line_error(capsys)
     assert "gone.map" in err
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_a_two_way_floor_runs_in_sumo_and_every_command_reads_the_run(tmp_path, capsys):
+    (tmp_path / "kiva.map").write_text(KIVA_MAP)
+    scenario = tmp_path / "kiva.toml"
+    assert (
+        main(["import", str(tmp_path / "kiva.map"), "-o", str(scenario), "--task-model", "kiva"])
+        == 0
+    )
+    assert main(["export", str(scenario), "-o", str(tmp_path / "export")]) == 0
+    run_dir = tmp_path / "run"
+    argv = ["run", str(scenario), "--engine", "sumo", "--max-steps", "30", "--out", str(run_dir)]
+    assert main(argv) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["engine"] == "sumo"
+    assert summary["goals"] > 0
+    # the independent monitor watched every SUMO step; SUMO's own count beside it
+    assert summary["collisions"] == 0 and summary["sumo_collisions"] == 0
+    assert summary["planner_errors"] == 0
+    capsys.readouterr()
+    assert main(["report", str(run_dir)]) == 0
+    assert list(run_dir.glob("*.png"))
+    assert main(["view", str(run_dir)]) == 0
+    assert (run_dir / "view.html").stat().st_size > 1000
+    assert main(["replay", str(run_dir), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "every robot ended where the run left it (4/4)" in printed
+
+
+@pytest.mark.slow
+def test_a_sweep_over_a_problem_file_counts_goals(tmp_path, capsys):
+    path = problem(tmp_path)
+    out = tmp_path / "sweep"
+    argv = ["sweep", str(path), "--engine", "discrete", "--trials", "2", "--levels", "0,1"]
+    assert main([*argv, "--max-steps", "200", "--out", str(out)]) == 0
+    rows = (out / "results.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert "goals" in header and "task_model" in header
+    runs = [dict(zip(header, line.split(","), strict=False)) for line in rows[1:]]
+    assert len(runs) == 4 and {r["task_model"] for r in runs} == {"errands"}
+    assert all(r["planner_errors"] == "0" and r["collisions"] == "0" for r in runs)

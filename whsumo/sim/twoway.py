@@ -66,6 +66,10 @@ class TwoWaySim(SumoSim):
         self._turns: dict[int, tuple[str, list[str], float]] = {}
         self._passage: dict[str, tuple[int, int, int]] = {}
 
+    def read_states(self) -> TwoWayStates:  # type: ignore[override]
+        """The fleet as a two-way run reads it (`read`): what a replay reads and compares."""
+        return self.read()
+
     def _wait_for_fleet(self) -> None:
         """Step until every robot is inserted and stands at its start stop."""
         for _ in range(_STARTUP_STEPS):

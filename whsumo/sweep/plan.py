@@ -23,7 +23,6 @@ from whsumo.config import (
     RUN_KNOBS,
     Scenario,
     apply_overrides,
-    load_scenario,
     option_dest,
     parse_scenario,
     resolve_scenario,
@@ -31,6 +30,14 @@ from whsumo.config import (
     to_dict,
 )
 from whsumo.errors import InputError
+
+
+def read_scenario(path: str | Path) -> Scenario:
+    """The scenario a sweep runs (a scenario file, or a problem file of the field); the floor
+    code is imported on first use, so `whsumo --help` stays light."""
+    from whsumo.layout.mapimport import read_scenario as read
+
+    return read(path)
 
 EXPERIMENTS = ("A", "B", "grid")
 KEEPABLE = ("trajectories",)
@@ -158,7 +165,7 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
     """
     _check_spec(spec)
     scenario_arg, path = scenario_argument(spec.scenario)
-    base = load_scenario(path)
+    base = read_scenario(path)
     root = base.seed if spec.seed is None else spec.seed
     runs_dir = Path(out_dir).resolve() / "runs"
     shared = {k: v for k, v in spec.options.items() if k in RUN_OPTIONS and v is not None}
@@ -207,9 +214,10 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
 
 def default_experiments(scenario: str) -> tuple[str, ...]:
     """The experiments a sweep of `scenario` runs unless told: the paper's two (A, B), or B
-    alone for a scenario with a fixed task list (no task frequency to vary, e.g. lab)."""
-    base = load_scenario(scenario_argument(scenario)[1])
-    return ("B",) if base.tasks.fixed else ("A", "B")
+    alone for a scenario with a fixed task list (e.g. lab) or a task model of the field."""
+    base = read_scenario(scenario_argument(scenario)[1])
+    # no task frequency to vary: a fixed task list (the lab), or the field's task models
+    return ("B",) if base.tasks.fixed or base.tasks.model != "paper" else ("A", "B")
 
 
 def run_count(spec: SweepSpec) -> int:
@@ -229,7 +237,7 @@ def root_seed(spec: SweepSpec) -> int:
     """The root seed: the spec's, else the scenario file's."""
     if spec.seed is not None:
         return spec.seed
-    return load_scenario(scenario_argument(spec.scenario)[1]).seed
+    return read_scenario(scenario_argument(spec.scenario)[1]).seed
 
 
 def first_scenario(points: list[RunPoint]) -> Scenario:
