@@ -53,23 +53,8 @@ def test_discrete(tmp_path: Path, name: str, small_grid) -> None:
     assert_clean(run_floor(scenario, "discrete"))
 
 
-# On these two floors a lane turns a right-angled corner between junctions, and two robots
-# following each other round it at SUMO's gap come nearer than a length, centre to centre
-# (0.76-0.79 m): the independent monitor counts it and the run is unsafe. The junction rule
-# (whsumo.plan.junction_geometry) does not cover corners inside a lane yet.
-CORNER = pytest.mark.xfail(
-    strict=True, reason="robots following round a lane's corner come within a length"
-)
-
-
 @pytest.mark.sumo
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=CORNER) if n in ("sortation", "through") else n
-        for n in [*FLOORS, "generated"]
-    ],
-)
+@pytest.mark.parametrize("name", [*FLOORS, "generated"])
 def test_sumo(tmp_path: Path, name: str, small_grid) -> None:
     assert_clean(run_floor(scenario_for(tmp_path, name, small_grid), "sumo"))
 

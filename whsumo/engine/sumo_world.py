@@ -47,6 +47,8 @@ and emergency brakes are SUMO's own counts, each event once.
 
 from __future__ import annotations
 
+import bisect
+import math
 import time
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
@@ -61,7 +63,8 @@ from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
 from whsumo.plan.junction_geometry import MAX_CLEARANCE_M, Crossing, junction_bodies
 from whsumo.plan.junction_guard import JunctionGuard
-from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts
+from whsumo.plan.lane_corners import LaneCorners
+from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts, lane_shapes
 from whsumo.sim.places import edge_of_lane
 
 LOOKAHEAD_STEPS = 2  # plan steps an authority may cover on a lane (at most K)
@@ -103,6 +106,9 @@ class SumoWorld:
             for lane in self.junction_ahead
             if (cells := self.cells.lane_cells(lane))
         }
+        # lanes that turn a corner between junctions: how near robots may follow on them
+        self.corners = LaneCorners(lane_shapes(sim.places.net_file), self.robot_length)
+        self._corner_fronts: dict[str, list[float]] = {}  # such a lane -> its robots' fronts
         self.authority_at: dict[int, tuple[str, float]] = {}  # robot -> its authority's place
         self._on_lane: dict[str, set[int]] = {}  # lane -> robots on it or with authority on it
         self._issued: set[int] = set()  # robots commanded so far this step
@@ -243,10 +249,14 @@ class SumoWorld:
         self._claims = claims
         self._occupant_of = {cell: robot for robot, cell in enumerate(self.pos)}
         leader: dict[str, float] = {}
+        corner_fronts: dict[str, list[float]] = defaultdict(list)
         for robot in np.flatnonzero(states.on_road).tolist():
             lane = states.lane_id(robot)
             leader[lane] = max(leader.get(lane, 0.0), float(states.pos[robot]))
+            if lane in self.corners:
+                corner_fronts[lane].append(float(states.pos[robot]))
         self._lane_leader = leader
+        self._corner_fronts = {lane: sorted(fronts) for lane, fronts in corner_fronts.items()}
         self._on_lane = self._robots_by_lane(states)
         self._issued = set()
         self._commanded = commanded
@@ -349,12 +359,12 @@ class SumoWorld:
         return None
 
     def _issue(self, robot: int, want: list[int], states: RobotStates, delayed: bool) -> None:
-        """Cut `want` at the first cell another robot holds or has been given, get the
-        junction crossing from the guard, and command the rest."""
+        """Cut `want` at the first cell another robot holds or has been given or that would
+        bring it within a length of its leader round a lane's corner, get the junction
+        crossing from the guard, and command the rest."""
         kind, claims = self.kind, self._claims
         start = self.pos[robot]
         crossing = robot in self.passage
-        reach: list[int] = []
         if delayed and not crossing:
             want = []  # held this step: it asks for nothing (a crossing begun goes on)
         if (
@@ -368,20 +378,12 @@ class SumoWorld:
             # leave a bay only onto a lane cell nobody else is in or heading for, and not at a
             # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
             want = []
-        for index, cell in enumerate(want, start=1):
-            if kind[cell] == CellKind.JUNCTION:
-                reach.append(cell)
-                continue
-            if not crossing and not self._free(cell, index, robot):
-                break
-            if reach and kind[reach[-1]] == CellKind.JUNCTION and not crossing:
-                if not self._grant(robot, start, reach, cell, states):
-                    break
-                crossing = True
-            reach.append(cell)
-        while reach and kind[reach[-1]] == CellKind.JUNCTION:
-            reach.pop()  # a crossing cut before its exit is not started
+        reach, crossing = self._reach(robot, start, want, states, crossing)
         short = 0.0 if crossing else self._stop_short(robot, start, reach)
+        if not crossing:
+            short = max(
+                short, self._past_corner_limit(robot, reach[-1] if reach else start, states)
+            )
         old_reach = self.committed.get(robot, [])
         target = self._command(robot, start, reach, states, short)
         cells = [start] + reach
@@ -394,6 +396,53 @@ class SumoWorld:
         for index, cell in enumerate(cells[: last + 1]):
             if kind[cell] == CellKind.LANE:
                 claims[cell].append((robot, index, index == last))
+
+    def _reach(
+        self, robot: int, start: int, want: list[int], states: RobotStates, crossing: bool
+    ) -> tuple[list[int], bool]:
+        """The cells of `want` `robot` may drive through (cut at the first one another robot
+        holds or has been given, or past its corner limit, `_corner_limit`), and whether it
+        crosses a junction; a crossing begun (`crossing`) cannot stop inside the junction."""
+        kind = self.kind
+        crossed = crossing
+        reach: list[int] = []
+        for index, cell in enumerate(want, start=1):
+            if kind[cell] == CellKind.JUNCTION:
+                reach.append(cell)
+                continue
+            if not crossing and not self._free(cell, index, robot):
+                break
+            entering = bool(reach) and kind[reach[-1]] == CellKind.JUNCTION
+            if not (entering and crossed) and self._past_corner_limit(robot, cell, states) > 0:
+                break  # round a corner of the lane it would come within a length of its leader
+            if entering and not crossing:
+                if not self._grant(robot, start, reach, cell, states):
+                    break
+                crossing = True
+            reach.append(cell)
+        while reach and kind[reach[-1]] == CellKind.JUNCTION:
+            reach.pop()  # a crossing cut before its exit is not started
+        return reach, crossing
+
+    def _past_corner_limit(self, robot: int, cell: int, states: RobotStates) -> float:
+        """How far an authority at the end of `cell` would lie past `_corner_limit` on its lane
+        (negative or -infinity: not past it; -infinity for a cell not on a lane)."""
+        if self.kind[cell] != CellKind.LANE:
+            return -math.inf
+        place = self.cells[cell]
+        return place.end - self._corner_limit(robot, place.lane, states)
+
+    def _corner_limit(self, robot: int, lane: str, states: RobotStates) -> float:
+        """The farthest front `robot` may reach on `lane` behind the robot ahead of it there, if
+        the lane turns a corner (`whsumo.plan.lane_corners`); infinity otherwise."""
+        fronts = self._corner_fronts.get(lane)
+        if not fronts:
+            return math.inf
+        on_it = states.lane_id(robot) == lane  # (or leaving a bay on it, at the bay's end)
+        ahead = bisect.bisect_right(fronts, float(states.pos[robot]) if on_it else -math.inf)
+        if ahead == len(fronts):
+            return math.inf
+        return self.corners.follow_limit(lane, fronts[ahead])
 
     def _stop_short(self, robot: int, start: int, reach: list[int]) -> float:
         """How far before the end of its reach a robot that does not cross stops: at a stop
