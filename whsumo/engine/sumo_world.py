@@ -25,7 +25,8 @@ Commands (docs/design.md, "Two worlds, one controller"):
   nearer such a stop line;
 - each reach is checked against the cells other robots really hold and have been given this
   step (`_issue_commands`), so a lagging robot, or one the guard keeps waiting, is never driven
-  into from behind;
+  into from behind; on a lane that turns a corner between junctions it ends where the robot's
+  centre stays a length from its leader's (`whsumo.plan.lane_corners`);
 - a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
   is driven out when nobody is in or heading for its access cell (SUMO then lets it in at a gap);
 - a delayed robot is held for the step; a disconnected robot gets nothing and stops at its last
@@ -430,19 +431,21 @@ class SumoWorld:
         if self.kind[cell] != CellKind.LANE:
             return -math.inf
         place = self.cells[cell]
-        return place.end - self._corner_limit(robot, place.lane, states)
+        return place.end - self._corner_limit(robot, place.lane, place.end, states)
 
-    def _corner_limit(self, robot: int, lane: str, states: RobotStates) -> float:
-        """The farthest front `robot` may reach on `lane` behind the robot ahead of it there, if
-        the lane turns a corner (`whsumo.plan.lane_corners`); infinity otherwise."""
+    def _corner_limit(self, robot: int, lane: str, front_to: float, states: RobotStates) -> float:
+        """The farthest front `robot`, asked to drive to `front_to` on `lane`, may reach behind
+        the robot ahead of it there, if a corner of the lane could bring them within a length
+        (`whsumo.plan.lane_corners`); infinity otherwise."""
         fronts = self._corner_fronts.get(lane)
         if not fronts:
             return math.inf
-        on_it = states.lane_id(robot) == lane  # (or leaving a bay on it, at the bay's end)
-        ahead = bisect.bisect_right(fronts, float(states.pos[robot]) if on_it else -math.inf)
+        # its front on the lane (or leaving a bay on it, at the bay's end); not there yet: -inf
+        mine = float(states.pos[robot]) if states.lane_id(robot) == lane else -math.inf
+        ahead = bisect.bisect_right(fronts, mine)
         if ahead == len(fronts):
             return math.inf
-        return self.corners.follow_limit(lane, fronts[ahead])
+        return self.corners.follow_limit(lane, fronts[ahead], mine, front_to)
 
     def _stop_short(self, robot: int, start: int, reach: list[int]) -> float:
         """How far before the end of its reach a robot that does not cross stops: at a stop

@@ -8,12 +8,14 @@ length (0.60-0.79 m for 0.8 m robots): the independent collision monitor counts 
 `LaneCorners` keeps the lanes whose shape turns and answers, for a leader's front on such a
 lane, the farthest front a follower on it may reach: bumper to bumper along the lane, less what
 the corner takes, so that the two centres (the middle of the chord from rear to front, as SUMO
-places a body) stay at least a length apart. Lanes that do not turn are not kept: there the
+places a body) stay at least a length apart; where the corner takes nothing, SUMO's following
+alone keeps them apart and there is no limit. Lanes that do not turn are not kept: there the
 arc is the chord and nothing changes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -33,11 +35,14 @@ class LaneCorners:
     ) -> None:
         self.length_m = length_m
         self._paths: dict[str, tuple[np.ndarray, np.ndarray, float]] = {}
+        self._corners: dict[str, np.ndarray] = {}  # lane -> its corners' SUMO positions
         for lane in sorted(shapes):
             length, points = shapes[lane]
-            xy = np.asarray(points, dtype=float).reshape(-1, 2)
-            if len(xy) >= 3 and length > 0 and _turns(xy):
-                self._paths[lane] = _extended(xy, length)
+            xy = _distinct(np.asarray(points, dtype=float).reshape(-1, 2))
+            corners = _corners(xy)
+            if length > 0 and len(corners):
+                self._paths[lane] = path = _extended(xy, length)
+                self._corners[lane] = corners / path[2]
 
     def __contains__(self, lane: str) -> bool:
         return lane in self._paths
@@ -49,15 +54,30 @@ class LaneCorners:
         rear = _at(along, xy, (fronts - self.length_m) * scale)
         return (front + rear) / 2.0
 
-    def follow_limit(self, lane: str, leader_front: float) -> float:
-        """The farthest front (SUMO position) a robot following on `lane` behind a leader whose
-        front is at `leader_front` may reach: every front from there back keeps its centre at
-        least a length from the leader's."""
+    def follow_limit(
+        self,
+        lane: str,
+        leader_front: float,
+        front_from: float = -math.inf,
+        front_to: float = math.inf,
+    ) -> float:
+        """The farthest front (SUMO position) a robot on `lane`, its front now at `front_from`
+        and asked to drive to `front_to`, may reach behind a leader whose front is at
+        `leader_front` (where it stands now: it only moves on).
+
+        Infinity when no corner of the lane lies between a length behind the robot and
+        `_BACK_OFF_M` lengths beyond `front_to`: on a straight lane SUMO's following keeps
+        the two a length apart, whatever the leader does. Otherwise bumper to bumper behind
+        where the leader stands, less what the corner takes: every front from there back
+        keeps the robot's centre at least a length from the leader's."""
+        reach = _BACK_OFF_M * self.length_m
+        corners = self._corners[lane]
+        if not np.any((corners >= front_from - self.length_m) & (corners <= front_to + reach)):
+            return math.inf
         nearest = leader_front - self.length_m
-        fronts = nearest - np.arange(0.0, _BACK_OFF_M * self.length_m, SAMPLE_M)
-        gaps = np.hypot(
-            *(self.centre(lane, fronts) - self.centre(lane, np.array([leader_front]))).T
-        )
+        fronts = nearest - np.arange(0.0, reach, SAMPLE_M)
+        ahead = self.centre(lane, np.array([leader_front]))
+        gaps = np.hypot(*(self.centre(lane, fronts) - ahead).T)
         near = np.flatnonzero(gaps < self.length_m - 1e-6)
         if not len(near):
             return nearest
@@ -65,23 +85,29 @@ class LaneCorners:
         return float(fronts[last]) if last < len(fronts) else float(fronts[-1]) - SAMPLE_M
 
 
-def _turns(xy: np.ndarray) -> bool:
-    """Whether the polyline `xy` turns at any of its vertices."""
+def _distinct(xy: np.ndarray) -> np.ndarray:
+    """The points of polyline `xy` without repeats of the one before."""
+    if len(xy) < 2:
+        return xy
+    return xy[np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])]
+
+
+def _corners(xy: np.ndarray) -> np.ndarray:
+    """The arc lengths (metres from its start) of the vertices where polyline `xy` turns."""
+    if len(xy) < 3:
+        return np.zeros(0)
     d = np.diff(xy, axis=0)
     norms = np.hypot(d[:, 0], d[:, 1])
-    d = d[norms > 1e-9] / norms[norms > 1e-9, None]
-    if len(d) < 2:
-        return False
+    d = d / norms[:, None]
     cross = d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]
     dot = (d[:-1] * d[1:]).sum(axis=1)
-    return bool(np.any((np.abs(cross) > TURN_SINE) | (dot < 0)))
+    along = np.cumsum(norms)[:-1]  # the inner vertices
+    return along[(np.abs(cross) > TURN_SINE) | (dot < 0)]
 
 
 def _extended(xy: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray, float]:
     """Arc lengths and points of `xy` with its end segments extended by `_EXTEND_M` (arc 0 at
     the lane's start), and the factor from SUMO positions to metres of the shape."""
-    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
-    xy = xy[keep]
     along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     head = xy[0] - _EXTEND_M * _unit(xy[1] - xy[0])
     tail = xy[-1] + _EXTEND_M * _unit(xy[-1] - xy[-2])
