@@ -5,6 +5,7 @@ file as published; options that do not apply are one line, exit 2, nothing writt
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 
 import pytest
@@ -12,6 +13,8 @@ from lorrhelp import problem
 
 from whsumo.cli import main
 from whsumo.config import load_scenario
+from whsumo.layout import build_layout
+from whsumo.layout.mapimport import load_problem
 
 # A Kiva-style floor as RHCR draws it: pods `@`, endpoints `e` beside them, homes `r`.
 KIVA_MAP = """\
@@ -166,3 +169,23 @@ def test_a_sweep_over_a_problem_file_counts_goals(tmp_path, capsys):
     runs = [dict(zip(header, line.split(","), strict=False)) for line in rows[1:]]
     assert len(runs) == 4 and {r["task_model"] for r in runs} == {"errands"}
     assert all(r["planner_errors"] == "0" and r["collisions"] == "0" for r in runs)
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_a_problem_file_runs_in_sumo_from_its_agent_files_starts(tmp_path):
+    path = problem(tmp_path, delayConfig=None)
+    run_dir = tmp_path / "run"
+    argv = ["run", str(path), "--engine", "sumo", "--max-steps", "300", "--out", str(run_dir)]
+    assert main(argv) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["outcome"] == "finished"
+    assert summary["tasks_finished"] == 3 and summary["goals"] == 6
+    assert summary["collisions"] == 0 and summary["sumo_collisions"] == 0
+    assert summary["planner_errors"] == 0
+    # the robots depart from the agent file's first three locations (7, 10, 21), not from
+    # robot stations (the map has none)
+    layout = build_layout(load_problem(path))
+    routes = next((run_dir / "sumo").glob("*.rou.xml")).read_text()
+    starts = [int(edge[1:].split("_")[0]) for edge in re.findall(r'route edges="([^"]+)"', routes)]
+    assert starts == [layout.cell_of_location[location] for location in (7, 10, 21)]

@@ -7,9 +7,9 @@ cells to SUMO lanes and positions; `ids` names every SUMO object.
 
 from __future__ import annotations
 
+from whsumo.layout import start_stations
 from whsumo.net.binaries import sumo_binary
 from whsumo.net.cellmap import CellMap, CellPlace, cell_map, read_cell_map
-from whsumo.net.demand import start_stations
 from whsumo.net.export import ExportResult, export_scenario, is_export_dir
 from whsumo.net.ids import edge_id, lane_id, node_id, sector_poly_id, vehicle_id
 

@@ -1,7 +1,7 @@
 """The robots: their vType (from the sumo_net/ template and scenario.robot), where each starts,
 and the route file that parks every robot at its start station at t = 0.
 
-Where robot i starts is decided in one place, `whsumo.layout.start_stations`.
+Where robot i starts is decided in one place, `whsumo.layout.endpoints.start_cells`.
 A robot departs at its station's stop position (`departPos="stop"`) and parks in the off-road
 parkingArea until the end of the run, so an idle fleet blocks no lane; a controller moves it on by
 replacing that stop.
@@ -13,7 +13,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from whsumo.config import Scenario
-from whsumo.layout import start_stations
+from whsumo.errors import InputError
+from whsumo.layout.endpoints import cell_label, start_cells
 from whsumo.layout.floor import Layout
 from whsumo.net.ids import edge_id, vehicle_id
 from whsumo.net.xmlio import num, template, write_xml
@@ -55,7 +56,15 @@ def write_routes(layout: Layout, scenario: Scenario, until_s: float, path: Path)
     """One vehicle per robot, departing at t = 0 parked at its start station until `until_s`."""
     root = ET.Element("routes")
     until = num(until_s)
-    for i, station in enumerate(start_stations(layout, scenario)):
+    for i, cell in enumerate(start_cells(layout, scenario)):
+        station = layout.station_at_cell.get(cell)
+        if station is None:  # a start file's location off every station of a one-way floor
+            raise InputError(
+                scenario.fleet.start_file or scenario.source,
+                f"robot {i}",
+                f"starts at {cell_label(layout, cell)}, which is no station: on a one-way floor "
+                'robots start parked at stations (use [layout] floor = "two-way")',
+            )
         vehicle = ET.SubElement(
             root, "vehicle", id=vehicle_id(i), type=VTYPE_ID, depart="0", departPos="stop"
         )

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from whsumo.config import Scenario
 from whsumo.errors import InputError
-from whsumo.layout import start_stations
+from whsumo.layout.endpoints import start_cells
 from whsumo.layout.floor import Layout
 from whsumo.net.additional import write_additional
 from whsumo.net.cellmap import CELLMAP_FILE
@@ -105,8 +105,8 @@ def write_two_way_routes(layout: Layout, scenario: Scenario, until_s: float, pat
     root = ET.Element("routes")
     until = num(until_s)
     pos = num(stand_pos(layout.cell_m, scenario.robot.length_m))
-    for i, station in enumerate(start_stations(layout, scenario)):
-        edge = passage_edge_id(station.cell, *stand_passage(layout, station.cell))
+    for i, cell in enumerate(start_cells(layout, scenario)):
+        edge = passage_edge_id(cell, *stand_passage(layout, cell))
         vehicle = ET.SubElement(
             root, "vehicle", id=vehicle_id(i), type=VTYPE_ID, depart="0", departPos="stop"
         )

@@ -39,6 +39,7 @@ def read_scenario(path: str | Path) -> Scenario:
 
     return read(path)
 
+
 EXPERIMENTS = ("A", "B", "grid")
 KEEPABLE = ("trajectories",)
 DEFAULT_FREQUENCIES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
