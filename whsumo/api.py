@@ -48,6 +48,7 @@ from whsumo.errors import InputError, SimError
 from whsumo.layout import build_layout, validate_layout
 from whsumo.layout.endpoints import cell_label, start_cells
 from whsumo.layout.floor import Layout
+from whsumo.layout.lorr import read_task_file
 from whsumo.metrics.collector import RunRecorder, TrajectoryObserver
 from whsumo.metrics.records import (
     RUN_MARKER,
@@ -330,7 +331,7 @@ def _run_in(
     engine, controller = choices["engine"], choices["controller"]
     observers: list[Observer] = []
     if progress is not None:
-        observers.append(_ProgressObserver(progress, scenario.tasks.count))
+        observers.append(_ProgressObserver(progress, _task_total(scenario)))
     recording = None
     if trajectory:
         robot_m = (scenario.robot.length_m, scenario.robot.width_m)
@@ -793,10 +794,21 @@ def _no_stage(text: str) -> None:
     """Nobody is told what a run is setting up."""
 
 
+def _task_total(scenario: Scenario) -> int | None:
+    """How many tasks a run publishes, for its progress: an errand file's count, none for
+    kiva goals (they have no end), else `tasks.count`."""
+    tasks = scenario.tasks
+    if tasks.model == "kiva":
+        return None
+    if tasks.model == "errands" and tasks.file:
+        return len(read_task_file(tasks.file))
+    return tasks.count
+
+
 class _ProgressObserver:
     """Calls `progress(step, counts)` after every step (the CLI's progress bar)."""
 
-    def __init__(self, progress: Progress, total: int) -> None:
+    def __init__(self, progress: Progress, total: int | None) -> None:
         self.progress = progress
         self.total = total
 

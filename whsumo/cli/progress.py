@@ -110,10 +110,13 @@ def _counts_text(step: int, counts: dict[str, Any]) -> str:
     safety = f", {counts['collisions']} collisions" if "collisions" in counts else ""
     if "emergency_brakes" in counts:  # SUMO's
         safety += f", {counts['emergency_brakes']} e-brakes"
-    return (
-        f"step {step}: {counts['finished']}/{counts['total']} tasks finished, "
-        f"{counts['waiting']} waiting, {counts['lost']} disconnected{safety}"
+    done = (
+        f"{counts['finished']} goals reached"  # kiva: a goal stream without end
+        if counts["total"] is None
+        else f"{counts['finished']}/{counts['total']} tasks finished"
     )
+    waiting, lost = counts["waiting"], counts["lost"]
+    return f"step {step}: {done}, {waiting} waiting, {lost} disconnected{safety}"
 
 
 class RunBar(NoProgress):
