@@ -38,6 +38,7 @@ def one_line_error(capsys) -> str:
     return err
 
 
+@pytest.mark.slow
 def test_a_kiva_map_imports_as_a_two_way_floor_with_kiva_goals(tmp_path, capsys):
     (tmp_path / "kiva.map").write_text(KIVA_MAP)
     out = tmp_path / "kiva.toml"
