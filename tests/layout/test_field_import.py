@@ -32,6 +32,19 @@ r.....r..
 """
 
 
+# The test problem's room with its goal symbols drawn as plain floor.
+MAP_WITHOUT_GOALS = """type octile
+height 5
+width 6
+map
+@@@@@@
+@....@
+@....@
+@....@
+@@@@@@
+"""
+
+
 def one_line_error(capsys) -> str:
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err
@@ -192,3 +205,14 @@ def test_a_problem_file_runs_in_sumo_from_its_agent_files_starts(tmp_path):
     routes = next((run_dir / "sumo").glob("*.rou.xml")).read_text()
     starts = [int(edge[1:].split("_")[0]) for edge in re.findall(r'route edges="([^"]+)"', routes)]
     assert starts == [layout.cell_of_location[location] for location in (7, 10, 21)]
+
+
+def test_a_problem_on_a_map_without_goal_symbols_runs_its_own_errands(tmp_path):
+    # a random-domain map of the League: only `.` and `@`, the tasks name their own cells
+    plain = MAP_WITHOUT_GOALS
+    path = problem(tmp_path, map=plain)
+    run_dir = tmp_path / "run"
+    argv = ["run", str(path), "--engine", "discrete", "--max-steps", "200", "--out", str(run_dir)]
+    assert main(argv) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["tasks_finished"] == 3 and summary["goals"] == 6

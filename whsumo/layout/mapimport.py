@@ -406,7 +406,8 @@ def _import_two_way(
     grid = read_map(map_path, comments="#" not in draft.layout.symbols)
     layout = build_two_way_layout(draft.layout, source=shown_path(map_path), name=name)
     counts = {k: len(layout.stations_of_kind(k)) for k in ("robot", "task", "working")}
-    _check_task_model(layout, task_model, map_path)
+    task_file = bool(extra and extra.get("tasks", {}).get("file"))
+    _check_task_model(layout, task_model, map_path, task_file)
     if robots is None:
         agents = grid.header.get("agents")
         robots = max(1, min(agents, counts["robot"]) if agents else counts["robot"])
@@ -471,8 +472,10 @@ def _import_two_way(
     )
 
 
-def _check_task_model(layout: TwoWayLayout, task_model: str, map_path: Path) -> None:
-    """Refuse a task model the floor has no places for."""
+def _check_task_model(
+    layout: TwoWayLayout, task_model: str, map_path: Path, task_file: bool = False
+) -> None:
+    """Refuse a task model the floor has no places for (a task file names its own cells)."""
     task, working = (len(layout.stations_of_kind(k)) for k in ("task", "working"))
     if task_model == "paper" and not (task and working):
         raise InputError(
@@ -481,7 +484,7 @@ def _check_task_model(layout: TwoWayLayout, task_model: str, map_path: Path) -> 
             f"the paper's task model needs task and working stations; the map has {task} and "
             f"{working} (try --task-model kiva or errands)",
         )
-    if task_model != "paper" and not layout.goal_cells:
+    if task_model != "paper" and not task_file and not layout.goal_cells:
         raise InputError(shown_path(map_path), "tasks.model", "the map has no goal cells")
 
 
