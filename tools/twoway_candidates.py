@@ -13,8 +13,11 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from twoway_turns import corners
+
 from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
+from whsumo.net.twoway import shape_text
 from whsumo.net.xmlio import num, write_xml
 
 EDGE_TYPE = "aisle"
@@ -153,7 +156,7 @@ def corridor_points(layout: Layout, corridor: Corridor) -> list[tuple[float, flo
         if not before and corridor.start >= 0:
             before = [corridor.start]
         centres.append(_dead_end_point(layout, corridor.cells[-1], before, False))
-    return _corners(centres)
+    return corners(centres)
 
 
 def _dead_end_point(
@@ -168,19 +171,6 @@ def _dead_end_point(
     dx, dy = cx - nx_, cy - ny_
     norm = max(abs(dx), abs(dy)) or 1.0
     return (cx + half * dx / norm, cy + half * dy / norm)
-
-
-def _corners(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    kept = [points[0]]
-    for p, q, r in zip(points, points[1:], points[2:], strict=False):
-        if abs((q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])) > 1e-9:
-            kept.append(q)
-    kept.append(points[-1])
-    return kept
-
-
-def _shape(points: list[tuple[float, float]]) -> str:
-    return " ".join(f"{num(x)},{num(y)}" for x, y in points)
 
 
 def _node_ids(corridor: Corridor) -> tuple[str, str]:
@@ -208,7 +198,7 @@ def write_two_way_plain(
         attrs = {"id": junction_id(cell), "x": num(x), "y": num(y)}
         if centre_line:
             square = [(x - half, y - half), (x + half, y - half), (x + half, y + half)]
-            attrs["shape"] = _shape([*square, (x - half, y + half)])
+            attrs["shape"] = shape_text([*square, (x - half, y + half)])
         ET.SubElement(nodes, "node", attrs)
     edges = ET.Element("edges")
     width, speed_text = num(layout.cell_m), num(speed)
@@ -235,11 +225,11 @@ def write_two_way_plain(
                     "width": width,
                     "speed": speed_text,
                     "spreadType": "center" if centre_line else "right",
-                    "shape": _shape(shape),
+                    "shape": shape_text(shape),
                 },
             )
             if centre_line:
-                ET.SubElement(edge, "lane", index="0", shape=_shape(shape))
+                ET.SubElement(edge, "lane", index="0", shape=shape_text(shape))
     write_xml(nodes, nodes_path, f"whsumo {layout.name}: two-way floor, junctions")
     write_xml(edges, edges_path, f"whsumo {layout.name}: two-way floor, corridor lanes")
 

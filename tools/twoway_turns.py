@@ -8,16 +8,22 @@ network (whsumo.net.twoway) has straight passages only and robots turn on the sp
 
 from __future__ import annotations
 
-import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
+from whsumo.net.twoway import (
+    DEAD_END,
+    neighbours,
+    passage_edge_id,
+    point_shape,
+    shape_text,
+    side_node_id,
+)
 from whsumo.net.xmlio import num, write_xml
 
 EDGE_TYPE = "aisle"
-DEAD_END = -1  # the closed side of a dead end, in place of a neighbour
 # point junctions between cells, no internal lanes, no right of way: the planner's job
 PASSAGE_OPTIONS: list[tuple[str, str]] = [
     ("offset.disable-normalization", "true"),
@@ -30,46 +36,11 @@ PASSAGE_OPTIONS: list[tuple[str, str]] = [
     ("geometry.max-angle", "180"),
     ("geometry.min-radius", "0"),
 ]
-_COLUMNS = ("cell", "x", "y", "kind", "lane", "start", "end", "junction", "parking_area")
-_PASSAGE = re.compile(r"^p(\d+)_(\d+|x)_(\d+|x)$")
-
-
-def neighbours(layout: Layout) -> list[list[int]]:
-    """Every cell's cells it is joined with (either way), sorted."""
-    graph = layout.graph
-    return [
-        sorted((set(graph.successors(c)) | set(graph.predecessors(c))) - {c})
-        for c in range(layout.n_cells)
-    ]
-
-
-def side_node_id(a: int, b: int) -> str:
-    """The junction on the side cells `a` and `b` share."""
-    return f"s{min(a, b)}_{max(a, b)}"
 
 
 def outer_node_id(cell: int) -> str:
     """The junction at the closed side of dead-end `cell`."""
     return f"o{cell}"
-
-
-def passage_edge_id(cell: int, entry: int, exit_: int) -> str:
-    """The edge crossing `cell` from its side towards `entry` to its side towards `exit_`
-    (DEAD_END: a dead end's closed side)."""
-    return f"p{cell}_{'x' if entry < 0 else entry}_{'x' if exit_ < 0 else exit_}"
-
-
-def parse_passage(edge: str) -> tuple[int, int, int] | None:
-    """(cell, entry, exit) of a passage edge id, None for any other id."""
-    found = _PASSAGE.match(edge)
-    if found is None:
-        return None
-    cell, entry, exit_ = found.groups()
-    return (
-        int(cell),
-        DEAD_END if entry == "x" else int(entry),
-        DEAD_END if exit_ == "x" else int(exit_),
-    )
 
 
 def passages(layout: Layout) -> list[tuple[int, int, int]]:
@@ -112,11 +83,6 @@ def stand_passage(layout: Layout, cell: int, towards: int | None = None) -> tupl
     return next(n for n in near if n != exit_), exit_
 
 
-def stand_pos(cell_m: float, length_m: float) -> float:
-    """Where on any passage a robot's front is when its centre is on the cell's centre."""
-    return 0.5 * cell_m + 0.5 * length_m
-
-
 def _straight(layout: Layout, a: int, b: int) -> bool:
     return bool(layout.x[a] == layout.x[b] or layout.y[a] == layout.y[b])
 
@@ -134,26 +100,16 @@ def passage_points(layout: Layout, cell: int, entry: int, exit_: int) -> list[tu
         open_side = _side_point(layout, cell, exit_ if entry < 0 else entry)
         closed = (2 * centre[0] - open_side[0], 2 * centre[1] - open_side[1])
         return [closed, open_side] if entry < 0 else [open_side, closed]
-    return _corners([_side_point(layout, cell, entry), centre, _side_point(layout, cell, exit_)])
+    return corners([_side_point(layout, cell, entry), centre, _side_point(layout, cell, exit_)])
 
 
-def _corners(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+def corners(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     kept = [points[0]]
     for p, q, r in zip(points, points[1:], points[2:], strict=False):
         if abs((q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])) > 1e-9:
             kept.append(q)
     kept.append(points[-1])
     return kept
-
-
-def _shape(points: list[tuple[float, float]]) -> str:
-    return " ".join(f"{num(x)},{num(y)}" for x, y in points)
-
-
-def _dot(x: float, y: float) -> str:
-    """A junction shape that is (nearly) a point: netconvert cuts lanes at junction shapes."""
-    d = 1e-3
-    return _shape([(x - d, y - d), (x + d, y - d), (x + d, y + d), (x - d, y + d)])
 
 
 def write_passage_plain(
@@ -174,11 +130,18 @@ def write_passage_plain(
             if a < b:
                 x, y = _side_point(layout, a, b)
                 ET.SubElement(
-                    nodes, "node", id=side_node_id(a, b), x=num(x), y=num(y), shape=_dot(x, y)
+                    nodes,
+                    "node",
+                    id=side_node_id(a, b),
+                    x=num(x),
+                    y=num(y),
+                    shape=point_shape(x, y),
                 )
         if len(near[a]) == 1:
             x, y = passage_points(layout, a, DEAD_END, near[a][0])[0]
-            ET.SubElement(nodes, "node", id=outer_node_id(a), x=num(x), y=num(y), shape=_dot(x, y))
+            ET.SubElement(
+                nodes, "node", id=outer_node_id(a), x=num(x), y=num(y), shape=point_shape(x, y)
+            )
     edges = ET.Element("edges")
     width, speed_text, length = num(layout.cell_m), num(speed), num(layout.cell_m)
     starting: dict[tuple[int, int], list[str]] = {}  # (cell, entry) -> its passages from there
@@ -203,10 +166,10 @@ def write_passage_plain(
                 "speed": speed_text,
                 "length": length,
                 "spreadType": "center",
-                "shape": _shape(points),
+                "shape": shape_text(points),
             },
         )
-        ET.SubElement(edge, "lane", index="0", shape=_shape(points))
+        ET.SubElement(edge, "lane", index="0", shape=shape_text(points))
         if entry >= 0:
             starting.setdefault((cell, entry), []).append(edge_id)
         if exit_ >= 0:

@@ -158,14 +158,15 @@ def _side_point(layout: Layout, cell: int, direction: str) -> tuple[float, float
     return (cx + half * dx, cy + half * dy)
 
 
-def _shape(points: list[tuple[float, float]]) -> str:
+def shape_text(points: list[tuple[float, float]]) -> str:
+    """A SUMO shape attribute of `points` (metres)."""
     return " ".join(f"{num(x)},{num(y)}" for x, y in points)
 
 
-def _dot(x: float, y: float) -> str:
+def point_shape(x: float, y: float) -> str:
     """A junction shape that is (nearly) a point: netconvert cuts lanes at junction shapes."""
     d = 1e-3
-    return _shape([(x - d, y - d), (x + d, y - d), (x + d, y + d), (x - d, y + d)])
+    return shape_text([(x - d, y - d), (x + d, y - d), (x + d, y + d), (x - d, y + d)])
 
 
 def write_passage_plain(
@@ -192,7 +193,9 @@ def write_passage_plain(
                 if node not in made:
                     made.add(node)
                     x, y = _side_point(layout, cell, towards)
-                    ET.SubElement(nodes, "node", id=node, x=num(x), y=num(y), shape=_dot(x, y))
+                    ET.SubElement(
+                        nodes, "node", id=node, x=num(x), y=num(y), shape=point_shape(x, y)
+                    )
                 ends.append((node, _side_point(layout, cell, towards)))
             (start, a), (end, b) = ends
             edge_id = passage_edge_id(cell, entry, exit_)
@@ -209,10 +212,10 @@ def write_passage_plain(
                     "speed": speed_text,
                     "length": length,
                     "spreadType": "center",
-                    "shape": _shape([a, b]),
+                    "shape": shape_text([a, b]),
                 },
             )
-            ET.SubElement(edge, "lane", index="0", shape=_shape([a, b]))
+            ET.SubElement(edge, "lane", index="0", shape=shape_text([a, b]))
             if exit_ >= 0:
                 _, further = cell_passages(layout, exit_)[direction]
                 ET.SubElement(
