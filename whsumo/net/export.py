@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import shutil
 import time
-import xml.sax
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from whsumo.net.additional import write_additional
 from whsumo.net.binaries import sumo_version
 from whsumo.net.cellmap import CELLMAP_FILE, CellMap, cell_map, write_cell_map
 from whsumo.net.demand import write_routes, write_vtype
-from whsumo.net.netconvert import run_netconvert, write_netccfg
+from whsumo.net.netconvert import build_net, write_netccfg
 from whsumo.net.plainxml import write_edges, write_nodes
 from whsumo.net.sumocfg import end_time_s, write_gui_settings, write_sumocfg
 from whsumo.net.twoway_export import FLOOR as TWO_WAY
@@ -141,8 +140,6 @@ def export_scenario(
 def _write_all(
     scenario: Scenario, layout: Layout, work: Path, files: ExportFiles
 ) -> tuple[list[str], CellMap, dict[str, int]]:
-    import sumolib
-
     try:
         write_nodes(layout, work / files.nodes)
         write_edges(layout, scenario, work / files.edges)
@@ -157,17 +154,7 @@ def _write_all(
         )
     except OSError as exc:
         raise InputError(str(work), "", f"cannot write: {exc.strerror or exc}") from None
-    stderr = run_netconvert(work / files.netccfg)
-    warnings = [line.strip() for line in stderr.splitlines() if line.startswith("Warning")]
-    try:
-        net = sumolib.net.readNet(str(work / files.net))
-    except xml.sax.SAXParseException as exc:  # netconvert exits 0 when its disk fills up
-        raise InputError(
-            files.net,
-            "",
-            f"netconvert wrote an incomplete network ({exc.getMessage()} at line "
-            f"{exc.getLineNumber()}): is the disk full?",
-        ) from None
+    warnings, net = build_net(work / files.netccfg, work / files.net)
     counts = {"edges": len(net.getEdges()), "junctions": len(net.getNodes())}
     cells = cell_map(layout, net)
     write_cell_map(cells, work / CELLMAP_FILE)

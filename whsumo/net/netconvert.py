@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import subprocess
 import xml.etree.ElementTree as ET
+import xml.sax
 from pathlib import Path
 
 from whsumo.errors import InputError
@@ -87,6 +88,26 @@ def run_netconvert(config: Path) -> str:
             f"failed with exit code {exc.returncode}: {_first_error(exc.stderr)}",
         ) from None
     return done.stderr
+
+
+def build_net(config: Path, net_file: Path):
+    """Run netconvert on `config` and read the network it wrote to `net_file` with sumolib:
+    (netconvert's warning lines, the net). netconvert exits 0 when its disk fills up, so a
+    network that does not parse is an `InputError` naming it."""
+    import sumolib  # on first use: a command that builds no network never loads it
+
+    stderr = run_netconvert(config)
+    warnings = [line.strip() for line in stderr.splitlines() if line.startswith("Warning")]
+    try:
+        net = sumolib.net.readNet(str(net_file))
+    except xml.sax.SAXParseException as exc:
+        raise InputError(
+            net_file.name,
+            "",
+            f"netconvert wrote an incomplete network ({exc.getMessage()} at line "
+            f"{exc.getLineNumber()}): is the disk full?",
+        ) from None
+    return warnings, net
 
 
 def _first_error(stderr: str | None) -> str:

@@ -10,7 +10,6 @@ its start cell, its centre on the cell's centre, on the passage `stand_passage` 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-import xml.sax
 from pathlib import Path
 
 from whsumo.config import Scenario
@@ -21,7 +20,7 @@ from whsumo.net.additional import write_additional
 from whsumo.net.cellmap import CELLMAP_FILE
 from whsumo.net.demand import VTYPE_ID, write_vtype
 from whsumo.net.ids import vehicle_id
-from whsumo.net.netconvert import run_netconvert, write_netccfg
+from whsumo.net.netconvert import build_net, write_netccfg
 from whsumo.net.sumocfg import end_time_s, write_gui_settings, write_sumocfg
 from whsumo.net.twoway import (
     PASSAGE_OPTIONS,
@@ -48,8 +47,6 @@ def write_two_way_files(
 ) -> tuple[list[str], dict[str, int]]:
     """Write the export of two-way `layout` into `work` (`files`: the export's file names);
     returns netconvert's warnings and the net's edge and junction counts."""
-    import sumolib
-
     connections = work / f"{files.name}{CONNECTIONS_SUFFIX}"
     try:
         write_passage_plain(
@@ -72,17 +69,7 @@ def write_two_way_files(
         )
     except OSError as exc:
         raise InputError(str(work), "", f"cannot write: {exc.strerror or exc}") from None
-    stderr = run_netconvert(work / files.netccfg)
-    warnings = [line.strip() for line in stderr.splitlines() if line.startswith("Warning")]
-    try:
-        sumo_net = sumolib.net.readNet(str(work / files.net))
-    except xml.sax.SAXParseException as exc:  # netconvert exits 0 when its disk fills up
-        raise InputError(
-            files.net,
-            "",
-            f"netconvert wrote an incomplete network ({exc.getMessage()} at line "
-            f"{exc.getLineNumber()}): is the disk full?",
-        ) from None
+    warnings, sumo_net = build_net(work / files.netccfg, work / files.net)
     write_two_way_cell_map(layout, work / CELLMAP_FILE)
     write_additional(layout, None, work / files.additional, parking_areas=False)
     write_vtype(scenario, layout.cell_m, work / files.vtype)
