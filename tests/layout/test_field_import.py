@@ -14,6 +14,7 @@ from lorrhelp import problem
 from whsumo.cli import main
 from whsumo.config import load_scenario
 from whsumo.layout import build_layout
+from whsumo.layout.endpoints import start_cells
 from whsumo.layout.mapimport import load_problem
 
 # A Kiva-style floor as RHCR draws it: pods `@`, endpoints `e` beside them, homes `r`.
@@ -216,3 +217,32 @@ def test_a_problem_on_a_map_without_goal_symbols_runs_its_own_errands(tmp_path):
     assert main(argv) == 0
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["tasks_finished"] == 3 and summary["goals"] == 6
+
+
+def test_robots_beyond_the_home_cells_start_on_endpoints_spread_evenly(tmp_path, capsys):
+    # RHCR runs kiva.map's 192 homes with 200 robots; here 4 homes and 9 robots: every home
+    # gets one, the other 5 start on the 12 endpoint cells, spread in map order.
+    (tmp_path / "kiva.map").write_text(KIVA_MAP)
+    out = tmp_path / "kiva.toml"
+    args = ["import", str(tmp_path / "kiva.map"), "-o", str(out), "--task-model", "kiva"]
+    assert main([*args, "--robots", "9"]) == 0
+    assert "4 home cells for 9 robots: the other 5 start on endpoint cells" in (
+        capsys.readouterr().out
+    )
+    scenario = load_scenario(out)
+    layout = build_layout(scenario)
+    starts = start_cells(layout, scenario)
+    label = [layout.describe_cell(c) for c in starts]
+    assert label[:4] == ["2:8", "3:8", "5:0", "5:6"]  # the homes, map order
+    # endpoints 1:1..1:6 then 3:1..3:6; every (12 * i // 5)-th: 0, 2, 4, 7, 9
+    assert label[4:] == ["1:1", "1:3", "1:5", "3:2", "3:4"]
+    assert len(set(starts)) == 9
+
+
+def test_more_robots_than_cells_is_refused_in_one_line(tmp_path, capsys):
+    (tmp_path / "kiva.map").write_text(KIVA_MAP)
+    out = tmp_path / "kiva.toml"
+    args = ["import", str(tmp_path / "kiva.map"), "-o", str(out), "--task-model", "kiva"]
+    assert main([*args, "--robots", "60"]) == 2
+    assert "60 robots (fleet.robots) but only 57 cells" in one_line_error(capsys)
+    assert not out.exists()

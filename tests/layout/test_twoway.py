@@ -254,7 +254,14 @@ def test_validate_command(tmp_path: Path, capsys) -> None:
     assert "skip C2: stations are road cells" in out
     assert "ok   sector_entry_to_exit" in out and "FAIL" not in out
     assert picture.read_bytes()[:4] == b"\x89PNG"
-    scenario.write_text(scenario.read_text(encoding="utf-8").replace("1\n", "2\n"))
+    # Robots beyond the home cells start on endpoint cells; more robots than cells cannot start.
+    text = scenario.read_text(encoding="utf-8")
+    scenario.write_text(text.replace("robots = 1\n", "robots = 2\n"))
+    assert main(["validate", str(scenario)]) == 0
+    assert "ok   C1: 1 home cell for 2 robots: the other 1 start on endpoint cells" in (
+        capsys.readouterr().out
+    )
+    scenario.write_text(text.replace("robots = 1\n", "robots = 13\n"))
     assert main(["validate", str(scenario)]) == 2
     err = capsys.readouterr().err
-    assert "C1: 2 robots (fleet.robots) but only 1 robot stations" in err
+    assert "C1: 13 robots (fleet.robots) but only 12 cells" in err

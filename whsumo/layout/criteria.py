@@ -67,8 +67,21 @@ def sector_name(layout: Layout, sector: int) -> str:
 
 
 def check_c1(layout: Layout, robots: int) -> Check:
-    """C1: no fewer robot stations than robots."""
+    """C1: no fewer robot stations than robots. On a two-way floor robots beyond its home
+    cells start on other cells (`whsumo.layout.endpoints.start_cells`): no more robots than
+    cells."""
     n = len(layout.stations_of_kind("robot"))
+    if isinstance(layout, TwoWayLayout) and n < robots:
+        if robots > layout.n_cells:
+            return Check(
+                "C1", False, f"{robots} robots (fleet.robots) but only {layout.n_cells} cells"
+            )
+        return Check(
+            "C1",
+            True,
+            f"{n} home cell{'' if n == 1 else 's'} for {robots} robots: the other {robots - n} "
+            "start on endpoint cells",
+        )
     if n < robots:
         return Check("C1", False, f"{robots} robots (fleet.robots) but only {n} robot stations")
     return Check("C1", True)

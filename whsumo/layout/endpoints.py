@@ -8,7 +8,9 @@ floor's `cell_of_location`. On a one-way floor the endpoints are the task and wo
 stations (a robot reaches a goal there as it reaches a station), and on one read from a map a
 location is the station at that map position, or else the drivable cell there.
 `start_cells` says where each robot starts: at the locations of `fleet.start_file`, or at the
-robot stations (`start_stations`).
+robot stations (`start_stations`). A two-way floor may carry more robots than home cells (RHCR
+runs kiva.map's 192 homes with 200 robots): every home cell gets a robot, and the others start
+on the endpoint cells, spread evenly over them in map order, then on the remaining cells alike.
 """
 
 from __future__ import annotations
@@ -101,6 +103,14 @@ def start_cells(layout: Layout, scenario: Scenario) -> list[int]:
     `fleet.start_file` (distinct free cells), or the robot stations of `start_stations`."""
     robots = scenario.fleet.robots
     path = scenario.fleet.start_file
+    homes = getattr(layout, "home_cells", None)
+    if (
+        not path
+        and homes is not None
+        and robots > len(homes)
+        and isinstance(scenario.fleet.start, str)
+    ):
+        return _beyond_homes(layout, list(homes), robots)
     if not path:
         return [s.cell for s in start_stations(layout, scenario)][:robots]
     cells, size = location_cells(layout), map_size(layout)
@@ -123,3 +133,15 @@ def start_cells(layout: Layout, scenario: Scenario) -> list[int]:
         taken[cell] = robot
         out.append(cell)
     return out
+
+
+def _beyond_homes(layout: Layout, homes: list[int], robots: int) -> list[int]:
+    """Every home cell, then the endpoint cells, then the other cells, each taken evenly
+    spread in map order, until every robot has a cell (see the module doc)."""
+    cells = sorted(homes)
+    for pool in (goal_cells(layout), range(layout.n_cells)):
+        taken = set(cells)
+        free = [c for c in pool if c not in taken]
+        extra = min(robots - len(cells), len(free))
+        cells += [free[(i * len(free)) // extra] for i in range(extra)] if extra else []
+    return cells
