@@ -447,6 +447,15 @@ class PlannerConfig:
             "a robot stuck this long takes another exit of its sector", "steps", ge=1, le=MAX_STEPS
         ),
     ] = 20
+    jam_steps: Annotated[
+        StrictInt,
+        knob(
+            "two-way floors: robots stuck this long are moved jointly by one PIBT step (0: never)",
+            "steps",
+            ge=0,
+            le=MAX_STEPS,
+        ),
+    ] = 5
 
 
 DelayModel = Literal["paper", "bernoulli", "poisson"]

@@ -71,7 +71,9 @@ class HierarchicalController(TaskLevelReadout):
         )
         if coordinator is None:
             coordinator = (
-                RollingCoordinator(planner.horizon, reanchor_plans, planner_workers)
+                RollingCoordinator(
+                    planner.horizon, reanchor_plans, planner_workers, planner.jam_steps
+                )
                 if planner.rolling
                 else PlanOnceCoordinator(planner.horizon)
             )

@@ -19,8 +19,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
+from whsumo.layout.twoway import TwoWayLayout
 from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.jam_breaker import JamBreaker
 from whsumo.plan.motion import Agent
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
@@ -186,18 +188,26 @@ class RollingCoordinator:
     With `reanchor_plans` (robots that lag behind their plans: continuous motion in SUMO),
     last step's plan is kept from where the robot really is when that is still valid and as
     fast; on the lock-step floor robots are where their plans put them or have not moved.
+    On a two-way floor robots stuck for `jam_steps` (0: never) are moved jointly by one PIBT
+    step (`whsumo.plan.jam_breaker`): the jams across sector borders no sector sees.
     """
 
     parts: ControllerParts  # given by attach(), before the first step
 
-    def __init__(self, horizon: int, reanchor_plans: bool = False, workers: int = 1) -> None:
+    def __init__(
+        self, horizon: int, reanchor_plans: bool = False, workers: int = 1, jam_steps: int = 0
+    ) -> None:
         self.horizon = horizon
         self.reanchor_plans = reanchor_plans
         self.workers = workers
+        self.jam_steps = jam_steps
         self.pool: SectorPool | None = None
+        self.jam_breaker: JamBreaker | None = None
 
     def attach(self, parts: ControllerParts) -> None:
         self.parts = parts
+        if self.jam_steps and isinstance(parts.floor.layout, TwoWayLayout):
+            self.jam_breaker = JamBreaker(parts.floor, self.jam_steps)
         if self.workers > 1:
             self.pool = SectorPool(parts.floor, self.workers)
 
@@ -240,8 +250,13 @@ class RollingCoordinator:
             for sector in sorted(by_sector)
         ]
         if self.pool is not None:
-            return self.pool.plan(jobs, blocked, self.horizon)
-        return plan_jobs(self.parts.floor, jobs, blocked, self.horizon)
+            plans = self.pool.plan(jobs, blocked, self.horizon)
+        else:
+            plans = plan_jobs(self.parts.floor, jobs, blocked, self.horizon)
+        if self.jam_breaker is None:
+            return plans
+        halted = blocked_behind | {r for r in plans if fleet.pos[r] in closed}
+        return self.jam_breaker.break_jam(fleet, step, plans, closed, halted)
 
     def _previous_plan(self, robot: int, start: int) -> Sequence[int]:
         """Last step's plan, as the planner's plan reuse expects it (index 1 = where the robot

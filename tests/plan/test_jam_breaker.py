@@ -1,0 +1,89 @@
+"""The jam breaker of two-way floors: robots stuck across sector borders moved by one joint
+PIBT step (whsumo.plan.jam_breaker), on a hand-made case with a known answer and in runs of
+the lock-step world on a grid of one-cell-wide aisles where the sectors alone deadlock."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from whsumo.api import run
+from whsumo.config import Scenario, parse_scenario
+from whsumo.layout import TwoWayLayout, build_layout
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.jam_breaker import JamBreaker
+from whsumo.plan.robots import Fleet, RobotState
+
+# A dead-end stub on an aisle: one cell wide, nobody can pass anybody in it.
+STUB = ["@@@@@", "@@.@@", "@@.@@", "@...@", "@@@@@"]
+
+
+def grid_of_aisles(blocks_across: int, blocks_down: int) -> list[str]:
+    """Shelf blocks 3 x 2 between one-cell-wide aisles, task cells in the aisles beside them
+    (the League's warehouse_small in little)."""
+    width, height = 1 + 4 * blocks_across, 1 + 3 * blocks_down
+    return [
+        "".join(
+            ("e" if y % 3 == 0 and x % 4 == 2 else ".") if y % 3 == 0 or x % 4 == 0 else "@"
+            for x in range(width)
+        )
+        for y in range(height)
+    ]
+
+
+def scenario(tmp_path: Path, rows: list[str], robots: int, seed: int, **planner) -> Scenario:
+    path = tmp_path / "floor.map"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    raw = {
+        "name": "aisles",
+        "seed": seed,
+        "layout": {
+            "generator": "map",
+            "map": str(path),
+            "floor": "two-way",
+            "symbols": {"e": "task", ".": "travel"},
+        },
+        "fleet": {"robots": robots},
+        "tasks": {"model": "errands", "count": 120, "errands": 1, "reveal": 1.0},
+        "uncertainty": {"level": 0},
+        "sim": {"max_steps": 1500},
+        "planner": {"deadlock_steps": 100, **planner},
+    }
+    return parse_scenario(raw, source="<test>")
+
+
+def test_a_robot_in_a_dead_end_is_pushed_out_by_the_one_leaving_it(tmp_path: Path) -> None:
+    layout = build_layout(scenario(tmp_path, STUB, 1, 1))
+    assert isinstance(layout, TwoWayLayout)
+    floor = FloorIndex(layout)
+    cell = {layout.map_position(c): c for c in range(layout.n_cells)}
+    # Robot 0 at the stub's end heads out to 3:1; robot 1 below it heads for the stub's end.
+    fleet = Fleet([cell[(1, 2)], cell[(2, 2)]])
+    fleet.goal = [cell[(3, 1)], cell[(1, 2)]]
+    fleet.state = [RobotState.ERRAND, RobotState.ERRAND]
+    waits = {0: [cell[(1, 2)]] * 3, 1: [cell[(2, 2)]] * 3}
+    breaker = JamBreaker(floor, after=5)
+    assert breaker.break_jam(fleet, 4, waits, closed=()) == waits  # not stuck long enough yet
+    moved = breaker.break_jam(fleet, 5, waits, closed=())
+    # Both waited alike; robot 0 goes first, pushes robot 1 down out of its way.
+    assert moved == {0: [cell[(1, 2)], cell[(2, 2)]], 1: [cell[(2, 2)], cell[(3, 2)]]}
+    # A cell closed for a disconnected robot is never entered: robot 1 cannot make room.
+    held = breaker.break_jam(fleet, 6, waits, closed={cell[(3, 2)]})
+    assert {r: p[1] for r, p in held.items()} == {0: cell[(1, 2)], 1: cell[(2, 2)]}
+    # Robots halted by the world keep their plans.
+    assert breaker.break_jam(fleet, 6, waits, closed=(), halted={0, 1}) == waits
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [2, 3])
+def test_jams_across_sector_borders_deadlock_the_sectors_and_are_broken(tmp_path, seed) -> None:
+    rows = grid_of_aisles(4, 3)
+    alone = run(scenario(tmp_path, rows, 14, seed, jam_steps=0), engine="discrete").summary
+    assert alone.outcome == "deadlock" and alone.deadlocks > 0
+    assert alone.tasks_finished < 120
+    summary = run(scenario(tmp_path, rows, 14, seed), engine="discrete").summary
+    assert summary.outcome == "finished", summary.deadlock_detail
+    assert summary.tasks_finished == 120 and summary.deadlocks == 0
+    assert summary.planner_errors == 0 and summary.collisions == 0
+    assert summary.safety_stops == 0
