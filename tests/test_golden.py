@@ -59,7 +59,43 @@ GOLDEN = {
         "1a6c421ff48de329",
         "652108e6870438b5",
     ),
+    # A two-way grid floor of one-cell aisles (AISLES below), errands, faults of level 1.
+    "aisles-discrete": (
+        ["AISLES", "--engine", "discrete"],
+        "0251543cef6ab0d5",
+        "7821cb61209a0b51",
+    ),
+    "aisles-sumo": (["AISLES", "--engine", "sumo"], "4b693bca2a0b9fab", "6bdc91e0926c4e98"),
 }
+
+# Shelf blocks between one-cell-wide aisles, task cells beside them, homes along the top.
+AISLES_MAP = """\
+.rer.rer.rer.rer.
+.@@@.@@@.@@@.@@@.
+.@@@.@@@.@@@.@@@.
+..e...e...e...e..
+.@@@.@@@.@@@.@@@.
+.@@@.@@@.@@@.@@@.
+..e...e...e...e..
+"""
+AISLES = """\
+name = "aisles"
+[layout]
+generator = "map"
+map = "aisles.map"
+floor = "two-way"
+[fleet]
+robots = 8
+[tasks]
+model = "errands"
+count = 30
+errands = 2
+reveal = 1.0
+[uncertainty]
+level = 1
+[sim]
+max_steps = 600
+"""
 
 
 def digests(run_dir: Path) -> tuple[str, str]:
@@ -73,6 +109,11 @@ def digests(run_dir: Path) -> tuple[str, str]:
 
 def _run(case: str, out: Path) -> None:
     args = GOLDEN[case][0]
+    if args[0] == "AISLES":
+        out.parent.joinpath("aisles.map").write_text(AISLES_MAP, encoding="utf-8")
+        scenario = out.parent / "aisles.toml"
+        scenario.write_text(AISLES, encoding="utf-8")
+        args = [str(scenario), *args[1:]]
     code = main(["run", *args, "--seed", "1", "--quiet", "--out", str(out)])
     assert code == 0, f"{case}: whsumo run exited {code}"
     summary = json.loads((out / "summary.json").read_text())
@@ -82,15 +123,15 @@ def _run(case: str, out: Path) -> None:
 
 @pytest.mark.parametrize("case", [c for c in GOLDEN if c.endswith("discrete")])
 def test_discrete_golden(case, tmp_path):
-    _run(case, tmp_path)
-    assert digests(tmp_path) == GOLDEN[case][1:], f"{case}: the decisions changed"
+    _run(case, tmp_path / "run")
+    assert digests(tmp_path / "run") == GOLDEN[case][1:], f"{case}: the decisions changed"
 
 
 @pytest.mark.sumo
 @pytest.mark.parametrize("case", [c for c in GOLDEN if not c.endswith("discrete")])
 def test_sumo_golden(case, tmp_path):
-    _run(case, tmp_path)
-    assert digests(tmp_path) == GOLDEN[case][1:], f"{case}: the decisions changed"
+    _run(case, tmp_path / "run")
+    assert digests(tmp_path / "run") == GOLDEN[case][1:], f"{case}: the decisions changed"
 
 
 if __name__ == "__main__":  # print the digests of the current code, to record them
@@ -98,6 +139,6 @@ if __name__ == "__main__":  # print the digests of the current code, to record t
 
     for name in GOLDEN:
         with tempfile.TemporaryDirectory() as tmp:
-            _run(name, Path(tmp))
-            print(name, *digests(Path(tmp)))
+            _run(name, Path(tmp) / "run")
+            print(name, *digests(Path(tmp) / "run"))
     sys.exit(0)

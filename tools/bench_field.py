@@ -3,6 +3,8 @@
 Each argument is a grid map (RHCR's `kiva.map`, any MovingAI map: imported as a two-way floor
 with RHCR's kiva task model, every robot always has a next goal drawn from the endpoint cells)
 or a League of Robot Runners problem file (`.json`: its map, starts, tasks, reveal and delays).
+A map runs without faults, as RHCR measures it (an imported map's scenario has the paper's
+level 1); a problem file with its own delays.
 For every file, fleet size (`--robots`, maps only: a problem file has its own team) and world
 (`--engines`), one run of `--steps` control steps (a problem file also ends when its tasks are
 done) with the paper's planner, each in a fresh process, prints one row:
@@ -50,8 +52,8 @@ COLUMNS = (
 
 
 def scenario_of(path: Path, robots: int | None, steps: int, seed: int):
-    """The scenario of one benchmark file: a problem file as published, a map with RHCR's kiva
-    task model on a two-way floor."""
+    """The scenario of one benchmark file: a problem file as published (its own delays), a map
+    with RHCR's kiva task model on a two-way floor and no faults (as RHCR runs it)."""
     from whsumo.layout.mapimport import import_map, load_problem
 
     if path.suffix.lower() == ".json":
@@ -67,7 +69,7 @@ def scenario_of(path: Path, robots: int | None, steps: int, seed: int):
                 floor="two-way",
                 task_model="kiva",
             )
-        scenario = report.scenario
+        scenario = report.scenario.with_overrides(uncertainty={"level": 0})
     return scenario.with_overrides(seed=seed, sim={"max_steps": steps})
 
 
