@@ -6,13 +6,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from whsumo.api import run
 from whsumo.config import Scenario, parse_scenario
 from whsumo.layout import TwoWayLayout, build_layout
 from whsumo.plan.floor_index import FloorIndex
-from whsumo.plan.jam_breaker import JamBreaker
+from whsumo.plan.jam_breaker import JamBreaker, rotations
 from whsumo.plan.robots import Fleet, RobotState
 
 # A dead-end stub on an aisle: one cell wide, nobody can pass anybody in it.
@@ -87,3 +88,27 @@ def test_jams_across_sector_borders_deadlock_the_sectors_and_are_broken(tmp_path
     assert summary.tasks_finished == 120 and summary.deadlocks == 0
     assert summary.planner_errors == 0 and summary.collisions == 0
     assert summary.safety_stops == 0
+
+
+def test_a_ring_rotates_in_lock_step_and_never_in_sumo(tmp_path: Path) -> None:
+    # Four robots on a 2 x 2 block, each with its goal in the next one's cell (clockwise).
+    layout = build_layout(scenario(tmp_path, ["@@@@", "@..@", "@..@", "@@@@"], 1, 1))
+    floor = FloorIndex(layout)
+    cell = {layout.map_position(c): c for c in range(layout.n_cells)}
+    ring = [(1, 1), (1, 2), (2, 2), (2, 1)]
+    fleet = Fleet([cell[p] for p in ring])
+    fleet.goal = [cell[ring[(i + 1) % 4]] for i in range(4)]
+    fleet.state = [RobotState.ERRAND] * 4
+    waits = {i: [cell[p]] * 2 for i, p in enumerate(ring)}
+    turned = JamBreaker(floor, after=1).break_jam(fleet, 1, waits, closed=())
+    assert {r: p[1] for r, p in turned.items()} == dict(enumerate(fleet.goal))
+    held = JamBreaker(floor, after=1, rotations=False).break_jam(fleet, 1, waits, closed=())
+    assert {r: p[1] for r, p in held.items()} == dict(enumerate(fleet.pos))
+
+
+def test_rings_among_given_robots() -> None:
+    # cells 0..4; robots 0-2 turn round a ring 0 -> 1 -> 2 -> 0, robot 3 moves to free cell 4
+    pos = [0, 1, 2, 3]
+    nxt = np.array([1, 2, 0, 4])
+    assert rotations(pos, nxt, {0, 1, 2, 3}) == [[0, 1, 2]]
+    assert rotations(pos, nxt, {0, 1, 3}) == []  # robot 2 is not among them: no ring

@@ -207,7 +207,9 @@ class RollingCoordinator:
     def attach(self, parts: ControllerParts) -> None:
         self.parts = parts
         if self.jam_steps and isinstance(parts.floor.layout, TwoWayLayout):
-            self.jam_breaker = JamBreaker(parts.floor, self.jam_steps)
+            self.jam_breaker = JamBreaker(
+                parts.floor, self.jam_steps, rotations=not self.reanchor_plans
+            )
         if self.workers > 1:
             self.pool = SectorPool(parts.floor, self.workers)
 

@@ -21,7 +21,7 @@ it as any plan.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 
 import numpy as np
 
@@ -29,12 +29,18 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
 from whsumo.plan.robots import MOVING_STATES, Fleet
 
+ROTATION_TRIES = 8  # PIBT steps tried for one step's jam before a ring of robots waits
+
 
 class JamBreaker:
-    """See the module doc; `after` is the number of steps without progress that makes a jam."""
+    """See the module doc; `after` is the number of steps without progress that makes a jam;
+    without `rotations` (kinematic robots, SUMO: each enters a cell only once its robot has
+    left, so a ring of robots each moving into the next one's cell never starts) no robot of
+    the jam is moved round a ring."""
 
-    def __init__(self, floor: FloorIndex, after: int) -> None:
+    def __init__(self, floor: FloorIndex, after: int, rotations: bool = True) -> None:
         self.after = after
+        self.rotations = rotations
         self.indptr, self.indices = csr_from_successors(floor.succ)
         self.tables = DistanceTables(self.indptr, self.indices, max_tables=1024)
         self.until: dict[int, int] = {}  # robot of the jam -> the last step it stays in it
@@ -109,20 +115,52 @@ class JamBreaker:
         for robot in free:
             priority[robot] = step - self.goal_since[robot][1] + 1.0 - robot / (n + 1)
         rows = self.tables.rows(goals)
-        nxt = pibt_step(
-            self.indptr,
-            self.indices,
-            positions,
-            goals,
-            self.tables.pool,
-            rows,
-            priority,
-            fixed=fixed,
-            frozen=frozen,
-        )
+        for _ in range(ROTATION_TRIES):
+            nxt = pibt_step(
+                self.indptr,
+                self.indices,
+                positions,
+                goals,
+                self.tables.pool,
+                rows,
+                priority,
+                fixed=fixed,
+                frozen=frozen,
+            )
+            rings = [] if self.rotations else rotations(pos, nxt[:n], is_free)
+            if not rings:
+                break
+            for ring in rings:  # its least urgent robot waits; PIBT plans the others again
+                frozen[min(ring, key=lambda r: priority[r])] = True
+        else:  # the rings left wait (every cell of a ring is some ring robot's next cell)
+            for robot in (r for ring in rings for r in ring):
+                nxt[robot] = pos[robot]
         out = dict(plans)
         for robot in free:
             cell = int(nxt[robot])
             out[robot] = [pos[robot], cell]
             self.moved += cell != pos[robot]
         return out
+
+
+def rotations(pos: Sequence[int], nxt: np.ndarray, robots: Collection[int]) -> list[list[int]]:
+    """The rings among `robots`: robots each moving into the cell of the next, the last into
+    the first's (a swap is no ring here: PIBT makes none)."""
+    occupant = {cell: robot for robot, cell in enumerate(pos)}
+    ahead: dict[int, int] = {}
+    for mover in robots:
+        other = occupant.get(int(nxt[mover]))
+        if other is not None and other != mover and other in robots:
+            ahead[mover] = other
+    rings: list[list[int]] = []
+    done: set[int] = set()
+    for start in ahead:
+        path: list[int] = []
+        robot: int | None = start
+        while robot is not None and robot not in done and robot not in path:
+            path.append(robot)
+            robot = ahead.get(robot)
+        if robot is not None and robot in path:
+            rings.append(path[path.index(robot) :])
+        done.update(path)
+    return rings
