@@ -6,11 +6,13 @@ caller's (`.`, `E`, `S` and the other non-wall symbols free; `@`, `T` walls). `-
 start on distinct random free cells, each with a random goal, and get a new random goal on
 arrival (one seeded numpy Generator); `--steps` lifelong PIBT steps, positions updated from the
 planner's answer (the guarantees are checked every step). Printed: robots, steps, goals
-reached, goals per step, CPU and wall ms per step (the first step apart: it computes a
+reached, goals per step (overall and over the second half: the robots start far from their
+first goals), CPU and wall ms per step (the first step apart: it computes a
 distance table for every goal and may compile), and the distance-table cache's size, hits and
-misses.
+misses. `--against` is a crisscross guidance: rows and columns get alternating preferred
+directions and a move against them costs that many moves in the distance tables.
 
-    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap]
+    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 1.5]
                                [--map warehouse_large.map] [--max-tables N] [--json]
 """
 
@@ -26,7 +28,7 @@ import numpy as np
 
 from whsumo.errors import InputError
 from whsumo.layout.gridmap import read_map
-from whsumo.plan.pibt import PibtPlanner
+from whsumo.plan.pibt import PibtPlanner, crisscross_costs
 
 WALLS = frozenset("@TO")  # the MovingAI obstacle symbols
 
@@ -65,8 +67,18 @@ def grid_csr(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return indptr, neighbours[neighbours >= 0]
 
 
-def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_tables: int):
+def run(
+    free: np.ndarray,
+    robots: int,
+    steps: int,
+    seed: int,
+    swap: bool,
+    max_tables: int,
+    against: float = 1.0,
+):
     indptr, indices = grid_csr(free)
+    rows, cols = np.nonzero(free)
+    costs = crisscross_costs(rows, cols, indptr, indices, against) if against != 1.0 else None
     n_cells = indptr.size - 1
     if robots >= n_cells:
         raise SystemExit(f"{robots} robots need more than the floor's {n_cells} free cells")
@@ -75,10 +87,13 @@ def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_ta
     )
     pos = start_rng.choice(n_cells, robots, replace=False)
     goals = task_rng.integers(0, n_cells, robots)
-    planner = PibtPlanner(indptr, indices, max_tables=max_tables, rng=tie_rng, swap=swap)
+    planner = PibtPlanner(
+        indptr, indices, max_tables=max_tables, rng=tie_rng, swap=swap, costs=costs
+    )
     reached = 0
+    reached_late = 0  # in the second half: nearer the steady state than from the start
     cpu, wall = [], []
-    for _ in range(steps):
+    for step in range(steps):
         c0, w0 = time.process_time(), time.perf_counter()
         nxt = planner.plan(pos, goals)
         cpu.append(time.process_time() - c0)
@@ -87,6 +102,7 @@ def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_ta
         pos = nxt
         arrived = np.flatnonzero(pos == goals)
         reached += arrived.size
+        reached_late += arrived.size if step >= steps // 2 else 0
         goals[arrived] = task_rng.integers(0, n_cells, arrived.size)
     later = slice(1, None) if steps > 1 else slice(None)
     return {
@@ -94,8 +110,10 @@ def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_ta
         "robots": robots,
         "steps": steps,
         "swap": swap,
+        "against": against,
         "goals": reached,
         "goals_per_step": reached / steps,
+        "goals_per_step_late": reached_late / (steps - steps // 2),
         "first_step_cpu_ms": 1000 * cpu[0],
         "cpu_ms_per_step": 1000 * float(np.mean(cpu[later])),
         "wall_ms_per_step": 1000 * float(np.mean(wall[later])),
@@ -127,6 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--swap", action="store_true", help="PIBT's corridor swap operation")
+    parser.add_argument(
+        "--against",
+        type=float,
+        default=1.0,
+        help="guidance: a move against its row's or column's direction costs this many moves",
+    )
     parser.add_argument("--map", help="a grid map file instead of the built-in warehouse")
     parser.add_argument("--max-tables", type=int, help="distance tables kept (robots + 2048)")
     parser.add_argument("--json", action="store_true", help="one JSON line instead of text")
@@ -137,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         print(err, file=sys.stderr)
         return 2
     max_tables = args.max_tables or args.robots + 2048
-    result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables)
+    result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against)
     result["floor"] = Path(args.map).name if args.map else "synthetic 140 x 500"
     if args.json:
         print(json.dumps(result))

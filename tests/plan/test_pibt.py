@@ -13,6 +13,7 @@ from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
     PibtPlanner,
+    crisscross_costs,
     csr_from_successors,
     pibt_step,
 )
@@ -349,3 +350,51 @@ def test_swap_keeps_the_guarantees_in_a_crowd(seed):
         nxt = planner.plan(pos, goals)
         check_step(floor.succ, pos, nxt)
         pos = nxt
+
+
+# --- guidance ---------------------------------------------------------------------------------
+
+
+def test_costed_tables_match_dijkstra():
+    floor = Floor(["....@.", ".@....", "...@..", "......"])
+    rng = np.random.default_rng(5)
+    costs = rng.integers(1, 5, floor.indices.size)
+    weighted = nx.DiGraph()
+    for u in range(len(floor.succ)):
+        for e in range(floor.indptr[u], floor.indptr[u + 1]):
+            weighted.add_edge(u, int(floor.indices[e]), cost=int(costs[e]))
+    tables = DistanceTables(floor.indptr, floor.indices, max_tables=3, costs=costs)
+    for goal in (0, 7, len(floor.succ) - 1):
+        expected = nx.single_source_dijkstra_path_length(weighted.reverse(), goal, weight="cost")
+        assert tables.table(goal).tolist() == [expected[c] for c in range(len(floor.succ))]
+
+
+def test_crisscross_prefers_alternating_directions():
+    rows = np.array([0, 0, 1, 1])  # a 2 x 2 floor: cells 0 1 / 2 3
+    cols = np.array([0, 1, 0, 1])
+    indptr, indices = csr_from_successors([[1, 2], [0, 3], [0, 3], [1, 2]])
+    costs = crisscross_costs(rows, cols, indptr, indices, against=3)
+    by_edge = {
+        (u, int(indices[e])): int(costs[e])
+        for u in range(4)
+        for e in range(indptr[u], indptr[u + 1])
+    }
+    # row 0 east, row 1 west; column 0 south (down), column 1 north (up)
+    assert by_edge == {
+        (0, 1): 2,
+        (1, 0): 6,
+        (3, 2): 2,
+        (2, 3): 6,
+        (0, 2): 2,
+        (2, 0): 6,
+        (3, 1): 2,
+        (1, 3): 6,
+    }
+
+
+def test_costs_are_checked():
+    indptr, indices = csr_from_successors([[1], [0]])
+    with pytest.raises(ValueError, match="at least 1"):
+        DistanceTables(indptr, indices, costs=np.array([0, 1]))
+    with pytest.raises(ValueError, match="one integer per edge"):
+        DistanceTables(indptr, indices, costs=np.array([1.5, 1.0]))

@@ -38,13 +38,36 @@ def csr_from_successors(successors: Sequence[Sequence[int]]) -> tuple[np.ndarray
 
 def reverse_csr(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The predecessors of every cell as compressed rows, each row in ascending order."""
+    pred_ptr, pred_idx, _ = _reverse(indptr, indices)
+    return pred_ptr, pred_idx
+
+
+def _reverse(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`reverse_csr` and, per reversed edge, the index of the edge it reverses."""
     n_cells = indptr.shape[0] - 1
     tails = np.repeat(np.arange(n_cells, dtype=np.int64), np.diff(indptr))
     order = np.lexsort((tails, indices))
     counts = np.bincount(indices, minlength=n_cells)
     pred_ptr = np.zeros(n_cells + 1, dtype=np.int64)
     np.cumsum(counts, out=pred_ptr[1:])
-    return pred_ptr, tails[order]
+    return pred_ptr, tails[order], order
+
+
+def crisscross_costs(
+    rows: np.ndarray, cols: np.ndarray, indptr: np.ndarray, indices: np.ndarray, against: float
+) -> np.ndarray:
+    """Edge costs of a crisscross guidance for a grid floor whose cell c lies at `rows[c]`,
+    `cols[c]`: even rows prefer east, odd rows west, even columns south (row + 1), odd columns
+    north. In half moves: 2 along a row's or column's direction, `round(2 * against)` against
+    it (`against` >= 1; 1 is no guidance). Dense fleets in 1-wide aisles meet head-on less."""
+    if against < 1:
+        raise ValueError(f"against must be at least 1, not {against}")
+    rows, cols = np.asarray(rows), np.asarray(cols)
+    tails = np.repeat(np.arange(rows.size), np.diff(indptr))
+    d_row, d_col = rows[indices] - rows[tails], cols[indices] - cols[tails]
+    forward = np.where(d_row == 0, rows[tails] % 2 == 0, cols[tails] % 2 == 0)
+    along = np.where(forward, d_row + d_col > 0, d_row + d_col < 0)
+    return np.where(along, 2, round(2 * against)).astype(np.int64)
 
 
 @njit(cache=True)
@@ -71,8 +94,52 @@ def _bfs_rows(pred_ptr, pred_idx, goals, rows, pool):  # pragma: no cover - comp
                     tail += 1
 
 
+@njit(cache=True)
+def _dial_rows(pred_ptr, pred_idx, pred_cost, goals, rows, pool):  # pragma: no cover
+    """Fill `pool[rows[i]]` with the cheapest cost from every cell to `goals[i]` (Dijkstra
+    with a bucket per cost value, Dial's queue: the costs are small positive integers)."""
+    n_cells = pred_ptr.shape[0] - 1
+    width = pred_cost.max() + 1 if pred_cost.shape[0] else 1
+    entry_cell = np.empty(pred_idx.shape[0] + 1, dtype=np.int64)
+    entry_next = np.empty(pred_idx.shape[0] + 1, dtype=np.int64)
+    head = np.empty(width, dtype=np.int64)
+    settled = np.empty(n_cells, dtype=np.bool_)
+    for i in range(goals.shape[0]):
+        dist = pool[rows[i]]
+        dist[:] = UNREACHABLE
+        settled[:] = False
+        head[:] = -1
+        dist[goals[i]] = 0
+        entry_cell[0], entry_next[0], head[0] = goals[i], -1, 0
+        used, pending, d = 1, 1, 0
+        while pending > 0:
+            e = head[d % width]
+            head[d % width] = -1  # what this bucket adds goes to others: costs are < width
+            while e >= 0:
+                pending -= 1
+                u = entry_cell[e]
+                e = entry_next[e]
+                if settled[u] or dist[u] != d:
+                    continue
+                settled[u] = True
+                for k in range(pred_ptr[u], pred_ptr[u + 1]):
+                    v = pred_idx[k]
+                    nd = d + pred_cost[k]
+                    if nd < dist[v]:
+                        dist[v] = nd
+                        entry_cell[used], entry_next[used] = v, head[nd % width]
+                        head[nd % width] = used
+                        used += 1
+                        pending += 1
+            d += 1
+
+
 class DistanceTables:
     """Moves from every cell to a goal cell, per goal, computed on demand and cached.
+
+    With `costs` (one positive integer per edge, in the order of `indices`) a table holds the
+    cheapest cost to the goal instead of the fewest moves: a guidance that makes some moves
+    dearer (against an aisle's preferred direction, say) steers PIBT's preferences.
 
     The tables are rows of one int32 pool of `max_tables` rows (memory is only taken as rows
     are filled: `max_tables * n_cells * 4` bytes at most). `rows(goals)` makes every goal's
@@ -80,14 +147,28 @@ class DistanceTables:
     asked for in the same call. `hits` and `misses` count distinct goals per call.
     """
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, max_tables: int = 4096) -> None:
+    def __init__(
+        self,
+        indptr: np.ndarray,
+        indices: np.ndarray,
+        max_tables: int = 4096,
+        costs: np.ndarray | None = None,
+    ) -> None:
         if max_tables < 1:
             raise ValueError(f"max_tables must be at least 1, not {max_tables}")
         self.n_cells = int(indptr.shape[0] - 1)
         self.max_tables = max_tables
-        self._pred_ptr, self._pred_idx = reverse_csr(
+        self._pred_ptr, self._pred_idx, order = _reverse(
             np.asarray(indptr, dtype=np.int64), np.asarray(indices, dtype=np.int64)
         )
+        self._pred_cost: np.ndarray | None = None
+        if costs is not None:
+            costs = np.asarray(costs)
+            if costs.shape != np.shape(indices) or not np.issubdtype(costs.dtype, np.integer):
+                raise ValueError("costs must hold one integer per edge, in the order of indices")
+            if costs.size and costs.min() < 1:
+                raise ValueError("edge costs must be at least 1")
+            self._pred_cost = costs.astype(np.int64)[order]
         self._pool = np.zeros((max_tables, self.n_cells), dtype=np.int32)
         self._row_of_goal = np.full(self.n_cells, -1, dtype=np.int64)
         self._goal_of_row = np.full(max_tables, -1, dtype=np.int64)
@@ -133,7 +214,12 @@ class DistanceTables:
             self._goal_of_row[picked] = missing
             self._row_of_goal[missing] = picked
             self._last_use[picked] = self._clock
-            _bfs_rows(self._pred_ptr, self._pred_idx, missing, picked, self._pool)
+            if self._pred_cost is None:
+                _bfs_rows(self._pred_ptr, self._pred_idx, missing, picked, self._pool)
+            else:
+                _dial_rows(
+                    self._pred_ptr, self._pred_idx, self._pred_cost, missing, picked, self._pool
+                )
         return self._row_of_goal[goals]
 
     def table(self, goal: int) -> np.ndarray:
@@ -487,7 +573,8 @@ class PibtPlanner:
     Priorities follow the paper: each robot starts with a distinct fraction in [0, 1) (drawn
     from `rng`, or i / n), gains 1 every step it is away from its goal and falls back to its
     fraction when it stands on its goal or gets a new one. The goals belong to the caller (the
-    task layer): the planner only reads them. `swap` turns on the corridor swap operation.
+    task layer): the planner only reads them. `swap` turns on the corridor swap operation;
+    `costs` (per edge) make the distance tables cheapest costs (see `DistanceTables`).
     """
 
     def __init__(
@@ -498,10 +585,11 @@ class PibtPlanner:
         max_tables: int = 4096,
         rng: np.random.Generator | None = None,
         swap: bool = False,
+        costs: np.ndarray | None = None,
     ) -> None:
         self.indptr = np.asarray(indptr, dtype=np.int64)
         self.indices = np.asarray(indices, dtype=np.int64)
-        self.tables = DistanceTables(self.indptr, self.indices, max_tables)
+        self.tables = DistanceTables(self.indptr, self.indices, max_tables, costs)
         self.rng = rng
         self.swap = swap
         self.priority: np.ndarray | None = None
