@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -284,15 +286,28 @@ def random_floors(draw, bridgeless: bool = False):
     cells = sorted(graph.nodes)
     index = {c: i for i, c in enumerate(cells)}
     succ = [sorted(index[v] for v in graph.neighbors(c)) for c in cells]
-    return succ, nx.diameter(graph)
+    return succ, nx.diameter(graph), np.array(cells).reshape(-1, 2)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data(), floor=random_floors())
-def test_random_floors_keep_the_guarantees(data, floor):
-    succ, _ = floor
+def guidance(data, succ, cells, indptr, indices) -> tuple[np.ndarray | None, float]:
+    """No costs, or a crisscross guidance of a drawn strength."""
+    against = data.draw(st.sampled_from([1.0, 1.5, 3.0]))
+    if against == 1.0:
+        return None, against
+    return crisscross_costs(cells[:, 0], cells[:, 1], indptr, indices, against), against
+
+
+def few(examples: int):
+    return settings(
+        max_examples=examples, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    )
+
+
+def keeps_the_guarantees(data, floor):
+    succ, _, cells_at = floor
     n_cells = len(succ)
     indptr, indices = csr_from_successors(succ)
+    costs, _ = guidance(data, succ, cells_at, indptr, indices)
     n_robots = data.draw(st.integers(1, n_cells))
     cells = st.integers(0, n_cells - 1)
     pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
@@ -303,6 +318,7 @@ def test_random_floors_keep_the_guarantees(data, floor):
         indices,
         rng=np.random.default_rng(data.draw(st.integers(0, 9))),
         swap=data.draw(st.booleans()),
+        costs=costs,
     )
     for _ in range(data.draw(st.integers(5, 30))):
         nxt = planner.plan(pos, goals, frozen=frozen)
@@ -311,23 +327,24 @@ def test_random_floors_keep_the_guarantees(data, floor):
         pos = nxt
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data(), floor=random_floors(bridgeless=True))
-def test_bridgeless_floors_reach_every_goal(data, floor):
+def reaches_every_goal(data, floor):
     """Okumura et al.'s theorem: where every edge lies on a cycle and a cell stays free, each
-    robot reaches its goal within diameter x robots steps (goals renewed on arrival)."""
-    succ, diameter = floor
+    robot reaches its goal within diameter x robots steps (goals renewed on arrival); with a
+    guidance, the highest robot's walk to its goal may be `against` times longer."""
+    succ, diameter, cells_at = floor
     n_cells = len(succ)
     indptr, indices = csr_from_successors(succ)
+    costs, against = guidance(data, succ, cells_at, indptr, indices)
     n_robots = data.draw(st.integers(1, min(4, n_cells - 1)))
     pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
     cells = st.integers(0, n_cells - 1)
     goals = np.array(data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots)))
     renewals = data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots))
-    planner = PibtPlanner(indptr, indices, rng=np.random.default_rng(data.draw(st.integers(0, 9))))
+    rng = np.random.default_rng(data.draw(st.integers(0, 9)))
+    planner = PibtPlanner(indptr, indices, rng=rng, costs=costs)
     reached = pos == goals
     goals = np.where(reached, renewals, goals)
-    for _ in range(diameter * n_robots):
+    for _ in range(math.ceil(diameter * against) * n_robots):
         if reached.all():
             break
         pos = planner.plan(pos, goals)
@@ -335,6 +352,32 @@ def test_bridgeless_floors_reach_every_goal(data, floor):
         reached |= arrived
         goals = np.where(arrived, renewals, goals)
     assert reached.all()
+
+
+@few(15)
+@given(data=st.data(), floor=random_floors())
+def test_random_floors_keep_the_guarantees(data, floor):
+    keeps_the_guarantees(data, floor)
+
+
+@pytest.mark.slow
+@few(400)
+@given(data=st.data(), floor=random_floors())
+def test_random_floors_keep_the_guarantees_long(data, floor):
+    keeps_the_guarantees(data, floor)
+
+
+@few(25)
+@given(data=st.data(), floor=random_floors(bridgeless=True))
+def test_bridgeless_floors_reach_every_goal(data, floor):
+    reaches_every_goal(data, floor)
+
+
+@pytest.mark.slow
+@few(300)
+@given(data=st.data(), floor=random_floors(bridgeless=True))
+def test_bridgeless_floors_reach_every_goal_long(data, floor):
+    reaches_every_goal(data, floor)
 
 
 @pytest.mark.parametrize("seed", range(10))
