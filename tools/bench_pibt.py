@@ -1,18 +1,19 @@
 """Benchmark: the PIBT joint planner's cost per step and throughput on a large two-way floor.
 
 By default the floor is built here: a warehouse of 140 x 500 cells, shelf blocks of 2 x 10
-cells framed by 1-wide aisles, a 2-cell free border. With `--map` it is a grid map file of the
-caller's (`.`, `E`, `S` and the other non-wall symbols free; `@`, `T` walls). `--robots` robots
-start on distinct random free cells, each with a random goal, and get a new random goal on
-arrival (one seeded numpy Generator); `--steps` lifelong PIBT steps, positions updated from the
-planner's answer (the guarantees are checked every step). Printed: robots, steps, goals
-reached, goals per step (overall and over the second half: the robots start far from their
-first goals), CPU and wall ms per step (the first step apart: it computes a
-distance table for every goal and may compile), and the distance-table cache's size, hits and
-misses. `--against` is a crisscross guidance: rows and columns get alternating preferred
-directions and a move against them costs that many moves in the distance tables.
+cells framed by 1-wide aisles, a free border (29,500 free cells). With `--map` it is a grid map
+file of the caller's (`.`, `E`, `S` and the other non-wall symbols free; `@`, `T`, `O` walls).
+`--robots` robots start on distinct random free cells, each with a random goal, and get a new
+random goal on arrival (seeded numpy Generators, one per stream); `--steps` lifelong PIBT
+steps, positions updated from the planner's answer (the guarantees are checked every step).
+Printed: robots, steps, goals reached, goals per step (overall and over the second half: the
+robots start far from their first goals), CPU and wall ms per step (the first step apart: it
+computes a distance table for every goal and may compile), the distance-table cache's size,
+hits and misses, and the peak memory. `--against` is a crisscross guidance: rows and columns
+get alternating preferred directions, and a move against them costs that many moves in the
+distance tables.
 
-    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 1.5]
+    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 3]
                                [--map warehouse_large.map] [--max-tables N] [--json]
 """
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import sys
 import time
 from pathlib import Path
@@ -80,8 +82,6 @@ def run(
     rows, cols = np.nonzero(free)
     costs = crisscross_costs(rows, cols, indptr, indices, against) if against != 1.0 else None
     n_cells = indptr.size - 1
-    if robots >= n_cells:
-        raise SystemExit(f"{robots} robots need more than the floor's {n_cells} free cells")
     start_rng, tie_rng, task_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
@@ -121,6 +121,7 @@ def run(
         "tables": planner.tables.size,
         "table_hits": planner.tables.hits,
         "table_misses": planner.tables.misses,
+        "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 
 
@@ -160,7 +161,16 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(err, file=sys.stderr)
         return 2
+    if not 0 < args.robots < free.sum() or args.steps < 1:
+        print(
+            f"--robots must lie in 1..{free.sum() - 1} (free cells - 1), --steps >= 1",
+            file=sys.stderr,
+        )
+        return 2
     max_tables = args.max_tables or args.robots + 2048
+    if max_tables < args.robots:
+        print(f"--max-tables must be at least --robots ({args.robots})", file=sys.stderr)
+        return 2
     result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against)
     result["floor"] = Path(args.map).name if args.map else "synthetic 140 x 500"
     if args.json:
