@@ -105,6 +105,8 @@ def run(
         reached_late += arrived.size if step >= steps // 2 else 0
         goals[arrived] = task_rng.integers(0, n_cells, arrived.size)
     later = slice(1, None) if steps > 1 else slice(None)
+    tables = planner.tables
+    assert tables is not None  # made by the first plan
     return {
         "cells": n_cells,
         "robots": robots,
@@ -118,9 +120,9 @@ def run(
         "cpu_ms_per_step": 1000 * float(np.mean(cpu[later])),
         "wall_ms_per_step": 1000 * float(np.mean(wall[later])),
         "max_wall_ms": 1000 * float(np.max(wall[later])),
-        "tables": planner.tables.size,
-        "table_hits": planner.tables.hits,
-        "table_misses": planner.tables.misses,
+        "tables": tables.size,
+        "table_hits": tables.hits,
+        "table_misses": tables.misses,
         "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from tests.plan.fieldhelp import two_way_floor
 from whsumo.plan.pibt import (
+    EXTRA_TABLES,
     UNREACHABLE,
     DistanceTables,
     PibtPlanner,
@@ -441,3 +442,15 @@ def test_costs_are_checked():
         DistanceTables(indptr, indices, costs=np.array([0, 1]))
     with pytest.raises(ValueError, match="one integer per edge"):
         DistanceTables(indptr, indices, costs=np.array([1.5, 1.0]))
+
+
+def test_planner_keeps_a_table_per_robot_and_some():
+    floor = Floor(["....."])
+    planner = floor.planner()
+    assert planner.tables is None
+    planner.plan(floor.at((0, 0), (0, 4)), floor.at((0, 4), (0, 0)))
+    assert planner.tables is not None
+    assert planner.tables.max_tables == 2 + EXTRA_TABLES
+    assert planner.tables.size == 2
+    with pytest.raises(ValueError, match="the fleet changed size: 2 robots, now 1"):
+        planner.plan(floor.at((0, 0)), floor.at((0, 4)))

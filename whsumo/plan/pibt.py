@@ -25,6 +25,7 @@ from numba import njit
 
 UNREACHABLE = np.int32(2**30)  # the distance of a cell that cannot reach the goal
 NO_ROBOT = -1
+EXTRA_TABLES = 1024  # distance tables a planner keeps beyond one per robot
 
 
 def csr_from_successors(successors: Sequence[Sequence[int]]) -> tuple[np.ndarray, np.ndarray]:
@@ -575,6 +576,8 @@ class PibtPlanner:
     fraction when it stands on its goal or gets a new one. The goals belong to the caller (the
     task layer): the planner only reads them. `swap` turns on the corridor swap operation;
     `costs` (per edge) make the distance tables cheapest costs (see `DistanceTables`).
+    `max_tables` must cover the distinct goals of one step; by default the fleet size plus
+    `EXTRA_TABLES` (kept for goals that come back), fixed at the first `plan`.
     """
 
     def __init__(
@@ -582,14 +585,16 @@ class PibtPlanner:
         indptr: np.ndarray,
         indices: np.ndarray,
         *,
-        max_tables: int = 4096,
+        max_tables: int | None = None,
         rng: np.random.Generator | None = None,
         swap: bool = False,
         costs: np.ndarray | None = None,
     ) -> None:
         self.indptr = np.asarray(indptr, dtype=np.int64)
         self.indices = np.asarray(indices, dtype=np.int64)
-        self.tables = DistanceTables(self.indptr, self.indices, max_tables, costs)
+        self._max_tables = max_tables
+        self._costs = costs
+        self.tables: DistanceTables | None = None
         self.rng = rng
         self.swap = swap
         self.priority: np.ndarray | None = None
@@ -610,6 +615,9 @@ class PibtPlanner:
         n = pos.shape[0]
         if goals.shape != (n,):
             raise ValueError(f"goals must hold one cell per robot, {n} robots")
+        if self.tables is None:
+            max_tables = self._max_tables or n + EXTRA_TABLES
+            self.tables = DistanceTables(self.indptr, self.indices, max_tables, self._costs)
         if self.priority is None:
             order = self.rng.permutation(n) if self.rng is not None else np.arange(n)
             self._fraction = order / max(n, 1)
