@@ -381,6 +381,27 @@ def test_bridgeless_floors_reach_every_goal_long(data, floor):
     reaches_every_goal(data, floor)
 
 
+@few(15)
+@given(data=st.data(), floor=random_floors())
+def test_one_way_moves_keep_the_guarantees(data, floor):
+    """Moves dropped one way at random (some goals unreachable, some robots stuck): a step
+    is still safe, the swap operation included."""
+    succ, _, _ = floor
+    keep = iter(data.draw(st.lists(st.booleans(), min_size=sum(map(len, succ)))))
+    one_way = [[v for v in row if next(keep)] for row in succ]
+    n_cells = len(one_way)
+    indptr, indices = csr_from_successors(one_way)
+    n_robots = data.draw(st.integers(1, n_cells))
+    pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
+    cells = st.integers(0, n_cells - 1)
+    goals = np.array(data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots)))
+    planner = PibtPlanner(indptr, indices, rng=np.random.default_rng(1), swap=True)
+    for _ in range(data.draw(st.integers(5, 20))):
+        nxt = planner.plan(pos, goals)
+        check_step(one_way, pos, nxt)
+        pos = nxt
+
+
 @pytest.mark.parametrize("seed", range(10))
 def test_swap_keeps_the_guarantees_in_a_crowd(seed):
     """Robots crowding one goal: a robot pulled behind another never lands on a cell that
