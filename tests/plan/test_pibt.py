@@ -300,7 +300,10 @@ def guidance(data, succ, cells, indptr, indices) -> tuple[np.ndarray | None, flo
 
 def few(examples: int):
     return settings(
-        max_examples=examples, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+        max_examples=examples,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+        database=None,
     )
 
 
