@@ -12,8 +12,9 @@ plain PIBT would leave stuck.
 
 The floor comes in compressed rows: the successors of cell u are `indices[indptr[u]:indptr[u +
 1]]`. Distances to a goal come from `DistanceTables`: one reverse breadth-first search per goal
-cell, kept in a pool of at most `max_tables` rows (least recently used goes first). The search
-and the step are compiled by numba; everything else is numpy.
+cell (or, with edge costs such as `crisscross_costs`, a cheapest-cost search), kept in a pool
+of at most `max_tables` rows (least recently used goes first). The searches and the step are
+compiled by numba; everything else is numpy.
 """
 
 from __future__ import annotations
