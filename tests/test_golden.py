@@ -62,15 +62,17 @@ GOLDEN = {
     # A two-way grid floor of one-cell aisles (AISLES below), errands, faults of level 1.
     "aisles-discrete": (
         ["AISLES", "--engine", "discrete"],
-        "0251543cef6ab0d5",
-        "7821cb61209a0b51",
+        "7be309f08ec44e57",
+        "70f46f2066a43a0a",
     ),
-    "aisles-sumo": (["AISLES", "--engine", "sumo"], "4b693bca2a0b9fab", "6bdc91e0926c4e98"),
+    "aisles-sumo": (["AISLES", "--engine", "sumo"], "5cce0c50609862b3", "c9ca3dd759d90fce"),
 }
 
-# Shelf blocks between one-cell-wide aisles, task cells beside them, homes along the top.
+# Shelf blocks between one-cell-wide aisles, task cells in them, homes in a band along the top
+# (a robot parked in a one-cell aisle would wall it off).
 AISLES_MAP = """\
-.rer.rer.rer.rer.
+.r.r.r.r.r.r.r.r.
+.................
 .@@@.@@@.@@@.@@@.
 .@@@.@@@.@@@.@@@.
 ..e...e...e...e..
@@ -94,7 +96,7 @@ reveal = 1.0
 [uncertainty]
 level = 1
 [sim]
-max_steps = 600
+max_steps = 1500
 """
 
 

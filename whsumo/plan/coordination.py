@@ -242,6 +242,8 @@ class RollingCoordinator:
             self.parts, step, closed, blocked_behind, with_local_goals=True
         )
         blocked = closed | standing_cells(self.parts)
+        if self.jam_breaker is not None:
+            blocked |= self.jam_breaker.kept_cells(fleet)
         jobs: list[SectorJob] = [
             (
                 sector,

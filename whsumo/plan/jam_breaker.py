@@ -45,7 +45,22 @@ class JamBreaker:
         self.tables = DistanceTables(self.indptr, self.indices, max_tables=1024)
         self.until: dict[int, int] = {}  # robot of the jam -> the last step it stays in it
         self.goal_since: dict[int, tuple[int | None, int]] = {}  # robot -> (goal, step set)
+        self.pending: dict[int, tuple[int, int]] = {}  # robot -> (from, to) of its last move
         self.moved = 0  # robots moved by the jam breaker, over the run
+
+    def kept_cells(self, fleet: Fleet) -> frozenset[int]:
+        """Cells robots of the jam were moved to and have not reached yet (kinematic robots
+        take more than a step over a move): the sectors plan round them, or a robot stuck
+        by a busy crossing would lose the cell it was given to the next robot every step."""
+        if self.rotations:
+            return frozenset()
+        pos, connected = fleet.pos, fleet.connected
+        self.pending = {
+            r: move
+            for r, move in self.pending.items()
+            if pos[r] == move[0] and r in self.until and connected[r]
+        }
+        return frozenset(to for _, to in self.pending.values())
 
     def jam(self, fleet: Fleet, step: int, plans: dict[int, list[int]]) -> list[int]:
         """The robots of the jam this step: planned, connected, moving and with a goal, that
@@ -114,7 +129,20 @@ class JamBreaker:
         priority = np.zeros(len(positions))
         for robot in free:
             priority[robot] = step - self.goal_since[robot][1] + 1.0 - robot / (n + 1)
+        nxt = self._step(pos, positions, goals, fixed, frozen, priority, is_free)
+        out = dict(plans)
+        for robot in free:
+            cell = int(nxt[robot])
+            out[robot] = [pos[robot], cell]
+            if cell != pos[robot]:
+                self.moved += 1
+                self.pending[robot] = (pos[robot], cell)
+        return out
+
+    def _step(self, pos, positions, goals, fixed, frozen, priority, free) -> np.ndarray:
+        """One PIBT step; without `rotations`, one with no ring among the `free` robots."""
         rows = self.tables.rows(goals)
+        n = len(pos)
         for _ in range(ROTATION_TRIES):
             nxt = pibt_step(
                 self.indptr,
@@ -127,20 +155,14 @@ class JamBreaker:
                 fixed=fixed,
                 frozen=frozen,
             )
-            rings = [] if self.rotations else rotations(pos, nxt[:n], is_free)
+            rings = [] if self.rotations else rotations(pos, nxt[:n], free)
             if not rings:
-                break
+                return nxt
             for ring in rings:  # its least urgent robot waits; PIBT plans the others again
                 frozen[min(ring, key=lambda r: priority[r])] = True
-        else:  # the rings left wait (every cell of a ring is some ring robot's next cell)
-            for robot in (r for ring in rings for r in ring):
-                nxt[robot] = pos[robot]
-        out = dict(plans)
-        for robot in free:
-            cell = int(nxt[robot])
-            out[robot] = [pos[robot], cell]
-            self.moved += cell != pos[robot]
-        return out
+        for robot in (r for ring in rings for r in ring):  # the rings left wait (every cell
+            nxt[robot] = pos[robot]  # of a ring is the next cell of one of its robots)
+        return nxt
 
 
 def rotations(pos: Sequence[int], nxt: np.ndarray, robots: Collection[int]) -> list[list[int]]:
