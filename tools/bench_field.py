@@ -3,11 +3,12 @@
 Each argument is a grid map (RHCR's `kiva.map`, any MovingAI map: imported as a two-way floor
 with RHCR's kiva task model, every robot always has a next goal drawn from the endpoint cells)
 or a League of Robot Runners problem file (`.json`: its map, starts, tasks, reveal and delays).
-For every file, fleet size (`--robots`, maps only: a problem file has its own team) and world
-(`--engines`), one run of `--steps` control steps (a problem file also ends when its tasks are
-done) with the paper's planner, each in a fresh process, prints one row:
+For every file, fleet size (`--robots`, maps only: a problem file has its own team), world
+(`--engines`) and planner (`--planners`: the paper's, or the field's PIBT under the same task
+level), one run of `--steps` control steps (a problem file also ends when its tasks are done),
+each in a fresh process, prints one row:
 
-    file, world, floor cells, robots, steps, goals (errands reached), goals per step, tasks
+    file, world, planner, floor cells, robots, steps, goals (errands reached), goals per step, tasks
     finished, the safety counts (collisions by the independent monitor, SUMO's own collisions,
     planner errors, safety stops, deadlocked robots), the outcome, the controller's ms per step
     (mean) and the run's wall and CPU seconds.
@@ -15,7 +16,11 @@ done) with the paper's planner, each in a fresh process, prints one row:
 The files are the caller's: whsumo ships none of the field's benchmark files.
 
     python tools/bench_field.py kiva.map warehouse_small_200.json --robots 100,150,200
-                                [--engines discrete,sumo] [--steps 1000] [--seed 1] [--json]
+                                [--engines discrete,sumo] [--planners paper,pibt]
+                                [--task-model kiva|errands] [--steps 1000] [--seed 1] [--json]
+
+`--task-model errands` gives a map random errands (`whsumo import MAP --task-model errands`)
+instead of RHCR's kiva goals.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from pathlib import Path
 COLUMNS = (
     ("file", "{:<26}"),
     ("world", "{:<8}"),
+    ("planner", "{:<7}"),
     ("cells", "{:>6}"),
     ("robots", "{:>6}"),
     ("steps", "{:>6}"),
@@ -49,9 +55,9 @@ COLUMNS = (
 )
 
 
-def scenario_of(path: Path, robots: int | None, steps: int, seed: int):
+def scenario_of(path: Path, robots: int | None, steps: int, seed: int, task_model: str = "kiva"):
     """The scenario of one benchmark file: a problem file as published, a map with RHCR's kiva
-    task model on a two-way floor."""
+    task model (or random errands) on a two-way floor."""
     from whsumo.layout.mapimport import import_map, load_problem
 
     if path.suffix.lower() == ".json":
@@ -65,28 +71,37 @@ def scenario_of(path: Path, robots: int | None, steps: int, seed: int):
                 robots=robots,
                 scenario_path=Path(tmp) / f"{path.stem}.toml",
                 floor="two-way",
-                task_model="kiva",
+                task_model=task_model,
             )
         scenario = report.scenario
     return scenario.with_overrides(seed=seed, sim={"max_steps": steps})
 
 
-def measure(path: Path, robots: int | None, engine: str, steps: int, seed: int) -> dict:
+def measure(
+    path: Path,
+    robots: int | None,
+    engine: str,
+    steps: int,
+    seed: int,
+    planner: str = "paper",
+    task_model: str = "kiva",
+) -> dict:
     """One run in this process: the row of the table."""
     from whsumo.api import run
     from whsumo.layout import build_layout
 
-    scenario = scenario_of(path, robots, steps, seed)
+    scenario = scenario_of(path, robots, steps, seed, task_model)
     cells = build_layout(scenario).n_cells
     started, cpu = time.perf_counter(), time.process_time()
     with tempfile.TemporaryDirectory() as tmp:
-        result = run(scenario, engine, out_dir=Path(tmp) / "run", trajectory=False)
+        result = run(scenario, engine, planner=planner, out_dir=Path(tmp) / "run", trajectory=False)
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     s = result.summary
     done = max(1, s.steps)
     return {
         "file": path.name,
         "world": engine,
+        "planner": planner,
         "cells": cells,
         "robots": scenario.fleet.robots,
         "steps": s.steps,
@@ -117,6 +132,33 @@ def row(values: dict) -> str:
     return " ".join(cells)
 
 
+def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: str) -> None:
+    """One run in a fresh process: its row (and JSON), or what went wrong."""
+    done = subprocess.run(
+        [
+            sys.executable,
+            __file__,
+            "--one",
+            f"{path},{size},{engine},{planner}",
+            "--steps",
+            str(args.steps),
+            "--seed",
+            str(args.seed),
+            "--task-model",
+            args.task_model,
+        ],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        print(f"{path.name} {size} {engine} {planner}: failed\n{done.stderr[-2000:]}")
+        return
+    values = json.loads(done.stdout.strip().splitlines()[-1])
+    print(row(values), flush=True)
+    if args.json:
+        print(json.dumps(values), flush=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -124,15 +166,22 @@ def main() -> int:
     )
     parser.add_argument("--robots", default="100", help="fleet sizes for maps, e.g. 100,150,200")
     parser.add_argument("--engines", default="discrete,sumo", help="discrete, sumo or both")
+    parser.add_argument("--planners", default="paper", help="paper, pibt or both")
+    parser.add_argument(
+        "--task-model", default="kiva", choices=("kiva", "errands"), help="tasks of a map"
+    )
     parser.add_argument("--steps", type=int, default=1000, help="control steps per run")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", action="store_true", help="also print each row as JSON")
-    parser.add_argument("--one", help=argparse.SUPPRESS)  # FILE,ROBOTS,ENGINE in this process
+    parser.add_argument("--one", help=argparse.SUPPRESS)  # FILE,ROBOTS,ENGINE,PLANNER here
     args = parser.parse_args()
     if args.one:
-        file, robots, engine = args.one.rsplit(",", 2)
+        file, robots, engine, planner = args.one.rsplit(",", 3)
         size = None if robots == "-" else int(robots)
-        print(json.dumps(measure(Path(file), size, engine, args.steps, args.seed)))
+        row_values = measure(
+            Path(file), size, engine, args.steps, args.seed, planner, args.task_model
+        )
+        print(json.dumps(row_values))
         return 0
     if not args.files:
         parser.error("give at least one map or problem file")
@@ -141,27 +190,8 @@ def main() -> int:
         sizes = ["-"] if path.suffix.lower() == ".json" else args.robots.split(",")
         for size in sizes:
             for engine in args.engines.split(","):
-                done = subprocess.run(
-                    [
-                        sys.executable,
-                        __file__,
-                        "--one",
-                        f"{path},{size},{engine}",
-                        "--steps",
-                        str(args.steps),
-                        "--seed",
-                        str(args.seed),
-                    ],
-                    capture_output=True,
-                    text=True,
-                )
-                if done.returncode != 0:
-                    print(f"{path.name} {size} {engine}: failed\n{done.stderr[-2000:]}")
-                    continue
-                values = json.loads(done.stdout.strip().splitlines()[-1])
-                print(row(values), flush=True)
-                if args.json:
-                    print(json.dumps(values), flush=True)
+                for planner in args.planners.split(","):
+                    one(args, path, size, engine, planner)
     return 0
 
 

@@ -75,6 +75,14 @@ from whsumo.plan.allocation import Allocator
 from whsumo.plan.baseline import SumoRoutingController
 from whsumo.plan.controller import HierarchicalController
 from whsumo.plan.coordination import Coordinator
+from whsumo.plan.joint import (
+    JOINT_PLANNERS,
+    PAPER,
+    PLANNERS,
+    JointController,
+    check_two_way,
+    tie_stream,
+)
 from whsumo.plan.routing import Router
 from whsumo.sim import (
     COMMANDS_FILE,
@@ -89,6 +97,7 @@ from whsumo.sim import (
 __all__ = [
     "CONTROLLERS",
     "ENGINES",
+    "PLANNERS",
     "ReplayResult",
     "RunResult",
     "Scenario",
@@ -163,6 +172,7 @@ def simulation(
     engine: str = "sumo",
     *,
     controller: str = "whsumo",
+    planner: str = PAPER,
     allocator: Allocator | None = None,
     router: Router | None = None,
     coordinator: Coordinator | None = None,
@@ -183,8 +193,10 @@ def simulation(
     when the caller has built and validated it already; `planner_workers` processes plan the
     sectors of a step side by side (the same plans, sooner where there are cores);
     `sumo_option` are "KEY=VALUE" options for sumo (see `run`); `stage(text)` is told what is
-    being set up (the floor, the SUMO export, SUMO's start, the controller)."""
+    being set up (the floor, the SUMO export, SUMO's start, the controller); `planner` is
+    the motion level (see `run`)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    _check_planner(planner, controller, router, coordinator, planner_workers)
     passed = _check_sumo_options(engine, sumo_option)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
     stage = stage or _no_stage
@@ -192,6 +204,8 @@ def simulation(
         stage("building the floor")
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
+    if planner != PAPER:
+        check_two_way(layout, scenario, planner)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
     starts = start_cells(layout, scenario)
@@ -208,9 +222,12 @@ def simulation(
             else:
                 world = SumoWorld(scenario, layout, starts, sim, faults)
         stage("setting up the controller")
-        brain: SumoRoutingController | HierarchicalController
+        brain: SumoRoutingController | HierarchicalController | JointController
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
+        elif planner != PAPER:
+            joint = JOINT_PLANNERS[planner](tie_stream(scenario.seed))
+            brain = JointController(scenario, layout, streams.tasks, joint, allocator=allocator)
         else:
             brain = HierarchicalController(
                 scenario,
@@ -234,6 +251,7 @@ def run(
     engine: str = "sumo",
     *,
     controller: str = "whsumo",
+    planner: str = PAPER,
     allocator: Allocator | None = None,
     router: Router | None = None,
     coordinator: Coordinator | None = None,
@@ -263,11 +281,15 @@ def run(
     `trajectory=False` skips it) and, for the SUMO engine, the commands SUMO was given (what
     `whsumo replay` re-drives SUMO with).
     `planner_workers` > 1 plans the sectors of each step in that many processes (the same
-    decisions).
+    decisions). `planner` is the motion level of whsumo's controller: "paper" (sector routing
+    and per-sector CA*/CBS, the default) or a joint planner of the field's
+    (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt", "pibt+swap"; two-way floors only) under the
+    same task level.
     """
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    _check_planner(planner, controller, router, coordinator, planner_workers)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
     _check_sumo_options(engine, sumo_option)
     target = None if out_dir is None else Path(out_dir).absolute()
@@ -278,6 +300,8 @@ def run(
     stage("building and checking the floor")
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
+    if planner != PAPER:
+        check_two_way(layout, scenario, planner)
     # Everything is checked: the run is built beside its folder, which it replaces only
     # when all of it is written (a failed or killed run leaves the last result as it was).
     work = None if target is None else work_dir(target)
@@ -292,6 +316,7 @@ def run(
             dict(
                 engine=engine,
                 controller=controller,
+                planner=planner,
                 allocator=allocator,
                 router=router,
                 coordinator=coordinator,
@@ -371,6 +396,7 @@ def _run_in(
     run_facts = {
         "engine": engine,
         "controller": controller,
+        "planner": choices["planner"] if controller == "whsumo" else "",
         "task_model": scenario.tasks.model,
         "outcome": outcome,
         "safe": not unsafe,
@@ -716,6 +742,29 @@ def _check_planner_workers(workers: int, scenario: Scenario, controller: str, co
             "",
             "parallel planning is the rolling coordinator's: it does not apply with "
             "--no-rolling, --controller sumo or a coordinator of your own",
+        )
+
+
+def _check_planner(
+    planner: str, controller: str, router, coordinator, planner_workers: int
+) -> None:
+    if planner not in PLANNERS:
+        raise InputError(
+            "--planner", "", f"unknown planner {planner!r} (available: {', '.join(PLANNERS)})"
+        )
+    if planner == PAPER:
+        return
+    if controller != "whsumo":
+        raise InputError("--planner", "", f"{planner!r} is a planner of whsumo's controller")
+    if router is not None or coordinator is not None:
+        raise InputError(
+            "--planner",
+            "",
+            f"{planner!r} plans every robot jointly: it has no router or coordinator to replace",
+        )
+    if planner_workers > 1:
+        raise InputError(
+            "--planner-workers", "", f"plans sectors in parallel: {planner!r} has no sectors"
         )
 
 

@@ -25,6 +25,7 @@ from whsumo.config import (
 )
 from whsumo.errors import InputError
 from whsumo.metrics.runfiles import Summary
+from whsumo.plan.joint import PAPER, PLANNERS
 
 
 def add_parser(sub) -> None:
@@ -41,6 +42,14 @@ def add_parser(sub) -> None:
         default="sumo",
         help="sumo: SUMO moves the robots, whsumo commands them (default); "
         "discrete: the paper's lock-step model, no SUMO",
+    )
+    parser.add_argument(
+        "--planner",
+        choices=PLANNERS,
+        default=PAPER,
+        help="the motion level: paper (sector routing and per-sector CA*/CBS, default); "
+        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors); "
+        "pibt+swap: PIBT with its corridor swap",
     )
     sumo = parser.add_argument_group("SUMO engine")
     sumo.add_argument(
@@ -128,8 +137,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     "does not apply to --controller sumo "
                     "(SUMO routes its robots: no sectors, routes or plans)",
                 )
+    if args.controller == "sumo" and args.planner != PAPER:
+        raise InputError("--planner", "controller", "does not apply to --controller sumo")
     scenario = apply_overrides(read_scenario(args.scenario), options)
-    out = Path(args.out) if args.out else default_run_dir(scenario, args.engine, args.controller)
+    out = (
+        Path(args.out)
+        if args.out
+        else default_run_dir(scenario, args.engine, args.controller, args.planner)
+    )
     if args.progress_every is not None and args.progress_every < 1:
         raise InputError("--progress-every", "", f"must be at least 1, got {args.progress_every}")
     display = run_progress(scenario.name, args.quiet, args.progress_every)
@@ -138,6 +153,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             scenario,
             engine=args.engine,
             controller=args.controller,
+            planner=args.planner,
             gui=args.gui,
             sumo_output=args.sumo_output,
             sumo_option=args.sumo_option,
@@ -153,11 +169,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0 if result.summary.ok else 1
 
 
-def default_run_dir(scenario, engine: str, controller: str) -> Path:
-    """runs/<name>-<engine>[-<controller>]-s<seed>-<key>: one folder per effective
+def default_run_dir(scenario, engine: str, controller: str, planner: str = PAPER) -> Path:
+    """runs/<name>-<engine>[-<controller>][-<planner>]-s<seed>-<key>: one folder per effective
     configuration, so a run with other options never replaces an earlier one."""
     label = engine if controller == "whsumo" else f"{engine}-{controller}"
-    key = config_key(f"{engine}/{controller}", to_dict(scenario))[:8]
+    choice = f"{engine}/{controller}"
+    if planner != PAPER:
+        label, choice = f"{label}-{safe_name(planner)}", f"{choice}/{planner}"
+    key = config_key(choice, to_dict(scenario))[:8]
     return Path("runs") / f"{safe_name(scenario.name)}-{label}-s{scenario.seed}-{key}"
 
 
@@ -242,7 +261,8 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
     lines = [
         f"{s.name} on {s.engine}: {headline(s)}",
         f"  run                seed {s.seed}, {s.robots} robots, {tasks}, "
-        f"{s.faults}, {s.controller} controller",
+        f"{s.faults}, {s.controller} controller"
+        + (f", {s.planner} planner" if s.planner and s.planner != PAPER else ""),
         f"  tasks finished     {s.tasks_finished} / {s.tasks_published} published",
         f"  makespan           {makespan}; "
         f"throughput {_n(s.throughput, 2)} tasks/step over {s.steps} steps",

@@ -102,6 +102,9 @@ class Summary:
     # How the run ended.
     engine: str
     controller: str
+    # The motion level of whsumo's controller: "paper" or a joint planner ("pibt"); "" in a
+    # summary of an earlier whsumo (the paper's) or of the SUMO-routing baseline.
+    planner: str = ""
     outcome: str
     safe: bool
     ok: bool

@@ -30,6 +30,13 @@ from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
 from whsumo.plan.robots import MOVING_STATES, Fleet
 
 
+def stand_ins(positions: np.ndarray | list[int], closed: Collection[int]) -> np.ndarray:
+    """The closed cells no robot stands in, ascending: each gets a frozen stand-in robot in
+    a PIBT step, so nobody enters it (a robot standing in a closed cell is frozen itself)."""
+    cells = np.fromiter(closed, dtype=np.int64, count=len(closed))
+    return np.setdiff1d(cells, np.asarray(positions, dtype=np.int64))
+
+
 class JamBreaker:
     """See the module doc; `after` is the number of steps without progress that makes a jam."""
 
@@ -88,8 +95,7 @@ class JamBreaker:
         if not free:
             return plans
         # Closed cells no robot stands in hold a frozen stand-in, so nobody enters them.
-        standing = set(pos)
-        blocks = sorted(c for c in closed if c not in standing)
+        blocks = stand_ins(pos, closed).tolist()
         positions = np.array(pos + blocks, dtype=np.int64)
         # Only the free robots' goals are read: the others share one table.
         goals = np.full(len(positions), fleet.goal[free[0]], dtype=np.int64)

@@ -61,8 +61,13 @@ class TaskLevel:
         floor: FloorIndex,
         task_rng: np.random.Generator,
         allocator: Allocator | None = None,
+        *,
+        through_stations: bool = False,
     ) -> None:
         self.floor = floor
+        # Robots drive through robot stations on their way (a joint planner's routes go
+        # through any cell): a station only a robot on its way stands in is not taken.
+        self.through_stations = through_stations
         self.layout = layout
         self.model = model = scenario.tasks.model
         robots = scenario.fleet.robots
@@ -471,7 +476,15 @@ class TaskLevel:
             floor, fleet = self.floor, self.fleet
             stations = floor.robot_station_array
             cells = [h for h in fleet.home if h is not None]
-            cells += [p for p in fleet.pos if p in floor.robot_station_cells]
+            station_cells = floor.robot_station_cells
+            if self.through_stations:
+                cells += [
+                    p
+                    for p, state in zip(fleet.pos, fleet.state, strict=True)
+                    if p in station_cells and state not in MOVING_STATES
+                ]
+            else:
+                cells += [p for p in fleet.pos if p in station_cells]
             held = np.array(cells, dtype=np.int64)
             index = np.minimum(np.searchsorted(stations, held), len(stations) - 1)
             self._taken = np.zeros(len(stations), dtype=bool)

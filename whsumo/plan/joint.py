@@ -1,0 +1,372 @@
+"""A controller of the field's kind: the paper's task level, every robot's move planned jointly.
+
+`JointController` keeps the paper's task level as it is (`TaskLevel`: the same task stream and
+board, nearest-free-robot allocation, errands in the order the problem gives, K-step closures
+for disconnected robots, services, deadlock reports) and replaces the motion level, sector
+routing and per-sector coordination, by one `JointPlanner` that decides the next cell of every
+robot at once. Each step the planner sees plain, read-only arrays: every robot's cell, its goal
+(its own cell when it has none), which robots are frozen (disconnected, served, standing
+or parked on their robot station, halted by the world, or standing in a cell closed for a
+disconnected robot; a robot waiting for a task is not: it has its own cell as goal, and
+stays unless it is in the way), and the closed cells, which nobody may enter. Every robot
+that can hear gets a plan [cell, next] (the frozen ones [cell, cell]), the shape the paper's
+controller sends.
+
+`PibtJointPlanner` is the field's lifelong planner (PIBT: `whsumo.plan.pibt`): PIBT's
+priorities (a robot gains one every step it is away from its goal and falls back to a fixed
+fraction of its own when it reaches the goal or gets a new one, or when it stood still away
+from its goal for `patience` steps: see `PibtJointPlanner.plan`), the floor's shortest distances
+as guidance, closed cells held by frozen stand-ins as the jam breaker does
+(`whsumo.plan.jam_breaker.stand_ins`). With `swap` it adds the corridor swap operation.
+
+PIBT needs every move to have its way back (a robot pushed must be able to return), so the
+joint planners run on two-way floors only; `check_two_way` refuses a floor with one-way moves.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numba import njit
+
+from whsumo.config import Scenario
+from whsumo.errors import InputError
+from whsumo.layout.floor import Layout
+from whsumo.plan.allocation import Allocator
+from whsumo.plan.contract import Commands, Observation, StepStatus
+from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.jam_breaker import stand_ins
+from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
+from whsumo.plan.robots import MOVING_STATES
+from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+
+PAPER = "paper"  # the paper's motion level: sector routing and per-sector CA*/CBS
+NO_GOAL = -1
+PATIENCE = 8  # steps a robot stands still away from its goal before its priority starts over
+
+
+@dataclass(frozen=True)
+class JointFloor:
+    """What a joint planner sees of the floor: its cells and moves as compressed rows (the
+    moves from cell u are `indices[indptr[u]:indptr[u + 1]]`), both arrays read-only."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.indptr.shape[0] - 1)
+
+
+class JointPlanner(Protocol):
+    """A planner of every robot's next move at once (the field's lifelong planners).
+
+    `attach(floor)` is called once with the floor. Every step `plan(step, positions, goals,
+    frozen, closed)` returns the next cell of every robot (an int array, one per robot):
+    `positions` and `goals` are cells per robot (every goal a cell: a robot without one has its
+    own cell), `frozen[i]` True means robot i must stay where it is, `closed` are cells no
+    robot may enter (reserved for disconnected robots). The inputs are read-only arrays. The
+    answer must keep frozen robots where they are, move the others along edges or keep them,
+    and never put two robots in one cell or swap two; a move the floor does not allow is
+    refused by the world and counted as a planner error.
+    """
+
+    def attach(self, floor: JointFloor) -> None: ...
+
+    def plan(
+        self,
+        step: int,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        frozen: np.ndarray,
+        closed: np.ndarray,
+    ) -> np.ndarray: ...
+
+
+@njit(cache=True)
+def _detour(indptr, indices, start, goal, blocked, direct):  # pragma: no cover - compiled
+    """The way from `start` to `goal` round the `blocked` cells (breadth-first from the goal):
+    the first cell on it from which `direct` (the moves to the goal over the whole floor) is as
+    short as the way round, or -1 when the blocked cells cut `start` off from the goal."""
+    n_cells = indptr.shape[0] - 1
+    dist = np.full(n_cells, -1, dtype=np.int64)
+    queue = np.empty(n_cells, dtype=np.int64)
+    dist[goal] = 0
+    queue[0] = goal
+    head, tail = 0, 1
+    while head < tail and dist[start] < 0:
+        u = queue[head]
+        head += 1
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            if dist[v] < 0 and (not blocked[v] or v == start):
+                dist[v] = dist[u] + 1
+                queue[tail] = v
+                tail += 1
+    if dist[start] < 0:
+        return -1
+    here = start
+    while here != goal and direct[here] < dist[here]:
+        best = -1
+        for e in range(indptr[here], indptr[here + 1]):
+            v = indices[e]
+            if dist[v] >= 0 and dist[v] == dist[here] - 1 and (best < 0 or v < best):
+                best = v
+        here = best
+    return here
+
+
+class PibtJointPlanner:
+    """Lifelong PIBT over the whole floor (module doc); `rng` breaks ties between equally near
+    cells (None: by cell id), `swap` turns on the corridor swap operation."""
+
+    def __init__(
+        self,
+        rng: np.random.Generator | None = None,
+        swap: bool = False,
+        patience: int = PATIENCE,
+    ) -> None:
+        self.rng = rng
+        self.swap = swap
+        self.patience = patience
+        self.floor: JointFloor | None = None
+        self.tables: DistanceTables | None = None
+        self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
+        self._stuck = np.zeros(0)  # steps each robot has stood still away from its goal
+        self._last_positions = np.zeros(0, dtype=np.int64)
+        self._waypoint = np.zeros(0, dtype=np.int64)  # per robot a cell to steer by, or -1
+        self._fraction = np.zeros(0)
+        self._last_goals = np.zeros(0, dtype=np.int64)
+
+    def attach(self, floor: JointFloor) -> None:
+        self.floor = floor
+
+    def plan(
+        self,
+        step: int,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        frozen: np.ndarray,
+        closed: np.ndarray,
+    ) -> np.ndarray:
+        """Every robot's next cell, one PIBT step (see the class doc)."""
+        floor = self.floor
+        if floor is None:
+            raise RuntimeError("PibtJointPlanner.plan before attach")
+        n = positions.shape[0]
+        if self.tables is None:
+            # Every robot may want its own table; memory is taken only as tables fill.
+            size = max(1024, min(n + 64, floor.n_cells))
+            self.tables = DistanceTables(floor.indptr, floor.indices, max_tables=size)
+            order = self.rng.permutation(n) if self.rng is not None else np.arange(n)
+            self._fraction = order / max(n, 1)
+            self._age = np.zeros(n)
+            self._stuck = np.zeros(n)
+            self._last_goals = goals.copy()
+            self._last_positions = positions.copy()
+            self._waypoint = np.full(n, NO_GOAL, dtype=np.int64)
+        renewed = (positions == goals) | (goals != self._last_goals)
+        self._stuck = np.where(renewed | (positions != self._last_positions), 0, self._stuck + 1)
+        # A robot that stood still `patience` steps starts over: its goal may be held by a
+        # robot that can only come out through its cell (a dead end), which PIBT's
+        # priorities alone would keep there for ever.
+        gave_way = self._stuck >= self.patience
+        self._stuck[gave_way] = 0
+        self._age = np.where(renewed | gave_way, 0.0, self._age + 1.0)
+        self._last_goals = goals.copy()
+        self._last_positions = positions.copy()
+        goals = self._waypoints(positions, goals, frozen, closed, renewed, gave_way)
+        # Robots sharing a cell (a world that cannot tell two apart) all stay; one of them
+        # stands for the cell in the step, so nobody enters it.
+        cells, first, counts = np.unique(positions, return_index=True, return_counts=True)
+        if first.size < n:
+            frozen = frozen | np.isin(positions, cells[counts > 1])
+            kept = np.sort(first)
+            stay = positions.copy()
+            priority = (self._age + self._fraction)[kept]
+            stay[kept] = self.plan_robots(
+                positions[kept], goals[kept], frozen[kept], closed, priority
+            )
+            return stay
+        return self.plan_robots(positions, goals, frozen, closed, self._age + self._fraction)
+
+    def _waypoints(
+        self,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        frozen: np.ndarray,
+        closed: np.ndarray,
+        renewed: np.ndarray,
+        gave_way: np.ndarray,
+    ) -> np.ndarray:
+        """The goals PIBT steers by: a robot that stood still `patience` steps goes by a
+        waypoint round the cells of frozen robots and closed cells (the floor's distances
+        lead straight into robots that do not move: a parked robot, a robot at its service)
+        until it reaches the waypoint or gets a new goal."""
+        waypoint = self._waypoint
+        waypoint[renewed | (positions == waypoint)] = NO_GOAL
+        stuck = np.flatnonzero(gave_way & ~frozen)
+        if stuck.size and self.floor is not None and self.tables is not None:
+            blocked = np.zeros(self.floor.n_cells, dtype=np.bool_)
+            blocked[positions[frozen]] = True
+            blocked[closed] = True
+            rows = self.tables.rows(goals[stuck])
+            pool = self.tables.pool
+            for robot, row in zip(stuck.tolist(), rows.tolist(), strict=True):
+                cell = _detour(
+                    self.floor.indptr,
+                    self.floor.indices,
+                    positions[robot],
+                    goals[robot],
+                    blocked,
+                    pool[row],
+                )
+                waypoint[robot] = cell if cell != goals[robot] else NO_GOAL
+        return np.where(waypoint >= 0, waypoint, goals)
+
+    def plan_robots(
+        self,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        frozen: np.ndarray,
+        closed: np.ndarray,
+        priority: np.ndarray,
+    ) -> np.ndarray:
+        """One PIBT step of robots in distinct cells (higher `priority` first)."""
+        floor, tables = self.floor, self.tables
+        if floor is None or tables is None:
+            raise RuntimeError("PibtJointPlanner.plan before attach")
+        n = positions.shape[0]
+        blocks = stand_ins(positions, closed)
+        everyone = np.concatenate([positions, blocks])
+        # Frozen robots and stand-ins read no table: they share the first planned robot's.
+        moving = np.flatnonzero(~frozen)
+        spare = goals[moving[0]] if moving.size else 0
+        wanted = np.concatenate([np.where(frozen, spare, goals), np.full(blocks.size, spare)])
+        still = np.concatenate([frozen, np.ones(blocks.size, dtype=bool)])
+        priority = np.concatenate([priority, np.zeros(blocks.size)])
+        nxt = pibt_step(
+            floor.indptr,
+            floor.indices,
+            everyone,
+            wanted,
+            tables.pool,
+            tables.rows(wanted),
+            priority,
+            frozen=still,
+            rng=self.rng,
+            swap=self.swap,
+        )
+        return nxt[:n]
+
+
+def check_two_way(layout: Layout, scenario: Scenario, planner: str) -> None:
+    """Refuse a floor with a one-way move: a joint planner needs moves both ways."""
+    graph = layout.graph
+    one_way = next(((u, v) for u, v in graph.edges if not graph.has_edge(v, u)), None)
+    if one_way is not None:
+        raise InputError(
+            scenario.source,
+            "--planner",
+            f"planner {planner!r} needs a two-way floor (PIBT moves robots both ways), and "
+            f"{scenario.name!r} has one-way lanes (cell {one_way[0]} -> {one_way[1]}); "
+            f"use --planner {PAPER}",
+        )
+
+
+class JointController(TaskLevelReadout):
+    """The paper's task level with a joint planner for the motion level (module doc)."""
+
+    name = "whsumo"
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        task_rng: np.random.Generator,
+        planner: JointPlanner,
+        *,
+        allocator: Allocator | None = None,
+    ) -> None:
+        self.floor = floor = FloorIndex(layout)
+        self.task_level = TaskLevel(
+            scenario, layout, floor, task_rng, allocator, through_stations=True
+        )
+        self.fleet = self.task_level.fleet
+        self.planner = planner
+        indptr, indices = csr_from_successors(floor.succ)
+        indptr.flags.writeable = indices.flags.writeable = False
+        planner.attach(JointFloor(indptr, indices))
+
+    def plan(self, observation: Observation) -> Commands:
+        """The task level as the paper's controller runs it, then one joint step."""
+        step = observation.step
+        task_level, fleet = self.task_level, self.fleet
+        task_level.publish(step)
+        task_level.take_link_events(observation)
+        task_level.heat_maps()  # the heat the step's status reports
+        task_level.allocate(step)
+        closed = task_level.redundancy.closed_cells()
+        positions = np.array(fleet.pos, dtype=np.int64)
+        halted = self._halted(positions, closed, observation.blocked_behind)
+        states = MOVING_STATES
+        frozen = np.array(
+            [
+                halted[r] or not fleet.connected[r] or fleet.state[r] not in states
+                for r in range(fleet.n)
+            ],
+            dtype=bool,
+        )
+        goals = np.array([NO_GOAL if g is None else g for g in fleet.goal], dtype=np.int64)
+        goals = np.where(goals < 0, positions, goals)
+        for array in (positions, goals, frozen):
+            array.flags.writeable = False
+        nxt = self.planner.plan(
+            step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
+        )
+        nxt = np.asarray(nxt).tolist()
+        plans: dict[int, list[int]] = {}
+        last_plan = fleet.last_plan
+        for robot in range(fleet.n):
+            if fleet.connected[robot]:
+                here = fleet.pos[robot]
+                plans[robot] = last_plan[robot] = [here, nxt[robot]]
+        return Commands(plans=plans)
+
+    def update(self, outcome: Observation) -> StepStatus:
+        """Take in the world after the step: arrivals, services, deadlocks."""
+        return self.task_level.update(outcome)
+
+    def close(self) -> None:
+        """Nothing to let go of."""
+
+    def _halted(
+        self, positions: np.ndarray, closed: frozenset[int], blocked_behind: frozenset[int]
+    ) -> np.ndarray:
+        """Robots that may not move this step: in a closed cell, behind a robot the world
+        cannot tell them apart from, or sharing a cell (all of them: nobody else may enter
+        it while more than one robot is there)."""
+        halted = np.isin(positions, np.array(sorted(closed), dtype=np.int64))
+        halted[sorted(blocked_behind)] = True
+        cells, counts = np.unique(positions, return_counts=True)
+        if (counts > 1).any():
+            halted |= np.isin(positions, cells[counts > 1])
+        return halted
+
+
+def tie_stream(seed: int) -> np.random.Generator:
+    """The joint planner's tie-break stream: the fourth child of the run's root seed (the
+    first three are the task, delay and link streams of `whsumo.config.random_streams`, which
+    stay as they were)."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
+
+
+# The joint planners by name (`whsumo run --planner`), each made from its tie-break stream.
+JOINT_PLANNERS: dict[str, Callable[[np.random.Generator], JointPlanner]] = {
+    "pibt": lambda rng: PibtJointPlanner(rng),
+    "pibt+swap": lambda rng: PibtJointPlanner(rng, swap=True),
+}
+PLANNERS = (PAPER, *JOINT_PLANNERS)
