@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
 from whsumo.config import Scenario
 from whsumo.errors import InputError
@@ -39,7 +38,7 @@ from whsumo.plan.allocation import Allocator
 from whsumo.plan.contract import Commands, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
-from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
+from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, pibt_step
 from whsumo.plan.robots import MOVING_STATES
 from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
@@ -86,42 +85,10 @@ class JointPlanner(Protocol):
     ) -> np.ndarray: ...
 
 
-@njit(cache=True)
-def _detour(indptr, indices, start, goal, blocked, direct):  # pragma: no cover - compiled
-    """The way from `start` to `goal` round the `blocked` cells (breadth-first from the goal):
-    the first cell on it from which `direct` (the moves to the goal over the whole floor) is as
-    short as the way round, or -1 when the blocked cells cut `start` off from the goal."""
-    n_cells = indptr.shape[0] - 1
-    dist = np.full(n_cells, -1, dtype=np.int64)
-    queue = np.empty(n_cells, dtype=np.int64)
-    dist[goal] = 0
-    queue[0] = goal
-    head, tail = 0, 1
-    while head < tail and dist[start] < 0:
-        u = queue[head]
-        head += 1
-        for e in range(indptr[u], indptr[u + 1]):
-            v = indices[e]
-            if dist[v] < 0 and (not blocked[v] or v == start):
-                dist[v] = dist[u] + 1
-                queue[tail] = v
-                tail += 1
-    if dist[start] < 0:
-        return -1
-    here = start
-    while here != goal and direct[here] < dist[here]:
-        best = -1
-        for e in range(indptr[here], indptr[here + 1]):
-            v = indices[e]
-            if dist[v] >= 0 and dist[v] == dist[here] - 1 and (best < 0 or v < best):
-                best = v
-        here = best
-    return here
-
-
 class PibtJointPlanner:
     """Lifelong PIBT over the whole floor (module doc); `rng` breaks ties between equally near
-    cells (None: by cell id), `swap` turns on the corridor swap operation."""
+    cells (None: by cell id), `swap` turns on the corridor swap operation, `patience` is the
+    steps a robot stands still away from its goal before it gives way and goes round."""
 
     def __init__(
         self,
@@ -136,10 +103,10 @@ class PibtJointPlanner:
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
         self._stuck = np.zeros(0)  # steps each robot has stood still away from its goal
-        self._last_positions = np.zeros(0, dtype=np.int64)
-        self._waypoint = np.zeros(0, dtype=np.int64)  # per robot a cell to steer by, or -1
+        self._round = np.zeros(0, dtype=bool)  # robots going round the robots that stay
         self._fraction = np.zeros(0)
         self._last_goals = np.zeros(0, dtype=np.int64)
+        self._last_positions = np.zeros(0, dtype=np.int64)
 
     def attach(self, floor: JointFloor) -> None:
         self.floor = floor
@@ -152,90 +119,70 @@ class PibtJointPlanner:
         frozen: np.ndarray,
         closed: np.ndarray,
     ) -> np.ndarray:
-        """Every robot's next cell, one PIBT step (see the class doc)."""
+        """Every robot's next cell, one PIBT step.
+
+        A robot that stood still `patience` steps away from its goal gives way: its priority
+        starts over a random number of steps behind (its goal may be held by a robot that can
+        only come out through its cell: a dead end, a corridor, which PIBT's priorities alone
+        would keep so for ever), and until it reaches its goal or gets another it steers by the
+        distances round the cells of frozen robots and the closed cells (the floor's distances
+        lead straight into robots that do not move: a parked robot, one at its service)."""
         floor = self.floor
         if floor is None:
             raise RuntimeError("PibtJointPlanner.plan before attach")
         n = positions.shape[0]
         if self.tables is None:
             # Every robot may want its own table; memory is taken only as tables fill.
-            size = max(1024, min(n + 64, floor.n_cells))
+            size = max(1024, min(n + 256, floor.n_cells))
             self.tables = DistanceTables(floor.indptr, floor.indices, max_tables=size)
             order = self.rng.permutation(n) if self.rng is not None else np.arange(n)
             self._fraction = order / max(n, 1)
             self._age = np.zeros(n)
             self._stuck = np.zeros(n)
+            self._round = np.zeros(n, dtype=bool)
             self._last_goals = goals.copy()
             self._last_positions = positions.copy()
-            self._waypoint = np.full(n, NO_GOAL, dtype=np.int64)
         renewed = (positions == goals) | (goals != self._last_goals)
-        self._stuck = np.where(renewed | (positions != self._last_positions), 0, self._stuck + 1)
-        # A robot that stood still `patience` steps starts over: its goal may be held by a
-        # robot that can only come out through its cell (a dead end), which PIBT's
-        # priorities alone would keep there for ever.
+        moved = positions != self._last_positions
+        self._stuck = np.where(renewed | moved | frozen, 0, self._stuck + 1)
         gave_way = self._stuck >= self.patience
         self._stuck[gave_way] = 0
-        self._age = np.where(renewed | gave_way, 0.0, self._age + 1.0)
+        self._age = np.where(renewed, 0.0, self._age + 1.0)
+        self._round = (self._round & ~renewed) | gave_way
+        if gave_way.any():
+            behind = (
+                self.rng.integers(0, self.patience, size=n)
+                if self.rng is not None
+                else (np.arange(n) + step) % self.patience
+            )
+            self._age = np.where(gave_way, -behind, self._age)
         self._last_goals = goals.copy()
         self._last_positions = positions.copy()
-        goals = self._waypoints(positions, goals, frozen, closed, renewed, gave_way)
+        priority = self._age + self._fraction
         # Robots sharing a cell (a world that cannot tell two apart) all stay; one of them
         # stands for the cell in the step, so nobody enters it.
         cells, first, counts = np.unique(positions, return_index=True, return_counts=True)
-        if first.size < n:
-            frozen = frozen | np.isin(positions, cells[counts > 1])
-            kept = np.sort(first)
-            stay = positions.copy()
-            priority = (self._age + self._fraction)[kept]
-            stay[kept] = self.plan_robots(
-                positions[kept], goals[kept], frozen[kept], closed, priority
-            )
-            return stay
-        return self.plan_robots(positions, goals, frozen, closed, self._age + self._fraction)
+        if first.size == n:
+            return self._step(positions, goals, frozen, closed, priority, self._round)
+        frozen = frozen | np.isin(positions, cells[counts > 1])
+        kept = np.sort(first)
+        stay = positions.copy()
+        stay[kept] = self._step(
+            positions[kept], goals[kept], frozen[kept], closed, priority[kept], self._round[kept]
+        )
+        return stay
 
-    def _waypoints(
-        self,
-        positions: np.ndarray,
-        goals: np.ndarray,
-        frozen: np.ndarray,
-        closed: np.ndarray,
-        renewed: np.ndarray,
-        gave_way: np.ndarray,
-    ) -> np.ndarray:
-        """The goals PIBT steers by: a robot that stood still `patience` steps goes by a
-        waypoint round the cells of frozen robots and closed cells (the floor's distances
-        lead straight into robots that do not move: a parked robot, a robot at its service)
-        until it reaches the waypoint or gets a new goal."""
-        waypoint = self._waypoint
-        waypoint[renewed | (positions == waypoint)] = NO_GOAL
-        stuck = np.flatnonzero(gave_way & ~frozen)
-        if stuck.size and self.floor is not None and self.tables is not None:
-            blocked = np.zeros(self.floor.n_cells, dtype=np.bool_)
-            blocked[positions[frozen]] = True
-            blocked[closed] = True
-            rows = self.tables.rows(goals[stuck])
-            pool = self.tables.pool
-            for robot, row in zip(stuck.tolist(), rows.tolist(), strict=True):
-                cell = _detour(
-                    self.floor.indptr,
-                    self.floor.indices,
-                    positions[robot],
-                    goals[robot],
-                    blocked,
-                    pool[row],
-                )
-                waypoint[robot] = cell if cell != goals[robot] else NO_GOAL
-        return np.where(waypoint >= 0, waypoint, goals)
-
-    def plan_robots(
+    def _step(
         self,
         positions: np.ndarray,
         goals: np.ndarray,
         frozen: np.ndarray,
         closed: np.ndarray,
         priority: np.ndarray,
+        going_round: np.ndarray,
     ) -> np.ndarray:
-        """One PIBT step of robots in distinct cells (higher `priority` first)."""
+        """One PIBT step of robots in distinct cells (higher `priority` first), those
+        `going_round` by the distances round the frozen robots and closed cells."""
         floor, tables = self.floor, self.tables
         if floor is None or tables is None:
             raise RuntimeError("PibtJointPlanner.plan before attach")
@@ -248,13 +195,25 @@ class PibtJointPlanner:
         wanted = np.concatenate([np.where(frozen, spare, goals), np.full(blocks.size, spare)])
         still = np.concatenate([frozen, np.ones(blocks.size, dtype=bool)])
         priority = np.concatenate([priority, np.zeros(blocks.size)])
+        rows = tables.rows(wanted)
+        # as many robots going round as the pool has rows this step does not use (by id)
+        spare_rows = tables.max_tables - np.unique(rows).size
+        detour = np.flatnonzero(going_round & ~frozen)[:spare_rows]
+        if detour.size:
+            blocked = np.zeros(floor.n_cells, dtype=bool)
+            blocked[positions[frozen]] = True
+            blocked[blocks] = True
+            round_rows = tables.rows_avoiding(goals[detour], blocked)
+            # a robot the blocked cells cut off from its goal keeps the floor's distances
+            cut_off = tables.pool[round_rows, positions[detour]] >= UNREACHABLE
+            rows[detour] = np.where(cut_off, rows[detour], round_rows)
         nxt = pibt_step(
             floor.indptr,
             floor.indices,
             everyone,
             wanted,
             tables.pool,
-            tables.rows(wanted),
+            rows,
             priority,
             frozen=still,
             rng=self.rng,

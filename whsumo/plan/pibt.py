@@ -48,8 +48,9 @@ def reverse_csr(indptr: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np
 
 
 @njit(cache=True)
-def _bfs_rows(pred_ptr, pred_idx, goals, rows, pool):  # pragma: no cover - compiled
-    """Fill `pool[rows[i]]` with the moves from every cell to `goals[i]`."""
+def _bfs_rows(pred_ptr, pred_idx, goals, rows, pool, blocked):  # pragma: no cover - compiled
+    """Fill `pool[rows[i]]` with the moves from every cell to `goals[i]` through no `blocked`
+    cell (a blocked cell is unreachable itself)."""
     n_cells = pred_ptr.shape[0] - 1
     queue = np.empty(n_cells, dtype=np.int64)
     for i in range(goals.shape[0]):
@@ -65,7 +66,7 @@ def _bfs_rows(pred_ptr, pred_idx, goals, rows, pool):  # pragma: no cover - comp
             d = dist[u] + 1
             for e in range(pred_ptr[u], pred_ptr[u + 1]):
                 v = pred_idx[e]
-                if dist[v] == UNREACHABLE:
+                if dist[v] == UNREACHABLE and not blocked[v]:
                     dist[v] = d
                     queue[tail] = v
                     tail += 1
@@ -92,6 +93,7 @@ class DistanceTables:
         self._row_of_goal = np.full(self.n_cells, -1, dtype=np.int64)
         self._goal_of_row = np.full(max_tables, -1, dtype=np.int64)
         self._last_use = np.full(max_tables, -1, dtype=np.int64)
+        self._open = np.zeros(self.n_cells, dtype=np.bool_)  # no cell blocked
         self._clock = 0
         self.hits = 0
         self.misses = 0
@@ -133,8 +135,26 @@ class DistanceTables:
             self._goal_of_row[picked] = missing
             self._row_of_goal[missing] = picked
             self._last_use[picked] = self._clock
-            _bfs_rows(self._pred_ptr, self._pred_idx, missing, picked, self._pool)
+            _bfs_rows(self._pred_ptr, self._pred_idx, missing, picked, self._pool, self._open)
         return self._row_of_goal[goals]
+
+    def rows_avoiding(self, goals: np.ndarray, blocked: np.ndarray) -> np.ndarray:
+        """Rows of tables of `goals` on the floor without the `blocked` cells (a bool mask),
+        valid until the next call of `rows` or `rows_avoiding`: scratch rows, never cached,
+        taken from the rows not used since the last call of `rows` (call that first)."""
+        goals = np.asarray(goals, dtype=np.int64)
+        free = np.flatnonzero(self._last_use < self._clock)
+        if goals.size > free.size:
+            raise ValueError(f"{goals.size} tables round blocked cells do not fit max_tables")
+        picked = free[np.argsort(self._last_use[free], kind="stable")[: goals.size]]
+        evicted = self._goal_of_row[picked]
+        self._row_of_goal[evicted[evicted >= 0]] = -1
+        self._goal_of_row[picked] = -1
+        self._last_use[picked] = -1
+        mask = np.asarray(blocked, dtype=np.bool_).copy()
+        mask[goals] = False
+        _bfs_rows(self._pred_ptr, self._pred_idx, goals, picked, self._pool, mask)
+        return picked
 
     def table(self, goal: int) -> np.ndarray:
         """Moves from every cell to `goal` (a read-only view; valid until evicted)."""

@@ -1,0 +1,300 @@
+"""The joint planner controller (whsumo.plan.joint): PIBT under the paper's task level.
+
+Hand-made cases with known answers (a corridor swap with a side pocket, a full ring that must
+rotate, a robot pushed out of a dead end, a robot that must go round a parked one), a property
+test on random small biconnected two-way floors, whole runs in the lock-step world and in SUMO
+to every task finished, the refusal of a one-way floor, the CLI flag and the sweep dimension.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from whsumo.api import run
+from whsumo.cli import main
+from whsumo.config import Scenario, parse_scenario
+from whsumo.plan.joint import JointFloor, PibtJointPlanner
+from whsumo.plan.pibt import csr_from_successors
+
+# An aisle grid of the League's warehouse_small in little: 3 x 2 shelf blocks between
+# one-cell-wide aisles, task cells (e) in the aisles.
+AISLES = [
+    "".join(
+        ("e" if y % 3 == 0 and x % 4 == 2 else ".") if y % 3 == 0 or x % 4 == 0 else "@"
+        for x in range(17)
+    )
+    for y in range(10)
+]
+
+
+def grid(rows: list[str]) -> tuple[JointFloor, dict[tuple[int, int], int]]:
+    """The floor of a picture (`@` walls), 4-neighbour moves both ways, and (row, col) -> cell."""
+    cell = {
+        (r, c): i
+        for i, (r, c) in enumerate(
+            (r, c) for r, line in enumerate(rows) for c, ch in enumerate(line) if ch != "@"
+        )
+    }
+    succ = [[] for _ in cell]
+    for (r, c), i in cell.items():
+        for dr, dc in ((-1, 0), (0, -1), (0, 1), (1, 0)):
+            j = cell.get((r + dr, c + dc))
+            if j is not None:
+                succ[i].append(j)
+    indptr, indices = csr_from_successors(succ)
+    return JointFloor(indptr, indices), cell
+
+
+def step_checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
+    """No two robots in one cell, no swap, every move an edge or a wait."""
+    assert len(set(after.tolist())) == len(after)
+    where = {c: r for r, c in enumerate(before.tolist())}
+    for robot, (a, b) in enumerate(zip(before.tolist(), after.tolist(), strict=True)):
+        if a != b:
+            assert b in floor.indices[floor.indptr[a] : floor.indptr[a + 1]]
+            other = where.get(b)
+            assert other is None or after[other] != a, f"robots {robot} and {other} swap"
+
+
+def drive(
+    floor: JointFloor,
+    starts: list[int],
+    goals: list[int],
+    steps: int,
+    frozen: list[bool] | None = None,
+    rng: np.random.Generator | None = None,
+) -> tuple[list[np.ndarray], list[set[int]]]:
+    """Steps of one planner with fixed goals: the positions after each, and the robots at
+    their goals after each."""
+    planner = PibtJointPlanner(rng=rng)
+    planner.attach(floor)
+    pos = np.array(starts, dtype=np.int64)
+    want = np.array(goals, dtype=np.int64)
+    still = np.array(frozen or [False] * len(starts))
+    closed = np.zeros(0, dtype=np.int64)
+    history, arrived = [], []
+    for step in range(1, steps + 1):
+        nxt = np.asarray(planner.plan(step, pos, want, still, closed), dtype=np.int64)
+        step_checked(floor, pos, nxt)
+        assert (nxt[still] == pos[still]).all()
+        pos = nxt
+        history.append(pos.copy())
+        arrived.append(set(np.flatnonzero(pos == want).tolist()))
+    return history, arrived
+
+
+def test_a_head_on_pair_in_a_corridor_passes_by_the_side_pocket() -> None:
+    floor, cell = grid(["@@@@@@@", "@.....@", "@@@.@@@", "@@@@@@@"])
+    a, b = cell[(1, 1)], cell[(1, 5)]
+    history, arrived = drive(floor, [a, b], [b, a], 200, rng=np.random.default_rng(1))
+    assert any(at == {0, 1} for at in arrived)
+    assert history[-1].tolist() == [b, a]  # and there they stay
+    assert cell[(2, 3)] in {int(p[0]) for p in history} | {int(p[1]) for p in history}
+
+
+def test_a_full_ring_rotates_in_one_step() -> None:
+    floor, cell = grid(["@@@@@", "@...@", "@.@.@", "@...@", "@@@@@"])
+    ring = [(1, 1), (1, 2), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1), (2, 1)]  # clockwise
+    starts = [cell[rc] for rc in ring]
+    goals = starts[1:] + starts[:1]  # everybody one cell on: the ring is full
+    history, _ = drive(floor, starts, goals, 1)
+    assert history[0].tolist() == goals
+
+
+def test_a_robot_is_pushed_out_of_a_dead_end() -> None:
+    floor, cell = grid(["@@@@@", "@@.@@", "@@.@@", "@...@", "@@@@@"])
+    dead_end, aside = cell[(1, 2)], cell[(3, 3)]
+    # robot 0 stands in the dead end and is sent aside (as the task level clears an errand's
+    # cell); robot 1 comes for the dead end from the other side of the stub
+    _, arrived = drive(floor, [dead_end, cell[(3, 1)]], [aside, dead_end], 60)
+    assert any(at == {0, 1} for at in arrived)
+    assert arrived[-1] == {0, 1}
+
+
+def test_a_robot_goes_round_a_parked_robot_the_floor_distance_runs_through() -> None:
+    # robot 1 is parked (frozen) on the short way; the long way round is the only one
+    floor, cell = grid(["@@@@@@@", "@.....@", "@.@@@.@", "@.....@", "@@@@@@@"])
+    start, goal = cell[(1, 1)], cell[(1, 5)]
+    parked = cell[(1, 3)]
+    _, arrived = drive(floor, [start, parked], [goal, parked], 40, frozen=[False, True])
+    assert 0 in arrived[-1]
+
+
+def test_frozen_robots_stay_and_closed_cells_are_never_entered() -> None:
+    floor, cell = grid(["@@@@@@", "@....@", "@@@@@@"])
+    planner = PibtJointPlanner()
+    planner.attach(floor)
+    pos = np.array([cell[(1, 1)], cell[(1, 4)]])
+    goals = np.array([cell[(1, 4)], cell[(1, 4)]])
+    closed = np.array([cell[(1, 3)]])
+    for step in range(1, 6):
+        nxt = planner.plan(step, pos, goals, np.array([False, True]), closed)
+        assert nxt[1] == pos[1]
+        assert cell[(1, 3)] not in nxt.tolist()
+        pos = nxt
+    assert pos[0] == cell[(1, 2)]  # as far as it may go
+
+
+@st.composite
+def floors_and_robots(draw):
+    """A random biconnected two-way grid floor, robots on distinct cells with distinct goals
+    (at most half the cells taken)."""
+    height, width = draw(st.integers(3, 5)), draw(st.integers(3, 6))
+    walls = draw(st.sets(st.tuples(st.integers(0, height - 1), st.integers(0, width - 1))))
+    rows = ["".join("@" if (r, c) in walls else "." for c in range(width)) for r in range(height)]
+    floor, cell = grid(rows)
+    graph = nx.Graph(
+        (i, int(j))
+        for i in range(floor.n_cells)
+        for j in floor.indices[floor.indptr[i] : floor.indptr[i + 1]]
+    )
+    if graph.number_of_nodes() != floor.n_cells or floor.n_cells < 3:
+        return None
+    if not nx.is_biconnected(graph):
+        return None
+    n = draw(st.integers(1, floor.n_cells // 2))
+    starts = draw(st.permutations(range(floor.n_cells)))[:n]
+    goals = draw(st.permutations(range(floor.n_cells)))[:n]
+    seed = draw(st.integers(0, 2**16))
+    return floor, starts, goals, seed
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(floors_and_robots())
+def test_on_biconnected_floors_every_goal_is_reached_without_conflicts(case) -> None:
+    if case is None:
+        return
+    floor, starts, goals, seed = case
+    bound = 4 * floor.n_cells * len(starts) + 10
+    _, arrived = drive(floor, starts, goals, bound, rng=np.random.default_rng(seed))
+    ever = set().union(*arrived)
+    assert ever == set(range(len(starts)))
+
+
+def aisles_scenario(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
+    """Errands on the aisle grid: `robots` robots, 40 one-errand tasks, one run."""
+    path = tmp_path / "aisles.map"
+    path.write_text("\n".join(AISLES) + "\n", encoding="utf-8")
+    raw = {
+        "name": "aisles",
+        "seed": 1,
+        "layout": {
+            "generator": "map",
+            "map": str(path),
+            "floor": "two-way",
+            "symbols": {"e": "task", ".": "travel"},
+        },
+        "fleet": {"robots": robots},
+        "tasks": {"model": "errands", "count": 40, "errands": 1, "reveal": 1.0},
+        "uncertainty": {"level": level},
+        "sim": {"max_steps": 1500},
+        "planner": {"deadlock_steps": 200},
+        **extra,
+    }
+    return parse_scenario(raw, source=str(tmp_path / "aisles.toml"))
+
+
+def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path) -> None:
+    summary = run(aisles_scenario(tmp_path, 8), engine="discrete", planner="pibt").summary
+    assert summary.outcome == "finished"
+    assert summary.tasks_finished == summary.tasks_published == 40
+    assert summary.planner_errors == 0 and summary.collisions == 0
+    assert summary.safety_stops == 0  # nothing delays a robot at level 0
+    assert summary.planner == "pibt"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", [1, 3, 5])
+def test_faults_give_no_planner_error_and_no_collision(tmp_path: Path, level: int) -> None:
+    summary = run(aisles_scenario(tmp_path, 8, level), engine="discrete", planner="pibt").summary
+    assert summary.planner_errors == 0 and summary.collisions == 0
+    assert summary.outcome == "finished", summary.deadlock_detail
+
+
+@pytest.mark.slow
+def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path: Path) -> None:
+    # the paper's tasks: pickups and deliveries at stations, robots parked on home cells
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_twoway_runs import scenario
+
+    summary = run(scenario(tmp_path, 16, 60, 0), engine="discrete", planner="pibt").summary
+    assert summary.outcome == "finished", summary.deadlock_detail
+    assert summary.tasks_finished == 60
+    assert summary.planner_errors == 0 and summary.collisions == 0
+
+
+def test_the_same_run_twice_makes_the_same_moves(tmp_path: Path) -> None:
+    def moves() -> list:
+        result = run(aisles_scenario(tmp_path, 8, 3), engine="discrete", planner="pibt")
+        return [(s.step, s.moving, s.tasks_finished, s.delayed, s.lost) for s in result.steps]
+
+    first, second = moves(), moves()
+    assert len(first) == len(second) > 10
+    assert first == second
+
+
+def test_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
+    code = main(["run", "lab", "--engine", "discrete", "--planner", "pibt", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1
+    assert "lab" in err[0] and "--planner" in err[0] and "two-way" in err[0]
+
+
+def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
+    from whsumo.errors import InputError
+
+    with pytest.raises(InputError, match="unknown planner 'lacam'"):
+        run(aisles_scenario(tmp_path, 2), engine="discrete", planner="lacam")
+
+
+def test_the_cli_runs_pibt_and_the_summary_says_so(tmp_path: Path, capsys) -> None:
+    scenario = aisles_scenario(tmp_path, 4)
+    toml = tmp_path / "aisles.toml"
+    toml.write_text(
+        f'name = "aisles"\nseed = 1\n[layout]\ngenerator = "map"\nmap = "{tmp_path}/aisles.map"\n'
+        'floor = "two-way"\n[layout.symbols]\ne = "task"\n"." = "travel"\n'
+        f"[fleet]\nrobots = {scenario.fleet.robots}\n"
+        '[tasks]\nmodel = "errands"\ncount = 12\nerrands = 1\nreveal = 1.0\n'
+        "[uncertainty]\nlevel = 0\n",
+        encoding="utf-8",
+    )
+    for planner in ("pibt", "paper"):
+        out = tmp_path / planner
+        code = main(
+            ["run", str(toml), "--engine", "discrete", "--planner", planner, "--out", str(out)]
+            + ["--quiet"]
+        )
+        assert code == 0
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["planner"] == planner
+        assert summary["tasks_finished"] == 12
+    shown = capsys.readouterr().out
+    assert "pibt planner" in shown
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_sumo_finishes_every_task_with_pibt() -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "net"))
+    from twowayhelp import SMALL_ROWS, SMALL_STATIONS, two_way_layout, two_way_scenario
+
+    from whsumo.api import simulation
+
+    layout = two_way_layout(SMALL_ROWS, stations=SMALL_STATIONS)
+    scenario = two_way_scenario(3, tasks=6, faults=False, max_steps=400)
+    with simulation(scenario, "sumo", layout=layout, planner="pibt") as sim:
+        outcome = sim.loop.run()
+        assert outcome == "finished"
+        assert sim.recorder.steps[-1].tasks_finished == 6
+        safety = sim.world.safety()
+    assert safety["collisions"] == 0
+    assert safety["planner_errors"] == 0
