@@ -283,7 +283,7 @@ def run(
     `planner_workers` > 1 plans the sectors of each step in that many processes (the same
     decisions). `planner` is the motion level of whsumo's controller: "paper" (sector routing
     and per-sector CA*/CBS, the default) or a joint planner of the field's
-    (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt", "pibt+swap"; two-way floors only) under the
+    (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt"; two-way floors only) under the
     same task level.
     """
     if seed is not None:

@@ -256,17 +256,23 @@ def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
         run(aisles_scenario(tmp_path, 2), engine="discrete", planner="lacam")
 
 
-def test_the_cli_runs_pibt_and_the_summary_says_so(tmp_path: Path, capsys) -> None:
-    scenario = aisles_scenario(tmp_path, 4)
+def aisles_toml(tmp_path: Path, robots: int, tasks: int) -> Path:
+    """A scenario file of errands on the aisle grid."""
+    (tmp_path / "aisles.map").write_text("\n".join(AISLES) + "\n", encoding="utf-8")
     toml = tmp_path / "aisles.toml"
     toml.write_text(
-        f'name = "aisles"\nseed = 1\n[layout]\ngenerator = "map"\nmap = "{tmp_path}/aisles.map"\n'
+        'name = "aisles"\nseed = 1\n[layout]\ngenerator = "map"\nmap = "aisles.map"\n'
         'floor = "two-way"\n[layout.symbols]\ne = "task"\n"." = "travel"\n'
-        f"[fleet]\nrobots = {scenario.fleet.robots}\n"
-        '[tasks]\nmodel = "errands"\ncount = 12\nerrands = 1\nreveal = 1.0\n'
+        f"[fleet]\nrobots = {robots}\n"
+        f'[tasks]\nmodel = "errands"\ncount = {tasks}\nerrands = 1\nreveal = 1.0\n'
         "[uncertainty]\nlevel = 0\n",
         encoding="utf-8",
     )
+    return toml
+
+
+def test_the_cli_runs_pibt_and_the_summary_says_so(tmp_path: Path, capsys) -> None:
+    toml = aisles_toml(tmp_path, 4, 12)
     for planner in ("pibt", "paper"):
         out = tmp_path / planner
         code = main(
@@ -279,6 +285,60 @@ def test_the_cli_runs_pibt_and_the_summary_says_so(tmp_path: Path, capsys) -> No
         assert summary["tasks_finished"] == 12
     shown = capsys.readouterr().out
     assert "pibt planner" in shown
+
+
+def test_a_sweep_sets_the_planners_side_by_side_with_one_seed(tmp_path: Path) -> None:
+    from whsumo.sweep.plan import SweepSpec, plan_runs
+
+    toml = aisles_toml(tmp_path, 4, 12)
+    spec = SweepSpec(
+        scenario=str(toml), experiments=("B",), levels=(0, 1), trials=2, planners=("paper", "pibt")
+    )
+    points = plan_runs(spec, tmp_path / "sweep")
+    assert [(p.variant, p.planner) for p in points] == [("heat", "paper")] * 4 + [
+        ("pibt", "pibt")
+    ] * 4
+    paper, pibt = points[:4], points[4:]
+    assert [p.seed for p in paper] == [p.seed for p in pibt]  # paired: the same draws
+    assert not {p.key for p in paper} & {p.key for p in pibt}
+    assert all("--planner pibt" in p.command for p in pibt)
+    assert not any("--planner" in p.command for p in paper)
+    assert pibt[0].label.endswith("-pibt")
+
+
+def test_a_sweep_of_pibt_on_a_one_way_floor_is_refused() -> None:
+    from whsumo.errors import InputError
+    from whsumo.sweep.plan import SweepSpec, plan_runs
+
+    spec = SweepSpec(scenario="lab", experiments=("B",), levels=(1,), planners=("pibt",))
+    with pytest.raises(InputError, match="two-way"):
+        plan_runs(spec, "unused")
+    with pytest.raises(InputError, match="unknown planner"):
+        plan_runs(SweepSpec(scenario="lab", planners=("lacam",)), "unused")
+
+
+@pytest.mark.slow
+def test_a_sweep_runs_both_planners_and_reports_them(tmp_path: Path) -> None:
+    import csv
+
+    toml = aisles_toml(tmp_path, 4, 12)
+    out = tmp_path / "sweep"
+    code = main(
+        ["sweep", str(toml), "--experiments", "B", "--levels", "0,1", "--trials", "1"]
+        + ["--planners", "paper,pibt", "--workers", "1", "--out", str(out), "--quiet"]
+    )
+    assert code == 0
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted((r["planner"], r["variant"], r["level"]) for r in rows) == [
+        ("paper", "heat", "0"),
+        ("paper", "heat", "1"),
+        ("pibt", "pibt", "0"),
+        ("pibt", "pibt", "1"),
+    ]
+    assert all(r["outcome"] == "finished" and r["planner_errors"] == "0" for r in rows)
+    assert main(["report", str(out)]) == 0
+    assert "PIBT (joint planner)" in (out / "report.md").read_text()
 
 
 @pytest.mark.sumo

@@ -19,13 +19,13 @@ from whsumo.cli.progress import run_progress
 from whsumo.config import (
     CONTROLLERS,
     ENGINES,
+    PLANNERS,
     apply_overrides,
     config_key,
     to_dict,
 )
 from whsumo.errors import InputError
 from whsumo.metrics.runfiles import Summary
-from whsumo.plan.joint import PAPER, PLANNERS
 
 
 def add_parser(sub) -> None:
@@ -48,8 +48,7 @@ def add_parser(sub) -> None:
         choices=PLANNERS,
         default=PAPER,
         help="the motion level: paper (sector routing and per-sector CA*/CBS, default); "
-        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors); "
-        "pibt+swap: PIBT with its corridor swap",
+        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors)",
     )
     sumo = parser.add_argument_group("SUMO engine")
     sumo.add_argument(
@@ -110,6 +109,7 @@ def add_parser(sub) -> None:
     parser.set_defaults(handler=_cmd_run)
 
 
+PAPER = PLANNERS[0]
 # Options the SUMO-routing baseline has nothing to apply to (it has no sectors, routes or plans).
 NOT_FOR_BASELINE = ("k", "kh", "kl", "horizon", "no_rolling")
 

@@ -33,8 +33,10 @@ fixed task list, as lab has):
   B     indices vs uncertainty level (--levels) at one task frequency (--frequency, default 5)
   grid  every frequency x every level
 Each point runs --trials times; --baseline adds the shortest-path baseline (--kh 0 --kl 0)
-beside every run, with the same seed. Every run's seed derives from the root seed (--seed) and
-the point, and results.csv records the `whsumo run` command that reproduces it alone.
+beside every run, with the same seed; --planners paper,pibt adds a PIBT run (variant pibt)
+beside every run of the paper's planner, with the same seed. Every run's seed derives from
+the root seed (--seed) and the point, and results.csv records the `whsumo run` command that
+reproduces it alone.
 Results: DIR/results.csv, DIR/runs/<key>/ per run; rerunning the same command resumes.
 """
 
@@ -88,6 +90,13 @@ def add_parsers(sub) -> None:
         "--baseline",
         action="store_true",
         help="add the shortest-path baseline (--kh 0 --kl 0) beside every run",
+    )
+    sweep.add_argument(
+        "--planners",
+        default="paper",
+        metavar="LIST",
+        help="motion levels side by side, each run of a point with the same seed: paper "
+        "(default), pibt (the field's joint planner; two-way floors)",
     )
     sweep.add_argument(
         "--workers",
@@ -168,6 +177,7 @@ def sweep_spec(args: argparse.Namespace) -> SweepSpec:
         baseline=args.baseline,
         options=options,
         keep=tuple(_words(args.keep)),
+        planners=tuple(_words(args.planners)),
     )
 
 

@@ -45,7 +45,11 @@ from whsumo.metrics.runfiles import (
     sha256_file,
 )
 
-VARIANT_NAMES = {"heat": "heat-aware", "shortest": "shortest-path baseline"}
+VARIANT_NAMES = {
+    "heat": "heat-aware",
+    "shortest": "shortest-path baseline",
+    "pibt": "PIBT (joint planner)",  # `whsumo sweep --planners paper,pibt`
+}
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
 COLOURS = (
     "#1f77b4",
@@ -64,6 +68,7 @@ COLOURS = (
 VARIANT_COLOURS = {
     "heat": ("#1f77b4", "#17becf", "#0b3d91", "#6baed6"),
     "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a"),
+    "pibt": ("#2ca02c", "#98df8a", "#165016", "#74c476"),
 }
 # Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
 SCALE = {"ave_cal_time": 1000.0, "warmup_cal_time": 1000.0}
@@ -384,9 +389,10 @@ def _experiment_section(
             "mean over trials with a +/- one standard deviation band"
             + (
                 "; heat-aware in blues, the shortest-path baseline in reds and dashed"
-                if len(variants) > 1
+                if "shortest" in variants
                 else ""
             )
+            + ("; PIBT (the joint planner) in greens" if "pibt" in variants else "")
             + ".",
         )
     doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")
@@ -398,7 +404,7 @@ def _experiment_section(
             + [_pm(*_mean_std([_shown(i, getattr(r, i)) for r in g])) for i in INDEX_COLUMNS]
         )
     doc.table(headers, table)
-    if len(variants) > 1:
+    if "heat" in variants and "shortest" in variants:
         _baseline_table(doc, experiment, groups)
     _heat_section(doc, directory, experiment, runs, variants, layout)
 

@@ -194,6 +194,7 @@ class ResultRow:
     goals: int | None = None
     goals_per_step: float | None = None
     goals_per_hour: float | None = None
+    planner: str = ""  # whsumo's motion level ("" in a sweep of an earlier whsumo: the paper's)
 
 
 RESULT_COLUMNS = tuple(f.name for f in dataclasses.fields(ResultRow))

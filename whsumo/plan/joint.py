@@ -31,7 +31,7 @@ from typing import Protocol
 
 import numpy as np
 
-from whsumo.config import Scenario
+from whsumo.config import PLANNERS, Scenario
 from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
@@ -42,7 +42,7 @@ from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, p
 from whsumo.plan.robots import MOVING_STATES
 from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
-PAPER = "paper"  # the paper's motion level: sector routing and per-sector CA*/CBS
+PAPER = PLANNERS[0]  # the paper's motion level: sector routing and per-sector CA*/CBS
 NO_GOAL = -1
 PATIENCE = 8  # steps a robot stands still away from its goal before its priority starts over
 
@@ -323,9 +323,11 @@ def tie_stream(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
 
 
-# The joint planners by name (`whsumo run --planner`), each made from its tie-break stream.
+# The joint planners by name (`whsumo run --planner`, `whsumo.config.PLANNERS`), each made
+# from its tie-break stream. PIBT's swap operation (`PibtJointPlanner(swap=True)`) is not
+# among them: on the test floors it finished fewer errands than plain PIBT (docs/planners.md).
 JOINT_PLANNERS: dict[str, Callable[[np.random.Generator], JointPlanner]] = {
     "pibt": lambda rng: PibtJointPlanner(rng),
-    "pibt+swap": lambda rng: PibtJointPlanner(rng, swap=True),
 }
-PLANNERS = (PAPER, *JOINT_PLANNERS)
+if set(JOINT_PLANNERS) != set(PLANNERS[1:]):
+    raise RuntimeError("whsumo.config.PLANNERS and JOINT_PLANNERS name different planners")

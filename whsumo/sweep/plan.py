@@ -3,11 +3,15 @@
 A `SweepSpec` names the scenario, the `whsumo run` options every run shares, and the experiments:
 A (indices vs task frequency at one uncertainty level), B (indices vs uncertainty level at one
 frequency) and grid (every frequency x every level). `plan_runs` expands it into `RunPoint`s, one
-per (experiment, frequency, level, trial, variant). A run's seed comes from the root seed and the
-point's coordinates through a stable hash (never Python's `hash()`), so a point can be rerun
-alone with its recorded `whsumo run` command. The heat-aware run
+per (experiment, frequency, level, trial, variant). The variants are the paper's planner's
+(heat-aware, and with `baseline` its shortest-path baseline) and, for every other planner of
+`planners` (`whsumo run --planner`), that planner (variant "pibt"): a joint planner has no
+heat-aware routing to switch off, so it is one variant of its own. A run's seed comes from
+the root seed and the point's coordinates through a stable hash (never Python's `hash()`), so
+a point can be rerun alone with its recorded `whsumo run` command. The heat-aware run
 and its shortest-path baseline share a seed on purpose: same task stream, same fault draws, a
-paired comparison. A run's key is a hash of its engine and effective configuration, which names
+paired comparison, and so do the planners' runs of one point. A run's key is a hash of its
+engine (with its planner, for a joint planner) and effective configuration, which names
 its folder `runs/<key>/` and makes a sweep resumable.
 """
 
@@ -20,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from whsumo.config import (
+    PLANNERS,
     RUN_KNOBS,
     Scenario,
     apply_overrides,
@@ -30,6 +35,8 @@ from whsumo.config import (
     to_dict,
 )
 from whsumo.errors import InputError
+
+PAPER = PLANNERS[0]  # the paper's planner (whsumo.plan.joint.PAPER)
 
 
 def read_scenario(path: str | Path) -> Scenario:
@@ -79,6 +86,7 @@ class SweepSpec:
     baseline: bool = False
     options: dict[str, Any] = field(default_factory=dict)
     keep: tuple[str, ...] = ()  # what each run keeps beyond its results: "trajectories"
+    planners: tuple[str, ...] = (PAPER,)  # the motion levels side by side (module doc)
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,7 @@ class RunPoint:
     engine: str
     config: dict[str, Any]
     command: str
+    planner: str = PAPER
 
     @property
     def label(self) -> str:
@@ -114,6 +123,7 @@ class RunPoint:
             "label": self.label,
             "engine": self.engine,
             "command": self.command,
+            **({"planner": self.planner} if self.planner != PAPER else {}),
         }
 
 
@@ -125,15 +135,22 @@ def run_seed(root: int, experiment: str, frequency: float, level: int, trial: in
     return int.from_bytes(hashlib.blake2b(text, digest_size=8).digest(), "big") >> 1
 
 
-def run_command(scenario_arg: str, engine: str, options: dict[str, Any], out_dir: Path) -> str:
+def run_command(
+    scenario_arg: str, engine: str, options: dict[str, Any], out_dir: Path, planner: str = PAPER
+) -> str:
     """The `whsumo run` command line that reproduces one run of the sweep."""
-    head = _command_head(scenario_arg, engine, {k: v for k, v in options.items() if k != "seed"})
+    rest = {k: v for k, v in options.items() if k != "seed"}
+    head = _command_head(scenario_arg, engine, rest, planner)
     return _command(head, options.get("seed"), str(out_dir))
 
 
-def _command_head(scenario_arg: str, engine: str, options: dict[str, Any]) -> str:
+def _command_head(
+    scenario_arg: str, engine: str, options: dict[str, Any], planner: str = PAPER
+) -> str:
     """The command line up to its seed (the last run option): shared by a point's trials."""
     words = ["whsumo", "run", scenario_arg, "--engine", engine]
+    if planner != PAPER:
+        words += ["--planner", planner]
     for dest, flag in RUN_FLAGS:
         value = options.get(dest)
         if value is None or value is False:
@@ -176,11 +193,14 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
     if base.tasks.fixed:
         _check_fixed_tasks(spec, base)
         fixed_frequency = base.tasks.frequency  # a coordinate only: the list sets the times
-    variants = VARIANTS if spec.baseline else VARIANTS[:1]
+    if any(p != PAPER for p in spec.planners):
+        _check_two_way(base, [p for p in spec.planners if p != PAPER][0])
+    arms = _arms(spec)
     points: list[RunPoint] = []
     for experiment in spec.experiments:
         coordinates = _coordinates(experiment, spec, fixed_level, fixed_frequency)
-        for variant in variants:
+        for variant, planner in arms:
+            engine_key = spec.engine if planner == PAPER else f"{spec.engine}/{planner}"
             for frequency, level in coordinates:
                 point_options = dict(shared, level=int(level))
                 if not base.tasks.fixed:
@@ -189,10 +209,10 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
                     point_options.update(kh=0.0, kl=0.0)
                 # Trials differ only in the seed: validate and encode the point once.
                 point_config = to_dict(apply_overrides(base, point_options))
-                head = _command_head(scenario_arg, spec.engine, point_options)
+                head = _command_head(scenario_arg, spec.engine, point_options, planner)
                 trials = range(1, spec.trials + 1)
                 seeds = [run_seed(root, experiment, frequency, level, t) for t in trials]
-                keys = seeded_config_keys(spec.engine, point_config, seeds)
+                keys = seeded_config_keys(engine_key, point_config, seeds)
                 for trial, seed, key in zip(trials, seeds, keys, strict=True):
                     config = {**point_config, "seed": seed}
                     command = _command(head, seed, f"{runs_dir}/{key}")
@@ -208,9 +228,30 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
                             spec.engine,
                             config,
                             command,
+                            planner,
                         )
                     )
     return points
+
+
+def _arms(spec: SweepSpec) -> list[tuple[str, str]]:
+    """(variant, planner) of every run of a point: the paper's planner heat-aware (and its
+    shortest-path baseline), then each other planner as a variant of its own."""
+    arms: list[tuple[str, str]] = []
+    for planner in spec.planners:
+        if planner == PAPER:
+            arms += [(v, PAPER) for v in (VARIANTS if spec.baseline else VARIANTS[:1])]
+        else:
+            arms.append((planner, planner))
+    return arms
+
+
+def _check_two_way(base: Scenario, planner: str) -> None:
+    """A joint planner's floor must be two-way: refused before any run is planned."""
+    from whsumo.layout import build_layout
+    from whsumo.plan.joint import check_two_way
+
+    check_two_way(build_layout(base), base, planner)
 
 
 def default_experiments(scenario: str) -> tuple[str, ...]:
@@ -231,7 +272,7 @@ def run_count(spec: SweepSpec) -> int:
             points += len(spec.levels)
         else:
             points += len(spec.frequencies) * len(spec.levels)
-    return points * spec.trials * (len(VARIANTS) if spec.baseline else 1)
+    return points * spec.trials * len(_arms(spec))
 
 
 def root_seed(spec: SweepSpec) -> int:
@@ -298,10 +339,23 @@ def _check_spec(spec: SweepSpec) -> None:
         raise InputError("--levels", "", "lists a level twice")
     if spec.trials < 1:
         raise InputError("--trials", "", f"must be >= 1, got {spec.trials}")
+    _check_planners(spec.planners)
     _check_size(spec)
     for item in spec.keep:
         if item not in KEEPABLE:
             raise InputError("--keep", "", f"unknown {item!r} (known: {', '.join(KEEPABLE)})")
+
+
+def _check_planners(planners: tuple[str, ...]) -> None:
+    if not planners:
+        raise InputError("--planners", "", "names no planner")
+    for planner in planners:
+        if planner not in PLANNERS:
+            raise InputError(
+                "--planners", "", f"unknown planner {planner!r} (known: {', '.join(PLANNERS)})"
+            )
+    if len(set(planners)) != len(planners):
+        raise InputError("--planners", "", "lists a planner twice")
 
 
 def _check_size(spec: SweepSpec) -> None:

@@ -56,6 +56,7 @@ def result_row(point: RunPoint, run_dir: Path, status: str | None = None) -> Res
         "key": point.key,
         "label": point.label,
         "engine": point.engine,
+        "planner": point.planner,
         "command": point.command,
     }
     summary = read_summary(run_dir)

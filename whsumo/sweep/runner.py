@@ -149,6 +149,8 @@ def _spec_record(spec: SweepSpec) -> dict[str, Any]:
         "root_seed": root_seed(spec),
         "baseline": spec.baseline,
         "options": spec.options,
+        # only when set: the specs of earlier sweeps (the paper's planner alone) stay equal
+        **({"planners": list(spec.planners)} if spec.planners != ("paper",) else {}),
     }
 
 
@@ -182,6 +184,7 @@ SPEC_FLAGS = {
     "trials": "--trials",
     "seed": "--seed",
     "baseline": "--baseline",
+    "planners": "--planners",
 }
 
 
@@ -237,6 +240,7 @@ def _jobs(spec: SweepSpec, points: list[RunPoint]) -> dict[str, dict[str, Any]]:
                 "key": point.key,
                 "label": point.label,
                 "engine": point.engine,
+                "planner": point.planner,
                 "config": point.config,
                 "keep": spec.keep,
             },

@@ -34,9 +34,9 @@ RUN_TMP_PREFIX = "whsumo-run-"  # + the worker's pid: its private run folders in
 
 
 def execute_run(job: dict[str, Any]) -> dict[str, Any]:
-    """Run one job {key, label, engine, config, keep}; returns {"files": {name: bytes}, ...}
-    or {"error": one line, "traceback": text}. With "trajectories" in `keep` the run keeps its
-    trajectory.npz and gets its view.html."""
+    """Run one job {key, label, engine, planner, config, keep}; returns {"files": {name:
+    bytes}, ...} or {"error": one line, "traceback": text}. With "trajectories" in `keep` the
+    run keeps its trajectory.npz and gets its view.html."""
     started = time.perf_counter()
     try:
         _injected_failure(job["label"], job["key"])
@@ -46,7 +46,13 @@ def execute_run(job: dict[str, Any]) -> dict[str, Any]:
         with tempfile.TemporaryDirectory(prefix=f"{RUN_TMP_PREFIX}{os.getpid()}-") as tmp:
             folder = Path(tmp) / "run"
             keep = job.get("keep", ())
-            run(scenario, engine=job["engine"], out_dir=folder, trajectory="trajectories" in keep)
+            run(
+                scenario,
+                engine=job["engine"],
+                planner=job.get("planner", "paper"),
+                out_dir=folder,
+                trajectory="trajectories" in keep,
+            )
             if "trajectories" in keep:
                 try:
                     write_viewer(folder)
