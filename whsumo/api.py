@@ -226,7 +226,7 @@ def simulation(
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         elif planner != PAPER:
-            joint = JOINT_PLANNERS[planner](tie_stream(scenario.seed))
+            joint = JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
             brain = JointController(scenario, layout, streams.tasks, joint, allocator=allocator)
         else:
             brain = HierarchicalController(
@@ -283,7 +283,7 @@ def run(
     `planner_workers` > 1 plans the sectors of each step in that many processes (the same
     decisions). `planner` is the motion level of whsumo's controller: "paper" (sector routing
     and per-sector CA*/CBS, the default) or a joint planner of the field's
-    (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt"; two-way floors only) under the
+    (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt", "pibt-window"; two-way floors only) under the
     same task level.
     """
     if seed is not None:

@@ -48,7 +48,8 @@ def add_parser(sub) -> None:
         choices=PLANNERS,
         default=PAPER,
         help="the motion level: paper (sector routing and per-sector CA*/CBS, default); "
-        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors)",
+        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors); "
+        "pibt-window: PIBT rolled out K steps ahead (--k), as far as an offline robot drives",
     )
     sumo = parser.add_argument_group("SUMO engine")
     sumo.add_argument(

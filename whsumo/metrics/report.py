@@ -49,6 +49,7 @@ VARIANT_NAMES = {
     "heat": "heat-aware",
     "shortest": "shortest-path baseline",
     "pibt": "PIBT (joint planner)",  # `whsumo sweep --planners paper,pibt`
+    "pibt-window": "PIBT, K steps ahead",
 }
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
 COLOURS = (
@@ -69,6 +70,7 @@ VARIANT_COLOURS = {
     "heat": ("#1f77b4", "#17becf", "#0b3d91", "#6baed6"),
     "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a"),
     "pibt": ("#2ca02c", "#98df8a", "#165016", "#74c476"),
+    "pibt-window": ("#9467bd", "#c5b0d5", "#4b2c6f", "#9e9ac8"),
 }
 # Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
 SCALE = {"ave_cal_time": 1000.0, "warmup_cal_time": 1000.0}
@@ -393,6 +395,7 @@ def _experiment_section(
                 else ""
             )
             + ("; PIBT (the joint planner) in greens" if "pibt" in variants else "")
+            + ("; PIBT K steps ahead in purples" if "pibt-window" in variants else "")
             + ".",
         )
     doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")

@@ -5,19 +5,21 @@ board, nearest-free-robot allocation, errands in the order the problem gives, K-
 for disconnected robots, services, deadlock reports) and replaces the motion level, sector
 routing and per-sector coordination, by one `JointPlanner` that decides the next cell of every
 robot at once. Each step the planner sees plain, read-only arrays: every robot's cell, its goal
-(its own cell when it has none), which robots are frozen (disconnected, served, standing
-or parked on their robot station, halted by the world, or standing in a cell closed for a
-disconnected robot; a robot waiting for a task is not: it has its own cell as goal, and
-stays unless it is in the way), and the closed cells, which nobody may enter. Every robot
-that can hear gets a plan [cell, next] (the frozen ones [cell, cell]), the shape the paper's
-controller sends.
+(its own cell when it has none), which robots are frozen, and the closed cells, which nobody
+may enter. Frozen are the robots that are disconnected, served, standing or parked on their
+robot station, halted by the world, sitting out a motion delay the world reported, or standing
+in a cell closed for a disconnected robot. A robot waiting for a task is not frozen: its goal
+is its own cell, and it stays unless it is in the way. Every robot that can hear gets a plan
+[cell, next, ...] (the frozen ones stay), the shape the paper's controller sends.
 
 `PibtJointPlanner` is the field's lifelong planner (PIBT: `whsumo.plan.pibt`): PIBT's
 priorities (a robot gains one every step it is away from its goal and falls back to a fixed
-fraction of its own when it reaches the goal or gets a new one, or when it stood still away
-from its goal for `patience` steps: see `PibtJointPlanner.plan`), the floor's shortest distances
+fraction of its own when it reaches the goal or gets a new one), the floor's shortest distances
 as guidance, closed cells held by frozen stand-ins as the jam breaker does
-(`whsumo.plan.jam_breaker.stand_ins`). With `swap` it adds the corridor swap operation.
+(`whsumo.plan.jam_breaker.stand_ins`). Two additions keep it from locking where PIBT alone
+does (see `PibtJointPlanner.plan`): a robot that stood still too long gives way, and goes round
+robots that do not move. With a window it plans several steps ahead (`pibt-window`: K steps,
+as far as a robot whose link breaks drives on its last plan).
 
 PIBT needs every move to have its way back (a robot pushed must be able to return), so the
 joint planners run on two-way floors only; `check_two_way` refuses a floor with one-way moves.
@@ -35,7 +37,7 @@ from whsumo.config import PLANNERS, Scenario
 from whsumo.errors import InputError
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
-from whsumo.plan.contract import Commands, Observation, StepStatus
+from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
 from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, pibt_step
@@ -64,7 +66,8 @@ class JointPlanner(Protocol):
     """A planner of every robot's next move at once (the field's lifelong planners).
 
     `attach(floor)` is called once with the floor. Every step `plan(step, positions, goals,
-    frozen, closed)` returns the next cell of every robot (an int array, one per robot):
+    frozen, closed)` returns the next cell of every robot (an int array, one per robot), or
+    its next w cells (an (n, w) array: the plan goes out whole, the first move is committed):
     `positions` and `goals` are cells per robot (every goal a cell: a robot without one has its
     own cell), `frozen[i]` True means robot i must stay where it is, `closed` are cells no
     robot may enter (reserved for disconnected robots). The inputs are read-only arrays. The
@@ -95,10 +98,14 @@ class PibtJointPlanner:
         rng: np.random.Generator | None = None,
         swap: bool = False,
         patience: int = PATIENCE,
+        window: int = 1,
     ) -> None:
+        if window < 1:
+            raise ValueError(f"window must be at least 1, not {window}")
         self.rng = rng
         self.swap = swap
         self.patience = patience
+        self.window = window
         self.floor: JointFloor | None = None
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
@@ -119,7 +126,11 @@ class PibtJointPlanner:
         frozen: np.ndarray,
         closed: np.ndarray,
     ) -> np.ndarray:
-        """Every robot's next cell, one PIBT step.
+        """Every robot's next cell, one PIBT step; with a `window` of w > 1 the next w cells
+        of every robot (an (n, w) array): w PIBT steps rolled out from where the robots are,
+        with the goals and frozen robots as they are now (a robot that reaches its goal stays
+        there), of which only the first is committed: the next call plans from where the
+        robots then are, and priorities go on from the first step alone.
 
         A robot that stood still `patience` steps away from its goal gives way: its priority
         starts over a random number of steps behind (its goal may be held by a robot that can
@@ -142,11 +153,31 @@ class PibtJointPlanner:
             self._round = np.zeros(n, dtype=bool)
             self._last_goals = goals.copy()
             self._last_positions = positions.copy()
+        first = self._plan_one(step, positions, goals, frozen, closed)
+        if self.window == 1:
+            return first
+        kept = (self._age, self._stuck, self._round, self._last_goals, self._last_positions)
+        cells = [first]
+        for ahead in range(1, self.window):
+            cells.append(self._plan_one(step + ahead, cells[-1], goals, frozen, closed))
+        self._age, self._stuck, self._round, self._last_goals, self._last_positions = kept
+        return np.stack(cells, axis=1)
+
+    def _plan_one(
+        self,
+        step: int,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        frozen: np.ndarray,
+        closed: np.ndarray,
+    ) -> np.ndarray:
+        """One PIBT step from `positions`, priorities and giving way brought up to date."""
+        n = positions.shape[0]
         renewed = (positions == goals) | (goals != self._last_goals)
         moved = positions != self._last_positions
         self._stuck = np.where(renewed | moved | frozen, 0, self._stuck + 1)
         gave_way = self._stuck >= self.patience
-        self._stuck[gave_way] = 0
+        self._stuck = np.where(gave_way, 0, self._stuck)
         self._age = np.where(renewed, 0.0, self._age + 1.0)
         self._round = (self._round & ~renewed) | gave_way
         if gave_way.any():
@@ -255,6 +286,9 @@ class JointController(TaskLevelReadout):
             scenario, layout, floor, task_rng, allocator, through_stations=True
         )
         self.fleet = self.task_level.fleet
+        # Steps of motion delay each robot has still to sit out, from the delay events the
+        # world reported (a delay of d steps holds the robot in its cell d steps).
+        self.delay_left = np.zeros(self.fleet.n, dtype=np.int64)
         self.planner = planner
         indptr, indices = csr_from_successors(floor.succ)
         indptr.flags.writeable = indices.flags.writeable = False
@@ -271,6 +305,7 @@ class JointController(TaskLevelReadout):
         closed = task_level.redundancy.closed_cells()
         positions = np.array(fleet.pos, dtype=np.int64)
         halted = self._halted(positions, closed, observation.blocked_behind)
+        halted |= self.delay_left > 0
         states = MOVING_STATES
         frozen = np.array(
             [
@@ -283,20 +318,26 @@ class JointController(TaskLevelReadout):
         goals = np.where(goals < 0, positions, goals)
         for array in (positions, goals, frozen):
             array.flags.writeable = False
-        nxt = self.planner.plan(
-            step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
+        ahead = np.asarray(
+            self.planner.plan(
+                step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
+            )
         )
-        nxt = np.asarray(nxt).tolist()
+        rows = ahead.reshape(fleet.n, -1).tolist()
         plans: dict[int, list[int]] = {}
         last_plan = fleet.last_plan
         for robot in range(fleet.n):
             if fleet.connected[robot]:
-                here = fleet.pos[robot]
-                plans[robot] = last_plan[robot] = [here, nxt[robot]]
+                plans[robot] = last_plan[robot] = [fleet.pos[robot], *rows[robot]]
         return Commands(plans=plans)
 
     def update(self, outcome: Observation) -> StepStatus:
-        """Take in the world after the step: arrivals, services, deadlocks."""
+        """Take in the world after the step: delays, arrivals, services, deadlocks."""
+        left = self.delay_left
+        for event in outcome.events:
+            if event.kind == DELAY:
+                left[event.robot] += event.duration
+        left[np.asarray(outcome.delayed, dtype=bool) & (left > 0)] -= 1
         return self.task_level.update(outcome)
 
     def close(self) -> None:
@@ -324,10 +365,12 @@ def tie_stream(seed: int) -> np.random.Generator:
 
 
 # The joint planners by name (`whsumo run --planner`, `whsumo.config.PLANNERS`), each made
-# from its tie-break stream. PIBT's swap operation (`PibtJointPlanner(swap=True)`) is not
+# from the scenario and its tie-break stream. PIBT's swap operation (`swap=True`) is not
 # among them: on the test floors it finished fewer errands than plain PIBT (docs/planners.md).
-JOINT_PLANNERS: dict[str, Callable[[np.random.Generator], JointPlanner]] = {
-    "pibt": lambda rng: PibtJointPlanner(rng),
+JOINT_PLANNERS: dict[str, Callable[[Scenario, np.random.Generator], JointPlanner]] = {
+    "pibt": lambda scenario, rng: PibtJointPlanner(rng),
+    # plans as far ahead as a robot whose link breaks drives on them (K moves)
+    "pibt-window": lambda scenario, rng: PibtJointPlanner(rng, window=scenario.planner.k),
 }
 if set(JOINT_PLANNERS) != set(PLANNERS[1:]):
     raise RuntimeError("whsumo.config.PLANNERS and JOINT_PLANNERS name different planners")
