@@ -80,6 +80,7 @@ from whsumo.plan.joint import (
     PAPER,
     PLANNERS,
     JointController,
+    JointPlanner,
     check_two_way,
     tie_stream,
 )
@@ -109,6 +110,7 @@ __all__ = [
     "simulation",
 ]
 
+CUSTOM = "custom"  # the planner of a run given a joint planner object of the caller's
 UNSAFE = "unsafe"  # every task finished, but with collisions (the independent monitor's or
 # SUMO's), conflicts, emergency braking or planner errors (commands the world refused as
 # illegal on the floor)
@@ -176,6 +178,7 @@ def simulation(
     allocator: Allocator | None = None,
     router: Router | None = None,
     coordinator: Coordinator | None = None,
+    joint_planner: JointPlanner | None = None,
     gui: bool = False,
     sumo_output: bool = False,
     sumo_option: Sequence[str] = (),
@@ -196,6 +199,7 @@ def simulation(
     being set up (the floor, the SUMO export, SUMO's start, the controller); `planner` is
     the motion level (see `run`)."""
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
+    planner = _planner_name(planner, joint_planner)
     _check_planner(planner, controller, router, coordinator, planner_workers)
     passed = _check_sumo_options(engine, sumo_option)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
@@ -226,7 +230,7 @@ def simulation(
         if controller == "sumo":
             brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
         elif planner != PAPER:
-            joint = JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
+            joint = joint_planner or JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
             brain = JointController(scenario, layout, streams.tasks, joint, allocator=allocator)
         else:
             brain = HierarchicalController(
@@ -255,6 +259,7 @@ def run(
     allocator: Allocator | None = None,
     router: Router | None = None,
     coordinator: Coordinator | None = None,
+    joint_planner: JointPlanner | None = None,
     seed: int | None = None,
     gui: bool = False,
     sumo_output: bool = False,
@@ -284,10 +289,12 @@ def run(
     decisions). `planner` is the motion level of whsumo's controller: "paper" (sector routing
     and per-sector CA*/CBS, the default) or a joint planner of the field's
     (`whsumo.plan.joint.JOINT_PLANNERS`: "pibt", "pibt-window"; two-way floors only) under the
-    same task level.
+    same task level; `joint_planner`, any object implementing `whsumo.plan.policies.
+    JointPlanner`, is a joint planner of your own (summary.json's planner: "custom").
     """
     if seed is not None:
         scenario = scenario.with_overrides(seed=seed)
+    planner = _planner_name(planner, joint_planner)
     _check_choices(engine, controller, allocator, router, coordinator, gui, sumo_output)
     _check_planner(planner, controller, router, coordinator, planner_workers)
     _check_planner_workers(planner_workers, scenario, controller, coordinator)
@@ -317,6 +324,7 @@ def run(
                 engine=engine,
                 controller=controller,
                 planner=planner,
+                joint_planner=joint_planner,
                 allocator=allocator,
                 router=router,
                 coordinator=coordinator,
@@ -745,10 +753,23 @@ def _check_planner_workers(workers: int, scenario: Scenario, controller: str, co
         )
 
 
+def _planner_name(planner: str, joint_planner: JointPlanner | None) -> str:
+    """The run's planner: `planner`, or "custom" for a joint planner object of the caller's."""
+    if joint_planner is None:
+        if planner == CUSTOM:
+            raise InputError("--planner", "", "'custom' names a joint_planner object: pass one")
+        return planner
+    if planner not in (PAPER, CUSTOM):
+        raise InputError(
+            "--planner", "", f"give either planner {planner!r} or a joint_planner, not both"
+        )
+    return CUSTOM
+
+
 def _check_planner(
     planner: str, controller: str, router, coordinator, planner_workers: int
 ) -> None:
-    if planner not in PLANNERS:
+    if planner not in (*PLANNERS, CUSTOM):
         raise InputError(
             "--planner", "", f"unknown planner {planner!r} (available: {', '.join(PLANNERS)})"
         )

@@ -273,6 +273,25 @@ def test_the_same_run_twice_makes_the_same_moves(tmp_path: Path) -> None:
     assert first == second
 
 
+class Standstill:
+    """A joint planner of the caller's: nobody moves."""
+
+    def attach(self, floor: JointFloor) -> None:
+        self.cells = floor.n_cells
+
+    def plan(self, step, positions, goals, frozen, closed):
+        assert not positions.flags.writeable and not goals.flags.writeable  # read-only inputs
+        return positions.copy()
+
+
+def test_a_joint_planner_of_ones_own_is_run_and_named_custom(tmp_path: Path) -> None:
+    scenario = aisles_scenario(tmp_path, 4).with_overrides(sim={"max_steps": 20})
+    result = run(scenario, engine="discrete", joint_planner=Standstill())
+    assert result.summary.planner == "custom"
+    assert result.summary.outcome == "max_steps" and result.summary.planner_errors == 0
+    assert len(result.steps) == 20 and all(s.moving == 0 for s in result.steps)
+
+
 def test_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
     code = main(["run", "lab", "--engine", "discrete", "--planner", "pibt", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()

@@ -6,8 +6,12 @@
   (A* on w_ij = d_ij (1 + k_h h_j + k_l l_j)).
 - `Coordinator` (`whsumo.plan.coordination`): motion coordination per sector; whsumo's is
   `RollingCoordinator` (rolling CA*/CBS), the plan-once baseline `PlanOnceCoordinator`.
+- `JointPlanner` (`whsumo.plan.joint`): the field's kind of motion level, every robot's next
+  move at once from read-only arrays, in place of routing and coordination (two-way floors);
+  whsumo's is `PibtJointPlanner` (lifelong PIBT, `--planner pibt`).
 
-Pass your own to `whsumo.run(scenario, allocator=..., router=..., coordinator=...)`; each
+Pass your own to `whsumo.run(scenario, allocator=..., router=..., coordinator=...)` (or
+`joint_planner=...`); each
 protocol's docstring says what the policy sees and what it must return. docs/policies.md has
 a worked example.
 """
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
 from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
+from whsumo.plan.joint import JointFloor, JointPlanner, PibtJointPlanner
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter
 
@@ -23,7 +28,10 @@ __all__ = [
     "Allocator",
     "ControllerParts",
     "Coordinator",
+    "JointFloor",
+    "JointPlanner",
     "NearestFreeRobot",
+    "PibtJointPlanner",
     "PlanOnceCoordinator",
     "RollingCoordinator",
     "Router",
