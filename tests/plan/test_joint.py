@@ -115,7 +115,8 @@ def test_a_robot_is_pushed_out_of_a_dead_end() -> None:
     dead_end, aside = cell[(1, 2)], cell[(3, 3)]
     # robot 0 stands in the dead end and is sent aside (as the task level clears an errand's
     # cell); robot 1 comes for the dead end from the other side of the stub
-    _, arrived = drive(floor, [dead_end, cell[(3, 1)]], [aside, dead_end], 60)
+    starts, goals = [dead_end, cell[(3, 1)]], [aside, dead_end]
+    _, arrived = drive(floor, starts, goals, 60, rng=np.random.default_rng(2))
     assert any(at == {0, 1} for at in arrived)
     assert arrived[-1] == {0, 1}
 

@@ -46,7 +46,7 @@ from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
 PAPER = PLANNERS[0]  # the paper's motion level: sector routing and per-sector CA*/CBS
 NO_GOAL = -1
-PATIENCE = 8  # steps a robot stands still away from its goal before its priority starts over
+PATIENCE = 2  # steps a robot stands still away from its goal before its priority starts over
 
 
 @dataclass(frozen=True)
