@@ -293,6 +293,23 @@ def test_a_joint_planner_of_ones_own_is_run_and_named_custom(tmp_path: Path) -> 
     assert len(result.steps) == 20 and all(s.moving == 0 for s in result.steps)
 
 
+class Nonsense:
+    """A joint planner of the caller's that answers in the wrong shape."""
+
+    def attach(self, floor: JointFloor) -> None:
+        pass
+
+    def plan(self, step, positions, goals, frozen, closed):
+        return {"robot 0": "north"}
+
+
+def test_a_joint_planner_answering_in_the_wrong_shape_stops_the_run(tmp_path: Path) -> None:
+    from whsumo.errors import PolicyError
+
+    with pytest.raises(PolicyError, match=r"Nonsense\.plan: returned .*expected an int array"):
+        run(aisles_scenario(tmp_path, 4), engine="discrete", joint_planner=Nonsense())
+
+
 def test_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
     code = main(["run", "lab", "--engine", "discrete", "--planner", "pibt", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()

@@ -34,9 +34,10 @@ from typing import Protocol
 import numpy as np
 
 from whsumo.config import PLANNERS, Scenario
-from whsumo.errors import InputError
+from whsumo.errors import InputError, PolicyError
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
+from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
@@ -318,18 +319,38 @@ class JointController(TaskLevelReadout):
         goals = np.where(goals < 0, positions, goals)
         for array in (positions, goals, frozen):
             array.flags.writeable = False
-        ahead = np.asarray(
-            self.planner.plan(
-                step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
-            )
+        answer = self.planner.plan(
+            step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
         )
-        rows = ahead.reshape(fleet.n, -1).tolist()
+        rows = self._rows(answer)
         plans: dict[int, list[int]] = {}
-        last_plan = fleet.last_plan
         for robot in range(fleet.n):
             if fleet.connected[robot]:
-                plans[robot] = last_plan[robot] = [fleet.pos[robot], *rows[robot]]
+                plans[robot] = [fleet.pos[robot], *rows[robot]]
+        plans = dict(check_plans(self.planner, plans, fleet.n, self.floor.layout.n_cells))
+        last_plan = fleet.last_plan
+        for robot, path in plans.items():
+            last_plan[robot] = path
         return Commands(plans=plans)
+
+    def _rows(self, answer: object) -> list[list[int]]:
+        """The planner's answer, checked for shape: per robot its next cell or cells."""
+        n = self.fleet.n
+        ahead = np.asarray(answer) if isinstance(answer, np.ndarray | list | tuple) else None
+        if (
+            ahead is None
+            or ahead.ndim not in (1, 2)
+            or ahead.shape[0] != n
+            or ahead.size == 0
+            or not np.issubdtype(ahead.dtype, np.integer)
+        ):
+            raise PolicyError(
+                self.planner,
+                "plan",
+                shown(answer),
+                f"an int array of {n} next cells (or {n} rows of next cells)",
+            )
+        return ahead.reshape(n, -1).tolist()
 
     def update(self, outcome: Observation) -> StepStatus:
         """Take in the world after the step: delays, arrivals, services, deadlocks."""
