@@ -8,16 +8,18 @@ For every file, fleet size (`--robots`, maps only: a problem file has its own te
 level), one run of `--steps` control steps (a problem file also ends when its tasks are done),
 each in a fresh process, prints one row:
 
-    file, world, planner, floor cells, robots, steps, goals (errands reached), goals per step, tasks
-    finished, the safety counts (collisions by the independent monitor, SUMO's own collisions,
-    planner errors, safety stops, deadlocked robots), the outcome, the controller's ms per step
-    (mean) and the run's wall and CPU seconds.
+    file, world, planner, uncertainty level, floor cells, robots, steps, goals (errands
+    reached), goals per step, tasks finished, the safety counts (collisions by the
+    independent monitor, SUMO's own collisions, planner errors, safety stops, deadlocked
+    robots), the outcome, the controller's ms per step (mean) and the run's wall and CPU
+    seconds.
 
 The files are the caller's: whsumo ships none of the field's benchmark files.
 
     python tools/bench_field.py kiva.map warehouse_small_200.json --robots 100,150,200
                                 [--engines discrete,sumo] [--planners paper,pibt]
-                                [--task-model kiva|errands] [--steps 1000] [--seed 1] [--json]
+                                [--task-model kiva|errands] [--level L] [--steps 1000]
+                                [--seed 1] [--json]
 
 `--task-model errands` gives a map random errands (`whsumo import MAP --task-model errands`)
 instead of RHCR's kiva goals.
@@ -36,7 +38,8 @@ from pathlib import Path
 COLUMNS = (
     ("file", "{:<26}"),
     ("world", "{:<8}"),
-    ("planner", "{:<7}"),
+    ("planner", "{:<11}"),
+    ("level", "{:>5}"),
     ("cells", "{:>6}"),
     ("robots", "{:>6}"),
     ("steps", "{:>6}"),
@@ -55,9 +58,17 @@ COLUMNS = (
 )
 
 
-def scenario_of(path: Path, robots: int | None, steps: int, seed: int, task_model: str = "kiva"):
+def scenario_of(
+    path: Path,
+    robots: int | None,
+    steps: int,
+    seed: int,
+    task_model: str = "kiva",
+    level: int | None = None,
+):
     """The scenario of one benchmark file: a problem file as published, a map with RHCR's kiva
-    task model (or random errands) on a two-way floor."""
+    task model (or random errands) on a two-way floor; `level` replaces its uncertainty
+    level (None: the file's, or the import's)."""
     from whsumo.layout.mapimport import import_map, load_problem
 
     if path.suffix.lower() == ".json":
@@ -74,7 +85,10 @@ def scenario_of(path: Path, robots: int | None, steps: int, seed: int, task_mode
                 task_model=task_model,
             )
         scenario = report.scenario
-    return scenario.with_overrides(seed=seed, sim={"max_steps": steps})
+    scenario = scenario.with_overrides(seed=seed, sim={"max_steps": steps})
+    if level is not None:
+        scenario = scenario.with_overrides(uncertainty={"level": level})
+    return scenario
 
 
 def measure(
@@ -85,12 +99,13 @@ def measure(
     seed: int,
     planner: str = "paper",
     task_model: str = "kiva",
+    level: int | None = None,
 ) -> dict:
     """One run in this process: the row of the table."""
     from whsumo.api import run
     from whsumo.layout import build_layout
 
-    scenario = scenario_of(path, robots, steps, seed, task_model)
+    scenario = scenario_of(path, robots, steps, seed, task_model, level)
     cells = build_layout(scenario).n_cells
     started, cpu = time.perf_counter(), time.process_time()
     with tempfile.TemporaryDirectory() as tmp:
@@ -102,6 +117,7 @@ def measure(
         "file": path.name,
         "world": engine,
         "planner": planner,
+        "level": scenario.uncertainty.level,
         "cells": cells,
         "robots": scenario.fleet.robots,
         "steps": s.steps,
@@ -146,6 +162,7 @@ def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: s
             str(args.seed),
             "--task-model",
             args.task_model,
+            *([] if args.level is None else ["--level", str(args.level)]),
         ],
         capture_output=True,
         text=True,
@@ -170,6 +187,9 @@ def main() -> int:
     parser.add_argument(
         "--task-model", default="kiva", choices=("kiva", "errands"), help="tasks of a map"
     )
+    parser.add_argument(
+        "--level", type=int, help="uncertainty level of every run (default: the file's)"
+    )
     parser.add_argument("--steps", type=int, default=1000, help="control steps per run")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", action="store_true", help="also print each row as JSON")
@@ -179,7 +199,7 @@ def main() -> int:
         file, robots, engine, planner = args.one.rsplit(",", 3)
         size = None if robots == "-" else int(robots)
         row_values = measure(
-            Path(file), size, engine, args.steps, args.seed, planner, args.task_model
+            Path(file), size, engine, args.steps, args.seed, planner, args.task_model, args.level
         )
         print(json.dumps(row_values))
         return 0
