@@ -47,6 +47,10 @@ from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
 PAPER = PLANNERS[0]  # the paper's motion level: sector routing and per-sector CA*/CBS
 NO_GOAL = -1
+# Cells the searches for robots going round the robots that stay may visit per step (one
+# search of the floor each): 1,500 robots on kiva.map's 1,278 cells, 51 on warehouse_large's
+# 38,586.
+ROUND_BUDGET = 2_000_000
 PATIENCE = 2  # steps a robot stands still away from its goal before its priority starts over
 
 
@@ -228,8 +232,10 @@ class PibtJointPlanner:
         still = np.concatenate([frozen, np.ones(blocks.size, dtype=bool)])
         priority = np.concatenate([priority, np.zeros(blocks.size)])
         rows = tables.rows(wanted)
-        # as many robots going round as the pool has rows this step does not use (by id)
-        spare_rows = tables.max_tables - np.unique(rows).size
+        # as many robots go round per step as ROUND_BUDGET allows (a search each), by id, and
+        # no more than the pool has rows this step does not use
+        budget = max(16, ROUND_BUDGET // floor.n_cells)
+        spare_rows = min(budget, tables.max_tables - np.unique(rows).size)
         detour = np.flatnonzero(going_round & ~frozen)[:spare_rows]
         if detour.size:
             blocked = np.zeros(floor.n_cells, dtype=bool)
