@@ -188,13 +188,13 @@ class ResultRow:
     outcome: str = "pending"
     error: str = ""
     engine: str = ""
+    planner: str = ""  # whsumo's motion level ("" in a sweep of an earlier whsumo: the paper's)
     wall_time_s: float | None = None
     command: str = ""
     task_model: str = ""
     goals: int | None = None
     goals_per_step: float | None = None
     goals_per_hour: float | None = None
-    planner: str = ""  # whsumo's motion level ("" in a sweep of an earlier whsumo: the paper's)
 
 
 RESULT_COLUMNS = tuple(f.name for f in dataclasses.fields(ResultRow))
