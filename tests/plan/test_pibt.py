@@ -7,10 +7,10 @@ import math
 import networkx as nx
 import numpy as np
 import pytest
+from fieldhelp import two_way_floor
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.plan.fieldhelp import two_way_floor
 from whsumo.plan.pibt import (
     EXTRA_TABLES,
     UNREACHABLE,
