@@ -4,11 +4,12 @@ bays, stations with cell == access, the LoRR location maps), and scenarios to ru
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from whsumo.config import parse_scenario
+from whsumo.config import Scenario, parse_scenario
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind, Station
 
@@ -73,3 +74,50 @@ def field_scenario(robots: int, source: str = "<memory>", **tasks: Any):
         "sim": {"max_steps": max_steps},
     }
     return parse_scenario(raw, source=source)
+
+
+def grid_of_aisles(blocks_across: int, blocks_down: int) -> list[str]:
+    """The League's warehouse_small in little: 3 x 2 shelf blocks between one-cell-wide aisles,
+    task cells (e) in the aisles beside them."""
+    width, height = 1 + 4 * blocks_across, 1 + 3 * blocks_down
+    return [
+        "".join(
+            ("e" if y % 3 == 0 and x % 4 == 2 else ".") if y % 3 == 0 or x % 4 == 0 else "@"
+            for x in range(width)
+        )
+        for y in range(height)
+    ]
+
+
+def aisles_scenario(
+    tmp_path: Path,
+    rows: list[str],
+    robots: int,
+    *,
+    seed: int = 1,
+    level: int = 0,
+    tasks: int = 40,
+    planner: dict[str, Any] | None = None,
+    **extra: Any,
+) -> Scenario:
+    """Errands on the two-way floor of the picture `rows` (`e` task cells): `robots` robots,
+    `tasks` one-errand tasks revealed one per robot, 1500 steps at most."""
+    path = tmp_path / "aisles.map"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    raw = {
+        "name": "aisles",
+        "seed": seed,
+        "layout": {
+            "generator": "map",
+            "map": str(path),
+            "floor": "two-way",
+            "symbols": {"e": "task", ".": "travel"},
+        },
+        "fleet": {"robots": robots},
+        "tasks": {"model": "errands", "count": tasks, "errands": 1, "reveal": 1.0},
+        "uncertainty": {"level": level},
+        "sim": {"max_steps": 1500},
+        "planner": {"deadlock_steps": 200, **(planner or {})},
+        **extra,
+    }
+    return parse_scenario(raw, source=str(tmp_path / "aisles.toml"))

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fieldhelp import aisles_scenario, grid_of_aisles
 
 from whsumo.api import run
-from whsumo.config import Scenario, parse_scenario
+from whsumo.config import Scenario
 from whsumo.layout import TwoWayLayout, build_layout
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import JamBreaker, rotations
@@ -20,38 +21,10 @@ from whsumo.plan.robots import Fleet, RobotState
 STUB = ["@@@@@", "@@.@@", "@@.@@", "@...@", "@@@@@"]
 
 
-def grid_of_aisles(blocks_across: int, blocks_down: int) -> list[str]:
-    """Shelf blocks 3 x 2 between one-cell-wide aisles, task cells in the aisles beside them
-    (the League's warehouse_small in little)."""
-    width, height = 1 + 4 * blocks_across, 1 + 3 * blocks_down
-    return [
-        "".join(
-            ("e" if y % 3 == 0 and x % 4 == 2 else ".") if y % 3 == 0 or x % 4 == 0 else "@"
-            for x in range(width)
-        )
-        for y in range(height)
-    ]
-
-
 def scenario(tmp_path: Path, rows: list[str], robots: int, seed: int, **planner) -> Scenario:
-    path = tmp_path / "floor.map"
-    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
-    raw = {
-        "name": "aisles",
-        "seed": seed,
-        "layout": {
-            "generator": "map",
-            "map": str(path),
-            "floor": "two-way",
-            "symbols": {"e": "task", ".": "travel"},
-        },
-        "fleet": {"robots": robots},
-        "tasks": {"model": "errands", "count": 120, "errands": 1, "reveal": 1.0},
-        "uncertainty": {"level": 0},
-        "sim": {"max_steps": 1500},
-        "planner": {"deadlock_steps": 100, **planner},
-    }
-    return parse_scenario(raw, source="<test>")
+    return aisles_scenario(
+        tmp_path, rows, robots, seed=seed, tasks=120, planner={"deadlock_steps": 100, **planner}
+    )
 
 
 def test_a_robot_in_a_dead_end_is_pushed_out_by_the_one_leaving_it(tmp_path: Path) -> None:

@@ -15,24 +15,17 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
+from fieldhelp import aisles_scenario, grid_of_aisles
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from whsumo.api import run
 from whsumo.cli import main
-from whsumo.config import Scenario, parse_scenario
+from whsumo.config import Scenario
 from whsumo.plan.joint import JointFloor, PibtJointPlanner
 from whsumo.plan.pibt import csr_from_successors
 
-# An aisle grid of the League's warehouse_small in little: 3 x 2 shelf blocks between
-# one-cell-wide aisles, task cells (e) in the aisles.
-AISLES = [
-    "".join(
-        ("e" if y % 3 == 0 and x % 4 == 2 else ".") if y % 3 == 0 or x % 4 == 0 else "@"
-        for x in range(17)
-    )
-    for y in range(10)
-]
+AISLES = grid_of_aisles(4, 3)
 
 
 def grid(rows: list[str]) -> tuple[JointFloor, dict[tuple[int, int], int]]:
@@ -182,31 +175,13 @@ def test_on_biconnected_floors_every_goal_is_reached_without_conflicts(case) -> 
     assert ever == set(range(len(starts)))
 
 
-def aisles_scenario(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
+def on_aisles(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
     """Errands on the aisle grid: `robots` robots, 40 one-errand tasks, one run."""
-    path = tmp_path / "aisles.map"
-    path.write_text("\n".join(AISLES) + "\n", encoding="utf-8")
-    raw = {
-        "name": "aisles",
-        "seed": 1,
-        "layout": {
-            "generator": "map",
-            "map": str(path),
-            "floor": "two-way",
-            "symbols": {"e": "task", ".": "travel"},
-        },
-        "fleet": {"robots": robots},
-        "tasks": {"model": "errands", "count": 40, "errands": 1, "reveal": 1.0},
-        "uncertainty": {"level": level},
-        "sim": {"max_steps": 1500},
-        "planner": {"deadlock_steps": 200},
-        **extra,
-    }
-    return parse_scenario(raw, source=str(tmp_path / "aisles.toml"))
+    return aisles_scenario(tmp_path, AISLES, robots, level=level, **extra)
 
 
 def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path) -> None:
-    summary = run(aisles_scenario(tmp_path, 8), engine="discrete", planner="pibt").summary
+    summary = run(on_aisles(tmp_path, 8), engine="discrete", planner="pibt").summary
     assert summary.outcome == "finished"
     assert summary.tasks_finished == summary.tasks_published == 40
     assert summary.planner_errors == 0 and summary.collisions == 0
@@ -243,7 +218,7 @@ def test_a_window_plans_chains_of_moves_whose_first_is_the_plain_step() -> None:
 def test_faults_give_no_planner_error_and_no_collision(
     tmp_path: Path, level: int, planner: str
 ) -> None:
-    summary = run(aisles_scenario(tmp_path, 8, level), engine="discrete", planner=planner).summary
+    summary = run(on_aisles(tmp_path, 8, level), engine="discrete", planner=planner).summary
     assert summary.planner_errors == 0 and summary.collisions == 0
     assert summary.deadlocks == 0
     if level < 5:
@@ -266,7 +241,7 @@ def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path: Pa
 
 def test_the_same_run_twice_makes_the_same_moves(tmp_path: Path) -> None:
     def moves() -> list:
-        result = run(aisles_scenario(tmp_path, 8, 3), engine="discrete", planner="pibt")
+        result = run(on_aisles(tmp_path, 8, 3), engine="discrete", planner="pibt")
         return [(s.step, s.moving, s.tasks_finished, s.delayed, s.lost) for s in result.steps]
 
     first, second = moves(), moves()
@@ -286,7 +261,7 @@ class Standstill:
 
 
 def test_a_joint_planner_of_ones_own_is_run_and_named_custom(tmp_path: Path) -> None:
-    scenario = aisles_scenario(tmp_path, 4).with_overrides(sim={"max_steps": 20})
+    scenario = on_aisles(tmp_path, 4).with_overrides(sim={"max_steps": 20})
     result = run(scenario, engine="discrete", joint_planner=Standstill())
     assert result.summary.planner == "custom"
     assert result.summary.outcome == "max_steps" and result.summary.planner_errors == 0
@@ -307,7 +282,7 @@ def test_a_joint_planner_answering_in_the_wrong_shape_stops_the_run(tmp_path: Pa
     from whsumo.errors import PolicyError
 
     with pytest.raises(PolicyError, match=r"Nonsense\.plan: returned .*expected an int array"):
-        run(aisles_scenario(tmp_path, 4), engine="discrete", joint_planner=Nonsense())
+        run(on_aisles(tmp_path, 4), engine="discrete", joint_planner=Nonsense())
 
 
 def test_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
@@ -322,7 +297,7 @@ def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
     from whsumo.errors import InputError
 
     with pytest.raises(InputError, match="unknown planner 'lacam'"):
-        run(aisles_scenario(tmp_path, 2), engine="discrete", planner="lacam")
+        run(on_aisles(tmp_path, 2), engine="discrete", planner="lacam")
 
 
 def aisles_toml(tmp_path: Path, robots: int, tasks: int) -> Path:
