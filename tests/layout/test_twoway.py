@@ -214,7 +214,9 @@ def test_picture_and_criteria(tmp_path: Path) -> None:
     assert checks["C2"].skipped and checks["sector_one_intersection"].skipped
     assert checks["C2"].mark == "skip" and checks["C1"].mark == "ok  "
     assert all(c.ok for c in checks.values())
-    assert not check_all(layout, robots=2)[0].ok  # one robot station
+    # one home cell: a second robot starts on an endpoint cell; more robots than cells cannot
+    assert check_all(layout, robots=2)[0].ok
+    assert not check_all(layout, robots=layout.n_cells + 1)[0].ok
 
 
 def test_sectors_apart_fail_the_criterion() -> None:
