@@ -62,10 +62,10 @@ GOLDEN = {
     # A two-way grid floor of one-cell aisles (AISLES below), errands, faults of level 1.
     "aisles-discrete": (
         ["AISLES", "--engine", "discrete"],
-        "7be309f08ec44e57",
-        "70f46f2066a43a0a",
+        "b9d3205d6ca0d2c8",
+        "f4b6b5e9aa39dda3",
     ),
-    "aisles-sumo": (["AISLES", "--engine", "sumo"], "5cce0c50609862b3", "c9ca3dd759d90fce"),
+    "aisles-sumo": (["AISLES", "--engine", "sumo"], "1cc4587a845a10fc", "a897256c7f7ade2d"),
 }
 
 # Shelf blocks between one-cell-wide aisles, task cells in them, homes in a band along the top

@@ -27,7 +27,7 @@ import numpy as np
 
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
-from whsumo.plan.robots import MOVING_STATES, Fleet
+from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
 
 ROTATION_TRIES = 8  # PIBT steps tried for one step's jam before a ring of robots waits
 
@@ -126,7 +126,11 @@ class JamBreaker:
         is_free = set(free)
         for robot in range(n):
             goal = fleet.goal[robot]
-            if robot in is_free and goal is not None:  # a robot of the jam has a goal
+            if robot in is_free and fleet.state[robot] in YIELDING_STATES:
+                # A robot waiting for a task heads where its sector planned it (making way),
+                # and goes last: it moves further only when pushed.
+                goals[robot] = next_of[robot]
+            elif robot in is_free and goal is not None:  # a robot of the jam has a goal
                 goals[robot] = goal
             elif robot in next_of:
                 fixed[robot] = next_of[robot]
@@ -134,7 +138,10 @@ class JamBreaker:
                 frozen[robot] = True
         priority = np.zeros(len(positions))
         for robot in free:
-            priority[robot] = step - self.goal_since[robot][1] + 1.0 - robot / (n + 1)
+            waits = fleet.state[robot] in YIELDING_STATES
+            priority[robot] = (0 if waits else step - self.goal_since[robot][1] + 1.0) - robot / (
+                n + 1
+            )
         nxt = self._step(pos, positions, goals, fixed, frozen, priority, is_free)
         out = dict(plans)
         for robot in free:
