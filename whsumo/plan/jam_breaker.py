@@ -16,7 +16,10 @@ towards its goal by the floor's shortest distances, pushing other robots of the 
 way. Every other robot keeps the first move its sector planned; robots nobody plans stay, and
 the cells closed for disconnected robots are never entered. The answer keeps the step's
 guarantees (no two robots in one cell, no swap, every move an edge), so the world's checks see
-it as any plan.
+it as any plan. A robot of the jam waiting for a task heads for the cell its sector planned
+for it (making way) and goes last. For kinematic robots (SUMO) two rules more: no ring of
+robots each moving into the next one's cell (none of them could start), and the cell a robot
+was moved to is kept for it until it is there (the sectors plan round it).
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ class JamBreaker:
         self.until: dict[int, int] = {}  # robot of the jam -> the last step it stays in it
         self.goal_since: dict[int, tuple[int | None, int]] = {}  # robot -> (goal, step set)
         self.pending: dict[int, tuple[int, int]] = {}  # robot -> (from, to) of its last move
-        self.moved = 0  # robots moved by the jam breaker, over the run
+        self.moved = 0  # moves the jam breaker commanded, over the run
 
     def kept_cells(self, fleet: Fleet) -> frozenset[int]:
         """Cells robots of the jam were moved to and have not reached yet (kinematic robots
