@@ -430,12 +430,7 @@ class TaskLevel:
             self._wait(robot, t)
             return
         # a one-way floor: a robot left on a lane would block it; back to a robot station
-        taken = self._taken_stations()
-        home = self._free_robot_station(fleet.pos[robot], taken)
-        taken[np.searchsorted(self.floor.robot_station_array, home)] = True
-        fleet.home[robot] = home
-        fleet.advance(robot, RobotState.RETURNING, t)
-        self.set_goal(robot, home)
+        self._return_home(robot, t)
 
     def _service_done(self, robot: int, t: int) -> None:
         fleet = self.fleet
@@ -459,6 +454,11 @@ class TaskLevel:
         board.finish(task, t, keep_working=True)
         self.vacating[robot] = working
         fleet.set_task(robot, None)
+        self._return_home(robot, t)
+
+    def _return_home(self, robot: int, t: int) -> None:
+        """Send the robot back to the free robot station nearest it, taken for it from now."""
+        fleet = self.fleet
         taken = self._taken_stations()
         home = self._free_robot_station(fleet.pos[robot], taken)
         taken[np.searchsorted(self.floor.robot_station_array, home)] = True
