@@ -135,6 +135,17 @@ def test_backtracking_when_the_pushed_robot_has_no_way_out():
     assert step(floor, pos, goals).tolist() == pos.tolist()
 
 
+def test_free_first_takes_the_free_one_of_two_equally_near_cells():
+    floor = Floor(["...", "...", "..."])
+    # robot 0 in the middle heads for the top left corner: up and left are as near; robot 1
+    # stands above it, at its goal (the lower cell id: ties by cell id take it first)
+    pos, goals = floor.at((1, 1), (0, 1)), floor.at((0, 0), (0, 1))
+    pushing = step(floor, pos, goals)
+    assert pushing[0] == floor.at((0, 1))[0] and pushing[1] != pos[1]
+    nxt = step(floor, pos, goals, free_first=True)
+    assert nxt.tolist() == floor.at((1, 0), (0, 1)).tolist()  # nobody pushed
+
+
 def test_rejects_robots_sharing_a_cell():
     floor = Floor(["..."])
     with pytest.raises(ValueError, match="two robots stand in one cell"):
@@ -323,6 +334,7 @@ def keeps_the_guarantees(data, floor):
         rng=np.random.default_rng(data.draw(st.integers(0, 9))),
         swap=data.draw(st.booleans()),
         costs=costs,
+        free_first=data.draw(st.booleans()),
     )
     for _ in range(data.draw(st.integers(5, 30))):
         nxt = planner.plan(pos, goals, frozen=frozen)
@@ -345,7 +357,8 @@ def reaches_every_goal(data, floor):
     goals = np.array(data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots)))
     renewals = data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots))
     rng = np.random.default_rng(data.draw(st.integers(0, 9)))
-    planner = PibtPlanner(indptr, indices, rng=rng, costs=costs)
+    free_first = data.draw(st.booleans())
+    planner = PibtPlanner(indptr, indices, rng=rng, costs=costs, free_first=free_first)
     reached = pos == goals
     goals = np.where(reached, renewals, goals)
     for _ in range(math.ceil(diameter * against) * n_robots):

@@ -250,9 +250,10 @@ class DistanceTables:
 
 
 @njit(cache=True)
-def _candidates(here, floor, dist, tie, out, keys):  # pragma: no cover - compiled
+def _candidates(here, floor, dist, tie, out, keys, occ_now, free_first):  # pragma: no cover
     """Write the candidate cells of a robot at `here` (its neighbours and `here`) into `out`,
-    nearest to its goal first; return how many."""
+    nearest to its goal first (with `free_first`, of equally near cells those no robot
+    stands in first); return how many."""
     indptr, indices = floor
     n = 0
     for e in range(indptr[here], indptr[here + 1]):
@@ -261,7 +262,12 @@ def _candidates(here, floor, dist, tie, out, keys):  # pragma: no cover - compil
     out[n] = here
     n += 1
     for k in range(n):
-        keys[k] = dist[out[k]] + tie[out[k]]
+        c = out[k]
+        if free_first:
+            taken = 0.5 if c != here and occ_now[c] != NO_ROBOT else 0.0
+            keys[k] = dist[c] + taken + 0.5 * tie[c]
+        else:
+            keys[k] = dist[c] + tie[c]
     for k in range(1, n):  # insertion sort: at most five cells
         c, key = out[k], keys[k]
         j = k - 1
@@ -360,13 +366,15 @@ def _swap_partner(a, cands, floor, world, plan):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _open(depth, robot, floor, world, plan, frames, swap):  # pragma: no cover - compiled
+def _open(depth, robot, floor, world, plan, frames, swap, free_first):  # pragma: no cover
     """Put `robot` on the stack at `depth` with its sorted candidates (reversed when it is to
     pull a partner through a corridor)."""
     pos, _, pool, row_of, tie = world
     stack, cands, n_cands, tried, partner, keys = frames
     stack[depth] = robot
-    m = _candidates(pos[robot], floor, pool[row_of[robot]], tie, cands[depth], keys)
+    m = _candidates(
+        pos[robot], floor, pool[row_of[robot]], tie, cands[depth], keys, plan[1], free_first
+    )
     n_cands[depth] = m
     tried[depth] = 0
     partner[depth] = NO_ROBOT
@@ -419,13 +427,13 @@ def _try_next(d, a, world, plan, frames):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _plan_from(root, floor, world, plan, frames, swap):  # pragma: no cover - compiled
+def _plan_from(root, floor, world, plan, frames, swap, free_first):  # pragma: no cover
     """PIBT from `root`, iteratively (a stack of robots waiting for the robot they pushed):
     True when `root` got a cell it asked for, False when it had to stay."""
     pos = world[0]
     nxt, _, occ_next = plan
     stack = frames[0]
-    _open(0, root, floor, world, plan, frames, swap)
+    _open(0, root, floor, world, plan, frames, swap, free_first)
     depth = 1
     result = False
     returning = False
@@ -439,7 +447,7 @@ def _plan_from(root, floor, world, plan, frames, swap):  # pragma: no cover - co
         returning = False
         pushed = _try_next(d, a, world, plan, frames)
         if pushed >= 0:
-            _open(depth, pushed, floor, world, plan, frames, swap)
+            _open(depth, pushed, floor, world, plan, frames, swap, free_first)
             depth += 1
             continue
         result = pushed == NO_ROBOT
@@ -454,7 +462,7 @@ def _plan_from(root, floor, world, plan, frames, swap):  # pragma: no cover - co
 
 
 @njit(cache=True)
-def _pibt(floor, world, order, fixed_next, swap):  # pragma: no cover - compiled
+def _pibt(floor, world, order, fixed_next, swap, free_first):  # pragma: no cover - compiled
     """One PIBT step; returns (next cells, robot that could not leave a fixed robot's
     target or NO_ROBOT)."""
     indptr = floor[0]
@@ -486,12 +494,16 @@ def _pibt(floor, world, order, fixed_next, swap):  # pragma: no cover - compiled
         if fixed_next[f] < 0:
             continue
         k = occ_now[fixed_next[f]]
-        if k != NO_ROBOT and nxt[k] < 0 and not _plan_from(k, floor, world, plan, frames, swap):
+        if (
+            k != NO_ROBOT
+            and nxt[k] < 0
+            and not _plan_from(k, floor, world, plan, frames, swap, free_first)
+        ):
             return nxt, k
     for i in range(n):
         a = order[i]
         if nxt[a] < 0:
-            _plan_from(a, floor, world, plan, frames, swap)
+            _plan_from(a, floor, world, plan, frames, swap, free_first)
     return nxt, NO_ROBOT
 
 
@@ -508,6 +520,7 @@ def pibt_step(
     frozen: np.ndarray | None = None,
     rng: np.random.Generator | None = None,
     swap: bool = False,
+    free_first: bool = False,
 ) -> np.ndarray:
     """The next cell of every robot, one PIBT step for all robots jointly.
 
@@ -515,7 +528,9 @@ def pibt_step(
     distance table (`DistanceTables.pool` and `.rows(goals)`); robots with a higher `priority`
     plan first. `fixed[i] >= 0` is robot i's next cell, decided already (-1: plan it);
     `frozen[i]` True keeps robot i where it is. Ties between equally near candidates go by
-    `rng` (drawn afresh each call) or else by cell id. The answer has no two robots in one cell,
+    `rng` (drawn afresh each call) or else by cell id; with `free_first` a cell no robot stands
+    in goes before an equally near one a robot stands in (a push that is not needed is not
+    made: Okumura's tie-break in LaCAM's PIBT). The answer has no two robots in one cell,
     no two robots swapping cells, every move along an edge or a wait, and the fixed and
     frozen robots where they were told. A `ValueError` names bad input: robots sharing a cell,
     fixed moves that are not edges or that collide, or a robot that cannot leave the cell a
@@ -542,7 +557,7 @@ def pibt_step(
         np.asarray(table_of, dtype=np.int64),
         tie,
     )
-    nxt, stuck = _pibt((indptr, indices), world, order, fixed_next, swap)
+    nxt, stuck = _pibt((indptr, indices), world, order, fixed_next, swap, free_first)
     if stuck != NO_ROBOT:
         raise ValueError(
             f"robot {stuck} at cell {pos[stuck]} cannot leave the cell a fixed robot moves into"
@@ -595,8 +610,9 @@ class PibtPlanner:
     Priorities follow the paper: each robot starts with a distinct fraction in [0, 1) (drawn
     from `rng`, or i / n), gains 1 every step it is away from its goal and falls back to its
     fraction when it stands on its goal or gets a new one. The goals belong to the caller (the
-    task layer): the planner only reads them. `swap` turns on the corridor swap operation;
-    `costs` (per edge) make the distance tables cheapest costs (see `DistanceTables`).
+    task layer): the planner only reads them. `swap` turns on the corridor swap operation,
+    `free_first` the tie-break to free cells (see `pibt_step`); `costs` (per edge) make the
+    distance tables cheapest costs (see `DistanceTables`).
     `max_tables` must cover the distinct goals of one step; by default the fleet size plus
     `EXTRA_TABLES` (kept for goals that come back), fixed at the first `plan`.
     """
@@ -610,6 +626,7 @@ class PibtPlanner:
         rng: np.random.Generator | None = None,
         swap: bool = False,
         costs: np.ndarray | None = None,
+        free_first: bool = False,
     ) -> None:
         self.indptr = np.asarray(indptr, dtype=np.int64)
         self.indices = np.asarray(indices, dtype=np.int64)
@@ -618,6 +635,7 @@ class PibtPlanner:
         self.tables: DistanceTables | None = None
         self.rng = rng
         self.swap = swap
+        self.free_first = free_first
         self.priority: np.ndarray | None = None
         self._fraction = np.empty(0)
         self._last_goals = np.empty(0, dtype=np.int64)
@@ -662,4 +680,5 @@ class PibtPlanner:
             frozen=frozen,
             rng=self.rng,
             swap=self.swap,
+            free_first=self.free_first,
         )
