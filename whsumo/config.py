@@ -64,8 +64,9 @@ STATION_KINDS = ("robot", "task", "working")
 SNAPSHOT_SIZE = (1600, 1000)
 ENGINES = ("sumo", "discrete")  # what moves the robots: SUMO, or the lock-step world
 CONTROLLERS = ("whsumo", "sumo")  # who commands them: whsumo's, or SUMO's own routing
-# whsumo's motion level: the paper's, the field's PIBT, or PIBT rolled out K steps ahead
-PLANNERS = ("paper", "pibt", "pibt-window")
+# whsumo's motion level: the paper's, the field's PIBT, PIBT rolled out K steps ahead, or PIBT
+# on a crisscross guidance
+PLANNERS = ("paper", "pibt", "pibt-window", "pibt-guided")
 MAX_STEPS = 10_000_000  # control steps: ~116 days of 1 s steps, far inside SUMO's clock
 MAX_ROBOTS = 1_000_000
 MAX_TASKS = 10_000_000

@@ -22,14 +22,36 @@ from hypothesis import strategies as st
 from whsumo.api import run
 from whsumo.cli import main
 from whsumo.config import Scenario
-from whsumo.plan.joint import JointFloor, PibtJointPlanner
+from whsumo.plan.joint import GUIDED_AGAINST, GUIDED_PATIENCE, JointFloor, PibtJointPlanner
 from whsumo.plan.pibt import csr_from_successors
 
 AISLES = grid_of_aisles(4, 3)
 
 
+def plain(rng: np.random.Generator | None = None) -> PibtJointPlanner:
+    """The `pibt` planner."""
+    return PibtJointPlanner(rng=rng)
+
+
+def guided(rng: np.random.Generator | None = None) -> PibtJointPlanner:
+    """The `pibt-guided` planner."""
+    return PibtJointPlanner(
+        rng=rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+    )
+
+
+PLANNER_KINDS = pytest.mark.parametrize("make", [plain, guided], ids=["pibt", "pibt-guided"])
+
+
+def lock_bound(make, plain_steps: int) -> int:
+    """Steps a hand-made lock may take: the guided planner gives way only after its long
+    patience, and a lock of two robots that both give way at once may need several tries."""
+    return plain_steps if make is plain else 20 * GUIDED_PATIENCE
+
+
 def grid(rows: list[str]) -> tuple[JointFloor, dict[tuple[int, int], int]]:
-    """The floor of a picture (`@` walls), 4-neighbour moves both ways, and (row, col) -> cell."""
+    """The floor of a picture (`@` walls), 4-neighbour moves both ways, with each cell's row
+    and column, and (row, col) -> cell."""
     cell = {
         (r, c): i
         for i, (r, c) in enumerate(
@@ -43,7 +65,8 @@ def grid(rows: list[str]) -> tuple[JointFloor, dict[tuple[int, int], int]]:
             if j is not None:
                 succ[i].append(j)
     indptr, indices = csr_from_successors(succ)
-    return JointFloor(indptr, indices), cell
+    rows_of, cols_of = (np.array([rc[k] for rc in cell], dtype=np.int64) for k in (0, 1))
+    return JointFloor(indptr, indices, rows_of, cols_of), cell
 
 
 def step_checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
@@ -64,10 +87,11 @@ def drive(
     steps: int,
     frozen: list[bool] | None = None,
     rng: np.random.Generator | None = None,
+    make=plain,
 ) -> tuple[list[np.ndarray], list[set[int]]]:
-    """Steps of one planner with fixed goals: the positions after each, and the robots at
-    their goals after each."""
-    planner = PibtJointPlanner(rng=rng)
+    """Steps of one planner (`make(rng)`) with fixed goals: the positions after each, and the
+    robots at their goals after each."""
+    planner = make(rng)
     planner.attach(floor)
     pos = np.array(starts, dtype=np.int64)
     want = np.array(goals, dtype=np.int64)
@@ -85,42 +109,61 @@ def drive(
 
 
 @pytest.mark.slow
-def test_a_head_on_pair_in_a_corridor_passes_by_the_side_pocket() -> None:
+@PLANNER_KINDS
+def test_a_head_on_pair_in_a_corridor_passes_by_the_side_pocket(make) -> None:
     floor, cell = grid(["@@@@@@@", "@.....@", "@@@.@@@", "@@@@@@@"])
     a, b = cell[(1, 1)], cell[(1, 5)]
-    history, arrived = drive(floor, [a, b], [b, a], 200, rng=np.random.default_rng(1))
+    steps = lock_bound(make, 200)
+    history, arrived = drive(floor, [a, b], [b, a], steps, rng=np.random.default_rng(1), make=make)
     assert any(at == {0, 1} for at in arrived)
     assert history[-1].tolist() == [b, a]  # and there they stay
     assert cell[(2, 3)] in {int(p[0]) for p in history} | {int(p[1]) for p in history}
 
 
-def test_a_full_ring_rotates_in_one_step() -> None:
+@PLANNER_KINDS
+def test_a_full_ring_rotates_in_one_step(make) -> None:
     floor, cell = grid(["@@@@@", "@...@", "@.@.@", "@...@", "@@@@@"])
     ring = [(1, 1), (1, 2), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1), (2, 1)]  # clockwise
     starts = [cell[rc] for rc in ring]
     goals = starts[1:] + starts[:1]  # everybody one cell on: the ring is full
-    history, _ = drive(floor, starts, goals, 1)
+    history, _ = drive(floor, starts, goals, 1, make=make)
     assert history[0].tolist() == goals
 
 
-def test_a_robot_is_pushed_out_of_a_dead_end() -> None:
+@PLANNER_KINDS
+def test_a_robot_is_pushed_out_of_a_dead_end(make) -> None:
     floor, cell = grid(["@@@@@", "@@.@@", "@@.@@", "@...@", "@@@@@"])
     dead_end, aside = cell[(1, 2)], cell[(3, 3)]
     # robot 0 stands in the dead end and is sent aside (as the task level clears an errand's
     # cell); robot 1 comes for the dead end from the other side of the stub
     starts, goals = [dead_end, cell[(3, 1)]], [aside, dead_end]
-    _, arrived = drive(floor, starts, goals, 60, rng=np.random.default_rng(2))
+    steps = lock_bound(make, 60)
+    _, arrived = drive(floor, starts, goals, steps, rng=np.random.default_rng(2), make=make)
     assert any(at == {0, 1} for at in arrived)
     assert arrived[-1] == {0, 1}
 
 
-def test_a_robot_goes_round_a_parked_robot_the_floor_distance_runs_through() -> None:
+@PLANNER_KINDS
+def test_a_robot_goes_round_a_parked_robot_the_floor_distance_runs_through(make) -> None:
     # robot 1 is parked (frozen) on the short way; the long way round is the only one
     floor, cell = grid(["@@@@@@@", "@.....@", "@.@@@.@", "@.....@", "@@@@@@@"])
     start, goal = cell[(1, 1)], cell[(1, 5)]
     parked = cell[(1, 3)]
-    _, arrived = drive(floor, [start, parked], [goal, parked], 40, frozen=[False, True])
+    bound = 40 if make is plain else GUIDED_PATIENCE + 40  # it gives way after its patience
+    _, arrived = drive(floor, [start, parked], [goal, parked], bound, [False, True], make=make)
     assert 0 in arrived[-1]
+
+
+def test_the_guidance_takes_the_equally_short_way_along_the_preferred_directions() -> None:
+    # from the top right to the bottom left: west, west, south or south, west, west; row 0
+    # prefers east, row 1 west, column 2 south, so the guided robot goes south first
+    floor, cell = grid(["...", "..."])
+    start, goal = cell[(0, 2)], cell[(1, 0)]
+    unguided, _ = drive(floor, [start], [goal], 3)
+    history, arrived = drive(floor, [start], [goal], 3, make=guided)
+    assert unguided[0].tolist() == [cell[(0, 1)]]  # ties by cell id: west first
+    assert [int(h[0]) for h in history] == [cell[(1, 2)], cell[(1, 1)], cell[(1, 0)]]
+    assert arrived[-1] == {0}
 
 
 def test_frozen_robots_stay_and_closed_cells_are_never_entered() -> None:
@@ -163,14 +206,15 @@ def floors_and_robots(draw):
 
 
 @pytest.mark.slow
+@PLANNER_KINDS
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-@given(floors_and_robots())
-def test_on_biconnected_floors_every_goal_is_reached_without_conflicts(case) -> None:
+@given(case=floors_and_robots())
+def test_on_biconnected_floors_every_goal_is_reached_without_conflicts(make, case) -> None:
     if case is None:
         return
     floor, starts, goals, seed = case
     bound = 4 * floor.n_cells * len(starts) + 10
-    _, arrived = drive(floor, starts, goals, bound, rng=np.random.default_rng(seed))
+    _, arrived = drive(floor, starts, goals, bound, rng=np.random.default_rng(seed), make=make)
     ever = set().union(*arrived)
     assert ever == set(range(len(starts)))
 
@@ -180,13 +224,14 @@ def on_aisles(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
     return aisles_scenario(tmp_path, AISLES, robots, level=level, **extra)
 
 
-def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path) -> None:
-    summary = run(on_aisles(tmp_path, 8), engine="discrete", planner="pibt").summary
+@pytest.mark.parametrize("planner", ["pibt", "pibt-guided"])
+def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path, planner) -> None:
+    summary = run(on_aisles(tmp_path, 8), engine="discrete", planner=planner).summary
     assert summary.outcome == "finished"
     assert summary.tasks_finished == summary.tasks_published == 40
     assert summary.planner_errors == 0 and summary.collisions == 0
     assert summary.safety_stops == 0  # nothing delays a robot at level 0
-    assert summary.planner == "pibt"
+    assert summary.planner == planner
 
 
 def test_a_window_plans_chains_of_moves_whose_first_is_the_plain_step() -> None:
@@ -213,7 +258,7 @@ def test_a_window_plans_chains_of_moves_whose_first_is_the_plain_step() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("planner", ["pibt", "pibt-window"])
+@pytest.mark.parametrize("planner", ["pibt", "pibt-window", "pibt-guided"])
 @pytest.mark.parametrize("level", [1, 3, 5])
 def test_faults_give_no_planner_error_and_no_collision(
     tmp_path: Path, level: int, planner: str
@@ -228,12 +273,13 @@ def test_faults_give_no_planner_error_and_no_collision(
 
 
 @pytest.mark.slow
-def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path: Path) -> None:
+@pytest.mark.parametrize("planner", ["pibt", "pibt-guided"])
+def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path, planner) -> None:
     # the paper's tasks: pickups and deliveries at stations, robots parked on home cells
     sys.path.insert(0, str(Path(__file__).parent))
     from test_twoway_runs import scenario
 
-    summary = run(scenario(tmp_path, 16, 60, 0), engine="discrete", planner="pibt").summary
+    summary = run(scenario(tmp_path, 16, 60, 0), engine="discrete", planner=planner).summary
     assert summary.outcome == "finished", summary.deadlock_detail
     assert summary.tasks_finished == 60
     assert summary.planner_errors == 0 and summary.collisions == 0

@@ -96,7 +96,7 @@ def add_parsers(sub) -> None:
         default="paper",
         metavar="LIST",
         help="motion levels side by side, each run of a point with the same seed: paper "
-        "(default), pibt, pibt-window (the field's joint planner; two-way floors)",
+        "(default), pibt, pibt-window, pibt-guided (the field's joint planner; two-way floors)",
     )
     sweep.add_argument(
         "--workers",

@@ -50,6 +50,7 @@ VARIANT_NAMES = {
     "shortest": "shortest-path baseline",
     "pibt": "PIBT (joint planner)",  # `whsumo sweep --planners paper,pibt`
     "pibt-window": "PIBT, K steps ahead",
+    "pibt-guided": "PIBT on a guidance",
 }
 AXIS_NAMES = {"frequency": "task frequency (tasks/step)", "level": "uncertainty level"}
 COLOURS = (
@@ -71,6 +72,7 @@ VARIANT_COLOURS = {
     "shortest": ("#d62728", "#ff7f0e", "#8c1010", "#fb6a4a"),
     "pibt": ("#2ca02c", "#98df8a", "#165016", "#74c476"),
     "pibt-window": ("#9467bd", "#c5b0d5", "#4b2c6f", "#9e9ac8"),
+    "pibt-guided": ("#8c564b", "#c49c94", "#4a2a24", "#bc8a7e"),
 }
 # Shown values are the stored ones times SCALE (AveCalTime is stored in seconds).
 SCALE = {"ave_cal_time": 1000.0, "warmup_cal_time": 1000.0}
@@ -396,6 +398,7 @@ def _experiment_section(
             )
             + ("; PIBT (the joint planner) in greens" if "pibt" in variants else "")
             + ("; PIBT K steps ahead in purples" if "pibt-window" in variants else "")
+            + ("; PIBT on a guidance in browns" if "pibt-guided" in variants else "")
             + ".",
         )
     doc.para("Mean +/- standard deviation over trials (n = trials that finished every task):")

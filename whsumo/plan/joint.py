@@ -41,7 +41,13 @@ from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
-from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, pibt_step
+from whsumo.plan.pibt import (
+    UNREACHABLE,
+    DistanceTables,
+    crisscross_costs,
+    csr_from_successors,
+    pibt_step,
+)
 from whsumo.plan.robots import MOVING_STATES
 from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
 
@@ -52,6 +58,10 @@ NO_GOAL = -1
 # 38,586.
 ROUND_BUDGET = 2_000_000
 PATIENCE = 2  # steps a robot stands still away from its goal before its priority starts over
+# pibt-guided: a move against its row's or column's direction costs this many moves, and a
+# robot gives way after this many steps (docs/planners.md has the measurements)
+GUIDED_AGAINST = 5.0
+GUIDED_PATIENCE = 30
 
 
 @dataclass(frozen=True)
@@ -61,6 +71,9 @@ class JointFloor:
 
     indptr: np.ndarray
     indices: np.ndarray
+    # each cell's row and column on a grid floor (row 0 at the top, as a map file's), or None
+    rows: np.ndarray | None = None
+    cols: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -104,13 +117,19 @@ class PibtJointPlanner:
         swap: bool = False,
         patience: int = PATIENCE,
         window: int = 1,
+        free_first: bool = False,
+        against: float = 1.0,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be at least 1, not {window}")
+        if against < 1:
+            raise ValueError(f"against must be at least 1, not {against}")
         self.rng = rng
         self.swap = swap
         self.patience = patience
         self.window = window
+        self.free_first = free_first
+        self.against = against
         self.floor: JointFloor | None = None
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
@@ -150,7 +169,9 @@ class PibtJointPlanner:
         if self.tables is None:
             # Every robot may want its own table; memory is taken only as tables fill.
             size = max(1024, min(n + 256, floor.n_cells))
-            self.tables = DistanceTables(floor.indptr, floor.indices, max_tables=size)
+            self.tables = DistanceTables(
+                floor.indptr, floor.indices, max_tables=size, costs=self._guidance(floor)
+            )
             order = self.rng.permutation(n) if self.rng is not None else np.arange(n)
             self._fraction = order / max(n, 1)
             self._age = np.zeros(n)
@@ -167,6 +188,12 @@ class PibtJointPlanner:
             cells.append(self._plan_one(step + ahead, cells[-1], goals, frozen, closed))
         self._age, self._stuck, self._round, self._last_goals, self._last_positions = kept
         return np.stack(cells, axis=1)
+
+    def _guidance(self, floor: JointFloor) -> np.ndarray | None:
+        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor)."""
+        if self.against == 1 or floor.rows is None or floor.cols is None:
+            return None
+        return crisscross_costs(floor.rows, floor.cols, floor.indptr, floor.indices, self.against)
 
     def _plan_one(
         self,
@@ -256,6 +283,7 @@ class PibtJointPlanner:
             frozen=still,
             rng=self.rng,
             swap=self.swap,
+            free_first=self.free_first,
         )
         return nxt[:n]
 
@@ -298,8 +326,11 @@ class JointController(TaskLevelReadout):
         self.delay_left = np.zeros(self.fleet.n, dtype=np.int64)
         self.planner = planner
         indptr, indices = csr_from_successors(floor.succ)
-        indptr.flags.writeable = indices.flags.writeable = False
-        planner.attach(JointFloor(indptr, indices))
+        x, y = layout.x.astype(np.int64), layout.y.astype(np.int64)
+        rows, cols = y.max() - y, x - x.min()  # a map's rows count from the top
+        for array in (indptr, indices, rows, cols):
+            array.flags.writeable = False
+        planner.attach(JointFloor(indptr, indices, rows, cols))
 
     def plan(self, observation: Observation) -> Commands:
         """The task level as the paper's controller runs it, then one joint step."""
@@ -399,6 +430,10 @@ JOINT_PLANNERS: dict[str, Callable[[Scenario, np.random.Generator], JointPlanner
     "pibt": lambda scenario, rng: PibtJointPlanner(rng),
     # plans as far ahead as a robot whose link breaks drives on them (K moves)
     "pibt-window": lambda scenario, rng: PibtJointPlanner(rng, window=scenario.planner.k),
+    # crisscross guidance, free cells first among equals, and a long patience
+    "pibt-guided": lambda scenario, rng: PibtJointPlanner(
+        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+    ),
 }
 if set(JOINT_PLANNERS) != set(PLANNERS[1:]):
     raise RuntimeError("whsumo.config.PLANNERS and JOINT_PLANNERS name different planners")
