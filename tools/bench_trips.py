@@ -11,13 +11,16 @@ distance (detours: pushed aside, or steered round); the steps between reaching a
 having the next (0: at once, as RHCR); and the planner's own CPU ms per step (the task level
 and the world apart).
 
+`--pibt free_first=1,against=5,patience=30` (repeatable) adds a `PibtJointPlanner` of those
+settings (`swap`, `free_first`, `against`, `patience`, `window`) to the planners compared.
 With `--alone` the same planner also runs without whsumo's task level and world: positions
 follow its answer, a reached goal is replaced at once by a uniform endpoint cell other than
 the last (RHCR's model, with its own seeded stream). Equal figures mean the gap to RHCR's
 is the planner's, not the task level's.
 
     python tools/bench_trips.py kiva.map [--robots 100,200] [--planners pibt,pibt-guided]
-                                [--steps 1000] [--seed 1] [--level L] [--alone]
+                                [--pibt KEY=VALUE,...] [--steps 1000] [--seed 1] [--level L]
+                                [--alone | --only-alone]
 """
 
 from __future__ import annotations
@@ -36,8 +39,27 @@ from whsumo.api import simulation  # noqa: E402
 from whsumo.layout import build_layout  # noqa: E402
 from whsumo.layout.endpoints import goal_cells, start_cells  # noqa: E402
 from whsumo.plan.floor_index import FloorIndex  # noqa: E402
-from whsumo.plan.joint import JOINT_PLANNERS, JointFloor, tie_stream  # noqa: E402
+from whsumo.plan.joint import (  # noqa: E402
+    JOINT_PLANNERS,
+    JointFloor,
+    PibtJointPlanner,
+    tie_stream,
+)
 from whsumo.plan.pibt import DistanceTables, csr_from_successors  # noqa: E402
+
+SETTINGS = {"swap": bool, "free_first": bool, "against": float, "patience": int, "window": int}
+
+
+def pibt_of(text: str):
+    """A maker (scenario, rng) -> PibtJointPlanner of the settings `text` (KEY=VALUE,...)."""
+    settings = {}
+    for pair in filter(None, text.split(",")):
+        key, _, value = pair.partition("=")
+        if key not in SETTINGS:
+            raise SystemExit(f"--pibt: unknown setting {key!r} (known: {', '.join(SETTINGS)})")
+        kind = SETTINGS[key]
+        settings[key] = bool(int(value)) if kind is bool else kind(value)
+    return lambda scenario, rng: PibtJointPlanner(rng, **settings)
 
 
 class Recorder:
@@ -95,10 +117,10 @@ def trip_figures(floor: JointFloor, positions: np.ndarray, goals: np.ndarray) ->
     }
 
 
-def in_whsumo(path: Path, robots: int, planner: str, steps: int, seed: int, level) -> dict:
+def in_whsumo(path: Path, robots: int, make, steps: int, seed: int, level) -> dict:
     """One lock-step run through whsumo's task level and world, the planner recorded."""
     scenario = scenario_of(path, robots, steps, seed, level=level)
-    recorder = Recorder(JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed)))
+    recorder = Recorder(make(scenario, tie_stream(scenario.seed)))
     with simulation(scenario, "discrete", joint_planner=recorder) as sim:
         while len(recorder.positions) < steps and not sim.controller.done:
             sim.step()
@@ -108,14 +130,14 @@ def in_whsumo(path: Path, robots: int, planner: str, steps: int, seed: int, leve
     return {"goals/step": reached / taken, **figures, "cpu ms": 1000 * recorder.cpu / taken}
 
 
-def alone(path: Path, robots: int, planner: str, steps: int, seed: int) -> dict:
+def alone(path: Path, robots: int, make, steps: int, seed: int) -> dict:
     """The planner without whsumo's task level and world, on RHCR's kiva model (module doc)."""
     scenario = scenario_of(path, robots, steps, seed)
     layout = build_layout(scenario)
     indptr, indices = csr_from_successors(FloorIndex(layout).succ)
     x, y = layout.x.astype(np.int64), layout.y.astype(np.int64)
     floor = JointFloor(indptr, indices, y.max() - y, x - x.min())
-    inner = JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
+    inner = make(scenario, tie_stream(scenario.seed))
     recorder = Recorder(inner)
     recorder.attach(floor)
     ends = np.array(goal_cells(layout), dtype=np.int64)
@@ -144,17 +166,26 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--level", type=int, help="uncertainty level (default 0, as RHCR)")
+    parser.add_argument(
+        "--pibt", action="append", default=[], help="a PibtJointPlanner's settings, KEY=VALUE,..."
+    )
     parser.add_argument("--alone", action="store_true", help="also run each planner alone")
+    parser.add_argument("--only-alone", action="store_true", help="run each planner alone only")
     args = parser.parse_args()
-    for planner in args.planners.split(","):
+    makers = {}
+    for planner in filter(None, args.planners.split(",")):
         if planner not in JOINT_PLANNERS:
             parser.error(f"unknown joint planner {planner!r} (known: {', '.join(JOINT_PLANNERS)})")
+        makers[planner] = JOINT_PLANNERS[planner]
+    makers.update({f"pibt({text})": pibt_of(text) for text in args.pibt})
     for robots in map(int, args.robots.split(",")):
-        for planner in args.planners.split(","):
-            whsumo = in_whsumo(args.map, robots, planner, args.steps, args.seed, args.level)
-            runs = [("whsumo", whsumo)]
-            if args.alone:
-                runs.append(("alone", alone(args.map, robots, planner, args.steps, args.seed)))
+        for planner, make in makers.items():
+            runs = []
+            if not args.only_alone:
+                whsumo = in_whsumo(args.map, robots, make, args.steps, args.seed, args.level)
+                runs.append(("whsumo", whsumo))
+            if args.alone or args.only_alone:
+                runs.append(("alone", alone(args.map, robots, make, args.steps, args.seed)))
             for where, figures in runs:
                 shown = "  ".join(
                     f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"

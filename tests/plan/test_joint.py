@@ -433,7 +433,8 @@ def test_a_sweep_runs_both_planners_and_reports_them(tmp_path: Path) -> None:
 
 @pytest.mark.sumo
 @pytest.mark.slow
-def test_sumo_finishes_every_task_with_pibt() -> None:
+@pytest.mark.parametrize("planner", ["pibt", "pibt-guided"])
+def test_sumo_finishes_every_task_with_pibt(planner: str) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "net"))
     from twowayhelp import SMALL_ROWS, SMALL_STATIONS, two_way_layout, two_way_scenario
 
@@ -441,7 +442,7 @@ def test_sumo_finishes_every_task_with_pibt() -> None:
 
     layout = two_way_layout(SMALL_ROWS, stations=SMALL_STATIONS)
     scenario = two_way_scenario(3, tasks=6, faults=False, max_steps=400)
-    with simulation(scenario, "sumo", layout=layout, planner="pibt") as sim:
+    with simulation(scenario, "sumo", layout=layout, planner=planner) as sim:
         outcome = sim.loop.run()
         assert outcome == "finished"
         assert sim.recorder.steps[-1].tasks_finished == 6
