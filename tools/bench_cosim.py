@@ -67,7 +67,7 @@ def measure(robots: int, steps: int, step_length: float, workers: int, profile: 
             recording, final = sumo.recording, sumo.read_states()
             timing = dict(run.world.timing) if timed is None else timed.split(cosim, planning)
             safety = run.world.safety()
-            finished = run.controller.board.finished
+            finished = run.books.board.finished
             peak = peak_memory_mib()  # before profiling, which keeps its own tables
             top = _profiled(run, profile) if profile else ""
         with SumoSim(out / "sumo") as alone:

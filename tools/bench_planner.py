@@ -44,7 +44,7 @@ def measure(robots: int, steps: int, warmup: int, workers: int) -> dict:
                 times.append(info.cal_time)
                 moving.append(info.status.moving)
         wall = time.perf_counter() - started
-        finished = sim.controller.board.finished
+        finished = sim.books.board.finished
         conflicts = sim.world.safety()["conflicts"]
         sectors = len(sim.layout.sectors)
     ms = np.array(times) * 1000

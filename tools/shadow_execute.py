@@ -79,7 +79,7 @@ def shadow(scenario, steps: int, kept: bool = False) -> dict:
                 except ExecutionError:
                     counts["restarts"] += 1
                     executor = None
-            if sim.controller.done:
+            if sim.books.done:
                 break
     return {**counts, "examples": examples, "executor_cpu_s": cpu}
 

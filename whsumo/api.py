@@ -38,10 +38,12 @@ from whsumo.config import (
     random_streams,
     to_dict,
 )
+from whsumo.engine.books import WarehouseSystem
 from whsumo.engine.collector_policy import quiet_collector
 from whsumo.engine.faults import FaultInjector, fault_injector
 from whsumo.engine.lockstep import LockstepWorld
 from whsumo.engine.loop import FINISHED, STALL, Loop, Observer, StepInfo
+from whsumo.engine.move_check import KEEP
 from whsumo.engine.sumo_twoway import TwoWaySumoWorld
 from whsumo.engine.sumo_world import SumoWorld
 from whsumo.errors import InputError, SimError
@@ -163,6 +165,11 @@ class Simulation:
     def world(self):
         return self.loop.world
 
+    @property
+    def books(self) -> WarehouseSystem:
+        """The warehouse system's books: tasks, goals, deadlock, the run's end."""
+        return self.loop.books
+
     def step(self):
         """One control step (see `whsumo.engine.loop.Loop.step`)."""
         return self.loop.step()
@@ -228,15 +235,14 @@ def simulation(
         stage("setting up the controller")
         brain: SumoRoutingController | HierarchicalController | JointController
         if controller == "sumo":
-            brain = SumoRoutingController(scenario, layout, streams.tasks, allocator=allocator)
+            brain = SumoRoutingController(scenario, layout, allocator=allocator)
         elif planner != PAPER:
             joint = joint_planner or JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
-            brain = JointController(scenario, layout, streams.tasks, joint, allocator=allocator)
+            brain = JointController(scenario, layout, joint, allocator=allocator)
         else:
             brain = HierarchicalController(
                 scenario,
                 layout,
-                streams.tasks,
                 allocator=allocator,
                 router=router,
                 coordinator=coordinator,
@@ -245,7 +251,8 @@ def simulation(
             )
         stack.callback(brain.close)
         recorder = RunRecorder(len(layout.sectors))
-        loop = Loop(brain, world, [recorder, *observers], max_steps=scenario.sim.max_steps)
+        books = WarehouseSystem(scenario, layout, starts, streams.tasks)
+        loop = Loop(brain, world, books, [recorder, *observers], max_steps=scenario.sim.max_steps)
         stack.enter_context(quiet_collector())  # everything long-lived exists now
         yield Simulation(loop, layout, recorder)
 
@@ -386,18 +393,18 @@ def _run_in(
             if log is not None:
                 log.close()
         wall = time.perf_counter() - started
-        brain, world = sim.controller, sim.world
+        books, world = sim.books, sim.world
         if log is not None and out_dir is not None:  # a log is kept in out_dir
             _write_replay_check(out_dir / SUMO_DIR / REPLAY_FILE, sim.loop.step_index, world.states)
         trips = world.sim.trips if engine == "sumo" else None
         if trips is not None:
             trips.finish(world.sim.robot_ids)  # SUMO is still open: the legs still under way
         deadlock_detail = [
-            {**brain.describe(r, sim.loop.step_index), **world.describe(r)}
-            for r in brain.deadlocked[:10]
+            {**books.describe(r, sim.loop.step_index), **world.describe(r)}
+            for r in books.deadlocked[:10]
         ]
     recorder = sim.recorder
-    safety = world.safety()  # after SUMO has closed: final counts
+    safety = sim.loop.safety()  # after SUMO has closed: final counts
     unsafe = {k: v for k, v in safety.items() if k in UNSAFE_COUNTS and v}
     if outcome == FINISHED and unsafe:
         outcome = UNSAFE  # every task done, but not safely: never "finished"
@@ -411,9 +418,9 @@ def _run_in(
         "ok": outcome == FINISHED,
         **({"stall_reason": _stall_reason(scenario)} if outcome == STALL else {}),
         **safety,
-        "planner_error_detail": world.planner_errors(),
-        "deadlocks": len(brain.deadlocked),
-        "deadlocked_robots": brain.deadlocked[:50],
+        "planner_error_detail": (world.planner_errors() + books.errors.first)[:KEEP],
+        "deadlocks": len(books.deadlocked),
+        "deadlocked_robots": books.deadlocked[:50],
         "deadlock_detail": deadlock_detail,
         "seed": scenario.seed,
         "robots": scenario.fleet.robots,
@@ -421,26 +428,24 @@ def _run_in(
         "faults": scenario.uncertainty.describe(),
         "fm": scenario.uncertainty.rates[0],
         "fc": scenario.uncertainty.rates[1],
-        "tasks_total": brain.task_level.stream.count,
+        "tasks_total": books.count,
         "wall_time_s": wall,
         **({"sumo": world.diagnostics()} if engine == "sumo" else {}),
         "versions": _versions(),
         "config": to_dict(scenario),
         "inputs": inputs,
     }
-    summary = summarise(
-        recorder.steps, brain.tasks, brain.published, brain.task_level.stream.count, **run_facts
-    )
+    summary = summarise(recorder.steps, books.tasks, books.published, books.count, **run_facts)
     tasks = task_rows(
-        brain.tasks, [s.name for s in layout.stations], functools.partial(cell_label, layout)
+        books.tasks, [s.name for s in layout.stations], functools.partial(cell_label, layout)
     )
     if out_dir is not None and trips is not None:
         step_s = scenario.sim.control_step_s
-        write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, brain.tasks, layout, step_s)
+        write_tripinfo(out_dir / SUMO_DIR / TRIPINFO_FILE, trips.trips, books.tasks, layout, step_s)
     if out_dir is not None:
         keep_inputs(inputs, out_dir)
         if recording is not None:
-            recording.save(out_dir, brain.tasks)
+            recording.save(out_dir, books.tasks)
         write_run(out_dir, summary, tasks, recorder.steps, recorder.sector_heat(), recorder.faults)
     return RunResult(summary, tasks, recorder.steps)
 

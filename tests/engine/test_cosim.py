@@ -35,10 +35,10 @@ def _one_task():
 
 def _run_to_end(sim, watch=None, limit=400):
     """Step until every task is done; `watch(sim)` after every step."""
-    while not sim.controller.done:
+    while not sim.books.done:
         assert sim.loop.step_index < limit, "the run did not finish"
         sim.step()
-        assert not sim.controller.deadlocked
+        assert not sim.books.deadlocked
         if watch is not None:
             watch(sim)
     safety = sim.world.safety()
@@ -65,11 +65,11 @@ def test_one_robot_does_one_task_end_to_end(tmp_path):
         while sim.controller.fleet.state[0] is RobotState.RETURNING and sim.loop.step_index < 400:
             sim.step()  # the task is done; the robot still drives home
             watch(sim)
-        task = sim.controller.tasks[0]
+        task = sim.books.tasks[0]
         assert sim.controller.fleet.state[0] is RobotState.IDLE
         home = sim.controller.fleet.pos[0]
         # what a deadlock report would say of it
-        detail = {**sim.controller.describe(0, sim.loop.step_index), **sim.world.describe(0)}
+        detail = {**sim.books.describe(0, sim.loop.step_index), **sim.world.describe(0)}
         assert (detail["state"], detail["cell"]) == ("idle", home)
         assert detail["lane"] == sim.world.cells[home].lane
     phases = [(state, station) for state, parked, station in seen if parked]
@@ -111,7 +111,7 @@ def test_robots_crossing_one_junction_never_share_it_on_foe_connections(tmp_path
 
     with cosim(scenario, tmp_path) as sim:
         _run_to_end(sim, watch)
-        assert sim.controller.board.finished == 2
+        assert sim.books.board.finished == 2
     entered = {r for robots in inside for r in robots}
     assert entered == {0, 1}  # both crossed it, one after the other or on compatible ways
     assert any(contended)  # and they did meet there
@@ -182,7 +182,7 @@ def test_disconnected_robot_stops_within_k_cells_and_resumes(tmp_path):
         closure = sim.controller.task_level.redundancy.closures[0]
         assert set(closure) >= set(cells[start : start + advanced + 1])
         _run_to_end(sim)
-        assert sim.controller.board.finished == 1
+        assert sim.books.board.finished == 1
 
 
 def test_delayed_robot_is_held_for_its_step(tmp_path):
@@ -252,7 +252,7 @@ def test_guard_invariant_on_a_busy_floor(tmp_path):
 
     with cosim(scenario, tmp_path) as sim:
         _run_to_end(sim, watch, limit=600)
-        assert sim.controller.board.finished == 16
+        assert sim.books.board.finished == 16
 
 
 @settings(
@@ -285,7 +285,7 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
     faults, _, delays = scripted_faults(1)
     with cosim(scenario, tmp_path, faults) as sim:
         delayed_at = -1
-        while not sim.controller.done and sim.loop.step_index < 400:
+        while not sim.books.done and sim.loop.step_index < 400:
             t = sim.loop.step_index + 1
             approach = sim.controller.floor.approach_of_cell
             at_stop_line = (
@@ -299,7 +299,7 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
                 checked += 1
             else:
                 sim.step()
-        assert sim.controller.done and sim.controller.board.finished == 1
+        assert sim.books.done and sim.books.board.finished == 1
     assert checked >= 2  # it met junctions on the way, was held at them, and still got there
 
 

@@ -99,7 +99,7 @@ def test_disconnected_robot_moves_at_most_k_cells_then_resumes():
         assert set(seen) <= set(reach)
         assert seen[-1] == seen[-2] == seen[-3]  # it stopped by itself
         links.ups = {sim.loop.step_index + 1: [0]}
-        while not sim.controller.done:
+        while not sim.books.done:
             sim.step()
             assert sim.loop.step_index < 800
         assert 0 not in sim.controller.task_level.redundancy.closures

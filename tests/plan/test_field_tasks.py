@@ -17,6 +17,7 @@ from tomlhelp import write_scenario
 from whsumo.api import run, simulation
 from whsumo.cli import main
 from whsumo.config import load_scenario, to_dict
+from whsumo.engine.books import Phase
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.metrics.runfiles import ResultRow, read_results, write_results
@@ -54,11 +55,12 @@ class Cells:
 
 
 def run_floor(scenario, layout, observer=None):
-    """(outcome, task level, last step) of a lock-step run of `scenario` on `layout`."""
+    """(outcome, the books, last step, safety counts) of a lock-step run of `scenario` on
+    `layout`."""
     observers = () if observer is None else (observer,)
     with simulation(scenario, "discrete", layout=layout, observers=observers) as sim:
         outcome = sim.loop.run()
-        return outcome, sim.controller.task_level, sim.loop.step_index, sim.world.safety()
+        return outcome, sim.books, sim.loop.step_index, sim.world.safety()
 
 
 def task_file(tmp_path: Path, tasks: list[list[int]]) -> Path:
@@ -94,7 +96,7 @@ def test_an_errand_task_is_done_when_its_robot_has_stood_on_its_cells_in_order(t
     assert task.picked == cells.steps[visits[0]]
     assert visits[0] < visits[1] < visits[2]
     assert task.errands_done == 3 and level.goals_reached == 3
-    assert level.fleet.state[0] is RobotState.WAITING  # waits where it finished
+    assert level.phase[0] is Phase.IDLE and walk[-1] == goals[-1]  # waits where it finished
     assert last == task.finished
 
 

@@ -12,7 +12,7 @@ from whsumo.plan.task_level import TaskLevel
 
 def _task_level(lab) -> TaskLevel:
     scenario, layout = lab
-    return TaskLevel(scenario, layout, FloorIndex(layout), np.random.default_rng(1), None)
+    return TaskLevel(scenario, layout, FloorIndex(layout), None)
 
 
 def _by_hand(level: TaskLevel, cell: int, taken: set[int]) -> int:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from whsumo.api import Summary, run
@@ -87,6 +86,5 @@ def test_level_1(tmp_path: Path) -> None:
 def test_detours_only_where_sectors_meet_at_several_crossings(tmp_path: Path) -> None:
     two_way = scenario(tmp_path, 4, 4, 0)
     lab = load_scenario(shipped_scenario("lab"))
-    rng = np.random.default_rng(0)
-    assert HierarchicalController(two_way, build_layout(two_way), rng).routing.detours
-    assert not HierarchicalController(lab, build_layout(lab), rng).routing.detours
+    assert HierarchicalController(two_way, build_layout(two_way)).routing.detours
+    assert not HierarchicalController(lab, build_layout(lab)).routing.detours

@@ -1,17 +1,19 @@
-"""The lifelong loop: one controller, one world, observers that record.
+"""The lifelong loop: one controller, one world, the system's books, observers that record.
 
 Every control step reads like the method: observe -> plan -> command -> step -> record.
 
-    observation = world.observe()           # where the robots are, link faults
-    commands = controller.plan(observation) # task level, then motion level
-    outcome = world.apply(commands)         # delays, motion
-    status = controller.update(outcome)     # arrivals, services, releases
-    observer.on_step(StepInfo(...))         # metrics, trajectories, progress
+    observation = books.open_step(world.observe())  # robots, link faults; tasks released
+    commands = controller.plan(observation)         # task level, then motion level
+    books.take(commands, step)                      # assignments checked and booked
+    outcome = books.close_step(world.apply(commands))  # motion; services, deliveries
+    status = controller.update(outcome)             # the controller takes it in
+    observer.on_step(StepInfo(...))                 # metrics, trajectories, progress
 
-A run ends when every task is finished, on a deadlock (a robot with a task and a link that
-made no progress for the planner's `deadlock_steps`), on a stall (every robot offline that
-long), or after `max_steps`. The controller's
-time (plan + update) is what the paper calls AveCalTime; the world's time is not in it.
+The books (`whsumo.engine.books.WarehouseSystem`) decide when the run ends: when every task
+is finished, on a deadlock (a robot with a task and a link that made no progress for the
+planner's `deadlock_steps`), on a stall (every robot offline that long), or after
+`max_steps`; the step's task counts come from them too. The controller's time (plan +
+update) is what the paper calls AveCalTime; the world's and the books' time is not in it.
 Observers are anything with `on_step(info)` (Mesa's DataCollector in spirit): the loop knows
 nothing of what they write, so this layer imports no metrics code.
 """
@@ -23,6 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
+from whsumo.engine.books import WarehouseSystem
 from whsumo.engine.world import World
 from whsumo.plan.contract import Commands, Observation, StepStatus
 
@@ -43,15 +46,6 @@ class Controller(Protocol):
 
     def close(self) -> None: ...
 
-    @property
-    def done(self) -> bool: ...
-
-    @property
-    def deadlocked(self) -> list[int]: ...
-
-    @property
-    def stalled(self) -> bool: ...
-
 
 @dataclass(frozen=True)
 class StepInfo:
@@ -59,9 +53,9 @@ class StepInfo:
 
     status: StepStatus
     cal_time: float  # controller seconds (plan + update)
-    observation: Observation  # the fleet at the start of the step
+    observation: Observation  # the fleet at the start of the step (with the tasks released)
     commands: Commands
-    outcome: Observation  # the fleet after it
+    outcome: Observation  # the fleet after it (with the step's task events)
     safety: Mapping[str, int]  # the world's counts so far
 
 
@@ -70,17 +64,19 @@ class Observer(Protocol):
 
 
 class Loop:
-    """Steps `controller` with `world` (see module doc)."""
+    """Steps `controller` with `world`, `books` keeping the books (see module doc)."""
 
     def __init__(
         self,
         controller: Controller,
         world: World,
+        books: WarehouseSystem,
         observers: Sequence[Observer] = (),
         max_steps: int = 20000,
     ) -> None:
         self.controller = controller
         self.world = world
+        self.books = books
         self.observers = list(observers)
         self.max_steps = max_steps
         self.step_index = 0
@@ -88,32 +84,44 @@ class Loop:
 
     def step(self) -> StepInfo:
         """One control step."""
-        controller, world = self.controller, self.world
-        observation = world.observe()
+        controller, world, books = self.controller, self.world, self.books
+        observation = books.open_step(world.observe())
         started = time.perf_counter()
         commands = controller.plan(observation)
         cal_time = time.perf_counter() - started
-        outcome = world.apply(commands)
+        books.take(commands, observation.step)
+        outcome = books.close_step(world.apply(commands))
         started = time.perf_counter()
         status = controller.update(outcome)
         cal_time += time.perf_counter() - started
+        status = books.status(status)
         self.step_index = outcome.step
-        info = StepInfo(status, cal_time, observation, commands, outcome, world.safety())
+        info = StepInfo(status, cal_time, observation, commands, outcome, self.safety())
         for observer in self.observers:
             observer.on_step(info)
         return info
 
+    def safety(self) -> dict[str, int]:
+        """The world's safety counts, with the decisions the books refused among the planner
+        errors (beside the moves the world refused)."""
+        safety = dict(self.world.safety())
+        refused = self.books.errors.count
+        if refused:
+            safety["planner_errors"] = safety.get("planner_errors", 0) + refused
+        return safety
+
     def run(self) -> str:
         """Step until every task is finished, a deadlock, or `max_steps`; the outcome."""
-        while not self.controller.done:
+        books = self.books
+        while not books.done:
             if self.step_index >= self.max_steps:
                 self.outcome = MAX_STEPS
                 return self.outcome
             self.step()
-            if self.controller.deadlocked:
+            if books.deadlocked:
                 self.outcome = DEADLOCK
                 return self.outcome
-            if self.controller.stalled:
+            if books.stalled:
                 self.outcome = STALL
                 return self.outcome
         self.outcome = FINISHED

@@ -11,18 +11,15 @@ carry out its commands.
 
 from __future__ import annotations
 
-import numpy as np
-
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.contract import Commands, Observation, StepStatus
-from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.robots import MOVING_STATES
-from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevelController
 
 
-class SumoRoutingController(TaskLevelReadout):
+class SumoRoutingController(TaskLevelController):
     """The task level of the paper; motion left to the world's own routing."""
 
     name = "sumo"
@@ -31,25 +28,22 @@ class SumoRoutingController(TaskLevelReadout):
         self,
         scenario: Scenario,
         layout: Layout,
-        task_rng: np.random.Generator,
         *,
         allocator: Allocator | None = None,
     ) -> None:
-        self.floor = FloorIndex(layout)
-        self.task_level = TaskLevel(scenario, layout, self.floor, task_rng, allocator)
-        self.fleet = self.task_level.fleet
+        super().__init__(scenario, layout, allocator)
 
     def plan(self, observation: Observation) -> Commands:
-        """Publish, take in link events, heat (recorded, not used), allocate; then every
-        connected robot on its way somewhere is told its goal station."""
+        """Take in the released tasks and link events, heat (recorded, not used), allocate;
+        then every connected robot on its way somewhere is told its goal station."""
         step = observation.step
         task_level = self.task_level
-        task_level.publish(step)
+        task_level.publish(observation)
         task_level.take_link_events(observation)
         task_level.heat_maps()
         task_level.allocate(step)
         fleet = self.fleet
-        return Commands(
+        return self.decided(
             park_at={
                 r: goal
                 for r in range(fleet.n)

@@ -17,6 +17,12 @@ controller never looks into SUMO, the world never looks at tasks, routes or rese
   it holds no entryway into, so no world acts on it), and, for the SUMO-routing baseline
   only, a station to drive to by the world's own routing. A robot without a command keeps
   doing what it was last told; a robot whose link is down receives nothing.
+- `TaskEvent`: what happened to a task, as the warehouse system that keeps the books
+  (`whsumo.engine.books`) tells the controller in its observation (`Observation.task_events`):
+  a task released (published, revealed, or a kiva goal given to its robot), a service
+  started or finished, an errand's cell reached, a task finished, an assignment refused. The
+  controller answers with decisions in its `Commands` (`assignments`: which robot takes which
+  task; `homes`: the robot station a robot goes back to), which the books check.
 - `StepStatus`: what the controller reports of each carried-out step to the loop, whose
   observers (metrics, trajectory) record it: heat, fault and task counts, every robot's
   life-cycle state and task.
@@ -33,6 +39,15 @@ LINK_LOST = "link_lost"
 LINK_BACK = "link_back"
 DELAY = "delay"
 
+# What happened to a task (`TaskEvent.kind`), as the books tell the controller.
+RELEASED = "released"  # published or revealed (robot -1), or a kiva goal given to `robot`
+SERVICE_STARTED = "service_started"  # the robot stands at its pickup or drop station
+PICKED = "picked"  # the pickup's service is over: on to the working station
+GOAL_REACHED = "goal_reached"  # an errand's cell reached (its dwell, if any, starts)
+ERRAND_DONE = "errand_done"  # an errand's dwell is over, and the task has more errands
+FINISHED = "finished"  # the task is done: delivered, or its last errand's dwell is over
+REFUSED = "refused"  # an assignment the books refused (a planner error)
+
 
 @dataclass(frozen=True)
 class FaultEvent:
@@ -43,6 +58,33 @@ class FaultEvent:
     robot: int
     kind: str
     duration: int = 0
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A released task as the controller learns of it: stations (paper) or goal cells
+    (errands, kiva). The controller makes its own record of it; the books keep theirs."""
+
+    id: int
+    published: int
+    pickup: int
+    working: int | None
+    working_area: str | None = None
+    goals: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class TaskEvent:
+    """What happened to task `task` in step `step` (`kind`: RELEASED, SERVICE_STARTED, ...),
+    with `robot` (-1 for a task released to nobody yet), the task itself when released, and
+    the reason an assignment was refused."""
+
+    step: int
+    kind: str
+    task: int
+    robot: int = -1
+    spec: TaskSpec | None = None
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -66,6 +108,7 @@ class Observation:
     safety_stops: int | None = 0
     positions: np.ndarray | None = None  # (n, 2) robot centres, metres
     headings: np.ndarray | None = None  # radians, counter-clockwise from +x
+    task_events: tuple[TaskEvent, ...] = ()  # from the books, in robot order (see TaskEvent)
 
 
 @dataclass(frozen=True)
@@ -75,6 +118,10 @@ class Commands:
     plans: Mapping[int, Sequence[int]] = field(default_factory=dict)
     entryways: Mapping[int, int] = field(default_factory=dict)  # robot -> held entryway cell
     park_at: Mapping[int, int] = field(default_factory=dict)
+    # the controller's decisions on tasks, checked by the books: (task id, working station,
+    # robot) for each task given this step; robot -> the robot station it returns to
+    assignments: tuple[tuple[int, int, int], ...] = ()
+    homes: Mapping[int, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -2,23 +2,22 @@
 
 Every control step, `plan(observation) -> Commands` reads like the method:
 
-1. task level (`TaskLevel`): publish new tasks; take in link losses and reconnections (K-step
-   closures, `KStepRedundancy`); the heat map and the abnormal-robot map weight the sector
-   graph (`Router`); allocate tasks, greedily, to the nearest free robot (`Allocator`), each
-   with a sector route (`SectorRouting`);
+1. task level (`TaskLevel`): take in the tasks the books released, link losses and
+   reconnections (K-step closures, `KStepRedundancy`); the heat map and the abnormal-robot
+   map weight the sector graph (`Router`); allocate tasks, greedily, to the nearest free
+   robot (`Allocator`), each with a sector route (`SectorRouting`);
 2. motion level: the coordinator prepares (jammed robots are routed around the jam); robots at
    an exit-way are granted the next sector's entryway (`EntrywayReservations`); every sector
    plans its robots (`Coordinator`: rolling CA*/CBS, or the plan-once baseline);
 3. the plans go out as commands: each robot's planned cells and the entryway it holds.
 
 After the world has carried out the step, `update(outcome)` takes in where the robots got to
-(arrivals, services, releases, deadlocks) and returns the step's `StepStatus`. The controller
-never reads a world's state: the observation is all it knows of the robots.
+and what the books say happened to their tasks (services, deliveries, errands) and returns
+the step's `StepStatus`. The controller never reads a world's state, nor the books: the
+observation is all it knows of the robots and their tasks.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.layout.floor import Layout
@@ -27,23 +26,19 @@ from whsumo.plan.answers import check_entryway, check_plans
 from whsumo.plan.contract import Commands, Observation, StepStatus
 from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordinator
 from whsumo.plan.entryways import EntrywayReservations
-from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter, SectorRouting
-from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevelController
 
 
-class HierarchicalController(TaskLevelReadout):
+class HierarchicalController(TaskLevelController):
     """Task level + motion level of the paper, with swappable allocation, sector routing and
     motion coordination policies (the paper's by default, from the scenario's planner keys)."""
-
-    name = "whsumo"
 
     def __init__(
         self,
         scenario: Scenario,
         layout: Layout,
-        task_rng: np.random.Generator,
         *,
         allocator: Allocator | None = None,
         router: Router | None = None,
@@ -52,9 +47,8 @@ class HierarchicalController(TaskLevelReadout):
         planner_workers: int = 1,
     ) -> None:
         planner = scenario.planner
-        self.floor = floor = FloorIndex(layout)
-        self.task_level = TaskLevel(scenario, layout, floor, task_rng, allocator)
-        self.fleet = fleet = self.task_level.fleet
+        super().__init__(scenario, layout, allocator)
+        floor, fleet = self.floor, self.fleet
         self.router = (
             router
             if router is not None
@@ -90,7 +84,7 @@ class HierarchicalController(TaskLevelReadout):
         """Task level, then motion level, for the step `observation.step` (module doc)."""
         step = observation.step
         task_level = self.task_level
-        task_level.publish(step)
+        task_level.publish(observation)
         task_level.take_link_events(observation)
         self.router.update(*task_level.heat_maps())
         task_level.allocate(step)
@@ -109,7 +103,7 @@ class HierarchicalController(TaskLevelReadout):
         last_plan = self.fleet.last_plan
         for robot, path in plans.items():
             last_plan[robot] = path
-        return Commands(plans=plans, entryways=dict(self.entryways.holding))
+        return self.decided(plans, dict(self.entryways.holding))
 
     def update(self, outcome: Observation) -> StepStatus:
         """Take in the world after the step: entryways passed, arrivals, services."""

@@ -39,11 +39,10 @@ from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
-from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
 from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, pibt_step
 from whsumo.plan.robots import MOVING_STATES
-from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevelController
 
 PAPER = PLANNERS[0]  # the paper's motion level: sector routing and per-sector CA*/CBS
 NO_GOAL = -1
@@ -274,25 +273,19 @@ def check_two_way(layout: Layout, scenario: Scenario, planner: str) -> None:
         )
 
 
-class JointController(TaskLevelReadout):
+class JointController(TaskLevelController):
     """The paper's task level with a joint planner for the motion level (module doc)."""
-
-    name = "whsumo"
 
     def __init__(
         self,
         scenario: Scenario,
         layout: Layout,
-        task_rng: np.random.Generator,
         planner: JointPlanner,
         *,
         allocator: Allocator | None = None,
     ) -> None:
-        self.floor = floor = FloorIndex(layout)
-        self.task_level = TaskLevel(
-            scenario, layout, floor, task_rng, allocator, through_stations=True
-        )
-        self.fleet = self.task_level.fleet
+        super().__init__(scenario, layout, allocator, through_stations=True)
+        floor = self.floor
         # Steps of motion delay each robot has still to sit out, from the delay events the
         # world reported (a delay of d steps holds the robot in its cell d steps).
         self.delay_left = np.zeros(self.fleet.n, dtype=np.int64)
@@ -305,7 +298,7 @@ class JointController(TaskLevelReadout):
         """The task level as the paper's controller runs it, then one joint step."""
         step = observation.step
         task_level, fleet = self.task_level, self.fleet
-        task_level.publish(step)
+        task_level.publish(observation)
         task_level.take_link_events(observation)
         task_level.heat_maps()  # the heat the step's status reports
         task_level.allocate(step)
@@ -338,7 +331,7 @@ class JointController(TaskLevelReadout):
         last_plan = fleet.last_plan
         for robot, path in plans.items():
             last_plan[robot] = path
-        return Commands(plans=plans)
+        return self.decided(plans)
 
     def _rows(self, answer: object) -> list[list[int]]:
         """The planner's answer, checked for shape: per robot its next cell or cells."""

@@ -1,12 +1,17 @@
-"""The task level (paper, IV.A): tasks, the fleet's life cycle, allocation, the heat map.
+"""The task level (paper, IV.A): the controller's beliefs of tasks and fleet, allocation, heat.
 
-Once per control step, centrally: new tasks are published onto the task board (C3/C4 decide
-which may be assigned), the radio link events the world reported are taken in (K-step
-closures), the heat map h and the abnormal-robot map l are computed from where the robots are,
-and every task the allocation policy assigns goes to its robot. After the world has moved, the
-robots that reached their goals start their service (pick, drop), robots done with a service
-go on (C5: a robot that delivered takes its next task or returns to a free robot station), and
-robots that made no progress for `deadlock_steps` while connected are reported as deadlocked.
+The warehouse system keeps the books (`whsumo.engine.books`): it releases the tasks, times the
+services, records pickups, deliveries and goals, and decides deadlock and the run's end. The
+task level learns what happened to tasks from the `TaskEvent`s in what it observes and keeps
+its own record of them (the task board as it believes it, every robot's life-cycle state);
+it decides only what a warehouse control system decides. Once per control step, centrally:
+the released tasks go onto its task board (C3/C4 decide which may be assigned), the radio
+link events the world reported are taken in (K-step closures), the heat map h and the
+abnormal-robot map l are computed from where the robots are, and every task the allocation
+policy assigns goes to its robot (and to the books, as a decision they check). After the
+world has moved, the robots whose service started, ended or whose task finished go on as the
+books say (C5: a robot that delivered takes its next task or returns to a free robot
+station, which it tells the books).
 
 The scenario's task model (`tasks.model`) says what a task is. "paper": the above. "errands"
 (the League of Robot Runners): tasks are ordered goal cells, revealed `tasks.reveal` per robot
@@ -22,8 +27,7 @@ this part; they differ in how robots are brought to their goals (`set_goal`).
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -32,34 +36,50 @@ from whsumo.layout.endpoints import goal_cells, start_cells
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
 from whsumo.plan.answers import checked_allocations
-from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
-from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
+from whsumo.plan.contract import (
+    ERRAND_DONE,
+    FINISHED,
+    GOAL_REACHED,
+    LINK_BACK,
+    LINK_LOST,
+    PICKED,
+    REFUSED,
+    RELEASED,
+    SERVICE_STARTED,
+    Commands,
+    Observation,
+    StepStatus,
+    TaskEvent,
+    TaskSpec,
+)
+from whsumo.plan.errands import ErrandBoard
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.make_way import aside, in_the_way
 from whsumo.plan.redundancy import KStepRedundancy
-from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
-from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
+from whsumo.plan.robots import MOVING_STATES, Fleet, RobotState
+from whsumo.plan.tasks import Task, TaskBoard, TaskState
 
-# the states `_field_arrival` takes in after a move (WAITING robots have nothing to take in)
-FIELD_STATES = frozenset(
-    {RobotState.ERRAND, RobotState.DWELLING, RobotState.CLEARING, RobotState.WAITING}
-)
 # robots of the field's models that stand still where they are (see `standing_cells`)
 STANDING_STATES = frozenset({RobotState.IDLE, RobotState.DWELLING})
-DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
-STALL_SHARE = 0.9  # of the last deadlock_steps steps with the whole fleet offline: a stall
+
+
+def task_of(spec: TaskSpec) -> Task:
+    """The controller's own record of a task the books released."""
+    return Task(
+        spec.id, spec.published, spec.pickup, spec.working, spec.working_area, goals=spec.goals
+    )
 
 
 class TaskLevel:
-    """Task stream and board, the fleet's state, allocation, services and the heat map."""
+    """The task board and the fleet as the controller believes them, allocation, the
+    robots' life cycle as the books' task events drive it, and the heat map."""
 
     def __init__(
         self,
         scenario: Scenario,
         layout: Layout,
         floor: FloorIndex,
-        task_rng: np.random.Generator,
         allocator: Allocator | None = None,
         *,
         through_stations: bool = False,
@@ -70,28 +90,16 @@ class TaskLevel:
         self.through_stations = through_stations
         self.layout = layout
         self.model = model = scenario.tasks.model
-        robots = scenario.fleet.robots
-        self.stream: TaskStream | ErrandStream | KivaGoals
         self.board: TaskBoard | ErrandBoard
         if model == "paper":
-            self.stream = TaskStream(scenario.tasks, layout, task_rng)
             self.board = TaskBoard(layout)
-        elif model == "errands":
-            self.stream = ErrandStream(scenario.tasks, layout, task_rng, robots, scenario.source)
-            self.board = ErrandBoard(exclusive=not hasattr(layout, "goal_cells"))
         else:
-            self.stream = KivaGoals(layout, task_rng, scenario.source)
             self.board = ErrandBoard(exclusive=not hasattr(layout, "goal_cells"))
+        self.assignments: list[tuple[int, int, int]] = []  # this step's: for the books
         self.leaving_cell: dict[int, int] = {}  # robot -> held goal cell it has yet to leave
         self.tasks: list[Task] = []
         self.fleet = Fleet(start_cells(layout, scenario))
-        step_s = scenario.sim.control_step_s
-        # errands stay on their cells this long; kiva goals have no dwell
-        self.dwell_steps = (
-            int(np.ceil(scenario.tasks.dwell_s / step_s - 1e-9)) if model == "errands" else 0
-        )
-        self.goals_reached = 0  # errands (kiva goals) reached; the paper's are not counted here
-        self.max_steps = scenario.sim.max_steps
+        self.goals_reached = 0  # errands (kiva goals) reached, as the books told
         self.step = 0  # the last step taken in (`update`)
         # Where a robot done with its errands goes: nowhere on a two-way floor (it waits, and
         # moves aside when an errand needs its cell), a robot station on a one-way one.
@@ -101,15 +109,7 @@ class TaskLevel:
         self._endpoint_cells = frozenset(goal_cells(layout)) if model != "paper" else frozenset()
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
-        self.service_steps = int(
-            np.ceil(scenario.sim.service_s / scenario.sim.control_step_s - 1e-9)
-        )
-        self.deadlock_steps = scenario.planner.deadlock_steps
         self.delayed_prev = np.zeros(self.fleet.n, dtype=bool)
-        self.deadlocked: list[int] = []
-        # Steps of the last deadlock_steps in which every robot was offline (see `update`).
-        self._offline: deque[bool] = deque(maxlen=self.deadlock_steps)
-        self.stalled = False
         self.heat = np.zeros(floor.n_sectors)
         self.lost_map = np.zeros(floor.n_sectors)
         self.vacating: dict[int, int] = {}  # robot -> working station it has yet to leave
@@ -117,37 +117,38 @@ class TaskLevel:
         self.set_goal: Callable[[int, int], None] = self._goal_only
         self.link_back: Callable[[int], None] = lambda robot: None
 
-    @property
-    def done(self) -> bool:
-        """Every task published and finished (kiva: `sim.max_steps` steps taken)."""
-        if self.model == "kiva":
-            return self.step >= self.max_steps
-        return self.stream.exhausted and self.board.finished == len(self.tasks)
-
     # -- before the move ---------------------------------------------------------------------
 
-    def publish(self, step: int) -> None:
-        """New tasks: the paper's stream, the errands revealed, or a first kiva goal for each
-        robot that has none yet."""
-        stream = self.stream
-        if isinstance(stream, KivaGoals):
-            fleet = self.fleet
-            for robot in range(fleet.n):
-                if fleet.state[robot] is RobotState.IDLE:
-                    goal = stream.next_goal(step, None, self._held_cells())
-                    self._give_goal(robot, goal, step)
-            return
-        if isinstance(stream, ErrandStream):
-            if self.wait_in_place and not self._waiting_set:  # in the aisles: they make way
-                self._waiting_set = True
-                for robot in range(self.fleet.n):
-                    if self.fleet.state[robot] is RobotState.IDLE:
-                        self._wait(robot, step)
-            published = stream.reveal(step, len(self.tasks) - self.board.finished)
-        else:
-            published = stream.publish(step)
+    def publish(self, observation: Observation) -> None:
+        """The tasks the books released at the start of the step: onto the board, or, a
+        kiva goal, to its robot at once."""
+        step = observation.step
+        self.assignments = []
+        if self.model == "errands" and self.wait_in_place and not self._waiting_set:
+            self._waiting_set = True  # in the aisles: they make way
+            for robot in range(self.fleet.n):
+                if self.fleet.state[robot] is RobotState.IDLE:
+                    self._wait(robot, step)
+        published = []
+        for event in observation.task_events:
+            if event.kind != RELEASED or event.spec is None:
+                continue
+            task = task_of(event.spec)
+            if event.robot >= 0:  # kiva: the robot's own goal
+                self._give_goal(event.robot, task, step)
+            else:
+                published.append(task)
         self.tasks.extend(published)
         self.board.add(published)
+
+    def homes(self) -> dict[int, int]:
+        """The robot station each robot on its way back is to park in (for the books)."""
+        fleet = self.fleet
+        return {
+            r: home
+            for r, (state, home) in enumerate(zip(fleet.state, fleet.home, strict=True))
+            if state is RobotState.RETURNING and home is not None
+        }
 
     def take_link_events(self, observation: Observation) -> None:
         """Reconnections and link losses the world reported, in the order they happened."""
@@ -202,6 +203,7 @@ class TaskLevel:
             self.allocator, answer, offered, fleet.n, fleet.is_free
         ):
             board = self.board
+            self.assignments.append((task.id, working, robot))
             if isinstance(board, ErrandBoard):
                 board.assign(task, robot, step)
                 self._start_errands(robot, task, step)
@@ -220,11 +222,6 @@ class TaskLevel:
             return frozenset()
         fleet = self.fleet
         return frozenset(fleet.pos[r] for r in range(fleet.n) if fleet.state[r] in STANDING_STATES)
-
-    def _held_cells(self) -> set[int]:
-        """Goal cells held on a one-way floor (kiva draws its next goal elsewhere)."""
-        board = self.board
-        return board.held if isinstance(board, ErrandBoard) else set()
 
     def _give_goal(self, robot: int, task: Task, step: int) -> None:
         """Kiva: `task`, the robot's next goal, is its own from now."""
@@ -250,8 +247,10 @@ class TaskLevel:
     def update(
         self, outcome: Observation, release: Callable[[list[int]], None] | None = None
     ) -> StepStatus:
-        """Take in where the world moved the robots in step `outcome.step`: releases (through
-        `release`, with the new cells), arrivals, services, deadlocks."""
+        """Take in where the world moved the robots in step `outcome.step` and what the books
+        say happened to their tasks: releases (through `release`, with the new cells),
+        services started and ended, errands, tasks finished; then robots in the way of an
+        errand make way."""
         step = outcome.step
         fleet = self.fleet
         cells = outcome.cells
@@ -261,20 +260,16 @@ class TaskLevel:
         self.step = step
         if release is not None:
             release(pos)
-        self._arrivals_and_service(step, movers)
+        news: dict[int, list[TaskEvent]] = {}
+        for event in outcome.task_events:
+            if event.robot >= 0 and event.kind != REFUSED:
+                news.setdefault(event.robot, []).append(event)
+        self._arrivals(step, movers, news)
+        if self.model == "errands" and self.wait_in_place:
+            self._clear_errand_cells(step)
         active = np.array([s is not RobotState.IDLE for s in fleet.state])
         self.delayed_prev = outcome.delayed & active
-        if step % DEADLOCK_CHECK_EVERY == 0:
-            self.deadlocked = self._deadlocks(step)
         lost = sum(1 for c in fleet.connected if not c)
-        # Offline robots never count as deadlocked (no progress is expected of them), so a
-        # fleet that is offline as a whole crawls on to max_steps: a fleet that was entirely
-        # offline in STALL_SHARE of the last deadlock_steps steps is stalled.
-        self._offline.append(lost == fleet.n)
-        self.stalled = (
-            len(self._offline) == self._offline.maxlen
-            and sum(self._offline) >= STALL_SHARE * self._offline.maxlen
-        )
         board = self.board
         return StepStatus(
             step=step,
@@ -290,12 +285,9 @@ class TaskLevel:
             tasks=fleet.task_id.copy(),
         )
 
-    def _arrivals_and_service(self, t: int, movers: list[int]) -> None:
-        self._arrivals(t, movers)
-        if self.model == "errands" and self.wait_in_place:
-            self._clear_errand_cells(t)
-
-    def _arrivals(self, t: int, movers: list[int]) -> None:
+    def _arrivals(self, t: int, movers: list[int], news: dict[int, list[TaskEvent]]) -> None:
+        """Robot by robot, in id order: what the books told of its task (`news`), or, for a
+        robot without one, where it got to."""
         fleet = self.fleet
         self._taken = None  # robot stations taken: found at the step's first delivery
         board = self.board
@@ -309,42 +301,44 @@ class TaskLevel:
                 board.release(cell)
         for robot in range(fleet.n):
             state = fleet.state[robot]
-            if state in FIELD_STATES:
-                self._field_arrival(robot, state, t)
-                continue
-            if state in MOVING_STATES and fleet.pos[robot] == fleet.goal[robot]:
-                if state is RobotState.TO_PICKUP:
-                    fleet.advance(robot, RobotState.PICKING, t)
-                    fleet.service_left[robot] = self.service_steps
-                elif state is RobotState.TO_WORKING:
-                    fleet.advance(robot, RobotState.DROPPING, t)
-                    fleet.service_left[robot] = self.service_steps
-                else:
-                    fleet.advance(robot, RobotState.IDLE, t)
-                    fleet.goal[robot] = None
-            elif state in SERVICE_STATES:
-                if fleet.service_left[robot] > 0:
-                    fleet.service_left[robot] -= 1
-                if fleet.service_left[robot] == 0 and fleet.connected[robot]:
-                    self._service_done(robot, t)
+            told = news.get(robot)
+            if told is not None:
+                self._told(robot, told, t)
+            elif state is RobotState.WAITING:
+                if fleet.pos[robot] != fleet.goal[robot]:  # it made way: it waits where it is
+                    self.set_goal(robot, fleet.pos[robot])
+            elif state is RobotState.CLEARING or state is RobotState.RETURNING:
+                if fleet.pos[robot] == fleet.goal[robot]:
+                    if state is RobotState.CLEARING:  # off the cell an errand needs: it waits
+                        self._wait(robot, t)
+                    else:
+                        fleet.advance(robot, RobotState.IDLE, t)
+                        fleet.goal[robot] = None
 
-    def _field_arrival(self, robot: int, state: RobotState, t: int) -> None:
-        """A robot of the field's task models after the move: an errand's cell reached, a
-        dwell counted down, a cell cleared."""
+    def _told(self, robot: int, told: list[TaskEvent], t: int) -> None:
+        """The robot's task events of the step, in order."""
         fleet = self.fleet
-        if state is RobotState.WAITING:
-            if fleet.pos[robot] != fleet.goal[robot]:  # it made way: it waits where it is now
-                self.set_goal(robot, fleet.pos[robot])
-        elif state is RobotState.DWELLING:
-            if fleet.service_left[robot] > 0:
-                fleet.service_left[robot] -= 1
-            if fleet.service_left[robot] == 0 and fleet.connected[robot]:
-                self._errand_done(robot, t)
-        elif fleet.pos[robot] == fleet.goal[robot]:
-            if state is RobotState.ERRAND:
-                self._errand_reached(robot, t)
-            else:  # CLEARING: off the cell an errand needs, it waits here
-                self._wait(robot, t)
+        for i, event in enumerate(told):
+            kind = event.kind
+            if kind == SERVICE_STARTED:
+                state = fleet.state[robot]
+                serving = (
+                    RobotState.PICKING if state is RobotState.TO_PICKUP else RobotState.DROPPING
+                )
+                fleet.advance(robot, serving, t)
+            elif kind == PICKED:
+                self._picked(robot, t)
+            elif kind == GOAL_REACHED:
+                self._errand_reached(robot, t, dwells=i == len(told) - 1)
+            elif kind == ERRAND_DONE:
+                self._next_errand(robot, t)
+            elif kind == FINISHED:
+                if fleet.state[robot] is RobotState.DROPPING:
+                    self._delivered(robot, t)
+                else:
+                    self._errands_finished(robot, t)
+            elif kind == RELEASED and event.spec is not None:  # kiva: its next goal
+                self._give_goal(robot, task_of(event.spec), t)
 
     def _clear_errand_cells(self, t: int) -> None:
         """Free robots standing where another robot's errand needs them gone move aside
@@ -386,30 +380,20 @@ class TaskLevel:
         self.fleet.advance(robot, RobotState.WAITING, t)
         self.set_goal(robot, self.fleet.pos[robot])
 
-    def _errand_reached(self, robot: int, t: int) -> None:
-        """The robot stands on its errand's cell: a goal reached; it stays for the dwell (and
-        until its link is back: the next errand is sent over the radio)."""
-        fleet = self.fleet
-        task = fleet.task[robot]
-        if task is None:
-            raise RuntimeError(f"robot {robot} reaches an errand without a task")
+    def _errand_reached(self, robot: int, t: int, dwells: bool) -> None:
+        """The robot stands on its errand's cell: a goal reached; unless the books end the
+        errand at once, it stays for the dwell (and until its link is back: the next errand
+        is sent over the radio)."""
+        task = self._task(robot)
         task.errands_done += 1
         self.goals_reached += 1
         if task.picked is None:  # its first errand: what the paper calls picked up
             task.picked = t
-        if self.dwell_steps == 0 and fleet.connected[robot]:
-            self._errand_done(robot, t)
-            return
-        fleet.advance(robot, RobotState.DWELLING, t)
-        fleet.service_left[robot] = self.dwell_steps
+        if dwells:
+            self.fleet.advance(robot, RobotState.DWELLING, t)
 
-    def _errand_done(self, robot: int, t: int) -> None:
-        """On to the task's next errand; after its last the task is finished, and the robot
-        takes its next kiva goal or waits where it is."""
-        fleet = self.fleet
-        task = fleet.task[robot]
-        if task is None:
-            raise RuntimeError(f"robot {robot} ends an errand without a task")
+    def _leaving(self, robot: int, task: Task) -> None:
+        """The goal cell the robot stands on stays held (one-way floors) until it leaves."""
         board = self.board
         if not isinstance(board, ErrandBoard):
             raise RuntimeError(f"task {task.id} has errands but the paper's board")
@@ -417,14 +401,25 @@ class TaskLevel:
         here = task.goals[done - 1]
         if board.exclusive and here not in task.goals[done:]:
             self.leaving_cell[robot] = here  # held until the robot has moved off it
-        if done < len(task.goals):
-            fleet.advance(robot, RobotState.ERRAND, t)
-            self.set_goal(robot, task.goals[done])
-            return
-        board.finish(task, t)
-        fleet.set_task(robot, None)
-        if isinstance(self.stream, KivaGoals):
-            self._give_goal(robot, self.stream.next_goal(t, here, self._held_cells()), t)
+
+    def _next_errand(self, robot: int, t: int) -> None:
+        """On to the task's next errand."""
+        task = self._task(robot)
+        self._leaving(robot, task)
+        self.fleet.advance(robot, RobotState.ERRAND, t)
+        self.set_goal(robot, task.goals[task.errands_done])
+
+    def _errands_finished(self, robot: int, t: int) -> None:
+        """After its last errand the task is finished: the robot takes its next kiva goal
+        (the books' next event of it), or waits where it is, or goes back to a robot
+        station."""
+        task = self._task(robot)
+        self._leaving(robot, task)
+        board = self.board
+        if isinstance(board, ErrandBoard):
+            board.finish(task, t)
+        self.fleet.set_task(robot, None)
+        if self.model == "kiva":
             return
         if self.wait_in_place:
             self._wait(robot, t)
@@ -432,29 +427,33 @@ class TaskLevel:
         # a one-way floor: a robot left on a lane would block it; back to a robot station
         self._return_home(robot, t)
 
-    def _service_done(self, robot: int, t: int) -> None:
-        fleet = self.fleet
-        task = fleet.task[robot]
-        if task is None:
-            raise RuntimeError(f"robot {robot} ends a service without a task")
+    def _picked(self, robot: int, t: int) -> None:
+        task = self._task(robot)
         working = task.working
         if working is None:  # chosen from its working area when the task was assigned
             raise RuntimeError(f"task {task.id} is served without a working station")
-        if fleet.state[robot] is RobotState.PICKING:
-            task.picked = t
-            task.state = TaskState.PICKED
-            fleet.advance(robot, RobotState.TO_WORKING, t)
-            self.set_goal(robot, self.floor.station_cells[working])
-            return
+        task.picked = t
+        task.state = TaskState.PICKED
+        self.fleet.advance(robot, RobotState.TO_WORKING, t)
+        self.set_goal(robot, self.floor.station_cells[working])
+
+    def _delivered(self, robot: int, t: int) -> None:
         # The next task for this working station may not be sent here before this robot has
         # left the bay: a robot waiting at the bay's lane cell would lock it in.
+        task = self._task(robot)
         board = self.board
-        if not isinstance(board, TaskBoard):
+        if not isinstance(board, TaskBoard) or task.working is None:
             raise RuntimeError(f"task {task.id} is delivered on an errand board")
         board.finish(task, t, keep_working=True)
-        self.vacating[robot] = working
-        fleet.set_task(robot, None)
+        self.vacating[robot] = task.working
+        self.fleet.set_task(robot, None)
         self._return_home(robot, t)
+
+    def _task(self, robot: int) -> Task:
+        task = self.fleet.task[robot]
+        if task is None:
+            raise RuntimeError(f"robot {robot} is told of a task it does not have")
+        return task
 
     def _return_home(self, robot: int, t: int) -> None:
         """Send the robot back to the free robot station nearest it, taken for it from now."""
@@ -509,63 +508,49 @@ class TaskLevel:
             raise RuntimeError(f"no free robot station for robot leaving cell {cell}")
         return int(stations[nearest])
 
-    def _deadlocks(self, t: int) -> list[int]:
-        fleet = self.fleet
-        limit = self.deadlock_steps
-        return [
-            r
-            for r in range(fleet.n)
-            if fleet.state[r] is not RobotState.IDLE
-            and fleet.state[r] is not RobotState.WAITING
-            and fleet.state[r] is not RobotState.CLEARING
-            and fleet.connected[r]
-            and t - fleet.last_progress[r] > limit
-        ]
 
-    def describe(self, robot: int, step: int) -> dict:
-        """Where a robot is and what it is doing (for deadlock reports)."""
-        fleet = self.fleet
-        cell = fleet.pos[robot]
-        return {
-            "robot": robot,
-            "state": fleet.state[robot].value,
-            "cell": cell,
-            "x": int(self.layout.x[cell]),
-            "y": int(self.layout.y[cell]),
-            "goal": fleet.goal[robot],
-            "waiting_steps": step - fleet.last_progress[robot],
-        }
+class TaskLevelController:
+    """What every controller of whsumo's shares (the paper's, the joint one, the SUMO-routing
+    baseline): the floor index, the task level and its fleet, and its decisions on tasks as
+    the books receive them (`decided`)."""
 
+    name = "whsumo"
 
-class TaskLevelReadout:
-    """What the loop and a run's report read of a controller that has a `task_level`: whether
-    every task is done, who is deadlocked, the tasks, and a robot's description."""
-
-    task_level: TaskLevel
-
-    @property
-    def done(self) -> bool:
-        return self.task_level.done
+    def __init__(
+        self,
+        scenario: Scenario,
+        layout: Layout,
+        allocator: Allocator | None = None,
+        *,
+        through_stations: bool = False,
+    ) -> None:
+        self.floor = floor = FloorIndex(layout)
+        self.task_level = TaskLevel(
+            scenario, layout, floor, allocator, through_stations=through_stations
+        )
+        self.fleet = self.task_level.fleet
 
     @property
     def tasks(self) -> list[Task]:
+        """The tasks as the controller believes them (the books' are `WarehouseSystem.tasks`)."""
         return self.task_level.tasks
 
     @property
     def board(self) -> TaskBoard | ErrandBoard:
+        """The task board as the controller believes it."""
         return self.task_level.board
 
-    @property
-    def deadlocked(self) -> list[int]:
-        return self.task_level.deadlocked
-
-    @property
-    def stalled(self) -> bool:
-        return self.task_level.stalled
-
-    @property
-    def published(self) -> int:
-        return self.task_level.stream.published
-
-    def describe(self, robot: int, step: int) -> dict:
-        return self.task_level.describe(robot, step)
+    def decided(
+        self,
+        plans: Mapping[int, Sequence[int]] | None = None,
+        entryways: Mapping[int, int] | None = None,
+        park_at: Mapping[int, int] | None = None,
+    ) -> Commands:
+        """The step's commands, with the task level's decisions for the books in them."""
+        return Commands(
+            plans=plans if plans is not None else {},
+            entryways=entryways if entryways is not None else {},
+            park_at=park_at if park_at is not None else {},
+            assignments=tuple(self.task_level.assignments),
+            homes=self.task_level.homes(),
+        )
