@@ -15,9 +15,10 @@ believes. Each control step:
    noted (a robot on its way back is watched for deadlock).
 3. `close_step(outcome)`: where the world saw the robots: a robot observed on its pickup or
    drop station starts its service there, which lasts `sim.service_s` and ends only while
-   its link is up (the next order goes over the radio); a robot observed on an errand's cell
-   counts a goal and dwells `tasks.dwell_s`; tasks are picked, delivered, finished; the
-   stations and cells they held are released once the robot has moved off. Every robot with
+   its link is up (the next order goes over the radio); a robot
+   observed on an errand's cell counts a goal and dwells `tasks.dwell_s`; tasks are picked,
+   delivered, finished; the stations and cells they held are released once the robot has
+   moved off. Every robot with
    a task (or on its way back to a robot station) that made no progress for the planner's
    `deadlock_steps` while connected is deadlocked; a fleet offline as a whole that long is
    stalled. The outcome the controller takes in carries the step's `TaskEvent`s.
@@ -235,7 +236,15 @@ class WarehouseSystem:
         if not commands.assignments:
             return
         board = self.board
-        offers = {task.id: working for task, working in board.eligible()}
+        # the tasks that may be assigned now, with their working stations: read in priority
+        # order as far as the last one given (all of them only when one is not among them)
+        wanted = {task_id for task_id, _, _ in commands.assignments}
+        offers: dict[int, int] = {}
+        for task, working in board.eligible():
+            offers[task.id] = working
+            wanted.discard(task.id)
+            if not wanted:
+                break
         given: set[int] = set()
         for task_id, working, robot in commands.assignments:
             task = self._by_id.get(task_id)
