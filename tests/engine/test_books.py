@@ -118,6 +118,7 @@ def test_the_books_refuse_a_task_not_waiting_given_twice_or_to_a_busy_robot():
         (0, ROBOT_BUSY, second.id),
         (3, NOT_WAITING, 999),
     ]
+    assert books.errors.first[0]["cells"] == [starts[1]]  # where the robot was, as the world's
     # nothing refused was booked: one task given, to robot 0 only
     assert books.board.assigned == 1 and first.robot == 0 and second.robot is None
     assert [books.task[r] for r in range(4)] == [first, None, None, None]

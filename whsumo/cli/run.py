@@ -294,6 +294,7 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
         )
     for e in s.planner_error_detail[:5]:
         other = f" (with robot {e['with']})" if "with" in e else ""
+        other += f", task {e['task']}" if "task" in e else ""
         lines.append(
             f"    planner error at step {e['step']}: robot {e['robot']}, {e['what']}{other}, "
             f"cells {e['cells']}"

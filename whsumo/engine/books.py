@@ -71,6 +71,9 @@ NOT_OFFERED = -2  # no working station: the task is not among those that may be 
 class Phase(Enum):
     """A robot as the books see it: what its task asks of it (or nothing)."""
 
+    # singletons: hashed by identity (Enum's own hash is Python code, asked per robot per step)
+    __hash__ = object.__hash__
+
     IDLE = "idle"  # no task
     RETURNING = "returning"  # no task, on its way back to a robot station
     TO_PICKUP = "to_pickup"
@@ -82,6 +85,8 @@ class Phase(Enum):
 
 
 SERVING = frozenset({Phase.PICKING, Phase.DROPPING})
+STAYING = SERVING | {Phase.DWELLING}  # phases that count down where the robot is
+NO_CELL = -1  # the goal of a robot whose task asks for no cell now
 
 
 def spec_of(task: Task) -> TaskSpec:
@@ -121,6 +126,7 @@ class WarehouseSystem:
         self.phase = [Phase.IDLE] * n
         self.task: list[Task | None] = [None] * n
         self.home: list[int | None] = [None] * n  # robot station a returning robot goes to
+        self.goal = [NO_CELL] * n  # the cell its task (or its way back) asks for next
         self.service_left = [0] * n
         self.last_progress = [0] * n
         self.connected = [True] * n
@@ -170,6 +176,7 @@ class WarehouseSystem:
         board = self.board
         return dataclasses.replace(
             status,
+            lost=self.connected.count(False),
             tasks_waiting=len(board.waiting),
             tasks_in_progress=board.assigned - board.finished,
             tasks_finished=board.finished,
@@ -232,7 +239,7 @@ class WarehouseSystem:
         """Check and book the controller's decisions of step `step` (module doc)."""
         for robot, home in commands.homes.items():
             if self.phase[robot] is Phase.RETURNING:
-                self.home[robot] = home
+                self.home[robot] = self.goal[robot] = home
         if not commands.assignments:
             return
         board = self.board
@@ -257,19 +264,19 @@ class WarehouseSystem:
             else:
                 reason = ""
             if reason or task is None:
-                self.errors.record(step, robot, reason, task_id)
+                cells = [self.pos[robot]] if 0 <= robot < self.n else []
+                self.errors.record(step, robot, reason, task_id, cells)
                 self._refused.append(TaskEvent(step, REFUSED, task_id, robot, reason=reason))
                 continue
             given.add(task_id)
             self.home[robot] = None
             self.task[robot] = task
-            self.last_progress[robot] = step
             if isinstance(board, ErrandBoard):
                 board.assign(task, robot, step)
-                self.phase[robot] = Phase.ERRAND
+                self._enter(robot, Phase.ERRAND, step)
             else:
                 board.assign(task, working, robot, step)
-                self.phase[robot] = Phase.TO_PICKUP
+                self._enter(robot, Phase.TO_PICKUP, step)
 
     def _free(self, robot: int) -> bool:
         return (
@@ -300,8 +307,15 @@ class WarehouseSystem:
             cell = self.leaving_cell.pop(robot, None)
             if cell is not None and isinstance(board, ErrandBoard):
                 board.release(cell)
+        phase, goal = self.phase, self.goal
         for robot in range(self.n):
-            self._after_move(robot, t)
+            now = phase[robot]
+            if now is Phase.IDLE:
+                continue
+            if now in STAYING:
+                self._serve(robot, now, t)
+            elif pos[robot] == goal[robot]:
+                self._arrived(robot, now, t)
         if t % DEADLOCK_CHECK_EVERY == 0:
             self.deadlocked = self._deadlocks(t)
         lost = self.connected.count(False)
@@ -315,35 +329,28 @@ class WarehouseSystem:
         )
         return self._told(outcome)
 
-    def _after_move(self, robot: int, t: int) -> None:
-        phase = self.phase[robot]
-        if phase is Phase.IDLE:
-            return
-        here = self.pos[robot]
+    def _arrived(self, robot: int, phase: Phase, t: int) -> None:
+        """The world saw the robot on the cell its task (or its way back) asked for."""
         if phase is Phase.RETURNING:
-            if here == self.home[robot]:
-                self._enter(robot, Phase.IDLE, t)
-                self.home[robot] = None
-        elif phase is Phase.TO_PICKUP or phase is Phase.TO_WORKING:
-            if here == self._target(robot):
-                serving = Phase.PICKING if phase is Phase.TO_PICKUP else Phase.DROPPING
-                self._enter(robot, serving, t)
-                self.service_left[robot] = self.service_steps
-                self._tell(t, SERVICE_STARTED, robot)
-        elif phase in SERVING:
-            if self._served(robot):
-                self._service_done(robot, t)
-        elif phase is Phase.DWELLING:
-            if self._served(robot):
-                self._errand_done(robot, t)
-        elif here == self._target(robot):  # ERRAND
+            self.home[robot] = None
+            self._enter(robot, Phase.IDLE, t)
+        elif phase is Phase.ERRAND:
             self._errand_reached(robot, t)
+        else:  # TO_PICKUP, TO_WORKING
+            serving = Phase.PICKING if phase is Phase.TO_PICKUP else Phase.DROPPING
+            self._enter(robot, serving, t)
+            self.service_left[robot] = self.service_steps
+            self._tell(t, SERVICE_STARTED, robot)
 
-    def _served(self, robot: int) -> bool:
-        """One more step of the robot's service (or dwell): over, with its link up?"""
+    def _serve(self, robot: int, phase: Phase, t: int) -> None:
+        """One more step of the robot's service (or dwell); over with its link up, it ends."""
         if self.service_left[robot] > 0:
             self.service_left[robot] -= 1
-        return self.service_left[robot] == 0 and self.connected[robot]
+        if self.service_left[robot] == 0 and self.connected[robot]:
+            if phase is Phase.DWELLING:
+                self._errand_done(robot, t)
+            else:
+                self._service_done(robot, t)
 
     def _service_done(self, robot: int, t: int) -> None:
         task = self._task(robot)
@@ -430,8 +437,11 @@ class WarehouseSystem:
             self._by_id[task.id] = task
 
     def _enter(self, robot: int, phase: Phase, t: int) -> None:
+        """The robot's phase is `phase` from step `t` (progress), its goal cell with it."""
         self.phase[robot] = phase
         self.last_progress[robot] = t
+        goal = self._target(robot)
+        self.goal[robot] = NO_CELL if goal is None else goal
 
     def _task(self, robot: int) -> Task:
         task = self.task[robot]
@@ -467,13 +477,15 @@ class WarehouseSystem:
 
 class BookErrors:
     """The controller's decisions the books refused: a count and the first `KEEP` described
-    (step, robot, what, task), as the world describes the moves it refused."""
+    (step, robot, what, the robot's cell, task), as the world describes the moves it
+    refused."""
 
     def __init__(self) -> None:
         self.count = 0
         self.first: list[dict] = []
 
-    def record(self, step: int, robot: int, what: str, task: int) -> None:
+    def record(self, step: int, robot: int, what: str, task: int, cells: list[int]) -> None:
         self.count += 1
         if len(self.first) < KEEP:
-            self.first.append({"step": step, "robot": int(robot), "what": what, "task": task})
+            error = {"step": step, "robot": int(robot), "what": what, "cells": cells}
+            self.first.append({**error, "task": int(task)})

@@ -640,7 +640,8 @@ def _run_report(doc: _Doc, directory: Path) -> str:
     if errors:
         doc.para(
             f"The world refused {summary.planner_errors} of the planner's commands as "
-            "illegal on the floor (the robot stayed where it was); the first of them:"
+            "illegal on the floor (the robot stayed where it was), or the books its "
+            "assignments (a task not waiting, given twice, a robot not free); the first:"
         )
         doc.table(
             ["step", "robot", "what", "cells", "with robot"],
