@@ -247,9 +247,9 @@ class WarehouseSystem:
         # order as far as the last one given (all of them only when one is not among them)
         wanted = {task_id for task_id, _, _ in commands.assignments}
         offers: dict[int, int] = {}
-        for task, working in board.eligible():
-            offers[task.id] = working
-            wanted.discard(task.id)
+        for offer, working in board.eligible():
+            offers[offer.id] = working
+            wanted.discard(offer.id)
             if not wanted:
                 break
         given: set[int] = set()
