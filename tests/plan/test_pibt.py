@@ -289,10 +289,9 @@ def random_floors(draw, bridgeless: bool = False):
             if walls[r * width + c] and draw(st.booleans())
         ]
     )
-    if grid.number_of_nodes() < 3:
-        grid = nx.grid_2d_graph(2, 3)
-    part = max(nx.connected_components(grid), key=len)
-    graph = grid.subgraph(part)
+    part = max(nx.connected_components(grid), key=len, default=set())
+    # a floor of fewer than 3 cells has no room to move: the smallest ring instead
+    graph = grid.subgraph(part) if len(part) >= 3 else nx.grid_2d_graph(2, 3)
     if bridgeless and nx.has_bridges(graph):
         graph = nx.grid_2d_graph(2, width)
     cells = sorted(graph.nodes)
