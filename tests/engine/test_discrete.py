@@ -92,7 +92,7 @@ def test_disconnected_robot_moves_at_most_k_cells_then_resumes():
         for _ in range(8):
             sim.step()
             seen.append(fleet.pos[0])
-            assert sim.controller.task_level.redundancy.closures[0] == reach
+            assert list(sim.controller.task_level.redundancy.closures[0]) == reach
             assert not fleet.connected[0] and not sim.world.faults.connected[0]
         moves = sum(1 for a, b in zip(seen, seen[1:], strict=False) if a != b)
         assert 1 <= moves <= 3

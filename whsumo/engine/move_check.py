@@ -37,13 +37,16 @@ class MoveCheck:
     """Planner errors on one floor's move graph (see module doc)."""
 
     def __init__(self, graph: nx.DiGraph) -> None:
-        self.has_edge = graph.has_edge
+        # The floor's moves as they are when the world is built: the floor's graph object is
+        # shared with the controller and its policies, and a policy that added an edge to it
+        # must not make its own illegal move legal.
+        self.edges = frozenset(graph.edges)
         self.count = 0
         self.first: list[dict] = []
 
     def legal(self, here: int, there: int) -> bool:
         """A robot may go from `here` to `there` in one step: it waits or follows an edge."""
-        return here == there or self.has_edge(here, there)
+        return here == there or (here, there) in self.edges
 
     def record(
         self, step: int, robot: int, what: str, cells: Sequence[int], other: int | None = None

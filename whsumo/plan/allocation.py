@@ -15,6 +15,7 @@ from typing import Protocol
 
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.tasks import Task
+from whsumo.plan.views import TaskView
 
 
 def nearest_free_robot(
@@ -66,7 +67,7 @@ def _nearest(
     return None
 
 
-def first_cell(task: Task, floor: FloorIndex) -> int:
+def first_cell(task: Task | TaskView, floor: FloorIndex) -> int:
     """Where a task's robot goes first: its pickup station, or its first errand's cell."""
     return task.goals[0] if task.goals else floor.station_cells[task.pickup]
 
@@ -75,19 +76,20 @@ class Allocator(Protocol):
     """The allocation policy: which free robot takes which task.
 
     Once per step it sees `offers`, the tasks C3 allows now as (task, working station index),
-    in priority order (publish time, then id; produced lazily: stop reading when done),
-    `free_at`, the free robots (idle or returning, connected) by the cell they are in (cell ->
-    robot; the allocator may change this dict, it is its own copy), and the floor
-    (`FloorIndex`: moves, stations, sectors). It yields (task, working station, robot) for every
-    task it gives to a robot, with the working station offered with the task, each task and
-    each robot at most once; tasks it does not yield wait. An answer that cannot be carried
-    out (not a free robot, a task not offered, ...) stops the run with a `PolicyError`
-    (`whsumo.plan.answers`).
+    in priority order (publish time, then id; produced lazily: stop reading when done), each
+    task a frozen `TaskView` (`whsumo.plan.views`), `free_at`, the free robots (idle or
+    returning, connected) by the cell they are in (cell -> robot; the allocator may change this
+    dict, it is its own copy), and the floor (`FloorIndex`, frozen: moves, stations, sectors).
+    It yields (task, working station, robot) for every task it gives to a robot, the task as
+    it was offered, with the working station offered with it, each task and each robot at most
+    once; tasks it does not yield wait. Its answer is all it decides: what it yields is
+    checked, and an answer that cannot be carried out (not a free robot, a task not offered,
+    ...) stops the run with a `PolicyError` (`whsumo.plan.answers`).
     """
 
     def allocate(
-        self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
-    ) -> Iterator[tuple[Task, int, int]]: ...
+        self, offers: Iterable[tuple[TaskView, int]], free_at: dict[int, int], floor: FloorIndex
+    ) -> Iterator[tuple[TaskView, int, int]]: ...
 
 
 class NearestFreeRobot:
@@ -96,8 +98,8 @@ class NearestFreeRobot:
     left or none can reach the next task's station."""
 
     def allocate(
-        self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
-    ) -> Iterator[tuple[Task, int, int]]:
+        self, offers: Iterable[tuple[TaskView, int]], free_at: dict[int, int], floor: FloorIndex
+    ) -> Iterator[tuple[TaskView, int, int]]:
         """Yield (task, working station, robot) for each task to assign (see `Allocator`)."""
         if not free_at:
             return

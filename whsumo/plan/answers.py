@@ -21,6 +21,7 @@ from typing import TypeGuard, cast
 
 from whsumo.errors import PolicyError
 from whsumo.plan.tasks import Task
+from whsumo.plan.views import TaskView
 
 _short = reprlib.Repr()
 _short.maxlist = _short.maxtuple = _short.maxdict = 6
@@ -44,14 +45,14 @@ def _plain_sequence(value: object) -> TypeGuard[Sequence[object]]:
 def checked_allocations(
     policy: object,
     answer: object,
-    offered: Mapping[int, tuple[Task, int]],
+    offered: Mapping[int, tuple[TaskView, int, Task]],
     robots: int,
     is_free,
 ) -> Iterator[tuple[Task, int, int]]:
-    """The allocator's answer, item by item, each checked: a (task, working station, robot)
-    for a task it was offered (`offered`: task id -> (task, working station), filled as the
-    offers are read), with that offer's working station and a free robot, each task and robot
-    at most once."""
+    """The allocator's answer, item by item, each checked: a (task view, working station,
+    robot) for a task it was offered (`offered`: task id -> (the view offered, working station,
+    the task), filled as the offers are read), with that offer's working station and a free
+    robot, each task and robot at most once; yields the task itself for each."""
     if answer is None or isinstance(answer, str | bytes) or not isinstance(answer, Iterable):
         raise PolicyError(
             policy, "allocate", shown(answer), "an iterable of (task, working station, robot)"
@@ -64,7 +65,7 @@ def checked_allocations(
                 policy, "allocate", f"item {shown(item)}", "(task, working station, robot)"
             )
         task, working, robot = item
-        offer = offered.get(task.id) if isinstance(task, Task) else None
+        offer = offered.get(task.id) if isinstance(task, TaskView) else None
         if offer is None or offer[0] is not task:
             raise PolicyError(
                 policy, "allocate", f"task {shown(task)}", "one of the tasks it was offered"
@@ -101,7 +102,7 @@ def checked_allocations(
             )
         tasks_given.add(task.id)
         robots_given.add(robot)
-        yield task, offer[1], robot
+        yield offer[2], offer[1], robot
 
 
 def check_route(

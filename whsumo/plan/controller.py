@@ -31,6 +31,7 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter, SectorRouting
 from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+from whsumo.plan.views import ClosuresView, EntrywaysView, FleetView, read_only_array
 
 
 class HierarchicalController(TaskLevelReadout):
@@ -79,7 +80,13 @@ class HierarchicalController(TaskLevelReadout):
             )
         self.coordinator = coordinator
         coordinator.attach(
-            ControllerParts(floor, fleet, self.routing, self.entryways, self.task_level.redundancy)
+            ControllerParts(
+                floor,
+                FleetView(fleet),
+                self.routing,
+                EntrywaysView(self.entryways),
+                ClosuresView(self.task_level.redundancy),
+            )
         )
         self.task_level.set_goal = self._set_goal
         self.task_level.link_back = coordinator.link_back
@@ -92,7 +99,8 @@ class HierarchicalController(TaskLevelReadout):
         task_level = self.task_level
         task_level.publish(step)
         task_level.take_link_events(observation)
-        self.router.update(*task_level.heat_maps())
+        heat, lost = task_level.heat_maps()  # the router gets views it cannot write to
+        self.router.update(read_only_array(heat), read_only_array(lost))
         task_level.allocate(step)
         self.coordinator.prepare(step)
         closed = task_level.redundancy.closed_cells()
@@ -106,6 +114,8 @@ class HierarchicalController(TaskLevelReadout):
             self.fleet.n,
             self.floor.layout.n_cells,
         )
+        # The controller's own copies: nothing the coordinator keeps can change them later.
+        plans = {robot: list(path) for robot, path in plans.items()}
         last_plan = self.fleet.last_plan
         for robot, path in plans.items():
             last_plan[robot] = path

@@ -9,7 +9,12 @@ the world could not tell apart from the robot just ahead) are planned first and 
 junction is never filled (with one cell free a roundabout can always turn), so each step it
 admits at most as many robots as it has room for, those waiting longest first.
 
-`Coordinator` is the policy protocol; `ControllerParts` is what a coordinator is attached to.
+`Coordinator` is the policy protocol; `ControllerParts` is what a coordinator is attached to:
+the state it owns (the robots' sector routes, `SectorRouting`, and whatever it keeps itself)
+and read-only views (`whsumo.plan.views`) of the controller's books and beliefs it may only
+read (the fleet, the entryway reservations, the K-step closures, the floor). It acts through
+its answers alone: plans, which the world checks, and the entryways it asks for, which the
+controller grants.
 """
 
 from __future__ import annotations
@@ -20,28 +25,30 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from whsumo.layout.twoway import TwoWayLayout
-from whsumo.plan.entryways import EntrywayReservations
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import JamBreaker
 from whsumo.plan.motion import Agent
-from whsumo.plan.redundancy import KStepRedundancy
-from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
+from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES
 from whsumo.plan.routing import SectorRouting
 from whsumo.plan.sector_pool import SectorJob, SectorPool, plan_jobs
+from whsumo.plan.views import ClosuresView, EntrywaysView, FleetView
 
 NO_GOAL = -1
 
 
 @dataclass(frozen=True)
 class ControllerParts:
-    """The controller's parts a coordinator may read: the floor, the fleet as the controller
-    knows it, each robot's sector route, the entryway reservations and the K-step closures."""
+    """What a coordinator is attached to (module doc). Its own: `routing`, each robot's sector
+    route and local goal (it may re-route). Read-only: `floor` (frozen), `fleet` (the fleet as
+    the controller knows it), `entryways` (who holds which entryway) and `redundancy` (the
+    cells closed for disconnected robots); writing to any of them is an AttributeError or a
+    TypeError."""
 
     floor: FloorIndex
-    fleet: Fleet
+    fleet: FleetView
     routing: SectorRouting
-    entryways: EntrywayReservations
-    redundancy: KStepRedundancy
+    entryways: EntrywaysView
+    redundancy: ClosuresView
 
 
 class Coordinator(Protocol):

@@ -30,7 +30,8 @@ import numpy as np
 
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
-from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
+from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES
+from whsumo.plan.views import FleetView
 
 ROTATION_TRIES = 8  # PIBT steps tried for one step's jam before a ring of robots waits
 
@@ -58,7 +59,7 @@ class JamBreaker:
         self.pending: dict[int, tuple[int, int]] = {}  # robot -> (from, to) of its last move
         self.moved = 0  # moves the jam breaker commanded, over the run
 
-    def kept_cells(self, fleet: Fleet) -> frozenset[int]:
+    def kept_cells(self, fleet: FleetView) -> frozenset[int]:
         """Cells robots of the jam were moved to and have not reached yet (kinematic robots
         take more than a step over a move): the sectors plan round them, or a robot stuck
         by a busy crossing would lose the cell it was given to the next robot every step."""
@@ -72,7 +73,7 @@ class JamBreaker:
         }
         return frozenset(to for _, to in self.pending.values())
 
-    def jam(self, fleet: Fleet, step: int, plans: dict[int, list[int]]) -> list[int]:
+    def jam(self, fleet: FleetView, step: int, plans: dict[int, list[int]]) -> list[int]:
         """The robots of the jam this step: planned, connected, moving and with a goal, that
         either waited `after` steps or joined within the last `after` steps."""
         until, since = self.until, self.goal_since
@@ -97,7 +98,7 @@ class JamBreaker:
 
     def break_jam(
         self,
-        fleet: Fleet,
+        fleet: FleetView,
         step: int,
         plans: dict[int, list[int]],
         closed: Collection[int],

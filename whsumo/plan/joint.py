@@ -323,11 +323,10 @@ class JointController(TaskLevelReadout):
         )
         goals = np.array([NO_GOAL if g is None else g for g in fleet.goal], dtype=np.int64)
         goals = np.where(goals < 0, positions, goals)
-        for array in (positions, goals, frozen):
+        closed_cells = np.array(sorted(closed), dtype=np.int64)
+        for array in (positions, goals, frozen, closed_cells):
             array.flags.writeable = False
-        answer = self.planner.plan(
-            step, positions, goals, frozen, np.array(sorted(closed), dtype=np.int64)
-        )
+        answer = self.planner.plan(step, positions, goals, frozen, closed_cells)
         rows = self._rows(answer)
         plans: dict[int, list[int]] = {}
         for robot in range(fleet.n):

@@ -124,7 +124,7 @@ class SectorWorld:
 def space_time_astar(  # noqa: C901 - the planner's inner search, kept flat for speed
     world: SectorWorld,
     agent: Agent,
-    dist: dict[int, int],
+    dist: Mapping[int, int],
     reservations: Reservations,
     horizon: int,
     constraints: frozenset = frozenset(),
@@ -234,7 +234,7 @@ def _unwind(parent: dict, state: tuple[int, int]) -> list[int]:
 def plan_sector(
     world: SectorWorld,
     agents: Sequence[Agent],
-    dist_for: Callable[[int], dict[int, int]],
+    dist_for: Callable[[int], Mapping[int, int]],
     reservations: Reservations,
     horizon: int,
     cbs_budget: int = 64,
@@ -290,7 +290,7 @@ def _resolve_with_cbs(
     ordered: Sequence[Agent],
     failed: list[Agent],
     plans: dict[int, list[int]],
-    dist_for: Callable[[int], dict[int, int]],
+    dist_for: Callable[[int], Mapping[int, int]],
     reservations: Reservations,
     horizon: int,
     cbs_budget: int,
@@ -389,7 +389,7 @@ def _kept_plan(
 def _quick_plan(
     world: SectorWorld,
     agent: Agent,
-    dist: dict[int, int],
+    dist: Mapping[int, int],
     reservations: Reservations,
     horizon: int,
     previous: Sequence[int] | None,
@@ -413,7 +413,7 @@ def _quick_plan(
     return path, True
 
 
-def _moves_to_goal(world: SectorWorld, cell: int, dist: dict[int, int]) -> int | None:
+def _moves_to_goal(world: SectorWorld, cell: int, dist: Mapping[int, int]) -> int | None:
     """Moves from `cell` to the goal: from the table, or one more than the best next cell for
     a robot that starts outside it (in a bay, or waiting at the sector's entryway)."""
     known = dist.get(cell)
@@ -424,7 +424,11 @@ def _moves_to_goal(world: SectorWorld, cell: int, dist: dict[int, int]) -> int |
 
 
 def _follow_route(  # noqa: C901 - the walk most robots are planned by, kept flat for speed
-    world: SectorWorld, agent: Agent, dist: dict[int, int], reservations: Reservations, horizon: int
+    world: SectorWorld,
+    agent: Agent,
+    dist: Mapping[int, int],
+    reservations: Reservations,
+    horizon: int,
 ) -> list[int] | None:
     """Space-time plan along the agent's shortest spatial route: move whenever the next cell
     is free, wait (where waiting is allowed) whenever it is not.
@@ -508,7 +512,7 @@ def _blockers(
     agent: Agent,
     plans: dict[int, list[int]],
     by_id: dict[int, Agent],
-    dist_for: Callable[[int], dict[int, int]],
+    dist_for: Callable[[int], Mapping[int, int]],
     succ: Sequence[Sequence[int]],
     limit: int = 5,
 ) -> list[int]:
@@ -549,7 +553,7 @@ def _greedy_route(agent: Agent, dist_for, succ, length: int) -> list[int]:
 def cbs(
     world: SectorWorld,
     group: Sequence[Agent],
-    dist_for: Callable[[int], dict[int, int]],
+    dist_for: Callable[[int], Mapping[int, int]],
     background: Reservations,
     horizon: int,
     budget: int,

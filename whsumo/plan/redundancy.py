@@ -65,7 +65,7 @@ class KStepRedundancy:
         self.exitways = exitways
         self.sector_of = sector_of
         self.k = k
-        self.closures: dict[int, list[int]] = {}
+        self.closures: dict[int, tuple[int, ...]] = {}
         self.offline_since: dict[int, int] = {}
 
     def lost(
@@ -80,7 +80,7 @@ class KStepRedundancy:
         cells of its movement `authority` beyond that reach."""
         cells = k_step_reach(last_plan, position, self.k, self.exitways[self.sector_of[position]])
         cells += [c for c in authority if c not in cells]
-        self.closures[robot] = cells
+        self.closures[robot] = tuple(cells)
         self.offline_since[robot] = step
 
     def back(self, robot: int, step: int) -> int:

@@ -29,10 +29,11 @@ from whsumo.plan.sector_astar import astar
 class Router(Protocol):
     """The sector-level routing policy: paths over the sector graph G under the current traffic.
 
-    It sees the heat map h and the abnormal-robot map l once per step (`update`: numpy arrays
-    indexed by sector id) and answers `route` (a list of sector ids from `source` to `target`,
-    both included; a path may pass `source` or `target` on the way) and `cost` (the current
-    cost of a sector path, to decide when a route has become too dear and is planned again).
+    It sees the heat map h and the abnormal-robot map l once per step (`update`: read-only
+    numpy arrays indexed by sector id) and answers `route` (a list of sector ids from `source`
+    to `target`, both included; a path may pass `source` or `target` on the way) and `cost`
+    (the current cost of a sector path, to decide when a route has become too dear and is
+    planned again).
     `route` must honour `first_hops` (the neighbours the robot can leave its sector towards)
     and `last_hops` (the sectors `target` may be entered from, where its station is reachable)
     and raise ValueError when no path exists. A route that breaks these rules (or a cost that
@@ -145,6 +146,11 @@ class SectorRouting:
     `reroute_threshold` allows; a robot that cannot reach its exit-way from where it is gets a
     new one. `unjam` sends robots stuck for `unjam_steps` out of another open exit. The sector
     graph search itself is the `router` policy (`Router`: `SectorRouter` by default).
+
+    The routes are the motion level's own state: the coordinator it is handed to
+    (`ControllerParts.routing`) steers them through these methods, and of the fleet they are
+    all that is written here. The fleet, the entryway reservations and the router it reads
+    are kept private: a coordinator sees them through its read-only views only.
     """
 
     def __init__(
@@ -157,9 +163,9 @@ class SectorRouting:
         unjam_steps: int,
     ) -> None:
         self.floor = floor
-        self.fleet = fleet
-        self.router = router
-        self.entryways = entryways
+        self._fleet = fleet
+        self._router = router
+        self._entryways = entryways
         self.reroute_threshold = reroute_threshold
         self.unjam_steps = unjam_steps
         self.last_unjam = [0] * fleet.n
@@ -183,8 +189,8 @@ class SectorRouting:
         floor = self.floor
         if len(floor.crossings[(sector, next_sector)]) == 1:
             return floor.crossings[(sector, next_sector)][0]
-        route = self.fleet.route[robot]
-        goal = self.fleet.goal[robot]
+        route = self._fleet.route[robot]
+        goal = self._fleet.goal[robot]
         aim = None
         if next_sector in route:
             i = route.index(next_sector)
@@ -192,7 +198,7 @@ class SectorRouting:
                 aim = self.sector_xy[route[i + 1]]
             elif goal is not None:
                 aim = floor.cell_xy[goal]
-        standing, holder, pos = self.standing, self.entryways.entry_holder, self.fleet.pos
+        standing, holder, pos = self.standing, self._entryways.entry_holder, self._fleet.pos
 
         def in_the_way(exit_cell: int, entry: int) -> bool:
             # a robot nobody plans stands there, or one stands in the entryway waiting to
@@ -206,8 +212,8 @@ class SectorRouting:
     def probe(self, robot: int) -> int:
         """The road cell a robot plans from: its cell, its bay's lane cell, or the entryway it
         holds while still waiting outside."""
-        cell = self.fleet.pos[robot]
-        held = self.entryways.holding.get(robot)
+        cell = self._fleet.pos[robot]
+        held = self._entryways.holding.get(robot)
         if held is not None and cell != held:
             return held
         return self.floor.succ[cell][0] if self.floor.is_bay[cell] else cell
@@ -215,7 +221,7 @@ class SectorRouting:
     def reroute(self, robot: int, only: list[int] | None = None) -> None:
         """Sector path from where the robot plans from to its goal, leaving by an exit it can
         reach (one towards a sector in `only`, when that is possible)."""
-        fleet, floor = self.fleet, self.floor
+        fleet, floor = self._fleet, self.floor
         goal = fleet.goal[robot]
         assert goal is not None, "a robot is routed only towards a goal"
         probe = self.probe(robot)
@@ -238,8 +244,8 @@ class SectorRouting:
                 if any(e in reach_goal for _, e in floor.crossings[(p, target)])
             ]
             route = check_route(
-                self.router,
-                self.router.route(sector, target, hops, entries),
+                self._router,
+                self._router.route(sector, target, hops, entries),
                 sector,
                 target,
                 floor.neighbours,
@@ -253,7 +259,7 @@ class SectorRouting:
 
     def _cost(self, path: list[int]) -> float:
         """The router's cost of `path`, checked (a number)."""
-        return check_cost(self.router, self.router.cost(path), path)
+        return check_cost(self._router, self._router.cost(path), path)
 
     def unjam(self, t: int) -> None:
         """Robots stuck for `unjam_steps` take another exit of their sector, if they have one
@@ -263,7 +269,7 @@ class SectorRouting:
         close junctions can wait on each other in a cycle; the paper's remedy for jams is to
         route around them, which also breaks such cycles. Deterministic: no random kicks.
         """
-        fleet, floor = self.fleet, self.floor
+        fleet, floor = self._fleet, self.floor
         limit = self.unjam_steps
         occupied = None
         for robot in range(fleet.n):
@@ -301,8 +307,8 @@ class SectorRouting:
         """Out to the neighbour `hop` and back: a robot stuck in its goal's sector (on a
         two-way floor, packed into an aisle with robots that must pass it) makes room."""
         route = [sector, hop, sector]
-        self.fleet.route[robot] = route
-        self.fleet.route_cost[robot] = [self._cost(route[:2]), self._cost(route[1:])]
+        self._fleet.route[robot] = route
+        self._fleet.route_cost[robot] = [self._cost(route[:2]), self._cost(route[1:])]
 
     def local_goal(self, robot: int, sector: int) -> int:
         """Where the robot heads inside `sector`: its station, or the exit-way to the next sector.
@@ -310,7 +316,7 @@ class SectorRouting:
         Entering a new sector advances the route; if the rest of the route has become too
         expensive (heat, abnormal robots) by more than the threshold, it is planned again.
         """
-        fleet, floor = self.fleet, self.floor
+        fleet, floor = self._fleet, self.floor
         route = fleet.route[robot]
         if not route or route[0] != sector:
             if len(route) > 1 and route[1] == sector:

@@ -40,6 +40,7 @@ from whsumo.plan.make_way import aside, in_the_way
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
+from whsumo.plan.views import TaskView
 
 # the states `_field_arrival` takes in after a move (WAITING robots have nothing to take in)
 FIELD_STATES = frozenset(
@@ -190,12 +191,15 @@ class TaskLevel:
             return
         fleet = self.fleet
         free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
-        offered: dict[int, tuple[Task, int]] = {}
+        offered: dict[int, tuple[TaskView, int, Task]] = {}
 
         def offers():
+            # A frozen view of each task: the allocator answers with it, the board's task
+            # stays the controller's to change.
             for task, working in self.board.eligible():
-                offered[task.id] = (task, working)
-                yield task, working
+                view = TaskView.of(task)
+                offered[task.id] = (view, working, task)
+                yield view, working
 
         answer = self.allocator.allocate(offers(), free_at, self.floor)
         for task, working, robot in checked_allocations(
