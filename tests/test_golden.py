@@ -121,6 +121,9 @@ def _run(case: str, out: Path) -> None:
     summary = json.loads((out / "summary.json").read_text())
     # the independent monitor (both worlds) and SUMO's own count (SUMO only)
     assert summary["collisions"] == 0 and summary.get("sumo_collisions", 0) == 0, case
+    assert summary["planner_errors"] == 0, case  # at every level
+    if summary["engine"] == "discrete" and summary["faults"].startswith("no faults"):
+        assert summary["safety_stops"] == 0, case  # nothing delays a robot: a planner bug
 
 
 @pytest.mark.parametrize("case", [c for c in GOLDEN if c.endswith("discrete")])

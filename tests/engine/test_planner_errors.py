@@ -58,7 +58,8 @@ def test_two_robots_committed_to_one_cell_are_both_refused():
     world, _, _ = _world([a, b])
     world.apply(Commands(plans={0: [a, cell], 1: [b, cell]}))
     assert world.pos == [a, b]
-    assert world.safety() == {"conflicts": 0, "collisions": 0, "planner_errors": 2}
+    safety = world.safety()  # (its `conflicts` are 0 whatever is commanded: not asserted)
+    assert (safety["planner_errors"], safety["collisions"]) == (2, 0)
     assert [(e["robot"], e["what"], e["with"]) for e in world.planner_errors()] == [
         (0, ONE_CELL, 1),
         (1, ONE_CELL, 0),

@@ -76,7 +76,9 @@ def test_a_kiva_map_imports_as_a_two_way_floor_with_kiva_goals(tmp_path, capsys)
     assert summary["task_model"] == "kiva"
     assert summary["goals"] > 0
     assert " goals reached, " in capsys.readouterr().err  # kiva goals have no total
-    assert summary["planner_errors"] == 0
+    assert summary["planner_errors"] == 0 and summary["collisions"] == 0
+    if summary["faults"].startswith("no faults"):  # nothing delays a robot: a planner bug
+        assert summary["safety_stops"] == 0
 
 
 def test_the_paper_model_on_a_map_without_working_stations_is_refused(tmp_path, capsys):
@@ -120,7 +122,9 @@ def test_a_problem_file_runs_as_published(tmp_path, capsys):
     assert summary["outcome"] == "finished"
     assert summary["tasks_finished"] == 3
     assert summary["goals"] == 6  # 2 + 1 + 3 errands
-    assert summary["planner_errors"] == 0
+    assert summary["planner_errors"] == 0 and summary["collisions"] == 0
+    if summary["faults"].startswith("no faults"):  # nothing delays a robot: a planner bug
+        assert summary["safety_stops"] == 0
     assert "/3 tasks finished" in capsys.readouterr().err  # the file's count, not tasks.count
     assert main(["validate", str(path)]) == 0
     assert "skip C1: robots start on the cells of" in capsys.readouterr().out

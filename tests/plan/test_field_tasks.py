@@ -53,12 +53,34 @@ class Cells:
         self.steps.append(info.outcome.step)
 
 
+class SafetyStops:
+    """An observer: the moves the robots' own avoidance held back, over the run."""
+
+    def __init__(self) -> None:
+        self.total = 0
+
+    def on_step(self, info) -> None:
+        self.total += info.status.safety_stops
+
+
 def run_floor(scenario, layout, observer=None):
-    """(outcome, task level, last step) of a lock-step run of `scenario` on `layout`."""
-    observers = () if observer is None else (observer,)
+    """(outcome, task level, last step, safety counts) of a lock-step run of `scenario` on
+    `layout`; the safety counts are the world's and the run's `safety_stops`."""
+    stops = SafetyStops()
+    observers = (stops,) if observer is None else (stops, observer)
     with simulation(scenario, "discrete", layout=layout, observers=observers) as sim:
         outcome = sim.loop.run()
-        return outcome, sim.controller.task_level, sim.loop.step_index, sim.world.safety()
+        safety = {**sim.world.safety(), "safety_stops": stops.total}
+        return outcome, sim.controller.task_level, sim.loop.step_index, safety
+
+
+def assert_safe_at_level_0(safety) -> None:
+    """The counts that can fail (the lock-step world's `conflicts` cannot: it refuses every
+    move into a claimed cell and every swap): no planner error, no collision by the monitor,
+    and, nothing delaying a robot at level 0, no safety stop either."""
+    assert safety["planner_errors"] == 0, safety
+    assert safety["collisions"] == 0, safety
+    assert safety["safety_stops"] == 0, safety
 
 
 def task_file(tmp_path: Path, tasks: list[list[int]]) -> Path:
@@ -84,7 +106,8 @@ def test_an_errand_task_is_done_when_its_robot_has_stood_on_its_cells_in_order(t
     scenario = field_scenario(1, model="errands", file=str(path))
     cells = Cells()
     outcome, level, last, safety = run_floor(scenario, layout, cells)
-    assert outcome == "finished" and safety["conflicts"] == 0
+    assert outcome == "finished"
+    assert_safe_at_level_0(safety)
     (task,) = level.tasks
     goals = [layout.cell_of_location[x] for x in errands]
     assert list(task.goals) == goals
@@ -145,7 +168,7 @@ def test_kiva_goals_never_repeat_back_to_back_and_count_on_arrival():
     cells = Cells()
     outcome, level, last, safety = run_floor(scenario, layout, cells)
     assert outcome == "finished" and last == 150  # kiva ends at max_steps: a normal end
-    assert safety["conflicts"] == 0
+    assert_safe_at_level_0(safety)
     endpoints = set(layout.goal_cells)
     starts = cells.after[0]
     assert set(starts) <= set(layout.home_cells)  # robots start on home cells
@@ -220,7 +243,7 @@ def test_every_revealed_errand_task_is_finished_on_random_floors(
     ).with_overrides(seed=seed)
     outcome, level, _, safety = run_floor(scenario, layout)
     assert outcome == "finished", (rows, level.deadlocked)
-    assert safety["conflicts"] == 0 and safety["planner_errors"] == 0
+    assert_safe_at_level_0(safety)
     assert len(level.tasks) == count
     assert all(t.finished is not None and t.errands_done == len(t.goals) for t in level.tasks)
     assert level.goals_reached == count * errands == sum(len(t.goals) for t in level.tasks)

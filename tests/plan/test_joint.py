@@ -180,13 +180,14 @@ def on_aisles(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
     return aisles_scenario(tmp_path, AISLES, robots, level=level, **extra)
 
 
-def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path) -> None:
-    summary = run(on_aisles(tmp_path, 8), engine="discrete", planner="pibt").summary
+@pytest.mark.parametrize("planner", ["pibt", "pibt-window"])
+def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path, planner) -> None:
+    summary = run(on_aisles(tmp_path, 8), engine="discrete", planner=planner).summary
     assert summary.outcome == "finished"
     assert summary.tasks_finished == summary.tasks_published == 40
     assert summary.planner_errors == 0 and summary.collisions == 0
     assert summary.safety_stops == 0  # nothing delays a robot at level 0
-    assert summary.planner == "pibt"
+    assert summary.planner == planner
 
 
 def test_a_window_plans_chains_of_moves_whose_first_is_the_plain_step() -> None:
@@ -237,6 +238,7 @@ def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path: Pa
     assert summary.outcome == "finished", summary.deadlock_detail
     assert summary.tasks_finished == 60
     assert summary.planner_errors == 0 and summary.collisions == 0
+    assert summary.safety_stops == 0  # nothing delays a robot at level 0
 
 
 def test_the_same_run_twice_makes_the_same_moves(tmp_path: Path) -> None:

@@ -78,8 +78,10 @@ def test_results_csv_has_one_typed_row_per_run(tiny, tmp_path):
     assert {r.variant for r in rows} == {"heat", "shortest"}
     for row in rows:
         assert isinstance(row.makespan, int) and isinstance(row.throughput, float)
-        assert row.tasks_unfinished == 0 and row.planner_errors == 0
-        assert row.collisions == 0  # the executed moves' conflicts
+        assert row.tasks_unfinished == 0 and row.planner_errors == 0  # at every level
+        assert row.collisions == 0  # the independent monitor of the executed moves
+        if row.level == 0:  # nothing delays a robot: a stop is a planner bug
+            assert row.safety_stops == 0, row.label
         assert row.sumo_collisions is None and row.teleports is None  # n.a. in discrete
         assert row.label == (f"grid-f{row.frequency:g}-l{row.level}-t{row.trial}-{row.variant}")
 
