@@ -12,8 +12,9 @@
 
 Pass your own to `whsumo.run(scenario, allocator=..., router=..., coordinator=...)` (or
 `joint_planner=...`); each
-protocol's docstring says what the policy sees and what it must return. docs/policies.md has
-a worked example.
+protocol's docstring says what the policy sees and what it must return. A policy sees
+read-only views (`whsumo.plan.views`: `FleetView`, `EntrywaysView`, `ClosuresView`,
+`TaskView`) and acts only through its answers. docs/policies.md has a worked example.
 """
 
 from __future__ import annotations
@@ -23,11 +24,15 @@ from whsumo.plan.coordination import ControllerParts, Coordinator, RollingCoordi
 from whsumo.plan.joint import JointFloor, JointPlanner, PibtJointPlanner
 from whsumo.plan.plan_once import PlanOnceCoordinator
 from whsumo.plan.routing import Router, SectorRouter
+from whsumo.plan.views import ClosuresView, EntrywaysView, FleetView, TaskView
 
 __all__ = [
     "Allocator",
+    "ClosuresView",
     "ControllerParts",
     "Coordinator",
+    "EntrywaysView",
+    "FleetView",
     "JointFloor",
     "JointPlanner",
     "NearestFreeRobot",
@@ -36,4 +41,5 @@ __all__ = [
     "RollingCoordinator",
     "Router",
     "SectorRouter",
+    "TaskView",
 ]
