@@ -40,11 +40,16 @@ def test_a_fleet_view_follows_the_fleet_and_refuses_every_write():
         view.connected = [True, True, True]  # type: ignore[misc]
     with pytest.raises(AttributeError):
         view.n = 4  # type: ignore[misc]
+    fleet.last_plan[1] = [8, 9, 10]
+    assert view.last_plan[1] == (8, 9, 10) and list(view.last_plan)[1] == (8, 9, 10)
+    with pytest.raises(AttributeError):
+        view.last_plan[1].append(11)  # type: ignore[attr-defined]
     with pytest.raises(ValueError, match="read-only"):
         view.task_id[0] = 7
     with pytest.raises(ValueError):
         view.task_id.flags.writeable = True  # over a read-only buffer: no way back
     assert fleet.pos == [4, 8, 9] and fleet.task_id.tolist() == [-1, -1, 5]
+    assert fleet.last_plan[1] == [8, 9, 10]
 
 
 def test_a_read_only_list_reads_as_a_sequence():

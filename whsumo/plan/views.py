@@ -81,6 +81,42 @@ class ReadOnlyList(Sequence[T], Generic[T]):
         return f"ReadOnlyList({self._items!r})"
 
 
+class ReadOnlyRows(Sequence[tuple[int, ...]]):
+    """A live, read-only sequence over a list of rows (lists of cells) that hands out each
+    row as a tuple: a row cannot be changed through it either (a plan the controller sent
+    stays what was sent)."""
+
+    __slots__ = ("_items",)
+
+    _items: list[Sequence[int]]
+
+    def __init__(self, items: list[Sequence[int]]) -> None:
+        object.__setattr__(self, "_items", items)
+
+    @overload
+    def __getitem__(self, index: int) -> tuple[int, ...]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[tuple[int, ...]]: ...
+
+    def __getitem__(self, index: int | slice) -> tuple[int, ...] | list[tuple[int, ...]]:
+        if isinstance(index, slice):
+            return [tuple(row) for row in self._items[index]]
+        return tuple(self._items[index])
+
+    def __iter__(self) -> Iterator[tuple[int, ...]]:
+        return map(tuple, self._items)
+
+    def __contains__(self, value: object) -> bool:
+        return any(tuple(row) == value for row in self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __setattr__(self, name: str, value: object) -> NoReturn:
+        _refuse(self, name)
+
+
 def read_only_array(array: np.ndarray) -> np.ndarray:
     """A live view of `array` (C-contiguous) that refuses writes. Made over a read-only
     buffer, not by `flags.writeable = False` alone, which its holder could set back."""
@@ -90,9 +126,10 @@ def read_only_array(array: np.ndarray) -> np.ndarray:
 
 class FleetView:
     """The fleet as the controller knows it, read-only and live (see module doc): `n`, and
-    per robot `pos`, `state`, `goal`, `connected`, `last_plan`, `last_progress`, `route`
-    (sectors, current first), `home` (the robot station it holds), `task_id` (-1: none) and
-    `is_free(robot)`. A route is the motion level's own (`SectorRouting` changes it)."""
+    per robot `pos`, `state`, `goal`, `connected`, `last_plan` (each a tuple: the cells last
+    sent), `last_progress`, `route` (sectors, current first), `home` (the robot station it
+    holds), `task_id` (-1: none) and `is_free(robot)`. A route is the motion level's own
+    (`SectorRouting` changes it)."""
 
     __slots__ = (
         "n",
@@ -112,7 +149,7 @@ class FleetView:
     state: ReadOnlyList[RobotState]
     goal: ReadOnlyList[int | None]
     connected: ReadOnlyList[bool]
-    last_plan: ReadOnlyList[Sequence[int]]
+    last_plan: ReadOnlyRows
     last_progress: ReadOnlyList[int]
     route: ReadOnlyList[list[int]]
     home: ReadOnlyList[int | None]
@@ -121,8 +158,9 @@ class FleetView:
     def __init__(self, fleet: Fleet) -> None:
         put = object.__setattr__
         put(self, "n", fleet.n)
-        for name in ("pos", "state", "goal", "connected", "last_plan", "last_progress", "route"):
+        for name in ("pos", "state", "goal", "connected", "last_progress", "route"):
             put(self, name, ReadOnlyList(getattr(fleet, name)))
+        put(self, "last_plan", ReadOnlyRows(fleet.last_plan))
         put(self, "home", ReadOnlyList(fleet.home))
         put(self, "task_id", read_only_array(fleet.task_id))
 
