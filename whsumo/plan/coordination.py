@@ -30,7 +30,7 @@ from whsumo.plan.jam_breaker import JamBreaker
 from whsumo.plan.motion import Agent
 from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES
 from whsumo.plan.routing import SectorRouting
-from whsumo.plan.sector_pool import SectorJob, SectorPool, plan_jobs
+from whsumo.plan.sector_pool import FloorTables, SectorJob, SectorPool, plan_jobs
 from whsumo.plan.views import ClosuresView, EntrywaysView, FleetView
 
 NO_GOAL = -1
@@ -91,9 +91,8 @@ def standing_cells(parts: ControllerParts) -> frozenset[int]:
     fleet, is_bay = parts.fleet, parts.floor.is_bay
     return frozenset(
         cell
-        for robot, cell in enumerate(fleet.pos)
-        if not is_bay[cell]
-        and (not fleet.connected[robot] or fleet.state[robot] not in MOVING_STATES)
+        for cell, linked, state in zip(fleet.pos, fleet.connected, fleet.state, strict=True)
+        if not is_bay[cell] and (not linked or state not in MOVING_STATES)
     )
 
 
@@ -108,13 +107,13 @@ def junction_admission(parts: ControllerParts) -> dict[int, frozenset[int]]:
     inside: dict[int, int] = defaultdict(int)
     waiting: dict[int, list[int]] = defaultdict(list)
     junction_of_cell, approach_of_cell = floor.junction_of_cell, floor.approach_of_cell
-    for robot, cell in enumerate(fleet.pos):
+    for robot, (cell, state) in enumerate(zip(fleet.pos, fleet.state, strict=True)):
         junction = junction_of_cell.get(cell)
         if junction is not None:
             inside[junction] += 1
             continue
         junction = approach_of_cell.get(cell)
-        if junction is not None and fleet.state[robot] in MOVING_STATES:
+        if junction is not None and state in MOVING_STATES:
             waiting[junction].append(robot)
     for robot, cells in parts.redundancy.closures.items():
         # A disconnected robot may still drive into a junction on its last plan.
@@ -158,11 +157,11 @@ def sector_agents(
     barred = junction_admission(parts)
     sector_of, junction_cells = floor.sector_of, floor.junction_cells
     ageing = parts.routing.unjam_steps
-    last_progress = fleet.last_progress
-    for robot in range(fleet.n):
-        if not fleet.connected[robot] or fleet.state[robot] not in MOVING_STATES:
+    # One walk over the fleet view's rows (the routing below changes routes only).
+    rows = zip(fleet.pos, fleet.connected, fleet.state, fleet.last_progress, strict=True)
+    for robot, (cell, linked, state, progress) in enumerate(rows):
+        if not linked or state not in MOVING_STATES:
             continue
-        cell = fleet.pos[robot]
         sector = sector_of[cell]
         if robot in holding and cell != holding[robot]:
             target_sector = sector_of[holding[robot]]
@@ -174,14 +173,14 @@ def sector_agents(
         no_enter = barred.get(robot, frozenset())
         if halted:
             tier = 0
-        elif fleet.state[robot] in YIELDING_STATES:
+        elif state in YIELDING_STATES:
             tier = 5  # a robot with no task: last, it stays unless it is in the way
         elif cell in junction_cells:
             tier = 1
         elif no_enter:
             tier = 4
         else:
-            tier = 2 if step - last_progress[robot] > ageing else 3
+            tier = 2 if step - progress > ageing else 3
         priority = (tier, dist if dist is not None else 1 << 20, robot)
         by_sector[sector].append(Agent(robot, cell, goal, priority, halted, no_enter))
     return by_sector, leaving
@@ -209,10 +208,12 @@ class RollingCoordinator:
         self.workers = workers
         self.jam_steps = jam_steps
         self.pool: SectorPool | None = None
+        self.tables: FloorTables | None = None
         self.jam_breaker: JamBreaker | None = None
 
     def attach(self, parts: ControllerParts) -> None:
         self.parts = parts
+        self.tables = FloorTables(parts.floor)  # its own distance tables, plain dicts
         if self.jam_steps and isinstance(parts.floor.layout, TwoWayLayout):
             self.jam_breaker = JamBreaker(
                 parts.floor, self.jam_steps, rotations=not self.reanchor_plans
@@ -263,7 +264,8 @@ class RollingCoordinator:
         if self.pool is not None:
             plans = self.pool.plan(jobs, blocked, self.horizon)
         else:
-            plans = plan_jobs(self.parts.floor, jobs, blocked, self.horizon)
+            assert self.tables is not None, "plan before attach"
+            plans = plan_jobs(self.tables, jobs, blocked, self.horizon)
         if self.jam_breaker is None:
             return plans
         halted = blocked_behind | {r for r in plans if fleet.pos[r] in closed}

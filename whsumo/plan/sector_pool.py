@@ -24,7 +24,7 @@ from whsumo.plan.motion import Agent, Reservations, SectorWorld, plan_sector
 # (sector, its agents, (robot, cell) of robots leaving it, robot -> previous plan)
 SectorJob = tuple[int, list[Agent], list[tuple[int, int]], Mapping[int, Sequence[int]]]
 
-_tables: _Tables | None = None  # a worker process's floor
+_tables: FloorTables | None = None  # a worker process's floor
 
 
 class SectorTables(Protocol):
@@ -40,8 +40,10 @@ class SectorTables(Protocol):
     def dist(self, goal: int) -> Mapping[int, int]: ...
 
 
-class _Tables:
-    """What planning a sector needs of the floor, and a distance-table cache (picklable)."""
+class FloorTables:
+    """What planning a sector needs of the floor, and a distance-table cache of its own
+    (picklable): the planner's working copy of the tables the frozen `FloorIndex` hands out
+    read-only, as plain dicts, which the searches read fastest."""
 
     def __init__(self, floor: FloorIndex) -> None:
         self.succ = floor.succ
@@ -82,7 +84,7 @@ def plan_jobs(
     return plans
 
 
-def _init(tables: _Tables, parent: int) -> None:
+def _init(tables: FloorTables, parent: int) -> None:
     global _tables
     follow_parent(parent)
     _tables = tables
@@ -100,7 +102,7 @@ class SectorPool:
 
     def __init__(self, floor: FloorIndex, workers: int) -> None:
         self.workers = workers
-        self.tables = _Tables(floor)
+        self.tables = FloorTables(floor)
         self.executor = ProcessPoolExecutor(
             max_workers=workers - 1,
             mp_context=multiprocessing.get_context("spawn"),
