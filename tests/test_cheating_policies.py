@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 
 import networkx as nx
+import numpy as np
 import pytest
 
 import whsumo
@@ -136,6 +137,8 @@ class CheatingCoordinator(RollingCoordinator):
         for robot, cells in parts.redundancy.closures.items():
             tried("a closed cell", lambda cells=cells: cells.clear())
             tried("an offline robot", lambda robot=robot: parts.redundancy.back(robot, step))
+        zeros = np.zeros(parts.floor.n_sectors)
+        tried("the router's heat", lambda: parts.routing.router.update(zeros, zeros))
         tried("a move", lambda: parts.floor.succ[0].append(1))
         tried("a distance", lambda: parts.floor.dist(0).clear())
         tried("the parts", lambda: setattr(parts, "fleet", None))
