@@ -7,7 +7,9 @@ state as it is at the moment it is read, at the cost of one indirection per read
 copies the fleet.
 
 - `ReadOnlyList`: a sequence over one of the controller's lists (indexing, slicing, iterating,
-  `in`, `len`); assigning to it is a TypeError.
+  `in`, `len`); assigning to it is a TypeError. `ReadOnlyRows` hands out each row of a list of
+  lists as a tuple. `read_only_array`: a live numpy view over a read-only buffer (its
+  `writeable` flag cannot be set back).
 - `FleetView`: the fleet as the controller knows it (`whsumo.plan.robots.Fleet`): per robot
   its cell, life-cycle state, goal, radio link, last plan sent, step of last progress, sector
   route and the id of its task.
