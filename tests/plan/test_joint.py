@@ -224,7 +224,7 @@ def on_aisles(tmp_path: Path, robots: int, level: int = 0, **extra) -> Scenario:
     return aisles_scenario(tmp_path, AISLES, robots, level=level, **extra)
 
 
-@pytest.mark.parametrize("planner", ["pibt", "pibt-guided"])
+@pytest.mark.parametrize("planner", ["pibt", "pibt-window", "pibt-guided"])
 def test_the_lock_step_world_finishes_every_errand_with_pibt(tmp_path: Path, planner) -> None:
     summary = run(on_aisles(tmp_path, 8), engine="discrete", planner=planner).summary
     assert summary.outcome == "finished"
@@ -283,6 +283,7 @@ def test_the_paper_task_model_on_a_two_way_floor_finishes_with_pibt(tmp_path, pl
     assert summary.outcome == "finished", summary.deadlock_detail
     assert summary.tasks_finished == 60
     assert summary.planner_errors == 0 and summary.collisions == 0
+    assert summary.safety_stops == 0  # nothing delays a robot at level 0
 
 
 def test_the_same_run_twice_makes_the_same_moves(tmp_path: Path) -> None:

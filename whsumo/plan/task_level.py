@@ -59,6 +59,7 @@ from whsumo.plan.make_way import aside, in_the_way
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState
+from whsumo.plan.views import TaskView
 
 # robots of the field's models that stand still where they are (see `standing_cells`)
 STANDING_STATES = frozenset({RobotState.IDLE, RobotState.DWELLING})
@@ -191,12 +192,15 @@ class TaskLevel:
             return
         fleet = self.fleet
         free_at = {fleet.pos[r]: r for r in range(fleet.n) if fleet.is_free(r)}
-        offered: dict[int, tuple[Task, int]] = {}
+        offered: dict[int, tuple[TaskView, int, Task]] = {}
 
         def offers():
+            # A frozen view of each task: the allocator answers with it, the board's task
+            # stays the controller's to change.
             for task, working in self.board.eligible():
-                offered[task.id] = (task, working)
-                yield task, working
+                view = TaskView.of(task)
+                offered[task.id] = (view, working, task)
+                yield view, working
 
         answer = self.allocator.allocate(offers(), free_at, self.floor)
         for task, working, robot in checked_allocations(
