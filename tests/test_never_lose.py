@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rich.console import Console
 from tomlhelp import TINY_TOML, write_scenario
@@ -29,6 +30,7 @@ from whsumo.cli import main
 from whsumo.cli.progress import run_progress
 from whsumo.config import load_scenario, parse_scenario, to_dict
 from whsumo.engine.loop import Loop
+from whsumo.execute import Executor
 from whsumo.net.sumocfg import sumo_seed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -427,7 +429,19 @@ def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
     assert "STOPPED at max_steps (5 steps) after 0 of 15 tasks" in out
 
 
-def test_onboard_stops_are_not_unsafe_and_the_readme_says_so():
+def _release_everything(self, held=None, step=None):
+    """A broken executor: every robot not held moves to its next planned cell, whoever is
+    there (the onboard avoidance behind it stops what would collide)."""
+    free = np.ones(self.n, dtype=bool) if held is None else ~np.asarray(held, dtype=bool)
+    nxt = np.minimum(self.pos + 1, self.rows.length - 1)
+    go = free & (nxt > self.pos)
+    self.granted = np.where(go, np.maximum(self.granted, nxt), self.granted)
+    return np.where(go, self.rows.cells[np.arange(self.n), nxt], -1)
+
+
+def test_onboard_stops_are_not_unsafe_and_the_readme_says_so(monkeypatch):
+    # the executor keeps robots apart, so the avoidance behind it stops nothing: break it
+    monkeypatch.setattr(Executor, "moves", _release_everything)
     scenario = parse_scenario({**_tiny_dict(), "uncertainty": {"level": 3}})
     summary = run(scenario, engine="discrete").summary
     assert summary.safety_stops > 0 and summary.planner_errors == 0

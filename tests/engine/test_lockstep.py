@@ -1,14 +1,17 @@
 """The discrete world's onboard avoidance on hand-made moves with known outcomes, and its
-collision count, taken from the cells before and after each step: a broken avoidance shows."""
+collision count, taken from the cells before and after each step: a broken executor shows as
+safety stops of the avoidance behind it, a broken avoidance too as collisions."""
 
 from __future__ import annotations
 
+import numpy as np
 from cosimhelp import scripted_faults
 
 from whsumo.config import load_scenario
 from whsumo.engine import lockstep
 from whsumo.engine.lockstep import LockstepWorld, count_conflicts, resolve_moves
 from whsumo.engine.move_check import MoveCheck
+from whsumo.execute import executor
 from whsumo.layout import build_layout
 from whsumo.plan.contract import Commands
 
@@ -67,15 +70,36 @@ def _let_everything_through(pos: list[int], target: dict[int, int]) -> tuple[int
     return 0, sorted(target)
 
 
-def test_the_world_counts_no_collision_where_its_avoidance_stops_a_robot():
+def _release_everything(self, held=None, step=None) -> np.ndarray:
+    """A broken executor: every robot not held moves to its next planned cell, whoever is
+    there."""
+    free = np.ones(self.n, dtype=bool) if held is None else ~np.asarray(held, dtype=bool)
+    nxt = np.minimum(self.pos + 1, self.rows.length - 1)
+    go = free & (nxt > self.pos)
+    self.granted = np.where(go, np.maximum(self.granted, nxt), self.granted)
+    return np.where(go, self.rows.cells[np.arange(self.n), nxt], -1)
+
+
+def test_the_executor_holds_a_robot_behind_one_that_stays_no_stop_no_collision():
     a, b = _edge()
     world = _lab_world([a, b])
     seen = world.apply(Commands(plans={0: [a, b]}))  # robot 1 is not commanded: it stays
+    assert world.pos == [a, b] and seen.safety_stops == 0  # not released: it waits
+    assert world.safety()["collisions"] == 0
+    assert world.describe(0) == {"authority": []}
+
+
+def test_behind_a_broken_executor_the_avoidance_stops_a_robot_as_a_safety_stop(monkeypatch):
+    monkeypatch.setattr(executor.Executor, "moves", _release_everything)
+    a, b = _edge()
+    world = _lab_world([a, b])
+    seen = world.apply(Commands(plans={0: [a, b]}))
     assert world.pos == [a, b] and seen.safety_stops == 1
     assert world.safety()["collisions"] == 0
 
 
-def test_a_broken_avoidance_shows_as_collisions_of_the_moves_executed(monkeypatch):
+def test_a_broken_executor_and_avoidance_show_as_collisions_of_the_moves_executed(monkeypatch):
+    monkeypatch.setattr(executor.Executor, "moves", _release_everything)
     monkeypatch.setattr(lockstep, "resolve_moves", _let_everything_through)
     a, b = _edge()
     world = _lab_world([a, b])
@@ -86,6 +110,8 @@ def test_a_broken_avoidance_shows_as_collisions_of_the_moves_executed(monkeypatc
 
 
 def test_a_swap_the_checks_let_through_is_a_collision(monkeypatch):
+    monkeypatch.setattr(executor.Executor, "moves", _release_everything)
+    monkeypatch.setattr(executor, "cyclic_robots", lambda *args: np.zeros(0, dtype=np.int64))
     monkeypatch.setattr(lockstep, "resolve_moves", _let_everything_through)
     monkeypatch.setattr(MoveCheck, "refuse_commands", lambda self, step, pos, plans: set())
     a, b = _edge(both_ways=True)

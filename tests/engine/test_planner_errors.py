@@ -13,7 +13,14 @@ from whsumo.api import simulation
 from whsumo.cli.run import print_summary
 from whsumo.config import load_scenario
 from whsumo.engine.lockstep import LockstepWorld
-from whsumo.engine.move_check import KEEP, NOT_AN_EDGE, ONE_CELL, STARTS_ELSEWHERE, SWAP
+from whsumo.engine.move_check import (
+    CYCLE,
+    KEEP,
+    NOT_AN_EDGE,
+    ONE_CELL,
+    STARTS_ELSEWHERE,
+    SWAP,
+)
 from whsumo.layout import build_layout
 from whsumo.metrics.report import write_report
 from whsumo.plan.contract import Commands
@@ -83,18 +90,62 @@ def test_a_swap_is_refused_for_both_robots():
     assert [(e["robot"], e["what"]) for e in world.planner_errors()] == [(0, SWAP), (1, SWAP)]
 
 
-def test_a_delayed_leader_is_a_safety_stop_not_a_planner_error():
+def _chain() -> tuple[int, int, int, int]:
+    """Four cells a -> b -> c -> d of the lab floor, one after the other."""
     graph = _lab_graph()
-    a, b = next((u, v) for u, v in sorted(graph.edges) if graph.out_degree(v))
-    c = next(c for c in sorted(graph.successors(b)) if c != a)
+    for a, b in sorted(graph.edges):
+        for c in sorted(graph.successors(b)):
+            if c in (a, b):
+                continue
+            for d in sorted(graph.successors(c)):
+                if d not in (a, b, c):
+                    return a, b, c, d
+    raise AssertionError("the lab floor has no four-cell chain")
+
+
+def test_a_delayed_leader_holds_its_follower_no_stop_no_planner_error():
+    a, b, c, _ = _chain()
     world, _, delays = _world([a, b])
     delays.delays[1] = [1]
     outcome = world.apply(Commands(plans={0: [a, b], 1: [b, c]}))  # a legal chain
-    assert world.pos == [a, b] and outcome.safety_stops == 1
+    assert world.pos == [a, b] and outcome.safety_stops == 0  # the executor held it
     assert world.safety()["planner_errors"] == 0
+    world.apply(Commands())  # no replan: the follower moves up behind its leader
+    assert world.pos == [b, c] and world.safety()["planner_errors"] == 0
 
 
-def test_an_offline_robot_is_checked_too_its_last_plan_jumping_stops_it():
+def test_a_follower_behind_a_delayed_leader_waits_without_a_replan_and_never_meets_it():
+    a, b, c, d = _chain()
+    world, _, delays = _world([a, b])
+    for step in (1, 2, 3):
+        delays.delays[step] = [1]  # the leader is held three steps
+    cells = [list(world.pos)]
+    world.apply(Commands(plans={0: [a, b, c], 1: [b, c, d]}))  # planned once
+    cells.append(list(world.pos))
+    for _ in range(5):
+        world.apply(Commands())
+        cells.append(list(world.pos))
+    assert cells == [[a, b]] * 4 + [[b, c], [c, d], [c, d]]
+    assert all(leader != follower for follower, leader in cells)
+    assert world.safety() == {"conflicts": 0, "collisions": 0, "planner_errors": 0}
+
+
+def test_a_replan_into_the_cell_of_a_robot_that_keeps_its_plan_is_refused_and_counted():
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if u != v and graph.has_edge(v, u))
+    world, _, _ = _world([a, b])
+    world.apply(Commands(plans={0: [a, a, b], 1: [b, b]}))  # 0 to follow into b, after 1
+    assert world.pos == [a, b] and world.safety()["planner_errors"] == 0
+    # Robot 0 keeps its plan (into b); robot 1's replan sends it into a first: a swap no
+    # order of the two cells can carry out, refused.
+    outcome = world.apply(Commands(plans={1: [b, a]}))
+    assert world.pos == [a, b] and outcome.safety_stops == 0
+    assert world.safety()["planner_errors"] == 1 and world.safety()["collisions"] == 0
+    assert world.planner_errors() == [{"step": 2, "robot": 1, "what": CYCLE, "cells": [b, a]}]
+    assert world.executor.remaining(1) == [b]  # it keeps its remaining plan: stay
+
+
+def test_an_offline_robot_drives_on_its_plan_cut_before_the_move_that_jumps():
     graph = _lab_graph()
     here = next(c for c in sorted(graph) if graph.out_degree(c))
     step = min(graph.successors(here))
@@ -102,14 +153,13 @@ def test_an_offline_robot_is_checked_too_its_last_plan_jumping_stops_it():
     world, links, _ = _world([here])
     links.downs[2] = [0]
     world.apply(Commands(plans={0: [here, step, far]}))  # its first move is legal
-    assert world.pos == [step] and world.safety()["planner_errors"] == 0
-    for _ in range(3):  # offline: it follows the rest of that plan, which jumps
-        world.apply(Commands())
-    assert world.pos == [step]
-    assert world.safety()["planner_errors"] == 1  # refused once: it follows that plan no more
+    assert world.pos == [step] and world.safety()["planner_errors"] == 1  # the rest is not
     assert world.planner_errors() == [
-        {"step": 2, "robot": 0, "what": NOT_AN_EDGE, "cells": [step, far]}
+        {"step": 1, "robot": 0, "what": NOT_AN_EDGE, "cells": [step, far]}
     ]
+    for _ in range(3):  # offline: it drives on the legal part of that plan only
+        world.apply(Commands())
+    assert world.pos == [step] and world.safety()["planner_errors"] == 1
 
 
 # -- a coordinator whose plans are valid for the first move and then jump -------------------
@@ -234,6 +284,8 @@ def test_shipped_planners_under_faults_make_no_planner_errors(rolling, level):
     summary = whsumo.run(lab, engine="discrete").summary
     assert summary.steps > 100  # faults struck and were planned around
     assert summary.planner_errors == 0
+    assert summary.safety_stops == 0  # the executor held every robot the avoidance would stop
+    assert summary.collisions == 0
 
 
 @pytest.mark.sumo

@@ -99,19 +99,36 @@ def test_a_planned_swap_is_refused_in_lockstep():
     assert executor.moves().tolist() == [-1, -1]
 
 
-def test_a_replan_that_reorders_a_disconnected_robots_cells_is_refused():
+def test_a_disconnected_robots_plan_ends_with_its_authority_and_others_wait_there():
     # 2 x 2 block 0 1 / 2 3. B (robot 1) at 2 was planned 2 -> 3 -> 1 and lost its link,
-    # granted cell 3. A's new plan 0 -> 1 -> 3 would meet B's old one head on (cycle).
+    # granted cell 3: it drives there and no farther, so A's new plan 0 -> 1 -> 3 (head on
+    # into B's old plan) closes no cycle; A waits at 1 for B to leave 3.
     executor = Executor([0, 2], max_authority=1)
     executor.submit(0, {0: [0, 0, 0, 0], 1: [2, 3, 1, 1]})
     executor.release()
     executor.set_links([True, False])
+    assert executor.remaining(1) == [2, 3]
     report = executor.submit(1, {0: [0, 1, 3]})
-    assert report.refused == {0: CYCLE}
+    assert report.refused == {}
+    trace = _steps(executor, steps=3, start=1)
+    assert trace == [[0, 2], [1, 3], [1, 3], [1, 3]]
+    executor.set_links([True, True])
+    executor.submit(4, {1: [3, 2]})  # heard again, it makes way
+    trace = _steps(executor, steps=2, start=4)
+    assert trace == [[1, 3], [3, 2], [3, 2]]  # A follows B out of 3 in the same step
+
+
+def test_a_replan_that_reorders_a_kept_plan_into_a_head_on_meeting_is_refused():
+    # B (robot 1) at 2 keeps its plan 2 -> 3 -> 1 (no new one this step); A's new plan
+    # 0 -> 1 -> 3 meets it head on: 3 after B, 1 before it (a cycle). Refused: A waits.
+    executor = Executor([0, 2])
+    executor.submit(0, {0: [0, 0, 0, 0], 1: [2, 2, 3, 1]})
+    report = executor.submit(1, {0: [0, 1, 3]})
+    assert report.refused == {0: CYCLE} and report.cycles == 1
     assert executor.remaining(0) == [0]  # A keeps its old plan: wait where it is
     assert executor.remaining(1) == [2, 3, 1]
-    trace = _steps(executor, steps=3)
-    assert trace[-1] == [0, 3]  # B drives on its one granted cell, then stops
+    trace = _steps(executor, steps=3, start=1)
+    assert trace[-1] == [0, 1]
 
 
 def test_a_disconnected_robot_drives_on_its_authority_and_others_wait_on_it():
@@ -125,7 +142,9 @@ def test_a_disconnected_robot_drives_on_its_authority_and_others_wait_on_it():
     trace = _steps(executor, steps=6)
     assert [row[1] for row in trace] == [3, 4, 5, 5, 5, 5, 5]  # stops at its authority's end
     assert [row[0] for row in trace] == [0, 1, 2, 3, 4, 4, 4]  # waits behind it, no collision
+    assert executor.remaining(1) == [5]  # its plan ended with its authority
     executor.set_links([True, True])
+    executor.submit(6, {1: [5, 6]})  # heard again, it gets a plan
     trace = _steps(executor, steps=3, start=6)
     assert trace[-1] == [5, 6]
 

@@ -1,8 +1,9 @@
-"""The executor beside today's lock-step world, on the shipped controller's own plans.
+"""A fresh executor beside the lock-step world (which keeps one over the run), on the shipped
+controller's own plans.
 
 Every step the plans of the connected robots go to a fresh executor with the world's motion
-delays; its moves must be the world's: no move the world makes held back (no lost
-throughput), none the world's own avoidance would refuse.
+delays; its moves must be the world's: what a kept executor holds for connected robots is what
+each step's plans say, no history of rolling plans holds a move back.
 """
 
 from __future__ import annotations

@@ -1,33 +1,37 @@
 """The lock-step world: the paper's own model, robots move cell to cell, all at once.
 
-Each control step every robot either follows its command (the next cell of its plan), or,
-with its radio link down, the last plan it received for at most K moves, stopping early at
-its sector's exit-way (K-step redundancy on the robot's side), or, held by a motion delay,
-stays. Every command and every offline move is checked against the floor first
-(`whsumo.engine.move_check`): an illegal one (a plan that starts elsewhere, a move that is not
-an edge, two robots committed to one cell, a swap) is a planner error, and the robot stays.
-The robots' onboard collision avoidance is `resolve_moves`: a robot moves into a cell only if
-the cell is free or its occupant leaves it in the same step (chains and full rotations move
-together); two robots heading for one cell, or a swap, stop (`safety_stops`: at level 0 they
-are planner bugs too, since nothing delays a robot). The world's independent collision
-monitor is `count_conflicts`: after every step it compares the cells the robots were in with
-the cells they are in now, whatever moved them, and counts vertex conflicts (two robots in one
-cell) and swaps (two robots trading cells) as `collisions`. With a sound `resolve_moves` the
-count is 0; it exists so that a fault of the avoidance, or of whatever else moves a robot,
-shows. This module never imports SUMO.
+Plans are carried out through the execution layer (`whsumo.execute`): one `Executor` in
+lock-step mode, kept over the run, holds every robot's remaining plan as a temporal plan graph
+and each control step says which robots move (`Executor.moves`): a robot enters a cell only
+after every robot planned to pass it earlier has left it (or leaves it in the same step, not a
+swap). A motion delay holds a robot; the robots planned behind it wait on it, without a
+replan. A robot whose link is down receives nothing: it drives on the movement authority it
+was last released (at most K cells, cut at the first exit-way: K-step redundancy), and the
+others wait on it where their plans pass after it.
+
+Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one
+(a plan that starts elsewhere, a move that is not an edge, two robots committed to one cell,
+a swap) is a planner error, and the robot stays (a plan is cut before its first move that is
+not an edge); so is a new plan the executor refuses because it would close a dependency cycle
+(the robot keeps its remaining plan). The robots' onboard collision avoidance is
+`resolve_moves`, behind the executor: a robot moves into a cell only if the cell is free or
+its occupant leaves it in the same step (chains and full rotations move together); two robots
+heading for one cell, or a swap, stop (`safety_stops`). With the executor in front it refuses
+nothing; it stays as the world's backstop. The world's independent collision monitor is
+`count_conflicts`: after every step it compares the cells the robots were in with the cells
+they are in now, whatever moved them, and counts vertex conflicts (two robots in one cell)
+and swaps (two robots trading cells) as `collisions`. This module never imports SUMO.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 from whsumo.engine.faults import FaultInjector
-from whsumo.engine.move_check import NOT_AN_EDGE, MoveCheck
+from whsumo.engine.move_check import CYCLE, MoveCheck
+from whsumo.execute import LOCKSTEP, Executor
 from whsumo.layout.floor import Layout
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
-from whsumo.plan.redundancy import next_move_disconnected
 
 
 def resolve_moves(pos: list[int], target: dict[int, int]) -> tuple[int, list[int]]:
@@ -78,7 +82,8 @@ def count_conflicts(before: list[int], after: list[int]) -> int:
 
 
 class LockstepWorld:
-    """The paper's discrete floor (see module doc), starting with robots in `start_cells`."""
+    """The paper's discrete floor (see module doc), starting with robots in `start_cells`;
+    a robot whose link is down drives on at most `k` cells of its authority."""
 
     name = "discrete"
 
@@ -90,10 +95,8 @@ class LockstepWorld:
         self.faults = faults
         self.pos = list(start_cells)
         n = len(self.pos)
-        self.last_plan: list[Sequence[int]] = [[c] for c in self.pos]
-        self.moves_offline = [0] * n
-        self.exitways = [frozenset(s.exitways) for s in layout.sectors]
-        self.sector_of = layout.sector_of.tolist()
+        exitways = {cell for sector in layout.sectors for cell in sector.exitways}
+        self.executor = Executor(self.pos, mode=LOCKSTEP, max_authority=k, exitways=exitways)
         self.collisions = 0  # the executed moves' vertex and swap conflicts (module doc)
         self.check = MoveCheck(layout.graph)
         self.steps_done = 0
@@ -104,20 +107,25 @@ class LockstepWorld:
         self._delayed = np.zeros(n, dtype=bool)
         self._link_step = 0  # the step whose link faults have been drawn
         self._link_events: list[FaultEvent] = []
+        self._authority: dict[int, list[int]] = {}  # of the robots whose link just broke
 
     def observe(self) -> Observation:
         step = self.steps_done + 1
         if self._link_step < step:
             self._link_events = self.faults.links(step)
             self._link_step = step
-            for event in self._link_events:
-                if event.kind == LINK_LOST:
-                    self.moves_offline[event.robot] = 0
+            self.executor.set_links(self.faults.connected)
+            self._authority = {
+                e.robot: self.executor.authority(e.robot)
+                for e in self._link_events
+                if e.kind == LINK_LOST
+            }
         return Observation(
             step=step,
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
+            authority=self._authority,
             events=tuple(self._link_events),
             positions=self.centres[self.pos],
             headings=self.headings.copy(),
@@ -134,45 +142,21 @@ class LockstepWorld:
         connected = self.faults.connected
         delayed, delay_events = self.faults.delays(step)
         pos = self.pos
-        plans = commands.plans
-        refused = self.check.refuse_commands(
-            step, pos, {r: plans[r] for r in sorted(plans) if connected[r]}
-        )
-        target = {}
-        for robot in range(len(pos)):
-            if connected[robot]:
-                plan = plans.get(robot)
-                if plan is None:
-                    nxt = pos[robot]
-                elif robot in refused:
-                    nxt = pos[robot]  # an illegal command is not carried out, nor followed later
-                    self.last_plan[robot] = [pos[robot]]
-                else:
-                    nxt = plan[1] if len(plan) > 1 else plan[0]
-                    self.last_plan[robot] = plan
-            else:
-                nxt = next_move_disconnected(
-                    self.last_plan[robot],
-                    pos[robot],
-                    self.moves_offline[robot],
-                    self.k,
-                    self.exitways[self.sector_of[pos[robot]]],
-                )
-                if not self.check.legal(pos[robot], nxt):
-                    # Offline, it follows its last plan, which jumps here: it stops instead.
-                    self.check.record(step, robot, NOT_AN_EDGE, [pos[robot], nxt])
-                    self.last_plan[robot] = [pos[robot]]
-                    nxt = pos[robot]
-            if delayed[robot]:
-                nxt = pos[robot]
-            if nxt != pos[robot]:
-                target[robot] = nxt
+        plans = {r: commands.plans[r] for r in sorted(commands.plans) if connected[r]}
+        refused = self.check.refuse_commands(step, pos, plans)
+        legal = self.check.legal_plans(step, {r: p for r, p in plans.items() if r not in refused})
+        for robot in refused:  # an illegal command is not carried out, nor followed later
+            legal[robot] = [pos[robot]]
+        report = self.executor.submit(step, legal)
+        for robot in sorted(report.refused):
+            plan = legal[robot]
+            self.check.record(step, robot, CYCLE, [pos[robot], *plan[1:2]])
+        planned = self.executor.moves(delayed, step)
+        target = {r: int(c) for r, c in enumerate(planned.tolist()) if c >= 0 and c != pos[r]}
         before = list(pos)
         stops, movers = resolve_moves(pos, target)
+        self.executor.observe(pos)
         self.collisions += count_conflicts(before, self.pos)
-        for robot in movers:
-            if not connected[robot]:
-                self.moves_offline[robot] += 1
         if movers:
             dx, dy = (
                 self.centres[[pos[r] for r in movers]] - self.centres[[before[r] for r in movers]]
@@ -205,4 +189,5 @@ class LockstepWorld:
         return list(self.check.first)
 
     def describe(self, robot: int) -> dict:
-        return {}
+        """What the executor holds for `robot`: the cells it may enter now."""
+        return {"authority": self.executor.authority(robot)}

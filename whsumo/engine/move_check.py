@@ -6,16 +6,19 @@ what, cells):
 
 - a plan that does not start at the robot's cell (`starts elsewhere`);
 - a move that is not an edge of the floor's move graph (`not an edge`), whether it is a
-  connected robot's next move, a cell of the movement authority SUMO is given, or the next
-  move of a robot that lost its link and follows the last plan it received;
+  connected robot's next move, a cell of the movement authority SUMO is given, or any move of
+  a plan the lock-step world's executor is given (`legal_plans`: a robot that loses its link
+  drives on it);
 - two robots committed to one cell in the same step (`one cell`: the committed next cells of
   the robots commanded this step, a robot that stays committed to its own cell), and two
-  robots committed to trade cells (`swap`).
+  robots committed to trade cells (`swap`);
+- a plan that orders two robots one way at one cell and the other way at another, so that no
+  execution can carry it out (`cycle`: the executor's refusal, `whsumo.execute`).
 
 A refused robot does not make the illegal move: it stays where it is (a legal prefix of an
-authority is kept). These are apart from `safety_stops` (moves the robots' own collision
-avoidance held back, e.g. behind a delayed robot) and from the collision monitor: a planner
-error is the planner's fault, seen on its commands, never a fault of the world's making.
+authority, or of a plan, is kept). These are apart from `safety_stops` (moves the robots' own
+collision avoidance held back) and from the collision monitor: a planner error is the
+planner's fault, seen on its commands, never a fault of the world's making.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from collections import defaultdict
 from collections.abc import Mapping, Sequence
 
 import networkx as nx
+import numpy as np
 
 KEEP = 10  # planner errors described in the summary
 
@@ -31,6 +35,7 @@ STARTS_ELSEWHERE = "starts elsewhere"
 NOT_AN_EDGE = "not an edge"
 ONE_CELL = "one cell"
 SWAP = "swap"
+CYCLE = "cycle"
 
 
 class MoveCheck:
@@ -38,6 +43,11 @@ class MoveCheck:
 
     def __init__(self, graph: nx.DiGraph) -> None:
         self.has_edge = graph.has_edge
+        self.cells = max(graph.nodes, default=-1) + 1
+        # every move of the floor as one sorted code (from * cells + to), for whole plans at once
+        self.edge_codes = np.unique(
+            np.array([u * self.cells + v for u, v in graph.edges], dtype=np.int64)
+        )
         self.count = 0
         self.first: list[dict] = []
 
@@ -108,3 +118,41 @@ class MoveCheck:
                 return cells[:i]
             here = cell
         return cells
+
+    def legal_plans(
+        self, step: int, plans: Mapping[int, Sequence[int]]
+    ) -> dict[int, Sequence[int]]:
+        """`plans` (robot -> plan), each cut before its first move that is not an edge, the
+        cut recorded: an executor carries a plan out beyond its first move (a robot that loses
+        its link drives on it), so every move of it must be legal. All plans are checked at
+        once (one sorted search over the floor's moves)."""
+        robots = sorted(plans)
+        if not robots:
+            return {}
+        lengths = np.fromiter((len(plans[r]) for r in robots), dtype=np.int64, count=len(robots))
+        flat = np.fromiter(
+            (cell for r in robots for cell in plans[r]), dtype=np.int64, count=int(lengths.sum())
+        )
+        here, there = flat[:-1], flat[1:]
+        inside = (here >= 0) & (here < self.cells) & (there >= 0) & (there < self.cells)
+        code = np.where(inside, here * self.cells + there, 0)
+        at = np.minimum(np.searchsorted(self.edge_codes, code), max(self.edge_codes.size - 1, 0))
+        ok = here == there
+        if self.edge_codes.size:
+            ok |= inside & (self.edge_codes[at] == code)
+        ends = np.cumsum(lengths) - 1
+        ok[ends[:-1]] = True  # the last cell of one plan and the first of the next: no move
+        bad = np.nonzero(~ok)[0]
+        if bad.size == 0:
+            return dict(plans)
+        legal = dict(plans)
+        row = np.searchsorted(ends, bad)  # the plan each bad move is in
+        first_bad = {}
+        for index, plan_row in zip(bad.tolist(), row.tolist(), strict=True):
+            first_bad.setdefault(plan_row, index)
+        starts = ends - lengths + 1
+        for plan_row, index in first_bad.items():
+            robot = robots[plan_row]
+            self.record(step, robot, NOT_AN_EDGE, [int(flat[index]), int(flat[index + 1])])
+            legal[robot] = list(plans[robot][: index - int(starts[plan_row]) + 1])
+        return legal

@@ -128,7 +128,9 @@ class Executor:
     def set_links(self, connected: Sequence[bool] | np.ndarray) -> None:
         """Which robots hear the executor: a disconnected one keeps its last authority, cut
         after the first exit-way in it (a robot that loses its link stops at its sector's
-        exit-way, as K-step redundancy says)."""
+        exit-way, as K-step redundancy says), and its plan ends there: it drives no farther
+        until it is heard again, so the cells of its plan beyond keep nobody waiting for it
+        (the graph is rebuilt without them at the next `submit`)."""
         connected = np.asarray(connected, dtype=bool).copy()
         lost = np.nonzero(self.connected & ~connected)[0]
         self.connected = connected
@@ -139,6 +141,8 @@ class Executor:
             exit_here = np.isin(ahead, self.exitways) & (column <= self.granted[lost, None])
             first = np.where(exit_here.any(axis=1), np.argmax(exit_here, axis=1), width)
             self.granted[lost] = np.minimum(self.granted[lost], self.pos[lost] + first)
+        if lost.size:
+            self.rows.length[lost] = np.minimum(self.rows.length[lost], self.granted[lost] + 1)
 
     def submit(self, step: int, plans: Mapping[int, Sequence[int]]) -> SubmitReport:
         """Replace the remaining plans of the robots in `plans` and rebuild the graph.
