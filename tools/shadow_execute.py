@@ -1,7 +1,9 @@
-"""Shadow run: the executor beside today's lock-step world, on the controller's real plans.
+"""Shadow run: an executor beside the lock-step world, on the controller's real plans.
 
-The lock-step world carries the plans out itself (`whsumo.engine.lockstep`). This runs a
-scenario there and, every step, gives the same observation's plans to a fresh `Executor`
+The lock-step world carries the plans out through one executor kept over the run
+(`whsumo.engine.lockstep`; before 43d1f0f it moved the robots itself, which is what the
+measurements in docs/benchmarks.md compared). This runs a scenario there and, every step,
+gives the same observation's plans to a fresh `Executor`
 (lock-step mode, robots where the world saw them, links as observed) with the world's motion
 delays, and compares the executor's moves with the world's, for connected robots: the moves
 both make, those only the world makes (what the executor would hold back: lost throughput if
