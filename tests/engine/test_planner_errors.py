@@ -145,6 +145,23 @@ def test_a_replan_into_the_cell_of_a_robot_that_keeps_its_plan_is_refused_and_co
     assert world.executor.remaining(1) == [b]  # it keeps its remaining plan: stay
 
 
+def test_a_robot_that_loses_its_link_drives_exactly_the_authority_it_reports():
+    a, b, c, d = _chain()
+    world, links, _ = _world([a])
+    links.downs[2] = [0]
+    world.apply(Commands(plans={0: [a, b, c, d]}))
+    assert world.pos == [b]
+    seen = world.observe()  # the link breaks before step 2
+    authority = list(seen.authority[0])
+    assert authority and authority == [c, d][: len(authority)]  # a prefix of its plan
+    visited = []
+    for _ in range(4):
+        world.apply(Commands(plans={0: [b, b]}))  # not heard: it is offline
+        visited.append(world.pos[0])
+    assert visited == authority + [authority[-1]] * (4 - len(authority))
+    assert world.safety()["planner_errors"] == 0
+
+
 def test_an_offline_robot_drives_on_its_plan_cut_before_the_move_that_jumps():
     graph = _lab_graph()
     here = next(c for c in sorted(graph) if graph.out_degree(c))
