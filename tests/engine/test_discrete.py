@@ -197,8 +197,8 @@ def test_random_small_warehouses_finish_every_task_without_conflict(
     result = run(scenario, engine="discrete")
     summary = result.summary
     assert summary.planner_errors == 0
-    if level == 0:
-        assert summary.safety_stops == 0  # nothing delays a robot: a stop is a planner bug
+    # the executor holds robots behind delayed or offline ones: the avoidance stops nobody
+    assert summary.safety_stops == 0 and summary.collisions == 0
     assert summary.deadlocks == 0
     assert summary.outcome == "finished"
     assert summary.tasks_finished == 15
