@@ -25,8 +25,8 @@ GOLDEN = {
     "lab-discrete": (["lab", "--engine", "discrete"], "f74b9a83a6458bcf", "ab54a56da555836c"),
     "lab-L3-discrete": (
         ["lab", "--engine", "discrete", "--level", "3"],
-        "613add9d505f905b",
-        "95d8cbe5e5200194",
+        "c25991277e07b476",
+        "52d746bc2f775f68",
     ),
     "lab-norolling-discrete": (
         ["lab", "--engine", "discrete", "--no-rolling"],
@@ -35,8 +35,8 @@ GOLDEN = {
     ),
     "paper60-discrete": (
         ["paper", "--engine", "discrete", "--tasks", "60", "--level", "1"],
-        "eafaa10c1bd8d6f2",
-        "e387d3fc553cefa6",
+        "05b4768a462a2e89",
+        "929f2996c1e47a0a",
     ),
     "lab-sumo": (["lab", "--engine", "sumo"], "b47f7f79e17b5a98", "7c2dfe7b657bca87"),
     "lab-L3-sumo": (

@@ -5,9 +5,10 @@ lock-step mode, kept over the run, holds every robot's remaining plan as a tempo
 and each control step says which robots move (`Executor.moves`): a robot enters a cell only
 after every robot planned to pass it earlier has left it (or leaves it in the same step, not a
 swap). A motion delay holds a robot; the robots planned behind it wait on it, without a
-replan. A robot whose link is down receives nothing: it drives on the movement authority it
-was last released (at most K cells, cut at the first exit-way: K-step redundancy), and the
-others wait on it where their plans pass after it.
+replan. The authorities are sent again at the end of every step (cells vacated in it
+included); a robot whose link is down receives nothing: it drives on the last authority it
+received (at most K cells, cut at the first exit-way: K-step redundancy), reported with the
+link loss, and the others wait on it where their plans pass after it.
 
 Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one
 (a plan that starts elsewhere, a move that is not an edge, two robots committed to one cell,
@@ -156,6 +157,9 @@ class LockstepWorld:
         before = list(pos)
         stops, movers = resolve_moves(pos, target)
         self.executor.observe(pos)
+        # the authorities sent with the step's end, for the next step: what a robot whose link
+        # breaks before then drives on (cells vacated in this step included)
+        self.executor.release(step + 1)
         self.collisions += count_conflicts(before, self.pos)
         if movers:
             dx, dy = (
