@@ -430,11 +430,11 @@ def test_indices_with_no_data_are_null_not_zero(tmp_path, capsys):
 
 
 def _release_everything(self, held=None, step=None):
-    """A broken executor: every robot not held moves to its next planned cell, whoever is
-    there (the onboard avoidance behind it stops what would collide)."""
-    free = np.ones(self.n, dtype=bool) if held is None else ~np.asarray(held, dtype=bool)
+    """A broken executor: every robot moves to its next planned cell at once, its planned
+    waits and whoever is there ignored (the world holds the delayed ones; the onboard
+    avoidance behind it stops what would collide)."""
     nxt = np.minimum(self.pos + 1, self.rows.length - 1)
-    go = free & (nxt > self.pos)
+    go = nxt > self.pos
     self.granted = np.where(go, np.maximum(self.granted, nxt), self.granted)
     return np.where(go, self.rows.cells[np.arange(self.n), nxt], -1)
 
@@ -442,7 +442,7 @@ def _release_everything(self, held=None, step=None):
 def test_onboard_stops_are_not_unsafe_and_the_readme_says_so(monkeypatch):
     # the executor keeps robots apart, so the avoidance behind it stops nothing: break it
     monkeypatch.setattr(Executor, "moves", _release_everything)
-    scenario = parse_scenario({**_tiny_dict(), "uncertainty": {"level": 3}})
+    scenario = parse_scenario({**_tiny_dict(), "uncertainty": {"level": 0}})
     summary = run(scenario, engine="discrete").summary
     assert summary.safety_stops > 0 and summary.planner_errors == 0
     assert summary.ok and summary.outcome == "finished"

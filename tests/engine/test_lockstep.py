@@ -118,3 +118,16 @@ def test_a_swap_the_checks_let_through_is_a_collision(monkeypatch):
     world = _lab_world([a, b])
     world.apply(Commands(plans={0: [a, b], 1: [b, a]}))
     assert world.pos == [b, a] and world.safety()["collisions"] == 1
+
+
+def test_the_world_holds_a_delayed_robot_whatever_the_executor_says(monkeypatch):
+    monkeypatch.setattr(executor.Executor, "moves", _release_everything)
+    a, b = _edge()
+    scenario = load_scenario("lab")
+    faults, _, delays = scripted_faults(1)
+    world = LockstepWorld(build_layout(scenario), [a], scenario.planner.k, faults)
+    delays.delays[1] = [0]
+    world.apply(Commands(plans={0: [a, b]}))
+    assert world.pos == [a]  # held by its motion delay
+    world.apply(Commands(plans={0: [a, b]}))
+    assert world.pos == [b]

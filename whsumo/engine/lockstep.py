@@ -153,7 +153,12 @@ class LockstepWorld:
             plan = legal[robot]
             self.check.record(step, robot, CYCLE, [pos[robot], *plan[1:2]])
         planned = self.executor.moves(delayed, step)
-        target = {r: int(c) for r, c in enumerate(planned.tolist()) if c >= 0 and c != pos[r]}
+        held = delayed.tolist()  # the world's own faults hold a robot, whatever it was told
+        target = {
+            r: int(c)
+            for r, c in enumerate(planned.tolist())
+            if c >= 0 and c != pos[r] and not held[r]
+        }
         before = list(pos)
         stops, movers = resolve_moves(pos, target)
         self.executor.observe(pos)
