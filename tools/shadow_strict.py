@@ -23,14 +23,14 @@ import numpy as np
 
 from whsumo.api import simulation
 from whsumo.config import load_scenario
-from whsumo.execute import STRICT, Executor
+from whsumo.execute import LOCKSTEP, STRICT, Executor
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def shadow(scenario, steps: int) -> dict:
     counts = {"moves": 0, "inside": 0, "outside": 0, "idle_authority": 0, "refused": 0}
-    counts |= {"plans": 0, "outside_behind_occupant": 0, "steps": 0}
+    counts |= {"plans": 0, "outside_behind_occupant": 0, "steps": 0, "rotations": 0}
     examples: list[str] = []
     cpu = 0.0
     with simulation(scenario, "sumo") as sim:
@@ -68,6 +68,11 @@ def shadow(scenario, steps: int) -> dict:
                         f"{int(world[robot])}, authority {authority}, plan {plan[:4]}"
                     )
             counts["refused"] += len(report.refused)
+            if report.refused:
+                unit = Executor(before, mode=LOCKSTEP, max_authority=scenario.planner.k)
+                unit.set_links(connected)
+                lockstep_refused = unit.submit(seen.step, plans).refused
+                counts["rotations"] += len(set(report.refused) - set(lockstep_refused))
             counts["plans"] += len(plans)
             counts["steps"] += 1
             if sim.controller.done:
@@ -89,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         f"the strict authority, {result['outside']} outside it "
         f"({result['outside_behind_occupant']} into a cell a robot was in at the step's start); "
         f"{result['idle_authority']} authorities SUMO did not use; {result['refused']} of "
-        f"{result['plans']} plans refused; executor CPU {result['executor_cpu_s']:.2f} s"
+        f"{result['plans']} plans refused ({result['rotations']} of them accepted on the "
+        f"lock-step floor: rotations); executor CPU {result['executor_cpu_s']:.2f} s"
     )
     for line in result["examples"]:
         print("  " + line)
