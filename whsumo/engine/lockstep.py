@@ -31,6 +31,7 @@ import numpy as np
 from whsumo.engine.faults import FaultInjector
 from whsumo.engine.move_check import CYCLE, MoveCheck
 from whsumo.execute import LOCKSTEP, Executor
+from whsumo.execute.executor import CYCLE as EXECUTOR_CYCLE
 from whsumo.layout.floor import Layout
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
 
@@ -149,9 +150,10 @@ class LockstepWorld:
         for robot in refused:  # an illegal command is not carried out, nor followed later
             legal[robot] = [pos[robot]]
         report = self.executor.submit(step, legal)
-        for robot in sorted(report.refused):
-            plan = legal[robot]
-            self.check.record(step, robot, CYCLE, [pos[robot], *plan[1:2]])
+        for robot, reason in sorted(report.refused.items()):
+            # a cycle; the checks above have caught every other reason the executor has
+            what = CYCLE if reason == EXECUTOR_CYCLE else reason
+            self.check.record(step, robot, what, [pos[robot], *legal[robot][1:2]])
         planned = self.executor.moves(delayed, step)
         held = delayed.tolist()  # the world's own faults hold a robot, whatever it was told
         target = {
