@@ -1,16 +1,19 @@
 """Benchmark: the PIBT joint planner's cost per step and throughput on a large two-way floor.
 
 By default the floor is built here: a warehouse of 140 x 500 cells, shelf blocks of 2 x 10
-cells framed by 1-wide aisles, a 2-cell free border. With `--map` it is a grid map file of the
-caller's (`.`, `E`, `S` and the other non-wall symbols free; `@`, `T` walls). `--robots` robots
-start on distinct random free cells, each with a random goal, and get a new random goal on
-arrival (one seeded numpy Generator); `--steps` lifelong PIBT steps, positions updated from the
-planner's answer (the guarantees are checked every step). Printed: robots, steps, goals
-reached, goals per step, CPU and wall ms per step (the first step apart: it computes a
-distance table for every goal and may compile), and the distance-table cache's size, hits and
-misses.
+cells framed by 1-wide aisles, a free border (29,500 free cells). With `--map` it is a grid map
+file of the caller's (`.`, `E`, `S` and the other non-wall symbols free; `@`, `T`, `O` walls).
+`--robots` robots start on distinct random free cells, each with a random goal, and get a new
+random goal on arrival (seeded numpy Generators, one per stream); `--steps` lifelong PIBT
+steps, positions updated from the planner's answer (the guarantees are checked every step).
+Printed: robots, steps, goals reached, goals per step (overall and over the second half: the
+robots start far from their first goals), CPU and wall ms per step (the first step apart: it
+computes a distance table for every goal and may compile), the distance-table cache's size,
+hits and misses, and the peak memory. `--against` is a crisscross guidance: rows and columns
+get alternating preferred directions, and a move against them costs that many moves in the
+distance tables.
 
-    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap]
+    python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 3]
                                [--map warehouse_large.map] [--max-tables N] [--json]
 """
 
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import sys
 import time
 from pathlib import Path
@@ -26,7 +30,7 @@ import numpy as np
 
 from whsumo.errors import InputError
 from whsumo.layout.gridmap import read_map
-from whsumo.plan.pibt import PibtPlanner
+from whsumo.plan.pibt import PibtPlanner, crisscross_costs
 
 WALLS = frozenset("@TO")  # the MovingAI obstacle symbols
 
@@ -65,20 +69,31 @@ def grid_csr(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return indptr, neighbours[neighbours >= 0]
 
 
-def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_tables: int):
+def run(
+    free: np.ndarray,
+    robots: int,
+    steps: int,
+    seed: int,
+    swap: bool,
+    max_tables: int,
+    against: float = 1.0,
+):
     indptr, indices = grid_csr(free)
+    rows, cols = np.nonzero(free)
+    costs = crisscross_costs(rows, cols, indptr, indices, against) if against != 1.0 else None
     n_cells = indptr.size - 1
-    if robots >= n_cells:
-        raise SystemExit(f"{robots} robots need more than the floor's {n_cells} free cells")
     start_rng, tie_rng, task_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
     pos = start_rng.choice(n_cells, robots, replace=False)
     goals = task_rng.integers(0, n_cells, robots)
-    planner = PibtPlanner(indptr, indices, max_tables=max_tables, rng=tie_rng, swap=swap)
+    planner = PibtPlanner(
+        indptr, indices, max_tables=max_tables, rng=tie_rng, swap=swap, costs=costs
+    )
     reached = 0
+    reached_late = 0  # in the second half: nearer the steady state than from the start
     cpu, wall = [], []
-    for _ in range(steps):
+    for step in range(steps):
         c0, w0 = time.process_time(), time.perf_counter()
         nxt = planner.plan(pos, goals)
         cpu.append(time.process_time() - c0)
@@ -87,22 +102,28 @@ def run(free: np.ndarray, robots: int, steps: int, seed: int, swap: bool, max_ta
         pos = nxt
         arrived = np.flatnonzero(pos == goals)
         reached += arrived.size
+        reached_late += arrived.size if step >= steps // 2 else 0
         goals[arrived] = task_rng.integers(0, n_cells, arrived.size)
     later = slice(1, None) if steps > 1 else slice(None)
+    tables = planner.tables
+    assert tables is not None  # made by the first plan
     return {
         "cells": n_cells,
         "robots": robots,
         "steps": steps,
         "swap": swap,
+        "against": against,
         "goals": reached,
         "goals_per_step": reached / steps,
+        "goals_per_step_late": reached_late / (steps - steps // 2),
         "first_step_cpu_ms": 1000 * cpu[0],
         "cpu_ms_per_step": 1000 * float(np.mean(cpu[later])),
         "wall_ms_per_step": 1000 * float(np.mean(wall[later])),
         "max_wall_ms": 1000 * float(np.max(wall[later])),
-        "tables": planner.tables.size,
-        "table_hits": planner.tables.hits,
-        "table_misses": planner.tables.misses,
+        "tables": tables.size,
+        "table_hits": tables.hits,
+        "table_misses": tables.misses,
+        "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 
 
@@ -127,6 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--swap", action="store_true", help="PIBT's corridor swap operation")
+    parser.add_argument(
+        "--against",
+        type=float,
+        default=1.0,
+        help="guidance: a move against its row's or column's direction costs this many moves",
+    )
     parser.add_argument("--map", help="a grid map file instead of the built-in warehouse")
     parser.add_argument("--max-tables", type=int, help="distance tables kept (robots + 2048)")
     parser.add_argument("--json", action="store_true", help="one JSON line instead of text")
@@ -136,8 +163,17 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(err, file=sys.stderr)
         return 2
+    if not 0 < args.robots < free.sum() or args.steps < 1:
+        print(
+            f"--robots must lie in 1..{free.sum() - 1} (free cells - 1), --steps >= 1",
+            file=sys.stderr,
+        )
+        return 2
     max_tables = args.max_tables or args.robots + 2048
-    result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables)
+    if max_tables < args.robots:
+        print(f"--max-tables must be at least --robots ({args.robots})", file=sys.stderr)
+        return 2
+    result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against)
     result["floor"] = Path(args.map).name if args.map else "synthetic 140 x 500"
     if args.json:
         print(json.dumps(result))

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import math
+
 import networkx as nx
 import numpy as np
 import pytest
+from fieldhelp import two_way_floor
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.plan.fieldhelp import two_way_floor
 from whsumo.plan.pibt import (
+    EXTRA_TABLES,
     UNREACHABLE,
     DistanceTables,
     PibtPlanner,
+    crisscross_costs,
     csr_from_successors,
     pibt_step,
 )
@@ -283,15 +287,31 @@ def random_floors(draw, bridgeless: bool = False):
     cells = sorted(graph.nodes)
     index = {c: i for i, c in enumerate(cells)}
     succ = [sorted(index[v] for v in graph.neighbors(c)) for c in cells]
-    return succ, nx.diameter(graph)
+    return succ, nx.diameter(graph), np.array(cells).reshape(-1, 2)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data(), floor=random_floors())
-def test_random_floors_keep_the_guarantees(data, floor):
-    succ, _ = floor
+def guidance(data, succ, cells, indptr, indices) -> tuple[np.ndarray | None, float]:
+    """No costs, or a crisscross guidance of a drawn strength."""
+    against = data.draw(st.sampled_from([1.0, 1.5, 3.0]))
+    if against == 1.0:
+        return None, against
+    return crisscross_costs(cells[:, 0], cells[:, 1], indptr, indices, against), against
+
+
+def few(examples: int):
+    return settings(
+        max_examples=examples,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+        database=None,
+    )
+
+
+def keeps_the_guarantees(data, floor):
+    succ, _, cells_at = floor
     n_cells = len(succ)
     indptr, indices = csr_from_successors(succ)
+    costs, _ = guidance(data, succ, cells_at, indptr, indices)
     n_robots = data.draw(st.integers(1, n_cells))
     cells = st.integers(0, n_cells - 1)
     pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
@@ -302,6 +322,7 @@ def test_random_floors_keep_the_guarantees(data, floor):
         indices,
         rng=np.random.default_rng(data.draw(st.integers(0, 9))),
         swap=data.draw(st.booleans()),
+        costs=costs,
     )
     for _ in range(data.draw(st.integers(5, 30))):
         nxt = planner.plan(pos, goals, frozen=frozen)
@@ -310,23 +331,24 @@ def test_random_floors_keep_the_guarantees(data, floor):
         pos = nxt
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data(), floor=random_floors(bridgeless=True))
-def test_bridgeless_floors_reach_every_goal(data, floor):
+def reaches_every_goal(data, floor):
     """Okumura et al.'s theorem: where every edge lies on a cycle and a cell stays free, each
-    robot reaches its goal within diameter x robots steps (goals renewed on arrival)."""
-    succ, diameter = floor
+    robot reaches its goal within diameter x robots steps (goals renewed on arrival); with a
+    guidance, the highest robot's walk to its goal may be `against` times longer."""
+    succ, diameter, cells_at = floor
     n_cells = len(succ)
     indptr, indices = csr_from_successors(succ)
+    costs, against = guidance(data, succ, cells_at, indptr, indices)
     n_robots = data.draw(st.integers(1, min(4, n_cells - 1)))
     pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
     cells = st.integers(0, n_cells - 1)
     goals = np.array(data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots)))
     renewals = data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots))
-    planner = PibtPlanner(indptr, indices, rng=np.random.default_rng(data.draw(st.integers(0, 9))))
+    rng = np.random.default_rng(data.draw(st.integers(0, 9)))
+    planner = PibtPlanner(indptr, indices, rng=rng, costs=costs)
     reached = pos == goals
     goals = np.where(reached, renewals, goals)
-    for _ in range(diameter * n_robots):
+    for _ in range(math.ceil(diameter * against) * n_robots):
         if reached.all():
             break
         pos = planner.plan(pos, goals)
@@ -334,6 +356,53 @@ def test_bridgeless_floors_reach_every_goal(data, floor):
         reached |= arrived
         goals = np.where(arrived, renewals, goals)
     assert reached.all()
+
+
+@few(15)
+@given(data=st.data(), floor=random_floors())
+def test_random_floors_keep_the_guarantees(data, floor):
+    keeps_the_guarantees(data, floor)
+
+
+@pytest.mark.slow
+@few(400)
+@given(data=st.data(), floor=random_floors())
+def test_random_floors_keep_the_guarantees_long(data, floor):
+    keeps_the_guarantees(data, floor)
+
+
+@few(25)
+@given(data=st.data(), floor=random_floors(bridgeless=True))
+def test_bridgeless_floors_reach_every_goal(data, floor):
+    reaches_every_goal(data, floor)
+
+
+@pytest.mark.slow
+@few(300)
+@given(data=st.data(), floor=random_floors(bridgeless=True))
+def test_bridgeless_floors_reach_every_goal_long(data, floor):
+    reaches_every_goal(data, floor)
+
+
+@few(15)
+@given(data=st.data(), floor=random_floors())
+def test_one_way_moves_keep_the_guarantees(data, floor):
+    """Moves dropped one way at random (some goals unreachable, some robots stuck): a step
+    is still safe, the swap operation included."""
+    succ, _, _ = floor
+    keep = iter(data.draw(st.lists(st.booleans(), min_size=sum(map(len, succ)))))
+    one_way = [[v for v in row if next(keep)] for row in succ]
+    n_cells = len(one_way)
+    indptr, indices = csr_from_successors(one_way)
+    n_robots = data.draw(st.integers(1, n_cells))
+    pos = np.array(data.draw(st.permutations(range(n_cells)))[:n_robots], dtype=np.int64)
+    cells = st.integers(0, n_cells - 1)
+    goals = np.array(data.draw(st.lists(cells, min_size=n_robots, max_size=n_robots)))
+    planner = PibtPlanner(indptr, indices, rng=np.random.default_rng(1), swap=True)
+    for _ in range(data.draw(st.integers(5, 20))):
+        nxt = planner.plan(pos, goals)
+        check_step(one_way, pos, nxt)
+        pos = nxt
 
 
 @pytest.mark.parametrize("seed", range(10))
@@ -349,3 +418,63 @@ def test_swap_keeps_the_guarantees_in_a_crowd(seed):
         nxt = planner.plan(pos, goals)
         check_step(floor.succ, pos, nxt)
         pos = nxt
+
+
+# --- guidance ---------------------------------------------------------------------------------
+
+
+def test_costed_tables_match_dijkstra():
+    floor = Floor(["....@.", ".@....", "...@..", "......"])
+    rng = np.random.default_rng(5)
+    costs = rng.integers(1, 5, floor.indices.size)
+    weighted = nx.DiGraph()
+    for u in range(len(floor.succ)):
+        for e in range(floor.indptr[u], floor.indptr[u + 1]):
+            weighted.add_edge(u, int(floor.indices[e]), cost=int(costs[e]))
+    tables = DistanceTables(floor.indptr, floor.indices, max_tables=3, costs=costs)
+    for goal in (0, 7, len(floor.succ) - 1):
+        expected = nx.single_source_dijkstra_path_length(weighted.reverse(), goal, weight="cost")
+        assert tables.table(goal).tolist() == [expected[c] for c in range(len(floor.succ))]
+
+
+def test_crisscross_prefers_alternating_directions():
+    rows = np.array([0, 0, 1, 1])  # a 2 x 2 floor: cells 0 1 / 2 3
+    cols = np.array([0, 1, 0, 1])
+    indptr, indices = csr_from_successors([[1, 2], [0, 3], [0, 3], [1, 2]])
+    costs = crisscross_costs(rows, cols, indptr, indices, against=3)
+    by_edge = {
+        (u, int(indices[e])): int(costs[e])
+        for u in range(4)
+        for e in range(indptr[u], indptr[u + 1])
+    }
+    # row 0 east, row 1 west; column 0 south (down), column 1 north (up)
+    assert by_edge == {
+        (0, 1): 2,
+        (1, 0): 6,
+        (3, 2): 2,
+        (2, 3): 6,
+        (0, 2): 2,
+        (2, 0): 6,
+        (3, 1): 2,
+        (1, 3): 6,
+    }
+
+
+def test_costs_are_checked():
+    indptr, indices = csr_from_successors([[1], [0]])
+    with pytest.raises(ValueError, match="at least 1"):
+        DistanceTables(indptr, indices, costs=np.array([0, 1]))
+    with pytest.raises(ValueError, match="one integer per edge"):
+        DistanceTables(indptr, indices, costs=np.array([1.5, 1.0]))
+
+
+def test_planner_keeps_a_table_per_robot_and_some():
+    floor = Floor(["....."])
+    planner = floor.planner()
+    assert planner.tables is None
+    planner.plan(floor.at((0, 0), (0, 4)), floor.at((0, 4), (0, 0)))
+    assert planner.tables is not None
+    assert planner.tables.max_tables == 2 + EXTRA_TABLES
+    assert planner.tables.size == 2
+    with pytest.raises(ValueError, match="the fleet changed size: 2 robots, now 1"):
+        planner.plan(floor.at((0, 0)), floor.at((0, 4)))

@@ -16,30 +16,61 @@ towards its goal by the floor's shortest distances, pushing other robots of the 
 way. Every other robot keeps the first move its sector planned; robots nobody plans stay, and
 the cells closed for disconnected robots are never entered. The answer keeps the step's
 guarantees (no two robots in one cell, no swap, every move an edge), so the world's checks see
-it as any plan.
+it as any plan. A robot of the jam waiting for a task heads for the cell its sector planned
+for it (making way) and goes last. For kinematic robots (SUMO) two rules more: no ring of
+robots each moving into the next one's cell (none of them could start), and the cell a robot
+was moved to is kept for it until it is there (the sectors plan round it).
 """
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 
 import numpy as np
 
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.pibt import DistanceTables, csr_from_successors, pibt_step
-from whsumo.plan.robots import MOVING_STATES, Fleet
+from whsumo.plan.robots import MOVING_STATES, YIELDING_STATES, Fleet
+
+ROTATION_TRIES = 8  # PIBT steps tried for one step's jam before a ring of robots waits
+
+
+def stand_ins(positions: np.ndarray | list[int], closed: Collection[int]) -> np.ndarray:
+    """The closed cells no robot stands in, ascending: each gets a frozen stand-in robot in
+    a PIBT step, so nobody enters it (a robot standing in a closed cell is frozen itself)."""
+    cells = np.fromiter(closed, dtype=np.int64, count=len(closed))
+    return np.setdiff1d(cells, np.asarray(positions, dtype=np.int64))
 
 
 class JamBreaker:
-    """See the module doc; `after` is the number of steps without progress that makes a jam."""
+    """See the module doc; `after` is the number of steps without progress that makes a jam;
+    without `rotations` (kinematic robots, SUMO: each enters a cell only once its robot has
+    left, so a ring of robots each moving into the next one's cell never starts) no robot of
+    the jam is moved round a ring."""
 
-    def __init__(self, floor: FloorIndex, after: int) -> None:
+    def __init__(self, floor: FloorIndex, after: int, rotations: bool = True) -> None:
         self.after = after
+        self.rotations = rotations
         self.indptr, self.indices = csr_from_successors(floor.succ)
         self.tables = DistanceTables(self.indptr, self.indices, max_tables=1024)
         self.until: dict[int, int] = {}  # robot of the jam -> the last step it stays in it
         self.goal_since: dict[int, tuple[int | None, int]] = {}  # robot -> (goal, step set)
-        self.moved = 0  # robots moved by the jam breaker, over the run
+        self.pending: dict[int, tuple[int, int]] = {}  # robot -> (from, to) of its last move
+        self.moved = 0  # moves the jam breaker commanded, over the run
+
+    def kept_cells(self, fleet: Fleet) -> frozenset[int]:
+        """Cells robots of the jam were moved to and have not reached yet (kinematic robots
+        take more than a step over a move): the sectors plan round them, or a robot stuck
+        by a busy crossing would lose the cell it was given to the next robot every step."""
+        if self.rotations:
+            return frozenset()
+        pos, connected = fleet.pos, fleet.connected
+        self.pending = {
+            r: move
+            for r, move in self.pending.items()
+            if pos[r] == move[0] and r in self.until and connected[r]
+        }
+        return frozenset(to for _, to in self.pending.values())
 
     def jam(self, fleet: Fleet, step: int, plans: dict[int, list[int]]) -> list[int]:
         """The robots of the jam this step: planned, connected, moving and with a goal, that
@@ -88,8 +119,7 @@ class JamBreaker:
         if not free:
             return plans
         # Closed cells no robot stands in hold a frozen stand-in, so nobody enters them.
-        standing = set(pos)
-        blocks = sorted(c for c in closed if c not in standing)
+        blocks = stand_ins(pos, closed).tolist()
         positions = np.array(pos + blocks, dtype=np.int64)
         # Only the free robots' goals are read: the others share one table.
         goals = np.full(len(positions), fleet.goal[free[0]], dtype=np.int64)
@@ -99,7 +129,11 @@ class JamBreaker:
         is_free = set(free)
         for robot in range(n):
             goal = fleet.goal[robot]
-            if robot in is_free and goal is not None:  # a robot of the jam has a goal
+            if robot in is_free and fleet.state[robot] in YIELDING_STATES:
+                # A robot waiting for a task heads where its sector planned it (making way),
+                # and goes last: it moves further only when pushed.
+                goals[robot] = next_of[robot]
+            elif robot in is_free and goal is not None:  # a robot of the jam has a goal
                 goals[robot] = goal
             elif robot in next_of:
                 fixed[robot] = next_of[robot]
@@ -107,22 +141,64 @@ class JamBreaker:
                 frozen[robot] = True
         priority = np.zeros(len(positions))
         for robot in free:
-            priority[robot] = step - self.goal_since[robot][1] + 1.0 - robot / (n + 1)
-        rows = self.tables.rows(goals)
-        nxt = pibt_step(
-            self.indptr,
-            self.indices,
-            positions,
-            goals,
-            self.tables.pool,
-            rows,
-            priority,
-            fixed=fixed,
-            frozen=frozen,
-        )
+            waits = fleet.state[robot] in YIELDING_STATES
+            priority[robot] = (0 if waits else step - self.goal_since[robot][1] + 1.0) - robot / (
+                n + 1
+            )
+        nxt = self._step(pos, positions, goals, fixed, frozen, priority, is_free)
         out = dict(plans)
         for robot in free:
             cell = int(nxt[robot])
             out[robot] = [pos[robot], cell]
-            self.moved += cell != pos[robot]
+            if cell != pos[robot]:
+                self.moved += 1
+                self.pending[robot] = (pos[robot], cell)
         return out
+
+    def _step(self, pos, positions, goals, fixed, frozen, priority, free) -> np.ndarray:
+        """One PIBT step; without `rotations`, one with no ring among the `free` robots."""
+        rows = self.tables.rows(goals)
+        n = len(pos)
+        for _ in range(ROTATION_TRIES):
+            nxt = pibt_step(
+                self.indptr,
+                self.indices,
+                positions,
+                goals,
+                self.tables.pool,
+                rows,
+                priority,
+                fixed=fixed,
+                frozen=frozen,
+            )
+            rings = [] if self.rotations else rotations(pos, nxt[:n], free)
+            if not rings:
+                return nxt
+            for ring in rings:  # its least urgent robot waits; PIBT plans the others again
+                frozen[min(ring, key=lambda r: priority[r])] = True
+        for robot in (r for ring in rings for r in ring):  # the rings left wait (every cell
+            nxt[robot] = pos[robot]  # of a ring is the next cell of one of its robots)
+        return nxt
+
+
+def rotations(pos: Sequence[int], nxt: np.ndarray, robots: Collection[int]) -> list[list[int]]:
+    """The rings among `robots`: robots each moving into the cell of the next, the last into
+    the first's (a swap is no ring here: PIBT makes none)."""
+    occupant = {cell: robot for robot, cell in enumerate(pos)}
+    ahead: dict[int, int] = {}
+    for mover in robots:
+        other = occupant.get(int(nxt[mover]))
+        if other is not None and other != mover and other in robots:
+            ahead[mover] = other
+    rings: list[list[int]] = []
+    done: set[int] = set()
+    for start in ahead:
+        path: list[int] = []
+        robot: int | None = start
+        while robot is not None and robot not in done and robot not in path:
+            path.append(robot)
+            robot = ahead.get(robot)
+        if robot is not None and robot in path:
+            rings.append(path[path.index(robot) :])
+        done.update(path)
+    return rings
