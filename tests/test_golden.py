@@ -25,8 +25,8 @@ GOLDEN = {
     "lab-discrete": (["lab", "--engine", "discrete"], "f74b9a83a6458bcf", "ab54a56da555836c"),
     "lab-L3-discrete": (
         ["lab", "--engine", "discrete", "--level", "3"],
-        "c25991277e07b476",
-        "52d746bc2f775f68",
+        "276c784a44160cae",
+        "f03f0cd25455b233",
     ),
     "lab-norolling-discrete": (
         ["lab", "--engine", "discrete", "--no-rolling"],
@@ -62,8 +62,8 @@ GOLDEN = {
     # A two-way grid floor of one-cell aisles (AISLES below), errands, faults of level 1.
     "aisles-discrete": (
         ["AISLES", "--engine", "discrete"],
-        "ca0cf84e91d5cff5",
-        "58a656aa9fa53fe6",
+        "b9d3205d6ca0d2c8",
+        "d4495652c0a90ce7",
     ),
     "aisles-sumo": (["AISLES", "--engine", "sumo"], "1cc4587a845a10fc", "a897256c7f7ade2d"),
 }

@@ -162,6 +162,63 @@ def test_a_robot_that_loses_its_link_drives_exactly_the_authority_it_reports():
     assert world.safety()["planner_errors"] == 0
 
 
+def _chain_inside(length: int) -> list[int]:
+    """`length` cells of the lab floor one after the other, none of them an exit-way but
+    maybe the last (a robot that loses its link stops at an exit-way)."""
+    layout = build_layout(load_scenario("lab"))
+    exitways = {c for sector in layout.sectors for c in sector.exitways}
+    graph = layout.graph
+
+    def extend(path: list[int]) -> list[int] | None:
+        if len(path) == length:
+            return path
+        if path[-1] in exitways:
+            return None
+        for cell in sorted(graph.successors(path[-1])):
+            if cell not in path and (found := extend([*path, cell])):
+                return found
+        return None
+
+    for start in sorted(graph):
+        if (found := extend([start])) is not None:
+            return found
+    raise AssertionError(f"the lab floor has no {length}-cell chain inside a sector")
+
+
+def test_an_offline_robot_keeps_its_plans_times_through_a_wait():
+    a, b, c, d = _chain_inside(4)
+    world, links, _ = _world([a])
+    links.downs[2] = [0]
+    world.apply(Commands(plans={0: [a, b, b, b, c, d]}))  # a wait of two steps at b
+    seen = world.observe()  # the link breaks before step 2
+    assert list(seen.authority[0]) == [c, d]  # released to it, not yet due
+    visited = []
+    for _ in range(5):
+        world.apply(Commands())
+        visited.append(world.pos[0])
+    assert visited == [b, b, c, d, d]  # at c and d when its plan says, not before
+    assert world.safety()["planner_errors"] == 0
+
+
+def test_a_robot_whose_link_comes_back_and_breaks_at_once_drives_on():
+    a, b, c, d = _chain_inside(4)
+    layout = build_layout(load_scenario("lab"))
+    faults, links, _ = scripted_faults(1)
+    world = LockstepWorld(layout, [a], 1, faults)  # K = 1: one cell each time it is heard
+    links.downs[2] = [0]
+    links.ups[4], links.downs[4] = [0], [0]  # back and lost in one draw: it hears once
+    world.apply(Commands(plans={0: [a, b, c, d]}))
+    visited, reported = [], {}
+    for step in range(2, 6):
+        seen = world.observe()
+        reported |= {step: list(seen.authority[0])} if 0 in seen.authority else {}
+        world.apply(Commands())
+        visited.append(world.pos[0])
+    assert reported == {2: [c], 4: [d]}  # each authority reported with its link loss
+    assert visited == [c, c, d, d]
+    assert world.safety()["planner_errors"] == 0 and world.safety()["collisions"] == 0
+
+
 def test_an_offline_robot_drives_on_its_plan_cut_before_the_move_that_jumps():
     graph = _lab_graph()
     here = next(c for c in sorted(graph) if graph.out_degree(c))

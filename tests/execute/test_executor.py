@@ -216,3 +216,81 @@ def test_a_granted_cell_stays_granted_when_a_replan_adds_a_wait_before_it():
     assert executor.authority(0) == [1]
     executor.release()
     assert executor.authority(0) == [1]
+
+
+def test_a_plan_back_into_the_robots_own_cell_is_released_through():
+    # 0 -> 1 -> 0: its return into 0 waits only on itself having left 0, which its plan's
+    # order guarantees, so both cells are released at once
+    executor = Executor([0], max_authority=2, mode=STRICT)
+    executor.submit(0, {0: [0, 1, 0]})
+    executor.release()
+    assert executor.authority(0) == [1, 0]
+
+
+def test_an_offline_robot_keeps_its_plans_waits_on_the_lockstep_clock():
+    # planned: one step to 1, a wait of two steps there, then 2 and 3
+    plan = [0, 1, 1, 1, 2, 3]
+    executor = Executor([0], max_authority=3)
+    executor.submit(0, {0: plan})
+    executor.release()
+    assert executor.authority(0) == [1]  # what is due now
+    executor.set_links([False])
+    assert executor.authority(0) == [1, 2, 3]  # what it takes with it: released, not yet due
+    assert [row[0] for row in _steps(executor, steps=6)] == plan + [3]  # its plan's times
+    strict = Executor([0], max_authority=3, mode=STRICT)
+    strict.submit(0, {0: plan})
+    strict.release()
+    strict.set_links([False])
+    assert strict.authority(0) == [1]  # a kinematic robot takes only what is due
+
+
+def test_an_offline_robot_takes_no_cell_another_robot_is_to_pass_first():
+    # corridor 0-1-2-3-4: B (robot 1) at 2 is planned through 3 before A, which waits at 0
+    # and then follows it; B is held at 2 while A is offline: A stops at 1, behind it
+    executor = Executor([0, 2], max_authority=3)
+    executor.submit(0, {0: [0, 0, 1, 2, 3], 1: [2, 3, 4, 4, 4]})
+    executor.release()
+    executor.set_links([False, True])
+    assert executor.authority(0) == [1]  # 2 is B's until B has left it
+    trace = _steps(executor, held_at={step: [1] for step in range(4)}, steps=4)
+    assert [row[0] for row in trace] == [0, 0, 1, 1, 1]
+    assert [row[1] for row in trace] == [2, 2, 2, 2, 2]
+
+
+def test_a_robot_heard_for_an_instant_takes_a_fresh_authority_on_its_plan():
+    # corridor 0..6, K = 2: offline, the robot drives its two cells and stands; its link back
+    # and lost again in one draw, it hears the executor once and drives two more
+    executor = Executor([0], max_authority=2)
+    executor.submit(0, {0: [0, 1, 2, 3, 4, 5, 6]})
+    executor.release()
+    executor.set_links([False])
+    assert executor.remaining(0) == [0, 1, 2]  # its plan ends with its authority
+    assert [row[0] for row in _steps(executor, steps=3)] == [0, 1, 2, 2]
+    executor.hear(3, [0])
+    assert not executor.connected[0]  # heard, and offline again
+    assert executor.authority(0) == [3, 4] and executor.remaining(0) == [2, 3, 4]
+    assert [row[0] for row in _steps(executor, steps=3, start=3)] == [2, 3, 4, 4]
+    executor.set_links([True])
+    executor.submit(6, {0: [4, 5]})  # back for good: a new plan replaces the cut one
+    assert executor.tails == {}
+    assert [row[0] for row in _steps(executor, steps=2, start=6)] == [4, 5, 5]
+
+
+def test_a_heard_robot_keeps_its_plans_times_and_takes_no_cell_still_taken():
+    # corridor 0..5: A (robot 0) is to wait at 1, then follow B (at 3) through 3 and 4. Offline,
+    # A takes 1 and 2 (3 is B's); each time it is heard it takes only what is released at
+    # that instant: nothing of the cell B is in, nothing before its planned step
+    executor = Executor([0, 3], max_authority=3)
+    executor.submit(0, {0: [0, 1, 1, 1, 2, 3, 4, 4], 1: [3, 3, 3, 3, 4, 5, 5, 5]})
+    executor.release()
+    executor.set_links([False, True])
+    assert executor.authority(0) == [1, 2]
+    trace = _steps(executor, steps=2)
+    executor.hear(2, [0])  # B is still in 3
+    assert executor.authority(0) == [2] and executor.remaining(0) == [1, 2]
+    trace += _steps(executor, steps=2, start=2)[1:]
+    executor.hear(4, [0])  # B has left 3 and is in 4
+    assert executor.authority(0) == [3]
+    trace += _steps(executor, steps=4, start=4)[1:]
+    assert [row[0] for row in trace] == [0, 1, 1, 1, 2, 3, 3, 3, 3]  # 2 and 3 as planned
+    assert [row[1] for row in trace] == [3, 3, 3, 3, 4, 5, 5, 5, 5]

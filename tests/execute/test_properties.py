@@ -137,8 +137,14 @@ def _rolling(seed, robots, size, rate, links, strict):
             connected = np.where(connected, ~lose, back)
         link_log.append(connected.copy())
     link_log[-60:] = [np.ones(n, dtype=bool)] * 60  # every link back for the end game
+    # robots offline before and after a step, their link back and lost in its draw: heard once
+    heard_log = [[]] + [
+        np.nonzero(~link_log[s - 1] & ~link_log[s] & (rng.random(n) < 0.3))[0].tolist()
+        for s in range(1, steps)
+    ]
     replan = _replanner(graph, goals, executor, lambda step: link_log[step], gap=strict)
     for step in range(steps):
+        executor.hear(step, heard_log[step])
         executor.set_links(link_log[step])
         new = replan(step)
         fresh_for_all = False

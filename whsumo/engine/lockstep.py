@@ -7,8 +7,11 @@ after every robot planned to pass it earlier has left it (or leaves it in the sa
 swap). A motion delay holds a robot; the robots planned behind it wait on it, without a
 replan. The authorities are sent again at the end of every step (cells vacated in it
 included); a robot whose link is down receives nothing: it drives on the last authority it
-received (at most K cells, cut at the first exit-way: K-step redundancy), reported with the
-link loss, and the others wait on it where their plans pass after it.
+received (at most K cells, cut at the first exit-way: K-step redundancy; the released cells,
+each entered at its planned step), reported with the link loss, and the others wait on it
+where their plans pass after it. A robot whose link comes back and breaks again in one draw
+hears the executor for that instant (`Executor.hear`): it takes a fresh authority along the
+plan it was following, as it would have, had it lost its link there.
 
 Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one
 (a plan that starts elsewhere, a move that is not an edge, two robots committed to one cell,
@@ -33,7 +36,7 @@ from whsumo.engine.move_check import CYCLE, MoveCheck
 from whsumo.execute import LOCKSTEP, Executor
 from whsumo.execute.executor import CYCLE as EXECUTOR_CYCLE
 from whsumo.layout.floor import Layout
-from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.contract import LINK_BACK, LINK_LOST, Commands, FaultEvent, Observation
 
 
 def resolve_moves(pos: list[int], target: dict[int, int]) -> tuple[int, list[int]]:
@@ -116,7 +119,10 @@ class LockstepWorld:
         if self._link_step < step:
             self._link_events = self.faults.links(step)
             self._link_step = step
-            self.executor.set_links(self.faults.connected)
+            connected = self.faults.connected
+            back = {e.robot for e in self._link_events if e.kind == LINK_BACK}
+            self.executor.hear(step, [r for r in sorted(back) if not connected[r]])
+            self.executor.set_links(connected)
             self._authority = {
                 e.robot: self.executor.authority(e.robot)
                 for e in self._link_events

@@ -16,7 +16,10 @@ Two modes:
   reached its next cell; a planned rotation is a cycle and is refused.
 
 A disconnected robot (`set_links`) gets nothing new: it drives on the authority it last
-received, stopping at the first exit-way in it (`exitways`), and the others wait on it. A new
+received (in lock-step mode with the released nodes not yet due, entered at their planned
+step), stopping at the first exit-way in it (`exitways`), and the others wait on it. A robot
+heard for an instant only (its link back and lost again at once, `hear`) resumes the plan it
+was cut from and gets a fresh authority on it, as it would had it lost its link there. A new
 plan that would close a dependency cycle is refused for the robots on the cycle, which keep
 their remaining plan (`SubmitReport.refused`: a planner error for the books). Visits already
 released, and the robot in a cell, keep their place first in the cell's order, so a replan
@@ -99,8 +102,12 @@ class Executor:
         self.pred_col = np.full((self.n, 1), NONE, dtype=np.int64)
         self.pos = np.zeros(self.n, dtype=np.int64)  # the column of the node each robot is at
         self.granted = np.zeros(self.n, dtype=np.int64)  # the last column it may reach
+        # lock-step: the last column it may reach on its own clock (see `set_links`)
+        self.promised = np.zeros(self.n, dtype=np.int64)
         self.connected = np.ones(self.n, dtype=bool)
         self.now = 0  # the control step of the last submit
+        # robot -> the nodes of its plan cut off when its link broke (see `hear`)
+        self.tails: dict[int, list[tuple[int, int]]] = {}  # (cell, planned arrival) each
         self._robots = np.arange(self.n)
 
     # ---- what the executor knows -------------------------------------------------------
@@ -130,10 +137,17 @@ class Executor:
         after the first exit-way in it (a robot that loses its link stops at its sector's
         exit-way, as K-step redundancy says), and its plan ends there: it drives no farther
         until it is heard again, so the cells of its plan beyond keep nobody waiting for it
-        (the graph is rebuilt without them at the next `submit`)."""
+        (the graph is rebuilt without them at the next `submit`; `hear` resumes them).
+
+        In lock-step mode the authority a robot takes with it also holds the nodes released
+        to it but not yet due (every dependency done, its planned step still ahead): on the
+        lock-step floor's common clock it keeps its plan's times by itself (`moves`), so it
+        follows its last plan through its waits, as K-step redundancy says, instead of
+        standing at the first wait until its link is back."""
         connected = np.asarray(connected, dtype=bool).copy()
         lost = np.nonzero(self.connected & ~connected)[0]
         self.connected = connected
+        self.granted[lost] = np.maximum(self.granted[lost], self.promised[lost])
         if lost.size and self.exitways.size:
             width = self.rows.cells.shape[1]
             column = self.pos[lost, None] + np.arange(self.max_authority + 1)[None, :]
@@ -142,7 +156,44 @@ class Executor:
             first = np.where(exit_here.any(axis=1), np.argmax(exit_here, axis=1), width)
             self.granted[lost] = np.minimum(self.granted[lost], self.pos[lost] + first)
         if lost.size:
+            for robot in lost.tolist():
+                cut = slice(self.granted[robot] + 1, self.rows.length[robot])
+                cells, keys = self.rows.cells[robot, cut], self.rows.keys[robot, cut]
+                self.tails[robot] = list(zip(cells.tolist(), keys.tolist(), strict=True))
             self.rows.length[lost] = np.minimum(self.rows.length[lost], self.granted[lost] + 1)
+
+    def hear(self, step: int, robots: Collection[int]) -> None:
+        """`robots`, disconnected, hear the executor for an instant before control step `step`
+        (a link that came back and broke again at once): each resumes the plan it was cut
+        from when its link broke (its remaining nodes, then the cut ones, at their planned
+        steps or, late, at once) and receives a fresh authority on it, cut as a link loss
+        cuts it. Without this a robot whose link keeps flickering would stand for good. A
+        resumed plan that would close a dependency cycle is dropped (the robot keeps what it
+        has); it is no planner's error."""
+        robots = sorted(r for r in set(robots) if 0 <= r < self.n and not self.connected[r])
+        if not robots:
+            return
+        tails = {r: self.tails.pop(r, []) for r in robots}
+        plans = {r: self._timed(r, step, tails[r]) for r in robots}
+        self.connected[robots] = True
+        report = self.submit(step, plans)
+        for robot in report.refused:
+            self.tails[robot] = tails[robot]
+        self.release(step)
+        connected = self.connected.copy()
+        connected[robots] = False
+        self.set_links(connected)
+
+    def _timed(self, robot: int, step: int, tail: Sequence[tuple[int, int]]) -> list[int]:
+        """`robot`'s remaining nodes and then `tail` as a plan submitted at `step`: each node
+        at its planned arrival, or the step after the one before it if that is later."""
+        at = slice(self.pos[robot] + 1, self.rows.length[robot])
+        cells, keys = self.rows.cells[robot, at].tolist(), self.rows.keys[robot, at].tolist()
+        plan = [int(self.cells[robot])]
+        for cell, key in [*zip(cells, keys, strict=True), *tail]:
+            plan += [plan[-1]] * max(0, key - step - len(plan))
+            plan.append(cell)
+        return plan
 
     def submit(self, step: int, plans: Mapping[int, Sequence[int]]) -> SubmitReport:
         """Replace the remaining plans of the robots in `plans` and rebuild the graph.
@@ -181,9 +232,12 @@ class Executor:
                 refused[robot] = CYCLE
             use &= ~retry
         self.rows, self.pred_robot, self.pred_col = rows, pred_robot, pred_col
+        for robot in robots[use].tolist():
+            self.tails.pop(robot, None)  # a new plan replaces the one its link cut
         self.now = step
         self.pos = np.zeros(self.n, dtype=np.int64)
         self.granted = released
+        self.promised = released.copy()
         return SubmitReport(refused, cycles, tuple(cyclic.tolist()))
 
     def _kept_rows(self) -> Rows:
@@ -248,28 +302,35 @@ class Executor:
         behind its plan drives on.
         """
         now = self.now if step is None else step
-        cells = self.rows.cells
-        n, width = cells.shape
-        column = np.arange(width)[None, :]
+        column = np.arange(self.rows.cells.shape[1])[None, :]
         lead = np.maximum(self.pred_robot, 0)
         done = (self.pred_robot < 0) | (self.pos[lead] >= self.pred_col + 1)
-        done &= self.rows.keys <= now + column - self.pos[:, None]
-        ok = done & (column < self.rows.length[:, None])
-        ok |= column <= self.pos[:, None]
-        ok = np.concatenate([ok, np.zeros((n, 1), dtype=bool)], axis=1)
-        first_closed = np.argmin(ok, axis=1)
-        reach = np.minimum(first_closed - 1, self.pos + self.max_authority)
+        # a robot's own earlier visit of the cell: its plan's order has it left by then
+        done |= self.pred_robot == self._robots[:, None]
+        done &= column < self.rows.length[:, None]
+        due = self.rows.keys <= now + column - self.pos[:, None]
+        reach = self._reach(done & due)
+        if self.mode == LOCKSTEP:  # what a robot takes with it if its link breaks now
+            self.promised = np.maximum(reach, self._reach(done))
         # a cell once granted stays granted (it keeps its place first in the cell's order): a
         # kinematic robot may already be unable to stop short of it
         self.granted = np.maximum(self.granted, np.where(self.connected, reach, self.pos))
         return self.granted - self.pos
+
+    def _reach(self, ok: np.ndarray) -> np.ndarray:
+        """Per robot the last column of the run of `ok` nodes after its own, at most
+        `max_authority` ahead."""
+        ok = ok | (np.arange(ok.shape[1])[None, :] <= self.pos[:, None])
+        ok = np.concatenate([ok, np.zeros((self.n, 1), dtype=bool)], axis=1)
+        return np.minimum(np.argmin(ok, axis=1) - 1, self.pos + self.max_authority)
 
     def moves(self, held: np.ndarray | None = None, step: int | None = None) -> np.ndarray:
         """Lock-step: per robot the cell it moves to in control step `step` (the last
         submitted one by default), `-1` to stay.
 
         `held` marks robots that cannot move this step (motion delays). A robot moves to its
-        next node when that node is released to it; in `lockstep` mode a connected robot also
+        next node when that node is released to it (a disconnected one in lock-step mode not
+        before the node's planned step: see `set_links`); in `lockstep` mode a connected robot also
         follows into a cell whose occupant leaves it in the same step (not a swap), chains and
         rotations of three or more at once.
         """
@@ -283,6 +344,7 @@ class Executor:
         go = base
         if self.mode == LOCKSTEP:
             due = self.rows.keys[self._robots, nxt] <= now + 1
+            base &= due | self.connected  # offline, a robot keeps its plan's times itself
             candidate = free & has_next & due & ~base & self.connected
             go = base | self._followers(candidate, nxt, base)
         self.granted = np.where(go, np.maximum(self.granted, self.pos + 1), self.granted)
