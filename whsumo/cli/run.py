@@ -49,7 +49,8 @@ def add_parser(sub) -> None:
         default=PAPER,
         help="the motion level: paper (sector routing and per-sector CA*/CBS, default); "
         "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors); "
-        "pibt-window: PIBT rolled out K steps ahead (--k), as far as an offline robot drives",
+        "pibt-window: PIBT rolled out K steps ahead (--k), as far as an offline robot drives; "
+        "pibt-guided: PIBT on a crisscross guidance (grid floors; the strongest on kiva.map)",
     )
     sumo = parser.add_argument_group("SUMO engine")
     sumo.add_argument(
@@ -294,6 +295,7 @@ def print_summary(summary: Summary, out: Path | None, kept: tuple[str, ...] = ()
         )
     for e in s.planner_error_detail[:5]:
         other = f" (with robot {e['with']})" if "with" in e else ""
+        other += f", task {e['task']}" if "task" in e else ""
         lines.append(
             f"    planner error at step {e['step']}: robot {e['robot']}, {e['what']}{other}, "
             f"cells {e['cells']}"

@@ -39,11 +39,16 @@ from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
-from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.jam_breaker import stand_ins
-from whsumo.plan.pibt import UNREACHABLE, DistanceTables, csr_from_successors, pibt_step
+from whsumo.plan.pibt import (
+    UNREACHABLE,
+    DistanceTables,
+    crisscross_costs,
+    csr_from_successors,
+    pibt_step,
+)
 from whsumo.plan.robots import MOVING_STATES
-from whsumo.plan.task_level import TaskLevel, TaskLevelReadout
+from whsumo.plan.task_level import TaskLevelController
 
 PAPER = PLANNERS[0]  # the paper's motion level: sector routing and per-sector CA*/CBS
 NO_GOAL = -1
@@ -52,6 +57,10 @@ NO_GOAL = -1
 # 38,586.
 ROUND_BUDGET = 2_000_000
 PATIENCE = 2  # steps a robot stands still away from its goal before its priority starts over
+# pibt-guided: a move against its row's or column's direction costs this many moves, and a
+# robot gives way after this many steps (docs/planners.md has the measurements)
+GUIDED_AGAINST = 5.0
+GUIDED_PATIENCE = 30
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,9 @@ class JointFloor:
 
     indptr: np.ndarray
     indices: np.ndarray
+    # each cell's row and column on a grid floor (row 0 at the top, as a map file's), or None
+    rows: np.ndarray | None = None
+    cols: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -104,13 +116,19 @@ class PibtJointPlanner:
         swap: bool = False,
         patience: int = PATIENCE,
         window: int = 1,
+        free_first: bool = False,
+        against: float = 1.0,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be at least 1, not {window}")
+        if against < 1:
+            raise ValueError(f"against must be at least 1, not {against}")
         self.rng = rng
         self.swap = swap
         self.patience = patience
         self.window = window
+        self.free_first = free_first
+        self.against = against
         self.floor: JointFloor | None = None
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
@@ -150,7 +168,9 @@ class PibtJointPlanner:
         if self.tables is None:
             # Every robot may want its own table; memory is taken only as tables fill.
             size = max(1024, min(n + 256, floor.n_cells))
-            self.tables = DistanceTables(floor.indptr, floor.indices, max_tables=size)
+            self.tables = DistanceTables(
+                floor.indptr, floor.indices, max_tables=size, costs=self._guidance(floor)
+            )
             order = self.rng.permutation(n) if self.rng is not None else np.arange(n)
             self._fraction = order / max(n, 1)
             self._age = np.zeros(n)
@@ -167,6 +187,12 @@ class PibtJointPlanner:
             cells.append(self._plan_one(step + ahead, cells[-1], goals, frozen, closed))
         self._age, self._stuck, self._round, self._last_goals, self._last_positions = kept
         return np.stack(cells, axis=1)
+
+    def _guidance(self, floor: JointFloor) -> np.ndarray | None:
+        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor)."""
+        if self.against == 1 or floor.rows is None or floor.cols is None:
+            return None
+        return crisscross_costs(floor.rows, floor.cols, floor.indptr, floor.indices, self.against)
 
     def _plan_one(
         self,
@@ -256,6 +282,7 @@ class PibtJointPlanner:
             frozen=still,
             rng=self.rng,
             swap=self.swap,
+            free_first=self.free_first,
         )
         return nxt[:n]
 
@@ -274,38 +301,35 @@ def check_two_way(layout: Layout, scenario: Scenario, planner: str) -> None:
         )
 
 
-class JointController(TaskLevelReadout):
+class JointController(TaskLevelController):
     """The paper's task level with a joint planner for the motion level (module doc)."""
-
-    name = "whsumo"
 
     def __init__(
         self,
         scenario: Scenario,
         layout: Layout,
-        task_rng: np.random.Generator,
         planner: JointPlanner,
         *,
         allocator: Allocator | None = None,
     ) -> None:
-        self.floor = floor = FloorIndex(layout)
-        self.task_level = TaskLevel(
-            scenario, layout, floor, task_rng, allocator, through_stations=True
-        )
-        self.fleet = self.task_level.fleet
+        super().__init__(scenario, layout, allocator, through_stations=True)
+        floor = self.floor
         # Steps of motion delay each robot has still to sit out, from the delay events the
         # world reported (a delay of d steps holds the robot in its cell d steps).
         self.delay_left = np.zeros(self.fleet.n, dtype=np.int64)
         self.planner = planner
         indptr, indices = csr_from_successors(floor.succ)
-        indptr.flags.writeable = indices.flags.writeable = False
-        planner.attach(JointFloor(indptr, indices))
+        x, y = layout.x.astype(np.int64), layout.y.astype(np.int64)
+        rows, cols = y.max() - y, x - x.min()  # a map's rows count from the top
+        for array in (indptr, indices, rows, cols):
+            array.flags.writeable = False
+        planner.attach(JointFloor(indptr, indices, rows, cols))
 
     def plan(self, observation: Observation) -> Commands:
         """The task level as the paper's controller runs it, then one joint step."""
         step = observation.step
         task_level, fleet = self.task_level, self.fleet
-        task_level.publish(step)
+        task_level.publish(observation)
         task_level.take_link_events(observation)
         task_level.heat_maps()  # the heat the step's status reports
         task_level.allocate(step)
@@ -338,7 +362,7 @@ class JointController(TaskLevelReadout):
         last_plan = fleet.last_plan
         for robot, path in plans.items():
             last_plan[robot] = path
-        return Commands(plans=plans)
+        return self.decided(plans)
 
     def _rows(self, answer: object) -> list[list[int]]:
         """The planner's answer, checked for shape: per robot its next cell or cells."""
@@ -399,6 +423,10 @@ JOINT_PLANNERS: dict[str, Callable[[Scenario, np.random.Generator], JointPlanner
     "pibt": lambda scenario, rng: PibtJointPlanner(rng),
     # plans as far ahead as a robot whose link breaks drives on them (K moves)
     "pibt-window": lambda scenario, rng: PibtJointPlanner(rng, window=scenario.planner.k),
+    # crisscross guidance, free cells first among equals, and a long patience
+    "pibt-guided": lambda scenario, rng: PibtJointPlanner(
+        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+    ),
 }
 if set(JOINT_PLANNERS) != set(PLANNERS[1:]):
     raise RuntimeError("whsumo.config.PLANNERS and JOINT_PLANNERS name different planners")
