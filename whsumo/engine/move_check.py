@@ -147,7 +147,7 @@ class MoveCheck:
             return dict(plans)
         legal = dict(plans)
         row = np.searchsorted(ends, bad)  # the plan each bad move is in
-        first_bad = {}
+        first_bad: dict[int, int] = {}
         for index, plan_row in zip(bad.tolist(), row.tolist(), strict=True):
             first_bad.setdefault(plan_row, index)
         starts = ends - lengths + 1
