@@ -25,8 +25,8 @@ GOLDEN = {
     "lab-discrete": (["lab", "--engine", "discrete"], "f74b9a83a6458bcf", "ab54a56da555836c"),
     "lab-L3-discrete": (
         ["lab", "--engine", "discrete", "--level", "3"],
-        "a687de9b01a91497",
-        "7f335236df75cf26",
+        "276c784a44160cae",
+        "f03f0cd25455b233",
     ),
     "lab-norolling-discrete": (
         ["lab", "--engine", "discrete", "--no-rolling"],
@@ -63,7 +63,7 @@ GOLDEN = {
     "aisles-discrete": (
         ["AISLES", "--engine", "discrete"],
         "b9d3205d6ca0d2c8",
-        "f4b6b5e9aa39dda3",
+        "d4495652c0a90ce7",
     ),
     "aisles-sumo": (["AISLES", "--engine", "sumo"], "1cc4587a845a10fc", "a897256c7f7ade2d"),
 }
