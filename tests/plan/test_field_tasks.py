@@ -20,7 +20,7 @@ from whsumo.config import load_scenario, to_dict
 from whsumo.errors import InputError
 from whsumo.layout import build_layout
 from whsumo.metrics.runfiles import ResultRow, read_results, write_results
-from whsumo.plan.make_way import STALLED_STEPS, aside, in_the_way
+from whsumo.plan.make_way import STALLED_STEPS, Ways
 from whsumo.plan.robots import STATE_CODES, RobotState
 
 # A two-way floor: robot homes in the corners, task cells in row 1, working cells in row 3.
@@ -389,12 +389,12 @@ def test_validate_reads_an_errand_file_against_the_floor(tmp_path, capsys):
 
 def test_a_standing_robot_that_cuts_a_stalled_robot_off_is_sent_into_the_side_branch():
     # 0 - 1 - 2 - 3, and 1 - 4: robot 7 waits on 1, the only way from 0 to 3
-    succ = [[1], [0, 2, 4], [1, 3], [2], [1]]
+    ways = Ways([[1], [0, 2, 4], [1, 3], [2], [1]])
     movers = [(0, 3, 0)]  # at 0, heading for 3, no progress since step 0
-    assert in_the_way(succ, {1: 7}, {1}, movers, step=1) == ([], {3})  # not stalled yet
-    blockers, needed = in_the_way(succ, {1: 7}, {1}, movers, step=STALLED_STEPS)
+    assert ways.in_the_way({1: 7}, {1}, movers, step=1) == ([], {3})  # not stalled yet
+    blockers, needed = ways.in_the_way({1: 7}, {1}, movers, step=STALLED_STEPS)
     assert blockers == [7] and needed == {0, 1, 2, 3}
-    assert aside(succ, 1, taken={0, 1}, needed=needed, endpoints=()) == 4
+    assert ways.aside([1], taken={0, 1}, needed=needed, endpoints=()) == [4]
     # a way round exists (2 - 3 also from 0 over 5): traffic, nobody is sent away
-    succ_round = [[1, 5], [0, 2, 4], [1, 3, 5], [2], [1], [0, 2]]
-    assert in_the_way(succ_round, {1: 7}, {1}, movers, step=STALLED_STEPS) == ([], {3})
+    ways_round = Ways([[1, 5], [0, 2, 4], [1, 3, 5], [2], [1], [0, 2]])
+    assert ways_round.in_the_way({1: 7}, {1}, movers, step=STALLED_STEPS) == ([], {3})

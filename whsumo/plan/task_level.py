@@ -36,7 +36,7 @@ from whsumo.plan.contract import LINK_BACK, LINK_LOST, Observation, StepStatus
 from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
 from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
-from whsumo.plan.make_way import aside, in_the_way
+from whsumo.plan.make_way import Ways
 from whsumo.plan.redundancy import KStepRedundancy
 from whsumo.plan.robots import MOVING_STATES, SERVICE_STATES, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
@@ -99,6 +99,7 @@ class TaskLevel:
         self.stands_in_aisles = self.wait_in_place and model != "paper"
         self._waiting_set = False  # errands on a two-way floor: the fleet starts WAITING
         self._endpoint_cells = frozenset(goal_cells(layout)) if model != "paper" else frozenset()
+        self._ways = Ways(floor.succ) if self.stands_in_aisles else None
         self.allocator = allocator if allocator is not None else NearestFreeRobot()
         self.redundancy = KStepRedundancy(floor.exitways, floor.sector_of, scenario.planner.k)
         self.service_steps = int(
@@ -362,9 +363,11 @@ class TaskLevel:
             for r in range(fleet.n)
             if state[r] in moving and (g := goal[r]) is not None
         ]
-        succ = self.floor.succ
+        ways = self._ways
+        if ways is None:
+            raise RuntimeError("robots make way only where they stand in the aisles")
         standing = self.standing_cells()
-        blockers, needed = in_the_way(succ, free_standing, standing, movers, t)
+        blockers, needed = ways.in_the_way(free_standing, standing, movers, t)
         if not blockers:
             return
         taken = set(fleet.pos)
@@ -373,11 +376,11 @@ class TaskLevel:
             for r in range(fleet.n)
             if state[r] is RobotState.CLEARING and (g := goal[r]) is not None
         )
-        for robot in blockers:
-            cell = aside(succ, fleet.pos[robot], taken, needed, self._endpoint_cells, standing)
+        starts = [fleet.pos[robot] for robot in blockers]
+        cells = ways.aside(starts, taken, needed, self._endpoint_cells, standing)
+        for robot, cell in zip(blockers, cells, strict=True):
             if cell is None:
                 continue
-            taken.add(cell)
             fleet.advance(robot, RobotState.CLEARING, t)
             self.set_goal(robot, cell)
 
