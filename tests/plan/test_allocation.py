@@ -3,12 +3,16 @@ never through a bay but into one; and the forward nearest accepted cell (C5)."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import networkx as nx
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from planhelp import grid_cells, grid_pairs, oriented, succ_from_edges, two_way
 
-from whsumo.plan.allocation import nearest_free_robot
+from whsumo.plan.allocation import NearestFreeRobot, nearest_free_robot
+from whsumo.plan.tasks import Task
 
 
 def pred_of(succ: list[list[int]]) -> list[list[int]]:
@@ -98,3 +102,39 @@ def test_nearest_free_robot_matches_networkx(data):
             pass
     found = nearest_free_robot(pred_of(succ), target, robots.get, bays.__contains__)
     assert found == (None if not options else min(options)[::-1])
+
+
+@pytest.mark.slow
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_the_compiled_allocation_gives_each_task_the_plain_searchs_robot(data):
+    width, height = data.draw(st.integers(2, 5)), data.draw(st.integers(2, 5))
+    cells = grid_cells(width, height, [True] * (width * height))
+    pairs = grid_pairs(cells)
+    kinds = data.draw(st.lists(st.integers(0, 3), min_size=len(pairs), max_size=len(pairs)))
+    succ = succ_from_edges(len(cells), oriented(pairs, kinds))
+    n = len(succ)
+    bays = data.draw(st.sets(st.integers(0, n - 1), max_size=n // 3))
+    robot_cells = data.draw(st.lists(st.integers(0, n - 1), unique=True, max_size=6))
+    ids = data.draw(st.permutations(range(len(robot_cells))))
+    free_at = dict(zip(robot_cells, ids, strict=True))
+    targets = data.draw(st.lists(st.integers(0, n - 1), max_size=6))
+    tasks = [
+        Task(id=i, published=0, pickup=0, working=None, goals=(t,)) for i, t in enumerate(targets)
+    ]
+    floor = SimpleNamespace(pred=pred_of(succ), is_bay=[c in bays for c in range(n)])
+    expected, free = [], dict(free_at)
+    for task in tasks:
+        if not free:
+            break
+        found = nearest_free_robot(floor.pred, task.goals[0], free.get, bays.__contains__)
+        if found is None:
+            break
+        robot = found[0]
+        del free[next(c for c, r in free.items() if r == robot)]
+        expected.append((task.id, robot))
+    allocator = NearestFreeRobot()
+    for _ in range(2):  # twice: the second call reuses the arrays of the floor
+        offers = ((task, 0) for task in tasks)
+        answer = allocator.allocate(offers, dict(free_at), floor)
+        assert [(task.id, robot) for task, _, robot in answer] == expected

@@ -5,7 +5,9 @@
 apart), stopping at the first cell that holds a free robot. No all-pairs table is built; a
 search costs what the distance to the nearest free robot costs. Ties at equal distance go to
 the lowest robot id. `NearestFreeRobot` is the allocation part of the controller (the
-`Allocator` policy whsumo ships).
+`Allocator` policy whsumo ships); with thousands of tasks a step on floors of tens of thousands
+of cells it runs the same search compiled (numba) over the moves as compressed rows, with the
+free robots as a cell -> robot array; `nearest_free_robot` is the plain search, one task.
 """
 
 from __future__ import annotations
@@ -13,8 +15,14 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Protocol
 
+import numpy as np
+from numba import njit
+
 from whsumo.plan.floor_index import FloorIndex
+from whsumo.plan.pibt import csr_from_successors
 from whsumo.plan.tasks import Task
+
+NO_ROBOT = -1  # no free robot in a cell, or none found
 
 
 def nearest_free_robot(
@@ -95,19 +103,72 @@ class NearestFreeRobot:
     robot nearest to its pickup station by road (`nearest_free_robot`), until no free robot is
     left or none can reach the next task's station."""
 
+    def __init__(self) -> None:
+        self._floor: FloorIndex | None = None  # the floor the arrays below are of
+
     def allocate(
         self, offers: Iterable[tuple[Task, int]], free_at: dict[int, int], floor: FloorIndex
     ) -> Iterator[tuple[Task, int, int]]:
         """Yield (task, working station, robot) for each task to assign (see `Allocator`)."""
         if not free_at:
             return
-        is_bay = floor.is_bay.__getitem__
+        if self._floor is not floor:
+            self._pred_ptr, self._pred_idx = csr_from_successors(floor.pred)
+            self._is_bay = np.array(floor.is_bay, dtype=np.bool_)
+            self._seen = np.zeros(len(floor.pred), dtype=np.bool_)
+            self._floor = floor
+        robot_at = np.full(len(floor.pred), NO_ROBOT, dtype=np.int64)
+        robot_at[list(free_at)] = list(free_at.values())
         for task, working in offers:
-            found = _nearest(floor.pred, first_cell(task, floor), free_at.get, is_bay)
-            if found is None:
+            robot, cell = _nearest_compiled(
+                self._pred_ptr,
+                self._pred_idx,
+                first_cell(task, floor),
+                robot_at,
+                self._is_bay,
+                self._seen,
+            )
+            if robot == NO_ROBOT:
                 break
-            robot, _, cell = found
+            robot_at[cell] = NO_ROBOT
             del free_at[cell]
             yield task, working, robot
             if not free_at:
                 break
+
+
+@njit(cache=True)
+def _nearest_compiled(pred_ptr, pred_idx, target, robot_at, is_bay, seen):  # pragma: no cover
+    """(robot, its cell) of `_nearest`, or (NO_ROBOT, NO_ROBOT); `seen` (all False) is left as
+    it was."""
+    if robot_at[target] != NO_ROBOT:
+        return robot_at[target], target
+    n_cells = pred_ptr.shape[0] - 1
+    queue = np.empty(n_cells, dtype=np.int64)  # the cells searched on from, level by level
+    touched = np.empty(n_cells, dtype=np.int64)  # every cell seen (bays are not searched on)
+    seen[target] = True
+    queue[0] = target
+    touched[0] = target
+    head, tail, n_touched = 0, 1, 1
+    robot, cell = NO_ROBOT, NO_ROBOT
+    while head < tail and robot == NO_ROBOT:
+        level_end = tail
+        while head < level_end:
+            at = queue[head]
+            head += 1
+            for e in range(pred_ptr[at], pred_ptr[at + 1]):
+                p = pred_idx[e]
+                if seen[p]:
+                    continue
+                seen[p] = True
+                touched[n_touched] = p
+                n_touched += 1
+                found = robot_at[p]
+                if found != NO_ROBOT and (robot == NO_ROBOT or found < robot):
+                    robot, cell = found, p
+                if not is_bay[p]:
+                    queue[tail] = p
+                    tail += 1
+    for i in range(n_touched):
+        seen[touched[i]] = False
+    return robot, cell
