@@ -13,8 +13,10 @@ map's scenario has the paper's level 1); a problem file with its own delays.
     file, world, planner, uncertainty level, floor cells, robots, steps, goals (errands
     reached), goals per step, tasks finished, the safety counts (collisions by the
     independent monitor, SUMO's own collisions, planner errors, safety stops, deadlocked
-    robots), the outcome, the controller's ms per step (mean) and the run's wall and CPU
-    seconds.
+    robots), the outcome, the controller's ms per step (mean, wall time), the CPU ms per
+    step of the loop after its first 5 steps (controller and world: what the controller costs
+    on a shared machine, where its wall time includes waiting for a core) and the run's wall
+    and CPU seconds.
 
 The files are the caller's: whsumo ships none of the field's benchmark files.
 
@@ -25,6 +27,14 @@ The files are the caller's: whsumo ships none of the field's benchmark files.
 
 `--task-model errands` gives a map random errands (`whsumo import MAP --task-model errands`)
 instead of RHCR's kiva goals.
+
+`--row lorr-large` is issue 21's 10,000-robot row: give it the League's warehouse_large.map
+and it runs 10,000 robots with random errands and PIBT for 5000 steps (options given
+explicitly win over the row's), then says for each run whether it meets the row's target:
+>= 19.5 errands per step (half the League's 2023 best), the controller within 1 s per step
+(lock-step world), 0 collisions, 0 planner errors, 0 deadlocked robots, every step run.
+
+    python tools/bench_field.py warehouse_large.map --row lorr-large --engines discrete
 """
 
 from __future__ import annotations
@@ -55,9 +65,25 @@ COLUMNS = (
     ("deadlocked", "{:>10}"),
     ("outcome", "{:<10}"),
     ("ctrl_ms", "{:>8.1f}"),
+    ("step_cpu_ms", "{:>11.1f}"),
     ("wall_s", "{:>7.1f}"),
     ("cpu_s", "{:>7.1f}"),
 )
+
+
+DEFAULTS = {"robots": "100", "planners": "paper", "task_model": "kiva", "steps": 1000}
+WARMUP_STEPS = 5  # steps left out of the CPU per step (numba compiles in the first ones)
+# Issue 21's rows `--row` runs: the fleet, task model, planner and steps, and the target.
+ROWS = {
+    "lorr-large": {
+        "robots": "10000",
+        "task_model": "errands",
+        "planners": "pibt",
+        "steps": 5000,
+        "min_goals_per_step": 19.5,
+        "max_ctrl_ms": 1000.0,
+    }
+}
 
 
 def scenario_of(
@@ -109,10 +135,28 @@ def measure(
 
     scenario = scenario_of(path, robots, steps, seed, task_model, level)
     cells = build_layout(scenario).n_cells
+    step_cpu: dict[int, float] = {}
+
+    def progress(step: int, counts: dict) -> None:
+        step_cpu[step] = time.process_time()
+
     started, cpu = time.perf_counter(), time.process_time()
     with tempfile.TemporaryDirectory() as tmp:
-        result = run(scenario, engine, planner=planner, out_dir=Path(tmp) / "run", trajectory=False)
+        result = run(
+            scenario,
+            engine,
+            planner=planner,
+            out_dir=Path(tmp) / "run",
+            trajectory=False,
+            progress=progress,
+        )
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+    timed = sorted(step_cpu)[WARMUP_STEPS:]
+    step_cpu_ms = (
+        1000 * (step_cpu[timed[-1]] - step_cpu[timed[0]]) / (len(timed) - 1)
+        if len(timed) > 1
+        else None
+    )
     s = result.summary
     done = max(1, s.steps)
     return {
@@ -133,6 +177,7 @@ def measure(
         "deadlocked": len(s.deadlocked_robots or []),
         "outcome": s.outcome,
         "ctrl_ms": 1000 * (s.ave_cal_time or 0.0),
+        "step_cpu_ms": step_cpu_ms,
         "wall_s": wall,
         "cpu_s": cpu,
     }
@@ -176,6 +221,23 @@ def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: s
     print(row(values), flush=True)
     if args.json:
         print(json.dumps(values), flush=True)
+    if args.row:
+        print(verdict(values, ROWS[args.row], args.steps), flush=True)
+
+
+def verdict(values: dict, target: dict, steps: int) -> str:
+    """Whether one run meets its row's target, and what it misses."""
+    misses = []
+    if values["goals/step"] < target["min_goals_per_step"]:
+        misses.append(f"{values['goals/step']:.2f} < {target['min_goals_per_step']} goals/step")
+    if values["world"] == "discrete" and values["ctrl_ms"] > target["max_ctrl_ms"]:
+        misses.append(f"controller {values['ctrl_ms']:.0f} > {target['max_ctrl_ms']:.0f} ms/step")
+    for name in ("collisions", "sumo_coll", "planner_err", "deadlocked"):
+        if values.get(name):
+            misses.append(f"{values[name]} {name}")
+    if values["steps"] < steps:
+        misses.append(f"stopped at step {values['steps']} ({values['outcome']})")
+    return "  target met" if not misses else "  target missed: " + "; ".join(misses)
 
 
 def main() -> int:
@@ -183,22 +245,32 @@ def main() -> int:
     parser.add_argument(
         "files", nargs="*", type=Path, help="maps (.map, .grid) or problems (.json)"
     )
-    parser.add_argument("--robots", default="100", help="fleet sizes for maps, e.g. 100,150,200")
+    parser.add_argument("--robots", help="fleet sizes for maps, e.g. 100,150,200 (default 100)")
     parser.add_argument("--engines", default="discrete,sumo", help="discrete, sumo or both")
-    parser.add_argument("--planners", default="paper", help="paper, pibt or both")
+    parser.add_argument("--planners", help="paper, pibt or both (default paper)")
     parser.add_argument(
-        "--task-model", default="kiva", choices=("kiva", "errands"), help="tasks of a map"
+        "--task-model", choices=("kiva", "errands"), help="tasks of a map (default kiva)"
     )
     parser.add_argument(
         "--level",
         type=int,
         help="uncertainty level of every run (default: 0 for a map, a problem file's own)",
     )
-    parser.add_argument("--steps", type=int, default=1000, help="control steps per run")
+    parser.add_argument("--steps", type=int, help="control steps per run (default 1000)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", action="store_true", help="also print each row as JSON")
+    parser.add_argument(
+        "--row",
+        choices=sorted(ROWS),
+        help="issue 21's row: its fleet, tasks, planner and steps, and whether a run meets it",
+    )
     parser.add_argument("--one", help=argparse.SUPPRESS)  # FILE,ROBOTS,ENGINE,PLANNER here
     args = parser.parse_args()
+    # what is not given: the row's (`--row`), else the defaults
+    given = ROWS[args.row] if args.row else {}
+    for name, default in DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, given.get(name, default))
     if args.one:
         file, robots, engine, planner = args.one.rsplit(",", 3)
         size = None if robots == "-" else int(robots)
