@@ -26,7 +26,8 @@ The files are the caller's: whsumo ships none of the field's benchmark files.
                                 [--seed 1] [--json]
 
 `--task-model errands` gives a map random errands (`whsumo import MAP --task-model errands`)
-instead of RHCR's kiva goals.
+instead of RHCR's kiva goals, without end as the League's (an imported scenario has 3 tasks
+per robot: 30,000 tasks of 2 errands cap 10,000 robots at 12 errands per step over 5000 steps).
 
 `--row lorr-large` is issue 21's 10,000-robot row: give it the League's warehouse_large.map
 and it runs 10,000 robots with random errands and PIBT for 5000 steps (options given
@@ -97,6 +98,7 @@ def scenario_of(
     """The scenario of one benchmark file: a problem file as published (its own delays), a map
     with RHCR's kiva task model (or random errands) on a two-way floor and no faults (as RHCR
     runs it); `level` replaces its uncertainty level (None: as just said)."""
+    from whsumo.config import MAX_TASKS
     from whsumo.layout.mapimport import import_map, load_problem
 
     if path.suffix.lower() == ".json":
@@ -113,6 +115,8 @@ def scenario_of(
                 task_model=task_model,
             )
         scenario = report.scenario.with_overrides(uncertainty={"level": 0})
+        if task_model == "errands":  # random errands without end, as the League's
+            scenario = scenario.with_overrides(tasks={"count": MAX_TASKS})
     scenario = scenario.with_overrides(seed=seed, sim={"max_steps": steps})
     if level is not None:
         scenario = scenario.with_overrides(uncertainty={"level": level})
