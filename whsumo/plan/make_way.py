@@ -32,6 +32,7 @@ RECHECK_EVERY = 5  # and again every this many steps while it stays stalled
 # robots must not cost thousands of them in one step (the others wait for their next turn).
 MAX_WAY_CHECKS = 32
 NO_CELL = -1
+NO_ROBOT = -1
 
 
 class Ways:
@@ -62,27 +63,26 @@ class Ways:
         `free_standing` maps cell -> robot for robots that stand and may move (no task);
         `standing` every cell where a robot stands still; `movers` (cell, goal, last progress)
         of the robots heading for a goal."""
-        blockers: list[int] = []
-        needed: set[int] = set()
-        stalled_ways: list[tuple[int, int]] = []
-        for cell, goal, last_progress in movers:
-            needed.add(goal)
-            robot = free_standing.get(goal)
-            if robot is not None and goal != cell:
-                blockers.append(robot)
-            stalled = step - last_progress
-            if stalled < STALLED_STEPS or (stalled - STALLED_STEPS) % RECHECK_EVERY:
-                continue
-            if len(stalled_ways) < MAX_WAY_CHECKS:
-                stalled_ways.append((cell, goal))
-        if stalled_ways:
-            ways = np.array(stalled_ways, dtype=np.int64)
-            cut_off = _cut_off_paths(
-                self.indptr, self.indices, ways[:, 0], ways[:, 1], self.mask(standing)
+        ways = np.asarray(movers, dtype=np.int64).reshape(-1, 3)
+        cells, goals, last_progress = ways[:, 0], ways[:, 1], ways[:, 2]
+        robot_at = np.full(self.n_cells, NO_ROBOT, dtype=np.int64)
+        if free_standing:
+            robot_at[np.fromiter(free_standing, dtype=np.int64, count=len(free_standing))] = (
+                np.fromiter(free_standing.values(), dtype=np.int64, count=len(free_standing))
             )
-            needed.update(cut_off.tolist())
-            blockers.extend(free_standing[c] for c in cut_off.tolist() if c in free_standing)
-        return sorted(set(blockers)), needed
+        on_goals = robot_at[goals[goals != cells]]
+        stalled = step - last_progress
+        due = (stalled >= STALLED_STEPS) & ((stalled - STALLED_STEPS) % RECHECK_EVERY == 0)
+        looked_at = np.flatnonzero(due)[:MAX_WAY_CHECKS]
+        cut_off = np.empty(0, dtype=np.int64)
+        if looked_at.size:
+            cut_off = _cut_off_paths(
+                self.indptr, self.indices, cells[looked_at], goals[looked_at], self.mask(standing)
+            )
+        blockers = np.concatenate((on_goals, robot_at[cut_off]))
+        needed = set(goals.tolist())
+        needed.update(cut_off.tolist())
+        return np.unique(blockers[blockers != NO_ROBOT]).tolist(), needed
 
     def aside(
         self,
