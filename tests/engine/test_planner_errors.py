@@ -146,6 +146,18 @@ def test_a_replan_into_the_cell_of_a_robot_that_keeps_its_plan_is_refused_and_co
     assert world.executor.remaining(1) == [b]  # it keeps its remaining plan: stay
 
 
+def test_plans_that_cross_later_in_their_horizon_are_held_not_counted():
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if u != v and graph.has_edge(v, u))
+    world, _, _ = _world([a, b])
+    # both wait a step, then trade cells: no order of the two cells carries that out, but
+    # nothing of it is this step's, and a rolling planner replans before it comes
+    outcome = world.apply(Commands(plans={0: [a, a, b], 1: [b, b, a]}))
+    assert world.pos == [a, b] and outcome.safety_stops == 0
+    assert world.safety()["planner_errors"] == 0 and world.plans_held == 2
+    assert world.executor.remaining(0) == [a] and world.executor.remaining(1) == [b]
+
+
 def test_a_robot_that_loses_its_link_drives_exactly_the_authority_it_reports():
     a, b, c, d = _chain()
     world, links, _ = _world([a])

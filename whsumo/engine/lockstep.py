@@ -16,8 +16,10 @@ plan it was following, as it would have, had it lost its link there.
 Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one
 (a plan that starts elsewhere, a move that is not an edge, two robots committed to one cell,
 a swap) is a planner error, and the robot stays (a plan is cut before its first move that is
-not an edge); so is a new plan the executor refuses because it would close a dependency cycle
-(the robot keeps its remaining plan). The robots' onboard collision avoidance is
+not an edge); a new plan the executor refuses because it would close a dependency cycle is not: its
+first move passed those checks, so the plans cross later in their horizon, which a rolling
+planner replans before it comes; the robot keeps its remaining plan (`plans_held` counts
+them). The robots' onboard collision avoidance is
 `resolve_moves`, behind the executor: a robot moves into a cell only if the cell is free or
 its occupant leaves it in the same step (chains and full rotations move together); two robots
 heading for one cell, or a swap, stop (`safety_stops`). With the executor in front it refuses
@@ -103,6 +105,7 @@ class LockstepWorld:
         exitways = {cell for sector in layout.sectors for cell in sector.exitways}
         self.executor = Executor(self.pos, mode=LOCKSTEP, max_authority=k, exitways=exitways)
         self.collisions = 0  # the executed moves' vertex and swap conflicts (module doc)
+        self.plans_held = 0  # new plans the executor held: they cross later in their horizon
         self.check = MoveCheck(layout.graph)
         self.steps_done = 0
         self.centres = np.stack(
@@ -156,8 +159,14 @@ class LockstepWorld:
         for robot in refused:  # an illegal command is not carried out, nor followed later
             legal[robot] = [pos[robot]]
         report = self.executor.submit(step, legal)
+        cyclic = [r for r, why in report.refused.items() if why == EXECUTOR_CYCLE]
+        meets = self._meets_now(step, legal, cyclic) if cyclic else set()
         for robot, reason in sorted(report.refused.items()):
-            # a cycle; the checks above have caught every other reason the executor has
+            if reason == EXECUTOR_CYCLE and robot not in meets:
+                # its first move meets nobody's: the plans cross later in their horizon,
+                # which a rolling planner replans before it comes: held, not a planner error
+                self.plans_held += 1
+                continue
             what = CYCLE if reason == EXECUTOR_CYCLE else reason
             self.check.record(step, robot, what, [pos[robot], *legal[robot][1:2]])
         planned = self.executor.moves(delayed, step)
@@ -191,6 +200,26 @@ class LockstepWorld:
             positions=self.centres[pos],
             headings=self.headings.copy(),
         )
+
+    def _meets_now(self, step: int, legal: dict, cyclic: list[int]) -> set[int]:
+        """The `cyclic` robots whose new plan's first move meets another robot's move of this
+        step (into the cell another robot moves to or keeps, or a swap): the cycle is in what
+        this step commits. The others' moves are their new plans' or, kept, the executor's."""
+        rows, pos = self.executor.rows, self.pos
+        now = [
+            int(rows.cells[r, 1]) if rows.length[r] > 1 and rows.keys[r, 1] <= step + 1 else pos[r]
+            for r in range(len(pos))
+        ]
+        for robot in cyclic:  # refused: what the planner asked of it
+            now[robot] = int(legal[robot][1]) if len(legal[robot]) > 1 else pos[robot]
+        meets = set()
+        for robot in cyclic:
+            here, there = pos[robot], now[robot]
+            for other, cell in enumerate(now):
+                if other != robot and (cell == there or (cell == here and pos[other] == there)):
+                    meets.add(robot)
+                    break
+        return meets
 
     def safety(self) -> dict[str, int]:
         """`collisions`: vertex and swap conflicts of the executed moves (`conflicts`, its
