@@ -105,8 +105,9 @@ class NearestFreeRobot:
     robot nearest to its pickup station by road (`nearest_free_robot`), until no free robot is
     left or none can reach the next task's station."""
 
-    def __init__(self) -> None:
-        self._floor: FloorIndex | None = None  # the floor the arrays below are of
+    # the floor the cached arrays are of; a class default, so that a subclass whose __init__
+    # does not call this one's still works
+    _floor: FloorIndex | None = None
 
     def allocate(
         self, offers: Iterable[tuple[TaskView, int]], free_at: dict[int, int], floor: FloorIndex
