@@ -48,6 +48,9 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchhelp import table_header, table_row  # noqa: E402
+
 COLUMNS = (
     ("file", "{:<26}"),
     ("world", "{:<8}"),
@@ -187,18 +190,6 @@ def measure(
     }
 
 
-def row(values: dict) -> str:
-    cells = []
-    for name, fmt in COLUMNS:
-        value = values.get(name)
-        cells.append(
-            fmt.replace(".1f", "").replace(".2f", "").format("n/a")
-            if value is None
-            else fmt.format(value)
-        )
-    return " ".join(cells)
-
-
 def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: str) -> None:
     """One run in a fresh process: its row (and JSON), or what went wrong."""
     done = subprocess.run(
@@ -222,7 +213,7 @@ def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: s
         print(f"{path.name} {size} {engine} {planner}: failed\n{done.stderr[-2000:]}")
         return
     values = json.loads(done.stdout.strip().splitlines()[-1])
-    print(row(values), flush=True)
+    print(table_row(COLUMNS, values), flush=True)
     if args.json:
         print(json.dumps(values), flush=True)
     if args.row:
@@ -285,7 +276,7 @@ def main() -> int:
         return 0
     if not args.files:
         parser.error("give at least one map or problem file")
-    print(" ".join(fmt.replace(".1f", "").replace(".2f", "").format(name) for name, fmt in COLUMNS))
+    print(table_header(COLUMNS))
     for path in args.files:
         sizes = ["-"] if path.suffix.lower() == ".json" else args.robots.split(",")
         for size in sizes:

@@ -34,6 +34,9 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchhelp import table_header, table_row  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 LORR_DELAYS = {  # the League's example problems: bernoulli, gaussian over 1-5 steps
@@ -128,15 +131,6 @@ def measure(floor: str, engine: str, faults: str, args: argparse.Namespace) -> d
     }
 
 
-def row(values: dict) -> str:
-    cells = []
-    for name, fmt in COLUMNS:
-        value = values.get(name)
-        plain = fmt.replace(".1f", "").replace(".3f", "")
-        cells.append(plain.format("n/a") if value is None else fmt.format(value))
-    return " ".join(cells)
-
-
 def one(args: argparse.Namespace, floor: str, engine: str, faults: str) -> None:
     """One run in a fresh process: its row (and JSON), or what went wrong."""
     command = [
@@ -152,7 +146,7 @@ def one(args: argparse.Namespace, floor: str, engine: str, faults: str) -> None:
         print(f"{floor} {engine} {faults}: failed\n{done.stderr[-2000:]}", flush=True)
         return
     values = json.loads(done.stdout.strip().splitlines()[-1])
-    print(row(values), flush=True)
+    print(table_row(COLUMNS, values), flush=True)
     if args.json:
         print(json.dumps(values), flush=True)
 
@@ -177,7 +171,7 @@ def main() -> int:
     unknown = [f for f in fault_sets if f not in FAULTS]
     if unknown:
         parser.error(f"--faults: unknown {', '.join(unknown)} (known: {', '.join(FAULTS)})")
-    print(" ".join(fmt.replace(".1f", "").replace(".3f", "").format(n) for n, fmt in COLUMNS))
+    print(table_header(COLUMNS))
     for floor in args.floors.split(","):
         for engine in args.engines.split(","):
             for faults in fault_sets:

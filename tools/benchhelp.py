@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import resource
 import subprocess
 import sys
@@ -55,3 +56,19 @@ def in_fresh_process(tool: Path, size: int, args: list[str]) -> dict:
 def exponent(sizes: list[int], values: list[float]) -> float:
     """b of values ~ a * sizes**b, least squares in log-log."""
     return float(np.polyfit(np.log(sizes), np.log(values), 1)[0])
+
+
+def table_row(columns: tuple[tuple[str, str], ...], values: dict) -> str:
+    """One row of a benchmark's table: each (name, format) column of `values`, "n/a" where a
+    value is None (in the column's width)."""
+    cells = []
+    for name, fmt in columns:
+        value = values.get(name)
+        plain = re.sub(r"\.\d+f", "", fmt)
+        cells.append(plain.format("n/a") if value is None else fmt.format(value))
+    return " ".join(cells)
+
+
+def table_header(columns: tuple[tuple[str, str], ...]) -> str:
+    """The header line of a benchmark's table: the column names in the columns' widths."""
+    return " ".join(re.sub(r"\.\d+f", "", fmt).format(name) for name, fmt in columns)
