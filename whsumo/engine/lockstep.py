@@ -13,20 +13,20 @@ where their plans pass after it. A robot whose link comes back and breaks again 
 hears the executor for that instant (`Executor.hear`): it takes a fresh authority along the
 plan it was following, as it would have, had it lost its link there.
 
-Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one
-(a plan that starts elsewhere, a move that is not an edge, two robots committed to one cell,
-a swap) is a planner error, and the robot stays (a plan is cut before its first move that is
-not an edge); a new plan the executor refuses because it would close a dependency cycle is not: its
-first move passed those checks, so the plans cross later in their horizon, which a rolling
-planner replans before it comes; the robot keeps its remaining plan (`plans_held` counts
-them). The robots' onboard collision avoidance is
-`resolve_moves`, behind the executor: a robot moves into a cell only if the cell is free or
-its occupant leaves it in the same step (chains and full rotations move together); two robots
+Every command is checked against the floor first (`whsumo.engine.move_check`): an illegal one (a
+plan that starts elsewhere, a move that is not an edge, two robots committed to one cell, a
+swap) is a planner error, and the robot stays (a plan is cut before its first move that is not
+an edge); so is a new plan the executor refuses as closing a dependency cycle when its first
+move meets another robot's move of the step (a swap with a robot keeping its plan). Other cycles
+lie later in the plans' horizon, which a rolling planner replans before it comes: the robot
+keeps its remaining plan (`plans_held` counts them). The robots' onboard collision avoidance is
+`resolve_moves`, behind the executor: a robot moves into a cell only if the cell is free or its
+occupant leaves it in the same step (chains and full rotations move together); two robots
 heading for one cell, or a swap, stop (`safety_stops`). With the executor in front it refuses
 nothing; it stays as the world's backstop. The world's independent collision monitor is
-`count_conflicts`: after every step it compares the cells the robots were in with the cells
-they are in now, whatever moved them, and counts vertex conflicts (two robots in one cell)
-and swaps (two robots trading cells) as `collisions`. This module never imports SUMO.
+`count_conflicts`: after every step it compares the cells the robots were in with the cells they
+are in now, whatever moved them, and counts vertex conflicts (two robots in one cell) and swaps
+(two robots trading cells) as `collisions`. This module never imports SUMO.
 """
 
 from __future__ import annotations
