@@ -76,19 +76,26 @@ def test_no_free_robot_reachable():
     assert nearest_free_robot(pred_of(succ), 1, {2: 0}.get, no_bays) is None
 
 
-@settings(max_examples=25, deadline=None)
-@given(data=st.data())
-def test_nearest_free_robot_matches_networkx(data):
-    width, height = data.draw(st.integers(2, 4)), data.draw(st.integers(2, 4))
+def random_floor(data, side: int, robots: int):
+    """A random grid of 2..`side` cells a side with random one- and two-way moves, some bays,
+    and up to `robots` robots: (successors, bays, robot by cell)."""
+    width, height = data.draw(st.integers(2, side)), data.draw(st.integers(2, side))
     cells = grid_cells(width, height, [True] * (width * height))
     pairs = grid_pairs(cells)
     kinds = data.draw(st.lists(st.integers(0, 3), min_size=len(pairs), max_size=len(pairs)))
     succ = succ_from_edges(len(cells), oriented(pairs, kinds))
     n = len(succ)
     bays = data.draw(st.sets(st.integers(0, n - 1), max_size=n // 3))
-    robot_cells = data.draw(st.lists(st.integers(0, n - 1), unique=True, max_size=5))
+    robot_cells = data.draw(st.lists(st.integers(0, n - 1), unique=True, max_size=robots))
     ids = data.draw(st.permutations(range(len(robot_cells))))
-    robots = dict(zip(robot_cells, ids, strict=True))
+    return succ, bays, dict(zip(robot_cells, ids, strict=True))
+
+
+@settings(max_examples=25, deadline=None)
+@given(data=st.data())
+def test_nearest_free_robot_matches_networkx(data):
+    succ, bays, robots = random_floor(data, side=4, robots=5)
+    n = len(succ)
     target = data.draw(st.integers(0, n - 1))
     graph = nx.DiGraph([(u, v) for u, vs in enumerate(succ) for v in vs])
     graph.add_nodes_from(range(n))
@@ -108,16 +115,8 @@ def test_nearest_free_robot_matches_networkx(data):
 @settings(max_examples=150, deadline=None)
 @given(data=st.data())
 def test_the_compiled_allocation_gives_each_task_the_plain_searchs_robot(data):
-    width, height = data.draw(st.integers(2, 5)), data.draw(st.integers(2, 5))
-    cells = grid_cells(width, height, [True] * (width * height))
-    pairs = grid_pairs(cells)
-    kinds = data.draw(st.lists(st.integers(0, 3), min_size=len(pairs), max_size=len(pairs)))
-    succ = succ_from_edges(len(cells), oriented(pairs, kinds))
+    succ, bays, free_at = random_floor(data, side=5, robots=6)
     n = len(succ)
-    bays = data.draw(st.sets(st.integers(0, n - 1), max_size=n // 3))
-    robot_cells = data.draw(st.lists(st.integers(0, n - 1), unique=True, max_size=6))
-    ids = data.draw(st.permutations(range(len(robot_cells))))
-    free_at = dict(zip(robot_cells, ids, strict=True))
     targets = data.draw(st.lists(st.integers(0, n - 1), max_size=6))
     tasks = [
         Task(id=i, published=0, pickup=0, working=None, goals=(t,)) for i, t in enumerate(targets)
