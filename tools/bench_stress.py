@@ -48,10 +48,7 @@ LORR_DELAYS = {  # the League's example problems: bernoulli, gaussian over 1-5 s
 LORR_P = 0.02
 FAULTS: dict[str, dict] = {
     **{f"L{level}": {"level": level} for level in range(6)},
-    **{
-        f"lorr{k}x": {"level": 0, **LORR_DELAYS, "delay_p": LORR_P * k, "link_model": "paper"}
-        for k in (1, 3, 10)
-    },
+    **{f"lorr{k}x": {"level": 0, **LORR_DELAYS, "delay_p": LORR_P * k} for k in (1, 3, 10)},
     "links2x": {"level": 5, "fc": 0.05},  # level 5's f_m 0.03, f_c 0.1 halved
 }
 
@@ -95,9 +92,7 @@ def scenario_of(floor: str, faults: str, args: argparse.Namespace, tmp: Path):
             task_model="kiva",
         )
         scenario = report.scenario.with_overrides(sim={"max_steps": args.map_steps})
-    table = dict(FAULTS[faults])
-    # an explicit delay model replaces the level's f_m; keep the level's links otherwise
-    return scenario.with_overrides(seed=args.seed, uncertainty=table)
+    return scenario.with_overrides(seed=args.seed, uncertainty=FAULTS[faults])
 
 
 def measure(floor: str, engine: str, faults: str, args: argparse.Namespace) -> dict:
