@@ -43,7 +43,7 @@ def shadow(scenario, steps: int, kept: bool = False) -> dict:
         exitways = sorted({cell for sector in sim.layout.sectors for cell in sector.exitways})
         for _ in range(steps):
             info = sim.step()
-            seen, after = info.observation, info.outcome
+            seen, after = info.observation.sensed, info.outcome.sensed
             before = np.asarray(seen.cells)
             connected = np.asarray(seen.connected, dtype=bool)
             started = time.process_time()

@@ -36,7 +36,7 @@ def shadow(scenario, steps: int) -> dict:
     with simulation(scenario, "sumo") as sim:
         for _ in range(steps):
             info = sim.step()
-            seen, after = info.observation, info.outcome
+            seen, after = info.observation.sensed, info.outcome.sensed
             before = np.asarray(seen.cells)
             connected = np.asarray(seen.connected, dtype=bool)
             held = np.asarray(after.delayed, dtype=bool)

@@ -219,6 +219,8 @@ def simulation(
         check_two_way(layout, scenario, planner)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
+    # Where the robots start is decided here, for the world alone: the books and the
+    # controller learn it from the world's first report.
     starts = start_cells(layout, scenario)
     with ExitStack() as stack:
         if faults is None:
@@ -251,7 +253,7 @@ def simulation(
             )
         stack.callback(brain.close)
         recorder = RunRecorder(len(layout.sectors))
-        books = WarehouseSystem(scenario, layout, starts, streams.tasks)
+        books = WarehouseSystem(scenario, layout, streams.tasks)
         loop = Loop(brain, world, books, [recorder, *observers], max_steps=scenario.sim.max_steps)
         stack.enter_context(quiet_collector())  # everything long-lived exists now
         yield Simulation(loop, layout, recorder)

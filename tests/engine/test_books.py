@@ -27,33 +27,43 @@ from whsumo.plan.contract import (
     SERVICE_STARTED,
     Commands,
     FaultEvent,
-    Observation,
+    Sensed,
+    TaskNews,
 )
 
 
 def _books():
-    """The lab's books, its floor and the robots' start cells."""
+    """The lab's books, its floor and the robots' start cells (the test is their world)."""
     scenario = load_scenario("lab")
     layout = build_layout(scenario)
     starts = start_cells(layout, scenario)
-    return WarehouseSystem(scenario, layout, starts, np.random.default_rng(1)), layout, starts
+    return WarehouseSystem(scenario, layout, np.random.default_rng(1)), layout, starts
 
 
-def _seen(step: int, cells: list[int], connected: list[bool] | None = None) -> Observation:
+def _seen(step: int, cells: list[int], faults: tuple[FaultEvent, ...] = ()) -> Sensed:
+    """What a world of robots in `cells`, all connected and undelayed, reports."""
     n = len(cells)
-    return Observation(
-        step, list(cells), connected or [True] * n, np.zeros(n, dtype=bool), events=()
+    return Sensed(
+        step=step,
+        cells=list(cells),
+        connected=[True] * n,
+        delayed=np.zeros(n, dtype=bool),
+        blocked_behind=frozenset(),
+        faults=faults,
+        authority={},
+        safety_stops=0,
+        positions=np.zeros((n, 2)),
+        headings=np.zeros(n),
     )
 
 
-def _offline(step: int, robot: int, back: bool = False) -> Observation:
-    """An observation with only `robot`'s link event (lost, or `back`) in it."""
-    event = FaultEvent(step, robot, LINK_BACK if back else LINK_LOST)
-    return Observation(step, [], [], np.zeros(0, dtype=bool), events=(event,))
+def _offline(step: int, robot: int, back: bool = False) -> Sensed:
+    """A report with only `robot`'s link event (lost, or `back`) in it."""
+    return _seen(step, [], (FaultEvent(step, robot, LINK_BACK if back else LINK_LOST),))
 
 
-def _kinds(observation: Observation, robot: int) -> list[str]:
-    return [e.kind for e in observation.task_events if e.robot == robot]
+def _kinds(news: TaskNews, robot: int) -> list[str]:
+    return [e.kind for e in news.events if e.robot == robot]
 
 
 def test_a_delivery_counts_only_where_and_when_the_world_saw_the_robot_serve():
@@ -61,7 +71,7 @@ def test_a_delivery_counts_only_where_and_when_the_world_saw_the_robot_serve():
     cells = list(starts)
     seen = books.open_step(_seen(1, cells))
     step = 1
-    while not any(e.kind == RELEASED for e in seen.task_events):
+    while not any(e.kind == RELEASED for e in seen.events):
         step += 1
         seen = books.open_step(_seen(step, cells))
     task, working = next(books.board.eligible())
@@ -72,7 +82,7 @@ def test_a_delivery_counts_only_where_and_when_the_world_saw_the_robot_serve():
     service = books.service_steps
     assert service >= 2  # the lab's 2 s at 1 s steps
 
-    def after(where: int) -> Observation:
+    def after(where: int) -> TaskNews:
         nonlocal step
         step += 1
         books.open_step(_seen(step, cells))
@@ -123,7 +133,7 @@ def test_the_books_refuse_a_task_not_waiting_given_twice_or_to_a_busy_robot():
     assert books.board.assigned == 1 and first.robot == 0 and second.robot is None
     assert [books.task[r] for r in range(4)] == [first, None, None, None]
     outcome = books.close_step(_seen(step, cells))
-    assert [e.kind for e in outcome.task_events] == [REFUSED] * 4
+    assert [e.kind for e in outcome.events] == [REFUSED] * 4
 
 
 class Liar:
@@ -195,7 +205,8 @@ class StandStill:
 
     def plan(self, observation):
         commands = self.inner.plan(observation)
-        stay = {r: [c] for r, c in enumerate(observation.cells) if observation.connected[r]}
+        sensed = observation.sensed
+        stay = {r: [c] for r, c in enumerate(sensed.cells) if sensed.connected[r]}
         return dataclasses.replace(commands, plans=stay)
 
     def update(self, outcome):

@@ -173,9 +173,10 @@ def test_motion_delay_keeps_a_robot_in_place():
     scenario = small(robots=2, tasks=4, level=0).with_overrides(uncertainty={"fm": 1.0})
     with simulation(scenario, "discrete") as sim:
         for _ in range(20):
-            before = list(sim.controller.fleet.pos)
+            before = list(sim.world.pos)
             sim.step()
-            assert sim.controller.fleet.pos == before  # f_m = 1: every robot ignores every command
+            # f_m = 1: every robot ignores every command
+            assert sim.world.pos == sim.controller.fleet.pos == before
         assert any(t.assigned is not None for t in sim.controller.tasks)
 
 

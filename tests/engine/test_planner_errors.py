@@ -282,8 +282,8 @@ class CellLog:
 
     def on_step(self, info) -> None:
         if not self.cells:
-            self.cells.append(list(info.observation.cells))
-        self.cells.append(list(info.outcome.cells))
+            self.cells.append(list(info.observation.sensed.cells))
+        self.cells.append(list(info.outcome.sensed.cells))
 
 
 def _jumping_run(engine: str, level: int):

@@ -176,7 +176,8 @@ def test_the_same_two_way_run_twice_moves_every_robot_alike():
             log = []
             while run.loop.step_index < scenario.sim.max_steps:
                 info = run.loop.step()
-                log.append([*info.outcome.cells, *np.round(info.outcome.positions, 6).ravel()])
+                moved = info.outcome.sensed
+                log.append([*moved.cells, *np.round(moved.positions, 6).ravel()])
             return log
 
     first, second = cells_per_step(), cells_per_step()

@@ -29,7 +29,7 @@ def test_the_executor_makes_the_lockstep_worlds_moves_on_the_lab(level):
     with simulation(scenario, "discrete") as sim:
         for _ in range(120):
             info = sim.step()
-            seen, after = info.observation, info.outcome
+            seen, after = info.observation.sensed, info.outcome.sensed
             before = np.asarray(seen.cells)
             connected = np.asarray(seen.connected, dtype=bool)
             executor = Executor(before, mode=LOCKSTEP, max_authority=scenario.planner.k)

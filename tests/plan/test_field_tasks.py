@@ -48,9 +48,9 @@ class Cells:
 
     def on_step(self, info) -> None:
         if not self.after:
-            self.after.append(list(info.observation.cells))
+            self.after.append(list(info.observation.sensed.cells))
             self.steps.append(0)
-        self.after.append(list(info.outcome.cells))
+        self.after.append(list(info.outcome.sensed.cells))
         self.steps.append(info.outcome.step)
 
 

@@ -119,13 +119,16 @@ def add_parsers(sub) -> None:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from whsumo.layout import build_layout
     from whsumo.layout.criteria import check_all
+    from whsumo.layout.endpoints import start_cells
     from whsumo.layout.mapimport import read_scenario
     from whsumo.layout.picture import draw_floor
     from whsumo.plan.errands import check_task_inputs
 
     scenario = read_scenario(args.scenario)
     layout = build_layout(scenario)
-    check_task_inputs(layout, scenario)  # the task and agent files, against this floor
+    if scenario.fleet.start_file:  # robot stations are the criteria's to check (C1)
+        start_cells(layout, scenario)  # the agent file, against this floor, as a run reads it
+    check_task_inputs(layout, scenario)  # the task files, against this floor
     if args.picture:
         _check_picture(args.picture, args.force, inputs=[scenario.source, *_map_of(scenario)])
     checks = check_all(layout, scenario.fleet.robots, scenario.fleet.start_file)

@@ -4,16 +4,17 @@ The loop owns a `WarehouseSystem` beside the world (RHCR's `BasicSystem`, LoRR's
 `TaskManager`): the books, kept from what the world observed and never from what a controller
 believes. Each control step:
 
-1. `open_step(observation)`: the task model releases tasks (the paper's stream, errands
+1. `open_step(sensed)`: the world's first report says where the robots start (the books
+   never ask the scenario); the task model releases tasks (the paper's stream, errands
    revealed `tasks.reveal` per robot, a kiva goal for a robot that has none), and the radio
    link events the world reported are taken in (time offline is not time stuck). The
-   observation the controller sees carries these `TaskEvent`s.
+   released tasks are the `TaskNews` the controller is told with what the world sensed.
 2. `take(commands, step)`: the controller's decisions are checked: an assignment of a task
    that is not waiting (or not allowed now: C3/C4), given twice, or given to a robot that
    already has a task or cannot hear, is refused and counted as a planner error, described
    like the world's (`whsumo.engine.move_check`); the robot stations robots go back to are
    noted (a robot on its way back is watched for deadlock).
-3. `close_step(outcome)`: where the world saw the robots: a robot observed on its pickup or
+3. `close_step(sensed)`: where the world saw the robots: a robot observed on its pickup or
    drop station starts its service there, which lasts `sim.service_s` and ends only while
    its link is up (the next order goes over the radio); a robot
    observed on an errand's cell counts a goal and dwells `tasks.dwell_s`; tasks are picked,
@@ -21,7 +22,7 @@ believes. Each control step:
    moved off. Every robot with
    a task (or on its way back to a robot station) that made no progress for the planner's
    `deadlock_steps` while connected is deadlocked; a fleet offline as a whole that long is
-   stalled. The outcome the controller takes in carries the step's `TaskEvent`s.
+   stalled. The step's `TaskEvent`s are the `TaskNews` the controller takes in with it.
 
 What a controller answers changes what the world does, never what the books count: every
 count the reports read (tasks published and finished, goals reached, waiting and finish
@@ -32,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import deque
+from collections.abc import Sequence
 from enum import Enum
 
 import numpy as np
@@ -49,9 +51,10 @@ from whsumo.plan.contract import (
     RELEASED,
     SERVICE_STARTED,
     Commands,
-    Observation,
+    Sensed,
     StepStatus,
     TaskEvent,
+    TaskNews,
     TaskSpec,
 )
 from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
@@ -98,11 +101,10 @@ def spec_of(task: Task) -> TaskSpec:
 
 class WarehouseSystem:
     """The books of one run (see module doc): the task stream and board, every robot's task
-    phase, service timer and progress clock, goals reached, deadlock, stall and `done`."""
+    phase, service timer and progress clock, goals reached, deadlock, stall and `done`.
+    Its robots are the world's: their number and start cells come with its first report."""
 
-    def __init__(
-        self, scenario: Scenario, layout: Layout, starts: list[int], task_rng: np.random.Generator
-    ) -> None:
+    def __init__(self, scenario: Scenario, layout: Layout, task_rng: np.random.Generator) -> None:
         self.model = model = scenario.tasks.model
         robots = scenario.fleet.robots
         self.stream: TaskStream | ErrandStream | KivaGoals
@@ -120,16 +122,16 @@ class WarehouseSystem:
         self.station_cells = [s.cell for s in layout.stations]
         self.tasks: list[Task] = []
         self._by_id: dict[int, Task] = {}
-        n = len(starts)
-        self.n = n
-        self.pos = list(starts)
-        self.phase = [Phase.IDLE] * n
-        self.task: list[Task | None] = [None] * n
-        self.home: list[int | None] = [None] * n  # robot station a returning robot goes to
-        self.goal = [NO_CELL] * n  # the cell its task (or its way back) asks for next
-        self.service_left = [0] * n
-        self.last_progress = [0] * n
-        self.connected = [True] * n
+        self.n = 0  # robots: none until the world's first report (`_start`)
+        self.pos: list[int] = []
+        self.phase: list[Phase] = []
+        self.task: list[Task | None] = []
+        self.home: list[int | None] = []  # robot station a returning robot goes to
+        self.goal: list[int] = []  # the cell its task (or its way back) asks for next
+        self.service_left: list[int] = []
+        self.last_progress: list[int] = []
+        self.connected: list[bool] = []
+        self._started = False
         self._offline_since: dict[int, int] = {}
         step_s = scenario.sim.control_step_s
         self.service_steps = int(np.ceil(scenario.sim.service_s / step_s - 1e-9))
@@ -198,10 +200,13 @@ class WarehouseSystem:
 
     # -- 1. before the controller plans ------------------------------------------------------
 
-    def open_step(self, observation: Observation) -> Observation:
-        """Release tasks and take in link events for step `observation.step`: the
-        observation the controller sees, with the released tasks in it."""
-        step = observation.step
+    def open_step(self, sensed: Sensed) -> TaskNews:
+        """Release tasks and take in link events for step `sensed.step` (the robots' start
+        cells first, from the world's first report): the tasks released, the news the
+        controller is told with what the world sensed."""
+        if not self._started:
+            self._start(sensed.cells)
+        step = sensed.step
         self._events = []
         stream = self.stream
         if isinstance(stream, KivaGoals):
@@ -216,12 +221,25 @@ class WarehouseSystem:
             self._add(published)
             self.board.add(published)
             self._events.extend(TaskEvent(step, RELEASED, t.id, spec=spec_of(t)) for t in published)
-        self._take_link_events(observation)
-        return self._told(observation)
+        self._take_link_events(sensed)
+        return TaskNews(tuple(self._events))
 
-    def _take_link_events(self, observation: Observation) -> None:
-        step = observation.step
-        for event in observation.events:
+    def _start(self, cells: Sequence[int]) -> None:
+        """The robots, where the world first saw them: every one idle, with no task."""
+        self.pos = [int(c) for c in cells]
+        n = self.n = len(self.pos)
+        self.phase = [Phase.IDLE] * n
+        self.task = [None] * n
+        self.home = [None] * n
+        self.goal = [NO_CELL] * n
+        self.service_left = [0] * n
+        self.last_progress = [0] * n
+        self.connected = [True] * n
+        self._started = True
+
+    def _take_link_events(self, sensed: Sensed) -> None:
+        step = sensed.step
+        for event in sensed.faults:
             robot = event.robot
             if event.kind == LINK_BACK:
                 self.connected[robot] = True
@@ -287,12 +305,12 @@ class WarehouseSystem:
 
     # -- 3. after the world moved ------------------------------------------------------------
 
-    def close_step(self, outcome: Observation) -> Observation:
-        """Take in where the world saw the robots after step `outcome.step` (module doc): the
-        outcome the controller takes in, with the step's task events in it."""
-        t = outcome.step
+    def close_step(self, sensed: Sensed) -> TaskNews:
+        """Take in where the world saw the robots after step `sensed.step` (module doc): the
+        step's task events, the news the controller takes in with what the world sensed."""
+        t = sensed.step
         self._events, self._refused = self._refused, []
-        cells = outcome.cells
+        cells = sensed.cells
         pos = self.pos
         movers = [r for r in range(self.n) if cells[r] != pos[r]]
         pos[:] = cells
@@ -327,7 +345,7 @@ class WarehouseSystem:
             len(self._offline) == self._offline.maxlen
             and sum(self._offline) >= STALL_SHARE * self._offline.maxlen
         )
-        return self._told(outcome)
+        return TaskNews(tuple(self._events))
 
     def _arrived(self, robot: int, phase: Phase, t: int) -> None:
         """The world saw the robot on the cell its task (or its way back) asked for."""
@@ -469,10 +487,6 @@ class WarehouseSystem:
     def _tell(self, step: int, kind: str, robot: int, task: Task | None = None) -> None:
         task = task if task is not None else self._task(robot)
         self._events.append(TaskEvent(step, kind, task.id, robot))
-
-    def _told(self, observation: Observation) -> Observation:
-        events = tuple(self._events)
-        return dataclasses.replace(observation, task_events=events) if events else observation
 
 
 class BookErrors:

@@ -38,7 +38,7 @@ from whsumo.engine.move_check import CYCLE, MoveCheck
 from whsumo.execute import LOCKSTEP, Executor
 from whsumo.execute.executor import CYCLE as EXECUTOR_CYCLE
 from whsumo.layout.floor import Layout
-from whsumo.plan.contract import LINK_BACK, LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.contract import LINK_BACK, LINK_LOST, Commands, FaultEvent, Sensed
 
 
 def resolve_moves(pos: list[int], target: dict[int, int]) -> tuple[int, list[int]]:
@@ -117,7 +117,7 @@ class LockstepWorld:
         self._link_events: list[FaultEvent] = []
         self._authority: dict[int, list[int]] = {}  # of the robots whose link just broke
 
-    def observe(self) -> Observation:
+    def observe(self) -> Sensed:
         step = self.steps_done + 1
         if self._link_step < step:
             self._link_events = self.faults.links(step)
@@ -131,18 +131,20 @@ class LockstepWorld:
                 for e in self._link_events
                 if e.kind == LINK_LOST
             }
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
+            blocked_behind=frozenset(),  # robots are told apart by their cells here
+            faults=tuple(self._link_events),
             authority=self._authority,
-            events=tuple(self._link_events),
+            safety_stops=0,  # nothing has moved since the last report
             positions=self.centres[self.pos],
             headings=self.headings.copy(),
         )
 
-    def apply(self, commands: Commands) -> Observation:
+    def apply(self, commands: Commands) -> Sensed:
         if commands.park_at:
             raise ValueError(
                 "the lock-step world has no routing of its own: the SUMO-routing "
@@ -190,12 +192,14 @@ class LockstepWorld:
             self.headings[movers] = np.arctan2(dy, dx)
         self.steps_done = step
         self._delayed = delayed
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(pos),
             connected=list(connected),
             delayed=delayed,
-            events=tuple(delay_events),
+            blocked_behind=frozenset(),
+            faults=tuple(delay_events),
+            authority={},  # links change only between steps
             safety_stops=stops,
             positions=self.centres[pos],
             headings=self.headings.copy(),

@@ -2,12 +2,17 @@
 
 Every control step reads like the method: observe -> plan -> command -> step -> record.
 
-    observation = books.open_step(world.observe())  # robots, link faults; tasks released
+    sensed = world.observe()                        # robots, link faults
+    observation = Observation(sensed, books.open_step(sensed))  # + the tasks released
     commands = controller.plan(observation)         # task level, then motion level
     books.take(commands, step)                      # assignments checked and booked
-    outcome = books.close_step(world.apply(commands))  # motion; services, deliveries
+    moved = world.apply(commands)                   # motion, delays
+    outcome = Observation(moved, books.close_step(moved))  # + services, deliveries
     status = controller.update(outcome)             # the controller takes it in
     observer.on_step(StepInfo(...))                 # metrics, trajectories, progress
+
+The world reports only what its robots sensed (`Sensed`), the books only what happened to
+tasks (`TaskNews`): the loop puts the two together into what the controller is told.
 
 The books (`whsumo.engine.books.WarehouseSystem`) decide when the run ends: when every task
 is finished, on a deadlock (a robot with a task and a link that made no progress for the
@@ -53,9 +58,9 @@ class StepInfo:
 
     status: StepStatus
     cal_time: float  # controller seconds (plan + update)
-    observation: Observation  # the fleet at the start of the step (with the tasks released)
+    observation: Observation  # what the controller was told at the start of the step
     commands: Commands
-    outcome: Observation  # the fleet after it (with the step's task events)
+    outcome: Observation  # and after it
     safety: Mapping[str, int]  # the world's counts so far
 
 
@@ -85,12 +90,14 @@ class Loop:
     def step(self) -> StepInfo:
         """One control step."""
         controller, world, books = self.controller, self.world, self.books
-        observation = books.open_step(world.observe())
+        sensed = world.observe()
+        observation = Observation(sensed, books.open_step(sensed))
         started = time.perf_counter()
         commands = controller.plan(observation)
         cal_time = time.perf_counter() - started
-        books.take(commands, observation.step)
-        outcome = books.close_step(world.apply(commands))
+        books.take(commands, sensed.step)
+        moved = world.apply(commands)
+        outcome = Observation(moved, books.close_step(moved))
         started = time.perf_counter()
         status = controller.update(outcome)
         cal_time += time.perf_counter() - started

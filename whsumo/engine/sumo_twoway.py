@@ -36,7 +36,7 @@ from whsumo.net.twoway import (
     stand_passage,
     straight_on,
 )
-from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Sensed, Uncounted
 from whsumo.sim import SimError
 from whsumo.sim.twoway import TwoWaySim
 
@@ -82,7 +82,7 @@ class TwoWaySumoWorld:
 
     # -- the world step ----------------------------------------------------------------------
 
-    def observe(self) -> Observation:
+    def observe(self) -> Sensed:
         step = self.steps_done + 1
         if self._link_step < step:
             self._link_events = self.faults.links(step)
@@ -90,18 +90,20 @@ class TwoWaySumoWorld:
         authority = {
             e.robot: self.granted.get(e.robot, []) for e in self._link_events if e.kind == LINK_LOST
         }
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
+            blocked_behind=frozenset(),  # robots stand at cell centres: told apart by cell
+            faults=tuple(self._link_events),
             authority=authority,
-            events=tuple(self._link_events),
+            safety_stops=Uncounted,  # SUMO's car-following reports no refused moves
             positions=self.states.xy,
             headings=self.states.heading,
         )
 
-    def apply(self, commands: Commands) -> Observation:
+    def apply(self, commands: Commands) -> Sensed:
         self.observe()
         step = self.steps_done + 1
         connected = self.faults.connected
@@ -124,13 +126,15 @@ class TwoWaySumoWorld:
         self.timing["reads"] += clock() - read
         self.steps_done = step
         self._delayed = delayed
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(self.pos),
             connected=list(connected),
             delayed=delayed,
-            events=tuple(delay_events),
-            safety_stops=None,
+            blocked_behind=frozenset(),
+            faults=tuple(delay_events),
+            authority={},  # links change only between steps
+            safety_stops=Uncounted,
             positions=self.states.xy,
             headings=self.states.heading,
         )

@@ -61,7 +61,7 @@ from whsumo.engine.faults import FaultInjector
 from whsumo.engine.move_check import MoveCheck
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
-from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
+from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Sensed, Uncounted
 from whsumo.plan.junction_geometry import MAX_CLEARANCE_M, Crossing, junction_bodies
 from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.plan.lane_corners import LaneCorners
@@ -150,7 +150,7 @@ class SumoWorld:
 
     # -- the world step ----------------------------------------------------------------------
 
-    def observe(self) -> Observation:
+    def observe(self) -> Sensed:
         step = self.steps_done + 1
         if self._link_step < step:
             self._link_events = self.faults.links(step)
@@ -162,19 +162,20 @@ class SumoWorld:
                 for e in self._link_events
                 if e.kind == LINK_LOST and not self.states.parked[e.robot]
             }
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
             blocked_behind=frozenset(self._behind),
+            faults=tuple(self._link_events),
             authority=self._authority,
-            events=tuple(self._link_events),
+            safety_stops=Uncounted,  # SUMO's car-following reports no refused moves
             positions=self.states.xy,
             headings=self.states.heading,
         )
 
-    def apply(self, commands: Commands) -> Observation:
+    def apply(self, commands: Commands) -> Sensed:
         self.observe()  # the step's link faults come first, observed or not
         step = self.steps_done + 1
         connected = self.faults.connected
@@ -201,14 +202,15 @@ class SumoWorld:
         timing["reads"] += clock() - read  # the bulk read and the observation made of it
         self.steps_done = step
         self._delayed = delayed
-        return Observation(
+        return Sensed(
             step=step,
             cells=list(self.pos),
             connected=list(connected),
             delayed=delayed,
             blocked_behind=frozenset(self._behind),
-            events=tuple(delay_events),
-            safety_stops=None,  # SUMO's car-following holds robots back without a count
+            faults=tuple(delay_events),
+            authority={},  # links change only between steps
+            safety_stops=Uncounted,  # SUMO's car-following holds robots back without a count
             positions=states.xy,
             headings=states.heading,
         )

@@ -1,9 +1,11 @@
 """The `World` protocol: what moves the robots, seen from the loop.
 
-A world turns commands into motion and reports what can be seen. `observe()` is the fleet at
-the start of the next control step: the faults that strike between steps (radio links lost and
-regained) have happened, and asking twice changes nothing. `apply(commands)` carries out that
-step (motion delays hold some robots; the rest follow their commands, or their last ones when
+A world turns commands into motion and reports what its robots sense (`Sensed`), nothing
+else (the books add what happened to tasks). `observe()` is the fleet at the start of the next
+control step: the faults that strike between steps (radio links lost and regained) have
+happened, and asking twice changes nothing; its first report is where the robots start (the
+one place that says so is the world's builder). `apply(commands)` carries out that step
+(motion delays hold some robots; the rest follow their commands, or their last ones when
 their link is down) and returns the fleet after it. `safety()` is the world's own count of what
 must never happen (conflicts on the lock-step floor; collisions, teleports and emergency
 braking in SUMO; planner errors, the commands it refused as illegal on the floor, in both),
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from whsumo.plan.contract import Commands, Observation
+from whsumo.plan.contract import Commands, Sensed
 
 
 class World(Protocol):
@@ -24,9 +26,9 @@ class World(Protocol):
 
     name: str
 
-    def observe(self) -> Observation: ...
+    def observe(self) -> Sensed: ...
 
-    def apply(self, commands: Commands) -> Observation: ...
+    def apply(self, commands: Commands) -> Sensed: ...
 
     def safety(self) -> dict[str, int]: ...
 

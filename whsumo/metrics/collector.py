@@ -25,7 +25,7 @@ from whsumo.metrics.trajectory import (
     TRAJECTORY_FILE,
     TrajectoryRecorder,
 )
-from whsumo.plan.contract import FaultEvent, Observation
+from whsumo.plan.contract import FaultEvent
 
 
 class RunRecorder:
@@ -42,8 +42,8 @@ class RunRecorder:
         heat = status.heat
         self.heat_sum += heat
         np.maximum(self.heat_peak, heat, out=self.heat_peak)
-        self.faults.extend(info.observation.events)
-        self.faults.extend(info.outcome.events)
+        self.faults.extend(info.observation.sensed.faults)
+        self.faults.extend(info.outcome.sensed.faults)
         self.steps.append(
             StepRecord(
                 step=status.step,
@@ -83,10 +83,10 @@ class TrajectoryObserver:
         self.layout = layout
 
     def on_step(self, info: StepInfo) -> None:
-        status, before, after = info.status, info.observation, info.outcome
+        status, before, after = info.status, info.observation.sensed, info.outcome.sensed
         n = self.robots
         if not len(self.recorder):
-            xy, headings = _poses(before, "before")
+            xy, headings = before.positions, before.headings
             self.recorder.add(
                 0,
                 xy[:, 0],
@@ -112,7 +112,7 @@ class TrajectoryObserver:
             "delayed": status.delayed,
             "disconnected": status.lost,
         }
-        xy, headings = _poses(after, "after")
+        xy, headings = after.positions, after.headings
         self.recorder.add(
             status.step,
             xy[:, 0],
@@ -127,10 +127,3 @@ class TrajectoryObserver:
 
     def save(self, run_dir: Path, tasks: list) -> Path:
         return self.recorder.save(run_dir / TRAJECTORY_FILE, tasks=tasks)
-
-
-def _poses(seen: Observation, when: str) -> tuple[np.ndarray, np.ndarray]:
-    """The robots' positions and headings a trajectory records (a world gives both)."""
-    if seen.positions is None or seen.headings is None:
-        raise ValueError(f"the world gave no robot positions or headings {when} the step")
-    return seen.positions, seen.headings

@@ -13,8 +13,9 @@ Every control step, `plan(observation) -> Commands` reads like the method:
 
 After the world has carried out the step, `update(outcome)` takes in where the robots got to
 and what the books say happened to their tasks (services, deliveries, errands) and returns
-the step's `StepStatus`. The controller never reads a world's state, nor the books: the
-observation is all it knows of the robots and their tasks.
+the step's `StepStatus`. The controller never reads a world's state, nor the books, nor the
+scenario's start cells: the observation (what the robots sensed, the books' task news) is all
+it knows of the robots and their tasks.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ class HierarchicalController(TaskLevelController):
         self.entryways.grant(self.fleet, closed, self._wanted_entryway)
         plans = check_plans(
             self.coordinator,
-            self.coordinator.plan(step, planned_around, observation.blocked_behind),
+            self.coordinator.plan(step, planned_around, observation.sensed.blocked_behind),
             self.fleet.n,
             self.floor.layout.n_cells,
         )

@@ -21,7 +21,7 @@ import numpy as np
 
 from whsumo.config import Scenario, TasksConfig
 from whsumo.errors import InputError
-from whsumo.layout.endpoints import cell_of, goal_cells, location_cells, map_size, start_cells
+from whsumo.layout.endpoints import cell_of, goal_cells, location_cells, map_size
 from whsumo.layout.floor import Layout
 from whsumo.layout.lorr import read_task_file
 from whsumo.plan.tasks import Task, TaskState
@@ -122,11 +122,9 @@ def _file_tasks(path: str, layout: Layout, config: TasksConfig) -> list[tuple[in
 
 
 def check_task_inputs(layout: Layout, scenario: Scenario) -> None:
-    """Read what the task model and the fleet read from files against the floor (errands of a
-    LoRR task file, starts of a LoRR agent file, enough endpoint cells), as a run would:
-    an `InputError` for the first problem, before anything runs (`whsumo validate`)."""
-    if scenario.fleet.start_file:  # robot stations are the criteria's to check (C1)
-        start_cells(layout, scenario)
+    """Read what the task model reads from files against the floor (errands of a LoRR task
+    file, enough endpoint cells), as a run would: an `InputError` for the first problem,
+    before anything runs (`whsumo validate`, which reads the fleet's start file itself)."""
     tasks = scenario.tasks
     rng = np.random.default_rng(0)  # nothing is drawn: the streams are only built
     if tasks.model == "errands":

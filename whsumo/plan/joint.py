@@ -335,7 +335,7 @@ class JointController(TaskLevelController):
         task_level.allocate(step)
         closed = task_level.redundancy.closed_cells()
         positions = np.array(fleet.pos, dtype=np.int64)
-        halted = self._halted(positions, closed, observation.blocked_behind)
+        halted = self._halted(positions, closed, observation.sensed.blocked_behind)
         halted |= self.delay_left > 0
         states = MOVING_STATES
         frozen = np.array(
@@ -385,10 +385,11 @@ class JointController(TaskLevelController):
     def update(self, outcome: Observation) -> StepStatus:
         """Take in the world after the step: delays, arrivals, services, deadlocks."""
         left = self.delay_left
-        for event in outcome.events:
+        sensed = outcome.sensed
+        for event in sensed.faults:
             if event.kind == DELAY:
                 left[event.robot] += event.duration
-        left[np.asarray(outcome.delayed, dtype=bool) & (left > 0)] -= 1
+        left[np.asarray(sensed.delayed, dtype=bool) & (left > 0)] -= 1
         return self.task_level.update(outcome)
 
     def close(self) -> None:

@@ -79,6 +79,7 @@ MOVING_STATES = frozenset(
 # before it needs its cell, and then steps aside (cooperative A* plans it around them).
 YIELDING_STATES = frozenset({RobotState.WAITING})
 SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
+UNSEEN = -1  # the cell of a robot the world has not reported yet (`Fleet.place`)
 
 
 class Fleet:
@@ -104,6 +105,15 @@ class Fleet:
         self.connected = [True] * n
         self.last_plan: list[Sequence[int]] = [[c] for c in start_cells]
         self.last_progress = [0] * n
+
+    def place(self, cells: list[int]) -> None:
+        """Each robot where the world first saw it (`cells`), holding that cell as its home;
+        the lists are changed in place, so the views over them stay live."""
+        if len(cells) != self.n:
+            raise ValueError(f"{len(cells)} start cells for a fleet of {self.n}")
+        self.pos[:] = cells
+        self.home[:] = cells
+        self.last_plan[:] = [[c] for c in cells]
 
     def advance(self, robot: int, new: RobotState, step: int) -> None:
         old = self.state[robot]

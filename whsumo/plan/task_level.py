@@ -11,7 +11,8 @@ abnormal-robot map l are computed from where the robots are, and every task the 
 policy assigns goes to its robot (and to the books, as a decision they check). After the
 world has moved, the robots whose service started, ended or whose task finished go on as the
 books say (C5: a robot that delivered takes its next task or returns to a free robot
-station, which it tells the books).
+station, which it tells the books). Where the robots start it learns from the world's first
+report, as the books do: the scenario says it to the world's builder alone.
 
 The scenario's task model (`tasks.model`) says what a task is. "paper": the above. "errands"
 (the League of Robot Runners): tasks are ordered goal cells, revealed `tasks.reveal` per robot
@@ -32,7 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from whsumo.config import Scenario
-from whsumo.layout.endpoints import goal_cells, start_cells
+from whsumo.layout.endpoints import goal_cells
 from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator, NearestFreeRobot
 from whsumo.plan.answers import checked_allocations
@@ -57,7 +58,7 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.make_way import Ways
 from whsumo.plan.redundancy import KStepRedundancy
-from whsumo.plan.robots import MOVING_STATES, Fleet, RobotState
+from whsumo.plan.robots import MOVING_STATES, UNSEEN, Fleet, RobotState
 from whsumo.plan.tasks import Task, TaskBoard, TaskState
 from whsumo.plan.views import TaskView
 
@@ -99,7 +100,9 @@ class TaskLevel:
         self.assignments: list[tuple[int, int, int]] = []  # this step's: for the books
         self.leaving_cell: dict[int, int] = {}  # robot -> held goal cell it has yet to leave
         self.tasks: list[Task] = []
-        self.fleet = Fleet(start_cells(layout, scenario))
+        # where the robots are is known from the world's first report (`publish`)
+        self.fleet = Fleet([UNSEEN] * scenario.fleet.robots)
+        self._placed = False
         self.goals_reached = 0  # errands (kiva goals) reached, as the books told
         self.step = 0  # the last step taken in (`update`)
         # Where a robot done with its errands goes: nowhere on a two-way floor (it waits, and
@@ -123,8 +126,11 @@ class TaskLevel:
 
     def publish(self, observation: Observation) -> None:
         """The tasks the books released at the start of the step: onto the board, or, a
-        kiva goal, to its robot at once."""
+        kiva goal, to its robot at once. The first observation places the fleet: each robot
+        starts where the world first saw it."""
         step = observation.step
+        if not self._placed:
+            self._place(observation.sensed.cells)
         self.assignments = []
         if self.model == "errands" and self.wait_in_place and not self._waiting_set:
             self._waiting_set = True  # in the aisles: they make way
@@ -132,7 +138,7 @@ class TaskLevel:
                 if self.fleet.state[robot] is RobotState.IDLE:
                     self._wait(robot, step)
         published = []
-        for event in observation.task_events:
+        for event in observation.tasks.events:
             if event.kind != RELEASED or event.spec is None:
                 continue
             task = task_of(event.spec)
@@ -142,6 +148,16 @@ class TaskLevel:
                 published.append(task)
         self.tasks.extend(published)
         self.board.add(published)
+
+    def _place(self, cells: Sequence[int]) -> None:
+        """The fleet where the world first saw it (each robot holds the cell it starts in)."""
+        fleet = self.fleet
+        if len(cells) != fleet.n:
+            raise ValueError(
+                f"the world reports {len(cells)} robots, the scenario has {fleet.n} (fleet.robots)"
+            )
+        fleet.place([int(c) for c in cells])
+        self._placed = True
 
     def homes(self) -> dict[int, int]:
         """The robot station each robot on its way back is to park in (for the books)."""
@@ -156,7 +172,8 @@ class TaskLevel:
         """Reconnections and link losses the world reported, in the order they happened."""
         step = observation.step
         fleet = self.fleet
-        for event in observation.events:
+        sensed = observation.sensed
+        for event in sensed.faults:
             robot = event.robot
             if event.kind == LINK_BACK:
                 fleet.connected[robot] = True
@@ -172,7 +189,7 @@ class TaskLevel:
                     step,
                     fleet.last_plan[robot],
                     fleet.pos[robot],
-                    observation.authority.get(robot, ()),
+                    sensed.authority.get(robot, ()),
                 )
 
     def heat_maps(self) -> tuple[np.ndarray, np.ndarray]:
@@ -257,8 +274,9 @@ class TaskLevel:
         services started and ended, errands, tasks finished; then robots in the way of an
         errand make way."""
         step = outcome.step
+        sensed = outcome.sensed
         fleet = self.fleet
-        cells = outcome.cells
+        cells = sensed.cells
         pos = fleet.pos
         movers = [r for r in range(fleet.n) if cells[r] != pos[r]]
         pos[:] = cells
@@ -266,14 +284,14 @@ class TaskLevel:
         if release is not None:
             release(pos)
         news: dict[int, list[TaskEvent]] = {}
-        for event in outcome.task_events:
+        for event in outcome.tasks.events:
             if event.robot >= 0 and event.kind != REFUSED:
                 news.setdefault(event.robot, []).append(event)
         self._arrivals(step, movers, news)
         if self.model == "errands" and self.wait_in_place:
             self._clear_errand_cells(step)
         active = np.array([s is not RobotState.IDLE for s in fleet.state])
-        self.delayed_prev = outcome.delayed & active
+        self.delayed_prev = sensed.delayed & active
         lost = sum(1 for c in fleet.connected if not c)
         board = self.board
         return StepStatus(
@@ -285,7 +303,7 @@ class TaskLevel:
             tasks_in_progress=board.assigned - board.finished,
             tasks_finished=board.finished,
             moving=len(movers),
-            safety_stops=outcome.safety_stops,
+            safety_stops=sensed.safety_stops,
             states=fleet.state_code.copy(),
             tasks=fleet.task_id.copy(),
         )
