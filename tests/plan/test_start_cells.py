@@ -5,6 +5,7 @@ robot (0 planner errors), and the books count what happens there."""
 
 from __future__ import annotations
 
+import ast
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ from whsumo.engine.lockstep import LockstepWorld
 from whsumo.layout.endpoints import start_cells
 from whsumo.plan.contract import Observation, Sensed, TaskNews
 from whsumo.plan.controller import HierarchicalController
+
+PACKAGE = Path(__file__).resolve().parents[2] / "whsumo"
 
 
 class FirstPlans:
@@ -132,3 +135,14 @@ def test_a_world_of_another_fleet_size_is_refused():
         starts = start_cells(sim.layout, lab)
         with pytest.raises(ValueError, match="reports 6 robots, the scenario has 7"):
             sim.controller.plan(Observation(_sensed(starts[:6]), TaskNews()))
+
+
+def test_only_the_worlds_builders_read_the_scenarios_start_cells():
+    """`start_cells` is called where a world is made (the run's world, its SUMO export) and
+    where `whsumo validate` reads the agent file; no controller, planner or book asks it."""
+    callers = set()
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "start_cells":
+                callers.add(path.relative_to(PACKAGE).as_posix())
+    assert callers == {"api.py", "cli/floor.py", "net/demand.py", "net/twoway_export.py"}
