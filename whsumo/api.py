@@ -83,7 +83,7 @@ from whsumo.plan.joint import (
     PLANNERS,
     JointController,
     JointPlanner,
-    check_two_way,
+    check_joint_floor,
     tie_stream,
 )
 from whsumo.plan.routing import Router
@@ -216,7 +216,7 @@ def simulation(
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
     if planner != PAPER:
-        check_two_way(layout, scenario, planner)
+        check_joint_floor(layout, scenario, planner)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
     starts = start_cells(layout, scenario)
@@ -315,7 +315,7 @@ def run(
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     if planner != PAPER:
-        check_two_way(layout, scenario, planner)
+        check_joint_floor(layout, scenario, planner)
     # Everything is checked: the run is built beside its folder, which it replaces only
     # when all of it is written (a failed or killed run leaves the last result as it was).
     work = None if target is None else work_dir(target)

@@ -3,7 +3,7 @@
 Hand-made cases with known answers (a corridor swap with a side pocket, a full ring that must
 rotate, a robot pushed out of a dead end, a robot that must go round a parked one), a property
 test on random small biconnected two-way floors, whole runs in the lock-step world and in SUMO
-to every task finished, the refusal of a one-way floor, the CLI flag and the sweep dimension.
+to every task finished, the lab's one-way floor, the CLI flag and the sweep dimension.
 """
 
 from __future__ import annotations
@@ -332,12 +332,17 @@ def test_a_joint_planner_answering_in_the_wrong_shape_stops_the_run(tmp_path: Pa
         run(on_aisles(tmp_path, 4), engine="discrete", joint_planner=Nonsense())
 
 
-def test_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
-    code = main(["run", "lab", "--engine", "discrete", "--planner", "pibt", "--quiet"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2
-    assert len(err) == 1
-    assert "lab" in err[0] and "--planner" in err[0] and "two-way" in err[0]
+@pytest.mark.slow
+def test_the_lab_floor_of_one_way_lanes_finishes_every_task_with_pibt(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    code = main(
+        ["run", "lab", "--engine", "discrete", "--planner", "pibt", "--out", str(out), "--quiet"]
+    )
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["planner"] == "pibt"
+    assert summary["tasks_finished"] == summary["tasks_published"] == 12
+    assert summary["collisions"] == 0 and summary["planner_errors"] == 0
 
 
 def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
@@ -397,13 +402,13 @@ def test_a_sweep_sets_the_planners_side_by_side_with_one_seed(tmp_path: Path) ->
     assert pibt[0].label.endswith("-pibt")
 
 
-def test_a_sweep_of_pibt_on_a_one_way_floor_is_refused() -> None:
+def test_a_sweep_plans_pibt_on_a_one_way_floor_and_refuses_an_unknown_planner() -> None:
     from whsumo.errors import InputError
     from whsumo.sweep.plan import SweepSpec, plan_runs
 
     spec = SweepSpec(scenario="lab", experiments=("B",), levels=(1,), planners=("pibt",))
-    with pytest.raises(InputError, match="two-way"):
-        plan_runs(spec, "unused")
+    points = plan_runs(spec, "unused")
+    assert points and all("--planner pibt" in p.command for p in points)
     with pytest.raises(InputError, match="unknown planner"):
         plan_runs(SweepSpec(scenario="lab", planners=("lacam",)), "unused")
 

@@ -21,8 +21,11 @@ does (see `PibtJointPlanner.plan`): a robot that stood still too long gives way,
 robots that do not move. With a window it plans several steps ahead (`pibt-window`: K steps,
 as far as a robot whose link breaks drives on its last plan).
 
-PIBT needs every move to have its way back (a robot pushed must be able to return), so the
-joint planners run on two-way floors only; `check_two_way` refuses a floor with one-way moves.
+On a floor with one-way lanes (the paper's) PIBT moves robots only along the moves that exist
+(`whsumo.plan.pibt`, `one_way`): a push runs forward along a lane, a ring round a one-way loop
+rotates, and no robot enters a cell it could not leave towards its goal. A robot pushed off
+its way must be able to come back, so `check_joint_floor` refuses a floor where some cell
+cannot reach some other (a one-way dead end, a part cut off).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
+import networkx as nx
 import numpy as np
 
 from whsumo.config import PLANNERS, Scenario
@@ -45,6 +49,7 @@ from whsumo.plan.pibt import (
     DistanceTables,
     crisscross_costs,
     csr_from_successors,
+    is_one_way,
     pibt_step,
 )
 from whsumo.plan.robots import MOVING_STATES
@@ -130,6 +135,7 @@ class PibtJointPlanner:
         self.free_first = free_first
         self.against = against
         self.floor: JointFloor | None = None
+        self.one_way = False  # the floor has one-way moves
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
         self._stuck = np.zeros(0)  # steps each robot has stood still away from its goal
@@ -140,6 +146,7 @@ class PibtJointPlanner:
 
     def attach(self, floor: JointFloor) -> None:
         self.floor = floor
+        self.one_way = is_one_way(floor.indptr, floor.indices)
 
     def plan(
         self,
@@ -283,22 +290,31 @@ class PibtJointPlanner:
             rng=self.rng,
             swap=self.swap,
             free_first=self.free_first,
+            one_way=self.one_way,
         )
         return nxt[:n]
 
 
-def check_two_way(layout: Layout, scenario: Scenario, planner: str) -> None:
-    """Refuse a floor with a one-way move: a joint planner needs moves both ways."""
+def check_joint_floor(layout: Layout, scenario: Scenario, planner: str) -> None:
+    """Refuse a floor where some cell cannot reach some other: a robot a joint planner
+    pushes there (a one-way dead end, a part cut off) could never come back to its goal."""
     graph = layout.graph
-    one_way = next(((u, v) for u, v in graph.edges if not graph.has_edge(v, u)), None)
-    if one_way is not None:
-        raise InputError(
-            scenario.source,
-            "--planner",
-            f"planner {planner!r} needs a two-way floor (PIBT moves robots both ways), and "
-            f"{scenario.name!r} has one-way lanes (cell {one_way[0]} -> {one_way[1]}); "
-            f"use --planner {PAPER}",
-        )
+    if graph.number_of_nodes() == 0 or nx.is_strongly_connected(graph):
+        return
+    main = max(nx.strongly_connected_components(graph), key=lambda part: (len(part), -min(part)))
+    trap = min(set(graph.nodes) - main)
+    home = min(main)
+    if nx.has_path(graph, trap, home):
+        cut = f"cell {trap} cannot be reached from cell {home}"
+    else:
+        cut = f"cell {home} cannot be reached from cell {trap}"
+    raise InputError(
+        scenario.source,
+        "--planner",
+        f"planner {planner!r} needs a floor where every cell reaches every other (a robot "
+        f"pushed aside must find its way back), and on {scenario.name!r} {cut}; "
+        f"use --planner {PAPER}",
+    )
 
 
 class JointController(TaskLevelController):

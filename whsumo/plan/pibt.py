@@ -15,6 +15,12 @@ The floor comes in compressed rows: the successors of cell u are `indices[indptr
 cell (or, with edge costs such as `crisscross_costs`, a cheapest-cost search), kept in a pool
 of at most `max_tables` rows (least recently used goes first). The searches and the step are
 compiled by numba; everything else is numpy.
+
+On a floor with one-way moves (`one_way`) a robot moves only along the edges that exist, so a
+push runs along out-edges only (a robot behind another in a one-way lane pushes it forward,
+never back), no two robots can swap on a one-way lane, and a ring of robots round a one-way
+loop rotates when every one of them can move at once. A robot never enters a cell from which
+its goal cannot be reached (a one-way dead end): it could never come out.
 """
 
 from __future__ import annotations
@@ -249,14 +255,29 @@ class DistanceTables:
         return self.pool[int(self.rows(np.array([goal]))[0])]
 
 
+def is_one_way(indptr: np.ndarray, indices: np.ndarray) -> bool:
+    """Whether some move of the floor (compressed rows) has no move back."""
+    indptr = np.asarray(indptr, dtype=np.int64)
+    indices = np.asarray(indices, dtype=np.int64)
+    tails = np.repeat(np.arange(indptr.shape[0] - 1, dtype=np.int64), np.diff(indptr))
+    width = max(int(indptr.shape[0]), 1)
+    forward = np.unique(tails * width + indices)
+    backward = np.unique(indices * width + tails)
+    return forward.size != backward.size or not np.array_equal(forward, backward)
+
+
 @njit(cache=True)
-def _candidates(here, floor, dist, tie, out, keys, occ_now, free_first):  # pragma: no cover
+def _candidates(here, floor, dist, tie, out, keys, occ_now, flags):  # pragma: no cover
     """Write the candidate cells of a robot at `here` (its neighbours and `here`) into `out`,
     nearest to its goal first (with `free_first`, of equally near cells those no robot
-    stands in first); return how many."""
+    stands in first); return how many. With `one_way` a neighbour from which the goal
+    cannot be reached is no candidate."""
+    free_first, one_way = flags
     indptr, indices = floor
     n = 0
     for e in range(indptr[here], indptr[here + 1]):
+        if one_way and dist[indices[e]] >= UNREACHABLE:
+            continue
         out[n] = indices[e]
         n += 1
     out[n] = here
@@ -366,15 +387,13 @@ def _swap_partner(a, cands, floor, world, plan):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _open(depth, robot, floor, world, plan, frames, swap, free_first):  # pragma: no cover
+def _open(depth, robot, floor, world, plan, frames, swap, flags):  # pragma: no cover
     """Put `robot` on the stack at `depth` with its sorted candidates (reversed when it is to
     pull a partner through a corridor)."""
     pos, _, pool, row_of, tie = world
     stack, cands, n_cands, tried, partner, keys = frames
     stack[depth] = robot
-    m = _candidates(
-        pos[robot], floor, pool[row_of[robot]], tie, cands[depth], keys, plan[1], free_first
-    )
+    m = _candidates(pos[robot], floor, pool[row_of[robot]], tie, cands[depth], keys, plan[1], flags)
     n_cands[depth] = m
     tried[depth] = 0
     partner[depth] = NO_ROBOT
@@ -427,13 +446,13 @@ def _try_next(d, a, world, plan, frames):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _plan_from(root, floor, world, plan, frames, swap, free_first):  # pragma: no cover
+def _plan_from(root, floor, world, plan, frames, swap, flags):  # pragma: no cover
     """PIBT from `root`, iteratively (a stack of robots waiting for the robot they pushed):
     True when `root` got a cell it asked for, False when it had to stay."""
     pos = world[0]
     nxt, _, occ_next = plan
     stack = frames[0]
-    _open(0, root, floor, world, plan, frames, swap, free_first)
+    _open(0, root, floor, world, plan, frames, swap, flags)
     depth = 1
     result = False
     returning = False
@@ -447,7 +466,7 @@ def _plan_from(root, floor, world, plan, frames, swap, free_first):  # pragma: n
         returning = False
         pushed = _try_next(d, a, world, plan, frames)
         if pushed >= 0:
-            _open(depth, pushed, floor, world, plan, frames, swap, free_first)
+            _open(depth, pushed, floor, world, plan, frames, swap, flags)
             depth += 1
             continue
         result = pushed == NO_ROBOT
@@ -462,7 +481,7 @@ def _plan_from(root, floor, world, plan, frames, swap, free_first):  # pragma: n
 
 
 @njit(cache=True)
-def _pibt(floor, world, order, fixed_next, swap, free_first):  # pragma: no cover - compiled
+def _pibt(floor, world, order, fixed_next, swap, flags):  # pragma: no cover - compiled
     """One PIBT step; returns (next cells, robot that could not leave a fixed robot's
     target or NO_ROBOT)."""
     indptr = floor[0]
@@ -497,13 +516,13 @@ def _pibt(floor, world, order, fixed_next, swap, free_first):  # pragma: no cove
         if (
             k != NO_ROBOT
             and nxt[k] < 0
-            and not _plan_from(k, floor, world, plan, frames, swap, free_first)
+            and not _plan_from(k, floor, world, plan, frames, swap, flags)
         ):
             return nxt, k
     for i in range(n):
         a = order[i]
         if nxt[a] < 0:
-            _plan_from(a, floor, world, plan, frames, swap, free_first)
+            _plan_from(a, floor, world, plan, frames, swap, flags)
     return nxt, NO_ROBOT
 
 
@@ -521,6 +540,7 @@ def pibt_step(
     rng: np.random.Generator | None = None,
     swap: bool = False,
     free_first: bool = False,
+    one_way: bool = False,
 ) -> np.ndarray:
     """The next cell of every robot, one PIBT step for all robots jointly.
 
@@ -530,11 +550,12 @@ def pibt_step(
     `frozen[i]` True keeps robot i where it is. Ties between equally near candidates go by
     `rng` (drawn afresh each call) or else by cell id; with `free_first` a cell no robot stands
     in goes before an equally near one a robot stands in (a push that is not needed is not
-    made: Okumura's tie-break in LaCAM's PIBT). The answer has no two robots in one cell,
-    no two robots swapping cells, every move along an edge or a wait, and the fixed and
-    frozen robots where they were told. A `ValueError` names bad input: robots sharing a cell,
-    fixed moves that are not edges or that collide, or a robot that cannot leave the cell a
-    fixed robot moves into.
+    made: Okumura's tie-break in LaCAM's PIBT). With `one_way` (a floor with one-way moves)
+    no robot enters a cell from which its goal cannot be reached. The answer has no two
+    robots in one cell, no two robots swapping cells, every move along an edge or a wait,
+    and the fixed and frozen robots where they were told. A `ValueError` names bad input:
+    robots sharing a cell, fixed moves that are not edges or that collide, or a robot that
+    cannot leave the cell a fixed robot moves into.
     """
     indptr = np.asarray(indptr, dtype=np.int64)
     indices = np.asarray(indices, dtype=np.int64)
@@ -557,7 +578,8 @@ def pibt_step(
         np.asarray(table_of, dtype=np.int64),
         tie,
     )
-    nxt, stuck = _pibt((indptr, indices), world, order, fixed_next, swap, free_first)
+    flags = (bool(free_first), bool(one_way))
+    nxt, stuck = _pibt((indptr, indices), world, order, fixed_next, swap, flags)
     if stuck != NO_ROBOT:
         raise ValueError(
             f"robot {stuck} at cell {pos[stuck]} cannot leave the cell a fixed robot moves into"
@@ -612,7 +634,8 @@ class PibtPlanner:
     fraction when it stands on its goal or gets a new one. The goals belong to the caller (the
     task layer): the planner only reads them. `swap` turns on the corridor swap operation,
     `free_first` the tie-break to free cells (see `pibt_step`); `costs` (per edge) make the
-    distance tables cheapest costs (see `DistanceTables`).
+    distance tables cheapest costs (see `DistanceTables`). A floor with one-way moves is
+    planned `one_way` (see `pibt_step`).
     `max_tables` must cover the distinct goals of one step; by default the fleet size plus
     `EXTRA_TABLES` (kept for goals that come back), fixed at the first `plan`.
     """
@@ -630,6 +653,7 @@ class PibtPlanner:
     ) -> None:
         self.indptr = np.asarray(indptr, dtype=np.int64)
         self.indices = np.asarray(indices, dtype=np.int64)
+        self.one_way = is_one_way(self.indptr, self.indices)
         self._max_tables = max_tables
         self._costs = costs
         self.tables: DistanceTables | None = None
@@ -681,4 +705,5 @@ class PibtPlanner:
             rng=self.rng,
             swap=self.swap,
             free_first=self.free_first,
+            one_way=self.one_way,
         )

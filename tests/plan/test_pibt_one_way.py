@@ -1,0 +1,180 @@
+"""PIBT on floors with one-way moves (the paper's lanes): hand-made cases with known answers
+(a one-way ring that must rotate, a robot pushed forward along a one-way lane, a one-way dead
+end never entered and refused for a run) and a property on random small one-way floors with
+loops (no two robots in one cell, no move against an edge, no swap, every goal reached)."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from whsumo.config import load_scenario, shipped_scenario
+from whsumo.errors import InputError
+from whsumo.layout.floor import Layout
+from whsumo.layout.model import CellKind
+from whsumo.plan.joint import JointFloor, PibtJointPlanner, check_joint_floor
+from whsumo.plan.pibt import csr_from_successors, is_one_way
+
+# A one-way lane 0 -> 1 -> ... -> 5 whose end loops back to its start through 6 and 7.
+LANE_LOOP = [(i, i + 1) for i in range(7)] + [(7, 0)]
+RING = [(0, 1), (1, 2), (2, 3), (3, 0)]
+# The ring with a one-way dead end: cell 4 is entered from 1 and has no way out.
+RING_AND_TRAP = [*RING, (1, 4)]
+
+
+def floor_of(n_cells: int, moves: list[tuple[int, int]]) -> JointFloor:
+    """The joint planner's floor of `n_cells` cells and the directed `moves`."""
+    succ: list[list[int]] = [[] for _ in range(n_cells)]
+    for u, v in moves:
+        succ[u].append(v)
+    indptr, indices = csr_from_successors([sorted(s) for s in succ])
+    return JointFloor(indptr, indices)
+
+
+def checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
+    """No two robots in one cell, every move along an edge or a wait, no swap."""
+    assert np.unique(after).size == after.size
+    where = {c: r for r, c in enumerate(before.tolist())}
+    for robot, (a, b) in enumerate(zip(before.tolist(), after.tolist(), strict=True)):
+        if a != b:
+            assert b in floor.indices[floor.indptr[a] : floor.indptr[a + 1]], (robot, a, b)
+            other = where.get(b)
+            assert other is None or after[other] != a, f"robots {robot} and {other} swap"
+
+
+def drive(
+    floor: JointFloor,
+    starts: list[int],
+    goals: list[int],
+    steps: int,
+    frozen: list[bool] | None = None,
+    rng: np.random.Generator | None = None,
+) -> list[list[int]]:
+    """Plain PIBT steps with fixed goals: the positions after each step, checked."""
+    planner = PibtJointPlanner(rng=rng)
+    planner.attach(floor)
+    pos = np.array(starts, dtype=np.int64)
+    want = np.array(goals, dtype=np.int64)
+    still = np.array(frozen or [False] * len(starts))
+    closed = np.zeros(0, dtype=np.int64)
+    history = []
+    for step in range(1, steps + 1):
+        nxt = np.asarray(planner.plan(step, pos, want, still, closed), dtype=np.int64)
+        checked(floor, pos, nxt)
+        assert (nxt[still] == pos[still]).all()
+        pos = nxt
+        history.append(pos.tolist())
+    return history
+
+
+def test_one_way_floors_are_told_from_two_way_ones() -> None:
+    assert is_one_way(floor_of(4, RING).indptr, floor_of(4, RING).indices)
+    both = floor_of(4, [*RING, *((v, u) for u, v in RING)])
+    assert not is_one_way(both.indptr, both.indices)
+
+
+def test_a_full_one_way_ring_rotates_in_one_step() -> None:
+    # every robot's goal is the next cell, which its neighbour holds: only a rotation moves
+    assert drive(floor_of(4, RING), [0, 1, 2, 3], [1, 2, 3, 0], 1) == [[1, 2, 3, 0]]
+
+
+def test_a_one_way_ring_rotates_until_every_robot_is_two_cells_on() -> None:
+    assert drive(floor_of(4, RING), [0, 1, 2, 3], [2, 3, 0, 1], 3) == [
+        [1, 2, 3, 0],
+        [2, 3, 0, 1],
+        [2, 3, 0, 1],
+    ]
+
+
+def test_a_robot_behind_another_in_a_one_way_lane_pushes_it_forward() -> None:
+    # robot 1 (higher priority) goes to cell 4 through robot 0, which stands on its goal, 2:
+    # robot 0 is pushed ahead of it along the lane, never back, and comes round the loop
+    history = drive(floor_of(8, LANE_LOOP), [2, 1], [2, 4], 9)
+    assert history == [
+        [3, 2],
+        [4, 3],
+        [5, 4],
+        [6, 4],
+        [7, 4],
+        [0, 4],
+        [1, 4],
+        [2, 4],
+        [2, 4],
+    ]
+
+
+def test_a_one_way_dead_end_is_never_entered() -> None:
+    # robot 1 wants cell 1, where robot 0 stands on its goal; robot 0 could only make room
+    # in cell 4, from which it could never come back: it stays, and robot 1 waits
+    floor = floor_of(5, RING_AND_TRAP)
+    history = drive(floor, [1, 0, 2], [1, 1, 2], 12, frozen=[False, False, True])
+    assert all(4 not in cells for cells in history)
+    assert history[-1] == [1, 0, 2]
+
+
+def test_a_one_way_dead_end_is_refused_for_a_joint_planner() -> None:
+    scenario = load_scenario(shipped_scenario("lab"))
+    layout = Layout(
+        cell_m=1.0,
+        size_cells=(5, 1),
+        xy=[(i, 0) for i in range(5)],
+        kinds=[CellKind.LANE] * 5,
+        moves=RING_AND_TRAP,
+        stations=[],
+        junctions=[],
+        links=[],
+        sector_of=[0] * 5,
+    )
+    with pytest.raises(InputError, match=r"'pibt'.*cell 0 cannot be reached from cell 4"):
+        check_joint_floor(layout, scenario, "pibt")
+
+
+def test_the_paper_floor_kind_is_accepted(lab) -> None:
+    scenario, layout = lab
+    check_joint_floor(layout, scenario, "pibt")  # one-way lanes, bays both ways: no refusal
+
+
+@st.composite
+def one_way_floors(draw):
+    """A random small floor of one-way moves with loops: a grid with cells dropped, each
+    move kept one way or the other (a few both ways), its largest strongly connected part."""
+    height, width = draw(st.integers(2, 5)), draw(st.integers(3, 6))
+    grid = nx.grid_2d_graph(height, width)
+    dropped = draw(st.lists(st.booleans(), min_size=height * width, max_size=height * width))
+    grid.remove_nodes_from([n for n, d in zip(sorted(grid.nodes), dropped, strict=True) if d])
+    directed = nx.DiGraph()
+    for u, v in sorted(grid.edges):
+        way = draw(st.sampled_from(["on", "back", "on", "back", "both"]))
+        if way in ("on", "both"):
+            directed.add_edge(u, v)
+        if way in ("back", "both"):
+            directed.add_edge(v, u)
+    part = max(nx.strongly_connected_components(directed), key=len, default=set())
+    if len(part) < 4:
+        return None
+    cells = sorted(part)
+    index = {c: i for i, c in enumerate(cells)}
+    moves = [(index[u], index[v]) for u, v in directed.subgraph(part).edges]
+    return floor_of(len(cells), moves)
+
+
+@settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    database=None,
+)
+@given(floor=one_way_floors(), data=st.data())
+def test_random_one_way_floors_keep_the_guarantees_and_reach_every_goal(floor, data) -> None:
+    if floor is None:
+        return
+    n = data.draw(st.integers(1, max(1, floor.n_cells // 3)))
+    starts = data.draw(st.permutations(range(floor.n_cells)))[:n]
+    goals = data.draw(st.permutations(range(floor.n_cells)))[:n]
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    history = drive(floor, starts, goals, 8 * floor.n_cells * n + 10, rng=rng)
+    arrived = {r for cells in history for r, c in enumerate(cells) if c == goals[r]}
+    assert arrived | {r for r in range(n) if starts[r] == goals[r]} == set(range(n))
