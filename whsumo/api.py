@@ -216,7 +216,7 @@ def simulation(
         layout = build_layout(scenario)
         validate_layout(layout, scenario)
     if planner != PAPER:
-        check_joint_floor(layout, scenario, planner)
+        check_joint_floor(layout, scenario, planner, engine)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
     starts = start_cells(layout, scenario)
@@ -315,7 +315,7 @@ def run(
     layout = build_layout(scenario)
     validate_layout(layout, scenario)
     if planner != PAPER:
-        check_joint_floor(layout, scenario, planner)
+        check_joint_floor(layout, scenario, planner, engine)
     # Everything is checked: the run is built beside its folder, which it replaces only
     # when all of it is written (a failed or killed run leaves the last result as it was).
     work = None if target is None else work_dir(target)

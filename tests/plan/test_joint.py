@@ -345,6 +345,14 @@ def test_the_lab_floor_of_one_way_lanes_finishes_every_task_with_pibt(tmp_path: 
     assert summary["collisions"] == 0 and summary["planner_errors"] == 0
 
 
+def test_pibt_in_sumo_on_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
+    code = main(["run", "lab", "--engine", "sumo", "--planner", "pibt", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1
+    assert "lab" in err[0] and "--planner" in err[0] and "lock-step world only" in err[0]
+
+
 def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
     from whsumo.errors import InputError
 

@@ -129,12 +129,14 @@ def test_a_one_way_dead_end_is_refused_for_a_joint_planner() -> None:
         sector_of=[0] * 5,
     )
     with pytest.raises(InputError, match=r"'pibt'.*cell 0 cannot be reached from cell 4"):
-        check_joint_floor(layout, scenario, "pibt")
+        check_joint_floor(layout, scenario, "pibt", "discrete")
 
 
-def test_the_paper_floor_kind_is_accepted(lab) -> None:
+def test_the_paper_floor_kind_runs_lock_step_only(lab) -> None:
     scenario, layout = lab
-    check_joint_floor(layout, scenario, "pibt")  # one-way lanes, bays both ways: no refusal
+    check_joint_floor(layout, scenario, "pibt", "discrete")  # one-way lanes, bays both ways
+    with pytest.raises(InputError, match=r"'pibt' runs on 'lab'.*lock-step world only"):
+        check_joint_floor(layout, scenario, "pibt", "sumo")
 
 
 @st.composite

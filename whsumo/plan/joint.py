@@ -295,10 +295,22 @@ class PibtJointPlanner:
         return nxt[:n]
 
 
-def check_joint_floor(layout: Layout, scenario: Scenario, planner: str) -> None:
+def check_joint_floor(layout: Layout, scenario: Scenario, planner: str, engine: str) -> None:
     """Refuse a floor where some cell cannot reach some other: a robot a joint planner
-    pushes there (a one-way dead end, a part cut off) could never come back to its goal."""
+    pushes there (a one-way dead end, a part cut off) could never come back to its goal.
+    Refuse SUMO on a floor with one-way moves too: its world carries out the paper's plans
+    (a robot crosses a junction only on a plan that reaches beyond it), and one-step joint
+    plans lock its robots before the first junction (measured on the lab: a deadlock)."""
     graph = layout.graph
+    one_way = next(((u, v) for u, v in graph.edges if not graph.has_edge(v, u)), None)
+    if engine == "sumo" and one_way is not None:
+        raise InputError(
+            scenario.source,
+            "--planner",
+            f"planner {planner!r} runs on {scenario.name!r}'s one-way lanes (cell "
+            f"{one_way[0]} -> {one_way[1]}) in the lock-step world only; use --engine "
+            f"discrete, or --planner {PAPER} in SUMO",
+        )
     if graph.number_of_nodes() == 0 or nx.is_strongly_connected(graph):
         return
     main = max(nx.strongly_connected_components(graph), key=lambda part: (len(part), -min(part)))

@@ -194,7 +194,7 @@ def plan_runs(spec: SweepSpec, out_dir: str | Path) -> list[RunPoint]:
         _check_fixed_tasks(spec, base)
         fixed_frequency = base.tasks.frequency  # a coordinate only: the list sets the times
     if any(p != PAPER for p in spec.planners):
-        _check_joint_floor(base, [p for p in spec.planners if p != PAPER][0])
+        _check_joint_floor(base, [p for p in spec.planners if p != PAPER][0], spec.engine)
     arms = _arms(spec)
     points: list[RunPoint] = []
     for experiment in spec.experiments:
@@ -246,13 +246,13 @@ def _arms(spec: SweepSpec) -> list[tuple[str, str]]:
     return arms
 
 
-def _check_joint_floor(base: Scenario, planner: str) -> None:
+def _check_joint_floor(base: Scenario, planner: str, engine: str) -> None:
     """A joint planner's floor must let every cell reach every other: refused before any
     run is planned."""
     from whsumo.layout import build_layout
     from whsumo.plan.joint import check_joint_floor
 
-    check_joint_floor(build_layout(base), base, planner)
+    check_joint_floor(build_layout(base), base, planner, engine)
 
 
 def default_experiments(scenario: str) -> tuple[str, ...]:
