@@ -29,12 +29,27 @@ The files are the caller's: whsumo ships none of the field's benchmark files.
 instead of RHCR's kiva goals, without end as the League's (an imported scenario has 3 tasks
 per robot: 30,000 tasks of 2 errands cap 10,000 robots at 12 errands per step over 5000 steps).
 
-`--row lorr-large` is issue 21's 10,000-robot row: give it the League's warehouse_large.map
-and it runs 10,000 robots with random errands and PIBT for 5000 steps (options given
-explicitly win over the row's), then says for each run whether it meets the row's target:
->= 19.5 errands per step (half the League's 2023 best), the controller within 1 s per step
-(lock-step world), 0 collisions, 0 planner errors, 0 deadlocked robots, every step run.
+A scenario (a `.toml` file or a shipped scenario's name, e.g. `paper`) runs as it is, to its
+own end, and its row gives the paper's indices too (makespan, mean waiting, mean finish).
 
+`--row NAME` is one of issue 21's target rows: its file (the caller's, except `paper`), fleet,
+tasks, planners and steps (options given explicitly win over the row's); each run's row is
+followed by whether it meets the row's target, and what it misses. Every target asks for 0
+collisions, 0 planner errors and 0 deadlocked robots besides what `ROWS` lists:
+
+    kiva-100         kiva.map, 100 robots, RHCR's kiva goals, no faults, 1000 steps, pibt-guided:
+                     >= 3.31 goals/step lock-step (RHCR's), >= 0.9 of that in SUMO
+    kiva-150         the same at 150 robots: every step run (RHCR stops at step 235)
+    kiva-200         the same at 200 robots: every step run (RHCR stops at 190), >= 3.5 goals/step
+    warehouse-small  warehouse_small_200.json as published, 5000 steps, paper and pibt-guided:
+                     tasks finished side by side
+    paper-floor      the paper's floor and tasks (`paper`: 3000 tasks, f = 5, level 1), paper
+                     and pibt: makespan, waiting and finish side by side
+    lorr-large       warehouse_large.map, 10,000 robots, random errands, 5000 steps, pibt:
+                     >= 19.5 errands/step (half the League's 2023 best), controller <= 1 s/step
+
+    python tools/bench_field.py kiva.map --row kiva-100
+    python tools/bench_field.py --row paper-floor --engines discrete
     python tools/bench_field.py warehouse_large.map --row lorr-large --engines discrete
 """
 
@@ -68,6 +83,9 @@ COLUMNS = (
     ("safety_stops", "{:>12}"),
     ("deadlocked", "{:>10}"),
     ("outcome", "{:<10}"),
+    ("makespan", "{:>8}"),
+    ("waiting", "{:>7.1f}"),
+    ("finish", "{:>7.1f}"),
     ("ctrl_ms", "{:>8.1f}"),
     ("step_cpu_ms", "{:>11.1f}"),
     ("wall_s", "{:>7.1f}"),
@@ -77,16 +95,30 @@ COLUMNS = (
 
 DEFAULTS = {"robots": "100", "planners": "paper", "task_model": "kiva", "steps": 1000}
 WARMUP_STEPS = 5  # steps left out of the CPU per step (numba compiles in the first ones)
-# Issue 21's rows `--row` runs: the fleet, task model, planner and steps, and the target.
-ROWS = {
+RHCR_KIVA_100 = 3.31  # RHCR's windowed PBS on kiva.map, 100 robots, goals per step
+KIVA_ROW = {"task_model": "kiva", "planners": "pibt-guided", "steps": 1000, "every_step": True}
+# Issue 21's rows `--row` runs: the file (None: the caller's), fleet, task model, planners and
+# steps, and the target: goals per step at least (per world), the controller's ms per step at
+# most (lock-step world), every step run (a row of a fixed length).
+ROWS: dict[str, dict] = {
+    "kiva-100": {
+        **KIVA_ROW,
+        "robots": "100",
+        "min_goals_per_step": {"discrete": RHCR_KIVA_100, "sumo": 0.9 * RHCR_KIVA_100},
+    },
+    "kiva-150": {**KIVA_ROW, "robots": "150"},
+    "kiva-200": {**KIVA_ROW, "robots": "200", "min_goals_per_step": {"discrete": 3.5}},
+    "warehouse-small": {"planners": "paper,pibt-guided", "steps": 5000},
+    "paper-floor": {"file": "paper", "planners": "paper,pibt", "steps": 20000},
     "lorr-large": {
         "robots": "10000",
         "task_model": "errands",
         "planners": "pibt",
         "steps": 5000,
-        "min_goals_per_step": 19.5,
+        "min_goals_per_step": {"discrete": 19.5},
         "max_ctrl_ms": 1000.0,
-    }
+        "every_step": True,
+    },
 }
 
 
@@ -101,10 +133,14 @@ def scenario_of(
     """The scenario of one benchmark file: a problem file as published (its own delays), a map
     with RHCR's kiva task model (or random errands) on a two-way floor and no faults (as RHCR
     runs it); `level` replaces its uncertainty level (None: as just said)."""
-    from whsumo.config import MAX_TASKS
+    from whsumo.config import MAX_TASKS, load_scenario
     from whsumo.layout.mapimport import import_map, load_problem
 
-    if path.suffix.lower() == ".json":
+    if is_scenario(path):
+        scenario = load_scenario(str(path) if path.suffix else path.name)
+        if robots is not None and robots != scenario.fleet.robots:
+            raise SystemExit(f"{path.name}: a scenario has its own fleet; drop --robots")
+    elif path.suffix.lower() == ".json":
         scenario = load_problem(path)
         if robots is not None and robots != scenario.fleet.robots:
             raise SystemExit(f"{path.name}: a problem file has its own team; drop --robots")
@@ -124,6 +160,11 @@ def scenario_of(
     if level is not None:
         scenario = scenario.with_overrides(uncertainty={"level": level})
     return scenario
+
+
+def is_scenario(path: Path) -> bool:
+    """Whether `path` names a scenario (a `.toml` file or a shipped scenario's name)."""
+    return path.suffix.lower() == ".toml" or (not path.suffix and not path.exists())
 
 
 def measure(
@@ -183,6 +224,9 @@ def measure(
         "safety_stops": s.safety_stops,
         "deadlocked": len(s.deadlocked_robots or []),
         "outcome": s.outcome,
+        "makespan": s.makespan,
+        "waiting": s.ave_task_waiting_time,
+        "finish": s.ave_task_finish_time,
         "ctrl_ms": 1000 * (s.ave_cal_time or 0.0),
         "step_cpu_ms": step_cpu_ms,
         "wall_s": wall,
@@ -223,22 +267,27 @@ def one(args: argparse.Namespace, path: Path, size: str, engine: str, planner: s
 def verdict(values: dict, target: dict, steps: int) -> str:
     """Whether one run meets its row's target, and what it misses."""
     misses = []
-    if values["goals/step"] < target["min_goals_per_step"]:
-        misses.append(f"{values['goals/step']:.2f} < {target['min_goals_per_step']} goals/step")
-    if values["world"] == "discrete" and values["ctrl_ms"] > target["max_ctrl_ms"]:
-        misses.append(f"controller {values['ctrl_ms']:.0f} > {target['max_ctrl_ms']:.0f} ms/step")
+    least = target.get("min_goals_per_step", {}).get(values["world"])
+    if least is not None and values["goals/step"] < least:
+        misses.append(f"{values['goals/step']:.2f} < {least:.2f} goals/step")
+    most = target.get("max_ctrl_ms")
+    if most is not None and values["world"] == "discrete" and values["ctrl_ms"] > most:
+        misses.append(f"controller {values['ctrl_ms']:.0f} > {most:.0f} ms/step")
     for name in ("collisions", "sumo_coll", "planner_err", "deadlocked"):
         if values.get(name):
             misses.append(f"{values[name]} {name}")
-    if values["steps"] < steps:
+    if target.get("every_step") and values["steps"] < steps:
         misses.append(f"stopped at step {values['steps']} ({values['outcome']})")
-    return "  target met" if not misses else "  target missed: " + "; ".join(misses)
+    return "  target met" if not misses else "  target not met: " + "; ".join(misses)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "files", nargs="*", type=Path, help="maps (.map, .grid) or problems (.json)"
+        "files",
+        nargs="*",
+        type=Path,
+        help="maps (.map, .grid), problems (.json) or scenarios (.toml, a shipped name)",
     )
     parser.add_argument("--robots", help="fleet sizes for maps, e.g. 100,150,200 (default 100)")
     parser.add_argument("--engines", default="discrete,sumo", help="discrete, sumo or both")
@@ -274,11 +323,14 @@ def main() -> int:
         )
         print(json.dumps(row_values))
         return 0
+    if not args.files and given.get("file"):
+        args.files = [Path(given["file"])]
     if not args.files:
-        parser.error("give at least one map or problem file")
+        parser.error("give at least one map, problem or scenario file")
     print(table_header(COLUMNS))
     for path in args.files:
-        sizes = ["-"] if path.suffix.lower() == ".json" else args.robots.split(",")
+        fixed_team = path.suffix.lower() == ".json" or is_scenario(path)
+        sizes = ["-"] if fixed_team else args.robots.split(",")
         for size in sizes:
             for engine in args.engines.split(","):
                 for planner in args.planners.split(","):
