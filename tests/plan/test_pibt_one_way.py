@@ -141,42 +141,86 @@ def test_the_paper_floor_kind_runs_lock_step_only(lab) -> None:
 
 @st.composite
 def one_way_floors(draw):
-    """A random small floor of one-way moves with loops: a grid with cells dropped, each
-    move kept one way or the other (a few both ways), its largest strongly connected part."""
+    """A random small floor of one-way moves with loops: a grid with cells dropped, its
+    largest part without a bridge, oriented strongly (Robbins: depth first from a drawn root,
+    tree moves away from it, the others back towards it), a few moves made two-way."""
     height, width = draw(st.integers(2, 5)), draw(st.integers(3, 6))
     grid = nx.grid_2d_graph(height, width)
-    dropped = draw(st.lists(st.booleans(), min_size=height * width, max_size=height * width))
-    grid.remove_nodes_from([n for n, d in zip(sorted(grid.nodes), dropped, strict=True) if d])
-    directed = nx.DiGraph()
-    for u, v in sorted(grid.edges):
-        way = draw(st.sampled_from(["on", "back", "on", "back", "both"]))
-        if way in ("on", "both"):
-            directed.add_edge(u, v)
-        if way in ("back", "both"):
-            directed.add_edge(v, u)
-    part = max(nx.strongly_connected_components(directed), key=len, default=set())
+    dropped = draw(
+        st.lists(st.integers(0, 3), min_size=height * width, max_size=height * width)
+    )  # a cell in four is dropped
+    grid.remove_nodes_from([n for n, d in zip(sorted(grid.nodes), dropped, strict=True) if d == 3])
+    grid.remove_edges_from(list(nx.bridges(grid)))
+    part = max(nx.connected_components(grid), key=len, default=set())
     if len(part) < 4:
-        return None
+        part = set(nx.grid_2d_graph(2, 2).nodes)  # the smallest loop
+        grid = nx.grid_2d_graph(2, 2)
+    edges = draw(st.permutations(sorted(grid.subgraph(part).edges)))
+    shuffled = nx.Graph(edges)
+    root = draw(st.sampled_from(sorted(part)))
+    tree = list(nx.dfs_edges(shuffled, root))
+    found = {root: 0, **{v: k + 1 for k, (_, v) in enumerate(tree)}}
+    tree_set = set(tree)
+    directed = nx.DiGraph(tree)
+    for u, v in edges:
+        if (u, v) not in tree_set and (v, u) not in tree_set:
+            directed.add_edge(*((u, v) if found[u] > found[v] else (v, u)))
+    for u, v in list(directed.edges):
+        if draw(st.integers(0, 5)) == 0:
+            directed.add_edge(v, u)
     cells = sorted(part)
     index = {c: i for i, c in enumerate(cells)}
-    moves = [(index[u], index[v]) for u, v in directed.subgraph(part).edges]
-    return floor_of(len(cells), moves)
+    return floor_of(len(cells), [(index[u], index[v]) for u, v in directed.edges])
 
 
-@settings(
-    max_examples=60,
-    deadline=None,
-    suppress_health_check=[HealthCheck.too_slow],
-    database=None,
-)
-@given(floor=one_way_floors(), data=st.data())
-def test_random_one_way_floors_keep_the_guarantees_and_reach_every_goal(floor, data) -> None:
-    if floor is None:
-        return
+def reaches_every_goal(floor: JointFloor, data) -> None:
+    """Robots (at most a third of the cells) with distinct goals: every step safe, and every
+    robot at its goal at some step."""
+    assert nx.is_strongly_connected(
+        nx.DiGraph(
+            [
+                (u, int(v))
+                for u in range(floor.n_cells)
+                for v in floor.indices[floor.indptr[u] : floor.indptr[u + 1]]
+            ]
+        )
+    )
     n = data.draw(st.integers(1, max(1, floor.n_cells // 3)))
     starts = data.draw(st.permutations(range(floor.n_cells)))[:n]
     goals = data.draw(st.permutations(range(floor.n_cells)))[:n]
     rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
-    history = drive(floor, starts, goals, 8 * floor.n_cells * n + 10, rng=rng)
-    arrived = {r for cells in history for r, c in enumerate(cells) if c == goals[r]}
-    assert arrived | {r for r in range(n) if starts[r] == goals[r]} == set(range(n))
+    planner = PibtJointPlanner(rng=rng)
+    planner.attach(floor)
+    pos, want = np.array(starts), np.array(goals)
+    frozen, closed = np.zeros(n, dtype=bool), np.zeros(0, dtype=np.int64)
+    arrived = pos == want
+    for step in range(1, 8 * floor.n_cells * n + 10):
+        if arrived.all():
+            break
+        nxt = np.asarray(planner.plan(step, pos, want, frozen, closed), dtype=np.int64)
+        checked(floor, pos, nxt)
+        pos = nxt
+        arrived |= pos == want
+    assert arrived.all(), f"robots {np.flatnonzero(~arrived).tolist()} never reached their goals"
+
+
+def few(examples: int):
+    return settings(
+        max_examples=examples,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+        database=None,
+    )
+
+
+@few(8)
+@given(floor=one_way_floors(), data=st.data())
+def test_random_one_way_floors_keep_the_guarantees_and_reach_every_goal(floor, data) -> None:
+    reaches_every_goal(floor, data)
+
+
+@pytest.mark.slow
+@few(150)
+@given(floor=one_way_floors(), data=st.data())
+def test_random_one_way_floors_keep_the_guarantees_and_reach_every_goal_long(floor, data) -> None:
+    reaches_every_goal(floor, data)
