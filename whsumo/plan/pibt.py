@@ -1,4 +1,4 @@
-"""A joint one-step planner for two-way grid floors: PIBT, with its distance tables.
+"""A joint one-step planner for grid floors, two-way or one-way: PIBT, with its distance tables.
 
 PIBT (Okumura, Machida, Défago and Tamura, "Priority inheritance with backtracking for
 iterative multi-agent path finding", Artificial Intelligence 2022) decides one step for every
