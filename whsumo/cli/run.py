@@ -48,7 +48,8 @@ def add_parser(sub) -> None:
         choices=PLANNERS,
         default=PAPER,
         help="the motion level: paper (sector routing and per-sector CA*/CBS, default); "
-        "pibt: the field's lifelong PIBT, every robot's move planned jointly (two-way floors); "
+        "pibt: the field's lifelong PIBT, every robot's move planned jointly (one-way floors: "
+        "lock-step world only); "
         "pibt-window: PIBT rolled out K steps ahead (--k), as far as an offline robot drives; "
         "pibt-guided: PIBT on a crisscross guidance (grid floors; the strongest on kiva.map)",
     )

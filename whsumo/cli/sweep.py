@@ -96,7 +96,8 @@ def add_parsers(sub) -> None:
         default="paper",
         metavar="LIST",
         help="motion levels side by side, each run of a point with the same seed: paper "
-        "(default), pibt, pibt-window, pibt-guided (the field's joint planner; two-way floors)",
+        "(default), pibt, pibt-window, pibt-guided (the field's joint planner; on one-way "
+        "floors lock-step only)",
     )
     sweep.add_argument(
         "--workers",
