@@ -294,3 +294,69 @@ def test_a_heard_robot_keeps_its_plans_times_and_takes_no_cell_still_taken():
     trace += _steps(executor, steps=4, start=4)[1:]
     assert [row[0] for row in trace] == [0, 1, 1, 1, 2, 3, 3, 3, 3]  # 2 and 3 as planned
     assert [row[1] for row in trace] == [3, 3, 3, 3, 4, 5, 5, 5, 5]
+
+
+# -- a kinematic world's needs: junctions crossed in one movement, cells it cannot give back --
+
+
+def test_a_junction_is_released_whole_up_to_the_cell_beyond_or_not_at_all():
+    # corridor 0-1-2-3-4-5 with junction cells 2 and 3: robot 1 stands in 4, beyond the junction
+    executor = Executor([1, 4], mode=STRICT, max_authority=4, junctions={2, 3})
+    executor.submit(0, {0: [1, 2, 3, 4], 1: [4, 5]})
+    executor.release()
+    assert executor.authority(1) == [5]
+    assert executor.authority(0) == []  # 4 is taken: it does not stop inside the junction
+    executor.observe([1, 5])
+    executor.release()
+    assert executor.authority(0) == [2, 3, 4]
+
+
+def test_junction_cells_order_nobody_and_make_no_cycle():
+    # two robots planned through two junction cells in opposite orders: a cycle on ordinary
+    # cells, none where another rule (SUMO's junction guard) keeps the order
+    plans = {0: [0, 1, 2, 6], 1: [3, 2, 1, 7]}
+    assert set(Executor([0, 3], mode=STRICT).submit(0, plans).refused) == {0, 1}
+    executor = Executor([0, 3], mode=STRICT, max_authority=3, junctions={1, 2})
+    assert executor.submit(0, plans).refused == {}
+    executor.release()
+    assert executor.authority(0) == [1, 2, 6] and executor.authority(1) == [2, 1, 7]
+
+
+def test_a_replan_keeps_the_cells_the_world_says_the_robot_cannot_stop_short_of():
+    executor = Executor([0, 5], mode=STRICT, max_authority=3)
+    executor.submit(0, {0: [0, 1, 2, 3], 1: [5, 5]})
+    executor.release()
+    assert executor.authority(0) == [1, 2, 3]
+    committed = np.array([2, 0])
+    executor.submit(1, {0: [0, 0, 1, 2, 3], 1: [5, 2]}, committed)  # robot 1 wants 2 first
+    assert executor.authority(0) == [1, 2]  # two kept, not the default one
+    executor.release()
+    assert executor.authority(1) == []  # robot 1 waits until robot 0 has passed 2
+
+
+def test_a_straddling_robot_has_not_left_the_node_its_rear_is_over():
+    # robot 1 follows robot 0 along the corridor 0-1-2-3: it may enter 1 only once robot 0's
+    # body (front in 2) has left 1, not when its front is in 2
+    executor = Executor([1, 0], mode=STRICT, max_authority=2)
+    executor.submit(0, {0: [1, 2, 3], 1: [0, 1, 2]})
+    executor.release()
+    assert executor.authority(1) == []
+    executor.observe([2, 0], np.array([True, False]))  # front in 2, rear still over 1
+    assert executor.cells.tolist() == [1, 0]
+    assert executor.release().tolist() == [2, 0]
+    executor.observe([2, 0])  # its rear is out of 1 now
+    assert executor.cells.tolist() == [2, 0]
+    executor.release()
+    assert executor.authority(1) == [1]
+
+
+def test_a_robot_placed_outside_its_plan_stands_there_until_its_next_plan():
+    executor = Executor([0, 5], mode=STRICT)
+    executor.submit(0, {0: [0, 1, 2], 1: [5, 4, 3]})
+    executor.release()
+    executor.place(0, 7)
+    assert executor.cells.tolist() == [7, 5] and executor.remaining(0) == [7]
+    assert executor.release().tolist()[0] == 0
+    assert executor.submit(1, {0: [7, 8]}).refused == {}
+    executor.release()
+    assert executor.authority(0) == [8]

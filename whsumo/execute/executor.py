@@ -15,6 +15,11 @@ Two modes:
 - `strict` (kinematic worlds, SUMO): a robot enters a cell only after its previous visitor
   reached its next cell; a planned rotation is a cycle and is refused.
 
+A kinematic world may name `junctions`: cells a robot crosses in one movement, never stopping
+inside, and whose crossings a rule of its own guards (SUMO's junction connections). Their
+visits are not ordered (no dependency, no cycle through them) and an authority that would end
+in one ends before it: a crossing is released whole, up to the cell beyond, or not at all.
+
 A disconnected robot (`set_links`) gets nothing new: it drives on the authority it last
 received (in lock-step mode with the released nodes not yet due, entered at their planned
 step), stopping at the first exit-way in it (`exitways`), and the others wait on it. A robot
@@ -85,6 +90,7 @@ class Executor:
         mode: str = LOCKSTEP,
         max_authority: int = 3,
         exitways: Collection[int] = (),
+        junctions: Collection[int] = (),
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: expected one of {', '.join(MODES)}")
@@ -93,6 +99,8 @@ class Executor:
         self.mode = mode
         self.max_authority = max_authority
         self.exitways = np.array(sorted(exitways), dtype=np.int64)
+        # cells whose visits are not ordered and where no authority ends (module doc)
+        self.junctions = np.array(sorted(junctions), dtype=np.int64)
         start = np.asarray(start_cells, dtype=np.int64)
         self.n = start.size
         self.rows = Rows(
@@ -195,11 +203,20 @@ class Executor:
             plan.append(cell)
         return plan
 
-    def submit(self, step: int, plans: Mapping[int, Sequence[int]]) -> SubmitReport:
+    def submit(
+        self,
+        step: int,
+        plans: Mapping[int, Sequence[int]],
+        committed: np.ndarray | None = None,
+    ) -> SubmitReport:
         """Replace the remaining plans of the robots in `plans` and rebuild the graph.
 
         `plans[r][0]` must be the cell the robot is in and `plans[r][t]` where it is to be `t`
         steps after `step`. Robots without a new plan keep the rest of their last one.
+        `committed` (per robot, optional) is how many of its granted cells a replanned robot
+        keeps when the mode's default (`COMMITTED`) is not enough: a kinematic world whose
+        robot's body is already over its next cell knows it cannot stop short of the one
+        after.
         """
         refused: dict[int, str] = {}
         unknown = [r for r in plans if not 0 <= r < self.n or len(plans[r]) == 0]
@@ -218,9 +235,10 @@ class Executor:
         kept = self._kept_rows()
         cycles = 0
         while True:
-            released = self._still_released(kept, robots[use], select(fresh, use))
+            released = self._still_released(kept, robots[use], select(fresh, use), committed)
             rows, rank = self._merge(kept, robots[use], select(fresh, use), released)
-            pred_robot, pred_col = order_visits(rows, rank)
+            unordered = np.isin(rows.cells, self.junctions) if self.junctions.size else None
+            pred_robot, pred_col = order_visits(rows, rank, unordered)
             cyclic = cyclic_robots(rows, pred_robot, pred_col, self.mode == LOCKSTEP)
             if cyclic.size == 0:
                 break
@@ -251,7 +269,9 @@ class Executor:
         keys = np.where(inside, self.rows.keys[self._robots[:, None], column], NONE)
         return Rows(cells, keys, length)
 
-    def _still_released(self, kept: Rows, robots: np.ndarray, fresh: Rows) -> np.ndarray:
+    def _still_released(
+        self, kept: Rows, robots: np.ndarray, fresh: Rows, committed: np.ndarray | None = None
+    ) -> np.ndarray:
         """Per robot the last column (of its new row) still released: what it was granted, cut
         where a fresh plan leaves the granted cells, and for a robot with a fresh plan cut to
         what the mode commits (`COMMITTED`: nothing on the lock-step floor, where a robot
@@ -260,7 +280,10 @@ class Executor:
         released = self.granted - self.pos
         if robots.size == 0:
             return released
-        released[robots] = np.minimum(released[robots], COMMITTED[self.mode])
+        keep = COMMITTED[self.mode]
+        if committed is not None:
+            keep = np.maximum(keep, np.asarray(committed, dtype=np.int64)[robots])
+        released[robots] = np.minimum(released[robots], keep)
         width = min(kept.cells.shape[1], fresh.cells.shape[1])
         same = fresh.cells[:, :width] == kept.cells[robots, :width]
         same &= np.arange(width)[None, :] <= released[robots, None]
@@ -319,10 +342,15 @@ class Executor:
 
     def _reach(self, ok: np.ndarray) -> np.ndarray:
         """Per robot the last column of the run of `ok` nodes after its own, at most
-        `max_authority` ahead."""
-        ok = ok | (np.arange(ok.shape[1])[None, :] <= self.pos[:, None])
+        `max_authority` ahead, never inside a junction (cut before it)."""
+        column = np.arange(ok.shape[1])[None, :]
+        ok = ok | (column <= self.pos[:, None])
         ok = np.concatenate([ok, np.zeros((self.n, 1), dtype=bool)], axis=1)
-        return np.minimum(np.argmin(ok, axis=1) - 1, self.pos + self.max_authority)
+        reach = np.minimum(np.argmin(ok, axis=1) - 1, self.pos + self.max_authority)
+        if self.junctions.size:
+            stop = ~np.isin(self.rows.cells, self.junctions) | (column <= self.pos[:, None])
+            reach = np.where(stop & (column <= reach[:, None]), column, 0).max(axis=1)
+        return reach
 
     def moves(self, held: np.ndarray | None = None, step: int | None = None) -> np.ndarray:
         """Lock-step: per robot the cell it moves to in control step `step` (the last
@@ -383,9 +411,14 @@ class Executor:
             )
         self.pos[robot] = start + hit[0]
 
-    def observe(self, cells: Sequence[int] | np.ndarray) -> None:
+    def observe(
+        self, cells: Sequence[int] | np.ndarray, straddling: np.ndarray | None = None
+    ) -> None:
         """Every robot's cell as the world senses it: advance those that reached a node of
-        their authority (the first such node), as `advance` does robot by robot."""
+        their authority (the first such node), as `advance` does robot by robot. A robot
+        marked `straddling` (a kinematic body whose front is in `cells` while its rear is
+        still over the node before) is advanced to that node before only: it has not left it.
+        """
         cells = np.asarray(cells, dtype=np.int64)
         moved = np.nonzero(cells != self.cells)[0]
         if moved.size == 0:
@@ -400,4 +433,20 @@ class Executor:
         if not found.all():
             robot = int(moved[np.argmin(found)])
             self.advance(robot, int(cells[robot]))  # raises, naming the robot
-        self.pos[moved] = column[np.arange(moved.size), np.argmax(hit, axis=1)]
+        reached = column[np.arange(moved.size), np.argmax(hit, axis=1)]
+        if straddling is not None:
+            reached -= np.asarray(straddling, dtype=bool)[moved]
+        self.pos[moved] = reached
+
+    def place(self, robot: int, cell: int) -> None:
+        """The world found `robot` in `cell`, which its authority did not let it reach (a
+        kinematic world's fault, for the caller to count): its remaining plan becomes that
+        cell alone, and the robots planned after it there wait until the next `submit`."""
+        self.rows.cells[robot, 0] = cell
+        self.rows.keys[robot, 0] = self.now
+        self.rows.length[robot] = 1
+        self.pred_robot[robot] = NONE
+        self.pred_col[robot] = NONE
+        self.pos[robot] = 0
+        self.granted[robot] = 0
+        self.promised[robot] = 0

@@ -84,14 +84,22 @@ def _bits(span: int) -> int:
     return max(int(span).bit_length(), 1)
 
 
-def order_visits(rows: Rows, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def order_visits(
+    rows: Rows, rank: np.ndarray, unordered: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Each node's previous visitor of its cell as (robot, column) arrays, `-1` for none.
 
     Visits of a cell are ordered by (rank, planned arrival, robot): a robot's own visits of
-    one cell have distinct arrivals, so the order is total.
+    one cell have distinct arrivals, so the order is total. Nodes marked in `unordered` get
+    no previous visitor and are nobody's (cells another rule guards).
     """
     n, width = rows.cells.shape
     valid = np.arange(width)[None, :] < rows.length[:, None]
+    if unordered is not None:
+        valid &= ~unordered
+    if not valid.any():
+        none = np.full((n, width), NONE, dtype=np.int64)
+        return none, none.copy()
     robot, col = np.nonzero(valid)
     cell = rows.cells[robot, col]
     key = rows.keys[robot, col]
