@@ -5,15 +5,25 @@ observation); `apply` turns each connected robot's plan into SUMO commands, lets
 fleet for one control step, and reads back where every robot got to. The faults of the step
 (`FaultInjector`) hold delayed robots; robots whose link is down get no commands.
 
-Commands (docs/design.md, "Two worlds, one controller"):
-- every command is checked against the floor before it becomes a SUMO route or stop
+Commands (docs/design.md, "Two worlds, one controller" and "The execution layer"):
+- every command is checked against the floor before it goes further
   (`whsumo.engine.move_check`): a plan that starts elsewhere than the robot, a first move that
   is not an edge, two robots committed to one cell or a swap is refused (the robot holds at
-  its cell), and an authority is cut before a move that is not an edge; each is a planner
-  error. A disconnected robot drives only to an authority so checked;
-- a movement authority at the end of the farthest cell the plan reaches without waiting in the
-  next `LOOKAHEAD_STEPS` steps (at most K; two cells keep a robot cruising, one would make it
-  brake at every cell), with the route up to it;
+  its cell), and a plan is cut before its first move that is not an edge; each is a planner
+  error;
+- the checked plans go to one `Executor` in strict mode, kept over the run
+  (`whsumo.execute`): a robot is released a cell only once every robot planned there before
+  it has left it, i.e. its rear is out (progress is read back as the nodes completed: the
+  cells a robot's body has left). A plan from the cell a robot's front is in is prefixed with
+  the node its rear is still over, and the cells SUMO was told to drive a robot through stay
+  released through a replan; a plan that leaves them is not taken
+  (`whsumo.engine.kinematic`). Junction cells are crossed in one movement: the executor does
+  not order their visits (the guard below does) and releases a crossing whole, up to the cell
+  beyond, or not at all. A planned rotation is held (no kinematic robot can start one); any
+  other cycle is a planner error;
+- SUMO is told, within that movement authority, a stop at the end of the farthest cell the
+  robot reaches without waiting in the next `LOOKAHEAD_STEPS` cells (two cells keep a robot
+  cruising, one would make it brake at every cell), with the route up to it;
 - a stop cannot lie inside a junction, so crossing one is a single commitment: a robot is given
   an authority past the stop line only when its plan crosses the junction without waiting and
   reaches the first cell beyond it, it is first at its stop line, and `JunctionGuard` grants its
@@ -24,8 +34,8 @@ Commands (docs/design.md, "Two worlds, one controller"):
   bay there), and a crossing is granted only when no robot is, or can no longer be stopped,
   nearer such a stop line;
 - each reach is checked against the cells other robots really hold and have been given this
-  step (`_issue_commands`), so a lagging robot, or one the guard keeps waiting, is never driven
-  into from behind; on a lane that turns a corner between junctions it ends where the robot's
+  step (`_issue_commands`), so a robot the guard keeps waiting is never driven into from
+  behind; on a lane that turns a corner between junctions it ends where the robot's
   centre stays a length from its leader's (`whsumo.plan.lane_corners`);
 - a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
   is driven out when nobody is in or heading for its access cell (SUMO then lets it in at a gap);
@@ -36,11 +46,9 @@ Commands (docs/design.md, "Two worlds, one controller"):
 - the SUMO-routing baseline's commands (`Commands.park_at`) send a robot to its station on
   SUMO's own fastest route, once per goal.
 
-Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
-robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
-giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of), or, when that is taken, the front one the next cell;
-a rear robot that cannot be told apart from the one ahead is reported as blocked behind it.
+Observation: a robot's cell is the cell under its front (its bay when parked). Since the
+executor lets a robot into a cell only once the robot before it there has left it, two fronts
+never share a lane cell (`shared_cells` counts them, for the diagnostics).
 Safety: `collisions` are the independent monitor's contacts (`whsumo.sim.monitor`: two robots
 closer than their length, on any lanes, sampled every SUMO step); `sumo_collisions`, teleports
 and emergency brakes are SUMO's own counts, each event once.
@@ -58,7 +66,9 @@ import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.engine.faults import FaultInjector
-from whsumo.engine.move_check import MoveCheck
+from whsumo.engine.kinematic import anchor_plans, split_cycles
+from whsumo.engine.move_check import CYCLE, MoveCheck
+from whsumo.execute import STRICT, ExecutionError, Executor
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Observation
@@ -120,6 +130,11 @@ class SumoWorld:
             for c in t.connections
         }
         self.kind = layout.kind.tolist()
+        self.lane_cell = layout.kind == CellKind.LANE
+        # where each cell begins on its lane (0 for a junction cell: a robot's internal lane)
+        self.cell_start = np.array(
+            [p.start if p.kind == "lane" else 0.0 for p in self.cells.places]
+        )
         self.pred = [sorted(layout.graph.predecessors(c)) for c in range(layout.n_cells)]
         self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
         # robot -> (junction, lane before it, lane after it, first cell after it)
@@ -130,8 +145,23 @@ class SumoWorld:
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
-        self.shared_cells = 0  # observations of two fronts in one cell that could not be split
-        self._behind: set[int] = set()  # rear robots of such pairs on a lane
+        self.shared_cells = 0  # observations of two robots' fronts in one lane cell
+        # The execution layer: every robot's remaining plan as a temporal plan graph, in strict
+        # mode (a robot enters a cell only once the robot planned there before it has reached
+        # its next cell). Its authorities bound what SUMO is told; a crossing begun may need
+        # the lane cells before, every cell of the junction and the exit cell.
+        junction_span = max((len(j.cells) for j in layout.junctions), default=0)
+        self.executor = Executor(
+            start_cells,
+            mode=STRICT,
+            max_authority=max(scenario.planner.k, self.lookahead + junction_span + 1),
+            junctions={cell for junction in layout.junctions for cell in junction.cells},
+        )
+        # refused cycles the planner's own plans do not close (rotations, mostly): held
+        self.cycles_held = 0
+        self.overruns = 0  # robots SUMO took outside their authority (the executor re-placed them)
+        self.plans_kept = 0  # plans not taken: they left cells SUMO was told (`anchor_plans`)
+        self.routed_by_sumo: set[int] = set()  # robots the baseline sent on SUMO's own routes
         self.steps_done = 0
         # seconds spent, over the run, turning plans into commands, stepping SUMO, reading it
         self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
@@ -155,6 +185,7 @@ class SumoWorld:
         if self._link_step < step:
             self._link_events = self.faults.links(step)
             self._link_step = step
+            self.executor.set_links(self.faults.connected)
             # A robot that has just lost its link may still drive to the end of its last
             # authority (unless parked: then that authority led into its bay).
             self._authority = {
@@ -167,7 +198,6 @@ class SumoWorld:
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
-            blocked_behind=frozenset(self._behind),
             authority=self._authority,
             events=tuple(self._link_events),
             positions=self.states.xy,
@@ -183,10 +213,7 @@ class SumoWorld:
         started = clock()
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
-        if commands.plans:
-            self._issue_commands(
-                step, [r for r in sorted(commands.plans) if connected[r]], delayed, commands.plans
-            )
+        self._issue_commands(step, self._execute(step, commands.plans, connected), delayed)
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         stepped = clock()
@@ -196,6 +223,7 @@ class SumoWorld:
         self.states = states = self.sim.read_states()
         self._release_passages(states)
         self.pos = self._observe(states)
+        self._progress(states)
         timing["commands"] += stepped - started
         timing["sumo"] += read - stepped
         timing["reads"] += clock() - read  # the bulk read and the observation made of it
@@ -206,15 +234,85 @@ class SumoWorld:
             cells=list(self.pos),
             connected=list(connected),
             delayed=delayed,
-            blocked_behind=frozenset(self._behind),
             events=tuple(delay_events),
             safety_stops=None,  # SUMO's car-following holds robots back without a count
             positions=states.xy,
             headings=states.heading,
         )
 
+    def _execute(
+        self, step: int, plans: Mapping[int, Sequence[int]], connected: np.ndarray
+    ) -> list[int]:
+        """Check the connected robots' plans, give them to the executor and release the
+        authorities; the robots to command this step (sorted): those with a plan, and those
+        still carrying one out.
+
+        A plan that leaves the cells SUMO was told to drive the robot through is not taken
+        (`whsumo.engine.kinematic.anchor_plans`: e.g. inside a junction SUMO can route it
+        nowhere else, nor stop it). A plan the executor refuses as a
+        cycle the planner's own plans do not close on its model of the floor (a rotation,
+        which no kinematic robot can start, or a cycle through what the world keeps) leaves
+        the robots waiting on their remaining plans; a cycle of the planner's own plans is a
+        planner error (`whsumo.engine.kinematic.split_cycles`).
+        """
+        fresh = {r: plans[r] for r in sorted(plans) if connected[r]}
+        refused = self.check.refuse_commands(step, self.pos, fresh)
+        legal = self.check.legal_plans(step, {r: p for r, p in fresh.items() if r not in refused})
+        for robot in refused:  # an illegal command is not carried out, nor followed later
+            legal[robot] = [self.pos[robot]]
+        executor = self.executor
+        planned = legal
+        legal, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
+        self.plans_kept += len(kept)
+        report = executor.submit(step, legal, committed)
+        rings, cycles = split_cycles(step, self.pos, planned, report, connected)
+        self.cycles_held += len(rings)
+        for robot in cycles:
+            self.check.record(step, robot, CYCLE, [self.pos[robot], *planned[robot][1:2]])
+        executor.release(step)
+        unfinished = ~executor.finished
+        return [
+            r
+            for r in range(len(self.pos))
+            if connected[r] and (r in fresh or unfinished[r] or r in self.passage)
+        ]
+
+    def _progress(self, states: RobotStates) -> None:
+        """The graph nodes the robots completed this step: the cells their rears have left. A
+        robot's front may be one node ahead of its rear; a robot SUMO took outside its
+        authority is placed where its front is (counted: with every SUMO authority inside the
+        executor's, that never happens)."""
+        executor = self.executor
+        # the rear has left the cell behind the front's: the front is a length into its cell
+        clear = states.parked | ~states.on_road
+        clear |= states.pos - self.cell_start[states.cell] >= self.robot_length + CLEAR_M
+        try:
+            executor.observe(self.pos, ~clear)
+        except ExecutionError:  # robot by robot, placing those outside their authority
+            for robot in np.flatnonzero(executor.cells != states.cell).tolist():
+                front = self.pos[robot]
+                ahead = executor.authority(robot)
+                if front not in ahead:
+                    executor.place(robot, front)
+                    self.overruns += robot not in self.routed_by_sumo  # (those drive no plan)
+                    continue
+                index = ahead.index(front)
+                if clear[robot]:
+                    executor.advance(robot, front)
+                elif index > 0:
+                    executor.advance(robot, ahead[index - 1])
+
+    def _ahead(self, robot: int) -> list[int]:
+        """The robot's front cell and the cells of its authority beyond it."""
+        authority = self.executor.authority(robot)
+        front = self.pos[robot]
+        if front in authority:
+            authority = authority[authority.index(front) + 1 :]
+        return [front, *authority]
+
     def _route_to_stations(self, goals: dict[int, int]) -> None:
         """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""
+        self.routed_by_sumo.update(goals)
         for robot in sorted(goals):
             station = self.station_of_cell[goals[robot]]
             if self.sim.station_of(robot) == station or self.states.junction[robot]:
@@ -227,19 +325,13 @@ class SumoWorld:
 
     # -- plan -> commands --------------------------------------------------------------------
 
-    def _issue_commands(
-        self,
-        step: int,
-        robots: list[int],
-        delayed: np.ndarray,
-        plans: Mapping[int, Sequence[int]],
-    ) -> None:
-        """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
+    def _issue_commands(self, step: int, robots: list[int], delayed: np.ndarray) -> None:
+        """Command `robots` within their executor authorities, each after the robot whose
+        cell it wants next (see `_issue`).
 
         A robot's reach is checked against the cells the robots around it really hold and
         have been given this step (`claims`: cell -> [(robot, step index, ends there)]), so a
-        robot that lags its plan, or that the junction guard keeps waiting, is never driven
-        into from behind: the planner's table says the cell is free, SUMO says it is not.
+        robot that the junction guard keeps waiting is never driven into from behind.
         """
         states = self.states
         claims: dict[int, list[tuple[int, int, bool]]] = defaultdict(list)
@@ -261,21 +353,9 @@ class SumoWorld:
         self._on_lane = self._robots_by_lane(states)
         self._issued = set()
         self._commanded = commanded
-        # The system's check before anything becomes a SUMO route or stop: an illegal command
-        # is refused (the robot holds at its cell), an authority is cut before a move that is
-        # not an edge of the floor.
-        refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
-        wants: dict[int, list[int]] = {}
-        for robot in robots:
-            plan = plans[robot]
-            if robot in refused:
-                wants[robot] = []
-                continue
-            want = self._want(robot, plan)
-            if robot in self.passage and self.passage[robot][3] not in plan:
-                wants[robot] = want  # the crossing it is in: the world's own cells
-            else:
-                wants[robot] = self.check.legal_prefix(step, robot, plan[0], want)
+        # What each robot may drive through: its executor authority, as far as `_want` takes
+        # it (the plans were checked against the floor before they reached the executor).
+        wants = {robot: self._want(robot, self._ahead(robot)) for robot in robots}
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -631,63 +711,14 @@ class SumoWorld:
     # -- observation -------------------------------------------------------------------------
 
     def _observe(self, states: RobotStates) -> list[int]:
-        """Each robot's planner cell (see module doc)."""
+        """Each robot's cell: the cell under its front (its bay when parked). Two fronts in
+        one lane cell are counted (`shared_cells`): the executor lets a robot into a cell only
+        once the one before it there has reached its next cell, so they should never be."""
         cells = states.cell.tolist()
-        self._behind = set()
-        values, counts = np.unique(states.cell, return_counts=True)
-        shared = values[counts > 1].tolist()
-        if not shared:
-            return cells
-        taken = set(cells)
-        # The robots of each shared cell, by robot id (one sort for all: not a scan per cell)
-        by_cell = np.argsort(states.cell, kind="stable")
-        first = np.searchsorted(states.cell[by_cell], shared).tolist()
-        for cell, a, n in zip(shared, first, counts[counts > 1].tolist(), strict=True):
-            robots = sorted(by_cell[a : a + n].tolist(), key=lambda r: -float(states.pos[r]))
-            place = self.cells[cell]
-            if len(robots) == 2 and place.kind == "lane":
-                behind = self._cell_behind(cell, place, taken)
-                if behind is None or behind in taken:
-                    # No room behind (a queue packed at SUMO's 0.85 m standstill gap): the one
-                    # in front, close to the next cell, counts as in it. The two must not look
-                    # like one cell: the planner would let the rear one go first, which SUMO
-                    # cannot do, and the front one would wait for it for ever.
-                    ahead = self._cell_ahead(cell, place)
-                    if ahead is not None and ahead not in taken:
-                        cells[robots[0]] = ahead
-                        taken.add(ahead)
-                        continue
-            for rear in robots[1:]:
-                behind = self._cell_behind(cell, place, taken)
-                if behind is not None and behind not in taken:
-                    cells[rear] = behind
-                    taken.add(behind)
-                else:
-                    self.shared_cells += 1
-                    if place.kind == "lane":
-                        self._behind.add(rear)  # it cannot move before the one ahead does
+        on_lane = self.lane_cell[states.cell] & ~states.parked
+        _, counts = np.unique(states.cell[on_lane], return_counts=True)
+        self.shared_cells += int((counts > 1).sum())
         return cells
-
-    def _cell_ahead(self, cell: int, place) -> int | None:
-        """The next cell of the same lane, if there is one."""
-        return self._along_lane(cell, place.lane, 1)
-
-    def _cell_behind(self, cell: int, place, taken) -> int | None:
-        """Where a robot is whose front shares `cell` with a robot ahead: the lane cell behind,
-        or at the start of a lane the free junction cell it is coming out of."""
-        if place.kind != "lane":
-            return None
-        behind = self._along_lane(cell, place.lane, -1)
-        if behind is not None:
-            return behind
-        ring = [c for c in self.pred[cell] if self.kind[c] == CellKind.JUNCTION and c not in taken]
-        return ring[0] if ring else None
-
-    def _along_lane(self, cell: int, lane: str, step: int) -> int | None:
-        """The cell `step` cells from `cell` along `lane`, None past either end."""
-        lane_cells = self.cells.lane_cells(lane)
-        i = lane_cells.index(cell) + step
-        return lane_cells[i] if 0 <= i < len(lane_cells) else None
 
     # -- results -----------------------------------------------------------------------------
 
@@ -706,6 +737,9 @@ class SumoWorld:
             if monitor is not None
             else [],
             "shared_cell_observations": self.shared_cells,
+            "cycles_held": self.cycles_held,
+            "authority_overruns": self.overruns,
+            "plans_kept": self.plans_kept,
         }
 
     def safety(self) -> dict[str, int]:
