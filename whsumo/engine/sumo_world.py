@@ -162,6 +162,16 @@ class SumoWorld:
         self.overruns = 0  # robots SUMO took outside their authority (the executor re-placed them)
         self.plans_kept = 0  # plans not taken: they left cells SUMO was told (`anchor_plans`)
         self.routed_by_sumo: set[int] = set()  # robots the baseline sent on SUMO's own routes
+        # robot-steps a robot due to move was held: by the executor (its next cell not
+        # released), of those behind a robot whose rear is still over that cell or that is
+        # delayed; by SUMO (released, yet its front stayed in its cell: the junction guard, a
+        # bay's exit, car-following)
+        self.holds = {"executor": 0, "executor_rear": 0, "executor_delayed": 0, "sumo": 0}
+        # this step's robots held behind a leader whose rear is still over their next cell:
+        # follower -> (leader, the cell the leader's front is in, the lane it is on), see
+        # `_release_within`
+        self._rear_waits: dict[int, tuple[int, int, str]] = {}
+        self.released_within = 0  # cells released to such followers within a control step
         self.steps_done = 0
         # seconds spent, over the run, turning plans into commands, stepping SUMO, reading it
         self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
@@ -214,15 +224,18 @@ class SumoWorld:
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
         self._issue_commands(step, self._execute(step, commands.plans, connected), delayed)
+        free = self._count_holds(step, connected & ~delayed, delayed)
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         stepped = clock()
-        events = self.sim.step()
+        events = self.sim.step(between=self._release_within if self._rear_waits else None)
         read = clock()
         self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
         self._release_passages(states)
+        before = np.asarray(self.pos)
         self.pos = self._observe(states)
+        self.holds["sumo"] += int((free & (states.cell == before)).sum())
         self._progress(states)
         timing["commands"] += stepped - started
         timing["sumo"] += read - stepped
@@ -276,6 +289,89 @@ class SumoWorld:
             for r in range(len(self.pos))
             if connected[r] and (r in fresh or unfinished[r] or r in self.passage)
         ]
+
+    def _count_holds(self, step: int, free: np.ndarray, delayed: np.ndarray) -> np.ndarray:
+        """Count this step's holds (`holds`); the robots free to move, released beyond the
+        cell their front is in and due to move on: SUMO holds those that do not."""
+        ex, robots = self.executor, np.arange(len(self.pos))
+        rows, width = ex.rows, ex.rows.cells.shape[1]
+        front = np.asarray(self.pos)
+        col = ex.pos + (front != ex.cells)  # the node the front is in (one ahead when straddling)
+        nxt = np.minimum(col + 1, width - 1)
+        due = (col + 1 < rows.length) & (rows.keys[robots, nxt] <= step + 1) & free
+        released = ex.granted > col
+        held = due & ~released
+        leader, at = ex.pred_robot[robots, nxt], ex.pred_col[robots, nxt]
+        lead = np.maximum(leader, 0)
+        waits = held & (leader >= 0) & (ex.pos[lead] == at)
+        rear = waits & (front[lead] != ex.cells[lead])
+        self.holds["executor"] += int(held.sum())
+        self.holds["executor_rear"] += int(rear.sum())
+        self.holds["executor_delayed"] += int((waits & delayed[lead]).sum())
+        lane = self.lane_cell
+        rear &= ~delayed[lead] & lane[rows.cells[robots, nxt]]
+        lane_id = self.states.lane_id
+        self._rear_waits = {
+            f: (int(leader[f]), int(front[leader[f]]), lane_id(int(leader[f])))
+            for f in np.flatnonzero(rear).tolist()
+        }
+        return due & released
+
+    def _release_within(self) -> None:
+        """Between SUMO's substeps: a robot held behind a leader whose rear was still over
+        its next cell gets that cell the moment the leader's rear has left it, not a control
+        step later. The leader's node is completed in the executor, the authorities released
+        again, and the follower's SUMO stop moved on along its lane (`_extend`)."""
+        ex, clear = self.executor, self.robot_length + CLEAR_M
+        followers = []
+        for follower, (leader, cell, lane_then) in list(self._rear_waits.items()):
+            if ex.cells[leader] == cell:  # completed already (it leads two followers)
+                followers.append(follower)
+                del self._rear_waits[follower]
+                continue
+            lane, pos = self.sim.front(leader)
+            if lane == lane_then and pos - self.cell_start[cell] < clear:
+                continue  # its rear is still over the cell behind (as `_progress` reads it)
+            ex.advance(leader, cell)
+            followers.append(follower)
+            del self._rear_waits[follower]
+        if not followers:
+            return
+        ex.release(self.steps_done + 1)
+        for follower in followers:
+            self._extend(follower)
+
+    def _extend(self, robot: int) -> None:
+        """Move `robot`'s SUMO stop on along its lane to the end of its authority (as far as
+        `_want` goes), mid-step: only plain lane cells of the lane it is on, away from corners
+        and bays; a stop line keeps the clearance the guard's links ask (`_stop_short`)."""
+        states = self.states
+        lane_now = states.lane_id(robot)
+        if (
+            robot in self.passage
+            or states.parked[robot]
+            or not states.on_road[robot]
+            or lane_now[0] == ":"
+            or lane_now in self.corners
+        ):
+            return
+        start, told = self.pos[robot], self.committed.get(robot, [])
+        reach = []
+        for cell in self._want(robot, self._ahead(robot)):
+            if not self.lane_cell[cell] or self.cells[cell].lane != lane_now:
+                break
+            reach.append(cell)
+        short = self._stop_short(robot, start, reach)
+        if not reach or len(reach) <= len(told) or reach[: len(told)] != told:
+            return
+        place = self.cells[reach[-1]]
+        try:
+            self.sim.drive(robot, [edge_of_lane(lane_now)], lane_now, place.end - short)
+        except SimError:
+            return
+        self.committed[robot] = reach
+        self.authority_at[robot] = (lane_now, place.end - short)
+        self.released_within += 1
 
     def _progress(self, states: RobotStates) -> None:
         """The graph nodes the robots completed this step: the cells their rears have left. A
@@ -740,6 +836,8 @@ class SumoWorld:
             "cycles_held": self.cycles_held,
             "authority_overruns": self.overruns,
             "plans_kept": self.plans_kept,
+            "holds": dict(self.holds),
+            "released_within_step": self.released_within,
         }
 
     def safety(self) -> dict[str, int]:

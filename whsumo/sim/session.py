@@ -343,9 +343,13 @@ class SumoSim:
 
     # -- stepping ---------------------------------------------------------------------------
 
-    def step(self, control_step_s: float | None = None) -> StepEvents:
+    def step(
+        self, control_step_s: float | None = None, between: Callable[[], None] | None = None
+    ) -> StepEvents:
         """Advance SUMO by one control step (several substeps); release robots held for it;
-        return the collisions, teleports and emergency stops that began during it."""
+        return the collisions, teleports and emergency stops that began during it. `between`,
+        if given, is called after every substep but the last (a world that commands robots
+        within the step)."""
         self._require_open()
         duration = control_step_s or self.control_step_s
         substeps = max(1, round(duration / self.step_length_s))
@@ -372,6 +376,8 @@ class SumoSim:
             emergencies.extend(sorted(stopping - counters.emergency))
             counters.emergency = stopping
             teleports += api.simulation.getStartingTeleportNumber()
+            if between is not None and substep + 1 < substeps:
+                between()
         commands.release_held(self)
         self.control_steps += 1
         braking = self._scan_log()
@@ -449,6 +455,12 @@ class SumoSim:
         self._settled.discard(robot)
         self._record("hold", robot)
         commands.hold(self, robot)
+
+    def front(self, robot: int) -> tuple[str, float]:
+        """Where `robot`'s front is now: its lane ("" when off the lanes) and position on it."""
+        vid = self.robot_ids[robot]
+        lane = api.vehicle.getLaneID(vid)
+        return lane, api.vehicle.getLanePosition(vid) if lane else 0.0
 
     def route(self, robot: int) -> tuple[str, ...]:
         """The edges `robot` still has to drive, its current edge first."""
