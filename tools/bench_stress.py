@@ -21,7 +21,10 @@ SUMO), deadlocked robots, the outcome, and the run's wall and CPU seconds.
     python tools/bench_stress.py [--floors paper,map] [--engines discrete,sumo]
                                  [--faults all|L0,L1,...,lorr1x,lorr3x,lorr10x,links2x]
                                  [--tasks 300] [--map-robots 100] [--map-steps 500]
-                                 [--seed 1] [--json]
+                                 [--seed 1] [--execute] [--json]
+
+`--execute` runs the SUMO world of the paper floor (one-way) through the strict executor
+(`sim.execute`); its rows say "sumo+ex".
 """
 
 from __future__ import annotations
@@ -92,7 +95,8 @@ def scenario_of(floor: str, faults: str, args: argparse.Namespace, tmp: Path):
             task_model="kiva",
         )
         scenario = report.scenario.with_overrides(sim={"max_steps": args.map_steps})
-    return scenario.with_overrides(seed=args.seed, uncertainty=FAULTS[faults])
+    scenario = scenario.with_overrides(seed=args.seed, uncertainty=FAULTS[faults])
+    return scenario.with_overrides(sim={"execute": True}) if args.execute else scenario
 
 
 def measure(floor: str, engine: str, faults: str, args: argparse.Namespace) -> dict:
@@ -108,7 +112,9 @@ def measure(floor: str, engine: str, faults: str, args: argparse.Namespace) -> d
     done = s.tasks_finished if floor == "paper" else (s.goals or 0)
     return {
         "floor": floor,
-        "world": engine,
+        "world": f"{engine}+ex"
+        if args.execute and engine == "sumo" and floor == "paper"
+        else engine,
         "faults": faults,
         "robots": scenario.fleet.robots,
         "steps": s.steps,
@@ -135,6 +141,7 @@ def one(args: argparse.Namespace, floor: str, engine: str, faults: str) -> None:
         f"{floor},{engine},{faults}",
         *("--tasks", str(args.tasks), "--seed", str(args.seed)),
         *("--map-robots", str(args.map_robots), "--map-steps", str(args.map_steps)),
+        *(["--execute"] if args.execute else []),
     ]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
@@ -155,6 +162,9 @@ def main() -> int:
     parser.add_argument("--map-robots", type=int, default=100, help="robots on the map floor")
     parser.add_argument("--map-steps", type=int, default=500, help="steps on the map floor")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--execute", action="store_true", help="SUMO world through the strict executor"
+    )
     parser.add_argument("--json", action="store_true", help="also print each row as JSON")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # FLOOR,ENGINE,FAULTS here
     args = parser.parse_args()

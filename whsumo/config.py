@@ -590,7 +590,8 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Timing: control step (one cell at nominal speed), SUMO step length, station service time."""
+    """Timing: control step (one cell at nominal speed), SUMO step length, station service time;
+    whether the SUMO world carries plans out through the executor."""
 
     __pydantic_config__ = _TABLE
 
@@ -629,6 +630,14 @@ class SimConfig:
             le=MAX_SECONDS,
         ),
     ] = 60.0
+    execute: Annotated[
+        StrictBool,
+        knob(
+            "SUMO, one-way floors: carry plans out through the strict executor (a robot enters "
+            "a cell only once the robot before it there has left it)",
+            option="execute",
+        ),
+    ] = False
 
 
 @dataclass(frozen=True)

@@ -301,3 +301,38 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
                 sim.step()
         assert sim.books.done and sim.books.board.finished == 1
     assert checked >= 2  # it met junctions on the way, was held at them, and still got there
+
+
+def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):
+    import dataclasses
+
+    import numpy as np
+
+    with cosim(strip_scenario(robots=4), tmp_path) as sim:
+        lane = next(
+            p.lane
+            for p in sim.world.cells.places
+            if p.kind == "lane" and len(sim.world.cells.lane_cells(p.lane)) >= 4
+        )
+        c0, c1, c2 = sim.world.cells.lane_cells(lane)[1:4]
+        index = sim.world.states.lanes.index(lane)
+        bay = sim.controller.fleet.pos[3]  # robot 3 stays parked unless a case puts it on the lane
+
+        def observed(cells, fronts):
+            states = dataclasses.replace(
+                sim.world.states,
+                cell=np.array(cells),
+                pos=np.array(fronts, dtype=float),
+                lane=np.full(4, index, dtype=np.int32),
+            )
+            return sim.world._observe(states)
+
+        e0, e1, e2 = (sim.world.cells[c].end for c in (c0, c1, c2))
+        # room behind: the rear robot is given the cell behind, where most of its body is
+        assert observed([c1, c1, c2, bay], [e1, e1 - 0.85, e2, 0]) == [c1, c0, c2, bay]
+        assert 1 not in sim.world._behind
+        # no room behind (a queue packed at 0.85 m): the front one counts as in the next cell
+        assert observed([c1, c1, c0, bay], [e1, e1 - 0.85, e0 - 0.85, 0]) == [c2, c1, c0, bay]
+        # no room either way: they share it, and the rear one is planned as staying
+        assert observed([c1, c1, c0, c2], [e1, e1 - 0.85, e0 - 0.85, e2]) == [c1, c1, c0, c2]
+        assert sim.world._behind == {1}  # planned as staying: the observation says so

@@ -1,6 +1,7 @@
-"""The SUMO world carries plans out through the executor (strict mode): a follower behind a
-delayed leader waits on it without a replan and never comes nearer than the executor lets it,
-and a small warehouse under the paper's level 3 faults finishes every task without a contact."""
+"""The SUMO world carries plans out through the executor (strict mode, `sim.execute`): a
+follower behind a delayed leader waits on it without a replan and never comes nearer than the
+executor lets it, and a small warehouse under the paper's level 3 faults finishes every task
+without a contact."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from whsumo.plan.contract import Commands
 from whsumo.sim.monitor import robot_centres
 
 pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+EXECUTE = {"sim": {"execute": True}}
 
 
 def _queue(layout):
@@ -44,7 +47,7 @@ def _queue(layout):
 def test_a_follower_waits_on_a_delayed_leader_without_a_replan(tmp_path, monkeypatch):
     scenario = strip_scenario(robots=2)
     follower_at, leader_at, follower_bay, leader_bay, lane = _queue(build_layout(scenario))
-    scenario = strip_scenario(robots=2, start=[follower_at, leader_at])
+    scenario = strip_scenario(robots=2, start=[follower_at, leader_at]).with_overrides(**EXECUTE)
     faults, _, delays = scripted_faults(2)
     with cosim(scenario, tmp_path, faults) as sim:
         world = sim.world
@@ -85,6 +88,7 @@ def test_a_follower_waits_on_a_delayed_leader_without_a_replan(tmp_path, monkeyp
         assert closest[0] >= scenario.robot.length_m  # never a contact
         assert world.pos == [rest[-2], rest[-1]]  # both carried their plans out to the end
         assert world.executor.finished.all()
+        assert world.diagnostics()["holds"]["executor_delayed"] >= 1  # held behind it, counted
         safety = world.safety()
         assert (safety["collisions"], safety["sumo_collisions"], safety["planner_errors"]) == (
             0,
@@ -95,7 +99,7 @@ def test_a_follower_waits_on_a_delayed_leader_without_a_replan(tmp_path, monkeyp
 
 
 def test_a_small_warehouse_finishes_every_task_at_level_3_without_a_contact():
-    scenario = small(robots=8, tasks=15, level=3, seed=5)
+    scenario = small(robots=8, tasks=15, level=3, seed=5).with_overrides(**EXECUTE)
     summary = run(scenario, engine="sumo").summary
     assert summary.outcome == "finished" and summary.tasks_finished == 15
     assert (summary.collisions, summary.sumo_collisions, summary.teleports) == (0, 0, 0)

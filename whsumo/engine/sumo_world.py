@@ -145,17 +145,23 @@ class SumoWorld:
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
-        self.shared_cells = 0  # observations of two robots' fronts in one lane cell
+        self.shared_cells = 0  # observations of two fronts in one lane cell, not split
+        self._behind: set[int] = set()  # without the executor: rear robots of such pairs
         # The execution layer: every robot's remaining plan as a temporal plan graph, in strict
         # mode (a robot enters a cell only once the robot planned there before it has reached
         # its next cell). Its authorities bound what SUMO is told; a crossing begun may need
         # the lane cells before, every cell of the junction and the exit cell.
+        # Switched on by `sim.execute` (docs/design.md, "The execution layer").
         junction_span = max((len(j.cells) for j in layout.junctions), default=0)
-        self.executor = Executor(
-            start_cells,
-            mode=STRICT,
-            max_authority=max(scenario.planner.k, self.lookahead + junction_span + 1),
-            junctions={cell for junction in layout.junctions for cell in junction.cells},
+        self.executor = (
+            Executor(
+                start_cells,
+                mode=STRICT,
+                max_authority=max(scenario.planner.k, self.lookahead + junction_span + 1),
+                junctions={cell for junction in layout.junctions for cell in junction.cells},
+            )
+            if scenario.sim.execute
+            else None
         )
         # refused cycles the planner's own plans do not close (rotations, mostly): held
         self.cycles_held = 0
@@ -166,7 +172,10 @@ class SumoWorld:
         # released), of those behind a robot whose rear is still over that cell or that is
         # delayed; by SUMO (released, yet its front stayed in its cell: the junction guard, a
         # bay's exit, car-following)
-        self.holds = {"executor": 0, "executor_rear": 0, "executor_delayed": 0, "sumo": 0}
+        self.holds = dict.fromkeys(
+            ("executor", "executor_rear", "executor_delayed", "executor_standing",
+             "executor_late_leader", "executor_junction", "executor_junction_rear", "sumo"), 0
+        )  # fmt: skip
         # this step's robots held behind a leader whose rear is still over their next cell:
         # follower -> (leader, the cell the leader's front is in, the lane it is on), see
         # `_release_within`
@@ -195,7 +204,8 @@ class SumoWorld:
         if self._link_step < step:
             self._link_events = self.faults.links(step)
             self._link_step = step
-            self.executor.set_links(self.faults.connected)
+            if self.executor is not None:
+                self.executor.set_links(self.faults.connected)
             # A robot that has just lost its link may still drive to the end of its last
             # authority (unless parked: then that authority led into its bay).
             self._authority = {
@@ -208,6 +218,7 @@ class SumoWorld:
             cells=list(self.pos),
             connected=list(self.faults.connected),
             delayed=self._delayed,
+            blocked_behind=frozenset(self._behind),
             authority=self._authority,
             events=tuple(self._link_events),
             positions=self.states.xy,
@@ -223,8 +234,13 @@ class SumoWorld:
         started = clock()
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
-        self._issue_commands(step, self._execute(step, commands.plans, connected), delayed)
-        free = self._count_holds(step, connected & ~delayed, delayed)
+        if self.executor is not None:
+            robots = self._execute(step, commands.plans, connected)
+            self._issue_commands(step, robots, delayed)
+            free = self._count_holds(step, connected & ~delayed, delayed)
+        elif commands.plans:
+            robots = [r for r in sorted(commands.plans) if connected[r]]
+            self._issue_commands(step, robots, delayed, commands.plans)
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         stepped = clock()
@@ -235,8 +251,9 @@ class SumoWorld:
         self._release_passages(states)
         before = np.asarray(self.pos)
         self.pos = self._observe(states)
-        self.holds["sumo"] += int((free & (states.cell == before)).sum())
-        self._progress(states)
+        if self.executor is not None:
+            self.holds["sumo"] += int((free & (states.cell == before)).sum())
+            self._progress(states)
         timing["commands"] += stepped - started
         timing["sumo"] += read - stepped
         timing["reads"] += clock() - read  # the bulk read and the observation made of it
@@ -247,6 +264,7 @@ class SumoWorld:
             cells=list(self.pos),
             connected=list(connected),
             delayed=delayed,
+            blocked_behind=frozenset(self._behind),
             events=tuple(delay_events),
             safety_stops=None,  # SUMO's car-following holds robots back without a count
             positions=states.xy,
@@ -308,12 +326,29 @@ class SumoWorld:
         self.holds["executor"] += int(held.sum())
         self.holds["executor_rear"] += int(rear.sum())
         self.holds["executor_delayed"] += int((waits & delayed[lead]).sum())
+        self.holds["executor_standing"] += int((waits & (front[lead] == ex.cells[lead])).sum())
+        late = held & (leader >= 0) & (ex.pos[lead] < at)
+        self.holds["executor_late_leader"] += int(late.sum())
+        crossing = held & (leader < 0)
+        self.holds["executor_junction"] += int(crossing.sum())
         lane = self.lane_cell
         rear &= ~delayed[lead] & lane[rows.cells[robots, nxt]]
+        # at a stop line: held until the exit cell beyond the junction is free; behind a
+        # leader whose rear is still over it, as above
+        column = np.arange(width)[None, :]
+        beyond = lane[rows.cells] & (column > col[:, None]) & (column < rows.length[:, None])
+        exit_col = np.argmax(beyond, axis=1)
+        crossing &= beyond.any(axis=1)
+        leader_x, at_x = ex.pred_robot[robots, exit_col], ex.pred_col[robots, exit_col]
+        lead_x = np.maximum(leader_x, 0)
+        crossing &= (leader_x >= 0) & (ex.pos[lead_x] == at_x) & (front[lead_x] != ex.cells[lead_x])
+        self.holds["executor_junction_rear"] += int(crossing.sum())
+        crossing &= ~delayed[lead_x]
+        leader = np.where(crossing, leader_x, leader)
         lane_id = self.states.lane_id
         self._rear_waits = {
             f: (int(leader[f]), int(front[leader[f]]), lane_id(int(leader[f])))
-            for f in np.flatnonzero(rear).tolist()
+            for f in np.flatnonzero(rear | crossing).tolist()
         }
         return due & released
 
@@ -321,7 +356,8 @@ class SumoWorld:
         """Between SUMO's substeps: a robot held behind a leader whose rear was still over
         its next cell gets that cell the moment the leader's rear has left it, not a control
         step later. The leader's node is completed in the executor, the authorities released
-        again, and the follower's SUMO stop moved on along its lane (`_extend`)."""
+        again, and the follower's SUMO stop moved on along its lane (`_extend`); one at a
+        stop line asks the junction guard for its crossing as at a control step (`_issue`)."""
         ex, clear = self.executor, self.robot_length + CLEAR_M
         followers = []
         for follower, (leader, cell, lane_then) in list(self._rear_waits.items()):
@@ -342,6 +378,33 @@ class SumoWorld:
             self._extend(follower)
 
     def _extend(self, robot: int) -> None:
+        """Tell SUMO, mid-step, what a follower's authority now holds: a junction crossing
+        (`_cross`) or more of its lane (`_extend_lane`)."""
+        ahead = self._ahead(robot)
+        if len(ahead) > 1 and self.kind[ahead[1]] == CellKind.JUNCTION:
+            self._cross(robot)
+        else:
+            self._extend_lane(robot)
+
+    def _cross(self, robot: int) -> None:
+        """Mid-step, `robot` at a stop line asks for the crossing its authority now holds:
+        as at a control step (`_issue`: first on its lane, the guard's grant, the bodies'
+        clearances), from the step's start, which for a robot standing at its stop line is
+        where it still is."""
+        states = self.states
+        lane_now = states.lane_id(robot)
+        if (
+            robot in self.passage
+            or states.parked[robot]
+            or not states.on_road[robot]
+            or lane_now[0] == ":"
+            or float(states.speed[robot]) > 0.05
+        ):
+            return
+        self._issue(robot, self._want(robot, self._ahead(robot)), states, False)
+        self.released_within += robot in self.passage
+
+    def _extend_lane(self, robot: int) -> None:
         """Move `robot`'s SUMO stop on along its lane to the end of its authority (as far as
         `_want` goes), mid-step: only plain lane cells of the lane it is on, away from corners
         and bays; a stop line keeps the clearance the guard's links ask (`_stop_short`)."""
@@ -421,13 +484,20 @@ class SumoWorld:
 
     # -- plan -> commands --------------------------------------------------------------------
 
-    def _issue_commands(self, step: int, robots: list[int], delayed: np.ndarray) -> None:
-        """Command `robots` within their executor authorities, each after the robot whose
-        cell it wants next (see `_issue`).
+    def _issue_commands(
+        self,
+        step: int,
+        robots: list[int],
+        delayed: np.ndarray,
+        plans: Mapping[int, Sequence[int]] | None = None,
+    ) -> None:
+        """Command `robots`, each after the robot whose cell it wants next (see `_issue`):
+        within their executor authorities, or without the executor along their `plans`.
 
         A robot's reach is checked against the cells the robots around it really hold and
         have been given this step (`claims`: cell -> [(robot, step index, ends there)]), so a
-        robot that the junction guard keeps waiting is never driven into from behind.
+        robot that lags its plan, or that the junction guard keeps waiting, is never driven
+        into from behind: the planner's table says the cell is free, SUMO says it is not.
         """
         states = self.states
         claims: dict[int, list[tuple[int, int, bool]]] = defaultdict(list)
@@ -449,9 +519,12 @@ class SumoWorld:
         self._on_lane = self._robots_by_lane(states)
         self._issued = set()
         self._commanded = commanded
-        # What each robot may drive through: its executor authority, as far as `_want` takes
-        # it (the plans were checked against the floor before they reached the executor).
-        wants = {robot: self._want(robot, self._ahead(robot)) for robot in robots}
+        if plans is None:
+            # What each robot may drive through: its executor authority, as far as `_want`
+            # takes it (the plans were checked against the floor before the executor).
+            wants = {robot: self._want(robot, self._ahead(robot)) for robot in robots}
+        else:
+            wants = self._wants_of_plans(step, robots, plans)
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -476,6 +549,27 @@ class SumoWorld:
                 visiting.discard(robot)
                 done.add(robot)
                 stack.pop()
+
+    def _wants_of_plans(
+        self, step: int, robots: list[int], plans: Mapping[int, Sequence[int]]
+    ) -> dict[int, list[int]]:
+        """Without the executor: the cells each robot's plan drives it through next. The
+        system's check comes before anything becomes a SUMO route or stop: an illegal command
+        is refused (the robot holds at its cell), an authority is cut before a move that is
+        not an edge of the floor."""
+        refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
+        wants: dict[int, list[int]] = {}
+        for robot in robots:
+            plan = plans[robot]
+            if robot in refused:
+                wants[robot] = []
+                continue
+            want = self._want(robot, plan)
+            if robot in self.passage and self.passage[robot][3] not in plan:
+                wants[robot] = want  # the crossing it is in: the world's own cells
+            else:
+                wants[robot] = self.check.legal_prefix(step, robot, plan[0], want)
+        return wants
 
     def _robots_by_lane(self, states: RobotStates) -> dict[str, set[int]]:
         """Lane -> the robots on it or with their authority on it."""
@@ -810,11 +904,73 @@ class SumoWorld:
         """Each robot's cell: the cell under its front (its bay when parked). Two fronts in
         one lane cell are counted (`shared_cells`): the executor lets a robot into a cell only
         once the one before it there has reached its next cell, so they should never be."""
+        self._behind = set()
+        if self.executor is None:
+            return self._observe_split(states)
         cells = states.cell.tolist()
         on_lane = self.lane_cell[states.cell] & ~states.parked
         _, counts = np.unique(states.cell[on_lane], return_counts=True)
         self.shared_cells += int((counts > 1).sum())
         return cells
+
+    def _observe_split(self, states: RobotStates) -> list[int]:
+        """Without the executor: each robot's planner cell, two fronts in one cell told apart
+        (see module doc)."""
+        cells = states.cell.tolist()
+        values, counts = np.unique(states.cell, return_counts=True)
+        shared = values[counts > 1].tolist()
+        if not shared:
+            return cells
+        taken = set(cells)
+        # The robots of each shared cell, by robot id (one sort for all: not a scan per cell)
+        by_cell = np.argsort(states.cell, kind="stable")
+        first = np.searchsorted(states.cell[by_cell], shared).tolist()
+        for cell, a, n in zip(shared, first, counts[counts > 1].tolist(), strict=True):
+            robots = sorted(by_cell[a : a + n].tolist(), key=lambda r: -float(states.pos[r]))
+            place = self.cells[cell]
+            if len(robots) == 2 and place.kind == "lane":
+                behind = self._cell_behind(cell, place, taken)
+                if behind is None or behind in taken:
+                    # No room behind (a queue packed at SUMO's 0.85 m standstill gap): the one
+                    # in front, close to the next cell, counts as in it. The two must not look
+                    # like one cell: the planner would let the rear one go first, which SUMO
+                    # cannot do, and the front one would wait for it for ever.
+                    ahead = self._cell_ahead(cell, place)
+                    if ahead is not None and ahead not in taken:
+                        cells[robots[0]] = ahead
+                        taken.add(ahead)
+                        continue
+            for rear in robots[1:]:
+                behind = self._cell_behind(cell, place, taken)
+                if behind is not None and behind not in taken:
+                    cells[rear] = behind
+                    taken.add(behind)
+                else:
+                    self.shared_cells += 1
+                    if place.kind == "lane":
+                        self._behind.add(rear)  # it cannot move before the one ahead does
+        return cells
+
+    def _cell_ahead(self, cell: int, place) -> int | None:
+        """The next cell of the same lane, if there is one."""
+        return self._along_lane(cell, place.lane, 1)
+
+    def _cell_behind(self, cell: int, place, taken) -> int | None:
+        """Where a robot is whose front shares `cell` with a robot ahead: the lane cell behind,
+        or at the start of a lane the free junction cell it is coming out of."""
+        if place.kind != "lane":
+            return None
+        behind = self._along_lane(cell, place.lane, -1)
+        if behind is not None:
+            return behind
+        ring = [c for c in self.pred[cell] if self.kind[c] == CellKind.JUNCTION and c not in taken]
+        return ring[0] if ring else None
+
+    def _along_lane(self, cell: int, lane: str, step: int) -> int | None:
+        """The cell `step` cells from `cell` along `lane`, None past either end."""
+        lane_cells = self.cells.lane_cells(lane)
+        i = lane_cells.index(cell) + step
+        return lane_cells[i] if 0 <= i < len(lane_cells) else None
 
     # -- results -----------------------------------------------------------------------------
 
