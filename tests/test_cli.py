@@ -182,7 +182,8 @@ def test_run_flags_are_the_declared_knobs_and_are_bounded(tmp_path, capsys):
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help
     for knob in RUN_KNOBS:
         assert f"{knob.option} " in text
-        said = f"set {knob.key} = false" if knob.kind is bool else f"replaces {knob.key})"
+        flipped = str(not knob.default).lower()
+        said = f"set {knob.key} = {flipped}" if knob.kind is bool else f"replaces {knob.key})"
         assert said in text, knob.key
     out = tmp_path / "run"
     args = ["run", "lab", "--engine", "discrete", "--quiet", "--out", str(out), "--level", "9"]

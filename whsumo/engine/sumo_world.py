@@ -141,6 +141,7 @@ class SumoWorld:
         self.passage: dict[int, tuple[str, str, str, int]] = {}
         self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
         self.collision_pairs: list[tuple[int, str, str]] = []
+        self.contacts_where: list[list] = []  # see `_where_contacts`
         self.check = MoveCheck(layout.graph)
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
@@ -248,6 +249,7 @@ class SumoWorld:
         read = clock()
         self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
+        self._where_contacts(step, states, delayed)
         self._release_passages(states)
         before = np.asarray(self.pos)
         self.pos = self._observe(states)
@@ -468,6 +470,32 @@ class SumoWorld:
         if front in authority:
             authority = authority[authority.index(front) + 1 :]
         return [front, *authority]
+
+    def _where_contacts(self, step: int, states: RobotStates, delayed: np.ndarray) -> None:
+        """Where the robots of the monitor's first contacts were at the end of the step they
+        began in (lane, front position, cell, and what the executor held): for the reader of
+        a run that had one."""
+        monitor = self.sim.monitor
+        first = monitor.count.first if monitor is not None else []
+        for _, a, b, gap in first[len(self.contacts_where) :]:
+            self.contacts_where.append(
+                [step, gap, *(self._where(robot, states, delayed) for robot in (a, b))]
+            )
+
+    def _where(self, robot: int, states: RobotStates, delayed: np.ndarray) -> dict:
+        where = {
+            "robot": robot,
+            "lane": states.lane_id(robot),
+            "pos": round(float(states.pos[robot]), 2),
+            "cell": int(states.cell[robot]),
+            "delayed": bool(delayed[robot]),
+            "crossing": robot in self.passage,
+        }
+        if self.executor is not None:
+            where["node"] = int(self.executor.cells[robot])
+            where["authority"] = self.executor.authority(robot)
+            where["told"] = self.committed.get(robot, [])
+        return where
 
     def _route_to_stations(self, goals: dict[int, int]) -> None:
         """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""
@@ -989,6 +1017,7 @@ class SumoWorld:
             if monitor is not None
             else [],
             "shared_cell_observations": self.shared_cells,
+            "contacts_where": self.contacts_where,
             "cycles_held": self.cycles_held,
             "authority_overruns": self.overruns,
             "plans_kept": self.plans_kept,
