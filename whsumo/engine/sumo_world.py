@@ -238,7 +238,7 @@ class SumoWorld:
         if self.executor is not None:
             robots = self._execute(step, commands.plans, connected)
             self._issue_commands(step, robots, delayed)
-            free = self._count_holds(step, connected & ~delayed, delayed)
+            free = self._count_holds(step, np.asarray(connected) & ~delayed, delayed)
         elif commands.plans:
             robots = [r for r in sorted(commands.plans) if connected[r]]
             self._issue_commands(step, robots, delayed, commands.plans)
@@ -273,8 +273,13 @@ class SumoWorld:
             headings=states.heading,
         )
 
+    def _exec(self) -> Executor:
+        """The executor, on its path (`sim.execute`)."""
+        assert self.executor is not None, "only with sim.execute"
+        return self.executor
+
     def _execute(
-        self, step: int, plans: Mapping[int, Sequence[int]], connected: np.ndarray
+        self, step: int, plans: Mapping[int, Sequence[int]], connected: Sequence[bool]
     ) -> list[int]:
         """Check the connected robots' plans, give them to the executor and release the
         authorities; the robots to command this step (sorted): those with a plan, and those
@@ -293,12 +298,12 @@ class SumoWorld:
         legal = self.check.legal_plans(step, {r: p for r, p in fresh.items() if r not in refused})
         for robot in refused:  # an illegal command is not carried out, nor followed later
             legal[robot] = [self.pos[robot]]
-        executor = self.executor
+        executor = self._exec()
         planned = legal
-        legal, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
+        anchored, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
         self.plans_kept += len(kept)
-        report = executor.submit(step, legal, committed)
-        rings, cycles = split_cycles(step, self.pos, planned, report, connected)
+        report = executor.submit(step, anchored, committed)
+        rings, cycles = split_cycles(step, self.pos, planned, report, list(connected))
         self.cycles_held += len(rings)
         for robot in cycles:
             self.check.record(step, robot, CYCLE, [self.pos[robot], *planned[robot][1:2]])
@@ -313,7 +318,7 @@ class SumoWorld:
     def _count_holds(self, step: int, free: np.ndarray, delayed: np.ndarray) -> np.ndarray:
         """Count this step's holds (`holds`); the robots free to move, released beyond the
         cell their front is in and due to move on: SUMO holds those that do not."""
-        ex, robots = self.executor, np.arange(len(self.pos))
+        ex, robots = self._exec(), np.arange(len(self.pos))
         rows, width = ex.rows, ex.rows.cells.shape[1]
         front = np.asarray(self.pos)
         col = ex.pos + (front != ex.cells)  # the node the front is in (one ahead when straddling)
@@ -360,7 +365,7 @@ class SumoWorld:
         step later. The leader's node is completed in the executor, the authorities released
         again, and the follower's SUMO stop moved on along its lane (`_extend`); one at a
         stop line asks the junction guard for its crossing as at a control step (`_issue`)."""
-        ex, clear = self.executor, self.robot_length + CLEAR_M
+        ex, clear = self._exec(), self.robot_length + CLEAR_M
         followers = []
         for follower, (leader, cell, lane_then) in list(self._rear_waits.items()):
             if ex.cells[leader] == cell:  # completed already (it leads two followers)
@@ -443,7 +448,7 @@ class SumoWorld:
         robot's front may be one node ahead of its rear; a robot SUMO took outside its
         authority is placed where its front is (counted: with every SUMO authority inside the
         executor's, that never happens)."""
-        executor = self.executor
+        executor = self._exec()
         # the rear has left the cell behind the front's: the front is a length into its cell
         clear = states.parked | ~states.on_road
         clear |= states.pos - self.cell_start[states.cell] >= self.robot_length + CLEAR_M
@@ -465,7 +470,7 @@ class SumoWorld:
 
     def _ahead(self, robot: int) -> list[int]:
         """The robot's front cell and the cells of its authority beyond it."""
-        authority = self.executor.authority(robot)
+        authority = self._exec().authority(robot)
         front = self.pos[robot]
         if front in authority:
             authority = authority[authority.index(front) + 1 :]
