@@ -683,7 +683,12 @@ class SumoWorld:
             # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
             want = []
         reach, crossing = self._reach(robot, start, want, states, crossing)
-        short = 0.0 if crossing else self._stop_short(robot, start, reach)
+        short = 0.0
+        exit_cell = self.passage[robot][3] if robot in self.passage else None
+        if not crossing or (reach and reach[-1] != exit_cell):
+            # a crossing that drives on past its exit cell to the stop line of the next
+            # junction keeps the clearance the links held there ask, as any robot does
+            short = self._stop_short(robot, start, reach)
         if not crossing:
             short = max(
                 short, self._past_corner_limit(robot, reach[-1] if reach else start, states)
