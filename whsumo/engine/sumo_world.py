@@ -5,15 +5,25 @@ observation); `apply` turns each connected robot's plan into SUMO commands, lets
 fleet for one control step, and reads back where every robot got to. The faults of the step
 (`FaultInjector`) hold delayed robots; robots whose link is down get no commands.
 
-Commands (docs/design.md, "Two worlds, one controller"):
-- every command is checked against the floor before it becomes a SUMO route or stop
+Commands (docs/design.md, "Two worlds, one controller" and "The execution layer"):
+- every command is checked against the floor before it goes further
   (`whsumo.engine.move_check`): a plan that starts elsewhere than the robot, a first move that
   is not an edge, two robots committed to one cell or a swap is refused (the robot holds at
-  its cell), and an authority is cut before a move that is not an edge; each is a planner
-  error. A disconnected robot drives only to an authority so checked;
-- a movement authority at the end of the farthest cell the plan reaches without waiting in the
-  next `LOOKAHEAD_STEPS` steps (at most K; two cells keep a robot cruising, one would make it
-  brake at every cell), with the route up to it;
+  its cell), and a plan is cut before its first move that is not an edge; each is a planner
+  error;
+- the checked plans go to one `Executor` in strict mode, kept over the run
+  (`whsumo.execute`): a robot is released a cell only once every robot planned there before
+  it has left it, i.e. its rear is out (progress is read back as the nodes completed: the
+  cells a robot's body has left). A plan from the cell a robot's front is in is prefixed with
+  the node its rear is still over, and the cells SUMO was told to drive a robot through stay
+  released through a replan; a plan that leaves them is not taken
+  (`whsumo.engine.kinematic`). Junction cells are crossed in one movement: the executor does
+  not order their visits (the guard below does) and releases a crossing whole, up to the cell
+  beyond, or not at all. A planned rotation is held (no kinematic robot can start one); any
+  other cycle is a planner error;
+- SUMO is told, within that movement authority, a stop at the end of the farthest cell the
+  robot reaches without waiting in the next `LOOKAHEAD_STEPS` cells (two cells keep a robot
+  cruising, one would make it brake at every cell), with the route up to it;
 - a stop cannot lie inside a junction, so crossing one is a single commitment: a robot is given
   an authority past the stop line only when its plan crosses the junction without waiting and
   reaches the first cell beyond it, it is first at its stop line, and `JunctionGuard` grants its
@@ -24,8 +34,8 @@ Commands (docs/design.md, "Two worlds, one controller"):
   bay there), and a crossing is granted only when no robot is, or can no longer be stopped,
   nearer such a stop line;
 - each reach is checked against the cells other robots really hold and have been given this
-  step (`_issue_commands`), so a lagging robot, or one the guard keeps waiting, is never driven
-  into from behind; on a lane that turns a corner between junctions it ends where the robot's
+  step (`_issue_commands`), so a robot the guard keeps waiting is never driven into from
+  behind; on a lane that turns a corner between junctions it ends where the robot's
   centre stays a length from its leader's (`whsumo.plan.lane_corners`);
 - a plan that enters its goal bay parks the robot there; a parked robot whose plan leaves the bay
   is driven out when nobody is in or heading for its access cell (SUMO then lets it in at a gap);
@@ -36,11 +46,9 @@ Commands (docs/design.md, "Two worlds, one controller"):
 - the SUMO-routing baseline's commands (`Commands.park_at`) send a robot to its station on
   SUMO's own fastest route, once per goal.
 
-Observation: a robot's cell is the cell under its front (its bay when parked); on a lane two
-robots whose fronts share a cell (SUMO's following gap is shorter than a cell) are told apart by
-giving the rear one the cell behind, where most of its body is (at the start of a lane: the
-junction cell it is still coming out of), or, when that is taken, the front one the next cell;
-a rear robot that cannot be told apart from the one ahead is reported as blocked behind it.
+Observation: a robot's cell is the cell under its front (its bay when parked). Since the
+executor lets a robot into a cell only once the robot before it there has left it, two fronts
+never share a lane cell (`shared_cells` counts them, for the diagnostics).
 Safety: `collisions` are the independent monitor's contacts (`whsumo.sim.monitor`: two robots
 closer than their length, on any lanes, sampled every SUMO step); `sumo_collisions`, teleports
 and emergency brakes are SUMO's own counts, each event once.
@@ -58,7 +66,9 @@ import numpy as np
 
 from whsumo.config import Scenario
 from whsumo.engine.faults import FaultInjector
-from whsumo.engine.move_check import MoveCheck
+from whsumo.engine.kinematic import anchor_plans, split_cycles
+from whsumo.engine.move_check import CYCLE, MoveCheck
+from whsumo.execute import STRICT, ExecutionError, Executor
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Sensed, Uncounted
@@ -120,18 +130,58 @@ class SumoWorld:
             for c in t.connections
         }
         self.kind = layout.kind.tolist()
+        self.lane_cell = layout.kind == CellKind.LANE
+        # where each cell begins on its lane (0 for a junction cell: a robot's internal lane)
+        self.cell_start = np.array(
+            [p.start if p.kind == "lane" else 0.0 for p in self.cells.places]
+        )
         self.pred = [sorted(layout.graph.predecessors(c)) for c in range(layout.n_cells)]
         self.station_of_cell = {s.cell: s.sumo_id for s in layout.stations}
         # robot -> (junction, lane before it, lane after it, first cell after it)
         self.passage: dict[int, tuple[str, str, str, int]] = {}
         self.committed: dict[int, list[int]] = {}  # robot -> cells up to its authority
         self.collision_pairs: list[tuple[int, str, str]] = []
+        self.contacts_where: list[list] = []  # see `_where_contacts`
         self.check = MoveCheck(layout.graph)
         self._claims: dict[int, list[tuple[int, int, bool]]] = {}
         self._occupant_of: dict[int, int] = {}
         self._lane_leader: dict[str, float] = {}  # lane -> front position of its first robot
-        self.shared_cells = 0  # observations of two fronts in one cell that could not be split
-        self._behind: set[int] = set()  # rear robots of such pairs on a lane
+        self.shared_cells = 0  # observations of two fronts in one lane cell, not split
+        self._behind: set[int] = set()  # without the executor: rear robots of such pairs
+        # The execution layer: every robot's remaining plan as a temporal plan graph, in strict
+        # mode (a robot enters a cell only once the robot planned there before it has reached
+        # its next cell). Its authorities bound what SUMO is told; a crossing begun may need
+        # the lane cells before, every cell of the junction and the exit cell.
+        # Switched on by `sim.execute` (docs/design.md, "The execution layer").
+        junction_span = max((len(j.cells) for j in layout.junctions), default=0)
+        self.executor = (
+            Executor(
+                start_cells,
+                mode=STRICT,
+                max_authority=max(scenario.planner.k, self.lookahead + junction_span + 1),
+                junctions={cell for junction in layout.junctions for cell in junction.cells},
+            )
+            if scenario.sim.execute
+            else None
+        )
+        # refused cycles the planner's own plans do not close (rotations, mostly): held
+        self.cycles_held = 0
+        self.overruns = 0  # robots SUMO took outside their authority (the executor re-placed them)
+        self.plans_kept = 0  # plans not taken: they left cells SUMO was told (`anchor_plans`)
+        self.routed_by_sumo: set[int] = set()  # robots the baseline sent on SUMO's own routes
+        # robot-steps a robot due to move was held: by the executor (its next cell not
+        # released), of those behind a robot whose rear is still over that cell or that is
+        # delayed; by SUMO (released, yet its front stayed in its cell: the junction guard, a
+        # bay's exit, car-following)
+        self.holds = dict.fromkeys(
+            ("executor", "executor_rear", "executor_delayed", "executor_standing",
+             "executor_late_leader", "executor_junction", "executor_junction_rear", "sumo"), 0
+        )  # fmt: skip
+        # this step's robots held behind a leader whose rear is still over their next cell:
+        # follower -> (leader, the cell the leader's front is in, the lane it is on), see
+        # `_release_within`
+        self._rear_waits: dict[int, tuple[int, int, str]] = {}
+        self.released_within = 0  # cells released to such followers within a control step
         self.steps_done = 0
         # seconds spent, over the run, turning plans into commands, stepping SUMO, reading it
         self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
@@ -155,6 +205,8 @@ class SumoWorld:
         if self._link_step < step:
             self._link_events = self.faults.links(step)
             self._link_step = step
+            if self.executor is not None:
+                self.executor.set_links(self.faults.connected)
             # A robot that has just lost its link may still drive to the end of its last
             # authority (unless parked: then that authority led into its bay).
             self._authority = {
@@ -184,19 +236,27 @@ class SumoWorld:
         started = clock()
         if commands.park_at:
             self._route_to_stations({r: g for r, g in commands.park_at.items() if connected[r]})
-        if commands.plans:
-            self._issue_commands(
-                step, [r for r in sorted(commands.plans) if connected[r]], delayed, commands.plans
-            )
+        if self.executor is not None:
+            robots = self._execute(step, commands.plans, connected)
+            self._issue_commands(step, robots, delayed)
+            free = self._count_holds(step, np.asarray(connected) & ~delayed, delayed)
+        elif commands.plans:
+            robots = [r for r in sorted(commands.plans) if connected[r]]
+            self._issue_commands(step, robots, delayed, commands.plans)
         for robot in np.flatnonzero(delayed).tolist():
             self.sim.hold(robot)
         stepped = clock()
-        events = self.sim.step()
+        events = self.sim.step(between=self._release_within if self._rear_waits else None)
         read = clock()
         self.collision_pairs.extend((step, a, b) for a, b in events.collision_pairs)
         self.states = states = self.sim.read_states()
+        self._where_contacts(step, states, delayed)
         self._release_passages(states)
+        before = np.asarray(self.pos)
         self.pos = self._observe(states)
+        if self.executor is not None:
+            self.holds["sumo"] += int((free & (states.cell == before)).sum())
+            self._progress(states)
         timing["commands"] += stepped - started
         timing["sumo"] += read - stepped
         timing["reads"] += clock() - read  # the bulk read and the observation made of it
@@ -215,8 +275,238 @@ class SumoWorld:
             headings=states.heading,
         )
 
+    def _exec(self) -> Executor:
+        """The executor, on its path (`sim.execute`)."""
+        assert self.executor is not None, "only with sim.execute"
+        return self.executor
+
+    def _execute(
+        self, step: int, plans: Mapping[int, Sequence[int]], connected: Sequence[bool]
+    ) -> list[int]:
+        """Check the connected robots' plans, give them to the executor and release the
+        authorities; the robots to command this step (sorted): those with a plan, and those
+        still carrying one out.
+
+        A plan that leaves the cells SUMO was told to drive the robot through is not taken
+        (`whsumo.engine.kinematic.anchor_plans`: e.g. inside a junction SUMO can route it
+        nowhere else, nor stop it). A plan the executor refuses as a
+        cycle the planner's own plans do not close on its model of the floor (a rotation,
+        which no kinematic robot can start, or a cycle through what the world keeps) leaves
+        the robots waiting on their remaining plans; a cycle of the planner's own plans is a
+        planner error (`whsumo.engine.kinematic.split_cycles`).
+        """
+        fresh = {r: plans[r] for r in sorted(plans) if connected[r]}
+        refused = self.check.refuse_commands(step, self.pos, fresh)
+        legal = self.check.legal_plans(step, {r: p for r, p in fresh.items() if r not in refused})
+        for robot in refused:  # an illegal command is not carried out, nor followed later
+            legal[robot] = [self.pos[robot]]
+        executor = self._exec()
+        planned = legal
+        anchored, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
+        self.plans_kept += len(kept)
+        report = executor.submit(step, anchored, committed)
+        rings, cycles = split_cycles(step, self.pos, planned, report, list(connected))
+        self.cycles_held += len(rings)
+        for robot in cycles:
+            self.check.record(step, robot, CYCLE, [self.pos[robot], *planned[robot][1:2]])
+        executor.release(step)
+        unfinished = ~executor.finished
+        return [
+            r
+            for r in range(len(self.pos))
+            if connected[r] and (r in fresh or unfinished[r] or r in self.passage)
+        ]
+
+    def _count_holds(self, step: int, free: np.ndarray, delayed: np.ndarray) -> np.ndarray:
+        """Count this step's holds (`holds`); the robots free to move, released beyond the
+        cell their front is in and due to move on: SUMO holds those that do not."""
+        ex, robots = self._exec(), np.arange(len(self.pos))
+        rows, width = ex.rows, ex.rows.cells.shape[1]
+        front = np.asarray(self.pos)
+        col = ex.pos + (front != ex.cells)  # the node the front is in (one ahead when straddling)
+        nxt = np.minimum(col + 1, width - 1)
+        due = (col + 1 < rows.length) & (rows.keys[robots, nxt] <= step + 1) & free
+        released = ex.granted > col
+        held = due & ~released
+        leader, at = ex.pred_robot[robots, nxt], ex.pred_col[robots, nxt]
+        lead = np.maximum(leader, 0)
+        waits = held & (leader >= 0) & (ex.pos[lead] == at)
+        rear = waits & (front[lead] != ex.cells[lead])
+        self.holds["executor"] += int(held.sum())
+        self.holds["executor_rear"] += int(rear.sum())
+        self.holds["executor_delayed"] += int((waits & delayed[lead]).sum())
+        self.holds["executor_standing"] += int((waits & (front[lead] == ex.cells[lead])).sum())
+        late = held & (leader >= 0) & (ex.pos[lead] < at)
+        self.holds["executor_late_leader"] += int(late.sum())
+        crossing = held & (leader < 0)
+        self.holds["executor_junction"] += int(crossing.sum())
+        lane = self.lane_cell
+        rear &= ~delayed[lead] & lane[rows.cells[robots, nxt]]
+        # at a stop line: held until the exit cell beyond the junction is free; behind a
+        # leader whose rear is still over it, as above
+        column = np.arange(width)[None, :]
+        beyond = lane[rows.cells] & (column > col[:, None]) & (column < rows.length[:, None])
+        exit_col = np.argmax(beyond, axis=1)
+        crossing &= beyond.any(axis=1)
+        leader_x, at_x = ex.pred_robot[robots, exit_col], ex.pred_col[robots, exit_col]
+        lead_x = np.maximum(leader_x, 0)
+        crossing &= (leader_x >= 0) & (ex.pos[lead_x] == at_x) & (front[lead_x] != ex.cells[lead_x])
+        self.holds["executor_junction_rear"] += int(crossing.sum())
+        crossing &= ~delayed[lead_x]
+        leader = np.where(crossing, leader_x, leader)
+        lane_id = self.states.lane_id
+        self._rear_waits = {
+            f: (int(leader[f]), int(front[leader[f]]), lane_id(int(leader[f])))
+            for f in np.flatnonzero(rear | crossing).tolist()
+        }
+        return due & released
+
+    def _release_within(self) -> None:
+        """Between SUMO's substeps: a robot held behind a leader whose rear was still over
+        its next cell gets that cell the moment the leader's rear has left it, not a control
+        step later. The leader's node is completed in the executor, the authorities released
+        again, and the follower's SUMO stop moved on along its lane (`_extend`); one at a
+        stop line asks the junction guard for its crossing as at a control step (`_issue`)."""
+        ex, clear = self._exec(), self.robot_length + CLEAR_M
+        followers = []
+        for follower, (leader, cell, lane_then) in list(self._rear_waits.items()):
+            if ex.cells[leader] == cell:  # completed already (it leads two followers)
+                followers.append(follower)
+                del self._rear_waits[follower]
+                continue
+            lane, pos = self.sim.front(leader)
+            if lane == lane_then and pos - self.cell_start[cell] < clear:
+                continue  # its rear is still over the cell behind (as `_progress` reads it)
+            ex.advance(leader, cell)
+            followers.append(follower)
+            del self._rear_waits[follower]
+        if not followers:
+            return
+        ex.release(self.steps_done + 1)
+        for follower in followers:
+            self._extend(follower)
+
+    def _extend(self, robot: int) -> None:
+        """Tell SUMO, mid-step, what a follower's authority now holds: a junction crossing
+        (`_cross`) or more of its lane (`_extend_lane`)."""
+        ahead = self._ahead(robot)
+        if len(ahead) > 1 and self.kind[ahead[1]] == CellKind.JUNCTION:
+            self._cross(robot)
+        else:
+            self._extend_lane(robot)
+
+    def _cross(self, robot: int) -> None:
+        """Mid-step, `robot` at a stop line asks for the crossing its authority now holds:
+        as at a control step (`_issue`: first on its lane, the guard's grant, the bodies'
+        clearances), from the step's start, which for a robot standing at its stop line is
+        where it still is."""
+        states = self.states
+        lane_now = states.lane_id(robot)
+        if (
+            robot in self.passage
+            or states.parked[robot]
+            or not states.on_road[robot]
+            or lane_now[0] == ":"
+            or float(states.speed[robot]) > 0.05
+        ):
+            return
+        self._issue(robot, self._want(robot, self._ahead(robot)), states, False)
+        self.released_within += robot in self.passage
+
+    def _extend_lane(self, robot: int) -> None:
+        """Move `robot`'s SUMO stop on along its lane to the end of its authority (as far as
+        `_want` goes), mid-step: only plain lane cells of the lane it is on, away from corners
+        and bays; a stop line keeps the clearance the guard's links ask (`_stop_short`)."""
+        states = self.states
+        lane_now = states.lane_id(robot)
+        if (
+            robot in self.passage
+            or states.parked[robot]
+            or not states.on_road[robot]
+            or lane_now[0] == ":"
+            or lane_now in self.corners
+        ):
+            return
+        start, told = self.pos[robot], self.committed.get(robot, [])
+        reach = []
+        for cell in self._want(robot, self._ahead(robot)):
+            if not self.lane_cell[cell] or self.cells[cell].lane != lane_now:
+                break
+            reach.append(cell)
+        short = self._stop_short(robot, start, reach)
+        if not reach or len(reach) <= len(told) or reach[: len(told)] != told:
+            return
+        place = self.cells[reach[-1]]
+        try:
+            self.sim.drive(robot, [edge_of_lane(lane_now)], lane_now, place.end - short)
+        except SimError:
+            return
+        self.committed[robot] = reach
+        self.authority_at[robot] = (lane_now, place.end - short)
+        self.released_within += 1
+
+    def _progress(self, states: RobotStates) -> None:
+        """The graph nodes the robots completed this step: the cells their rears have left. A
+        robot's front may be one node ahead of its rear; a robot SUMO took outside its
+        authority is placed where its front is (counted: with every SUMO authority inside the
+        executor's, that never happens)."""
+        executor = self._exec()
+        # the rear has left the cell behind the front's: the front is a length into its cell
+        clear = states.parked | ~states.on_road
+        clear |= states.pos - self.cell_start[states.cell] >= self.robot_length + CLEAR_M
+        try:
+            executor.observe(self.pos, ~clear)
+        except ExecutionError:  # robot by robot, placing those outside their authority
+            for robot in np.flatnonzero(executor.cells != states.cell).tolist():
+                front = self.pos[robot]
+                ahead = executor.authority(robot)
+                if front not in ahead:
+                    executor.place(robot, front)
+                    self.overruns += robot not in self.routed_by_sumo  # (those drive no plan)
+                    continue
+                index = ahead.index(front)
+                if clear[robot]:
+                    executor.advance(robot, front)
+                elif index > 0:
+                    executor.advance(robot, ahead[index - 1])
+
+    def _ahead(self, robot: int) -> list[int]:
+        """The robot's front cell and the cells of its authority beyond it."""
+        authority = self._exec().authority(robot)
+        front = self.pos[robot]
+        if front in authority:
+            authority = authority[authority.index(front) + 1 :]
+        return [front, *authority]
+
+    def _where_contacts(self, step: int, states: RobotStates, delayed: np.ndarray) -> None:
+        """Where the robots of the monitor's first contacts were at the end of the step they
+        began in (lane, front position, cell, and what the executor held): for the reader of
+        a run that had one."""
+        monitor = self.sim.monitor
+        first = monitor.count.first if monitor is not None else []
+        for _, a, b, gap in first[len(self.contacts_where) :]:
+            self.contacts_where.append(
+                [step, gap, *(self._where(robot, states, delayed) for robot in (a, b))]
+            )
+
+    def _where(self, robot: int, states: RobotStates, delayed: np.ndarray) -> dict:
+        where = {
+            "robot": robot,
+            "lane": states.lane_id(robot),
+            "pos": round(float(states.pos[robot]), 2),
+            "cell": int(states.cell[robot]),
+            "delayed": bool(delayed[robot]),
+            "crossing": robot in self.passage,
+        }
+        if self.executor is not None:
+            where["node"] = int(self.executor.cells[robot])
+            where["authority"] = self.executor.authority(robot)
+            where["told"] = self.committed.get(robot, [])
+        return where
+
     def _route_to_stations(self, goals: dict[int, int]) -> None:
         """The SUMO-routing baseline: each robot parks at its goal station on SUMO's route."""
+        self.routed_by_sumo.update(goals)
         for robot in sorted(goals):
             station = self.station_of_cell[goals[robot]]
             if self.sim.station_of(robot) == station or self.states.junction[robot]:
@@ -234,9 +524,10 @@ class SumoWorld:
         step: int,
         robots: list[int],
         delayed: np.ndarray,
-        plans: Mapping[int, Sequence[int]],
+        plans: Mapping[int, Sequence[int]] | None = None,
     ) -> None:
-        """Command `robots`, each after the robot whose cell it wants next (see `_issue`).
+        """Command `robots`, each after the robot whose cell it wants next (see `_issue`):
+        within their executor authorities, or without the executor along their `plans`.
 
         A robot's reach is checked against the cells the robots around it really hold and
         have been given this step (`claims`: cell -> [(robot, step index, ends there)]), so a
@@ -263,21 +554,12 @@ class SumoWorld:
         self._on_lane = self._robots_by_lane(states)
         self._issued = set()
         self._commanded = commanded
-        # The system's check before anything becomes a SUMO route or stop: an illegal command
-        # is refused (the robot holds at its cell), an authority is cut before a move that is
-        # not an edge of the floor.
-        refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
-        wants: dict[int, list[int]] = {}
-        for robot in robots:
-            plan = plans[robot]
-            if robot in refused:
-                wants[robot] = []
-                continue
-            want = self._want(robot, plan)
-            if robot in self.passage and self.passage[robot][3] not in plan:
-                wants[robot] = want  # the crossing it is in: the world's own cells
-            else:
-                wants[robot] = self.check.legal_prefix(step, robot, plan[0], want)
+        if plans is None:
+            # What each robot may drive through: its executor authority, as far as `_want`
+            # takes it (the plans were checked against the floor before the executor).
+            wants = {robot: self._want(robot, self._ahead(robot)) for robot in robots}
+        else:
+            wants = self._wants_of_plans(step, robots, plans)
         # Depth first: a robot is commanded once the robots in the cells it wants are. A cycle
         # (robots wanting each other's cells) is broken by keeping one of them where it is.
         order = sorted(robots, key=lambda r: r not in self.passage)  # committed crossings first
@@ -302,6 +584,27 @@ class SumoWorld:
                 visiting.discard(robot)
                 done.add(robot)
                 stack.pop()
+
+    def _wants_of_plans(
+        self, step: int, robots: list[int], plans: Mapping[int, Sequence[int]]
+    ) -> dict[int, list[int]]:
+        """Without the executor: the cells each robot's plan drives it through next. The
+        system's check comes before anything becomes a SUMO route or stop: an illegal command
+        is refused (the robot holds at its cell), an authority is cut before a move that is
+        not an edge of the floor."""
+        refused = self.check.refuse_commands(step, self.pos, {r: plans[r] for r in robots})
+        wants: dict[int, list[int]] = {}
+        for robot in robots:
+            plan = plans[robot]
+            if robot in refused:
+                wants[robot] = []
+                continue
+            want = self._want(robot, plan)
+            if robot in self.passage and self.passage[robot][3] not in plan:
+                wants[robot] = want  # the crossing it is in: the world's own cells
+            else:
+                wants[robot] = self.check.legal_prefix(step, robot, plan[0], want)
+        return wants
 
     def _robots_by_lane(self, states: RobotStates) -> dict[str, set[int]]:
         """Lane -> the robots on it or with their authority on it."""
@@ -382,7 +685,12 @@ class SumoWorld:
             # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
             want = []
         reach, crossing = self._reach(robot, start, want, states, crossing)
-        short = 0.0 if crossing else self._stop_short(robot, start, reach)
+        short = 0.0
+        exit_cell = self.passage[robot][3] if robot in self.passage else None
+        if not crossing or (reach and reach[-1] != exit_cell):
+            # a crossing that drives on past its exit cell to the stop line of the next
+            # junction keeps the clearance the links held there ask, as any robot does
+            short = self._stop_short(robot, start, reach)
         if not crossing:
             short = max(
                 short, self._past_corner_limit(robot, reach[-1] if reach else start, states)
@@ -633,9 +941,22 @@ class SumoWorld:
     # -- observation -------------------------------------------------------------------------
 
     def _observe(self, states: RobotStates) -> list[int]:
-        """Each robot's planner cell (see module doc)."""
-        cells = states.cell.tolist()
+        """Each robot's cell: the cell under its front (its bay when parked). Two fronts in
+        one lane cell are counted (`shared_cells`): the executor lets a robot into a cell only
+        once the one before it there has reached its next cell, so they should never be."""
         self._behind = set()
+        if self.executor is None:
+            return self._observe_split(states)
+        cells = states.cell.tolist()
+        on_lane = self.lane_cell[states.cell] & ~states.parked
+        _, counts = np.unique(states.cell[on_lane], return_counts=True)
+        self.shared_cells += int((counts > 1).sum())
+        return cells
+
+    def _observe_split(self, states: RobotStates) -> list[int]:
+        """Without the executor: each robot's planner cell, two fronts in one cell told apart
+        (see module doc)."""
+        cells = states.cell.tolist()
         values, counts = np.unique(states.cell, return_counts=True)
         shared = values[counts > 1].tolist()
         if not shared:
@@ -708,6 +1029,12 @@ class SumoWorld:
             if monitor is not None
             else [],
             "shared_cell_observations": self.shared_cells,
+            "contacts_where": self.contacts_where,
+            "cycles_held": self.cycles_held,
+            "authority_overruns": self.overruns,
+            "plans_kept": self.plans_kept,
+            "holds": dict(self.holds),
+            "released_within_step": self.released_within,
         }
 
     def safety(self) -> dict[str, int]:
