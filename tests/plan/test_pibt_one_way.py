@@ -1,7 +1,8 @@
 """PIBT on floors with one-way moves (the paper's lanes): hand-made cases with known answers
 (a one-way ring that must rotate, a robot pushed forward along a one-way lane, a one-way dead
-end never entered and refused for a run) and a property on random small one-way floors with
-loops (no two robots in one cell, no move against an edge, no swap, every goal reached)."""
+end never entered and refused for a run, a pocket never pushed into, a pocket's mouth cleared)
+and a property on random small one-way floors with loops, seeded (no two robots in one cell,
+no move against an edge, no swap, every goal reached)."""
 
 from __future__ import annotations
 
@@ -115,6 +116,33 @@ def test_a_one_way_dead_end_is_never_entered() -> None:
     assert history[-1] == [1, 0, 2]
 
 
+# Hypothesis's counterexample: a one-way floor of 12 cells where cell 9 is a pocket, its only
+# way out back to cell 8. Before the pocket rule robot 1, past its goal 7, was pushed 8 -> 9
+# by robot 2 (goal 9) and could never come out: robot 2 never reached 9.
+POCKET_FLOOR = [
+    (0, 1), (0, 2), (1, 0), (1, 3), (2, 0), (2, 3), (2, 6), (3, 1), (3, 2), (4, 3), (4, 5),
+    (5, 4), (5, 9), (6, 2), (6, 7), (6, 10), (7, 3), (7, 6), (7, 8), (7, 11), (8, 4), (8, 7),
+    (8, 9), (9, 8), (10, 6), (10, 11), (11, 10),
+]  # fmt: skip
+
+
+def test_a_robot_is_not_pushed_into_a_pocket_that_is_not_its_goal() -> None:
+    history = drive(
+        floor_of(12, POCKET_FLOOR), [0, 2, 1, 3], [0, 7, 9, 4], 8, rng=np.random.default_rng(0)
+    )
+    assert all(cells[1] != 9 for cells in history)
+    assert history[5] == [0, 2, 9, 4]  # robots 0, 2 and 3 on their goals after 6 steps
+    assert history[-1] == [0, 7, 9, 4]  # and robot 1 too after 8
+
+
+def test_a_robot_steps_aside_for_one_leaving_the_pocket_it_wants() -> None:
+    # robot 1 (higher priority) at the pocket's mouth 8 wants the pocket 9, where robot 0
+    # stands, bound for 7: waiting at 8 would hold both for ever, so robot 1 steps aside
+    history = drive(floor_of(12, POCKET_FLOOR), [9, 8], [7, 9], 6)
+    assert history[0][1] != 8 and history[0][0] == 8
+    assert [7, 9] in history
+
+
 def test_a_one_way_dead_end_is_refused_for_a_joint_planner() -> None:
     scenario = load_scenario(shipped_scenario("lab"))
     layout = Layout(
@@ -205,11 +233,14 @@ def reaches_every_goal(floor: JointFloor, data) -> None:
 
 
 def few(examples: int):
+    """Settings of a property: `examples` draws, the same ones every run (CI reproducible;
+    `--hypothesis-seed` does not change them: drop `derandomize` to explore)."""
     return settings(
         max_examples=examples,
         deadline=None,
         suppress_health_check=[HealthCheck.too_slow],
         database=None,
+        derandomize=True,
     )
 
 

@@ -20,7 +20,10 @@ On a floor with one-way moves (`one_way`) a robot moves only along the edges tha
 push runs along out-edges only (a robot behind another in a one-way lane pushes it forward,
 never back), no two robots can swap on a one-way lane, and a ring of robots round a one-way
 loop rotates when every one of them can move at once. A robot never enters a cell from which
-its goal cannot be reached (a one-way dead end): it could never come out.
+its goal cannot be reached (a one-way dead end): it could never come out. Nor does it enter a
+pocket (a cell whose only way out is back to the cell it came from) unless that is its goal,
+and a robot whose goal is a pocket with a robot in it first tries to step aside from the
+pocket's mouth: the one inside can only come out there.
 """
 
 from __future__ import annotations
@@ -267,21 +270,37 @@ def is_one_way(indptr: np.ndarray, indices: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def _pocket(floor, cell, here):  # pragma: no cover - compiled
+    """Whether every move out of `cell` goes to `here` (a robot entering it from `here` can
+    only come back, and only once `here` is free)."""
+    indptr, indices = floor
+    for e in range(indptr[cell], indptr[cell + 1]):
+        if indices[e] != here:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _candidates(here, floor, dist, tie, out, keys, occ_now, flags):  # pragma: no cover
     """Write the candidate cells of a robot at `here` (its neighbours and `here`) into `out`,
     nearest to its goal first (with `free_first`, of equally near cells those no robot
     stands in first); return how many. With `one_way` a neighbour from which the goal
-    cannot be reached is no candidate."""
+    cannot be reached is no candidate, nor is a pocket (a neighbour whose only way out is
+    back to `here`) other than the goal; and when the goal is a pocket a robot stands in,
+    the robot at `here` tries every other neighbour before it and before waiting (the one in
+    the pocket can only come out into `here`)."""
     free_first, one_way = flags
     indptr, indices = floor
     n = 0
     for e in range(indptr[here], indptr[here + 1]):
-        if one_way and dist[indices[e]] >= UNREACHABLE:
+        c = indices[e]
+        if one_way and (dist[c] >= UNREACHABLE or (dist[c] != 0 and _pocket(floor, c, here))):
             continue
-        out[n] = indices[e]
+        out[n] = c
         n += 1
     out[n] = here
     n += 1
+    blocked_goal = False
     for k in range(n):
         c = out[k]
         if free_first:
@@ -289,6 +308,14 @@ def _candidates(here, floor, dist, tie, out, keys, occ_now, flags):  # pragma: n
             keys[k] = dist[c] + taken + 0.5 * tie[c]
         else:
             keys[k] = dist[c] + tie[c]
+        if one_way and c != here and dist[c] == 0 and occ_now[c] != NO_ROBOT:
+            blocked_goal = _pocket(floor, c, here)
+    if blocked_goal:
+        for k in range(n):
+            if dist[out[k]] == 0:
+                keys[k] += UNREACHABLE
+            elif out[k] == here:
+                keys[k] += 2 * UNREACHABLE
     for k in range(1, n):  # insertion sort: at most five cells
         c, key = out[k], keys[k]
         j = k - 1
@@ -551,7 +578,8 @@ def pibt_step(
     `rng` (drawn afresh each call) or else by cell id; with `free_first` a cell no robot stands
     in goes before an equally near one a robot stands in (a push that is not needed is not
     made: Okumura's tie-break in LaCAM's PIBT). With `one_way` (a floor with one-way moves)
-    no robot enters a cell from which its goal cannot be reached. The answer has no two
+    no robot enters a cell from which its goal cannot be reached, nor a pocket other than its
+    goal (see `_candidates`). The answer has no two
     robots in one cell, no two robots swapping cells, every move along an edge or a wait,
     and the fixed and frozen robots where they were told. A `ValueError` names bad input:
     robots sharing a cell, fixed moves that are not edges or that collide, or a robot that
