@@ -11,10 +11,13 @@ robots start far from their first goals), CPU and wall ms per step (the first st
 computes a distance table for every goal and may compile), the distance-table cache's size,
 hits and misses, and the peak memory. `--against` is a crisscross guidance: rows and columns
 get alternating preferred directions, and a move against them costs that many moves in the
-distance tables.
+distance tables. `--goals endpoints` draws the goals from a map's endpoint cells only (the
+symbols whsumo reads as task or working cells: a League map's `S` and `E`, where whsumo's
+random errands go) instead of every free cell.
 
     python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 3]
-                               [--map warehouse_large.map] [--max-tables N] [--json]
+                               [--map warehouse_large.map] [--goals all|endpoints]
+                               [--max-tables N] [--json]
 """
 
 from __future__ import annotations
@@ -28,11 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
+from whsumo.config import DEFAULT_SYMBOLS
 from whsumo.errors import InputError
 from whsumo.layout.gridmap import read_map
 from whsumo.plan.pibt import PibtPlanner, crisscross_costs
 
 WALLS = frozenset("@TO")  # the MovingAI obstacle symbols
+ENDPOINTS = frozenset(s for s, meaning in DEFAULT_SYMBOLS.items() if meaning in ("task", "working"))
 
 
 def synthetic_floor(height: int = 140, width: int = 500) -> np.ndarray:
@@ -48,6 +53,14 @@ def map_floor(path: str) -> np.ndarray:
     """Free cells of a grid map file."""
     grid = read_map(path)
     return np.array([[ch not in WALLS for ch in row] for row in grid.rows], dtype=bool)
+
+
+def map_endpoints(path: str, free: np.ndarray) -> np.ndarray:
+    """The endpoint cells of a grid map file (`ENDPOINTS`), numbered as `grid_csr` numbers
+    the free cells."""
+    grid = read_map(path)
+    symbols = np.array([list(row) for row in grid.rows])[free]
+    return np.flatnonzero(np.isin(symbols, sorted(ENDPOINTS)))
 
 
 def grid_csr(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,6 +90,7 @@ def run(
     swap: bool,
     max_tables: int,
     against: float = 1.0,
+    goal_cells: np.ndarray | None = None,
 ):
     indptr, indices = grid_csr(free)
     rows, cols = np.nonzero(free)
@@ -86,7 +100,8 @@ def run(
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
     pos = start_rng.choice(n_cells, robots, replace=False)
-    goals = task_rng.integers(0, n_cells, robots)
+    pool = np.arange(n_cells) if goal_cells is None else goal_cells
+    goals = pool[task_rng.integers(0, pool.size, robots)]
     planner = PibtPlanner(
         indptr, indices, max_tables=max_tables, rng=tie_rng, swap=swap, costs=costs
     )
@@ -103,7 +118,7 @@ def run(
         arrived = np.flatnonzero(pos == goals)
         reached += arrived.size
         reached_late += arrived.size if step >= steps // 2 else 0
-        goals[arrived] = task_rng.integers(0, n_cells, arrived.size)
+        goals[arrived] = pool[task_rng.integers(0, pool.size, arrived.size)]
     later = slice(1, None) if steps > 1 else slice(None)
     tables = planner.tables
     assert tables is not None  # made by the first plan
@@ -113,6 +128,7 @@ def run(
         "steps": steps,
         "swap": swap,
         "against": against,
+        "goal_cells": int(pool.size),
         "goals": reached,
         "goals_per_step": reached / steps,
         "goals_per_step_late": reached_late / (steps - steps // 2),
@@ -155,13 +171,28 @@ def main(argv: list[str] | None = None) -> int:
         help="guidance: a move against its row's or column's direction costs this many moves",
     )
     parser.add_argument("--map", help="a grid map file instead of the built-in warehouse")
+    parser.add_argument(
+        "--goals",
+        choices=("all", "endpoints"),
+        default="all",
+        help="goals from every free cell, or a map's endpoint cells only (task, working)",
+    )
     parser.add_argument("--max-tables", type=int, help="distance tables kept (robots + 2048)")
     parser.add_argument("--json", action="store_true", help="one JSON line instead of text")
     args = parser.parse_args(argv)
+    if args.goals == "endpoints" and not args.map:
+        print(
+            "--goals endpoints needs --map (the built-in floor has no endpoints)", file=sys.stderr
+        )
+        return 2
     try:
         free = map_floor(args.map) if args.map else synthetic_floor()
+        goal_cells = map_endpoints(args.map, free) if args.goals == "endpoints" else None
     except InputError as err:
         print(err, file=sys.stderr)
+        return 2
+    if goal_cells is not None and goal_cells.size == 0:
+        print(f"{args.map}: no endpoint cells ({', '.join(sorted(ENDPOINTS))})", file=sys.stderr)
         return 2
     if not 0 < args.robots < free.sum() or args.steps < 1:
         print(
@@ -173,7 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     if max_tables < args.robots:
         print(f"--max-tables must be at least --robots ({args.robots})", file=sys.stderr)
         return 2
-    result = run(free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against)
+    result = run(
+        free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against, goal_cells
+    )
     result["floor"] = Path(args.map).name if args.map else "synthetic 140 x 500"
     if args.json:
         print(json.dumps(result))
