@@ -236,7 +236,12 @@ class TwoWaySim(SumoSim):
         except api.TraCIException:
             pass
         api.vehicle.setSpeed(vid, 0.0)
-        api.vehicle.moveToXY(vid, edge, 0, x, y, angle, keepRoute=2)
+        # SUMO maps the point onto the lanes within `matchThreshold` (default 100 m): on a
+        # large floor that is thousands of passages per call (0.04 s each at 38,586 cells);
+        # the passage is known, a cell's reach is enough
+        api.vehicle.moveToXY(
+            vid, edge, 0, x, y, angle, keepRoute=2, matchThreshold=self.places.cell_m
+        )
         self.authority[robot] = None
         self._commands[robot].route = (edge,)
         self._turns[robot] = (edge, list(edges), float(pos))
