@@ -11,12 +11,13 @@ robots start far from their first goals), CPU and wall ms per step (the first st
 computes a distance table for every goal and may compile), the distance-table cache's size,
 hits and misses, and the peak memory. `--against` is a crisscross guidance: rows and columns
 get alternating preferred directions, and a move against them costs that many moves in the
-distance tables. `--goals endpoints` draws the goals from a map's endpoint cells only (the
-symbols whsumo reads as task or working cells: a League map's `S` and `E`, where whsumo's
-random errands go) instead of every free cell.
+distance tables (`--aisles`: by `alternate_aisles`, neighbouring one-cell aisles opposite
+ways, as `pibt-guided` has them). `--goals endpoints` draws the goals from a map's endpoint
+cells only (the symbols whsumo reads as task or working cells: a League map's `S` and `E`,
+where whsumo's random errands go) instead of every free cell.
 
     python tools/bench_pibt.py [--robots 10000] [--steps 200] [--seed 1] [--swap] [--against 3]
-                               [--map warehouse_large.map] [--goals all|endpoints]
+                               [--aisles] [--map warehouse_large.map] [--goals all|endpoints]
                                [--max-tables N] [--json]
 """
 
@@ -34,7 +35,7 @@ import numpy as np
 from whsumo.config import DEFAULT_SYMBOLS
 from whsumo.errors import InputError
 from whsumo.layout.gridmap import read_map
-from whsumo.plan.pibt import PibtPlanner, crisscross_costs
+from whsumo.plan.pibt import PibtPlanner, alternate_aisles, crisscross_costs
 
 WALLS = frozenset("@TO")  # the MovingAI obstacle symbols
 ENDPOINTS = frozenset(s for s, meaning in DEFAULT_SYMBOLS.items() if meaning in ("task", "working"))
@@ -91,9 +92,12 @@ def run(
     max_tables: int,
     against: float = 1.0,
     goal_cells: np.ndarray | None = None,
+    aisles: bool = False,
 ):
     indptr, indices = grid_csr(free)
     rows, cols = np.nonzero(free)
+    if aisles:
+        rows, cols = alternate_aisles(rows, cols)
     costs = crisscross_costs(rows, cols, indptr, indices, against) if against != 1.0 else None
     n_cells = indptr.size - 1
     start_rng, tie_rng, task_rng = (
@@ -128,6 +132,7 @@ def run(
         "steps": steps,
         "swap": swap,
         "against": against,
+        "aisles": aisles,
         "goal_cells": int(pool.size),
         "goals": reached,
         "goals_per_step": reached / steps,
@@ -170,6 +175,11 @@ def main(argv: list[str] | None = None) -> int:
         default=1.0,
         help="guidance: a move against its row's or column's direction costs this many moves",
     )
+    parser.add_argument(
+        "--aisles",
+        action="store_true",
+        help="with --against: neighbouring one-cell aisles opposite ways (as pibt-guided)",
+    )
     parser.add_argument("--map", help="a grid map file instead of the built-in warehouse")
     parser.add_argument(
         "--goals",
@@ -205,7 +215,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--max-tables must be at least --robots ({args.robots})", file=sys.stderr)
         return 2
     result = run(
-        free, args.robots, args.steps, args.seed, args.swap, max_tables, args.against, goal_cells
+        free,
+        args.robots,
+        args.steps,
+        args.seed,
+        args.swap,
+        max_tables,
+        args.against,
+        goal_cells,
+        args.aisles,
     )
     result["floor"] = Path(args.map).name if args.map else "synthetic 140 x 500"
     if args.json:

@@ -36,7 +36,7 @@ def plain(rng: np.random.Generator | None = None) -> PibtJointPlanner:
 def guided(rng: np.random.Generator | None = None) -> PibtJointPlanner:
     """The `pibt-guided` planner."""
     return PibtJointPlanner(
-        rng=rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+        rng=rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE, aisles=True
     )
 
 
@@ -164,6 +164,28 @@ def test_the_guidance_takes_the_equally_short_way_along_the_preferred_directions
     assert unguided[0].tolist() == [cell[(0, 1)]]  # ties by cell id: west first
     assert [int(h[0]) for h in history] == [cell[(1, 2)], cell[(1, 1)], cell[(1, 0)]]
     assert arrived[-1] == {0}
+
+
+def test_a_head_on_pair_in_an_aisle_takes_two_aisles_when_neighbours_run_opposite_ways() -> None:
+    # aisles at columns 0, 4, 8 (every 4th: all even, all "south" by parity); the guidance
+    # turns column 4 north, so the robot going down takes column 8 (row 0 east, column 8
+    # south, row 3 west: 11 moves along, cheaper than 3 against) and the robot going up
+    # column 4 never meets it: both arrive without a wait
+    floor, cell = grid([".........", ".@@@.@@@.", ".@@@.@@@.", "........."])
+    down, up = cell[(0, 4)], cell[(3, 4)]
+    history, arrived = drive(floor, [down, up], [up, down], 11, make=guided)
+    assert [int(h[1]) for h in history[:3]] == [cell[(2, 4)], cell[(1, 4)], cell[(0, 4)]]
+    assert [int(h[0]) for h in history[:4]] == [cell[(0, c)] for c in (5, 6, 7, 8)]
+    assert arrived[-1] == {0, 1}
+    assert 0 not in arrived[-2]  # 11 moves, none a wait
+    without, _ = drive(
+        floor,
+        [down, up],
+        [up, down],
+        3,
+        make=lambda rng: PibtJointPlanner(rng, against=GUIDED_AGAINST, free_first=True),
+    )
+    assert int(without[0][0]) == cell[(1, 4)]  # by parity column 4 runs south: straight down
 
 
 def test_frozen_robots_stay_and_closed_cells_are_never_entered() -> None:

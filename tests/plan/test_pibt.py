@@ -16,6 +16,7 @@ from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
     PibtPlanner,
+    alternate_aisles,
     crisscross_costs,
     csr_from_successors,
     pibt_step,
@@ -470,6 +471,30 @@ def test_crisscross_prefers_alternating_directions():
         (3, 1): 2,
         (1, 3): 6,
     }
+
+
+def test_neighbouring_one_cell_aisles_run_opposite_ways():
+    # column aisles 0, 4, 8, 12 (all even: one way by parity) alternate from column 0's
+    # direction; rows 0 and 3 (aisles along the top and bottom shelves' sides) already do
+    picture = [".............", ".@@@.@@@.@@@.", ".@@@.@@@.@@@.", "............."]
+    where = [(r, c) for r, line in enumerate(picture) for c, ch in enumerate(line) if ch == "."]
+    rows, cols = (np.array([rc[k] for rc in where]) for k in (0, 1))
+    new_rows, new_cols = alternate_aisles(rows, cols)
+    south = {int(c): int(b) % 2 == 0 for c, b in zip(cols, new_cols, strict=True)}
+    assert [south[c] for c in (0, 4, 8, 12)] == [True, False, True, False]
+    assert [south[c] for c in (1, 2, 3)] == [False, True, False]  # open columns: parity
+    assert (new_rows % 2 == rows % 2).all()  # rows 0 and 3 already alternate
+    # the order of rows and columns stays, so crisscross_costs reads moves the same way
+    assert (np.argsort(new_cols, kind="stable") == np.argsort(cols, kind="stable")).all()
+
+
+def test_aisles_that_already_alternate_keep_their_directions():
+    # kiva.map's shape: column aisles 5 and 10 of different parity, no row aisle
+    picture = ["...........", ".eeee.eeee.", ".@@@@.@@@@.", ".eeee.eeee."]
+    where = [(r, c) for r, line in enumerate(picture) for c, ch in enumerate(line) if ch != "@"]
+    rows, cols = (np.array([rc[k] for rc in where]) for k in (0, 1))
+    new_rows, new_cols = alternate_aisles(rows, cols)
+    assert (new_rows % 2 == rows % 2).all() and (new_cols % 2 == cols % 2).all()
 
 
 def test_costs_are_checked():

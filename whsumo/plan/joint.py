@@ -43,6 +43,7 @@ from whsumo.plan.jam_breaker import stand_ins
 from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
+    alternate_aisles,
     crisscross_costs,
     csr_from_successors,
     pibt_step,
@@ -118,6 +119,7 @@ class PibtJointPlanner:
         window: int = 1,
         free_first: bool = False,
         against: float = 1.0,
+        aisles: bool = False,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be at least 1, not {window}")
@@ -129,6 +131,7 @@ class PibtJointPlanner:
         self.window = window
         self.free_first = free_first
         self.against = against
+        self.aisles = aisles
         self.floor: JointFloor | None = None
         self.tables: DistanceTables | None = None
         self._age = np.zeros(0)  # steps each robot has been on its way to its present goal
@@ -189,10 +192,14 @@ class PibtJointPlanner:
         return np.stack(cells, axis=1)
 
     def _guidance(self, floor: JointFloor) -> np.ndarray | None:
-        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor)."""
+        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor), with
+        `aisles` neighbouring one-cell aisles opposite ways (`alternate_aisles`)."""
         if self.against == 1 or floor.rows is None or floor.cols is None:
             return None
-        return crisscross_costs(floor.rows, floor.cols, floor.indptr, floor.indices, self.against)
+        rows, cols = floor.rows, floor.cols
+        if self.aisles:
+            rows, cols = alternate_aisles(rows, cols)
+        return crisscross_costs(rows, cols, floor.indptr, floor.indices, self.against)
 
     def _plan_one(
         self,
@@ -422,9 +429,10 @@ JOINT_PLANNERS: dict[str, Callable[[Scenario, np.random.Generator], JointPlanner
     "pibt": lambda scenario, rng: PibtJointPlanner(rng),
     # plans as far ahead as a robot whose link breaks drives on them (K moves)
     "pibt-window": lambda scenario, rng: PibtJointPlanner(rng, window=scenario.planner.k),
-    # crisscross guidance, free cells first among equals, and a long patience
+    # crisscross guidance (neighbouring aisles opposite ways), free cells first among
+    # equals, and a long patience
     "pibt-guided": lambda scenario, rng: PibtJointPlanner(
-        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE, aisles=True
     ),
 }
 if set(JOINT_PLANNERS) != set(PLANNERS[1:]):

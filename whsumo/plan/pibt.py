@@ -72,6 +72,34 @@ def crisscross_costs(
     return np.where(along, 2, round(2 * against)).astype(np.int64)
 
 
+def alternate_aisles(rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of a grid floor's cells renumbered for `crisscross_costs` so that
+    neighbouring one-cell aisles run opposite ways: the lines (rows, columns) that hold a cell
+    of a one-cell aisle along them (both side neighbours blocked) alternate in order, the first
+    keeping its own parity's direction; the other lines keep theirs. Plain parity gives every
+    aisle one way where aisles repeat at an even period (the League's warehouse maps: a column
+    aisle every 4 columns). The order of rows and columns stays (2 * line + direction bit)."""
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    if rows.size == 0:
+        return rows, cols
+    free = np.zeros((int(rows.max()) + 3, int(cols.max()) + 3), dtype=bool)
+    free[rows + 1, cols + 1] = True
+    in_column_aisle = ~free[rows + 1, cols] & ~free[rows + 1, cols + 2]
+    in_row_aisle = ~free[rows, cols + 1] & ~free[rows + 2, cols + 1]
+    row_bit = _alternating(rows, in_row_aisle, int(rows.max()) + 1)
+    col_bit = _alternating(cols, in_column_aisle, int(cols.max()) + 1)
+    return 2 * rows + row_bit[rows], 2 * cols + col_bit[cols]
+
+
+def _alternating(lines: np.ndarray, in_aisle: np.ndarray, n_lines: int) -> np.ndarray:
+    """Each line's direction bit: its parity, the aisle lines alternating from the first's."""
+    bit = np.arange(n_lines) % 2
+    aisles = np.unique(lines[in_aisle])
+    if aisles.size:
+        bit[aisles] = (bit[aisles[0]] + np.arange(aisles.size)) % 2
+    return bit
+
+
 @njit(cache=True)
 def _bfs_rows(pred_ptr, pred_idx, goals, rows, pool, blocked):  # pragma: no cover - compiled
     """Fill `pool[rows[i]]` with the moves from every cell to `goals[i]` through no `blocked`
