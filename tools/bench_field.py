@@ -30,7 +30,7 @@ instead of RHCR's kiva goals, without end as the League's (an imported scenario 
 per robot: 30,000 tasks of 2 errands cap 10,000 robots at 12 errands per step over 5000 steps).
 
 `--row lorr-large` is issue 21's 10,000-robot row: give it the League's warehouse_large.map
-and it runs 10,000 robots with random errands and PIBT for 5000 steps (options given
+and it runs 10,000 robots with random errands and `pibt-guided` for 5000 steps (options given
 explicitly win over the row's), then says for each run whether it meets the row's target:
 >= 19.5 errands per step (half the League's 2023 best), the controller within 1 s per step
 (lock-step world), 0 collisions, 0 planner errors, 0 deadlocked robots, every step run.
@@ -82,7 +82,7 @@ ROWS = {
     "lorr-large": {
         "robots": "10000",
         "task_model": "errands",
-        "planners": "pibt",
+        "planners": "pibt-guided",
         "steps": 5000,
         "min_goals_per_step": 19.5,
         "max_ctrl_ms": 1000.0,
