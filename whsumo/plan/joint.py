@@ -109,7 +109,9 @@ class JointPlanner(Protocol):
 class PibtJointPlanner:
     """Lifelong PIBT over the whole floor (module doc); `rng` breaks ties between equally near
     cells (None: by cell id), `swap` turns on the corridor swap operation, `patience` is the
-    steps a robot stands still away from its goal before it gives way and goes round."""
+    steps a robot stands still away from its goal before it gives way and goes round;
+    `against` > 1 is the crisscross guidance's cost of a move against its line's direction,
+    and with `aisles` neighbouring one-cell aisles run opposite ways (`alternate_aisles`)."""
 
     def __init__(
         self,
