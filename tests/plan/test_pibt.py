@@ -497,6 +497,31 @@ def test_aisles_that_already_alternate_keep_their_directions():
     assert (new_rows % 2 == rows % 2).all() and (new_cols % 2 == cols % 2).all()
 
 
+@few(60)
+@given(st.data())
+def test_aisle_lines_alternate_and_keep_their_order(data):
+    height, width = data.draw(st.integers(1, 7)), data.draw(st.integers(1, 7))
+    cells = data.draw(st.lists(st.booleans(), min_size=height * width, max_size=height * width))
+    free = np.array(cells, dtype=bool).reshape(height, width)
+    if not free.any():
+        return
+    rows, cols = np.nonzero(free)
+    new_rows, new_cols = alternate_aisles(rows, cols)
+    padded = np.pad(free, 1)
+    for line, new, side_a, side_b in (
+        (cols, new_cols, padded[rows + 1, cols], padded[rows + 1, cols + 2]),
+        (rows, new_rows, padded[rows, cols + 1], padded[rows + 2, cols + 1]),
+    ):
+        order = np.sign(np.subtract.outer(line, line))
+        assert (np.sign(np.subtract.outer(new, new)) == order).all()  # the order stays
+        bit = {int(a): int(b) % 2 for a, b in zip(line, new, strict=True)}
+        aisles = sorted(set(line[~side_a & ~side_b].tolist()))
+        assert all(bit[a] != bit[b] for a, b in zip(aisles, aisles[1:], strict=False))
+        assert all(bit[c] == c % 2 for c in set(bit) - set(aisles))  # the others: parity
+        if aisles:
+            assert bit[aisles[0]] == aisles[0] % 2
+
+
 def test_costs_are_checked():
     indptr, indices = csr_from_successors([[1], [0]])
     with pytest.raises(ValueError, match="at least 1"):
