@@ -32,7 +32,7 @@ per robot: 30,000 tasks of 2 errands cap 10,000 robots at 12 errands per step ov
 A scenario (a `.toml` file or a shipped scenario's name, e.g. `paper`) runs as it is, to its
 own end, and its row gives the paper's indices too (makespan, mean waiting, mean finish).
 
-`--row NAME` is one of issue 21's target rows: its file (the caller's, except `paper`), fleet,
+`--row NAME` is one of the target rows: its file (the caller's, except `paper`), fleet,
 tasks, planners and steps (options given explicitly win over the row's); each run's row is
 followed by whether it meets the row's target, and what it misses. Every target asks for 0
 collisions, 0 planner errors and 0 deadlocked robots besides what `ROWS` lists:
@@ -45,7 +45,7 @@ collisions, 0 planner errors and 0 deadlocked robots besides what `ROWS` lists:
                      tasks finished side by side
     paper-floor      the paper's floor and tasks (`paper`: 3000 tasks, f = 5, level 1), paper
                      and pibt: makespan, waiting and finish side by side
-    lorr-large       warehouse_large.map, 10,000 robots, random errands, 5000 steps, pibt:
+    lorr-large       warehouse_large.map, 10,000 robots, random errands, 5000 steps, pibt-guided:
                      >= 19.5 errands/step (half the League's 2023 best), controller <= 1 s/step
 
     python tools/bench_field.py kiva.map --row kiva-100
@@ -97,7 +97,7 @@ DEFAULTS = {"robots": "100", "planners": "paper", "task_model": "kiva", "steps":
 WARMUP_STEPS = 5  # steps left out of the CPU per step (numba compiles in the first ones)
 RHCR_KIVA_100 = 3.31  # RHCR's windowed PBS on kiva.map, 100 robots, goals per step
 KIVA_ROW = {"task_model": "kiva", "planners": "pibt-guided", "steps": 1000, "every_step": True}
-# Issue 21's rows `--row` runs: the file (None: the caller's), fleet, task model, planners and
+# The target rows `--row` runs: the file (None: the caller's), fleet, task model, planners and
 # steps, and the target: goals per step at least (per world), the controller's ms per step at
 # most (lock-step world), every step run (a row of a fixed length).
 ROWS: dict[str, dict] = {
@@ -113,7 +113,7 @@ ROWS: dict[str, dict] = {
     "lorr-large": {
         "robots": "10000",
         "task_model": "errands",
-        "planners": "pibt",
+        "planners": "pibt-guided",
         "steps": 5000,
         "min_goals_per_step": {"discrete": 19.5},
         "max_ctrl_ms": 1000.0,
@@ -306,7 +306,7 @@ def main() -> int:
     parser.add_argument(
         "--row",
         choices=sorted(ROWS),
-        help="issue 21's row: its fleet, tasks, planner and steps, and whether a run meets it",
+        help="a target row: its fleet, tasks, planner and steps, and whether a run meets it",
     )
     parser.add_argument("--one", help=argparse.SUPPRESS)  # FILE,ROBOTS,ENGINE,PLANNER here
     args = parser.parse_args()

@@ -47,6 +47,7 @@ from whsumo.plan.jam_breaker import stand_ins
 from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
+    alternate_aisles,
     crisscross_costs,
     csr_from_successors,
     is_one_way,
@@ -113,7 +114,9 @@ class JointPlanner(Protocol):
 class PibtJointPlanner:
     """Lifelong PIBT over the whole floor (module doc); `rng` breaks ties between equally near
     cells (None: by cell id), `swap` turns on the corridor swap operation, `patience` is the
-    steps a robot stands still away from its goal before it gives way and goes round."""
+    steps a robot stands still away from its goal before it gives way and goes round;
+    `against` > 1 is the crisscross guidance's cost of a move against its line's direction,
+    and with `aisles` neighbouring one-cell aisles run opposite ways (`alternate_aisles`)."""
 
     def __init__(
         self,
@@ -123,6 +126,7 @@ class PibtJointPlanner:
         window: int = 1,
         free_first: bool = False,
         against: float = 1.0,
+        aisles: bool = False,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be at least 1, not {window}")
@@ -134,6 +138,7 @@ class PibtJointPlanner:
         self.window = window
         self.free_first = free_first
         self.against = against
+        self.aisles = aisles
         self.floor: JointFloor | None = None
         self.one_way = False  # the floor has one-way moves
         self.tables: DistanceTables | None = None
@@ -196,10 +201,14 @@ class PibtJointPlanner:
         return np.stack(cells, axis=1)
 
     def _guidance(self, floor: JointFloor) -> np.ndarray | None:
-        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor)."""
+        """The edge costs of the crisscross guidance (`against` > 1 on a grid floor), with
+        `aisles` neighbouring one-cell aisles opposite ways (`alternate_aisles`)."""
         if self.against == 1 or floor.rows is None or floor.cols is None:
             return None
-        return crisscross_costs(floor.rows, floor.cols, floor.indptr, floor.indices, self.against)
+        rows, cols = floor.rows, floor.cols
+        if self.aisles:
+            rows, cols = alternate_aisles(rows, cols)
+        return crisscross_costs(rows, cols, floor.indptr, floor.indices, self.against)
 
     def _plan_one(
         self,
@@ -451,9 +460,10 @@ JOINT_PLANNERS: dict[str, Callable[[Scenario, np.random.Generator], JointPlanner
     "pibt": lambda scenario, rng: PibtJointPlanner(rng),
     # plans as far ahead as a robot whose link breaks drives on them (K moves)
     "pibt-window": lambda scenario, rng: PibtJointPlanner(rng, window=scenario.planner.k),
-    # crisscross guidance, free cells first among equals, and a long patience
+    # crisscross guidance (neighbouring aisles opposite ways), free cells first among
+    # equals, and a long patience
     "pibt-guided": lambda scenario, rng: PibtJointPlanner(
-        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE
+        rng, free_first=True, against=GUIDED_AGAINST, patience=GUIDED_PATIENCE, aisles=True
     ),
 }
 if set(JOINT_PLANNERS) != set(PLANNERS[1:]):
