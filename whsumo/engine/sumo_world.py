@@ -395,20 +395,24 @@ class SumoWorld:
         else:
             self._extend_lane(robot)
 
+    def _on_a_lane(self, robot: int) -> bool:
+        """`robot` is on a lane of the floor, not crossing a junction (in SUMO or by the
+        guard's grant) and not parked: what a mid-step release may move on."""
+        states = self.states
+        return (
+            robot not in self.passage
+            and not states.parked[robot]
+            and bool(states.on_road[robot])
+            and states.lane_id(robot)[0] != ":"
+        )
+
     def _cross(self, robot: int) -> None:
         """Mid-step, `robot` at a stop line asks for the crossing its authority now holds:
         as at a control step (`_issue`: first on its lane, the guard's grant, the bodies'
         clearances), from the step's start, which for a robot standing at its stop line is
         where it still is."""
         states = self.states
-        lane_now = states.lane_id(robot)
-        if (
-            robot in self.passage
-            or states.parked[robot]
-            or not states.on_road[robot]
-            or lane_now[0] == ":"
-            or float(states.speed[robot]) > 0.05
-        ):
+        if not self._on_a_lane(robot) or float(states.speed[robot]) > 0.05:
             return
         self._issue(robot, self._want(robot, self._ahead(robot)), states, False)
         self.released_within += robot in self.passage
@@ -417,15 +421,8 @@ class SumoWorld:
         """Move `robot`'s SUMO stop on along its lane to the end of its authority (as far as
         `_want` goes), mid-step: only plain lane cells of the lane it is on, away from corners
         and bays; a stop line keeps the clearance the guard's links ask (`_stop_short`)."""
-        states = self.states
-        lane_now = states.lane_id(robot)
-        if (
-            robot in self.passage
-            or states.parked[robot]
-            or not states.on_road[robot]
-            or lane_now[0] == ":"
-            or lane_now in self.corners
-        ):
+        lane_now = self.states.lane_id(robot)
+        if not self._on_a_lane(robot) or lane_now in self.corners:
             return
         start, told = self.pos[robot], self.committed.get(robot, [])
         reach = []
