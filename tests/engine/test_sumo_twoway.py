@@ -42,6 +42,16 @@ class Watch:
         self.ids, self.length_m = sim.robot_ids, length_m
         self.closest = np.inf
 
+    def every_sumo_step(self, monkeypatch) -> None:
+        """Sample after every SUMO step from now on (until `monkeypatch.undo()`)."""
+        step_once = libsumo.simulationStep
+
+        def stepped(*args):
+            step_once(*args)
+            self.sample()
+
+        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+
     def sample(self) -> None:
         now = libsumo.simulation.getTime()
         self.monitor.sample(now)
@@ -63,13 +73,7 @@ def run_errands(tmp_path, monkeypatch, rows, stations, errands, steps=150):
         faults, _, _ = scripted_faults(len(errands))
         world = TwoWaySumoWorld(scenario, layout, starts, sim, faults)
         watch = Watch(sim, scenario.robot.length_m)
-        step_once = libsumo.simulationStep
-
-        def stepped(*args):
-            step_once(*args)
-            watch.sample()
-
-        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        watch.every_sumo_step(monkeypatch)
         done = dict.fromkeys(errands, 0)
         for _ in range(steps):
             cells = list(world.observe().cells)
@@ -150,13 +154,7 @@ def test_the_papers_controller_finishes_every_task_on_a_two_way_floor(monkeypatc
     scenario = two_way_scenario(3, tasks=6, faults=False, max_steps=300)
     with simulation(scenario, "sumo", layout=layout) as run:
         watch = Watch(run.world.sim, scenario.robot.length_m)
-        step_once = libsumo.simulationStep
-
-        def stepped(*args):
-            step_once(*args)
-            watch.sample()
-
-        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        watch.every_sumo_step(monkeypatch)
         outcome = run.loop.run()
         monkeypatch.undo()
         assert isinstance(run.world, TwoWaySumoWorld)

@@ -8,7 +8,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import libsumo
 import numpy as np
 import pytest
 from cosimhelp import scripted_faults
@@ -64,13 +63,7 @@ def run_corridor(tmp_path, monkeypatch, robots, ahead, steps, delays=None):
         scripted.delays.update(delays or {})
         world = TwoWaySumoWorld(scenario, layout, starts, sim, faults)
         watch = Watch(sim, scenario.robot.length_m)
-        step_once = libsumo.simulationStep
-
-        def stepped(*args):
-            step_once(*args)
-            watch.sample()
-
-        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        watch.every_sumo_step(monkeypatch)
         where, speeds = [], []
         for _ in range(steps):
             now = world.observe().cells
@@ -131,13 +124,7 @@ def test_the_fields_planner_finishes_every_task_of_a_small_floor(monkeypatch):
     scenario = two_way_scenario(3, tasks=6, faults=False, max_steps=400)
     with simulation(scenario, "sumo", layout=layout, planner="pibt-guided") as run:
         watch = Watch(run.world.sim, scenario.robot.length_m)
-        step_once = libsumo.simulationStep
-
-        def stepped(*args):
-            step_once(*args)
-            watch.sample()
-
-        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        watch.every_sumo_step(monkeypatch)
         outcome = run.loop.run()
         monkeypatch.undo()
         assert outcome == "finished"
