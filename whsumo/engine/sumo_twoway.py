@@ -254,8 +254,9 @@ class TwoWaySumoWorld:
         elif self.pos[owner] != beyond or self.states.came_from[owner] != cell:
             return False  # it holds the cell as a grant of its own, not with its body
         edge = self.states.edge[owner]
-        rear = edge if self.sim.passage(edge)[0] == cell else self.sim.edge_before(owner, edge)
-        return rear == passage_edge_id(cell, previous, beyond)
+        if self.sim.passage(edge)[0] != cell:
+            edge = self.sim.edge_before(owner, edge)
+        return edge == passage_edge_id(cell, previous, beyond)
 
     def _want(self, plan: Sequence[int]) -> list[int]:
         """The cells the plan moves through next in a straight line, up to its first wait or
