@@ -217,6 +217,7 @@ def simulation(
         validate_layout(layout, scenario)
     if planner != PAPER:
         check_joint_floor(layout, scenario, planner, engine)
+    _check_execute(layout, scenario, engine)
     streams = random_streams(scenario.seed)
     robots = scenario.fleet.robots
     # Where the robots start is decided here, for the world alone: the books and the
@@ -318,6 +319,7 @@ def run(
     validate_layout(layout, scenario)
     if planner != PAPER:
         check_joint_floor(layout, scenario, planner, engine)
+    _check_execute(layout, scenario, engine)
     # Everything is checked: the run is built beside its folder, which it replaces only
     # when all of it is written (a failed or killed run leaves the last result as it was).
     work = None if target is None else work_dir(target)
@@ -827,6 +829,18 @@ def _check_choices(
         )
     if gui:
         require_display()
+
+
+def _check_execute(layout: Layout, scenario: Scenario, engine: str) -> None:
+    """Refuse `sim.execute` where no world acts on it: SUMO on a two-way floor keeps its own
+    grant rule (the lock-step world always carries plans out through the executor)."""
+    if engine == "sumo" and scenario.sim.execute and is_two_way(layout):
+        raise InputError(
+            scenario.source,
+            "sim.execute",
+            f"{scenario.name!r} is a two-way floor, whose SUMO world does not run through the "
+            "executor; leave it out (it applies to one-way lane floors)",
+        )
 
 
 def _check_sumo_options(engine: str, pairs: Sequence[str]) -> dict[str, str]:

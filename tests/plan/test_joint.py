@@ -375,6 +375,19 @@ def test_pibt_in_sumo_on_a_one_way_floor_is_refused_in_one_line(capsys) -> None:
     assert "lab" in err[0] and "--planner" in err[0] and "lock-step world only" in err[0]
 
 
+def test_the_executor_switch_on_a_two_way_floor_in_sumo_is_refused_in_one_line(
+    tmp_path: Path, capsys
+) -> None:
+    toml = aisles_toml(tmp_path, 2, 2)
+    out = tmp_path / "run"
+    code = main(["run", str(toml), "--engine", "sumo", "--execute", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1
+    assert "aisles.toml" in err[0] and "sim.execute" in err[0] and "two-way" in err[0]
+    assert not out.exists()
+
+
 def test_an_unknown_planner_is_refused(tmp_path: Path) -> None:
     from whsumo.errors import InputError
 
