@@ -12,6 +12,7 @@ import numpy as np
 from whsumo.config import Scenario, parse_scenario
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind, Station
+from whsumo.plan.joint import JointFloor
 
 KINDS = {"r": "robot", "e": "task", "w": "working"}
 
@@ -121,3 +122,14 @@ def aisles_scenario(
         **extra,
     }
     return parse_scenario(raw, source=str(tmp_path / "aisles.toml"))
+
+
+def step_checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
+    """One joint step: no two robots in one cell, every move along an edge or a wait, no swap."""
+    assert np.unique(after).size == after.size
+    where = {c: r for r, c in enumerate(before.tolist())}
+    for robot, (a, b) in enumerate(zip(before.tolist(), after.tolist(), strict=True)):
+        if a != b:
+            assert b in floor.indices[floor.indptr[a] : floor.indptr[a + 1]], (robot, a, b)
+            other = where.get(b)
+            assert other is None or after[other] != a, f"robots {robot} and {other} swap"

@@ -15,7 +15,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
-from fieldhelp import aisles_scenario, grid_of_aisles
+from fieldhelp import aisles_scenario, grid_of_aisles, step_checked
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -67,17 +67,6 @@ def grid(rows: list[str]) -> tuple[JointFloor, dict[tuple[int, int], int]]:
     indptr, indices = csr_from_successors(succ)
     rows_of, cols_of = (np.array([rc[k] for rc in cell], dtype=np.int64) for k in (0, 1))
     return JointFloor(indptr, indices, rows_of, cols_of), cell
-
-
-def step_checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
-    """No two robots in one cell, no swap, every move an edge or a wait."""
-    assert len(set(after.tolist())) == len(after)
-    where = {c: r for r, c in enumerate(before.tolist())}
-    for robot, (a, b) in enumerate(zip(before.tolist(), after.tolist(), strict=True)):
-        if a != b:
-            assert b in floor.indices[floor.indptr[a] : floor.indptr[a + 1]]
-            other = where.get(b)
-            assert other is None or after[other] != a, f"robots {robot} and {other} swap"
 
 
 def drive(

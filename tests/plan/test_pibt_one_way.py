@@ -9,6 +9,7 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
+from fieldhelp import step_checked
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -35,17 +36,6 @@ def floor_of(n_cells: int, moves: list[tuple[int, int]]) -> JointFloor:
     return JointFloor(indptr, indices)
 
 
-def checked(floor: JointFloor, before: np.ndarray, after: np.ndarray) -> None:
-    """No two robots in one cell, every move along an edge or a wait, no swap."""
-    assert np.unique(after).size == after.size
-    where = {c: r for r, c in enumerate(before.tolist())}
-    for robot, (a, b) in enumerate(zip(before.tolist(), after.tolist(), strict=True)):
-        if a != b:
-            assert b in floor.indices[floor.indptr[a] : floor.indptr[a + 1]], (robot, a, b)
-            other = where.get(b)
-            assert other is None or after[other] != a, f"robots {robot} and {other} swap"
-
-
 def drive(
     floor: JointFloor,
     starts: list[int],
@@ -64,7 +54,7 @@ def drive(
     history = []
     for step in range(1, steps + 1):
         nxt = np.asarray(planner.plan(step, pos, want, still, closed), dtype=np.int64)
-        checked(floor, pos, nxt)
+        step_checked(floor, pos, nxt)
         assert (nxt[still] == pos[still]).all()
         pos = nxt
         history.append(pos.tolist())
@@ -226,7 +216,7 @@ def reaches_every_goal(floor: JointFloor, data) -> None:
         if arrived.all():
             break
         nxt = np.asarray(planner.plan(step, pos, want, frozen, closed), dtype=np.int64)
-        checked(floor, pos, nxt)
+        step_checked(floor, pos, nxt)
         pos = nxt
         arrived |= pos == want
     assert arrived.all(), f"robots {np.flatnonzero(~arrived).tolist()} never reached their goals"
