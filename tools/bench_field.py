@@ -64,7 +64,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchhelp import table_header, table_row  # noqa: E402
+from benchhelp import SAFETY_COLUMNS, safety_values, table_header, table_row  # noqa: E402
 
 COLUMNS = (
     ("file", "{:<26}"),
@@ -77,12 +77,7 @@ COLUMNS = (
     ("goals", "{:>7}"),
     ("goals/step", "{:>10.2f}"),
     ("tasks", "{:>6}"),
-    ("collisions", "{:>10}"),
-    ("sumo_coll", "{:>9}"),
-    ("planner_err", "{:>11}"),
-    ("safety_stops", "{:>12}"),
-    ("deadlocked", "{:>10}"),
-    ("outcome", "{:<10}"),
+    *SAFETY_COLUMNS,
     ("makespan", "{:>8}"),
     ("waiting", "{:>7.1f}"),
     ("finish", "{:>7.1f}"),
@@ -218,12 +213,7 @@ def measure(
         "goals": s.goals,
         "goals/step": s.goals / done,
         "tasks": s.tasks_finished,
-        "collisions": getattr(s, "collisions", 0),
-        "sumo_coll": getattr(s, "sumo_collisions", None),
-        "planner_err": s.planner_errors,
-        "safety_stops": s.safety_stops,
-        "deadlocked": len(s.deadlocked_robots or []),
-        "outcome": s.outcome,
+        **safety_values(s),
         "makespan": s.makespan,
         "waiting": s.ave_task_waiting_time,
         "finish": s.ave_task_finish_time,

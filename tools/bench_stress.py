@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchhelp import table_header, table_row  # noqa: E402
+from benchhelp import SAFETY_COLUMNS, safety_values, table_header, table_row  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,12 +63,7 @@ COLUMNS = (
     ("steps", "{:>6}"),
     ("done", "{:>6}"),
     ("per_step", "{:>8.3f}"),
-    ("collisions", "{:>10}"),
-    ("sumo_coll", "{:>9}"),
-    ("planner_err", "{:>11}"),
-    ("safety_stops", "{:>12}"),
-    ("deadlocked", "{:>10}"),
-    ("outcome", "{:<10}"),
+    *SAFETY_COLUMNS,
     ("wall_s", "{:>7.1f}"),
     ("cpu_s", "{:>7.1f}"),
 )
@@ -121,12 +116,7 @@ def measure(floor: str, engine: str, faults: str, args: argparse.Namespace) -> d
         "done": done,
         "per_step": done / max(1, s.steps),
         "makespan": s.makespan,
-        "collisions": s.collisions,
-        "sumo_coll": s.sumo_collisions,
-        "planner_err": s.planner_errors,
-        "safety_stops": s.safety_stops,
-        "deadlocked": len(s.deadlocked_robots or []),
-        "outcome": s.outcome,
+        **safety_values(s),
         "wall_s": wall,
         "cpu_s": cpu,
     }

@@ -58,6 +58,30 @@ def exponent(sizes: list[int], values: list[float]) -> float:
     return float(np.polyfit(np.log(sizes), np.log(values), 1)[0])
 
 
+# The safety columns of the benchmarks' tables (bench_field, bench_stress), and their values.
+SAFETY_COLUMNS = (
+    ("collisions", "{:>10}"),
+    ("sumo_coll", "{:>9}"),
+    ("planner_err", "{:>11}"),
+    ("safety_stops", "{:>12}"),
+    ("deadlocked", "{:>10}"),
+    ("outcome", "{:<10}"),
+)
+
+
+def safety_values(summary) -> dict:
+    """One run's `SAFETY_COLUMNS` from its summary: the monitor's collisions, SUMO's own
+    (None in the lock-step world), planner errors, onboard stops, deadlocked robots, outcome."""
+    return {
+        "collisions": summary.collisions,
+        "sumo_coll": summary.sumo_collisions,
+        "planner_err": summary.planner_errors,
+        "safety_stops": summary.safety_stops,
+        "deadlocked": len(summary.deadlocked_robots or []),
+        "outcome": summary.outcome,
+    }
+
+
 def table_row(columns: tuple[tuple[str, str], ...], values: dict) -> str:
     """One row of a benchmark's table: each (name, format) column of `values`, "n/a" where a
     value is None (in the column's width)."""
