@@ -58,6 +58,7 @@ from whsumo.plan.contract import (
     TaskSpec,
 )
 from whsumo.plan.errands import ErrandBoard, ErrandStream, KivaGoals
+from whsumo.plan.robots import progress_after_offline
 from whsumo.plan.tasks import Task, TaskBoard, TaskState, TaskStream
 
 DEADLOCK_CHECK_EVERY = 10  # steps between two deadlock checks
@@ -243,10 +244,10 @@ class WarehouseSystem:
             robot = event.robot
             if event.kind == LINK_BACK:
                 self.connected[robot] = True
-                # time offline is not time stuck: the clock of its progress stood still meanwhile
                 since = self._offline_since.pop(robot, step)
-                if self.last_progress[robot] < since:
-                    self.last_progress[robot] += step - since
+                self.last_progress[robot] = progress_after_offline(
+                    self.last_progress[robot], since, step
+                )
             elif event.kind == LINK_LOST:
                 self.connected[robot] = False
                 self._offline_since[robot] = step

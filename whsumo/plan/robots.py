@@ -82,6 +82,13 @@ SERVICE_STATES = frozenset({RobotState.PICKING, RobotState.DROPPING})
 UNSEEN = -1  # the cell of a robot the world has not reported yet (`Fleet.place`)
 
 
+def progress_after_offline(last_progress: int, since: int, step: int) -> int:
+    """A robot's last step of progress when its link is back at `step` after going down at
+    `since`: time offline is not time stuck, so a clock that stood still while it was offline
+    moves on by the steps it was away."""
+    return last_progress + (step - since) if last_progress < since else last_progress
+
+
 class Fleet:
     """What the controller knows and has decided of every robot, in plain lists indexed by robot
     id (cheap to read in the step loop): the cell the world last reported, the life-cycle state,

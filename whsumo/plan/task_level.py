@@ -58,7 +58,13 @@ from whsumo.plan.floor_index import FloorIndex
 from whsumo.plan.heat import abnormal_map, heat_map
 from whsumo.plan.make_way import Ways
 from whsumo.plan.redundancy import KStepRedundancy
-from whsumo.plan.robots import MOVING_STATES, UNSEEN, Fleet, RobotState
+from whsumo.plan.robots import (
+    MOVING_STATES,
+    UNSEEN,
+    Fleet,
+    RobotState,
+    progress_after_offline,
+)
 from whsumo.plan.tasks import Task, TaskBoard, TaskState
 from whsumo.plan.views import TaskView
 
@@ -177,10 +183,10 @@ class TaskLevel:
             robot = event.robot
             if event.kind == LINK_BACK:
                 fleet.connected[robot] = True
-                # time offline is not time stuck: the clock of its progress stood still meanwhile
                 since = self.redundancy.back(robot, step)
-                if fleet.last_progress[robot] < since:
-                    fleet.last_progress[robot] += step - since
+                fleet.last_progress[robot] = progress_after_offline(
+                    fleet.last_progress[robot], since, step
+                )
                 self.link_back(robot)
             elif event.kind == LINK_LOST:
                 fleet.connected[robot] = False
