@@ -350,6 +350,50 @@ def test_a_straddling_robot_has_not_left_the_node_its_rear_is_over():
     assert executor.authority(1) == [1]
 
 
+def _straddling_at_step_1(executor: Executor, robot: int, plan: list[int]) -> None:
+    """`robot` drives `plan` from step 0 and is observed with its front in `plan[1]`, its
+    rear still over `plan[0]` (a kinematic body over two cells)."""
+    executor.submit(0, {robot: plan})
+    executor.release()
+    cells = executor.cells.copy()
+    cells[robot] = plan[1]
+    straddling = np.zeros(executor.n, dtype=bool)
+    straddling[robot] = True
+    executor.observe(cells, straddling)
+    assert executor.cells[robot] == plan[0]
+
+
+@pytest.mark.parametrize("early", [False, True])
+def test_a_plan_anchored_behind_a_straddling_front_keeps_the_planners_times(early):
+    # robot 1's rear is over 0, its front in 1; the planner, seeing it in 1, plans it into 2
+    # one step before robot 0 (whose path 4-2 meets it there). Anchored behind the front,
+    # the plan [0, 1, 2] would put robot 1 in 2 a step late, tied with robot 0, and robot 0
+    # (the lower id) would go first
+    executor = Executor([4, 0], mode=STRICT, max_authority=3)
+    _straddling_at_step_1(executor, 1, [0, 1, 2])
+    plans = {0: [4, 4, 2], 1: [0, 1, 2]}  # robot 1's planner plan: [1, 2]
+    shift = np.array([0, 1]) if early else None
+    executor.submit(1, plans, None, shift)
+    executor.release(1, np.array([0, 1]))
+    if early:
+        assert executor.authority(1) == [1, 2]  # first in 2, as planned
+        assert executor.authority(0) == []  # after robot 1
+    else:
+        assert executor.authority(1) == [1]  # waits for robot 0, planned after it
+
+
+def test_a_straddling_front_is_released_no_sooner_than_its_plan_says():
+    # the planner has robot 1 wait a step in 1 (its front's cell), then go on to 2
+    executor = Executor([7, 0], mode=STRICT, max_authority=3)
+    _straddling_at_step_1(executor, 1, [0, 1, 2])
+    executor.submit(1, {1: [0, 1, 1, 2]}, None, np.array([0, 1]))
+    front = np.array([0, 1])
+    executor.release(1, front)
+    assert executor.authority(1) == [1]  # the wait is kept
+    executor.release(2, front)
+    assert executor.authority(1) == [1, 2]
+
+
 def test_a_robot_placed_outside_its_plan_stands_there_until_its_next_plan():
     executor = Executor([0, 5], mode=STRICT)
     executor.submit(0, {0: [0, 1, 2], 1: [5, 4, 3]})

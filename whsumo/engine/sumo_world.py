@@ -304,18 +304,30 @@ class SumoWorld:
         planned = legal
         anchored, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
         self.plans_kept += len(kept)
-        report = executor.submit(step, anchored, committed)
+        # a plan anchored behind the robot's front starts that many cells before where the
+        # planner saw it: its times are the planner's, not one step late (`Executor.submit`)
+        early = np.zeros(len(self.pos), dtype=np.int64)
+        for robot, plan in anchored.items():
+            early[robot] = len(plan) - len(planned.get(robot, plan))
+        report = executor.submit(step, anchored, committed, early)
         rings, cycles = split_cycles(step, self.pos, planned, report, list(connected))
         self.cycles_held += len(rings)
         for robot in cycles:
             self.check.record(step, robot, CYCLE, [self.pos[robot], *planned[robot][1:2]])
-        executor.release(step)
+        executor.release(step, self._lead())
         unfinished = ~executor.finished
         return [
             r
             for r in range(len(self.pos))
             if connected[r] and (r in fresh or unfinished[r] or r in self.passage)
         ]
+
+    def _lead(self) -> np.ndarray:
+        """Per robot whether its front, as last observed, is a node ahead of the node the
+        executor has it at (its rear still over the cell behind): it reaches the nodes
+        ahead a step sooner (`Executor.release`). A robot the executor has moved on since
+        (mid-step) counts none, which only delays it."""
+        return (np.asarray(self.pos) != self._exec().cells).astype(np.int64)
 
     def _count_holds(self, step: int, free: np.ndarray, delayed: np.ndarray) -> np.ndarray:
         """Count this step's holds (`holds`); the robots free to move, released beyond the
@@ -382,7 +394,7 @@ class SumoWorld:
             del self._rear_waits[follower]
         if not followers:
             return
-        ex.release(self.steps_done + 1)
+        ex.release(self.steps_done + 1, self._lead())
         for follower in followers:
             self._extend(follower)
 

@@ -208,6 +208,7 @@ class Executor:
         step: int,
         plans: Mapping[int, Sequence[int]],
         committed: np.ndarray | None = None,
+        early: np.ndarray | None = None,
     ) -> SubmitReport:
         """Replace the remaining plans of the robots in `plans` and rebuild the graph.
 
@@ -216,7 +217,12 @@ class Executor:
         `committed` (per robot, optional) is how many of its granted cells a replanned robot
         keeps when the mode's default (`COMMITTED`) is not enough: a kinematic world whose
         robot's body is already over its next cell knows it cannot stop short of the one
-        after.
+        after. `early` (per robot, optional) is how many cells at the head of a plan are a
+        prefix behind where the planner saw the robot (a kinematic body whose front is one
+        node ahead of the node its rear is over): `plans[r][early[r]]` is where the robot is
+        at `step`, so its planned arrivals are that many steps earlier than their places in
+        the plan say. The visits of a cell are then ordered by the planner's own times, not
+        by times one step late for every robot whose body spans two cells.
         """
         refused: dict[int, str] = {}
         unknown = [r for r in plans if not 0 <= r < self.n or len(plans[r]) == 0]
@@ -225,6 +231,10 @@ class Executor:
                 refused[robot] = EMPTY_PLAN if 0 <= robot < self.n else UNKNOWN_ROBOT
             plans = {r: p for r, p in plans.items() if r not in refused}
         robots, fresh = routes_from_plans(step, plans)
+        if early is not None and robots.size:
+            shift = np.asarray(early, dtype=np.int64)[robots]
+            inside = np.arange(fresh.keys.shape[1])[None, :] < fresh.length[:, None]
+            fresh.keys[:] = np.where(inside, fresh.keys - shift[:, None], fresh.keys)
         offline = ~self.connected[robots]
         elsewhere = fresh.cells[:, 0] != self.cells[robots]
         for robot in robots[offline].tolist():
@@ -314,7 +324,7 @@ class Executor:
 
     # ---- the world's side --------------------------------------------------------------
 
-    def release(self, step: int | None = None) -> np.ndarray:
+    def release(self, step: int | None = None, front: np.ndarray | None = None) -> np.ndarray:
         """Per robot how many cells ahead it may enter now (its authority; `authority(r)`
         lists them) during control step `step` (the last submitted one by default). A
         disconnected robot keeps what it was last granted.
@@ -322,7 +332,10 @@ class Executor:
         A node is released when every dependency is done and the robot, driving on without a
         wait, would not reach it before its planned step: a robot never runs ahead of its
         plan, whose waits may be meant (a service, an entryway not yet granted); a robot
-        behind its plan drives on.
+        behind its plan drives on. `front` (per robot, optional, a kinematic world's) is how
+        many nodes ahead of its node a robot's front already is (its body over two cells):
+        it reaches the nodes ahead that much sooner (never more than it really is: it would
+        run ahead of its plan).
         """
         now = self.now if step is None else step
         column = np.arange(self.rows.cells.shape[1])[None, :]
@@ -331,7 +344,8 @@ class Executor:
         # a robot's own earlier visit of the cell: its plan's order has it left by then
         done |= self.pred_robot == self._robots[:, None]
         done &= column < self.rows.length[:, None]
-        due = self.rows.keys <= now + column - self.pos[:, None]
+        ahead = self.pos if front is None else self.pos + np.asarray(front, dtype=np.int64)
+        due = self.rows.keys <= now + column - ahead[:, None]
         reach = self._reach(done & due)
         if self.mode == LOCKSTEP:  # what a robot takes with it if its link breaks now
             self.promised = np.maximum(reach, self._reach(done))
