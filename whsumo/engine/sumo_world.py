@@ -422,11 +422,20 @@ class SumoWorld:
         """Mid-step, `robot` at a stop line asks for the crossing its authority now holds:
         as at a control step (`_issue`: first on its lane, the guard's grant, the bodies'
         clearances), from the step's start, which for a robot standing at its stop line is
-        where it still is."""
+        where it still is. A robot still rolling up to its stop line is commanded only once
+        the guard has granted the crossing: it is then told a stop beyond the junction, on
+        another lane, so where it has got to since the step's start does not matter; refused,
+        it keeps the stop it was told (a new one on its lane, from where it was at the step's
+        start, might be one it can no longer brake for)."""
         states = self.states
-        if not self._on_a_lane(robot) or float(states.speed[robot]) > 0.05:
+        if not self._on_a_lane(robot):
             return
-        self._issue(robot, self._want(robot, self._ahead(robot)), states, False)
+        want = self._want(robot, self._ahead(robot))
+        if float(states.speed[robot]) > 0.05:
+            _, granted = self._reach(robot, self.pos[robot], want, states, False)
+            if not granted:
+                return
+        self._issue(robot, want, states, False)
         self.released_within += robot in self.passage
 
     def _extend_lane(self, robot: int) -> None:
