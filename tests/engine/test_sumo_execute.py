@@ -1,7 +1,8 @@
 """The SUMO world carries plans out through the executor (strict mode, `sim.execute`): a
 follower behind a delayed leader waits on it without a replan and never comes nearer than the
-executor lets it, and a small warehouse under the paper's level 3 faults finishes every task
-without a contact."""
+executor lets it, a follower rolling up to a stop line crosses behind its leader without
+stopping, and a small warehouse under the paper's level 3 faults finishes every task without a
+contact."""
 
 from __future__ import annotations
 
@@ -104,3 +105,57 @@ def test_a_small_warehouse_finishes_every_task_at_level_3_without_a_contact():
     assert summary.outcome == "finished" and summary.tasks_finished == 15
     assert (summary.collisions, summary.sumo_collisions, summary.teleports) == (0, 0, 0)
     assert (summary.deadlocks, summary.emergency_brakes, summary.planner_errors) == (0, 0, 0)
+
+
+def _platoon(layout):
+    """Two robot stations one behind the other on a lane (as `_queue`) and, from the
+    follower's access cell, the cells on to the second lane cell beyond the first junction
+    ahead: (follower's station, leader's station, follower's bay, leader's bay, the cells)."""
+    follower_at, leader_at, follower_bay, leader_bay, lane = _queue(layout)
+    cells = lane[:2]
+    while layout.kind[cells[-1]] != CellKind.JUNCTION:
+        after = [c for c in layout.graph.successors(cells[-1]) if layout.kind[c] != CellKind.BAY]
+        cells.append(after[0])
+    while layout.kind[cells[-1]] == CellKind.JUNCTION:  # straight on, or the first way out
+        after = sorted(layout.graph.successors(cells[-1]), key=lambda c: -layout.kind[c])
+        cells.append(next(c for c in after if c not in cells))
+    after = [c for c in layout.graph.successors(cells[-1]) if layout.kind[c] == CellKind.LANE]
+    return follower_at, leader_at, follower_bay, leader_bay, [*cells, after[0]]
+
+
+def test_a_follower_rolling_up_to_a_stop_line_crosses_behind_its_leader_without_stopping(
+    tmp_path, monkeypatch
+):
+    # the leader crosses the junction just ahead; its rear leaves the exit cell while the
+    # follower is still rolling up to the stop line: the follower is granted the crossing
+    # between two SUMO steps and drives on, it does not stop at the line first (before
+    # 53224b6 only a robot standing at its line asked mid-step, and this one stood 0.75 s)
+    scenario = strip_scenario(robots=2)
+    follower_at, leader_at, follower_bay, leader_bay, cells = _platoon(build_layout(scenario))
+    scenario = strip_scenario(robots=2, start=[follower_at, leader_at]).with_overrides(**EXECUTE)
+    with cosim(scenario, tmp_path) as sim:
+        world = sim.world
+        speeds: list[tuple[str, float]] = []
+        step_once = libsumo.simulationStep
+
+        def stepped(*args):
+            step_once(*args)
+            vid = world.sim.robot_ids[0]
+            speeds.append((libsumo.vehicle.getLaneID(vid), libsumo.vehicle.getSpeed(vid)))
+
+        monkeypatch.setattr(libsumo, "simulationStep", stepped)
+        a, b, *rest = cells
+        # the follower leaves its bay two steps after the leader: it reaches its stop line as
+        # the leader's rear leaves the exit cell (one step later it would stop there first)
+        plans = {0: [follower_bay] * 3 + [a, b, *rest[:-1]], 1: [leader_bay, b, *rest]}
+        world.apply(Commands(plans=plans))
+        for _ in range(len(cells) + 12):
+            world.apply(Commands())
+        monkeypatch.undo()
+        assert world.pos == [cells[-2], cells[-1]]  # both plans carried out to their ends
+        lanes = [lane for lane, _ in speeds]
+        inside = next(i for i, lane in enumerate(lanes) if lane.startswith(":"))
+        moving = next(i for i, (lane, v) in enumerate(speeds) if lane and v > 0.5)
+        assert min(v for _, v in speeds[moving:inside]) > 0.05  # never stood on the way
+        safety = world.safety()
+        assert (safety["collisions"], safety["sumo_collisions"]) == (0, 0)
