@@ -304,18 +304,30 @@ class SumoWorld:
         planned = legal
         anchored, committed, kept = anchor_plans(executor, self.pos, planned, self.committed)
         self.plans_kept += len(kept)
-        report = executor.submit(step, anchored, committed)
+        # a plan anchored behind the robot's front starts that many cells before where the
+        # planner saw it: its times are the planner's, not one step late (`Executor.submit`)
+        early = np.zeros(len(self.pos), dtype=np.int64)
+        for robot, plan in anchored.items():
+            early[robot] = len(plan) - len(planned.get(robot, plan))
+        report = executor.submit(step, anchored, committed, early)
         rings, cycles = split_cycles(step, self.pos, planned, report, list(connected))
         self.cycles_held += len(rings)
         for robot in cycles:
             self.check.record(step, robot, CYCLE, [self.pos[robot], *planned[robot][1:2]])
-        executor.release(step)
+        executor.release(step, self._lead())
         unfinished = ~executor.finished
         return [
             r
             for r in range(len(self.pos))
             if connected[r] and (r in fresh or unfinished[r] or r in self.passage)
         ]
+
+    def _lead(self) -> np.ndarray:
+        """Per robot whether its front, as last observed, is a node ahead of the node the
+        executor has it at (its rear still over the cell behind): it reaches the nodes
+        ahead a step sooner (`Executor.release`). A robot the executor has moved on since
+        (mid-step) counts none, which only delays it."""
+        return (np.asarray(self.pos) != self._exec().cells).astype(np.int64)
 
     def _count_holds(self, step: int, free: np.ndarray, delayed: np.ndarray) -> np.ndarray:
         """Count this step's holds (`holds`); the robots free to move, released beyond the
@@ -382,7 +394,7 @@ class SumoWorld:
             del self._rear_waits[follower]
         if not followers:
             return
-        ex.release(self.steps_done + 1)
+        ex.release(self.steps_done + 1, self._lead())
         for follower in followers:
             self._extend(follower)
 
@@ -410,11 +422,20 @@ class SumoWorld:
         """Mid-step, `robot` at a stop line asks for the crossing its authority now holds:
         as at a control step (`_issue`: first on its lane, the guard's grant, the bodies'
         clearances), from the step's start, which for a robot standing at its stop line is
-        where it still is."""
+        where it still is. A robot still rolling up to its stop line is commanded only once
+        the guard has granted the crossing: it is then told a stop beyond the junction, on
+        another lane, so where it has got to since the step's start does not matter; refused,
+        it keeps the stop it was told (a new one on its lane, from where it was at the step's
+        start, might be one it can no longer brake for)."""
         states = self.states
-        if not self._on_a_lane(robot) or float(states.speed[robot]) > 0.05:
+        if not self._on_a_lane(robot):
             return
-        self._issue(robot, self._want(robot, self._ahead(robot)), states, False)
+        want = self._want(robot, self._ahead(robot))
+        if float(states.speed[robot]) > 0.05:
+            _, granted = self._reach(robot, self.pos[robot], want, states, False)
+            if not granted:
+                return
+        self._issue(robot, want, states, False)
         self.released_within += robot in self.passage
 
     def _extend_lane(self, robot: int) -> None:
