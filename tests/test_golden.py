@@ -65,7 +65,7 @@ GOLDEN = {
         "b9d3205d6ca0d2c8",
         "d4495652c0a90ce7",
     ),
-    "aisles-sumo": (["AISLES", "--engine", "sumo"], "1cc4587a845a10fc", "a897256c7f7ade2d"),
+    "aisles-sumo": (["AISLES", "--engine", "sumo"], "c9a6fbe566fd44c4", "76c004b5da540cbd"),
 }
 
 # Shelf blocks between one-cell-wide aisles, task cells in them, homes in a band along the top

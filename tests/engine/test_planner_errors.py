@@ -20,6 +20,7 @@ from whsumo.engine.move_check import (
     ONE_CELL,
     STARTS_ELSEWHERE,
     SWAP,
+    MoveCheck,
 )
 from whsumo.layout import build_layout
 from whsumo.metrics.report import write_report
@@ -89,6 +90,18 @@ def test_a_swap_is_refused_for_both_robots():
     world.apply(Commands(plans={0: [a, b], 1: [b, a]}))
     assert world.pos == [a, b]
     assert [(e["robot"], e["what"]) for e in world.planner_errors()] == [(0, SWAP), (1, SWAP)]
+
+
+def test_two_robots_seen_in_one_cell_that_both_stay_make_no_swap():
+    # a kinematic world may see a follower's centre in the cell of a leader that braked
+    # (a motion delay): both staying is no illegal command; moving into the cell is
+    graph = _lab_graph()
+    a, b = next((u, v) for u, v in sorted(graph.edges) if graph.has_edge(v, u))
+    check = MoveCheck(graph)
+    assert check.refuse_commands(1, [a, a], {0: [a, a], 1: [a, a]}) == set()
+    assert check.count == 0
+    assert check.refuse_commands(2, [a, a, b], {0: [a, a], 1: [a, a], 2: [b, a]}) == {2}
+    assert [(e["robot"], e["what"]) for e in check.first] == [(2, ONE_CELL)]
 
 
 def _chain() -> tuple[int, int, int, int]:

@@ -105,6 +105,8 @@ class MoveCheck:
                     refused.add(robot)
         at = {pos[robot]: robot for robot in nxt}
         for robot, cell in nxt.items():
+            if cell == pos[robot]:
+                continue  # it stays: no swap (a world may see two robots in one cell)
             partner = at.get(cell)
             if partner is not None and partner != robot and nxt.get(partner) == pos[robot]:
                 self.record(step, robot, SWAP, [pos[robot], cell], partner)

@@ -3,12 +3,21 @@
 The controller's plans (cell sequences) become routes of passages (`whsumo.net.twoway`) with a
 movement authority at the centre of the farthest cell granted; robots are read back as the cell
 their centre is in (`whsumo.sim.twoway`). The executor between the two keeps the field's
-temporal-plan-graph rule: a robot is granted a cell only when the robot that was last in it has
-reached its next cell (its centre within `REACHED_M` of that cell's centre, or past it), and
-only when no other robot's plan reaches the cell earlier; a robot that SUMO has not yet brought
-to a cell keeps it and the cells it was granted, whatever its plan says now. So two robots never
-come closer than a cell less `REACHED_M`, more than a robot's length, and the collision
-monitor (whsumo.sim.monitor) counts no contact where the plans are conflict-free.
+temporal-plan-graph rule, with what SUMO's kinematics guarantee in place of "has left": a robot
+is granted a cell only when no other robot holds it and no other robot's plan reaches it
+earlier. A robot holds its own cell, the cells it was granted (a robot that SUMO has not yet
+brought to a cell keeps it and the cells it was granted, whatever its plan says now), and the
+cell it came from while the nearest point it could stop at, braking from its speed now
+(`braking_distance`), leaves less than a body and `CLEAR_M` to that cell's centre. One
+exception lets a robot follow another at one cell, at full speed, as the lock-step floor lets
+it: a robot may be granted the cell of a robot that leaves it straight on, away from it, on
+the passage the follower takes through it (the leader granted the cell beyond, or already in
+it), since SUMO's car-following then keeps the follower behind the leader's rear, braking as
+the leader brakes (a motion delay included), and the follower's authority ends a cell behind
+the centre the leader drives to. A step grants in rounds, so a robot behind one that is
+granted on later in the round follows it in the same step. So two robots never come closer
+than a body length, and the collision monitor (whsumo.sim.monitor) counts no contact where
+the plans are conflict-free.
 
 Commands are checked against the floor first (`whsumo.engine.move_check`): an illegal command
 is refused (the robot holds) and counted as a planner error. A robot's authority covers at most
@@ -42,6 +51,16 @@ from whsumo.sim.twoway import TwoWaySim
 
 LOOKAHEAD_STEPS = 2  # plan moves an authority may cover
 REACHED_M = 0.1  # a robot this near its cell's centre (or past it) has reached the cell
+MAX_PASSES = 8  # rounds of grants a step makes for robots following others out of their cells
+CLEAR_M = 0.04  # the least gap between two robots' bodies a grant leaves, braking included
+
+
+def braking_distance(speed: float | np.ndarray, decel: float, dt: float) -> float | np.ndarray:
+    """How far SUMO's Euler update moves a robot from `speed` braking at `decel` to a stop,
+    in steps of `dt` (each step's new speed times `dt`: 0.22 m from 1 m/s at 1.5 m/s^2 and
+    0.25 s, where the continuous v^2 / 2b is 0.33 m)."""
+    steps = np.floor(np.asarray(speed) / (decel * dt) + 1e-9)
+    return dt * (steps * speed - decel * dt * steps * (steps + 1) / 2)
 
 
 class TwoWaySumoWorld:
@@ -64,6 +83,10 @@ class TwoWaySumoWorld:
         self.near = neighbours(layout)
         self.check = MoveCheck(layout.graph)
         self.stand = sim.stand
+        # a robot's rear keeps the cell it came from while the least point it can stop at,
+        # braking now, is nearer than a body and CLEAR_M to that cell's centre (module doc)
+        self.clear_offset = scenario.robot.length_m + CLEAR_M - layout.cell_m
+        self.decel, self.dt = scenario.robot.decel, scenario.sim.step_length_s
         self.granted: dict[int, list[int]] = {}  # robot -> cells granted beyond its own
         self.steps_done = 0
         self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
@@ -141,18 +164,20 @@ class TwoWaySumoWorld:
 
     # -- plans -> grants -> SUMO commands ----------------------------------------------------
 
-    def _held_cells(self) -> dict[int, int]:
-        """cell -> the robot holding it: its own cell, the cell it is still coming out of,
-        and the cells it was granted."""
+    def _held_cells(self) -> dict[int, list[int]]:
+        """cell -> the robots holding it: each its own cell, the cell it is still coming out
+        of, and the cells it was granted (a robot's rear may be in a cell another robot was
+        granted: one that reverses into it waits for both)."""
         states = self.states
-        held: dict[int, int] = {}
+        stops_at = states.offset + braking_distance(states.speed, self.decel, self.dt)
+        held: dict[int, list[int]] = {}
         for robot, cell in enumerate(self.pos):
-            held[cell] = robot
+            held.setdefault(cell, []).append(robot)
             behind = int(states.came_from[robot])
-            if behind >= 0 and states.offset[robot] < -REACHED_M:
-                held.setdefault(behind, robot)
+            if behind >= 0 and stops_at[robot] < self.clear_offset:
+                held.setdefault(behind, []).append(robot)
             for ahead in self.granted.get(robot, ()):
-                held.setdefault(ahead, robot)
+                held.setdefault(ahead, []).append(robot)
         return held
 
     def _issue(self, step: int, plans: Mapping[int, Sequence[int]], delayed: np.ndarray) -> None:
@@ -166,30 +191,72 @@ class TwoWaySumoWorld:
             for t, cell in enumerate(plan[1 : 1 + 2 * self.lookahead], start=1):
                 if cell not in first_at or (t, robot) < first_at[cell]:
                     first_at[cell] = (t, robot)
-        for robot in sorted(plans):
-            if robot in refused or delayed[robot]:
-                continue
-            plan = plans[robot]
-            here = self.pos[robot]
-            want = self._want(plan)
-            want = self.check.legal_prefix(step, robot, here, want)
-            granted = list(self.granted.get(robot, []))
-            if granted and (want[: len(granted)] != granted):
-                continue  # it is still driving to what it was granted: that stands
-            reach = list(granted)
-            for t, cell in enumerate(want[len(granted) :], start=len(granted) + 1):
-                owner = held.get(cell)
-                if owner is not None and owner != robot:
-                    break
-                first = first_at.get(cell)
-                if first is not None and first[1] != robot and first[0] < t:
-                    break
-                reach.append(cell)
-                held[cell] = robot
-            if reach == granted and (granted or not want):
-                continue
-            after = self._after(plan, reach)
-            self._command(robot, here, reach, after)
+        waiting = [r for r in sorted(plans) if r not in refused and not delayed[r]]
+        # a robot behind one that leaves its cell follows it once that one is granted on:
+        # the robots waiting for such a grant try again while grants are made
+        for _ in range(MAX_PASSES):
+            before = dict(self.granted)
+            waiting = [r for r in waiting if self._grant(step, r, plans[r], held, first_at)]
+            if not waiting or self.granted == before:
+                break
+
+    def _grant(
+        self,
+        step: int,
+        robot: int,
+        plan: Sequence[int],
+        held: dict[int, list[int]],
+        first_at: Mapping[int, tuple[int, int]],
+    ) -> bool:
+        """Grant `robot` the cells of its plan it may drive to now and command it there;
+        True when it waits for the robot in its next cell to be granted on first."""
+        here = self.pos[robot]
+        want = self._want(plan)
+        want = self.check.legal_prefix(step, robot, here, want)
+        granted = list(self.granted.get(robot, []))
+        if granted and (want[: len(granted)] != granted):
+            return False  # it is still driving to what it was granted: that stands
+        reach = list(granted)
+        behind_owner = False
+        for t, cell in enumerate(want[len(granted) :], start=len(granted) + 1):
+            previous = reach[-1] if reach else here
+            owners = [owner for owner in held.get(cell, ()) if owner != robot]
+            blocking = [owner for owner in owners if not self._follows(cell, previous, owner)]
+            if blocking:
+                behind_owner = all(
+                    self.pos[owner] == cell and owner not in self.granted for owner in blocking
+                )
+                break
+            first = first_at.get(cell)
+            if first is not None and first[1] != robot and first[0] < t:
+                break
+            reach.append(cell)
+            held.setdefault(cell, []).append(robot)
+        if reach == granted and (granted or not want):
+            return behind_owner
+        after = self._after(plan, reach)
+        self._command(robot, here, reach, after)
+        return behind_owner
+
+    def _follows(self, cell: int, previous: int, owner: int) -> bool:
+        """Whether a robot coming into `cell` from `previous` may be granted it behind `owner`,
+        which holds it: `owner` leaves it straight on, away from `previous`, on the passage the
+        robot takes through it, so SUMO's car-following keeps the robot behind its rear
+        (a minimum gap apart, braking as `owner` brakes, a motion delay included), and its
+        authority ends at `cell`'s centre, a cell behind the centre `owner` drives to."""
+        beyond = straight_on(self.layout, cell, previous)[1]
+        if beyond < 0 or cell in self.granted.get(owner, ()):
+            return False  # it is to come back into the cell (it reverses in the next)
+        if self.pos[owner] == cell:  # its centre is in the cell: it must be granted beyond
+            ahead = self.granted.get(owner)
+            if not ahead or ahead[0] != beyond:
+                return False
+        elif self.pos[owner] != beyond or self.states.came_from[owner] != cell:
+            return False  # it holds the cell as a grant of its own, not with its body
+        edge = self.states.edge[owner]
+        if self.sim.passage(edge)[0] != cell:
+            edge = self.sim.edge_before(owner, edge)
+        return edge == passage_edge_id(cell, previous, beyond)
 
     def _want(self, plan: Sequence[int]) -> list[int]:
         """The cells the plan moves through next in a straight line, up to its first wait or

@@ -105,6 +105,13 @@ class TwoWaySim(SumoSim):
             self._passage[edge] = found
         return found
 
+    def edge_before(self, robot: int, edge: str) -> str | None:
+        """The passage before `edge` on the route `robot` was last given (None: `edge` is not
+        on it, or is its first): the passage its rear is still on when its front is on `edge`."""
+        route = self._commands[robot].route
+        index = route.index(edge) if edge in route else 0
+        return route[index - 1] if index > 0 else None
+
     def read(self) -> TwoWayStates:
         """Every robot's cell, offset, passage, speed and centre (see `TwoWayStates`)."""
         self._require_open()
