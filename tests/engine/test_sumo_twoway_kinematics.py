@@ -133,3 +133,58 @@ def test_the_fields_planner_finishes_every_task_of_a_small_floor(monkeypatch):
     assert watch.monitor.count.contacts == 0
     assert safety["collisions"] == 0 and safety["sumo_collisions"] == 0
     assert safety["planner_errors"] == 0
+
+
+def run_scripted(tmp_path, monkeypatch, rows, stations, script, steps, decel=None, delays=None):
+    """Robots (one per station, in order) told `script(step, cells)` -> plans each step;
+    returns per step each robot's cell and offset, the watch and the world."""
+    layout = two_way_layout(rows, stations=stations)
+    scenario = two_way_scenario(len(stations), faults=False)
+    if decel is not None:
+        scenario = scenario.with_overrides(robot={"decel": decel})
+    export = export_scenario(scenario, tmp_path / "out", layout=layout)
+    starts = [s.cell for s in start_stations(layout, scenario)]
+    with TwoWaySim(export.directory) as sim:
+        faults, _, scripted = scripted_faults(len(stations))
+        scripted.delays.update(delays or {})
+        world = TwoWaySumoWorld(scenario, layout, starts, sim, faults)
+        watch = Watch(sim, scenario.robot.length_m)
+        watch.every_sumo_step(monkeypatch)
+        where, offsets = [], []
+        for step in range(1, steps + 1):
+            now = world.observe().cells
+            outcome = world.apply(Commands(plans=script(step, now, layout)))
+            where.append(list(outcome.cells))
+            offsets.append(world.states.offset.round(3).tolist())
+        monkeypatch.undo()
+        return where, offsets, watch, world
+
+
+def test_a_follower_turns_only_once_a_braked_leaders_rear_has_left_its_cell(
+    tmp_path, monkeypatch
+):
+    # Robot 1 leads east from column 2, robot 0 follows from column 1 at one cell. A delay
+    # brakes the leader as it enters column 3 (at 1.8 m/s^2 it stands 0.21 m short of the
+    # centre, its rear 0.11 m over column 2); the follower, told to turn south in column 2,
+    # stands behind that rear (car-following). A turn on the spot puts its centre on the
+    # cell's: it waits until the leader has driven on (turned at once it came within 0.79 m).
+    rows = ("......", "......")
+    stations = {(0, 1): "robot", (0, 2): "robot"}
+
+    def script(step, cells, layout):
+        east = [cell_of(layout, 0, c) for c in range(6)]
+        south = cell_of(layout, 1, 2)
+        leader = east[min(east.index(cells[1]) + 1, 5)] if cells[1] in east else cells[1]
+        follower = east[2] if cells[0] == east[1] else south
+        return {0: [cells[0], follower], 1: [cells[1], leader]}
+
+    where, offsets, watch, world = run_scripted(
+        tmp_path, monkeypatch, rows, stations, script, 10, decel=1.8, delays={2: [1], 3: [1]}
+    )
+    layout = world.layout
+    assert where[2][1] == cell_of(layout, 0, 3) and offsets[2][1] < -0.2  # braked short
+    assert where[2][0] == cell_of(layout, 0, 2)  # the follower stood behind it
+    assert where[-1][0] == cell_of(layout, 1, 2)  # and turned south once the rear was clear
+    assert watch.monitor.count.contacts == 0
+    assert watch.closest >= 0.8
+    assert world.safety()["planner_errors"] == 0

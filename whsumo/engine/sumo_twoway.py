@@ -88,6 +88,8 @@ class TwoWaySumoWorld:
         self.clear_offset = scenario.robot.length_m + CLEAR_M - layout.cell_m
         self.decel, self.dt = scenario.robot.decel, scenario.sim.step_length_s
         self.granted: dict[int, list[int]] = {}  # robot -> cells granted beyond its own
+        # cell -> the robots whose rear is over it, where they can stop (`_held_cells`)
+        self._rear_over: dict[int, list[int]] = {}
         self.steps_done = 0
         self.timing = {"commands": 0.0, "sumo": 0.0, "reads": 0.0}
         self._delayed = np.zeros(len(start_cells), dtype=bool)
@@ -171,11 +173,13 @@ class TwoWaySumoWorld:
         states = self.states
         stops_at = states.offset + braking_distance(states.speed, self.decel, self.dt)
         held: dict[int, list[int]] = {}
+        self._rear_over = {}
         for robot, cell in enumerate(self.pos):
             held.setdefault(cell, []).append(robot)
             behind = int(states.came_from[robot])
             if behind >= 0 and stops_at[robot] < self.clear_offset:
                 held.setdefault(behind, []).append(robot)
+                self._rear_over.setdefault(behind, []).append(robot)
             for ahead in self.granted.get(robot, ()):
                 held.setdefault(ahead, []).append(robot)
         return held
@@ -305,6 +309,10 @@ class TwoWaySumoWorld:
             if facing is not None and facing != exit_now:
                 if not (states.stopped[robot] and abs(states.offset[robot]) < REACHED_M):
                     return  # moving, and its passage leads elsewhere: it stops first
+                if self._rear_over.get(here):
+                    # the turn puts its centre on the cell's centre, up to REACHED_M ahead
+                    # of where it stands behind a leader's rear: it turns once that is clear
+                    return
                 edge_now = passage_edge_id(here, *stand_passage(self.layout, here, facing))
                 turned = True
             previous, rest = here, reach
