@@ -160,9 +160,7 @@ def run_scripted(tmp_path, monkeypatch, rows, stations, script, steps, decel=Non
         return where, offsets, watch, world
 
 
-def test_a_follower_turns_only_once_a_braked_leaders_rear_has_left_its_cell(
-    tmp_path, monkeypatch
-):
+def test_a_follower_turns_only_once_a_braked_leaders_rear_is_clear(tmp_path, monkeypatch):
     # Robot 1 leads east from column 2, robot 0 follows from column 1 at one cell. A delay
     # brakes the leader as it enters column 3 (at 1.8 m/s^2 it stands 0.21 m short of the
     # centre, its rear 0.11 m over column 2); the follower, told to turn south in column 2,
