@@ -241,7 +241,9 @@ def simulation(
             brain = SumoRoutingController(scenario, layout, allocator=allocator)
         elif planner != PAPER:
             joint = joint_planner or JOINT_PLANNERS[planner](scenario, tie_stream(scenario.seed))
-            brain = JointController(scenario, layout, joint, allocator=allocator)
+            brain = JointController(
+                scenario, layout, joint, allocator=allocator, rotations=engine != "sumo"
+            )
         else:
             brain = HierarchicalController(
                 scenario,

@@ -186,3 +186,23 @@ def test_a_follower_turns_only_once_a_braked_leaders_rear_is_clear(tmp_path, mon
     assert watch.monitor.count.contacts == 0
     assert watch.closest >= 0.8
     assert world.safety()["planner_errors"] == 0
+
+
+def test_a_rotation_of_four_robots_is_not_started(tmp_path, monkeypatch):
+    # Four robots fill a 2x2 block and are told to rotate clockwise, each into the cell of
+    # the next. Moved in lock, two robots turning a corner together come 0.71 m apart (cell
+    # centres 1 m apart, 0.8 m bodies): no member may start before the rear ahead of it is
+    # clear, so none does, and nobody touches anybody (a planner for SUMO plans no rings).
+    rows = ("....", "....", "....")
+    block = [(0, 1), (0, 2), (1, 2), (1, 1)]  # clockwise on the map
+    stations = {rc: "robot" for rc in sorted(block)}
+
+    def script(step, cells, layout):
+        ring = [cell_of(layout, *rc) for rc in block]
+        return {r: [cells[r], ring[(ring.index(cells[r]) + 1) % 4]] for r in range(4)}
+
+    where, offsets, watch, world = run_scripted(tmp_path, monkeypatch, rows, stations, script, 4)
+    assert where[-1] == where[0] == world.observe().cells
+    assert sorted(where[-1]) == sorted(cell_of(world.layout, *rc) for rc in block)
+    assert watch.monitor.count.contacts == 0
+    assert world.safety()["planner_errors"] == 0

@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from whsumo.api import run
 from whsumo.cli import main
 from whsumo.config import Scenario
+from whsumo.plan.jam_breaker import rotations
 from whsumo.plan.joint import GUIDED_AGAINST, GUIDED_PATIENCE, JointFloor, PibtJointPlanner
 from whsumo.plan.pibt import csr_from_successors
 
@@ -117,6 +118,30 @@ def test_a_full_ring_rotates_in_one_step(make) -> None:
     goals = starts[1:] + starts[:1]  # everybody one cell on: the ring is full
     history, _ = drive(floor, starts, goals, 1, make=make)
     assert history[0].tolist() == goals
+
+
+@PLANNER_KINDS
+def test_no_ring_is_planned_where_robots_move_in_sumo(make) -> None:
+    # SUMO's robots cannot start a ring (each enters a cell only once the one before it there
+    # has left it): a floor without rotations gets none. Four robots in a 2x2 block, each
+    # wanting the next cell clockwise, with free cells around: the lock-step floor rotates
+    # them in one step; without rotations no robot moves into a robot's cell that moves
+    # round into its own, and the block still comes apart towards the goals.
+    rows = ["@@@@@@", "@....@", "@....@", "@....@", "@....@", "@@@@@@"]
+    block = [(2, 2), (2, 3), (3, 3), (3, 2)]
+    floor, cell = grid(rows)
+    starts = [cell[rc] for rc in block]
+    goals = starts[1:] + starts[:1]
+    history, _ = drive(floor, starts, goals, 1, make=make)
+    assert history[0].tolist() == goals  # the lock-step floor's answer: one rotation
+    no_rings = JointFloor(floor.indptr, floor.indices, floor.rows, floor.cols, rotations=False)
+    history, arrived = drive(no_rings, starts, goals, 40, rng=np.random.default_rng(1), make=make)
+    pos = np.array(starts)
+    for nxt in history:
+        assert rotations(pos.tolist(), nxt, range(len(starts))) == []
+        pos = nxt
+    assert history[0].tolist() != goals
+    assert any(len(at) == 4 for at in arrived)  # every robot at its goal at last
 
 
 @PLANNER_KINDS

@@ -26,6 +26,12 @@ On a floor with one-way lanes (the paper's) PIBT moves robots only along the mov
 rotates, and no robot enters a cell it could not leave towards its goal. A robot pushed off
 its way must be able to come back, so `check_joint_floor` refuses a floor where some cell
 cannot reach some other (a one-way dead end, a part cut off).
+
+Where robots move in SUMO (`JointFloor.rotations` False) PIBT plans no ring of robots each
+moving into the next one's cell, as the jam breaker does there: a kinematic robot enters a
+cell only once the robot before it there has left it (`whsumo.engine.sumo_twoway`), so no
+member of a ring could start. A ring's least urgent robot waits and PIBT plans the others
+again (`ROTATION_TRIES` times at most; the rings left wait whole).
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
-from whsumo.plan.jam_breaker import stand_ins
+from whsumo.plan.jam_breaker import ROTATION_TRIES, rotations, stand_ins
 from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
@@ -79,6 +85,9 @@ class JointFloor:
     # each cell's row and column on a grid floor (row 0 at the top, as a map file's), or None
     rows: np.ndarray | None = None
     cols: np.ndarray | None = None
+    # whether a ring of robots each moving into the next one's cell can be carried out (the
+    # lock-step world moves it together; kinematic robots in SUMO cannot start it)
+    rotations: bool = True
 
     @property
     def n_cells(self) -> int:
@@ -287,20 +296,29 @@ class PibtJointPlanner:
             # a robot the blocked cells cut off from its goal keeps the floor's distances
             cut_off = tables.pool[round_rows, positions[detour]] >= UNREACHABLE
             rows[detour] = np.where(cut_off, rows[detour], round_rows)
-        nxt = pibt_step(
-            floor.indptr,
-            floor.indices,
-            everyone,
-            wanted,
-            tables.pool,
-            rows,
-            priority,
-            frozen=still,
-            rng=self.rng,
-            swap=self.swap,
-            free_first=self.free_first,
-            one_way=self.one_way,
-        )
+        free = set(np.flatnonzero(~frozen).tolist())
+        for _ in range(ROTATION_TRIES):
+            nxt = pibt_step(
+                floor.indptr,
+                floor.indices,
+                everyone,
+                wanted,
+                tables.pool,
+                rows,
+                priority,
+                frozen=still,
+                rng=self.rng,
+                swap=self.swap,
+                free_first=self.free_first,
+                one_way=self.one_way,
+            )
+            rings = [] if floor.rotations else rotations(positions, nxt[:n], free)
+            if not rings:
+                return nxt[:n]
+            for ring in rings:  # its least urgent robot waits; PIBT plans the others again
+                still[min(ring, key=lambda r: (priority[r], r))] = True
+        for robot in (r for ring in rings for r in ring):  # the rings left wait whole
+            nxt[robot] = positions[robot]
         return nxt[:n]
 
 
@@ -339,7 +357,8 @@ def check_joint_floor(layout: Layout, scenario: Scenario, planner: str, engine: 
 
 
 class JointController(TaskLevelController):
-    """The paper's task level with a joint planner for the motion level (module doc)."""
+    """The paper's task level with a joint planner for the motion level (module doc);
+    `rotations` False tells the planner its world cannot carry out a ring (SUMO)."""
 
     def __init__(
         self,
@@ -348,6 +367,7 @@ class JointController(TaskLevelController):
         planner: JointPlanner,
         *,
         allocator: Allocator | None = None,
+        rotations: bool = True,
     ) -> None:
         super().__init__(scenario, layout, allocator, through_stations=True)
         floor = self.floor
@@ -360,7 +380,7 @@ class JointController(TaskLevelController):
         rows, cols = y.max() - y, x - x.min()  # a map's rows count from the top
         for array in (indptr, indices, rows, cols):
             array.flags.writeable = False
-        planner.attach(JointFloor(indptr, indices, rows, cols))
+        planner.attach(JointFloor(indptr, indices, rows, cols, rotations))
 
     def plan(self, observation: Observation) -> Commands:
         """The task level as the paper's controller runs it, then one joint step."""
