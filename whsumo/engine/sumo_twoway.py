@@ -257,9 +257,9 @@ class TwoWaySumoWorld:
                 return False
         elif self.pos[owner] != beyond or self.states.came_from[owner] != cell:
             return False  # it holds the cell as a grant of its own, not with its body
-        edge = self.states.edge[owner]
-        if self.sim.passage(edge)[0] != cell:
-            edge = self.sim.edge_before(owner, edge)
+        edge: str | None = self.states.edge[owner]
+        if edge is not None and self.sim.passage(edge)[0] != cell:
+            edge = self.sim.edge_before(owner, edge)  # its rear's passage
         return edge == passage_edge_id(cell, previous, beyond)
 
     def _want(self, plan: Sequence[int]) -> list[int]:

@@ -312,7 +312,7 @@ class PibtJointPlanner:
                 free_first=self.free_first,
                 one_way=self.one_way,
             )
-            rings = [] if floor.rotations else rotations(positions, nxt[:n], free)
+            rings = [] if floor.rotations else rotations(positions.tolist(), nxt[:n], free)
             if not rings:
                 return nxt[:n]
             for ring in rings:  # its least urgent robot waits; PIBT plans the others again
