@@ -79,6 +79,26 @@ def test_a_ring_rotates_in_lock_step_and_never_in_sumo(tmp_path: Path) -> None:
     assert {r: p[1] for r, p in held.items()} == dict(enumerate(fleet.pos))
 
 
+def test_a_ring_in_sumo_comes_apart_by_a_robot_stepping_aside(tmp_path: Path) -> None:
+    # A 2 x 2 ring with one free cell, beside its least urgent robot (3). Were robot 3 made
+    # to wait, robot 2 behind it could go nowhere and nobody of the jam would move, every
+    # step again (kiva.map's deadlock in SUMO); robot 3 steps aside into the free cell
+    # instead and the others follow it as a chain.
+    rows = ["@@@@@", "@@..@", "@...@", "@@@@@"]
+    layout = build_layout(scenario(tmp_path, rows, 1, 1))
+    floor = FloorIndex(layout)
+    cell = {layout.map_position(c): c for c in range(layout.n_cells)}
+    ring = [(1, 2), (1, 3), (2, 3), (2, 2)]  # clockwise; (2, 1) is free, beside robot 3
+    fleet = Fleet([cell[p] for p in ring])
+    fleet.goal = [cell[ring[(i + 1) % 4]] for i in range(4)]
+    fleet.state = [RobotState.ERRAND] * 4
+    waits = {i: [cell[p]] * 2 for i, p in enumerate(ring)}
+    moved = JamBreaker(floor, after=1, rotations=False).break_jam(fleet, 1, waits, closed=())
+    nxt = [moved[r][1] for r in range(4)]
+    assert nxt == [cell[(1, 3)], cell[(2, 3)], cell[(2, 2)], cell[(2, 1)]]
+    assert rotations(fleet.pos, np.array(nxt), set(range(4))) == []
+
+
 def test_rings_among_given_robots() -> None:
     # cells 0..4; robots 0-2 turn round a ring 0 -> 1 -> 2 -> 0, robot 3 moves to free cell 4
     pos = [0, 1, 2, 3]

@@ -175,11 +175,33 @@ class JamBreaker:
             rings = [] if self.rotations else rotations(pos, nxt[:n], free)
             if not rings:
                 return nxt
-            for ring in rings:  # its least urgent robot waits; PIBT plans the others again
-                frozen[min(ring, key=lambda r: priority[r])] = True
+            taken = set(positions.tolist()) | set(fixed[fixed >= 0].tolist())
+            for ring in rings:
+                # its least urgent robot with a free cell beside it steps aside there (the
+                # ring becomes a chain behind it); with none, its least urgent robot waits;
+                # PIBT plans the others again
+                aside = self._aside(ring, positions, priority, taken)
+                if aside is None:
+                    frozen[min(ring, key=lambda r: priority[r])] = True
+                else:
+                    goals[aside[0]] = aside[1]
+                    taken.add(aside[1])
+            rows = self.tables.rows(goals)
         for robot in (r for ring in rings for r in ring):  # the rings left wait (every cell
             nxt[robot] = pos[robot]  # of a ring is the next cell of one of its robots)
         return nxt
+
+    def _aside(
+        self, ring: list[int], positions: np.ndarray, priority: np.ndarray, taken: set[int]
+    ) -> tuple[int, int] | None:
+        """(robot, cell): the least urgent robot of `ring` with a cell beside it that no robot
+        stands in or is bound for (`taken`), and the first such cell; None when none has."""
+        for robot in sorted(ring, key=lambda r: (priority[r], r)):
+            here = int(positions[robot])
+            for cell in self.indices[self.indptr[here] : self.indptr[here + 1]].tolist():
+                if cell not in taken:
+                    return robot, cell
+        return None
 
 
 def rotations(pos: Sequence[int], nxt: np.ndarray, robots: Collection[int]) -> list[list[int]]:
