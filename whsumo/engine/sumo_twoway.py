@@ -23,8 +23,12 @@ Commands are checked against the floor first (`whsumo.engine.move_check`): an il
 is refused (the robot holds) and counted as a planner error. A robot's authority covers at most
 `LOOKAHEAD_STEPS` moves of its plan in a straight line without a wait: robots drive straight
 lines, and a standing robot whose next move leaves its cell by another side than its passage
-does is turned on the spot (`TwoWaySim.turn`) before it goes on. Delays
+does is turned on the spot (`TwoWaySim.turn`) before it goes on, once no other robot's rear
+is over its cell (the turn puts its centre on the cell's centre, off the lane car-following
+watched: a follower standing behind a braked leader's rear would be moved into it). Delays
 hold a robot for the step; a disconnected robot gets nothing and stops at its last authority.
+A ring of robots each planned into the next one's cell never starts here (none may enter
+before the one ahead has left); the planners plan none for SUMO (`whsumo.plan.joint`).
 """
 
 from __future__ import annotations
