@@ -99,6 +99,19 @@ def test_a_ring_in_sumo_comes_apart_by_a_robot_stepping_aside(tmp_path: Path) ->
     assert rotations(fleet.pos, np.array(nxt), set(range(4))) == []
 
 
+def test_two_robots_seen_in_one_cell_keep_the_sectors_plans(tmp_path: Path) -> None:
+    # SUMO may see a follower's centre in the cell of a leader that braked: no PIBT step
+    # exists for two robots in one cell, so the jam breaker leaves the plans as they are
+    layout = build_layout(scenario(tmp_path, STUB, 1, 1))
+    floor = FloorIndex(layout)
+    cell = {layout.map_position(c): c for c in range(layout.n_cells)}
+    fleet = Fleet([cell[(2, 2)], cell[(2, 2)], cell[(3, 1)]])
+    fleet.goal = [cell[(1, 2)], cell[(1, 2)], cell[(3, 3)]]
+    fleet.state = [RobotState.ERRAND] * 3
+    waits = {r: [fleet.pos[r]] * 2 for r in range(3)}
+    assert JamBreaker(floor, after=1, rotations=False).break_jam(fleet, 1, waits, ()) == waits
+
+
 def test_rings_among_given_robots() -> None:
     # cells 0..4; robots 0-2 turn round a ring 0 -> 1 -> 2 -> 0, robot 3 moves to free cell 4
     pos = [0, 1, 2, 3]

@@ -111,6 +111,10 @@ class JamBreaker:
         if not jam:
             return plans
         pos = list(fleet.pos)
+        if len(set(pos)) < len(pos):
+            # a world that sees two robots in one cell (SUMO: a follower's centre past the
+            # border of a braked leader's cell) has no PIBT step: the sectors' plans stand
+            return plans
         n = len(pos)
         next_of = {r: p[1] if len(p) > 1 else p[0] for r, p in plans.items()}
         # A robot of the jam that a planned robot moves into the cell of must keep its own
