@@ -38,7 +38,7 @@ GOLDEN = {
         "05b4768a462a2e89",
         "929f2996c1e47a0a",
     ),
-    "lab-sumo": (["lab", "--engine", "sumo"], "b47f7f79e17b5a98", "7c2dfe7b657bca87"),
+    "lab-sumo": (["lab", "--engine", "sumo"], "41c48c64e46daefb", "5770759c4c452d6b"),
     "lab-L3-sumo": (
         ["lab", "--engine", "sumo", "--level", "3"],
         "a936f8fb75963d89",
@@ -46,8 +46,8 @@ GOLDEN = {
     ),
     "lab-norolling-sumo": (
         ["lab", "--engine", "sumo", "--no-rolling"],
-        "84971bc93c231c72",
-        "2075217f15ec9a2e",
+        "5e539dc8b4111090",
+        "2d7708073b2ec061",
     ),
     "lab-sumo-controller": (
         ["lab", "--engine", "sumo", "--controller", "sumo"],

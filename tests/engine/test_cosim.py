@@ -20,6 +20,7 @@ from whsumo.api import run
 from whsumo.config import load_scenario, shipped_scenario
 from whsumo.layout import build_layout
 from whsumo.plan.robots import RobotState
+from whsumo.sim import junction_conflicts
 
 pytestmark = pytest.mark.sumo
 
@@ -301,6 +302,62 @@ def test_a_delayed_robot_is_not_granted_a_crossing(tmp_path):
                 sim.step()
         assert sim.books.done and sim.books.board.finished == 1
     assert checked >= 2  # it met junctions on the way, was held at them, and still got there
+
+
+def _stops_at(front: float, speed: float, decel: float, substep: float) -> float:
+    """Where a robot's front stops, braking from `speed` at `decel` in SUMO's substeps."""
+    while speed > 0.0:
+        speed = max(0.0, speed - decel * substep)
+        front += speed * substep
+    return front
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [6, 15])
+def test_a_robot_delayed_just_into_a_left_turn_is_not_driven_into(tmp_path, seed):
+    """A robot that starts into a left turn from its stop line and is delayed with its rear
+    just past the line: the robot behind it on the same lane, whose route ends at the line
+    (it waits there, or parks in the bay beside it), must keep SUMO's gap to that rear. SUMO
+    does not see a leader past the end of a route, so before the fix it drove the follower
+    up to the line, 0.79 m from the delayed robot's centre: the monitor's contact at 10x the
+    League's delay rate on the paper floor. Seed 6 meets it on a two-cell lane, the delay
+    beginning after the follower was told the line; seed 15 with a follower parking there.
+    A decel of 1.7 m/s^2 stops such a robot 0.806 m into the turn, as in that run (0.803 m);
+    the paper's 1.5 stops it at 0.844 m, just far enough for the follower at the line."""
+    robots, decel = 8, 1.7
+    scenario = strip_scenario(robots=robots, tasks=16, seed=seed).with_overrides(
+        robot={"decel": decel}
+    )
+    length, substep = scenario.robot.length_m, scenario.sim.step_length_s
+    faults, _, delays = scripted_faults(robots)
+    held = []
+    with cosim(scenario, tmp_path, faults) as sim:
+        world = sim.world
+        left_turns = {
+            c.via
+            for table in junction_conflicts(world.sim.places.net_file).values()
+            for c in table.connections
+            if c.direction == "l"
+        }
+        while not sim.books.done:
+            assert sim.loop.step_index < 600, "the run did not finish"
+            sim.step()
+            t, states = sim.loop.step_index, world.states
+            if held and t <= held[-1][0] + 15:
+                continue  # one delayed robot at a time
+            for robot, (_, from_lane, _, _) in sorted(world.passage.items()):
+                lane = states.lane_id(robot)
+                behind = [r for r in range(robots) if states.lane_id(r) == from_lane]
+                stop = _stops_at(
+                    float(states.pos[robot]), float(states.speed[robot]), decel, substep
+                )
+                if lane in left_turns and behind and 0.0 <= stop - length < 0.02:
+                    delays.delays.update({k: [robot] for k in range(t + 1, t + 16)})
+                    held.append((t, robot, behind))
+                    break
+        safety = world.safety()
+    assert held  # the situation was met
+    assert safety["collisions"] == 0, world.sim.monitor.count.first
 
 
 def test_two_fronts_in_one_cell_are_told_apart_without_reordering(tmp_path):

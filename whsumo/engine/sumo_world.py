@@ -72,7 +72,7 @@ from whsumo.execute import STRICT, ExecutionError, Executor
 from whsumo.layout.floor import Layout
 from whsumo.layout.model import CellKind
 from whsumo.plan.contract import LINK_LOST, Commands, FaultEvent, Sensed, Uncounted
-from whsumo.plan.junction_geometry import MAX_CLEARANCE_M, Crossing, junction_bodies
+from whsumo.plan.junction_geometry import GAP_M, MAX_CLEARANCE_M, Crossing, junction_bodies
 from whsumo.plan.junction_guard import JunctionGuard
 from whsumo.plan.lane_corners import LaneCorners
 from whsumo.sim import RobotStates, SimError, SumoSim, junction_conflicts, lane_shapes
@@ -128,6 +128,9 @@ class SumoWorld:
             (t.junction, c.from_edge, c.to_edge): c.index
             for t in tables.values()
             for c in t.connections
+        }
+        self.link_lane = {  # (junction, link) -> its internal lane and that lane's metres
+            (t.junction, c.index): (c.via, c.length) for t in tables.values() for c in t.connections
         }
         self.kind = layout.kind.tolist()
         self.lane_cell = layout.kind == CellKind.LANE
@@ -682,6 +685,14 @@ class SumoWorld:
             # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
             want = []
         reach, crossing = self._reach(robot, start, want, states, crossing)
+        if (
+            reach
+            and kind[reach[-1]] == CellKind.BAY
+            and self._clearance_at(robot, reach[-2] if len(reach) > 1 else start) > 0
+        ):
+            # SUMO parks a robot in a bay beside a stop line with its front at the line: it
+            # waits out the clearance the links held there ask on the lane, as any robot does
+            reach.pop()
         short = 0.0
         exit_cell = self.passage[robot][3] if robot in self.passage else None
         if not crossing or (reach and reach[-1] != exit_cell):
@@ -774,14 +785,44 @@ class SumoWorld:
             return 0.0
         junction = self.junction_ahead[lane]
         clearance = self.clearance[junction]
-        return max(
-            (
-                clearance[link].get(lane, 0.0)
-                for other, link in self.guard.holders(junction).items()
-                if other != robot
-            ),
+        holders = self.guard.holders(junction)
+        bodies = max(
+            (clearance[link].get(lane, 0.0) for other, link in holders.items() if other != robot),
             default=0.0,
         )
+        return max(bodies, self._gap_behind_crossing(robot, lane, junction, holders))
+
+    def _gap_behind_crossing(
+        self, robot: int, lane: str, junction: str, holders: Mapping[int, int]
+    ) -> float:
+        """How far before its stop line a robot on `lane` stops while a robot crossing from
+        that lane may still stand with its rear less than SUMO's gap past the line (0 if none).
+
+        The stop-line clearances (`whsumo.plan.junction_geometry`) take it that SUMO keeps a
+        follower its gap behind the robot ahead; but a robot whose route ends at its stop line
+        (or in a bay there) looks for leaders on its route only: once the rear of the one ahead
+        has left the lane, SUMO drives it right up to the line, and a robot delayed there with
+        its rear just past the line is then 0.79 m away, centre to centre, round a left turn.
+        A rear at or behind the line is taken as at the line (a delay can stop it anywhere
+        from there on), so the stop is told before the follower is too near to brake for it.
+        """
+        states, need = self.states, 0.0
+        for other, link in holders.items():
+            passage = self.passage.get(other)
+            if other == robot or passage is None or passage[1] != lane:
+                continue
+            lane_now, (inside, inside_m) = states.lane_id(other), self.link_lane[junction, link]
+            if lane_now == lane:
+                front = float(states.pos[other]) - self.cells[self.stop_cell[lane]].end
+            elif lane_now == inside:
+                front = float(states.pos[other])  # metres past the stop line
+            elif lane_now == passage[2]:
+                front = inside_m + float(states.pos[other])
+            else:
+                continue  # parked, or gone
+            rear = max(0.0, front - self.robot_length)  # metres past the stop line
+            need = max(need, GAP_M + 1e-3 - rear)
+        return need
 
     def _clear_of_bodies(self, robot: int, junction: str, link: int, states: RobotStates) -> bool:
         """No robot but `robot` is, or may get before it can be stopped, nearer its stop line
