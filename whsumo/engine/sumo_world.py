@@ -32,7 +32,9 @@ Commands (docs/design.md, "Two worlds, one controller" and "The execution layer"
   measured on the robots' bodies too (`whsumo.plan.junction_geometry`): while a connection is
   held, a robot at a stop line its body would come too near waits short of it (nor leaves a
   bay there), and a crossing is granted only when no robot is, or can no longer be stopped,
-  nearer such a stop line;
+  nearer such a stop line. Behind a robot crossing from its lane a robot stops SUMO's gap
+  short of the line until that one's rear is that far past it (SUMO sees no leader beyond
+  the end of a route), and it enters no bay beside a stop line that asks a clearance;
 - each reach is checked against the cells other robots really hold and have been given this
   step (`_issue_commands`), so a robot the guard keeps waiting is never driven into from
   behind; on a lane that turns a corner between junctions it ends where the robot's
