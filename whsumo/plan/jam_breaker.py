@@ -24,7 +24,7 @@ was moved to is kept for it until it is there (the sectors plan round it).
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 import numpy as np
 
@@ -163,9 +163,9 @@ class JamBreaker:
     def _step(self, pos, positions, goals, fixed, frozen, priority, free) -> np.ndarray:
         """One PIBT step; without `rotations`, one with no ring among the `free` robots."""
         rows = self.tables.rows(goals)
-        n = len(pos)
-        for _ in range(ROTATION_TRIES):
-            nxt = pibt_step(
+
+        def step() -> np.ndarray:
+            return pibt_step(
                 self.indptr,
                 self.indices,
                 positions,
@@ -176,9 +176,9 @@ class JamBreaker:
                 fixed=fixed,
                 frozen=frozen,
             )
-            rings = [] if self.rotations else rotations(pos, nxt[:n], free)
-            if not rings:
-                return nxt
+
+        def break_rings(rings: list[list[int]]) -> None:
+            nonlocal rows
             taken = set(positions.tolist()) | set(fixed[fixed >= 0].tolist())
             for ring in rings:
                 # its least urgent robot with a free cell beside it steps aside there (the
@@ -191,9 +191,8 @@ class JamBreaker:
                     goals[aside[0]] = aside[1]
                     taken.add(aside[1])
             rows = self.tables.rows(goals)
-        for robot in (r for ring in rings for r in ring):  # the rings left wait (every cell
-            nxt[robot] = pos[robot]  # of a ring is the next cell of one of its robots)
-        return nxt
+
+        return ring_free_step(step, pos, free, None if self.rotations else break_rings)
 
     def _aside(
         self, ring: list[int], positions: np.ndarray, priority: np.ndarray, taken: set[int]
@@ -206,6 +205,30 @@ class JamBreaker:
                 if cell not in taken:
                     return robot, cell
         return None
+
+
+def ring_free_step(
+    step: Callable[[], np.ndarray],
+    pos: Sequence[int],
+    robots: Collection[int],
+    break_rings: Callable[[list[list[int]]], None] | None,
+) -> np.ndarray:
+    """`step()`, one PIBT step (its first `len(pos)` entries the robots' next cells), and
+    where it plans a ring among `robots`, `break_rings(rings)` and the step again, at most
+    `ROTATION_TRIES` times; the rings of the last try wait whole (every cell of a ring is the
+    next cell of one of its robots). With `break_rings` None rings are kept: one step."""
+    if break_rings is None:
+        return step()
+    n = len(pos)
+    for _ in range(ROTATION_TRIES):
+        nxt = step()
+        rings = rotations(pos, nxt[:n], robots)
+        if not rings:
+            return nxt
+        break_rings(rings)
+    for robot in (r for ring in rings for r in ring):
+        nxt[robot] = pos[robot]
+    return nxt
 
 
 def rotations(pos: Sequence[int], nxt: np.ndarray, robots: Collection[int]) -> list[list[int]]:

@@ -49,7 +49,7 @@ from whsumo.layout.floor import Layout
 from whsumo.plan.allocation import Allocator
 from whsumo.plan.answers import check_plans, shown
 from whsumo.plan.contract import DELAY, Commands, Observation, StepStatus
-from whsumo.plan.jam_breaker import ROTATION_TRIES, rotations, stand_ins
+from whsumo.plan.jam_breaker import ring_free_step, stand_ins
 from whsumo.plan.pibt import (
     UNREACHABLE,
     DistanceTables,
@@ -297,8 +297,9 @@ class PibtJointPlanner:
             cut_off = tables.pool[round_rows, positions[detour]] >= UNREACHABLE
             rows[detour] = np.where(cut_off, rows[detour], round_rows)
         free = set(np.flatnonzero(~frozen).tolist())
-        for _ in range(ROTATION_TRIES):
-            nxt = pibt_step(
+
+        def step() -> np.ndarray:
+            return pibt_step(
                 floor.indptr,
                 floor.indices,
                 everyone,
@@ -312,14 +313,13 @@ class PibtJointPlanner:
                 free_first=self.free_first,
                 one_way=self.one_way,
             )
-            rings = [] if floor.rotations else rotations(positions.tolist(), nxt[:n], free)
-            if not rings:
-                return nxt[:n]
+
+        def break_rings(rings: list[list[int]]) -> None:
             for ring in rings:  # its least urgent robot waits; PIBT plans the others again
                 still[min(ring, key=lambda r: (priority[r], r))] = True
-        for robot in (r for ring in rings for r in ring):  # the rings left wait whole
-            nxt[robot] = positions[robot]
-        return nxt[:n]
+
+        wait = None if floor.rotations else break_rings
+        return ring_free_step(step, positions.tolist(), free, wait)[:n]
 
 
 def check_joint_floor(layout: Layout, scenario: Scenario, planner: str, engine: str) -> None:
