@@ -436,11 +436,8 @@ class SumoWorld:
         if not self._on_a_lane(robot):
             return
         want = self._want(robot, self._ahead(robot))
-        if float(states.speed[robot]) > 0.05:
-            _, granted = self._reach(robot, self.pos[robot], want, states, False)
-            if not granted:
-                return
-        self._issue(robot, want, states, False)
+        rolling = float(states.speed[robot]) > 0.05
+        self._issue(robot, want, states, False, crossing_only=rolling)
         self.released_within += robot in self.passage
 
     def _extend_lane(self, robot: int) -> None:
@@ -687,10 +684,18 @@ class SumoWorld:
                 return other
         return None
 
-    def _issue(self, robot: int, want: list[int], states: RobotStates, delayed: bool) -> None:
+    def _issue(
+        self,
+        robot: int,
+        want: list[int],
+        states: RobotStates,
+        delayed: bool,
+        crossing_only: bool = False,
+    ) -> None:
         """Cut `want` at the first cell another robot holds or has been given or that would
         bring it within a length of its leader round a lane's corner, get the junction
-        crossing from the guard, and command the rest."""
+        crossing from the guard, and command the rest; with `crossing_only`, only if the
+        guard granted the crossing (else the robot keeps the stop it was told)."""
         kind, claims = self.kind, self._claims
         start = self.pos[robot]
         crossing = robot in self.passage
@@ -708,6 +713,8 @@ class SumoWorld:
             # stop line a robot crossing asks to be kept clear (it comes out at the bay's end)
             want = []
         reach, crossing = self._reach(robot, start, want, states, crossing)
+        if crossing_only and not crossing:
+            return
         if (
             reach
             and kind[reach[-1]] == CellKind.BAY
